@@ -1,0 +1,177 @@
+//! The plant as a discrete-time system: one call of [`Plant::step`] advances the continuous
+//! model by one control period with the command held (zero-order hold), in `n_sub` fixed RK4
+//! sub-steps, keeping the delay line and the disturbances up to date. The offline simulator
+//! and the plant process both drive this one type.
+
+use super::delay::DelayProfile;
+use super::history::History;
+use super::rk4;
+use super::stability::rk4_step_limit;
+use crate::error::RigError;
+use crate::model::{lagged, EpsModel, Inputs, State};
+use crate::params::Params;
+use crate::signals::{DisturbanceSwitch, Disturbances, DriverTorque};
+
+/// Default upper bound of the integrator's sub-step: 50 µs resolves the ~750 Hz motor-rack
+/// mode with about 27 steps per period (docs/model.md, "Integration").
+pub const DEFAULT_MAX_SUBSTEP: f64 = 50e-6;
+
+#[derive(Debug, Clone)]
+pub struct PlantConfig {
+    /// Control period (s): the interval between samples and between command updates.
+    pub dt: f64,
+    /// Upper bound on the RK4 sub-step (s); the sub-step is dt / ceil(dt / max_substep).
+    pub max_substep: f64,
+    pub delay: DelayProfile,
+    pub disturbances: DisturbanceSwitch,
+    pub seed: u64,
+    pub x0: State,
+}
+
+impl PlantConfig {
+    /// A 1 kHz plant with the parameter set's constant delay, no disturbances, at rest.
+    pub fn new(p: &Params) -> Self {
+        Self {
+            dt: 1e-3,
+            max_substep: DEFAULT_MAX_SUBSTEP,
+            delay: DelayProfile::Constant(p.tau),
+            disturbances: DisturbanceSwitch::default(),
+            seed: 1,
+            x0: State::zeros(),
+        }
+    }
+}
+
+/// What the plant exposes after each period.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sample {
+    /// Simulated time (s).
+    pub t: f64,
+    /// Control period index.
+    pub k: u64,
+    pub x: State,
+    /// Measured T_sen (N·m): eq. (3), delayed, plus sensor noise when enabled.
+    pub t_sen: f64,
+    /// Driver torque at t (N·m).
+    pub t_d: f64,
+    /// Delay applied at t (s).
+    pub tau: f64,
+}
+
+#[derive(Debug, Clone)]
+pub struct Plant {
+    model: EpsModel,
+    driver: DriverTorque,
+    delay: DelayProfile,
+    hist: History,
+    dist: Disturbances,
+    x: State,
+    /// Sub-step index of `x`.
+    j: u64,
+    /// Control period index of `x`.
+    k: u64,
+    n_sub: u64,
+    h: f64,
+    dt: f64,
+    t_sen: f64,
+}
+
+impl Plant {
+    /// Checks the configuration against the integrator's stability limit and builds the plant.
+    pub fn new(p: &Params, cfg: &PlantConfig, driver: DriverTorque) -> Result<Self, RigError> {
+        if !(cfg.dt.is_finite() && cfg.dt > 0.0) {
+            return Err(RigError::usage(format!("--dt must be a positive number, got {}", cfg.dt)));
+        }
+        if !(cfg.max_substep.is_finite() && cfg.max_substep > 0.0) {
+            return Err(RigError::usage(format!(
+                "--substep must be a positive number, got {}",
+                cfg.max_substep
+            )));
+        }
+        if cfg.x0.iter().any(|v| !v.is_finite()) {
+            return Err(RigError::usage("initial state must be finite"));
+        }
+        let n_sub = (cfg.dt / cfg.max_substep - 1e-9).ceil().max(1.0) as u64;
+        let h = cfg.dt / n_sub as f64;
+        let limit = rk4_step_limit(p);
+        if h > limit {
+            return Err(RigError::usage(format!(
+                "integrator sub-step {:.3e} s is above the RK4 stability limit {:.3e} s for \
+                 these parameters (lower --substep or --dt)",
+                h, limit
+            )));
+        }
+        let model = EpsModel::new(p);
+        let hist = History::new(cfg.delay.max() / h, lagged(&cfg.x0));
+        let mut dist = Disturbances::new(p, cfg.dt, cfg.disturbances, cfg.seed);
+        let t_sen = model.t_sen(&lagged(&cfg.x0)) + dist.sensor_noise();
+        Ok(Self {
+            model,
+            driver,
+            delay: cfg.delay,
+            hist,
+            dist,
+            x: cfg.x0,
+            j: 0,
+            k: 0,
+            n_sub,
+            h,
+            dt: cfg.dt,
+            t_sen,
+        })
+    }
+
+    pub fn model(&self) -> &EpsModel {
+        &self.model
+    }
+
+    /// Integrator sub-step (s).
+    pub fn substep(&self) -> f64 {
+        self.h
+    }
+
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    pub fn time(&self) -> f64 {
+        self.k as f64 * self.dt
+    }
+
+    /// The sample at the current time.
+    #[inline]
+    pub fn sample(&self) -> Sample {
+        let t = self.time();
+        Sample {
+            t,
+            k: self.k,
+            x: self.x,
+            t_sen: self.t_sen,
+            t_d: self.driver.at(t),
+            tau: self.delay.at(t),
+        }
+    }
+
+    /// Advances one control period with motor current `i_m` (A) held constant.
+    #[inline]
+    pub fn step(&mut self, i_m: f64) {
+        let f_road = self.dist.road_force();
+        let model = &self.model;
+        let driver = &self.driver;
+        let f = |t: f64, x: &State, lag: &_| {
+            model.rhs(x, lag, &Inputs { i_m, t_d: driver.at(t), f_road })
+        };
+        let delay = &self.delay;
+        let tau = |t: f64| delay.at(t);
+        for _ in 0..self.n_sub {
+            self.x = rk4::step(&f, &tau, &self.hist, self.j, self.h, &self.x);
+            self.j += 1;
+            self.hist.push(self.j, lagged(&self.x));
+        }
+        self.k += 1;
+        let t = self.time();
+        let pos = self.j as f64;
+        let lag = self.hist.at(pos - self.delay.at(t) / self.h, pos, &lagged(&self.x));
+        self.t_sen = self.model.t_sen(&lag) + self.dist.sensor_noise();
+    }
+}

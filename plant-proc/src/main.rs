@@ -1,0 +1,173 @@
+//! `plant-proc`: the EPS plant on the command line (params, linearize, simulate).
+
+use clap::{Args, Parser, Subcommand};
+use plant_proc::discrete::{DelayProfile, Plant, PlantConfig, DEFAULT_MAX_SUBSTEP};
+use plant_proc::model::linear::rows;
+use plant_proc::model::linearize;
+use plant_proc::signals::{CommandInput, DisturbanceSwitch, DriverTorque};
+use plant_proc::{offline, Params, RigError};
+use std::io::{BufWriter, Write};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(name = "plant-proc", version, about = "EPS plant model of Li, Zhao & Chen (2009)")]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+/// The parameter set: a preset, then a TOML file, then each --set, in that order.
+#[derive(Args)]
+struct ParamArgs {
+    /// Parameter preset: paper (Table 1 as printed) or realistic (J_c = 0.04 kg·m²).
+    #[arg(long, default_value = "paper")]
+    preset: String,
+    /// TOML file of NAME = VALUE overrides.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Override one parameter, NAME=VALUE (repeatable).
+    #[arg(long = "set", value_name = "NAME=VALUE")]
+    set: Vec<String>,
+}
+
+impl ParamArgs {
+    fn resolve(&self) -> Result<Params, RigError> {
+        Params::resolve(&self.preset, self.config.as_deref(), &self.set)
+    }
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Print every effective parameter as JSON (name, value, unit, source).
+    Params {
+        #[command(flatten)]
+        params: ParamArgs,
+    },
+    /// Print the matrices A1, A2, B1, B2, C of (14) at an operating point, as JSON.
+    Linearize {
+        #[command(flatten)]
+        params: ParamArgs,
+        /// Column speed of the operating point (rad/s); motor and rack move with it.
+        #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+        omega_c: f64,
+    },
+    /// Simulate the plant open loop and write one CSV row per control period.
+    Simulate(SimArgs),
+}
+
+#[derive(Args)]
+struct SimArgs {
+    #[command(flatten)]
+    params: ParamArgs,
+    /// Driver torque: sine:AMP:FREQ | step:AMP[:T0] | chirp:AMP:F0:F1[:T_END] | csv:FILE.
+    #[arg(long)]
+    td: String,
+    /// Simulated time (s).
+    #[arg(long)]
+    duration: f64,
+    /// Control period (s), 0.1 ms to 1 ms is the documented range.
+    #[arg(long, default_value_t = 1e-3)]
+    dt: f64,
+    /// Upper bound on the integrator sub-step (s).
+    #[arg(long, default_value_t = DEFAULT_MAX_SUBSTEP)]
+    substep: f64,
+    /// Motor current: ZERO | a constant in A | csv:FILE (sample-and-hold).
+    #[arg(long, default_value = "ZERO", allow_hyphen_values = true)]
+    u: String,
+    /// Delay profile: const:SECONDS | sine:MAX:FREQ (default: const:tau).
+    #[arg(long)]
+    delay: Option<String>,
+    /// Add white noise of std sigma_sen to the measured T_sen.
+    #[arg(long)]
+    noise: bool,
+    /// Add the road disturbance force (std sigma_road, corner f_road) to the rack.
+    #[arg(long)]
+    road: bool,
+    /// Seed of the noise generator.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Output CSV file.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli.cmd) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => e.report("plant-proc"),
+    }
+}
+
+fn print_json(v: &serde_json::Value) -> Result<(), RigError> {
+    let text = serde_json::to_string_pretty(v).map_err(|e| RigError::run(format!("json: {e}")))?;
+    writeln!(std::io::stdout().lock(), "{text}").map_err(|e| RigError::run(format!("stdout: {e}")))
+}
+
+fn run(cmd: Cmd) -> Result<(), RigError> {
+    match cmd {
+        Cmd::Params { params } => {
+            let p = params.resolve()?;
+            print_json(&serde_json::json!({ "preset": params.preset, "params": p.table() }))
+        }
+        Cmd::Linearize { params, omega_c } => {
+            if !omega_c.is_finite() {
+                return Err(RigError::usage("--omega-c must be a finite number"));
+            }
+            let p = params.resolve()?;
+            let l = linearize(&p, omega_c);
+            print_json(&serde_json::json!({
+                "preset": params.preset,
+                "omega_c": omega_c,
+                "state": plant_proc::model::STATE_NAMES,
+                "A1": rows(&l.a1),
+                "A2": rows(&l.a2),
+                "B1": rows(&l.b1),
+                "B2": rows(&l.b2),
+                "C": rows(&l.c),
+            }))
+        }
+        Cmd::Simulate(a) => simulate(a),
+    }
+}
+
+fn simulate(a: SimArgs) -> Result<(), RigError> {
+    let p = a.params.resolve()?;
+    let driver = DriverTorque::parse(&a.td, a.duration)?;
+    let u = CommandInput::parse(&a.u)?;
+    let mut cfg = PlantConfig::new(&p);
+    cfg.dt = a.dt;
+    cfg.max_substep = a.substep;
+    if let Some(d) = &a.delay {
+        cfg.delay = DelayProfile::parse(d)?;
+    }
+    cfg.disturbances = DisturbanceSwitch { noise: a.noise, road: a.road };
+    cfg.seed = a.seed;
+    let mut plant = Plant::new(&p, &cfg, driver)?;
+    let n = offline::periods(a.duration, a.dt)?;
+    let file = std::fs::File::create(&a.out)
+        .map_err(|e| RigError::usage(format!("--out {}: {e}", a.out.display())))?;
+    let mut w = BufWriter::new(file);
+    let io_err = |e: std::io::Error| RigError::run(format!("{}: {e}", a.out.display()));
+    writeln!(w, "{}", offline::csv_header()).map_err(io_err)?;
+    let mut res = Ok(());
+    let mut diverged = None;
+    offline::run(&mut plant, &u, n, |s, u| {
+        if res.is_ok() {
+            res = offline::write_row(&mut w, s, u);
+        }
+        if diverged.is_none() && s.x.iter().any(|v| !v.is_finite()) {
+            diverged = Some(s.t);
+        }
+    });
+    res.map_err(io_err)?;
+    w.flush().map_err(io_err)?;
+    if let Some(t) = diverged {
+        return Err(RigError::run(format!(
+            "the state became non-finite at t = {t} s (unstable configuration); rows written to {}",
+            a.out.display()
+        )));
+    }
+    Ok(())
+}
