@@ -193,3 +193,25 @@ fn plant_sensor_output_is_the_delayed_torsion_torque() {
     // The motor really is decoupled, so the delay did not change the mechanics.
     assert_eq!(OMEGA_M, 3);
 }
+
+fn max_real_part(p: &Params, omega_c: f64) -> f64 {
+    let l = linearize(p, omega_c);
+    (l.a1 + l.a2).complex_eigenvalues().iter().map(|e| e.re).fold(f64::NEG_INFINITY, f64::max)
+}
+
+/// Why `delta_f_rack` exists: with the printed delta_f = theta_c / G_sc and J_c = 0.04 the
+/// column-rack-tyre loop flutters (a circulatory coupling); with the wheels following the rack
+/// it does not. Both presets are stable as shipped, in motion (friction slope ~0) and at rest.
+#[test]
+fn steer_angle_source_decides_flutter_of_the_light_column() {
+    let mut flutter = Params::preset(Preset::Realistic);
+    flutter.delta_f_rack = 0.0;
+    assert!(max_real_part(&flutter, 1.0) > 1.0, "{}", max_real_part(&flutter, 1.0));
+    for preset in [Preset::Paper, Preset::Realistic] {
+        let p = Params::preset(preset);
+        for w in [0.0, 1.0, 5.0] {
+            let re = max_real_part(&p, w);
+            assert!(re < -0.05, "{preset:?} at omega_c = {w}: max real part {re}");
+        }
+    }
+}

@@ -1,6 +1,7 @@
 //! `plant-proc`: the EPS plant on the command line (params, linearize, simulate).
 
 use clap::{Args, Parser, Subcommand};
+use plant_proc::discrete::stability::rk4_step_limit;
 use plant_proc::discrete::{DelayProfile, Plant, PlantConfig, DEFAULT_MAX_SUBSTEP};
 use plant_proc::model::linear::rows;
 use plant_proc::model::linearize;
@@ -64,13 +65,13 @@ struct SimArgs {
     #[arg(long)]
     td: String,
     /// Simulated time (s).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     duration: f64,
     /// Control period (s), 0.1 ms to 1 ms is the documented range.
-    #[arg(long, default_value_t = 1e-3)]
+    #[arg(long, default_value_t = 1e-3, allow_negative_numbers = true)]
     dt: f64,
     /// Upper bound on the integrator sub-step (s).
-    #[arg(long, default_value_t = DEFAULT_MAX_SUBSTEP)]
+    #[arg(long, default_value_t = DEFAULT_MAX_SUBSTEP, allow_negative_numbers = true)]
     substep: f64,
     /// Motor current: ZERO | a constant in A | csv:FILE (sample-and-hold).
     #[arg(long, default_value = "ZERO", allow_hyphen_values = true)]
@@ -126,10 +127,29 @@ fn run(cmd: Cmd) -> Result<(), RigError> {
                 "B1": rows(&l.b1),
                 "B2": rows(&l.b2),
                 "C": rows(&l.c),
+                "modes_undelayed": modes(&(l.a1 + l.a2)),
+                "rk4_step_limit": rk4_step_limit(&p),
             }))
         }
         Cmd::Simulate(a) => simulate(a),
     }
+}
+
+/// Eigenvalues of A as (re, im, frequency in Hz, damping ratio), slowest decay first.
+fn modes(a: &plant_proc::model::linear::Mat8) -> Vec<serde_json::Value> {
+    let mut ev: Vec<_> = a.complex_eigenvalues().iter().copied().filter(|l| l.im >= 0.0).collect();
+    ev.sort_by(|x, y| y.re.total_cmp(&x.re));
+    ev.iter()
+        .map(|l| {
+            let n = l.norm();
+            serde_json::json!({
+                "re": l.re,
+                "im": l.im,
+                "freq_hz": l.im / (2.0 * std::f64::consts::PI),
+                "damping": if n > 0.0 { -l.re / n } else { 0.0 },
+            })
+        })
+        .collect()
 }
 
 fn simulate(a: SimArgs) -> Result<(), RigError> {

@@ -110,6 +110,10 @@ parameters! {
     w_s_m: "rad/s", AS, paper = 1.0, realistic = 1.0;
     /// Smoothing speed of the rack friction.
     v_s_r: "m/s", AS, paper = 0.001, realistic = 0.001;
+    /// Where the front steer angle comes from: 0 is the paper's delta_f = theta_c / G_sc (after
+    /// (13)); 1 is delta_f = x_r / (r_p G_sc), the wheels following the rack. With the paper's
+    /// choice and J_c = 0.04 the undamped model flutters (docs/model.md); values in between blend.
+    delta_f_rack: "-", "docs/model.md (model choice)", paper = 0.0, realistic = 1.0;
     /// Constant transmission delay of the motor-rack coupling and the torque sensor, eqs. (3),
     /// (5), (7); the paper gives no value. Also the default upper bound of a delay profile.
     tau: "s", AS, paper = 0.0, realistic = 0.0;
@@ -291,6 +295,12 @@ impl Params {
                 self.eps
             )));
         }
+        if self.delta_f_rack > 1.0 {
+            return Err(RigError::usage(format!(
+                "parameter 'delta_f_rack' must lie in [0, 1], got {}",
+                self.delta_f_rack
+            )));
+        }
         if self.omega_c_min >= self.omega_c_max {
             return Err(RigError::usage(format!(
                 "parameter 'omega_c_min' ({}) must be below 'omega_c_max' ({})",
@@ -328,18 +338,19 @@ mod tests {
     use super::*;
 
     #[test]
-    fn presets_are_valid_and_differ_only_in_j_c() {
+    fn presets_are_valid_and_differ_only_in_j_c_and_steer_angle() {
         let p = Params::preset(Preset::Paper);
         let r = Params::preset(Preset::Realistic);
         p.validate().unwrap();
         r.validate().unwrap();
         for s in SPECS {
-            if s.name != "J_c" {
+            if s.name != "J_c" && s.name != "delta_f_rack" {
                 assert_eq!(p.get(s.name), r.get(s.name), "{}", s.name);
             }
         }
         assert_eq!(p.J_c, 11.4);
         assert_eq!(r.J_c, 0.04);
+        assert_eq!((p.delta_f_rack, r.delta_f_rack), (0.0, 1.0));
     }
 
     #[test]

@@ -60,6 +60,9 @@ pub struct EpsModel {
     g_g_over_r_p: f64,
     inv_m_v: f64,
     inv_i_z: f64,
+    /// delta_f = k_theta theta_c + k_x x_r (parameter `delta_f_rack`).
+    k_theta: f64,
+    k_x: f64,
 }
 
 impl EpsModel {
@@ -73,6 +76,8 @@ impl EpsModel {
             g_g_over_r_p: p.G_g / p.r_p,
             inv_m_v: 1.0 / (p.M * p.V),
             inv_i_z: 1.0 / p.I_z,
+            k_theta: (1.0 - p.delta_f_rack) / p.G_sc,
+            k_x: p.delta_f_rack / (p.r_p * p.G_sc),
         }
     }
 
@@ -99,11 +104,17 @@ impl EpsModel {
         self.p.K_m * (lag[LAG_THETA_M] - self.g_g_over_r_p * lag[LAG_X_R])
     }
 
-    /// Rack reaction force F_r, eqs. (10)-(13), with delta_f = theta_c / G_sc.
+    /// Front steer angle delta_f: theta_c / G_sc as printed after (13), or from the rack.
+    #[inline(always)]
+    pub fn delta_f(&self, x: &State) -> f64 {
+        self.k_theta * x[THETA_C] + self.k_x * x[X_R]
+    }
+
+    /// Rack reaction force F_r, eqs. (10)-(13).
     #[inline(always)]
     pub fn rack_force(&self, x: &State) -> f64 {
         let p = &self.p;
-        let delta_f = x[THETA_C] / p.G_sc;
+        let delta_f = self.delta_f(x);
         let alpha_f = delta_f - (x[BETA] + p.l_f / p.V * x[GAMMA]); // (10)
         let f_y = p.C_f * alpha_f; // (11)
         let t_align = p.T_p * f_y; // (12)
@@ -124,7 +135,7 @@ impl EpsModel {
         let f_c = p.d_cc * smooth_sign(omega_c, p.w_s_c);
         let f_m = p.d_cm * smooth_sign(omega_m, p.w_s_m);
         let f_r = p.d_cr * smooth_sign(v_r, p.v_s_r);
-        let delta_f = theta_c / p.G_sc;
+        let delta_f = self.delta_f(x);
 
         // (2): column, with the undelayed torsion-bar torque.
         let omega_c_dot = (inp.t_d - t_tb - p.B_c * omega_c - f_c) * self.inv_j_c;

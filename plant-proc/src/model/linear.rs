@@ -45,15 +45,23 @@ pub fn a1_with_friction(p: &Params, g: FrictionGains) -> Mat8 {
     a[(THETA_M, OMEGA_M)] = 1.0;
     a[(OMEGA_M, OMEGA_M)] = -(p.B_m + g.g_m) / p.J_m; // a44
     a[(X_R, V_R)] = 1.0;
-    a[(V_R, THETA_C)] = p.K_c / (p.M_r * p.r_p) - p.T_p * p.C_f / (p.G_sc * p.M_r * p.r_p); // a61
-    a[(V_R, X_R)] = -(p.K_c + p.K_t * p.r_p * p.r_p) / (p.M_r * p.r_p * p.r_p);
+    // delta_f = k_theta theta_c + k_x x_r; the print has k_theta = 1/G_sc, k_x = 0.
+    let k_theta = (1.0 - p.delta_f_rack) / p.G_sc;
+    let k_x = p.delta_f_rack / (p.r_p * p.G_sc);
+    let fr = p.T_p * p.C_f / (p.M_r * p.r_p); // dF_r/d(delta_f) / M_r
+    a[(V_R, THETA_C)] = p.K_c / (p.M_r * p.r_p) - fr * k_theta; // a61
+    a[(V_R, X_R)] = -(p.K_c + p.K_t * p.r_p * p.r_p) / (p.M_r * p.r_p * p.r_p) - fr * k_x;
     a[(V_R, V_R)] = -(p.B_r + g.g_r) / p.M_r; // a66
     a[(V_R, BETA)] = p.T_p * p.C_f / (p.M_r * p.r_p);
     a[(V_R, GAMMA)] = p.T_p * p.C_f * p.l_f / (p.V * p.M_r * p.r_p); // the print has a minus
-    a[(BETA, THETA_C)] = p.C_f / (p.M * p.V * p.G_sc); // the print has -C_f/G_sc
+    let beta_delta = p.C_f / (p.M * p.V); // the print has -C_f/G_sc for the theta_c entry
+    a[(BETA, THETA_C)] = beta_delta * k_theta;
+    a[(BETA, X_R)] = beta_delta * k_x;
     a[(BETA, BETA)] = -(p.C_f + p.C_r) / (p.M * p.V);
     a[(BETA, GAMMA)] = -1.0 - cfr / (p.M * p.V * p.V); // a78
-    a[(GAMMA, THETA_C)] = p.C_f * p.l_f / (p.I_z * p.G_sc);
+    let gamma_delta = p.C_f * p.l_f / p.I_z;
+    a[(GAMMA, THETA_C)] = gamma_delta * k_theta;
+    a[(GAMMA, X_R)] = gamma_delta * k_x;
     a[(GAMMA, BETA)] = -cfr / p.I_z; // a87
     a[(GAMMA, GAMMA)] = -(p.C_f * p.l_f * p.l_f + p.C_r * p.l_r * p.l_r) / (p.I_z * p.V); // a88
     a

@@ -1,0 +1,49 @@
+//! Cost of the plant's real-time path (issue 2, section 6): one 1 ms control period, and 10 s
+//! of simulated time at 1 kHz. The baseline in the same run is one evaluation of the
+//! right-hand side; a period at the default 50 µs sub-step makes 80 of them.
+//!
+//! cargo bench --bench plant_step
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use plant_proc::discrete::{DelayProfile, Plant, PlantConfig};
+use plant_proc::model::{lagged, EpsModel, Inputs, State};
+use plant_proc::signals::{DisturbanceSwitch, DriverTorque};
+use plant_proc::{Params, Preset};
+use std::hint::black_box;
+
+fn plant(delay: DelayProfile, noise: bool) -> Plant {
+    let p = Params::preset(Preset::Realistic);
+    let mut cfg = PlantConfig::new(&p);
+    cfg.delay = delay;
+    cfg.disturbances = DisturbanceSwitch { noise, road: noise };
+    Plant::new(&p, &cfg, DriverTorque::Sine { amp: 2.0, freq: 2.0 }).unwrap()
+}
+
+fn benches(c: &mut Criterion) {
+    let p = Params::preset(Preset::Realistic);
+    let m = EpsModel::new(&p);
+    let x = State::from([0.01, 0.2, 0.16, 3.3, 7e-5, 1.4e-3, 1e-3, 1e-2]);
+    let inp = Inputs { i_m: 5.0, t_d: 1.0, f_road: 0.0 };
+    c.bench_function("rhs_eval (baseline)", |b| {
+        b.iter(|| m.rhs(black_box(&x), black_box(&lagged(&x)), black_box(&inp)))
+    });
+    let mut pl = plant(DelayProfile::Constant(0.0), false);
+    c.bench_function("period_1ms", |b| b.iter(|| pl.step(black_box(5.0))));
+    let mut pl = plant(DelayProfile::Sine { max: 2e-5, freq: 1.0 }, true);
+    c.bench_function("period_1ms_delay_noise_road", |b| b.iter(|| pl.step(black_box(5.0))));
+    let mut g = c.benchmark_group("simulate");
+    g.sample_size(20);
+    g.bench_function("10s_at_1kHz", |b| {
+        b.iter(|| {
+            let mut pl = plant(DelayProfile::Constant(0.0), false);
+            for _ in 0..10_000 {
+                pl.step(5.0);
+            }
+            black_box(pl.sample())
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(plant_benches, benches);
+criterion_main!(plant_benches);

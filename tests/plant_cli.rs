@@ -1,0 +1,171 @@
+//! The `plant-proc` command line: outputs and the one-line errors with their exit codes.
+
+mod common;
+use common::{run, scratch, stderr};
+
+#[test]
+fn params_prints_every_parameter_with_unit() {
+    let o = run("plant-proc", &["params", "--preset", "realistic", "--set", "K_t=40000"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let rows = v["params"].as_array().unwrap();
+    let get = |n: &str| rows.iter().find(|r| r["name"] == n).unwrap_or_else(|| panic!("{n}"));
+    assert_eq!(get("J_c")["value"], 0.04);
+    assert_eq!(get("K_t")["value"], 40000.0);
+    assert_eq!(get("K_c")["unit"], "N·m/rad");
+    for name in ["C_f", "G_sc", "B_c", "B_m", "B_r", "d_cc", "d_cm", "d_cr", "tau", "eps", "V"] {
+        assert!(get(name)["unit"].is_string());
+    }
+}
+
+#[test]
+fn linearize_prints_the_corrected_matrices() {
+    let o = run("plant-proc", &["linearize", "--preset", "paper", "--omega-c", "1.5"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let a1 = &v["A1"];
+    assert_eq!(a1[0][1], 1.0, "theta_c' = omega_c: the 1 sits in column 2");
+    assert_eq!(a1[0][0], 0.0);
+    let (k_c, r_p) = (114.6, 0.007);
+    assert!((v["C"][0][4].as_f64().unwrap() + k_c / r_p).abs() < 1e-9);
+    assert_eq!(v["A2"][3][2], -125.0 / 0.0005);
+    assert_eq!(v["B1"].as_array().unwrap().len(), 8);
+}
+
+#[test]
+fn simulate_writes_the_documented_csv() {
+    let d = scratch("plant_cli_sim");
+    let out = d.join("s.csv");
+    let o = run(
+        "plant-proc",
+        &[
+            "simulate",
+            "--preset",
+            "realistic",
+            "--td",
+            "sine:2:4",
+            "--duration",
+            "0.5",
+            "--dt",
+            "0.0005",
+            "--u",
+            "-3",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&out).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(
+        lines.next().unwrap(),
+        "t,theta_c,omega_c,theta_m,omega_m,x_r,v_r,beta,gamma,T_sen,T_d,u"
+    );
+    let rows: Vec<Vec<f64>> =
+        lines.map(|l| l.split(',').map(|x| x.parse().unwrap()).collect()).collect();
+    assert_eq!(rows.len(), 1001);
+    assert!((rows[1000][0] - 0.5).abs() < 1e-12);
+    assert!(rows.iter().all(|r| r.len() == 12 && r[11] == -3.0));
+    // T_d at t = 1/16 s is the sine's peak.
+    assert!((rows[125][10] - 2.0).abs() < 1e-9);
+}
+
+#[test]
+fn csv_inputs_are_read_and_checked() {
+    let d = scratch("plant_cli_csv");
+    let td = d.join("td.csv");
+    std::fs::write(&td, "t,T_d\n0,0\n0.1,1\n1,1\n").unwrap();
+    let out = d.join("o.csv");
+    let arg = format!("csv:{}", td.display());
+    let o = run(
+        "plant-proc",
+        &["simulate", "--td", &arg, "--duration", "0.2", "--out", out.to_str().unwrap()],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&out).unwrap();
+    let row50: Vec<f64> =
+        text.lines().nth(51).unwrap().split(',').map(|x| x.parse().unwrap()).collect();
+    assert!((row50[10] - 0.5).abs() < 1e-9, "linear interpolation at t = 0.05");
+
+    std::fs::write(&td, "t,T_d\n0,0\n0.1,x\n").unwrap();
+    let o = run(
+        "plant-proc",
+        &["simulate", "--td", &arg, "--duration", "0.2", "--out", out.to_str().unwrap()],
+    );
+    assert_eq!(o.status.code(), Some(2));
+    let e = stderr(&o);
+    assert!(e.contains("td.csv:3") && e.lines().count() == 1, "{e}");
+}
+
+/// Every kind of bad input: exit code 2, one line on stderr naming the culprit, no panic.
+#[test]
+fn bad_input_is_a_one_line_usage_error() {
+    let d = scratch("plant_cli_bad");
+    let out = d.join("o.csv");
+    let out = out.to_str().unwrap();
+    let bad_toml = d.join("bad.toml");
+    std::fs::write(&bad_toml, "J_c = [1,\n").unwrap();
+    let unknown_toml = d.join("unknown.toml");
+    std::fs::write(&unknown_toml, "J_z = 1.0\n").unwrap();
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (vec!["params", "--preset", "nope"], "nope"),
+        (vec!["params", "--set", "Q_x=1"], "Q_x"),
+        (vec!["params", "--set", "J_c=NaN"], "J_c"),
+        (vec!["params", "--set", "M_r=0"], "M_r"),
+        (vec!["params", "--set", "J_m=-1"], "J_m"),
+        (vec!["params", "--set", "eps=1"], "eps"),
+        (vec!["params", "--config", bad_toml.to_str().unwrap()], "bad.toml"),
+        (vec!["params", "--config", unknown_toml.to_str().unwrap()], "J_z"),
+        (vec!["params", "--config", "/nonexistent/p.toml"], "p.toml"),
+        (vec!["simulate", "--td", "sine:2", "--duration", "1", "--out", out], "--td"),
+        (vec!["simulate", "--td", "sine:2:2", "--duration", "-1", "--out", out], "--duration"),
+        (
+            vec!["simulate", "--td", "sine:2:2", "--duration", "1", "--u", "lots", "--out", out],
+            "--u",
+        ),
+        (
+            vec![
+                "simulate",
+                "--td",
+                "sine:2:2",
+                "--duration",
+                "1",
+                "--delay",
+                "const:-1",
+                "--out",
+                out,
+            ],
+            "--delay",
+        ),
+        (
+            vec!["simulate", "--td", "sine:2:2", "--duration", "1", "--dt", "0", "--out", out],
+            "--dt",
+        ),
+        (
+            vec![
+                "simulate",
+                "--td",
+                "sine:2:2",
+                "--duration",
+                "1",
+                "--substep",
+                "0.001",
+                "--out",
+                out,
+            ],
+            "stability limit",
+        ),
+        (
+            vec!["simulate", "--td", "sine:2:2", "--duration", "1", "--out", "/nonexistent/x.csv"],
+            "--out",
+        ),
+    ];
+    for (args, needle) in cases {
+        let o = run("plant-proc", &args);
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {e}");
+        assert!(e.contains(needle), "{args:?}: '{e}' should name {needle}");
+        assert_eq!(e.trim_end().lines().count(), 1, "{args:?}: one line, got '{e}'");
+        assert!(!e.contains("panicked"), "{args:?}: {e}");
+    }
+}
