@@ -319,6 +319,7 @@ impl Params {
                 value: self.get(s.name).unwrap_or(f64::NAN),
                 unit: s.unit,
                 source: s.source,
+                meaning: s.doc.trim(),
             })
             .collect()
     }
@@ -331,6 +332,7 @@ pub struct ParamRow {
     pub value: f64,
     pub unit: &'static str,
     pub source: &'static str,
+    pub meaning: &'static str,
 }
 
 #[cfg(test)]

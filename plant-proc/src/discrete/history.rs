@@ -12,14 +12,16 @@ pub struct History {
     ring: Vec<Lagged>,
     /// Step index of the newest stored sample.
     newest: u64,
+    mask: u64,
     initial: Lagged,
 }
 
 impl History {
     /// A history able to look back `max_delay_steps` steps, holding `initial` at step 0.
     pub fn new(max_delay_steps: f64, initial: Lagged) -> Self {
-        let capacity = max_delay_steps.max(0.0).ceil() as usize + 3;
-        Self { ring: vec![initial; capacity], newest: 0, initial }
+        // A power of two, so that the ring index is a mask rather than a division.
+        let capacity = (max_delay_steps.max(0.0).ceil() as usize + 3).next_power_of_two();
+        Self { ring: vec![initial; capacity], newest: 0, mask: capacity as u64 - 1, initial }
     }
 
     /// How far back, in steps, a query may reach.
@@ -32,14 +34,12 @@ impl History {
     pub fn push(&mut self, k: u64, value: Lagged) {
         debug_assert_eq!(k, self.newest + 1, "history steps must be consecutive");
         self.newest = k;
-        let n = self.ring.len() as u64;
-        self.ring[(k % n) as usize] = value;
+        self.ring[(k & self.mask) as usize] = value;
     }
 
     #[inline(always)]
     fn stored(&self, k: u64) -> Lagged {
-        let n = self.ring.len() as u64;
-        self.ring[(k % n) as usize]
+        self.ring[(k & self.mask) as usize]
     }
 
     /// Value at position `pos` (in steps), linearly interpolated. A position after the newest

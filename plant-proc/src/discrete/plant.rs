@@ -161,12 +161,15 @@ impl Plant {
         let f = |t: f64, x: &State, lag: &_| {
             model.rhs(x, lag, &Inputs { i_m, t_d: driver.at(t), f_road })
         };
-        let delay = &self.delay;
-        let tau = |t: f64| delay.at(t);
+        let mut tau_start = self.delay.at(self.j as f64 * self.h);
         for _ in 0..self.n_sub {
-            self.x = rk4::step(&f, &tau, &self.hist, self.j, self.h, &self.x);
+            let t = self.j as f64 * self.h;
+            let tau_end = self.delay.at(t + self.h);
+            let tau = [tau_start, self.delay.at(t + 0.5 * self.h), tau_end];
+            self.x = rk4::step(&f, tau, &self.hist, self.j, self.h, &self.x);
             self.j += 1;
             self.hist.push(self.j, lagged(&self.x));
+            tau_start = tau_end;
         }
         self.k += 1;
         let t = self.time();
