@@ -1,6 +1,7 @@
 //! Verification of the plant model and its integrator (issue 2, section 4).
 
 use nalgebra::SVector;
+use plant_proc::discrete::history::Knot;
 use plant_proc::discrete::{DelayProfile, History, Plant, PlantConfig};
 use plant_proc::model::eps::{LAG_THETA_C, LAG_THETA_M, LAG_X_R, OMEGA_M, THETA_C, THETA_M, X_R};
 use plant_proc::model::{lagged, linearize, operating_point, EpsModel, Inputs, Lagged, State};
@@ -51,7 +52,8 @@ fn halving_the_step_changes_little() {
         let fine = trajectory(&p, &cfg, "sine:2:2", "5", 2.0);
         let d = max_scaled_diff(&coarse, &fine);
         eprintln!("{preset:?} K_m={k_m} {delay:?}: halving changed the trajectory by {d:.2e}");
-        // RK4 is fourth order; the history's linear interpolation is second order.
+        // With a delay the error also carries the history interpolation (cubic Hermite) and
+        // the sharper sensitivity of the delayed stiff coupling.
         let tol = if delay.max() > 0.0 { 1e-5 } else { 1e-6 };
         assert!(d < tol, "{preset:?} {delay:?}: step halving changed the trajectory by {d:e}");
         let motion = coarse.iter().map(|x| (x[1] / SCALE[1]).abs()).fold(0.0, f64::max);
@@ -133,28 +135,30 @@ fn free_response_decays() {
 }
 
 /// The delay line returns sin(t - tau(t)) for a stored sin(t), for delays shorter and longer
-/// than one step, within the O(h²) error of linear interpolation.
+/// than one step, within the O(h⁴) error bound of cubic Hermite interpolation.
 #[test]
 fn delay_line_reproduces_analytic_delay() {
     let h = 50e-6;
     let w = 2.0 * std::f64::consts::PI * 20.0; // 20 Hz
     let sig = |t: f64| if t <= 0.0 { 0.0 } else { (w * t).sin() };
+    let dsig = |t: f64| if t <= 0.0 { 0.0 } else { w * (w * t).cos() };
+    let knot = |t: f64| Knot { pos: Lagged::repeat(sig(t)), rate: Lagged::repeat(dsig(t)) };
     let profile = DelayProfile::Sine { max: 3e-3, freq: 1.5 };
-    let mut hist = History::new(profile.max() / h, Lagged::zeros());
+    let mut hist = History::new(profile.max() / h, h, Lagged::zeros());
     let mut worst: f64 = 0.0;
     for k in 1..40_000u64 {
-        hist.push(k, Lagged::repeat(sig(k as f64 * h)));
+        hist.push(k, knot(k as f64 * h));
         for c in [0.0, 0.5, 1.0] {
             let pos = k as f64 + c;
             let t = pos * h;
-            let stage = Lagged::repeat(sig(t));
+            let stage = knot(t);
             let tau = profile.at(t);
             let got = hist.at(pos - tau / h, pos, &stage)[0];
             worst = worst.max((got - sig(t - tau)).abs());
         }
     }
-    // Linear interpolation error bound: h²/8 · max|f''| = h²/8 · w².
-    let bound = h * h / 8.0 * w * w;
+    // Cubic Hermite error bound: h⁴/384 · max|f''''| = h⁴ w⁴ / 384.
+    let bound = h.powi(4) * w.powi(4) / 384.0;
     assert!(worst <= bound * 1.01, "worst error {worst:e} above bound {bound:e}");
     assert!(worst > 0.0);
 }

@@ -71,7 +71,7 @@ parameters! {
     /// Motor moment of inertia.
     J_m: "kg·m²", T1, paper = 0.0005, realistic = 0.0005;
     /// Motor torque constant.
-    K_a: "N·m/A", T1, paper = 0.05, realistic = 0.05;
+    K_a: "N·m/A", T1, paper = 0.1, realistic = 0.1;
     /// Torsion bar (steering column) stiffness; Table 1 prints the unit as N·m.
     K_c: "N·m/rad", T1, paper = 114.6, realistic = 114.6;
     /// Motor-to-pinion torsional stiffness.
@@ -105,11 +105,12 @@ parameters! {
     /// Coulomb friction level of the rack.
     d_cr: "N", AS, paper = 200.0, realistic = 200.0;
     /// Smoothing speed of the column friction: sign(w) is replaced by w / sqrt(w² + w_s²).
-    w_s_c: "rad/s", AS, paper = 0.01, realistic = 0.01;
-    /// Smoothing speed of the motor-shaft friction.
-    w_s_m: "rad/s", AS, paper = 1.0, realistic = 1.0;
-    /// Smoothing speed of the rack friction.
-    v_s_r: "m/s", AS, paper = 0.001, realistic = 0.001;
+    w_s_c: "rad/s", AS, paper = 0.1, realistic = 0.1;
+    /// Smoothing speed of the motor-shaft friction, G_g·w_s_c so that one premise (omega_c)
+    /// describes all three frictions (section 3.1).
+    w_s_m: "rad/s", AS, paper = 1.65, realistic = 1.65;
+    /// Smoothing speed of the rack friction, r_p·w_s_c.
+    v_s_r: "m/s", AS, paper = 0.0007, realistic = 0.0007;
     /// Where the front steer angle comes from: 0 is the paper's delta_f = theta_c / G_sc (after
     /// (13)); 1 is delta_f = x_r / (r_p G_sc), the wheels following the rack. With the paper's
     /// choice and J_c = 0.04 the undamped model flutters (docs/model.md); values in between blend.
@@ -124,7 +125,7 @@ parameters! {
     /// Upper end of the fuzzy premise range of omega_c (section 3.1).
     omega_c_max: "rad/s", AS, paper = 6.0, realistic = 6.0;
     /// Standard deviation of the white noise on the measured T_sen (applied only when enabled).
-    sigma_sen: "N·m", AS, paper = 0.05, realistic = 0.05;
+    sigma_sen: "N·m", AS, paper = 0.1, realistic = 0.1;
     /// Standard deviation of the road disturbance force on the rack (applied only when enabled).
     sigma_road: "N", AS, paper = 100.0, realistic = 100.0;
     /// Corner frequency of the first-order (Gauss-Markov) road disturbance.

@@ -102,7 +102,7 @@ impl Plant {
             )));
         }
         let model = EpsModel::new(p);
-        let hist = History::new(cfg.delay.max() / h, lagged(&cfg.x0));
+        let hist = History::new(cfg.delay.max() / h, h, lagged(&cfg.x0));
         let mut dist = Disturbances::new(p, cfg.dt, cfg.disturbances, cfg.seed);
         let t_sen = model.t_sen(&lagged(&cfg.x0)) + dist.sensor_noise();
         Ok(Self {
@@ -168,13 +168,13 @@ impl Plant {
             let tau = [tau_start, self.delay.at(t + 0.5 * self.h), tau_end];
             self.x = rk4::step(&f, tau, &self.hist, self.j, self.h, &self.x);
             self.j += 1;
-            self.hist.push(self.j, lagged(&self.x));
+            self.hist.push(self.j, rk4::knot(&self.x));
             tau_start = tau_end;
         }
         self.k += 1;
         let t = self.time();
         let pos = self.j as f64;
-        let lag = self.hist.at(pos - self.delay.at(t) / self.h, pos, &lagged(&self.x));
+        let lag = self.hist.at(pos - self.delay.at(t) / self.h, pos, &rk4::knot(&self.x));
         self.t_sen = self.model.t_sen(&lag) + self.dist.sensor_noise();
     }
 }

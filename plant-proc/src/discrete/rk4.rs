@@ -4,8 +4,14 @@
 //! the delay at that time; inside the current step they are interpolated towards the stage
 //! value, so delays shorter than one step are resolved too.
 
-use super::history::History;
-use crate::model::{lagged, Lagged, State};
+use super::history::{History, Knot};
+use crate::model::{lagged, lagged_rates, Lagged, State};
+
+/// The delay-line knot of a state.
+#[inline(always)]
+pub fn knot(x: &State) -> Knot {
+    Knot { pos: lagged(x), rate: lagged_rates(x) }
+}
 
 /// One RK4 step of dx/dt = f(t, x, x_lag(t - tau(t))) from step `k` (time k·h) to k + 1.
 /// `f` is evaluated at stage times in seconds; `tau` holds the delay (s) at the step's start,
@@ -18,7 +24,7 @@ where
     let kf = k as f64;
     let stage = |c: f64, tau: f64, xs: &State| -> State {
         let pos_stage = kf + c;
-        let lag = hist.at(pos_stage - tau / h, pos_stage, &lagged(xs));
+        let lag = hist.at(pos_stage - tau / h, pos_stage, &knot(xs));
         f(pos_stage * h, xs, &lag)
     };
     let k1 = stage(0.0, tau[0], x);

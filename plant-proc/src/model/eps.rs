@@ -38,6 +38,13 @@ pub fn lagged(x: &State) -> Lagged {
     Lagged::new(x[THETA_C], x[THETA_M], x[X_R])
 }
 
+/// The rates of the lagged states: [omega_c, omega_m, v_r], which the delay line uses for
+/// cubic interpolation.
+#[inline(always)]
+pub fn lagged_rates(x: &State) -> Lagged {
+    Lagged::new(x[OMEGA_C], x[OMEGA_M], x[V_R])
+}
+
 /// The exogenous inputs, held constant by the caller over whatever interval it chooses.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Inputs {

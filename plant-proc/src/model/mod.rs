@@ -8,5 +8,7 @@ pub mod eps;
 pub mod friction;
 pub mod linear;
 
-pub use eps::{lagged, EpsModel, Inputs, Lagged, State, N_STATES, STATE_NAMES, STATE_UNITS};
+pub use eps::{
+    lagged, lagged_rates, EpsModel, Inputs, Lagged, State, N_STATES, STATE_NAMES, STATE_UNITS,
+};
 pub use linear::{linearize, operating_point, Linearization};
