@@ -1,0 +1,50 @@
+//! The PDC law (21): u = -sum_i h_i(omega_c) F_i x, with certified gains, saturated at the
+//! current limit.
+
+use super::{saturate, ControlLaw, Measurement};
+use crate::cert::Certificate;
+use crate::fuzzy::{FuzzyModel, Membership};
+use nalgebra::SMatrix;
+use plant_proc::model::eps::OMEGA_C;
+use plant_proc::RigError;
+
+type Row8 = SMatrix<f64, 1, 8>;
+
+#[derive(Debug, Clone)]
+pub struct Pdc {
+    gains: [Row8; 2],
+    fuzzy: FuzzyModel,
+    membership: Membership,
+    limit: f64,
+}
+
+impl Pdc {
+    pub fn new(gains: [Row8; 2], fuzzy: FuzzyModel, membership: Membership, limit: f64) -> Self {
+        Self { gains, fuzzy, membership, limit }
+    }
+
+    /// The law of a loaded certificate, limited to its design current (or 80 A without one).
+    pub fn from_certificate(c: &Certificate, origin: &str) -> Result<Self, RigError> {
+        let p = c.parameters(origin)?;
+        Ok(Self::new(c.gains(), FuzzyModel::new(&p), c.membership, c.imax.unwrap_or(80.0)))
+    }
+
+    pub fn gains(&self) -> &[Row8; 2] {
+        &self.gains
+    }
+}
+
+impl ControlLaw for Pdc {
+    fn name(&self) -> &'static str {
+        "pdc"
+    }
+
+    fn reset(&mut self) {}
+
+    #[inline]
+    fn update(&mut self, m: &Measurement, _dt: f64) -> f64 {
+        let [h1, h2] = self.fuzzy.membership(self.membership, m.x[OMEGA_C]);
+        let u = -(h1 * (self.gains[0] * m.x)[0] + h2 * (self.gains[1] * m.x)[0]);
+        saturate(u, self.limit)
+    }
+}

@@ -1,0 +1,351 @@
+//! Section 4 offline: sinusoidal steering at 0.5, 2 and 4 Hz, V = 13.9 m/s, both presets,
+//! PID and fuzzy PDC, disturbances off and on, with and without a measurement-path delay;
+//! then the sampling-rate study. Writes plots, one CSV per run and a Markdown report.
+
+use super::closed_loop::{run, LoopConfig, Trace};
+use super::metrics::{metrics, Metrics};
+use super::plot::{panels, Panel};
+use crate::cert::Certificate;
+use crate::fuzzy::{FuzzyModel, Membership};
+use crate::law::{Boost, ControlLaw, Pdc, Pid, PidGains};
+use crate::lmi::design::{Design, Placement};
+use crate::lmi::synth::synthesize;
+use plant_proc::signals::{DisturbanceSwitch, DriverTorque};
+use plant_proc::{Params, RigError};
+use std::fmt::Write as _;
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+
+#[derive(Debug, Clone)]
+pub struct PaperSim {
+    pub out: PathBuf,
+    pub presets: Vec<String>,
+    pub sets: Vec<String>,
+    pub freqs: Vec<f64>,
+    /// Driver torque amplitude (N·m).
+    pub amp: f64,
+    pub duration: f64,
+    /// Start of the steady-state window (s).
+    pub settle: f64,
+    /// Measurement-path delays to run (whole periods at the control rate).
+    pub io_delays: Vec<usize>,
+    pub rate_hz: f64,
+    pub kb: f64,
+    pub imax: f64,
+    /// Rates of the sampling study (Hz) and its continuous-time reference rate.
+    pub study_rates: Vec<f64>,
+    pub reference_rate: f64,
+}
+
+impl PaperSim {
+    pub fn new(out: PathBuf) -> Self {
+        Self {
+            out,
+            presets: vec!["paper".into(), "realistic".into()],
+            sets: Vec::new(),
+            freqs: vec![0.5, 2.0, 4.0],
+            amp: 2.0,
+            duration: 8.0,
+            settle: 4.0,
+            io_delays: vec![0, 5],
+            rate_hz: 1000.0,
+            kb: 3.0,
+            imax: 80.0,
+            study_rates: vec![500.0, 1000.0, 2000.0, 5000.0, 10000.0],
+            reference_rate: 20000.0,
+        }
+    }
+}
+
+/// A controller's name and the (t, T_d, T_sen) window it plots.
+type PlotCut = (String, Vec<f64>, Vec<f64>, Vec<f64>);
+
+/// One row of the results table.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct RunRow {
+    pub preset: String,
+    pub controller: String,
+    pub freq_hz: f64,
+    pub disturbances: bool,
+    pub io_delay_ms: f64,
+    #[serde(flatten)]
+    pub m: Metrics,
+}
+
+fn io(path: &Path, e: std::io::Error) -> RigError {
+    RigError::run(format!("{}: {e}", path.display()))
+}
+
+fn write_trace(path: &Path, tr: &Trace) -> Result<(), RigError> {
+    let f = std::fs::File::create(path).map_err(|e| io(path, e))?;
+    let mut w = std::io::BufWriter::new(f);
+    let names = plant_proc::model::STATE_NAMES.join(",");
+    writeln!(w, "t,T_sen,T_d,u,{names}").map_err(|e| io(path, e))?;
+    for (s, u) in tr.samples.iter().zip(&tr.u) {
+        write!(w, "{:.6},{:.6e},{:.6e},{:.6e}", s.t, s.t_sen, s.t_d, u).map_err(|e| io(path, e))?;
+        for v in s.x.iter() {
+            write!(w, ",{v:.6e}").map_err(|e| io(path, e))?;
+        }
+        writeln!(w).map_err(|e| io(path, e))?;
+    }
+    w.flush().map_err(|e| io(path, e))
+}
+
+/// The PDC of a successful io design for `p`, and the certificate.
+pub fn design_pdc(
+    preset: &str,
+    p: &Params,
+    placement: Placement,
+    kb: f64,
+    imax: f64,
+) -> (Certificate, Option<Pdc>) {
+    let design = Design::new(p, placement, Some(imax), kb);
+    let s = synthesize(&design);
+    let cert = Certificate::new(preset, p, &design, &s);
+    let pdc =
+        cert.success.then(|| Pdc::new(cert.gains(), FuzzyModel::new(p), Membership::Sector, imax));
+    (cert, pdc)
+}
+
+fn sine(amp: f64, freq: f64) -> DriverTorque {
+    DriverTorque::Sine { amp, freq }
+}
+
+/// Assist ratio at `freq` with no delay and no disturbance.
+fn assist_at(
+    p: &Params,
+    cfg: &PaperSim,
+    law: &mut dyn ControlLaw,
+    freq: f64,
+) -> Result<f64, RigError> {
+    let mut lc = LoopConfig::new(sine(cfg.amp, freq), cfg.duration);
+    lc.rate_hz = cfg.rate_hz;
+    let tr = run(p, &lc, law)?;
+    Ok(metrics(p, &tr, freq, cfg.settle).assist_ratio)
+}
+
+/// The PID whose boost gives the same assist ratio at 0.5 Hz as `target` (bisection on k_b).
+pub fn tune_pid(p: &Params, cfg: &PaperSim, target: f64) -> Result<(Pid, f64), RigError> {
+    let make = |kb: f64| Pid::new(p, Boost::with_gain_at(kb, p.V), PidGains::default(), cfg.imax);
+    let (mut lo, mut hi) = (0.0, 20.0);
+    for _ in 0..30 {
+        let mid = 0.5 * (lo + hi);
+        let a = assist_at(p, cfg, &mut make(mid), 0.5)?;
+        if a.is_finite() && a < target {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let kb = 0.5 * (lo + hi);
+    let achieved = assist_at(p, cfg, &mut make(kb), 0.5)?;
+    Ok((make(kb), achieved))
+}
+
+/// Steady-state mismatch of T_sen against a reference trace, on the reference's sample times
+/// that both traces share, relative to the amplitude of T_d.
+fn mismatch(a: &Trace, reference: &Trace, settle: f64, amp: f64) -> f64 {
+    let dt_a = a.samples.get(1).map(|s| s.t).unwrap_or(1.0);
+    let mut worst = 0.0f64;
+    for s in reference.samples.iter().filter(|s| s.t >= settle) {
+        let k = (s.t / dt_a).round() as usize;
+        if let Some(sa) = a.samples.get(k) {
+            if (sa.t - s.t).abs() < 1e-9 {
+                worst = worst.max((sa.t_sen - s.t_sen).abs());
+            }
+        } else {
+            return f64::NAN;
+        }
+    }
+    worst / amp
+}
+
+pub struct PaperSimReport {
+    pub rows: Vec<RunRow>,
+    pub markdown: String,
+}
+
+/// Runs everything and writes `out/`: certificates, CSVs, PNGs, results.md, results.json.
+pub fn run_all(cfg: &PaperSim) -> Result<PaperSimReport, RigError> {
+    std::fs::create_dir_all(cfg.out.join("runs")).map_err(|e| io(&cfg.out, e))?;
+    let mut rows = Vec::new();
+    let mut md = String::new();
+    let mut design_md = String::new();
+    let mut study_md = String::new();
+    let _ = writeln!(md, "# Paper simulations (section 4), offline\n");
+    let _ = writeln!(
+        md,
+        "Driver torque {} N·m sine at {:?} Hz, V = 13.9 m/s, control rate {} Hz, {} s per run, \
+         metrics over t >= {} s. Measurement-path delays: {:?} periods.\n",
+        cfg.amp, cfg.freqs, cfg.rate_hz, cfg.duration, cfg.settle, cfg.io_delays
+    );
+    for preset in &cfg.presets {
+        let p = Params::resolve(preset, None, &cfg.sets)?;
+        let (paper_cert, _) = design_pdc(preset, &p, Placement::Paper, cfg.kb, cfg.imax);
+        let (cert, pdc) = design_pdc(preset, &p, Placement::Io, cfg.kb, cfg.imax);
+        for (c, tag) in [(&paper_cert, "paper"), (&cert, "io")] {
+            let path = cfg.out.join(format!("cert_{preset}_{tag}.json"));
+            let text = serde_json::to_string_pretty(c).map_err(|e| RigError::run(e.to_string()))?;
+            std::fs::write(&path, text).map_err(|e| io(&path, e))?;
+            let _ = writeln!(
+                design_md,
+                "| {preset} | {tag} | {} | {} | {} | {:.3} | {} |",
+                c.solver.status,
+                if c.success { "yes" } else { "**no**" },
+                c.solver.iterations,
+                c.solver.solve_time_s,
+                if c.success { format!("{:.1}", c.objective_a) } else { "-".into() },
+            );
+        }
+        let Some(mut pdc) = pdc else {
+            let _ =
+                writeln!(md, "\n**{preset}: the io design is infeasible; only the PID runs.**\n");
+            continue;
+        };
+        let pdc_assist = assist_at(&p, cfg, &mut pdc, 0.5)?;
+        let (mut pid, pid_assist) = tune_pid(&p, cfg, pdc_assist)?;
+        let _ = writeln!(
+            design_md,
+            "\n{preset}: PDC assist ratio at 0.5 Hz {pdc_assist:.3}; PID boost tuned to k_b = {:.3} A/(N·m) \
+             at 13.9 m/s, assist ratio {pid_assist:.3}.\n",
+            pid.boost.gain(p.V)
+        );
+        for &freq in &cfg.freqs {
+            for &delay in &cfg.io_delays {
+                let mut plot_traces: Vec<(String, Trace)> = Vec::new();
+                for dist in [false, true] {
+                    for law in [&mut pid as &mut dyn ControlLaw, &mut pdc as &mut dyn ControlLaw] {
+                        let mut lc = LoopConfig::new(sine(cfg.amp, freq), cfg.duration);
+                        lc.rate_hz = cfg.rate_hz;
+                        lc.io_delay_periods = delay;
+                        lc.disturbances = DisturbanceSwitch { noise: dist, road: dist };
+                        let tr = run(&p, &lc, law)?;
+                        let m = metrics(&p, &tr, freq, cfg.settle);
+                        let delay_ms = delay as f64 * 1e3 / cfg.rate_hz;
+                        let name = format!(
+                            "{preset}_{}_{freq}Hz_{}_delay{delay_ms}ms.csv",
+                            law.name(),
+                            if dist { "dist" } else { "clean" }
+                        );
+                        write_trace(&cfg.out.join("runs").join(&name), &tr)?;
+                        rows.push(RunRow {
+                            preset: preset.clone(),
+                            controller: law.name().into(),
+                            freq_hz: freq,
+                            disturbances: dist,
+                            io_delay_ms: delay_ms,
+                            m,
+                        });
+                        if !dist {
+                            plot_traces.push((law.name().to_string(), tr));
+                        }
+                    }
+                }
+                let window = (2.0 / freq).max(1.0);
+                let cut: Vec<PlotCut> = plot_traces
+                    .iter()
+                    .map(|(n, tr)| {
+                        let keep: Vec<_> =
+                            tr.samples.iter().filter(|s| s.t >= cfg.duration - window).collect();
+                        (
+                            n.clone(),
+                            keep.iter().map(|s| s.t).collect(),
+                            keep.iter().map(|s| s.t_d).collect(),
+                            keep.iter().map(|s| s.t_sen).collect(),
+                        )
+                    })
+                    .collect();
+                let ps: Vec<Panel> = cut
+                    .iter()
+                    .map(|(n, t, td, ts)| Panel {
+                        title: format!(
+                            "{} | {preset} | {freq} Hz | delay {} ms",
+                            if n == "pdc" { "fuzzy PDC" } else { "PID" },
+                            delay as f64 * 1e3 / cfg.rate_hz
+                        ),
+                        series: vec![("T_d", t, td), ("T_sen", t, ts)],
+                    })
+                    .collect();
+                let png = cfg.out.join(format!("tsen_{preset}_{freq}Hz_delay{delay}.png"));
+                panels(&png, "torque (N·m)", &ps)?;
+            }
+        }
+        // Sampling-rate study, no delay, no disturbance.
+        for &freq in cfg.freqs.iter().filter(|&&f| f >= 2.0) {
+            for law in [&mut pid as &mut dyn ControlLaw, &mut pdc as &mut dyn ControlLaw] {
+                let at = |rate: f64, law: &mut dyn ControlLaw| {
+                    let mut lc = LoopConfig::new(sine(cfg.amp, freq), cfg.duration);
+                    lc.rate_hz = rate;
+                    run(&p, &lc, law)
+                };
+                let reference = at(cfg.reference_rate, law)?;
+                let mref = metrics(&p, &reference, freq, cfg.settle);
+                for &rate in &cfg.study_rates {
+                    let tr = at(rate, law)?;
+                    let m = metrics(&p, &tr, freq, cfg.settle);
+                    let e = mismatch(&tr, &reference, cfg.settle, cfg.amp);
+                    let _ = writeln!(
+                        study_md,
+                        "| {preset} | {} | {freq} | {rate} | {:.4} | {:.2} | {:.4} | {} | {} |",
+                        law.name(),
+                        m.amplitude_ratio,
+                        m.phase_lag_deg,
+                        m.ripple_rms,
+                        if e.is_finite() {
+                            format!("{:.2} %", 100.0 * e)
+                        } else {
+                            "diverged".into()
+                        },
+                        if e < 0.01 { "yes" } else { "no" }
+                    );
+                }
+                let _ = writeln!(
+                    study_md,
+                    "| {preset} | {} | {freq} | {} (reference) | {:.4} | {:.2} | {:.4} | - | - |",
+                    law.name(),
+                    cfg.reference_rate,
+                    mref.amplitude_ratio,
+                    mref.phase_lag_deg,
+                    mref.ripple_rms
+                );
+            }
+        }
+    }
+    let _ = writeln!(md, "## Designs\n");
+    let _ = writeln!(md, "| preset | placement | solver status | certified | iterations | time (s) | worst-case deviation from the reference assist (A) |");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|");
+    md.push_str(&design_md);
+    let _ = writeln!(md, "\n## Runs\n");
+    let _ = writeln!(md, "| preset | controller | f (Hz) | disturbances | delay (ms) | amplitude ratio | phase lag (deg) | ripple RMS (N·m) | ripple peak (N·m) | assist ratio | peak current (A) | bounded |");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|");
+    for r in &rows {
+        let m = &r.m;
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {} | {:.3} | {:.1} | {:.4} | {:.4} | {:.2} | {:.1} | {} |",
+            r.preset,
+            r.controller,
+            r.freq_hz,
+            if r.disturbances { "on" } else { "off" },
+            r.io_delay_ms,
+            m.amplitude_ratio,
+            m.phase_lag_deg,
+            m.ripple_rms,
+            m.ripple_peak,
+            m.assist_ratio,
+            m.peak_current,
+            if m.bounded { "yes" } else { "**no**" }
+        );
+    }
+    let _ = writeln!(md, "\n## Sampling-rate study\n");
+    let _ = writeln!(md, "Mismatch: largest |T_sen - T_sen,ref| over the steady-state window at the shared sample times, relative to the T_d amplitude; \"matches\" means below 1 %.\n");
+    let _ = writeln!(md, "| preset | controller | f (Hz) | rate (Hz) | amplitude ratio | phase lag (deg) | ripple RMS (N·m) | mismatch | matches |");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|");
+    md.push_str(&study_md);
+    let path = cfg.out.join("results.md");
+    std::fs::write(&path, &md).map_err(|e| io(&path, e))?;
+    let path = cfg.out.join("results.json");
+    let json = serde_json::to_string_pretty(&rows).map_err(|e| RigError::run(e.to_string()))?;
+    std::fs::write(&path, json).map_err(|e| io(&path, e))?;
+    Ok(PaperSimReport { rows, markdown: md })
+}

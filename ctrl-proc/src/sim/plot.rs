@@ -1,0 +1,91 @@
+//! PNG plots with plotters, text rendered from a font shipped in the crate (no system fonts).
+
+use plant_proc::RigError;
+use plotters::prelude::*;
+use plotters::style::{register_font, FontStyle};
+use std::path::Path;
+use std::sync::Once;
+
+static FONT: Once = Once::new();
+
+fn ensure_font() {
+    FONT.call_once(|| {
+        let bytes: &'static [u8] = include_bytes!("../../assets/DejaVuSans.ttf");
+        // The font is a fixed, valid TTF; a failure here is a build defect.
+        let _ = register_font("sans-serif", FontStyle::Normal, bytes);
+    });
+}
+
+/// One panel: a title and named (t, y) series.
+pub struct Panel<'a> {
+    pub title: String,
+    pub series: Vec<(&'a str, &'a [f64], &'a [f64])>,
+}
+
+fn plot_err(path: &Path, e: impl std::fmt::Display) -> RigError {
+    RigError::run(format!("{}: cannot draw: {e}", path.display()))
+}
+
+/// Draws panels side by side, with a shared y range, into a PNG.
+pub fn panels(path: &Path, y_label: &str, panels: &[Panel]) -> Result<(), RigError> {
+    ensure_font();
+    let width = 640 * panels.len() as u32;
+    let root = BitMapBackend::new(path, (width, 420)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| plot_err(path, e))?;
+    let areas = root.split_evenly((1, panels.len()));
+    let (mut y_lo, mut y_hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for p in panels {
+        for (_, _, y) in &p.series {
+            for v in y.iter().filter(|v| v.is_finite()) {
+                y_lo = y_lo.min(*v);
+                y_hi = y_hi.max(*v);
+            }
+        }
+    }
+    if y_lo.partial_cmp(&y_hi) != Some(std::cmp::Ordering::Less) {
+        (y_lo, y_hi) = (-1.0, 1.0);
+    }
+    let pad = 0.05 * (y_hi - y_lo);
+    let colors = [RGBColor(200, 30, 30), RGBColor(20, 80, 200), RGBColor(30, 150, 60)];
+    for (area, p) in areas.iter().zip(panels) {
+        let t_lo =
+            p.series.iter().filter_map(|s| s.1.first()).fold(f64::INFINITY, |a, &b| a.min(b));
+        let t_hi =
+            p.series.iter().filter_map(|s| s.1.last()).fold(f64::NEG_INFINITY, |a, &b| a.max(b));
+        let mut chart = ChartBuilder::on(area)
+            .caption(&p.title, ("sans-serif", 20))
+            .margin(12)
+            .x_label_area_size(36)
+            .y_label_area_size(56)
+            .build_cartesian_2d(t_lo..t_hi, (y_lo - pad)..(y_hi + pad))
+            .map_err(|e| plot_err(path, e))?;
+        chart
+            .configure_mesh()
+            .x_desc("t (s)")
+            .y_desc(y_label)
+            .label_style(("sans-serif", 14))
+            .draw()
+            .map_err(|e| plot_err(path, e))?;
+        for (k, (name, t, y)) in p.series.iter().enumerate() {
+            let c = colors[k % colors.len()];
+            chart
+                .draw_series(LineSeries::new(
+                    t.iter().copied().zip(y.iter().copied()),
+                    c.stroke_width(2),
+                ))
+                .map_err(|e| plot_err(path, e))?
+                .label(*name)
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
+                });
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 14))
+            .draw()
+            .map_err(|e| plot_err(path, e))?;
+    }
+    root.present().map_err(|e| plot_err(path, e))
+}
