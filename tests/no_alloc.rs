@@ -1,5 +1,5 @@
-//! The plant's real-time path allocates nothing: a counting global allocator watches 1000
-//! control periods, with delay, noise and road disturbance on.
+//! The real-time paths allocate nothing: a counting global allocator watches 1000 plant
+//! periods (delay, noise and road disturbance on) and 1000 updates of each control law.
 
 use plant_proc::discrete::{DelayProfile, Plant, PlantConfig};
 use plant_proc::signals::{DisturbanceSwitch, DriverTorque};
@@ -23,7 +23,13 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
+/// One test, so that no other test thread allocates while the counter is watched.
 #[test]
+fn real_time_paths_allocate_nothing() {
+    plant_step_allocates_nothing();
+    control_laws_allocate_nothing();
+}
+
 fn plant_step_allocates_nothing() {
     let p = Params::preset(Preset::Realistic);
     let mut cfg = PlantConfig::new(&p);
@@ -42,4 +48,26 @@ fn plant_step_allocates_nothing() {
     let after = ALLOCS.load(Ordering::Relaxed);
     assert!(acc.is_finite());
     assert_eq!(after - before, 0, "the plant step allocated {} times", after - before);
+}
+
+fn control_laws_allocate_nothing() {
+    use ctrl_proc::fuzzy::{FuzzyModel, Membership};
+    use ctrl_proc::law::{Boost, ControlLaw, Measurement, Pdc, Pid, PidGains};
+    use nalgebra::SMatrix;
+    let p = Params::preset(Preset::Realistic);
+    let f = SMatrix::<f64, 1, 8>::from_row_slice(&[1.0, 0.1, 2.0, 0.01, 300.0, 1.0, 5.0, 0.5]);
+    let mut pdc = Pdc::new([f, f * 0.5], FuzzyModel::new(&p), Membership::Sector, 80.0);
+    let mut lsq = Pdc::new([f, f * 0.5], FuzzyModel::new(&p), Membership::Lsq, 80.0);
+    let mut pid = Pid::new(&p, Boost::default(), PidGains::default(), 80.0);
+    let mut x = plant_proc::model::State::zeros();
+    let before = ALLOCS.load(Ordering::Relaxed);
+    let mut acc = 0.0;
+    for k in 0..1000 {
+        x[1] = (k as f64 * 0.01).sin();
+        let m = Measurement { t: k as f64 * 1e-3, x, t_sen: x[1], v: 13.9 };
+        acc += pdc.update(&m, 1e-3) + lsq.update(&m, 1e-3) + pid.update(&m, 1e-3);
+    }
+    let after = ALLOCS.load(Ordering::Relaxed);
+    assert!(acc.is_finite());
+    assert_eq!(after - before, 0, "the control laws allocated {} times", after - before);
 }

@@ -57,6 +57,21 @@ impl PaperSim {
     }
 }
 
+/// The PID at the reference assist gain, under its own name in tables and files.
+struct RefAssist(Pid);
+
+impl ControlLaw for RefAssist {
+    fn name(&self) -> &'static str {
+        "pid_ref"
+    }
+    fn reset(&mut self) {
+        self.0.reset()
+    }
+    fn update(&mut self, m: &crate::law::Measurement, dt: f64) -> f64 {
+        self.0.update(m, dt)
+    }
+}
+
 /// A controller's name and the (t, T_d, T_sen) window it plots.
 type PlotCut = (String, Vec<f64>, Vec<f64>, Vec<f64>);
 
@@ -210,11 +225,23 @@ pub fn run_all(cfg: &PaperSim) -> Result<PaperSimReport, RigError> {
              at 13.9 m/s, assist ratio {pid_assist:.3}.\n",
             pid.boost.gain(p.V)
         );
+        // The EPS as it would be tuned without a certificate: the reference assist k_b with
+        // the same PID terms, to show what the certified design gave up.
+        let mut pid_ref = RefAssist(Pid::new(
+            &p,
+            Boost::with_gain_at(cfg.kb, p.V),
+            PidGains::default(),
+            cfg.imax,
+        ));
         for &freq in &cfg.freqs {
             for &delay in &cfg.io_delays {
                 let mut plot_traces: Vec<(String, Trace)> = Vec::new();
                 for dist in [false, true] {
-                    for law in [&mut pid as &mut dyn ControlLaw, &mut pdc as &mut dyn ControlLaw] {
+                    for law in [
+                        &mut pid as &mut dyn ControlLaw,
+                        &mut pdc as &mut dyn ControlLaw,
+                        &mut pid_ref as &mut dyn ControlLaw,
+                    ] {
                         let mut lc = LoopConfig::new(sine(cfg.amp, freq), cfg.duration);
                         lc.rate_hz = cfg.rate_hz;
                         lc.io_delay_periods = delay;
@@ -260,7 +287,11 @@ pub fn run_all(cfg: &PaperSim) -> Result<PaperSimReport, RigError> {
                     .map(|(n, t, td, ts)| Panel {
                         title: format!(
                             "{} | {preset} | {freq} Hz | delay {} ms",
-                            if n == "pdc" { "fuzzy PDC" } else { "PID" },
+                            match n.as_str() {
+                                "pdc" => "fuzzy PDC",
+                                "pid" => "PID (matched assist)",
+                                _ => "PID (reference assist)",
+                            },
                             delay as f64 * 1e3 / cfg.rate_hz
                         ),
                         series: vec![("T_d", t, td), ("T_sen", t, ts)],

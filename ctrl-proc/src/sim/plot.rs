@@ -26,28 +26,26 @@ fn plot_err(path: &Path, e: impl std::fmt::Display) -> RigError {
     RigError::run(format!("{}: cannot draw: {e}", path.display()))
 }
 
-/// Draws panels side by side, with a shared y range, into a PNG.
+/// Draws panels side by side, each with its own y range, into a PNG.
 pub fn panels(path: &Path, y_label: &str, panels: &[Panel]) -> Result<(), RigError> {
     ensure_font();
     let width = 640 * panels.len() as u32;
     let root = BitMapBackend::new(path, (width, 420)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| plot_err(path, e))?;
     let areas = root.split_evenly((1, panels.len()));
-    let (mut y_lo, mut y_hi) = (f64::INFINITY, f64::NEG_INFINITY);
-    for p in panels {
+    let colors = [RGBColor(200, 30, 30), RGBColor(20, 80, 200), RGBColor(30, 150, 60)];
+    for (area, p) in areas.iter().zip(panels) {
+        let (mut y_lo, mut y_hi) = (f64::INFINITY, f64::NEG_INFINITY);
         for (_, _, y) in &p.series {
             for v in y.iter().filter(|v| v.is_finite()) {
                 y_lo = y_lo.min(*v);
                 y_hi = y_hi.max(*v);
             }
         }
-    }
-    if y_lo.partial_cmp(&y_hi) != Some(std::cmp::Ordering::Less) {
-        (y_lo, y_hi) = (-1.0, 1.0);
-    }
-    let pad = 0.05 * (y_hi - y_lo);
-    let colors = [RGBColor(200, 30, 30), RGBColor(20, 80, 200), RGBColor(30, 150, 60)];
-    for (area, p) in areas.iter().zip(panels) {
+        if y_lo.partial_cmp(&y_hi) != Some(std::cmp::Ordering::Less) {
+            (y_lo, y_hi) = (-1.0, 1.0);
+        }
+        let pad = 0.05 * (y_hi - y_lo);
         let t_lo =
             p.series.iter().filter_map(|s| s.1.first()).fold(f64::INFINITY, |a, &b| a.min(b));
         let t_hi =
@@ -61,6 +59,7 @@ pub fn panels(path: &Path, y_label: &str, panels: &[Panel]) -> Result<(), RigErr
             .map_err(|e| plot_err(path, e))?;
         chart
             .configure_mesh()
+            .max_light_lines(2)
             .x_desc("t (s)")
             .y_desc(y_label)
             .label_style(("sans-serif", 14))

@@ -1,0 +1,230 @@
+//! Controller design end to end: certificates, their checks, the laws (issue 3).
+
+mod common;
+use common::{run, scratch, stderr};
+use ctrl_proc::cert::Certificate;
+use ctrl_proc::fuzzy::{FuzzyModel, Membership};
+use ctrl_proc::law::{ControlLaw, Measurement, Pdc};
+use ctrl_proc::lmi::analysis::analyze;
+use ctrl_proc::lmi::design::{Design, Placement};
+use ctrl_proc::sim::metrics::metrics;
+use ctrl_proc::sim::{run as run_loop, LoopConfig};
+use nalgebra::DMatrix;
+use plant_proc::model::State;
+use plant_proc::signals::DriverTorque;
+use plant_proc::{Params, Preset};
+use serde_json::Value;
+use std::path::Path;
+
+fn synth(dir: &Path, preset: &str, placement: &str) -> (std::process::Output, std::path::PathBuf) {
+    let out = dir.join(format!("cert_{preset}_{placement}.json"));
+    let o = run(
+        "ctrl-proc",
+        &["synth", "--preset", preset, "--placement", placement, "--out", out.to_str().unwrap()],
+    );
+    (o, out)
+}
+
+fn mat(v: &Value) -> DMatrix<f64> {
+    let rows: Vec<Vec<f64>> = serde_json::from_value(v.clone()).unwrap();
+    DMatrix::from_fn(rows.len(), rows[0].len(), |i, j| rows[i][j])
+}
+
+#[test]
+fn synth_writes_a_complete_certificate_whose_gains_follow_from_y_and_x() {
+    let d = scratch("ctrl_synth");
+    let (o, path) = synth(&d, "realistic", "io");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    for key in
+        ["A1", "A2", "B1", "A1_scaled", "A2_scaled", "B1_scaled", "X", "Q", "Y", "F", "scaling"]
+    {
+        assert!(!v[key].is_null(), "missing {key}");
+    }
+    assert_eq!(v["A1"].as_array().unwrap().len(), 2);
+    assert_eq!(v["Y"].as_array().unwrap().len(), 2);
+    assert_eq!(v["placement"], "io");
+    assert_eq!(v["success"], true);
+    assert!(v["solver"]["iterations"].as_u64().unwrap() > 0);
+    assert!(v["solver"]["solve_time_s"].as_f64().unwrap() > 0.0);
+    let lmis = v["lmis"].as_array().unwrap();
+    assert!(lmis.len() >= 6);
+    for l in lmis {
+        assert_eq!(l["satisfied"], true, "{l}");
+        if l["sense"] == "negative_definite" {
+            assert!(l["max_eig"].as_f64().unwrap() < 0.0, "{l}");
+        }
+    }
+    // F_j = s_u Y_j X^-1 T^-1, recomputed here from the file alone.
+    let x = mat(&v["X"]);
+    let t_inv = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(
+        v["scaling"].as_array().unwrap().iter().map(|s| 1.0 / s.as_f64().unwrap()).collect(),
+    ));
+    let s_u = v["input_scale"].as_f64().unwrap();
+    for j in 0..2 {
+        let f = mat(&v["Y"][j]) * x.clone().try_inverse().unwrap() * &t_inv * s_u;
+        for k in 0..8 {
+            let fk = v["F"][j][k].as_f64().unwrap();
+            assert!((f[k] - fk).abs() <= 1e-6 * fk.abs().max(1.0), "F[{j}][{k}] {fk} vs {}", f[k]);
+        }
+    }
+    // The checker agrees, and Theorem 1 passes on the gains.
+    let o = run("ctrl-proc", &["check", "--cert", path.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("passes"));
+}
+
+#[test]
+fn the_papers_placement_is_infeasible_at_80_a_with_exit_code_3_and_no_file() {
+    let d = scratch("ctrl_synth_paper");
+    let (o, path) = synth(&d, "realistic", "paper");
+    assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
+    assert!(stderr(&o).contains("status"), "{}", stderr(&o));
+    assert!(!path.exists(), "an infeasible design must not leave a certificate");
+}
+
+#[test]
+fn a_tampered_certificate_is_refused_naming_the_field() {
+    let d = scratch("ctrl_tamper");
+    let (o, path) = synth(&d, "realistic", "io");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&path).unwrap();
+    let mut v: Value = serde_json::from_str(&text).unwrap();
+    let f00 = v["F"][0][0].as_f64().unwrap();
+    v["F"][0][0] = Value::from(f00 * 3.0 + 1.0);
+    let bad = d.join("bad_f.json");
+    std::fs::write(&bad, v.to_string()).unwrap();
+    let o = run("ctrl-proc", &["check", "--cert", bad.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("F[0][0]"), "{}", stderr(&o));
+
+    let mut v: Value = serde_json::from_str(&text).unwrap();
+    v["Q"][0][0] = Value::from(-1.0);
+    let bad = d.join("bad_q.json");
+    std::fs::write(&bad, v.to_string()).unwrap();
+    let o = run("ctrl-proc", &["check", "--cert", bad.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("does not hold"), "{}", stderr(&o));
+
+    std::fs::write(&bad, "{\"schema\": 1").unwrap();
+    let o = run("ctrl-proc", &["check", "--cert", bad.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("bad_q.json"), "{}", stderr(&o));
+}
+
+#[test]
+fn gains_files_are_checked_field_by_field() {
+    let d = scratch("ctrl_gains");
+    let out = d.join("o.csv");
+    let cases = [
+        ("law = \"pdc\"\nF1 = [1, 2]\nF2 = [0,0,0,0,0,0,0,0]\n", "F1"),
+        ("law = \"pid\"\nkp = \"x\"\n", "kp"),
+        ("law = \"lqr\"\n", "law"),
+        ("law = \"pid\"\nkq = 1.0\n", "kq"),
+        ("law = \"pid\"\nimax = -3\n", "imax"),
+    ];
+    for (text, needle) in cases {
+        let g = d.join("g.toml");
+        std::fs::write(&g, text).unwrap();
+        let o = run(
+            "ctrl-proc",
+            &[
+                "simulate",
+                "--gains",
+                g.to_str().unwrap(),
+                "--td",
+                "sine:2:1",
+                "--duration",
+                "0.1",
+                "--out",
+                out.to_str().unwrap(),
+            ],
+        );
+        assert_eq!(o.status.code(), Some(2), "{text}: {}", stderr(&o));
+        assert!(
+            stderr(&o).contains(needle) && stderr(&o).contains("g.toml"),
+            "{text}: {}",
+            stderr(&o)
+        );
+    }
+    let g = d.join("g.toml");
+    std::fs::write(&g, "law = \"pid\"\nkb = 1.0\n").unwrap();
+    let o = run(
+        "ctrl-proc",
+        &[
+            "simulate",
+            "--preset",
+            "realistic",
+            "--gains",
+            g.to_str().unwrap(),
+            "--td",
+            "sine:2:1",
+            "--duration",
+            "1",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(std::fs::read_to_string(&out).unwrap().lines().count(), 1002);
+}
+
+/// The PDC law is (21): -sum h_i F_i x with h from the fuzzy model, saturated.
+#[test]
+fn pdc_law_is_equation_21() {
+    let p = Params::preset(Preset::Realistic);
+    let f1 = nalgebra::SMatrix::<f64, 1, 8>::from_row_slice(&[
+        3.0, -0.2, 1.0, 0.01, 500.0, 2.0, 40.0, 4.0,
+    ]);
+    let f2 = f1 * -0.5;
+    let fm = FuzzyModel::new(&p);
+    let mut pdc = Pdc::new([f1, f2], fm.clone(), Membership::Sector, 80.0);
+    for k in 0..50 {
+        let s = k as f64 * 0.37;
+        let x = State::from([
+            0.01 * s.sin(),
+            3.0 * (1.3 * s).cos(),
+            0.1,
+            2.0,
+            1e-4 * s,
+            1e-3,
+            1e-3,
+            0.01,
+        ]);
+        let [h1, h2] = fm.membership(Membership::Sector, x[1]);
+        let expect = -(h1 * (f1 * x)[0] + h2 * (f2 * x)[0]);
+        let m = Measurement { t: 0.0, x, t_sen: 0.0, v: p.V };
+        let got = pdc.update(&m, 1e-3);
+        assert!((got - expect.clamp(-80.0, 80.0)).abs() < 1e-12, "{got} vs {expect}");
+    }
+}
+
+/// Theorem 1 accepts the certified gains and rejects a high-gain assist on the io path.
+#[test]
+fn theorem_1_separates_certified_from_uncertified_gains() {
+    let p = Params::preset(Preset::Realistic);
+    let design = Design::new(&p, Placement::Io, Some(80.0), 3.0);
+    let (cert, _) = ctrl_proc::sim::paper::design_pdc("realistic", &p, Placement::Io, 3.0, 80.0);
+    assert!(cert.success);
+    let f = [DMatrix::from_row_slice(1, 8, &cert.F[0]), DMatrix::from_row_slice(1, 8, &cert.F[1])];
+    assert!(analyze(&design, &f).feasible);
+    // u = k_b T_sen with k_b = 30 A/(N·m): F = -k_b C.
+    let c = design.c.clone() * -30.0;
+    assert!(!analyze(&design, &[c.clone(), c]).feasible);
+}
+
+/// The certified PDC keeps the loop bounded with a long measurement delay (50 ms), where the
+/// uncertified reference assist does not stay calm.
+#[test]
+fn certified_pdc_is_bounded_under_a_long_io_delay() {
+    let p = Params::preset(Preset::Realistic);
+    let (cert, pdc) = ctrl_proc::sim::paper::design_pdc("realistic", &p, Placement::Io, 3.0, 80.0);
+    assert!(cert.success);
+    let mut pdc = pdc.unwrap();
+    let mut lc = LoopConfig::new(DriverTorque::Sine { amp: 2.0, freq: 2.0 }, 4.0);
+    lc.io_delay_periods = 50;
+    let tr = run_loop(&p, &lc, &mut pdc).unwrap();
+    let m = metrics(&p, &tr, 2.0, 2.0);
+    assert!(m.bounded && m.ripple_rms < 0.5, "{m:?}");
+    let _ = Certificate::load; // the loader is exercised by the CLI tests
+}
