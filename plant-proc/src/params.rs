@@ -71,7 +71,7 @@ parameters! {
     /// Motor moment of inertia.
     J_m: "kg·m²", T1, paper = 0.0005, realistic = 0.0005;
     /// Motor torque constant.
-    K_a: "N·m/A", T1, paper = 0.1, realistic = 0.1;
+    K_a: "N·m/A", T1, paper = 0.05, realistic = 0.05;
     /// Torsion bar (steering column) stiffness; Table 1 prints the unit as N·m.
     K_c: "N·m/rad", T1, paper = 114.6, realistic = 114.6;
     /// Motor-to-pinion torsional stiffness.
@@ -125,7 +125,7 @@ parameters! {
     /// Upper end of the fuzzy premise range of omega_c (section 3.1).
     omega_c_max: "rad/s", AS, paper = 6.0, realistic = 6.0;
     /// Standard deviation of the white noise on the measured T_sen (applied only when enabled).
-    sigma_sen: "N·m", AS, paper = 0.1, realistic = 0.1;
+    sigma_sen: "N·m", AS, paper = 0.05, realistic = 0.05;
     /// Standard deviation of the road disturbance force on the rack (applied only when enabled).
     sigma_road: "N", AS, paper = 100.0, realistic = 100.0;
     /// Corner frequency of the first-order (Gauss-Markov) road disturbance.
@@ -354,6 +354,34 @@ mod tests {
         assert_eq!(p.J_c, 11.4);
         assert_eq!(r.J_c, 0.04);
         assert_eq!((p.delta_f_rack, r.delta_f_rack), (0.0, 1.0));
+    }
+
+    /// The paper preset is Table 1 as printed (plus V of section 4), value for value.
+    #[test]
+    fn paper_preset_is_table_1() {
+        let p = Params::preset(Preset::Paper);
+        let table_1 = [
+            ("C_f", 126_000.0),
+            ("C_r", 126_000.0),
+            ("G_g", 16.5),
+            ("G_sc", 20.0),
+            ("I_z", 4240.0),
+            ("J_c", 11.4),
+            ("J_m", 0.0005),
+            ("K_a", 0.05),
+            ("K_c", 114.6),
+            ("K_m", 125.0),
+            ("l_f", 1.0),
+            ("l_r", 1.8),
+            ("M", 1814.0),
+            ("M_r", 32.0),
+            ("r_p", 0.007),
+            ("T_p", 0.033),
+            ("V", 13.9),
+        ];
+        for (name, v) in table_1 {
+            assert_eq!(p.get(name), Some(v), "{name}");
+        }
     }
 
     #[test]
