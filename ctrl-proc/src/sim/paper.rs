@@ -303,7 +303,11 @@ pub fn run_all(cfg: &PaperSim) -> Result<PaperSimReport, RigError> {
         }
         // Sampling-rate study, no delay, no disturbance.
         for &freq in cfg.freqs.iter().filter(|&&f| f >= 2.0) {
-            for law in [&mut pid as &mut dyn ControlLaw, &mut pdc as &mut dyn ControlLaw] {
+            for law in [
+                &mut pid as &mut dyn ControlLaw,
+                &mut pdc as &mut dyn ControlLaw,
+                &mut pid_ref as &mut dyn ControlLaw,
+            ] {
                 let at = |rate: f64, law: &mut dyn ControlLaw| {
                     let mut lc = LoopConfig::new(sine(cfg.amp, freq), cfg.duration);
                     lc.rate_hz = rate;
