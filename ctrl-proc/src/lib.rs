@@ -3,4 +3,5 @@ pub mod cert;
 pub mod fuzzy;
 pub mod law;
 pub mod lmi;
+pub mod process;
 pub mod sim;

@@ -104,6 +104,35 @@ enum Cmd {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Run as the controller process of a rig (iceoryx2): serve samples until the final one.
+    Run {
+        #[command(flatten)]
+        params: ParamArgs,
+        /// Rig instance name (or the EPS_HIL_INSTANCE environment variable).
+        #[arg(long, env = "EPS_HIL_INSTANCE")]
+        instance: String,
+        /// Certificate of a PDC design.
+        #[arg(long)]
+        cert: Option<PathBuf>,
+        /// Gains file (TOML, law = "pid" or "pdc").
+        #[arg(long)]
+        gains: Option<PathBuf>,
+        /// busy (spin on the subscriber) or yield (poll, yielding the CPU).
+        #[arg(long, default_value = "busy")]
+        wait: String,
+        /// Seconds of silence after which the plant is taken as gone.
+        #[arg(long, default_value_t = 10.0)]
+        idle_timeout: f64,
+        /// Name reported in every command (16 bytes).
+        #[arg(long, default_value = "ctrl-proc")]
+        name: String,
+        #[arg(long)]
+        cpu: Option<usize>,
+        #[arg(long)]
+        fifo: Option<i32>,
+        #[arg(long)]
+        mlock: bool,
+    },
     /// Section 4 of the paper: all runs, plots, CSVs and a results table into DIR.
     PaperSim {
         #[arg(long)]
@@ -219,6 +248,33 @@ fn dispatch(cmd: Cmd) -> Result<(), RigError> {
                 let m = metrics(&p, &tr, freq, duration / 2.0);
                 eprintln!("ctrl-proc: {}", serde_json::to_string(&m).unwrap_or_default());
             }
+            Ok(())
+        }
+        Cmd::Run { params, instance, cert, gains, wait, idle_timeout, name, cpu, fifo, mlock } => {
+            use ctrl_proc::process::{run, CtrlConfig, WaitMode};
+            let p = params.resolve()?;
+            let mut law = load_law(cert.as_deref(), gains.as_deref(), &p)?;
+            let wait = match wait.as_str() {
+                "busy" => WaitMode::Busy,
+                "yield" => WaitMode::Yield,
+                w => return Err(RigError::usage(format!("--wait '{w}': expected busy or yield"))),
+            };
+            if !(idle_timeout.is_finite() && idle_timeout > 0.0) {
+                return Err(RigError::usage("--idle-timeout must be positive"));
+            }
+            shm_schema::os::pin(cpu, "ctrl-proc");
+            shm_schema::os::realtime(fifo, mlock, "ctrl-proc");
+            let cfg = CtrlConfig {
+                instance,
+                wait,
+                idle_timeout: std::time::Duration::from_secs_f64(idle_timeout),
+                name,
+            };
+            let st = run(law.as_mut(), &cfg)?;
+            eprintln!(
+                "ctrl-proc: {} commands, worst execution {} ns",
+                st.commands, st.worst_exec_ns
+            );
             Ok(())
         }
         Cmd::PaperSim { out, set } => {

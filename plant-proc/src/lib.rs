@@ -10,6 +10,7 @@ pub mod error;
 pub mod model;
 pub mod offline;
 pub mod params;
+pub mod process;
 pub mod signals;
 
 pub use error::{ErrorKind, RigError};

@@ -55,10 +55,13 @@ enum Cmd {
     },
     /// Simulate the plant open loop and write one CSV row per control period.
     Simulate(SimArgs),
+    /// Run as the plant process of a rig (iceoryx2), real time or lockstep.
+    Run(RunArgs),
 }
 
+/// The plant run, shared by `simulate` (offline) and `run` (the process).
 #[derive(Args)]
-struct SimArgs {
+struct PlantArgs {
     #[command(flatten)]
     params: ParamArgs,
     /// Driver torque: sine:AMP:FREQ | step:AMP[:T0] | chirp:AMP:F0:F1[:T_END] | csv:FILE.
@@ -73,9 +76,6 @@ struct SimArgs {
     /// Upper bound on the integrator sub-step (s).
     #[arg(long, default_value_t = DEFAULT_MAX_SUBSTEP, allow_negative_numbers = true)]
     substep: f64,
-    /// Motor current: ZERO | a constant in A | csv:FILE (sample-and-hold).
-    #[arg(long, default_value = "ZERO", allow_hyphen_values = true)]
-    u: String,
     /// Delay profile: const:SECONDS | sine:MAX:FREQ (default: const:tau).
     #[arg(long)]
     delay: Option<String>,
@@ -88,9 +88,82 @@ struct SimArgs {
     /// Seed of the noise generator.
     #[arg(long, default_value_t = 1)]
     seed: u64,
+}
+
+impl PlantArgs {
+    fn build(&self) -> Result<(Params, Plant, u64), RigError> {
+        let p = self.params.resolve()?;
+        let driver = DriverTorque::parse(&self.td, self.duration)?;
+        let mut cfg = PlantConfig::new(&p);
+        cfg.dt = self.dt;
+        cfg.max_substep = self.substep;
+        if let Some(d) = &self.delay {
+            cfg.delay = DelayProfile::parse(d)?;
+        }
+        cfg.disturbances = DisturbanceSwitch { noise: self.noise, road: self.road };
+        cfg.seed = self.seed;
+        let plant = Plant::new(&p, &cfg, driver)?;
+        let n = offline::periods(self.duration, self.dt)?;
+        Ok((p, plant, n))
+    }
+}
+
+#[derive(Args)]
+struct SimArgs {
+    #[command(flatten)]
+    plant: PlantArgs,
+    /// Motor current: ZERO | a constant in A | csv:FILE (sample-and-hold).
+    #[arg(long, default_value = "ZERO", allow_hyphen_values = true)]
+    u: String,
     /// Output CSV file.
     #[arg(long)]
     out: PathBuf,
+}
+
+/// The plant as a rig process (docs/protocol.md).
+#[derive(Args)]
+struct RunArgs {
+    #[command(flatten)]
+    plant: PlantArgs,
+    /// Rig instance name: every service lives under eps-hil/<instance>/.
+    #[arg(long, env = "EPS_HIL_INSTANCE")]
+    instance: String,
+    /// lockstep (advance only when the answer arrives) or realtime (paced by the clock).
+    #[arg(long, default_value = "realtime")]
+    mode: String,
+    /// Deadline sleeping in real time: nanosleep or hybrid (sleep, then spin the last 50 µs).
+    #[arg(long, default_value = "hybrid")]
+    timer: String,
+    /// Overrun policy: skip, catchup or stop:N.
+    #[arg(long, default_value = "skip")]
+    overrun: String,
+    /// Periods without a fresh command before the fallback engages.
+    #[arg(long, default_value_t = 3)]
+    watchdog: u64,
+    /// Fallback: hold, zero or ramp:AMPS_PER_S.
+    #[arg(long, default_value = "ramp:200")]
+    fallback: String,
+    /// Plant-side current limit (A): larger commands are clamped and counted.
+    #[arg(long, default_value_t = 80.0)]
+    limit: f64,
+    /// Fraction of the period to watch for the answer in real time.
+    #[arg(long, default_value_t = 0.5)]
+    answer_window: f64,
+    /// Subscribers to wait for before the first sample (controller, monitor).
+    #[arg(long, default_value_t = 1)]
+    wait_subscribers: usize,
+    /// Seconds to wait for subscribers and, in lockstep, for each answer.
+    #[arg(long, default_value_t = 10.0)]
+    connect_timeout: f64,
+    /// Pin to this CPU.
+    #[arg(long)]
+    cpu: Option<usize>,
+    /// SCHED_FIFO priority (warns and runs normally where not permitted).
+    #[arg(long)]
+    fifo: Option<i32>,
+    /// mlockall (warns where not permitted).
+    #[arg(long)]
+    mlock: bool,
 }
 
 fn main() -> ExitCode {
@@ -132,6 +205,7 @@ fn run(cmd: Cmd) -> Result<(), RigError> {
             }))
         }
         Cmd::Simulate(a) => simulate(a),
+        Cmd::Run(a) => run_process(a),
     }
 }
 
@@ -153,19 +227,8 @@ fn modes(a: &plant_proc::model::linear::Mat8) -> Vec<serde_json::Value> {
 }
 
 fn simulate(a: SimArgs) -> Result<(), RigError> {
-    let p = a.params.resolve()?;
-    let driver = DriverTorque::parse(&a.td, a.duration)?;
     let u = CommandInput::parse(&a.u)?;
-    let mut cfg = PlantConfig::new(&p);
-    cfg.dt = a.dt;
-    cfg.max_substep = a.substep;
-    if let Some(d) = &a.delay {
-        cfg.delay = DelayProfile::parse(d)?;
-    }
-    cfg.disturbances = DisturbanceSwitch { noise: a.noise, road: a.road };
-    cfg.seed = a.seed;
-    let mut plant = Plant::new(&p, &cfg, driver)?;
-    let n = offline::periods(a.duration, a.dt)?;
+    let (_, mut plant, n) = a.plant.build()?;
     let file = std::fs::File::create(&a.out)
         .map_err(|e| RigError::usage(format!("--out {}: {e}", a.out.display())))?;
     let mut w = BufWriter::new(file);
@@ -189,5 +252,78 @@ fn simulate(a: SimArgs) -> Result<(), RigError> {
             a.out.display()
         )));
     }
+    Ok(())
+}
+
+fn run_process(a: RunArgs) -> Result<(), RigError> {
+    use plant_proc::process::{run, Fallback, OverrunPolicy, ProcessConfig};
+    use shm_schema::os::Timer;
+    let (p, mut plant, periods) = a.plant.build()?;
+    let lockstep = match a.mode.as_str() {
+        "lockstep" => true,
+        "realtime" => false,
+        m => return Err(RigError::usage(format!("--mode '{m}': expected lockstep or realtime"))),
+    };
+    let timer = match a.timer.as_str() {
+        "nanosleep" => Timer::Nanosleep,
+        "hybrid" => Timer::Hybrid { spin_ns: 50_000 },
+        t => return Err(RigError::usage(format!("--timer '{t}': expected nanosleep or hybrid"))),
+    };
+    let overrun = match a.overrun.as_str() {
+        "skip" => OverrunPolicy::Skip,
+        "catchup" => OverrunPolicy::CatchUp,
+        o => match o.strip_prefix("stop:").and_then(|n| n.parse().ok()) {
+            Some(n) if n > 0 => OverrunPolicy::StopAfter(n),
+            _ => {
+                return Err(RigError::usage(format!(
+                    "--overrun '{o}': expected skip, catchup or stop:N"
+                )))
+            }
+        },
+    };
+    let fallback = match a.fallback.as_str() {
+        "hold" => Fallback::Hold,
+        "zero" => Fallback::Zero,
+        f => match f.strip_prefix("ramp:").and_then(|r| r.parse::<f64>().ok()) {
+            Some(r) if r.is_finite() && r > 0.0 => Fallback::Ramp(r),
+            _ => {
+                return Err(RigError::usage(format!(
+                    "--fallback '{f}': expected hold, zero or ramp:AMPS_PER_S"
+                )))
+            }
+        },
+    };
+    if !(a.limit.is_finite() && a.limit > 0.0) {
+        return Err(RigError::usage(format!("--limit must be positive, got {}", a.limit)));
+    }
+    if !(a.answer_window > 0.0 && a.answer_window < 1.0) {
+        return Err(RigError::usage(format!(
+            "--answer-window must lie in (0, 1), got {}",
+            a.answer_window
+        )));
+    }
+    if !(a.connect_timeout.is_finite() && a.connect_timeout > 0.0) {
+        return Err(RigError::usage("--connect-timeout must be positive"));
+    }
+    shm_schema::os::pin(a.cpu, "plant-proc");
+    shm_schema::os::realtime(a.fifo, a.mlock, "plant-proc");
+    let cfg = ProcessConfig {
+        instance: a.instance,
+        lockstep,
+        periods,
+        timer,
+        overrun,
+        watchdog_periods: a.watchdog.max(1),
+        fallback,
+        limit: a.limit,
+        answer_window: a.answer_window,
+        wait_subscribers: a.wait_subscribers,
+        connect_timeout: std::time::Duration::from_secs_f64(a.connect_timeout),
+    };
+    let stats = run(&mut plant, p.V, &cfg)?;
+    eprintln!(
+        "plant-proc: {} periods, {} overruns, {} watchdog events, {} rejected commands",
+        stats.periods, stats.overruns, stats.watchdog_events, stats.rejected
+    );
     Ok(())
 }

@@ -1,1 +1,123 @@
+//! The messages and service names every rig process shares (docs/protocol.md).
+//!
+//! All payloads are `#[repr(C)]`, self-contained (no pointers) and carry an explicit, stable
+//! `type_name`, so that a controller written in another language can declare the same layout.
+//! Every process opens its services through [`Rig`], which puts them under one instance name,
+//! so that two rigs on one machine never see each other.
 
+pub mod os;
+pub mod services;
+
+use iceoryx2::prelude::*;
+
+/// Version of the message layouts below. It is published on `rig/info` and every
+/// process compares it on connect.
+pub const SCHEMA_VERSION: u32 = 1;
+
+/// `PlantSample::flags` bits.
+pub mod flags {
+    /// The watchdog's fallback command is being applied.
+    pub const FALLBACK: u32 = 1 << 0;
+    /// The period that ended at this sample overran its deadline.
+    pub const OVERRUN: u32 = 1 << 1;
+    /// The plant runs in lockstep (it waits for the answer to every sample).
+    pub const LOCKSTEP: u32 = 1 << 2;
+    /// This is the last sample of the run.
+    pub const FINAL: u32 = 1 << 3;
+}
+
+/// One plant sample, published once per control period (plant -> controller, monitor).
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("eps_hil::PlantSample")]
+#[repr(C)]
+pub struct PlantSample {
+    /// Period index, from 0, without gaps.
+    pub seq: u64,
+    /// `flags::*` bits.
+    pub flags: u32,
+    pub _pad: u32,
+    /// Simulated time (s).
+    pub t: f64,
+    /// CLOCK_MONOTONIC when the sample was published (ns).
+    pub t_pub_ns: u64,
+    /// State [theta_c, omega_c, theta_m, omega_m, x_r, v_r, beta, gamma] (SI units).
+    pub x: [f64; 8],
+    /// Measured torque-sensor signal after delay, noise and faults (N·m).
+    pub t_sen: f64,
+    /// Driver torque (N·m).
+    pub t_d: f64,
+    /// Vehicle speed (m/s).
+    pub v: f64,
+    /// Delay applied at t (s).
+    pub tau: f64,
+    /// Current applied over the period that ended at this sample (A).
+    pub u_applied: f64,
+    /// `answers_seq` of the command that was applied (u64::MAX: none, fallback).
+    pub u_seq: u64,
+    /// Wake-up latency of this period: actual minus ideal wake time (ns).
+    pub wake_latency_ns: i64,
+    /// Sensor-to-actuator round trip of the applied command: its arrival at the plant minus
+    /// the publish stamp of the sample it answers (ns; 0 when none).
+    pub round_trip_ns: u64,
+    /// Counters since the start of the run.
+    pub overruns: u64,
+    pub watchdog_events: u64,
+    pub rejected_commands: u64,
+}
+
+/// One motor-current command (controller -> plant, monitor).
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("eps_hil::CurrentCommand")]
+#[repr(C)]
+pub struct CurrentCommand {
+    /// `seq` of the sample this command answers.
+    pub answers_seq: u64,
+    /// CLOCK_MONOTONIC when the controller received that sample, and when it published (ns).
+    pub t_recv_ns: u64,
+    pub t_pub_ns: u64,
+    /// Motor current I_m (A).
+    pub i_m: f64,
+    /// The controller's own computation time for this command (ns).
+    pub exec_ns: u64,
+    /// Controller name, NUL-padded ASCII.
+    pub controller: [u8; 16],
+}
+
+/// Rig-wide facts, published once with history so that late subscribers receive it.
+/// Its layout never changes, so that any version can read another's.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("eps_hil::RigInfo")]
+#[repr(C)]
+pub struct RigInfo {
+    pub schema_version: u32,
+    /// 1 lockstep, 0 real time.
+    pub lockstep: u32,
+    /// Control rate (Hz).
+    pub rate_hz: f64,
+}
+
+/// Copies a name into the fixed 16-byte field (truncated, NUL-padded).
+pub fn name16(s: &str) -> [u8; 16] {
+    let mut out = [0u8; 16];
+    for (o, b) in out.iter_mut().zip(s.bytes()) {
+        *o = b;
+    }
+    out
+}
+
+/// The name in a 16-byte field.
+pub fn name_of(b: &[u8; 16]) -> String {
+    let end = b.iter().position(|&c| c == 0).unwrap_or(16);
+    String::from_utf8_lossy(&b[..end]).into_owned()
+}
+
+/// CLOCK_MONOTONIC in nanoseconds: the one clock every stamp uses.
+#[inline]
+pub fn now_ns() -> u64 {
+    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: clock_gettime writes into the timespec we own.
+    unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
+    ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
+}
+
+pub use services::Rig;

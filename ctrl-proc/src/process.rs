@@ -1,0 +1,98 @@
+//! The controller process: wait for a sample, compute the law, publish the command.
+
+use crate::law::{ControlLaw, Measurement};
+use plant_proc::RigError;
+use shm_schema::{flags, name16, now_ns, CurrentCommand, PlantSample, Rig};
+use std::time::{Duration, Instant};
+
+/// How the controller waits for the next sample.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum WaitMode {
+    /// Spin on the subscriber (lowest latency, one core busy).
+    Busy,
+    /// Poll, yielding the CPU between polls.
+    Yield,
+}
+
+#[derive(Debug, Clone)]
+pub struct CtrlConfig {
+    pub instance: String,
+    pub wait: WaitMode,
+    /// A plant silent for this long is taken as gone.
+    pub idle_timeout: Duration,
+    pub name: String,
+}
+
+#[derive(Debug, Clone, Default)]
+pub struct CtrlStats {
+    pub commands: u64,
+    pub worst_exec_ns: u64,
+}
+
+/// Serves the rig until the plant's final sample, or fails when the plant goes silent.
+pub fn run(law: &mut dyn ControlLaw, cfg: &CtrlConfig) -> Result<CtrlStats, RigError> {
+    let role = format!("ctrl-{}", std::process::id());
+    let rig = Rig::new(&cfg.instance, &role).map_err(RigError::usage)?;
+    let info = rig.wait_info(cfg.idle_timeout).map_err(|e| {
+        if e.contains("schema version") {
+            RigError::usage(e)
+        } else {
+            RigError::run(e)
+        }
+    })?;
+    let dt = 1.0 / info.rate_hz;
+    let samples = rig.samples().map_err(RigError::run)?;
+    let sub = samples
+        .subscriber_builder()
+        .create()
+        .map_err(|e| RigError::run(format!("iceoryx2: subscriber: {e:?}")))?;
+    let commands = rig.commands().map_err(RigError::run)?;
+    let publisher = commands
+        .publisher_builder()
+        .create()
+        .map_err(|e| RigError::run(format!("iceoryx2: publisher: {e:?}")))?;
+    let name = name16(&cfg.name);
+    let mut stats = CtrlStats::default();
+    let mut last = Instant::now();
+    law.reset();
+    loop {
+        let received =
+            sub.receive().map_err(|e| RigError::run(format!("iceoryx2: receive: {e:?}")))?;
+        let Some(sample) = received else {
+            if last.elapsed() > cfg.idle_timeout {
+                return Err(RigError::run(format!(
+                    "no sample from the plant of rig '{}' for {:.1} s: the plant is gone",
+                    cfg.instance,
+                    cfg.idle_timeout.as_secs_f64()
+                )));
+            }
+            match cfg.wait {
+                WaitMode::Busy => std::hint::spin_loop(),
+                WaitMode::Yield => std::thread::yield_now(),
+            }
+            continue;
+        };
+        let t_recv = now_ns();
+        let s: PlantSample = *sample;
+        drop(sample);
+        last = Instant::now();
+        let m = Measurement { t: s.t, x: s.x.into(), t_sen: s.t_sen, v: s.v };
+        let t0 = now_ns();
+        let u = law.update(&m, dt);
+        let exec = now_ns() - t0;
+        stats.worst_exec_ns = stats.worst_exec_ns.max(exec);
+        let cmd = CurrentCommand {
+            answers_seq: s.seq,
+            t_recv_ns: t_recv,
+            t_pub_ns: now_ns(),
+            i_m: u,
+            exec_ns: exec,
+            controller: name,
+        };
+        publisher.send_copy(cmd).map_err(|e| RigError::run(format!("iceoryx2: send: {e:?}")))?;
+        stats.commands += 1;
+        if s.flags & flags::FINAL != 0 {
+            return Ok(stats);
+        }
+    }
+}

@@ -1,0 +1,78 @@
+//! Operating-system knobs shared by the rig processes: CPU pinning, SCHED_FIFO, mlockall,
+//! and absolute-deadline sleeping. Each either works or prints one warning and carries on.
+
+/// Pins the calling thread to `cpu`; warns when that core does not exist.
+pub fn pin(cpu: Option<usize>, who: &str) {
+    let Some(cpu) = cpu else { return };
+    let ids = core_affinity::get_core_ids().unwrap_or_default();
+    match ids.into_iter().find(|c| c.id == cpu) {
+        Some(id) if core_affinity::set_for_current(id) => {}
+        _ => eprintln!("{who}: warning: cannot pin to CPU {cpu}; running unpinned"),
+    }
+}
+
+/// Switches to SCHED_FIFO at `prio` and locks memory, as asked; warns and runs normally where
+/// the system does not permit it.
+pub fn realtime(fifo: Option<i32>, mlock: bool, who: &str) {
+    if let Some(prio) = fifo {
+        let param = libc::sched_param { sched_priority: prio };
+        // SAFETY: plain syscall on the calling thread with a valid parameter struct.
+        if unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) } != 0 {
+            eprintln!(
+                "{who}: warning: SCHED_FIFO {prio} not permitted ({}); running SCHED_OTHER",
+                std::io::Error::last_os_error()
+            );
+        }
+    }
+    // SAFETY: mlockall has no memory-safety preconditions.
+    if mlock && unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) } != 0 {
+        eprintln!(
+            "{who}: warning: mlockall not permitted ({}); memory may page",
+            std::io::Error::last_os_error()
+        );
+    }
+}
+
+/// How the plant waits for its next deadline.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Timer {
+    /// clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME).
+    Nanosleep,
+    /// clock_nanosleep to `spin_ns` before the deadline, then spin on the clock.
+    Hybrid { spin_ns: u64 },
+}
+
+/// Sleeps until CLOCK_MONOTONIC reaches `deadline_ns`.
+#[inline]
+pub fn sleep_until(deadline_ns: u64, timer: Timer) {
+    let abs = |ns: u64| {
+        let ts = libc::timespec {
+            tv_sec: (ns / 1_000_000_000) as _,
+            tv_nsec: (ns % 1_000_000_000) as _,
+        };
+        // SAFETY: absolute sleep on a timespec we own; EINTR just returns early.
+        unsafe {
+            libc::clock_nanosleep(
+                libc::CLOCK_MONOTONIC,
+                libc::TIMER_ABSTIME,
+                &ts,
+                std::ptr::null_mut(),
+            )
+        };
+    };
+    match timer {
+        Timer::Nanosleep => {
+            while crate::now_ns() < deadline_ns {
+                abs(deadline_ns);
+            }
+        }
+        Timer::Hybrid { spin_ns } => {
+            if deadline_ns > spin_ns && crate::now_ns() < deadline_ns - spin_ns {
+                abs(deadline_ns - spin_ns);
+            }
+            while crate::now_ns() < deadline_ns {
+                std::hint::spin_loop();
+            }
+        }
+    }
+}

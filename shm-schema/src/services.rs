@@ -1,0 +1,144 @@
+//! Service names and QoS, stated where each service is created.
+
+use crate::{CurrentCommand, PlantSample, RigInfo, SCHEMA_VERSION};
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use iceoryx2::service::port_factory::publish_subscribe::PortFactory;
+use std::time::Duration;
+
+type Ipc = ipc::Service;
+
+/// Subscriber buffers: deep enough that the monitor, draining every few milliseconds, never
+/// loses a sample at 10 kHz.
+pub const MONITOR_BUFFER: usize = 4096;
+
+/// A rig instance: a node and the service names under `eps-hil/<instance>/`.
+pub struct Rig {
+    pub instance: String,
+    pub node: Node<Ipc>,
+}
+
+fn err(what: &str, e: impl std::fmt::Debug) -> String {
+    format!("iceoryx2: {what}: {e:?}")
+}
+
+impl Rig {
+    /// Creates this process's node (`role` names it), with a built-in configuration so that
+    /// no config file is needed and none is looked for.
+    pub fn new(instance: &str, role: &str) -> Result<Self, String> {
+        if instance.is_empty()
+            || !instance.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
+        {
+            return Err(format!("--instance '{instance}': use letters, digits, '-' and '_'"));
+        }
+        set_log_level(LogLevel::Error);
+        let name = NodeName::new(&format!("eps-hil-{instance}-{role}"))
+            .map_err(|e| err("node name", e))?;
+        let config = iceoryx2::config::Config::default();
+        let node = NodeBuilder::new()
+            .name(&name)
+            .config(&config)
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<Ipc>()
+            .map_err(|e| err("create node", e))?;
+        Ok(Self { instance: instance.to_string(), node })
+    }
+
+    fn name(&self, leaf: &str) -> Result<ServiceName, String> {
+        ServiceName::new(&format!("eps-hil/{}/{leaf}", self.instance))
+            .map_err(|e| err("service name", e))
+    }
+
+    /// Removes what crashed processes of any rig left behind (dead nodes and their ports).
+    pub fn clean_stale(&self) {
+        let _ = self.node.try_cleanup_dead_nodes();
+    }
+
+    /// `plant/sample`: one publisher (the plant), up to 8 subscribers (controller, monitor,
+    /// spares for a hot swap), no history, a subscriber buffer of MONITOR_BUFFER, overflow
+    /// overwrites the oldest sample (a stalled subscriber never blocks the plant).
+    pub fn samples(&self) -> Result<PortFactory<Ipc, PlantSample, ()>, String> {
+        self.node
+            .service_builder(&self.name("plant/sample")?)
+            .publish_subscribe::<PlantSample>()
+            .max_publishers(1)
+            .max_subscribers(8)
+            .history_size(0)
+            .subscriber_max_buffer_size(MONITOR_BUFFER)
+            .enable_safe_overflow(true)
+            .open_or_create()
+            .map_err(|e| err("open plant/sample", e))
+    }
+
+    /// `ctrl/command`: up to 2 publishers (the controller, and its successor during a swap),
+    /// up to 8 subscribers (plant, monitor), no history, buffer MONITOR_BUFFER, overflow
+    /// overwrites the oldest.
+    pub fn commands(&self) -> Result<PortFactory<Ipc, CurrentCommand, ()>, String> {
+        self.node
+            .service_builder(&self.name("ctrl/command")?)
+            .publish_subscribe::<CurrentCommand>()
+            .max_publishers(2)
+            .max_subscribers(8)
+            .history_size(0)
+            .subscriber_max_buffer_size(MONITOR_BUFFER)
+            .enable_safe_overflow(true)
+            .open_or_create()
+            .map_err(|e| err("open ctrl/command", e))
+    }
+
+    /// `rig/info`: one publisher (the plant), history 1 so that a process that connects later
+    /// still receives it, buffer 1.
+    pub fn info(&self) -> Result<PortFactory<Ipc, RigInfo, ()>, String> {
+        self.node
+            .service_builder(&self.name("rig/info")?)
+            .publish_subscribe::<RigInfo>()
+            .max_publishers(1)
+            .max_subscribers(16)
+            .history_size(1)
+            .subscriber_max_buffer_size(1)
+            .enable_safe_overflow(true)
+            .open_or_create()
+            .map_err(|e| err("open rig/info", e))
+    }
+
+    /// Waits up to `timeout` for the plant's RigInfo and checks the schema version.
+    pub fn wait_info(&self, timeout: Duration) -> Result<RigInfo, String> {
+        let sub: Subscriber<Ipc, RigInfo, ()> = self
+            .info()?
+            .subscriber_builder()
+            .history_request(1)
+            .create()
+            .map_err(|e| err("subscribe rig/info", e))?;
+        let start = std::time::Instant::now();
+        loop {
+            if let Some(s) = sub.receive().map_err(|e| err("receive rig/info", e))? {
+                let info = *s;
+                if info.schema_version != SCHEMA_VERSION {
+                    return Err(format!(
+                        "schema version mismatch: the plant of rig '{}' speaks version {}, this process version {}",
+                        self.instance, info.schema_version, SCHEMA_VERSION
+                    ));
+                }
+                return Ok(info);
+            }
+            if start.elapsed() > timeout {
+                return Err(format!(
+                    "no plant on rig '{}' after {:.1} s (is plant-proc running with --instance {}?)",
+                    self.instance,
+                    timeout.as_secs_f64(),
+                    self.instance
+                ));
+            }
+            std::thread::sleep(Duration::from_millis(1));
+        }
+    }
+
+    /// Publishes this rig's info (the plant does, once, at start).
+    pub fn publish_info(&self, info: RigInfo) -> Result<Publisher<Ipc, RigInfo, ()>, String> {
+        let p =
+            self.info()?.publisher_builder().create().map_err(|e| err("publish rig/info", e))?;
+        p.send_copy(info).map_err(|e| err("send rig/info", e))?;
+        Ok(p)
+    }
+}
