@@ -1,1 +1,4 @@
-
+//! The rig monitor: starts plant and controller, watches every message, measures, reports.
+pub mod run;
+pub mod scenario;
+pub mod stats;

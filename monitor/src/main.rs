@@ -1,1 +1,64 @@
-fn main() {}
+//! `monitor`: run a rig scenario and write its run folder.
+
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(name = "monitor", version, about = "EPS HIL rig monitor")]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Start plant-proc and the scenario's controller, watch the run, write the run folder.
+    Run {
+        /// Scenario file (TOML).
+        #[arg(long)]
+        scenario: PathBuf,
+        /// Run folder (default: out/rig/<scenario name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+}
+
+fn us(ns: u64) -> f64 {
+    ns as f64 / 1000.0
+}
+
+fn main() -> ExitCode {
+    let Cmd::Run { scenario, out } = Cli::parse().cmd;
+    let name = scenario.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    let out = out.unwrap_or_else(|| PathBuf::from("out/rig").join(name));
+    match monitor::run::run(&scenario, &out) {
+        Ok(s) => {
+            println!(
+                "monitor: {} ({}, {} Hz): {} samples, {} commands, {} sample gaps, {} overruns, {} watchdog events, {} rejected",
+                s.scenario, s.mode, s.rate_hz, s.samples, s.commands, s.sample_gaps, s.overruns, s.watchdog_events, s.rejected_commands
+            );
+            println!(
+                "monitor: round trip p50 {:.1} µs p99.9 {:.1} µs; period jitter p99 {:.1} µs; controller {:.2} µs p50",
+                us(s.round_trip_ns.p50),
+                us(s.round_trip_ns.p99_9),
+                us(s.period_jitter_ns.p99),
+                us(s.controller_exec_ns.p50)
+            );
+            println!("monitor: run folder {}", out.display());
+            let failed = s.plant_exit != Some(0) || s.controller_exit != Some(0) || s.interrupted;
+            if failed {
+                eprintln!(
+                    "monitor: error: the run failed (plant exit {:?}, controller exit {:?}{})",
+                    s.plant_exit,
+                    s.controller_exit,
+                    if s.interrupted { ", interrupted" } else { "" }
+                );
+                ExitCode::from(1)
+            } else {
+                ExitCode::SUCCESS
+            }
+        }
+        Err(e) => e.report("monitor"),
+    }
+}

@@ -164,6 +164,9 @@ struct RunArgs {
     /// mlockall (warns where not permitted).
     #[arg(long)]
     mlock: bool,
+    /// Announce this schema version instead of the built-in one (to test peers' checks).
+    #[arg(long, hide = true)]
+    announce_schema: Option<u32>,
 }
 
 fn main() -> ExitCode {
@@ -319,6 +322,7 @@ fn run_process(a: RunArgs) -> Result<(), RigError> {
         answer_window: a.answer_window,
         wait_subscribers: a.wait_subscribers,
         connect_timeout: std::time::Duration::from_secs_f64(a.connect_timeout),
+        schema_version: a.announce_schema.unwrap_or(shm_schema::SCHEMA_VERSION),
     };
     let stats = run(&mut plant, p.V, &cfg)?;
     eprintln!(

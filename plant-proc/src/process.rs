@@ -12,7 +12,7 @@ use crate::error::RigError;
 use iceoryx2::port::update_connections::UpdateConnections as _;
 use iceoryx2::prelude::PortFactory as _;
 use shm_schema::os::{sleep_until, Timer};
-use shm_schema::{flags, now_ns, CurrentCommand, PlantSample, Rig, RigInfo, SCHEMA_VERSION};
+use shm_schema::{flags, now_ns, CurrentCommand, PlantSample, Rig, RigInfo};
 use std::time::Duration;
 
 /// What to do when a period overruns its deadline.
@@ -54,6 +54,8 @@ pub struct ProcessConfig {
     /// Subscribers to wait for on `plant/sample` before the first sample.
     pub wait_subscribers: usize,
     pub connect_timeout: Duration,
+    /// The schema version announced on rig/info (SCHEMA_VERSION but in tests).
+    pub schema_version: u32,
 }
 
 fn rig_err(e: String) -> RigError {
@@ -76,7 +78,7 @@ pub fn run(plant: &mut Plant, v: f64, cfg: &ProcessConfig) -> Result<RunStats, R
     let period_ns = (dt * 1e9).round() as u64;
     let info = rig
         .publish_info(RigInfo {
-            schema_version: SCHEMA_VERSION,
+            schema_version: cfg.schema_version,
             lockstep: cfg.lockstep as u32,
             rate_hz: 1.0 / dt,
         })

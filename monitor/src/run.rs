@@ -1,0 +1,321 @@
+//! `monitor run`: start a rig, watch every sample and command, write the run folder.
+
+use crate::scenario::{bin_dir, Scenario};
+use crate::stats::{Figure, Percentiles};
+use plant_proc::RigError;
+use serde::Serialize;
+use shm_schema::{flags, name_of, CurrentCommand, PlantSample, Rig};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+static STOP: AtomicBool = AtomicBool::new(false);
+
+extern "C" fn on_signal(_: libc::c_int) {
+    STOP.store(true, Ordering::SeqCst);
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Summary {
+    pub scenario: String,
+    pub instance: String,
+    pub mode: String,
+    pub rate_hz: f64,
+    pub samples: u64,
+    pub commands: u64,
+    pub sample_gaps: u64,
+    pub command_gaps: u64,
+    pub overruns: u64,
+    pub watchdog_events: u64,
+    pub rejected_commands: u64,
+    pub fallback_periods: u64,
+    /// |actual - ideal| period between consecutive sample publishes (ns).
+    pub period_jitter_ns: Percentiles,
+    /// Wake-up latency of the plant's period timer (ns).
+    pub wake_latency_ns: Percentiles,
+    /// Sample publish to command arrival at the plant (ns).
+    pub round_trip_ns: Percentiles,
+    /// The controller's own computation time (ns).
+    pub controller_exec_ns: Percentiles,
+    pub controllers: Vec<String>,
+    pub plant_exit: Option<i32>,
+    pub controller_exit: Option<i32>,
+    pub interrupted: bool,
+}
+
+fn spawn(cmd: &[String], instance: &str, what: &str) -> Result<Child, RigError> {
+    Command::new(&cmd[0])
+        .args(&cmd[1..])
+        .env("EPS_HIL_INSTANCE", instance)
+        .stdin(Stdio::null())
+        .spawn()
+        .map_err(|e| RigError::usage(format!("{what} command '{}': cannot start: {e}", cmd[0])))
+}
+
+fn kill(c: &mut Child) {
+    let _ = c.kill();
+    let _ = c.wait();
+}
+
+/// Runs the scenario; the run folder goes to `out`.
+pub fn run(scenario_path: &Path, out: &Path) -> Result<Summary, RigError> {
+    let sc = Scenario::load(scenario_path)?;
+    let scenario_dir =
+        scenario_path.parent().map(Path::to_path_buf).unwrap_or_else(|| PathBuf::from("."));
+    let instance = sc.instance.clone().unwrap_or_else(|| format!("m{}", std::process::id()));
+    std::fs::create_dir_all(out)
+        .map_err(|e| RigError::usage(format!("--out {}: {e}", out.display())))?;
+    let rig = Rig::new(&instance, "monitor").map_err(RigError::usage)?;
+    rig.clean_stale();
+    // Subscribe before anything runs: the plant waits for us, so nothing is lost.
+    let samples = rig.samples().map_err(RigError::run)?;
+    let sub_s = samples
+        .subscriber_builder()
+        .create()
+        .map_err(|e| RigError::run(format!("iceoryx2: {e:?}")))?;
+    let commands = rig.commands().map_err(RigError::run)?;
+    let sub_c = commands
+        .subscriber_builder()
+        .create()
+        .map_err(|e| RigError::run(format!("iceoryx2: {e:?}")))?;
+
+    let bin = bin_dir();
+    let ctrl_cmd = sc.controller_command(&bin, &scenario_dir);
+    let mut plant_cmd = vec![bin.join("plant-proc").display().to_string()];
+    plant_cmd.extend(sc.plant_args(&instance, 2));
+    let mut plant = spawn(&plant_cmd, &instance, "plant")?;
+    let mut ctrl = match spawn(&ctrl_cmd, &instance, "controller") {
+        Ok(c) => c,
+        Err(e) => {
+            kill(&mut plant);
+            return Err(e);
+        }
+    };
+    // SAFETY: installs an async-signal-safe handler that only stores to an atomic.
+    unsafe {
+        libc::signal(libc::SIGINT, on_signal as *const () as libc::sighandler_t);
+        libc::signal(libc::SIGTERM, on_signal as *const () as libc::sighandler_t);
+    }
+
+    let n = (sc.duration * sc.rate_hz).round() as usize + 1;
+    let mut ss: Vec<PlantSample> = Vec::with_capacity(n);
+    let mut cs: Vec<CurrentCommand> = Vec::with_capacity(n);
+    let period_ns = (1e9 / sc.rate_hz).round() as i64;
+    let started = Instant::now();
+    let mut done_at: Option<Instant> = None;
+    let mut plant_exit = None;
+    let mut ctrl_exit = None;
+    let mut last_progress = 0u64;
+    let show_progress = sc.mode == "realtime" && sc.duration > 3.0;
+    loop {
+        let mut idle = true;
+        while let Ok(Some(s)) = sub_s.receive() {
+            idle = false;
+            let s: PlantSample = *s;
+            if s.flags & flags::FINAL != 0 && done_at.is_none() {
+                done_at = Some(Instant::now());
+            }
+            ss.push(s);
+        }
+        while let Ok(Some(c)) = sub_c.receive() {
+            idle = false;
+            cs.push(*c);
+        }
+        if show_progress {
+            let pct = (ss.len() as u64 * 100) / n as u64;
+            if pct >= last_progress + 10 {
+                last_progress = pct - pct % 10;
+                eprint!("\rmonitor: {pct:3}% of {:.0} s", sc.duration);
+            }
+        }
+        if plant_exit.is_none() {
+            if let Ok(Some(st)) = plant.try_wait() {
+                plant_exit = Some(st.code().unwrap_or(-1));
+            }
+        }
+        if ctrl_exit.is_none() {
+            if let Ok(Some(st)) = ctrl.try_wait() {
+                ctrl_exit = Some(st.code().unwrap_or(-1));
+            }
+        }
+        let grace = done_at.is_some_and(|t| t.elapsed() > Duration::from_millis(200));
+        let both_gone = plant_exit.is_some() && ctrl_exit.is_some();
+        let failed = plant_exit.is_some_and(|c| c != 0) || ctrl_exit.is_some_and(|c| c != 0);
+        if grace && both_gone
+            || STOP.load(Ordering::SeqCst)
+            || (failed && idle && started.elapsed() > Duration::from_millis(300))
+        {
+            break;
+        }
+        if idle {
+            std::thread::sleep(Duration::from_micros(200));
+        }
+    }
+    if show_progress {
+        eprintln!();
+    }
+    let interrupted = STOP.load(Ordering::SeqCst);
+    for (c, e) in [(&mut plant, &mut plant_exit), (&mut ctrl, &mut ctrl_exit)] {
+        if e.is_none() {
+            let deadline = Instant::now() + Duration::from_secs(2);
+            while Instant::now() < deadline {
+                if let Ok(Some(st)) = c.try_wait() {
+                    *e = Some(st.code().unwrap_or(-1));
+                    break;
+                }
+                std::thread::sleep(Duration::from_millis(10));
+            }
+            if e.is_none() {
+                kill(c);
+            }
+        }
+    }
+
+    // Figures.
+    let (mut jitter, mut wake, mut rtt, mut exec) =
+        (Figure::default(), Figure::default(), Figure::default(), Figure::default());
+    let mut sample_gaps = 0;
+    let mut fallback_periods = 0;
+    for w in ss.windows(2) {
+        sample_gaps += w[1].seq.saturating_sub(w[0].seq + 1);
+        if sc.mode == "realtime" {
+            let d = w[1].t_pub_ns as i64 - w[0].t_pub_ns as i64;
+            jitter.record((d - period_ns).unsigned_abs());
+        }
+    }
+    for s in &ss {
+        if s.seq > 0 && sc.mode == "realtime" {
+            wake.record(s.wake_latency_ns.unsigned_abs());
+        }
+        if s.round_trip_ns > 0 {
+            rtt.record(s.round_trip_ns);
+        }
+        if s.flags & flags::FALLBACK != 0 {
+            fallback_periods += 1;
+        }
+    }
+    let mut command_gaps = 0;
+    for w in cs.windows(2) {
+        command_gaps += w[1].answers_seq.saturating_sub(w[0].answers_seq + 1);
+    }
+    let mut controllers: Vec<String> = Vec::new();
+    for c in &cs {
+        exec.record(c.exec_ns);
+        let name = name_of(&c.controller);
+        if !controllers.contains(&name) {
+            controllers.push(name);
+        }
+    }
+    let last = ss.last();
+    let summary = Summary {
+        scenario: sc.name.clone(),
+        instance: instance.clone(),
+        mode: sc.mode.clone(),
+        rate_hz: sc.rate_hz,
+        samples: ss.len() as u64,
+        commands: cs.len() as u64,
+        sample_gaps,
+        command_gaps,
+        overruns: last.map_or(0, |s| s.overruns),
+        watchdog_events: last.map_or(0, |s| s.watchdog_events),
+        rejected_commands: last.map_or(0, |s| s.rejected_commands),
+        fallback_periods,
+        period_jitter_ns: jitter.percentiles(),
+        wake_latency_ns: wake.percentiles(),
+        round_trip_ns: rtt.percentiles(),
+        controller_exec_ns: exec.percentiles(),
+        controllers,
+        plant_exit,
+        controller_exit: ctrl_exit,
+        interrupted,
+    };
+    write_folder(out, &summary, &ss, &cs, &rtt)?;
+    Ok(summary)
+}
+
+fn io(path: &Path, e: impl std::fmt::Display) -> RigError {
+    RigError::run(format!("{}: {e}", path.display()))
+}
+
+fn write_folder(
+    out: &Path,
+    s: &Summary,
+    ss: &[PlantSample],
+    cs: &[CurrentCommand],
+    rtt: &Figure,
+) -> Result<(), RigError> {
+    let p = out.join("summary.json");
+    std::fs::write(&p, serde_json::to_string_pretty(s).map_err(|e| io(&p, e))?)
+        .map_err(|e| io(&p, e))?;
+    let p = out.join("samples.csv");
+    let mut w = std::io::BufWriter::new(std::fs::File::create(&p).map_err(|e| io(&p, e))?);
+    let names = plant_proc::model::STATE_NAMES.join(",");
+    writeln!(w, "seq,t,{names},T_sen,T_d,u,flags,tau,t_pub_ns,wake_latency_ns,round_trip_ns")
+        .map_err(|e| io(&p, e))?;
+    for x in ss {
+        write!(w, "{},{}", x.seq, x.t).map_err(|e| io(&p, e))?;
+        for v in x.x {
+            write!(w, ",{v}").map_err(|e| io(&p, e))?;
+        }
+        writeln!(
+            w,
+            ",{},{},{},{},{},{},{},{}",
+            x.t_sen,
+            x.t_d,
+            x.u_applied,
+            x.flags,
+            x.tau,
+            x.t_pub_ns,
+            x.wake_latency_ns,
+            x.round_trip_ns
+        )
+        .map_err(|e| io(&p, e))?;
+    }
+    w.flush().map_err(|e| io(&p, e))?;
+    let p = out.join("commands.csv");
+    let mut w = std::io::BufWriter::new(std::fs::File::create(&p).map_err(|e| io(&p, e))?);
+    writeln!(w, "answers_seq,i_m,t_recv_ns,t_pub_ns,exec_ns,controller").map_err(|e| io(&p, e))?;
+    for c in cs {
+        writeln!(
+            w,
+            "{},{},{},{},{},{}",
+            c.answers_seq,
+            c.i_m,
+            c.t_recv_ns,
+            c.t_pub_ns,
+            c.exec_ns,
+            name_of(&c.controller)
+        )
+        .map_err(|e| io(&p, e))?;
+    }
+    w.flush().map_err(|e| io(&p, e))?;
+    // Plots: T_sen and T_d, and the round-trip histogram.
+    let t: Vec<f64> = ss.iter().map(|x| x.t).collect();
+    let td: Vec<f64> = ss.iter().map(|x| x.t_d).collect();
+    let ts: Vec<f64> = ss.iter().map(|x| x.t_sen).collect();
+    use ctrl_proc::sim::plot::{panels, Panel};
+    panels(
+        &out.join("tsen.png"),
+        "torque (N·m)",
+        &[Panel {
+            title: format!("{} | {}", s.scenario, s.mode),
+            series: vec![("T_d", &t, &td), ("T_sen", &t, &ts)],
+        }],
+    )?;
+    let b = rtt.buckets(250);
+    if !b.is_empty() {
+        let x: Vec<f64> = b.iter().map(|(v, _)| *v as f64 / 1000.0).collect();
+        let y: Vec<f64> = b.iter().map(|(_, c)| *c as f64).collect();
+        panels(
+            &out.join("round_trip_histogram.png"),
+            "periods",
+            &[Panel {
+                title: "sensor-to-actuator round trip (µs)".into(),
+                series: vec![("count", &x, &y)],
+            }],
+        )?;
+    }
+    Ok(())
+}

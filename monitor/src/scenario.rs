@@ -1,0 +1,149 @@
+//! A rig scenario file (TOML): what `monitor run` starts and how.
+
+use plant_proc::RigError;
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Used for the run folder name.
+    pub name: String,
+    /// Rig instance; default: a name unique to this monitor process.
+    pub instance: Option<String>,
+    #[serde(default = "default_preset")]
+    pub preset: String,
+    /// Parameter overrides, "NAME=VALUE".
+    #[serde(default)]
+    pub set: Vec<String>,
+    /// "lockstep" or "realtime".
+    pub mode: String,
+    #[serde(default = "default_rate")]
+    pub rate_hz: f64,
+    pub duration: f64,
+    /// Driver torque, as plant-proc --td.
+    pub td: String,
+    /// Plant delay profile, as plant-proc --delay.
+    pub delay: Option<String>,
+    #[serde(default)]
+    pub noise: bool,
+    #[serde(default)]
+    pub road: bool,
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+    /// Real-time deadline sleeping: "nanosleep" or "hybrid".
+    pub timer: Option<String>,
+    /// Extra plant-proc arguments (watchdog, fallback, limit, cpu, fifo, ...).
+    #[serde(default)]
+    pub plant_args: Vec<String>,
+    pub controller: Controller,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Controller {
+    /// The controller's command line: any executable and its arguments. `{bin}` is the
+    /// folder of the rig's binaries, `{scenario}` the folder of this file. The rig instance is
+    /// passed in the EPS_HIL_INSTANCE environment variable.
+    pub command: Vec<String>,
+}
+
+fn default_preset() -> String {
+    "realistic".into()
+}
+fn default_rate() -> f64 {
+    1000.0
+}
+fn default_seed() -> u64 {
+    1
+}
+
+impl Scenario {
+    pub fn load(path: &Path) -> Result<Self, RigError> {
+        let origin = path.display().to_string();
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| RigError::usage(format!("{origin}: cannot read: {e}")))?;
+        let s: Self = toml::from_str(&text).map_err(|e| {
+            RigError::usage(format!("{origin}: {}", e.message().replace('\n', " ")))
+        })?;
+        let bad = |field: &str, why: &str| {
+            Err(RigError::usage(format!("{origin}: field '{field}': {why}")))
+        };
+        if s.mode != "lockstep" && s.mode != "realtime" {
+            return bad("mode", "expected \"lockstep\" or \"realtime\"");
+        }
+        if !(s.rate_hz.is_finite() && s.rate_hz > 0.0 && s.rate_hz <= 50_000.0) {
+            return bad("rate_hz", "must lie in (0, 50000]");
+        }
+        if !(s.duration.is_finite() && s.duration > 0.0) {
+            return bad("duration", "must be a positive number of seconds");
+        }
+        if s.controller.command.is_empty() {
+            return bad("controller.command", "must name an executable");
+        }
+        Ok(s)
+    }
+
+    /// The controller command with `{bin}` and `{scenario}` expanded.
+    pub fn controller_command(&self, bin: &Path, scenario_dir: &Path) -> Vec<String> {
+        self.controller
+            .command
+            .iter()
+            .map(|a| {
+                a.replace("{bin}", &bin.display().to_string())
+                    .replace("{scenario}", &scenario_dir.display().to_string())
+            })
+            .collect()
+    }
+
+    /// plant-proc arguments for this scenario.
+    pub fn plant_args(&self, instance: &str, wait_subscribers: usize) -> Vec<String> {
+        let mut a: Vec<String> = vec![
+            "run".into(),
+            "--instance".into(),
+            instance.into(),
+            "--preset".into(),
+            self.preset.clone(),
+            "--mode".into(),
+            self.mode.clone(),
+            "--td".into(),
+            self.td.clone(),
+            "--duration".into(),
+            self.duration.to_string(),
+            "--dt".into(),
+            (1.0 / self.rate_hz).to_string(),
+            "--seed".into(),
+            self.seed.to_string(),
+            "--wait-subscribers".into(),
+            wait_subscribers.to_string(),
+        ];
+        for s in &self.set {
+            a.push("--set".into());
+            a.push(s.clone());
+        }
+        if let Some(d) = &self.delay {
+            a.push("--delay".into());
+            a.push(d.clone());
+        }
+        if let Some(t) = &self.timer {
+            a.push("--timer".into());
+            a.push(t.clone());
+        }
+        if self.noise {
+            a.push("--noise".into());
+        }
+        if self.road {
+            a.push("--road".into());
+        }
+        a.extend(self.plant_args.iter().cloned());
+        a
+    }
+}
+
+/// Folder of the running executable (where plant-proc and ctrl-proc are built beside it).
+pub fn bin_dir() -> PathBuf {
+    std::env::current_exe()
+        .ok()
+        .and_then(|p| p.parent().map(Path::to_path_buf))
+        .unwrap_or_else(|| PathBuf::from("."))
+}

@@ -1,0 +1,238 @@
+//! The rig as separate processes over iceoryx2 (issue 4, section 7). Every test starts the
+//! real binaries; each uses its own rig instance so that tests running at once never meet.
+
+mod common;
+use common::{bin, root, run, scratch, stderr};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn cert() -> PathBuf {
+    root().join("scenarios/cert_realistic_io.json")
+}
+
+fn scenario(
+    dir: &Path,
+    name: &str,
+    mode: &str,
+    duration: f64,
+    td: &str,
+    controller: &[String],
+) -> PathBuf {
+    let cmd: Vec<String> = controller.iter().map(|a| format!("{a:?}")).collect();
+    let text = format!(
+        "name = \"{name}\"\ninstance = \"t-{name}-{pid}\"\npreset = \"realistic\"\nmode = \"{mode}\"\nrate_hz = 1000\nduration = {duration}\ntd = \"{td}\"\n\n[controller]\ncommand = [{}]\n",
+        cmd.join(", "),
+        pid = std::process::id()
+    );
+    let p = dir.join(format!("{name}.toml"));
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn pdc_controller() -> Vec<String> {
+    vec![
+        bin("ctrl-proc").display().to_string(),
+        "run".into(),
+        "--cert".into(),
+        cert().display().to_string(),
+    ]
+}
+
+fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let head: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
+    let rows =
+        lines.map(|l| l.split(',').map(|v| v.parse().unwrap_or(f64::NAN)).collect()).collect();
+    (head, rows)
+}
+
+fn summary(dir: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
+}
+
+fn monitor(scenario: &Path, out: &Path) -> std::process::Output {
+    run(
+        "monitor",
+        &["run", "--scenario", scenario.to_str().unwrap(), "--out", out.to_str().unwrap()],
+    )
+}
+
+/// A lockstep run through three processes equals the offline simulation of the same
+/// scenario, sample for sample, to within 1e-9 (here: exactly).
+#[test]
+fn lockstep_run_equals_the_offline_simulation() {
+    let d = scratch("rig_lockstep");
+    let sc = scenario(&d, "lockstep", "lockstep", 3.0, "sine:2:2", &pdc_controller());
+    let out = d.join("run");
+    let o = monitor(&sc, &out);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let s = summary(&out);
+    assert_eq!(s["sample_gaps"], 0);
+    assert_eq!(s["command_gaps"], 0);
+    assert_eq!(s["samples"], 3001);
+
+    let offline = d.join("offline.csv");
+    let o = run(
+        "ctrl-proc",
+        &[
+            "simulate",
+            "--preset",
+            "realistic",
+            "--cert",
+            cert().to_str().unwrap(),
+            "--td",
+            "sine:2:2",
+            "--duration",
+            "3",
+            "--out",
+            offline.to_str().unwrap(),
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let (ha, ra) = read_csv(&out.join("samples.csv"));
+    let (hb, rb) = read_csv(&offline);
+    assert_eq!(ra.len(), rb.len());
+    let col = |h: &[String], n: &str| h.iter().position(|x| x == n).unwrap();
+    let mut worst: f64 = 0.0;
+    for name in ["theta_c", "omega_c", "theta_m", "omega_m", "x_r", "v_r", "beta", "gamma", "T_sen"]
+    {
+        let (ia, ib) = (col(&ha, name), col(&hb, name));
+        for (a, b) in ra.iter().zip(&rb) {
+            worst = worst.max((a[ia] - b[ib]).abs());
+        }
+    }
+    // The command applied over period k (rig: in sample k+1) is the offline u of row k.
+    let (iu_a, iu_b) = (col(&ha, "u"), col(&hb, "u"));
+    for k in 0..ra.len() - 1 {
+        worst = worst.max((ra[k + 1][iu_a] - rb[k][iu_b]).abs());
+    }
+    assert!(worst <= 1e-9, "lockstep differs from offline by {worst:e}");
+    let moved = ra.iter().map(|r| r[col(&ha, "T_sen")].abs()).fold(0.0, f64::max);
+    assert!(moved > 1.0, "the run must steer ({moved})");
+}
+
+/// A 1 kHz real-time run of 5 s reaches the monitor without a single lost sample.
+#[test]
+fn realtime_run_at_1_khz_has_no_sequence_gaps() {
+    let d = scratch("rig_realtime");
+    let sc = scenario(&d, "realtime", "realtime", 5.0, "sine:2:2", &pdc_controller());
+    let out = d.join("run");
+    let o = monitor(&sc, &out);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let s = summary(&out);
+    assert_eq!(s["samples"], 5001, "{s}");
+    assert_eq!(s["sample_gaps"], 0, "{s}");
+    assert!(s["round_trip_ns"]["count"].as_u64().unwrap() > 4000, "{s}");
+    for f in ["samples.csv", "commands.csv", "tsen.png", "summary.json"] {
+        assert!(out.join(f).exists(), "{f}");
+    }
+}
+
+/// Two rigs with different instance names run at once and each sees only its own plant.
+#[test]
+fn two_rigs_run_at_once_without_crosstalk() {
+    let d = scratch("rig_two");
+    let a = scenario(&d, "rig-a", "lockstep", 2.0, "sine:1:2", &pdc_controller());
+    let b = scenario(&d, "rig-b", "lockstep", 2.0, "sine:3:2", &pdc_controller());
+    let spawn = |sc: &Path, out: &Path| {
+        Command::new(bin("monitor"))
+            .args(["run", "--scenario", sc.to_str().unwrap(), "--out", out.to_str().unwrap()])
+            .output()
+    };
+    let (oa, ob) = (d.join("a"), d.join("b"));
+    let ta = {
+        let (a, oa) = (a.clone(), oa.clone());
+        std::thread::spawn(move || spawn(&a, &oa).unwrap())
+    };
+    let rb = spawn(&b, &ob).unwrap();
+    let ra = ta.join().unwrap();
+    assert!(ra.status.success() && rb.status.success(), "{} {}", stderr(&ra), stderr(&rb));
+    for (out, amp) in [(&oa, 1.0), (&ob, 3.0)] {
+        let s = summary(out);
+        assert_eq!(s["samples"], 2001, "{s}");
+        assert_eq!(s["sample_gaps"], 0, "{s}");
+        assert_eq!(s["commands"], 2001, "{s}");
+        let (h, rows) = read_csv(&out.join("samples.csv"));
+        let i = h.iter().position(|x| x == "T_d").unwrap();
+        let peak = rows.iter().map(|r| r[i].abs()).fold(0.0, f64::max);
+        assert!((peak - amp).abs() < 1e-6, "{}: T_d peak {peak}, expected {amp}", out.display());
+    }
+}
+
+/// A controller meeting a plant of another schema version says so, naming both versions.
+#[test]
+fn schema_version_mismatch_is_reported() {
+    let instance = format!("t-schema-{}", std::process::id());
+    let mut plant = Command::new(bin("plant-proc"))
+        .args([
+            "run",
+            "--instance",
+            &instance,
+            "--td",
+            "sine:1:1",
+            "--duration",
+            "1",
+            "--mode",
+            "lockstep",
+            "--announce-schema",
+            "99",
+            "--connect-timeout",
+            "5",
+        ])
+        .spawn()
+        .unwrap();
+    let o = run(
+        "ctrl-proc",
+        &[
+            "run",
+            "--instance",
+            &instance,
+            "--cert",
+            cert().to_str().unwrap(),
+            "--idle-timeout",
+            "5",
+        ],
+    );
+    let _ = plant.kill();
+    let _ = plant.wait();
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(
+        e.contains("version 99") && e.contains(&format!("version {}", shm_schema::SCHEMA_VERSION)),
+        "{e}"
+    );
+}
+
+/// A controller given as a path that does not exist is a clear error, and nothing is left running.
+#[test]
+fn a_wrong_controller_path_is_a_clear_error() {
+    let d = scratch("rig_badpath");
+    let sc = scenario(
+        &d,
+        "badpath",
+        "lockstep",
+        1.0,
+        "sine:1:1",
+        &["/nonexistent/controller".to_string()],
+    );
+    let o = monitor(&sc, &d.join("run"));
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(e.contains("/nonexistent/controller") && e.contains("cannot start"), "{e}");
+}
+
+/// A malformed scenario names the file and the field.
+#[test]
+fn a_malformed_scenario_names_the_field() {
+    let d = scratch("rig_badscenario");
+    let p = d.join("bad.toml");
+    std::fs::write(&p, "name = \"x\"\nmode = \"fast\"\nduration = 1.0\ntd = \"sine:1:1\"\n[controller]\ncommand = [\"x\"]\n").unwrap();
+    let o = monitor(&p, &d.join("run"));
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("bad.toml") && stderr(&o).contains("mode"), "{}", stderr(&o));
+    std::fs::write(&p, "name = \"x\"\nmode = \"lockstep\"\nduraton = 1.0\n").unwrap();
+    let o = monitor(&p, &d.join("run"));
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("bad.toml") && stderr(&o).contains("duraton"), "{}", stderr(&o));
+}
