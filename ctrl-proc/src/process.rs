@@ -33,6 +33,7 @@ pub struct CtrlStats {
 pub fn run(law: &mut dyn ControlLaw, cfg: &CtrlConfig) -> Result<CtrlStats, RigError> {
     let role = format!("ctrl-{}", std::process::id());
     let rig = Rig::new(&cfg.instance, &role).map_err(RigError::usage)?;
+    rig.clean_stale();
     let info = rig.wait_info(cfg.idle_timeout).map_err(|e| {
         if e.contains("schema version") {
             RigError::usage(e)

@@ -121,3 +121,30 @@ pub fn now_ns() -> u64 {
 }
 
 pub use services::Rig;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::mem::{align_of, offset_of, size_of};
+
+    /// The layouts docs/protocol.md documents, byte for byte.
+    #[test]
+    fn layouts_match_the_protocol_document() {
+        assert_eq!((size_of::<PlantSample>(), align_of::<PlantSample>()), (184, 8));
+        assert_eq!(offset_of!(PlantSample, t), 16);
+        assert_eq!(offset_of!(PlantSample, x), 32);
+        assert_eq!(offset_of!(PlantSample, t_sen), 96);
+        assert_eq!(offset_of!(PlantSample, u_applied), 128);
+        assert_eq!(offset_of!(PlantSample, rejected_commands), 176);
+        assert_eq!((size_of::<CurrentCommand>(), align_of::<CurrentCommand>()), (56, 8));
+        assert_eq!(offset_of!(CurrentCommand, i_m), 24);
+        assert_eq!(offset_of!(CurrentCommand, controller), 40);
+        assert_eq!((size_of::<RigInfo>(), align_of::<RigInfo>()), (16, 8));
+    }
+
+    #[test]
+    fn names_round_trip_and_truncate() {
+        assert_eq!(name_of(&name16("pdc")), "pdc");
+        assert_eq!(name_of(&name16("a-very-long-controller-name")), "a-very-long-cont");
+    }
+}
