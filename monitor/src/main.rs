@@ -22,6 +22,27 @@ enum Cmd {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Bare iceoryx2 ping-pong with the rig's payloads (the latency baseline); prints JSON.
+    Pingpong {
+        #[arg(long, default_value_t = 100_000)]
+        n: u64,
+        #[arg(long, default_value_t = 10_000)]
+        warmup: u64,
+        #[arg(long)]
+        cpu_ping: Option<usize>,
+        #[arg(long)]
+        cpu_pong: Option<usize>,
+    },
+    /// The pong side of `pingpong` (started by it).
+    #[command(hide = true)]
+    Pong {
+        #[arg(long)]
+        instance: String,
+        #[arg(long)]
+        n: u64,
+        #[arg(long)]
+        cpu: Option<usize>,
+    },
 }
 
 fn us(ns: u64) -> f64 {
@@ -29,7 +50,25 @@ fn us(ns: u64) -> f64 {
 }
 
 fn main() -> ExitCode {
-    let Cmd::Run { scenario, out } = Cli::parse().cmd;
+    let (scenario, out) = match Cli::parse().cmd {
+        Cmd::Run { scenario, out } => (scenario, out),
+        Cmd::Pingpong { n, warmup, cpu_ping, cpu_pong } => {
+            return match monitor::pingpong::ping(n, warmup, cpu_ping, cpu_pong) {
+                Ok(p) => {
+                    println!("{}", serde_json::to_string(&p).unwrap_or_default());
+                    ExitCode::SUCCESS
+                }
+                Err(e) => e.report("monitor"),
+            };
+        }
+        Cmd::Pong { instance, n, cpu } => {
+            shm_schema::os::pin(cpu, "pong");
+            return match monitor::pingpong::pong(&instance, n) {
+                Ok(()) => ExitCode::SUCCESS,
+                Err(e) => e.report("monitor"),
+            };
+        }
+    };
     let name = scenario.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
     let out = out.unwrap_or_else(|| PathBuf::from("out/rig").join(name));
     match monitor::run::run(&scenario, &out) {

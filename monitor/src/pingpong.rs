@@ -1,0 +1,137 @@
+//! A bare iceoryx2 ping-pong between two processes with the rig's own services and payloads
+//! (PlantSample out, CurrentCommand back), no model and no law: the baseline that the rig's
+//! sensor-to-actuator round trip is compared with (benches/rig.rs).
+
+use crate::stats::{Figure, Percentiles};
+use plant_proc::RigError;
+use shm_schema::{now_ns, CurrentCommand, PlantSample, Rig};
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+fn e(what: &str, x: impl std::fmt::Debug) -> RigError {
+    RigError::run(format!("iceoryx2: {what}: {x:?}"))
+}
+
+fn blank_sample(seq: u64) -> PlantSample {
+    PlantSample {
+        seq,
+        flags: 0,
+        _pad: 0,
+        t: 0.0,
+        t_pub_ns: 0,
+        x: [0.0; 8],
+        t_sen: 0.0,
+        t_d: 0.0,
+        v: 0.0,
+        tau: 0.0,
+        u_applied: 0.0,
+        u_seq: 0,
+        wake_latency_ns: 0,
+        round_trip_ns: 0,
+        overruns: 0,
+        watchdog_events: 0,
+        rejected_commands: 0,
+    }
+}
+
+/// The pong side: answer every sample until `n` have been answered.
+pub fn pong(instance: &str, n: u64) -> Result<(), RigError> {
+    let rig = Rig::new(instance, "pong").map_err(RigError::run)?;
+    let sub = rig
+        .samples()
+        .map_err(RigError::run)?
+        .subscriber_builder()
+        .create()
+        .map_err(|x| e("sub", x))?;
+    let publ = rig
+        .commands()
+        .map_err(RigError::run)?
+        .publisher_builder()
+        .create()
+        .map_err(|x| e("pub", x))?;
+    let mut answered = 0;
+    let mut last = Instant::now();
+    while answered < n {
+        if let Some(s) = sub.receive().map_err(|x| e("receive", x))? {
+            let seq = s.seq;
+            drop(s);
+            let c = CurrentCommand {
+                answers_seq: seq,
+                t_recv_ns: 0,
+                t_pub_ns: 0,
+                i_m: 0.0,
+                exec_ns: 0,
+                controller: [0; 16],
+            };
+            publ.send_copy(c).map_err(|x| e("send", x))?;
+            answered += 1;
+            last = Instant::now();
+        } else if last.elapsed() > Duration::from_secs(10) {
+            return Err(RigError::run("pong: ping is gone"));
+        } else {
+            std::hint::spin_loop();
+        }
+    }
+    Ok(())
+}
+
+/// The ping side: starts the pong process, then times `n` round trips after `warmup`.
+pub fn ping(
+    n: u64,
+    warmup: u64,
+    cpu_ping: Option<usize>,
+    cpu_pong: Option<usize>,
+) -> Result<Percentiles, RigError> {
+    let instance = format!("pp{}", std::process::id());
+    let rig = Rig::new(&instance, "ping").map_err(RigError::run)?;
+    let samples = rig.samples().map_err(RigError::run)?;
+    let publ = samples.publisher_builder().create().map_err(|x| e("pub", x))?;
+    let sub = rig
+        .commands()
+        .map_err(RigError::run)?
+        .subscriber_builder()
+        .create()
+        .map_err(|x| e("sub", x))?;
+    let exe = std::env::current_exe().map_err(|x| RigError::run(x.to_string()))?;
+    let mut args = vec![
+        "pong".to_string(),
+        "--instance".into(),
+        instance.clone(),
+        "--n".into(),
+        (n + warmup).to_string(),
+    ];
+    if let Some(c) = cpu_pong {
+        args.extend(["--cpu".into(), c.to_string()]);
+    }
+    let mut child =
+        Command::new(exe).args(&args).spawn().map_err(|x| RigError::run(format!("pong: {x}")))?;
+    shm_schema::os::pin(cpu_ping, "ping");
+    use iceoryx2::prelude::PortFactory as _;
+    let start = Instant::now();
+    while samples.dynamic_config().number_of_subscribers() < 1 {
+        if start.elapsed() > Duration::from_secs(10) {
+            let _ = child.kill();
+            return Err(RigError::run("pong did not connect"));
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    let mut fig = Figure::default();
+    for seq in 0..n + warmup {
+        let t0 = now_ns();
+        let s = publ.loan_uninit().map_err(|x| e("loan", x))?;
+        s.write_payload(blank_sample(seq)).send().map_err(|x| e("send", x))?;
+        loop {
+            if let Some(c) = sub.receive().map_err(|x| e("receive", x))? {
+                if c.answers_seq == seq {
+                    break;
+                }
+            }
+            std::hint::spin_loop();
+        }
+        if seq >= warmup {
+            fig.record(now_ns() - t0);
+        }
+    }
+    let _ = child.wait();
+    Ok(fig.percentiles())
+}
