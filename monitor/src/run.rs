@@ -291,6 +291,7 @@ fn write_folder(
         .map_err(|e| io(&p, e))?;
     }
     w.flush().map_err(|e| io(&p, e))?;
+    crate::mcap_out::write(&out.join("run.mcap"), ss, cs)?;
     // Plots: T_sen and T_d, and the round-trip histogram.
     let t: Vec<f64> = ss.iter().map(|x| x.t).collect();
     let td: Vec<f64> = ss.iter().map(|x| x.t_d).collect();
