@@ -255,3 +255,98 @@ fn a_malformed_scenario_names_the_field() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("bad.toml") && stderr(&o).contains("duraton"), "{}", stderr(&o));
 }
+
+fn with_lines(path: &Path, extra: &str) {
+    let text = std::fs::read_to_string(path).unwrap();
+    let (head, ctrl) = text.split_once("\n[controller]").unwrap();
+    std::fs::write(path, format!("{head}\n{extra}\n[controller]{ctrl}")).unwrap();
+}
+
+fn instance_of(path: &Path) -> String {
+    let text = std::fs::read_to_string(path).unwrap();
+    let line = text.lines().find(|l| l.starts_with("instance")).unwrap();
+    line.split('"').nth(1).unwrap().to_string()
+}
+
+/// A delay event in the scenario switches the plant's delay at that simulated time, and the
+/// lockstep run stays deterministic: two runs give identical samples.
+#[test]
+fn scheduled_delay_events_apply_in_simulated_time() {
+    let d = scratch("rig_delay_events");
+    let sc = scenario(&d, "events", "lockstep", 2.0, "sine:2:2", &pdc_controller());
+    with_lines(&sc, "delay_events = [\"1.0=const:0.00002\"]\nmax_delay = 0.001");
+    let (o1, o2) = (d.join("r1"), d.join("r2"));
+    for out in [&o1, &o2] {
+        let o = monitor(&sc, out);
+        assert!(o.status.success(), "{}", stderr(&o));
+    }
+    let (h, rows) = read_csv(&o1.join("samples.csv"));
+    let (it, itau) =
+        (h.iter().position(|x| x == "t").unwrap(), h.iter().position(|x| x == "tau").unwrap());
+    for r in &rows {
+        let expect = if r[it] > 1.0 + 1e-9 { 2e-5 } else { 0.0 };
+        assert_eq!(r[itau], expect, "tau at t = {}", r[it]);
+    }
+    let strip = |p: &Path| {
+        let (h, rows) = read_csv(p);
+        let skip: Vec<usize> = ["t_pub_ns", "wake_latency_ns", "round_trip_ns"]
+            .iter()
+            .map(|n| h.iter().position(|x| x == n).unwrap())
+            .collect();
+        rows.into_iter()
+            .map(|r| {
+                r.into_iter()
+                    .enumerate()
+                    .filter(|(i, _)| !skip.contains(i))
+                    .map(|(_, v)| v.to_bits())
+                    .collect::<Vec<_>>()
+            })
+            .collect::<Vec<_>>()
+    };
+    assert!(
+        strip(&o1.join("samples.csv")) == strip(&o2.join("samples.csv")),
+        "two lockstep runs differ"
+    );
+}
+
+/// `monitor set-delay` reaches a running real-time plant, and `monitor stop` ends the run early
+/// and cleanly.
+#[test]
+fn live_delay_change_and_stop_reach_a_running_plant() {
+    let d = scratch("rig_live");
+    let sc = scenario(&d, "live", "realtime", 30.0, "sine:2:2", &pdc_controller());
+    with_lines(&sc, "max_delay = 0.001");
+    let instance = instance_of(&sc);
+    let out = d.join("run");
+    let mut mon = Command::new(bin("monitor"))
+        .args(["run", "--scenario", sc.to_str().unwrap(), "--out", out.to_str().unwrap()])
+        .stdout(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let send = |args: &[&str]| {
+        let deadline = std::time::Instant::now() + std::time::Duration::from_secs(10);
+        loop {
+            let o = run("monitor", args);
+            if o.status.success() || std::time::Instant::now() > deadline {
+                return o;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(100));
+        }
+    };
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let o = send(&["set-delay", "--instance", &instance, "--delay", "const:0.00001"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    std::thread::sleep(std::time::Duration::from_millis(500));
+    let o = send(&["stop", "--instance", &instance]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let status = mon.wait().unwrap();
+    assert!(status.success(), "monitor exit {status:?}");
+    let s = summary(&out);
+    let n = s["samples"].as_u64().unwrap();
+    assert!(n > 1000 && n < 20_000, "the stop must end the 30 s run early ({n} samples)");
+    assert_eq!(s["sample_gaps"], 0);
+    let (h, rows) = read_csv(&out.join("samples.csv"));
+    let itau = h.iter().position(|x| x == "tau").unwrap();
+    assert_eq!(rows[0][itau], 0.0);
+    assert_eq!(rows.last().unwrap()[itau], 1e-5, "the live delay change must show in the samples");
+}

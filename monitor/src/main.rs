@@ -33,6 +33,19 @@ enum Cmd {
         #[arg(long)]
         cpu_pong: Option<usize>,
     },
+    /// Change the delay of a running rig's plant, live (applied when the plant sees it).
+    SetDelay {
+        #[arg(long, env = "EPS_HIL_INSTANCE")]
+        instance: String,
+        /// const:SECONDS | sine:MAX:FREQ
+        #[arg(long)]
+        delay: String,
+    },
+    /// End a running rig: the plant's next sample is its last.
+    Stop {
+        #[arg(long, env = "EPS_HIL_INSTANCE")]
+        instance: String,
+    },
     /// The pong side of `pingpong` (started by it).
     #[command(hide = true)]
     Pong {
@@ -61,6 +74,8 @@ fn main() -> ExitCode {
                 Err(e) => e.report("monitor"),
             };
         }
+        Cmd::SetDelay { instance, delay } => return control(&instance, Some(&delay)),
+        Cmd::Stop { instance } => return control(&instance, None),
         Cmd::Pong { instance, n, cpu } => {
             shm_schema::os::pin(cpu, "pong");
             return match monitor::pingpong::pong(&instance, n) {
@@ -98,6 +113,38 @@ fn main() -> ExitCode {
                 ExitCode::SUCCESS
             }
         }
+        Err(e) => e.report("monitor"),
+    }
+}
+
+/// Sends one live control message: a delay change, or a stop when `delay` is None.
+fn control(instance: &str, delay: Option<&str>) -> ExitCode {
+    use plant_proc::discrete::DelayProfile;
+    use plant_proc::RigError;
+    use shm_schema::{control as c, RigControl};
+    let msg = match delay.map(DelayProfile::parse) {
+        None => Ok(RigControl { command: c::STOP, delay_kind: 0, delay_a: 0.0, delay_b: 0.0 }),
+        Some(Ok(DelayProfile::Constant(t))) => Ok(RigControl {
+            command: c::SET_DELAY,
+            delay_kind: c::DELAY_CONST,
+            delay_a: t,
+            delay_b: 0.0,
+        }),
+        Some(Ok(DelayProfile::Sine { max, freq })) => Ok(RigControl {
+            command: c::SET_DELAY,
+            delay_kind: c::DELAY_SINE,
+            delay_a: max,
+            delay_b: freq,
+        }),
+        Some(Err(e)) => Err(e),
+    };
+    let sent = msg.and_then(|m| {
+        let rig = shm_schema::Rig::new(instance, &format!("ctl{}", std::process::id()))
+            .map_err(RigError::usage)?;
+        rig.send_control(m).map_err(RigError::run)
+    });
+    match sent {
+        Ok(()) => ExitCode::SUCCESS,
         Err(e) => e.report("monitor"),
     }
 }

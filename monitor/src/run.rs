@@ -105,6 +105,7 @@ pub fn run(scenario_path: &Path, out: &Path) -> Result<Summary, RigError> {
     let period_ns = (1e9 / sc.rate_hz).round() as i64;
     let started = Instant::now();
     let mut done_at: Option<Instant> = None;
+    let mut stop_sent = false;
     let mut plant_exit = None;
     let mut ctrl_exit = None;
     let mut last_progress = 0u64;
@@ -139,6 +140,16 @@ pub fn run(scenario_path: &Path, out: &Path) -> Result<Summary, RigError> {
             if let Ok(Some(st)) = ctrl.try_wait() {
                 ctrl_exit = Some(st.code().unwrap_or(-1));
             }
+        }
+        if STOP.load(Ordering::SeqCst) && !stop_sent {
+            // Ask the plant to end the run; keep collecting until its final sample.
+            stop_sent = true;
+            let _ = rig.send_control(shm_schema::RigControl {
+                command: shm_schema::control::STOP,
+                delay_kind: 0,
+                delay_a: 0.0,
+                delay_b: 0.0,
+            });
         }
         let grace = done_at.is_some_and(|t| t.elapsed() > Duration::from_millis(200));
         let both_gone = plant_exit.is_some() && ctrl_exit.is_some();

@@ -31,6 +31,11 @@ pub struct Scenario {
     pub road: bool,
     #[serde(default = "default_seed")]
     pub seed: u64,
+    /// Delay changes in simulated time, "T=SPEC" (deterministic, also in lockstep).
+    #[serde(default)]
+    pub delay_events: Vec<String>,
+    /// The largest delay the run may switch to (s).
+    pub max_delay: Option<f64>,
     /// Real-time deadline sleeping: "nanosleep" or "hybrid".
     pub timer: Option<String>,
     /// Extra plant-proc arguments (watchdog, fallback, limit, cpu, fifo, ...).
@@ -124,6 +129,14 @@ impl Scenario {
         if let Some(d) = &self.delay {
             a.push("--delay".into());
             a.push(d.clone());
+        }
+        for e in &self.delay_events {
+            a.push("--delay-event".into());
+            a.push(e.clone());
+        }
+        if let Some(m) = self.max_delay {
+            a.push("--max-delay".into());
+            a.push(m.to_string());
         }
         if let Some(t) = &self.timer {
             a.push("--timer".into());

@@ -92,6 +92,11 @@ struct PlantArgs {
 
 impl PlantArgs {
     fn build(&self) -> Result<(Params, Plant, u64), RigError> {
+        self.build_with_max_delay(0.0)
+    }
+
+    /// As `build`, with the delay line sized for delays up to `max_delay` (s).
+    fn build_with_max_delay(&self, max_delay: f64) -> Result<(Params, Plant, u64), RigError> {
         let p = self.params.resolve()?;
         let driver = DriverTorque::parse(&self.td, self.duration)?;
         let mut cfg = PlantConfig::new(&p);
@@ -102,6 +107,7 @@ impl PlantArgs {
         }
         cfg.disturbances = DisturbanceSwitch { noise: self.noise, road: self.road };
         cfg.seed = self.seed;
+        cfg.max_delay = max_delay;
         let plant = Plant::new(&p, &cfg, driver)?;
         let n = offline::periods(self.duration, self.dt)?;
         Ok((p, plant, n))
@@ -164,6 +170,12 @@ struct RunArgs {
     /// mlockall (warns where not permitted).
     #[arg(long)]
     mlock: bool,
+    /// Switch the delay at simulated time T (s) to SPEC (const:S | sine:MAX:FREQ); repeatable.
+    #[arg(long = "delay-event", value_name = "T=SPEC")]
+    delay_events: Vec<String>,
+    /// The largest delay the run may switch to (s), by event or live control.
+    #[arg(long, default_value_t = 0.05)]
+    max_delay: f64,
     /// Announce this schema version instead of the built-in one (to test peers' checks).
     #[arg(long, hide = true)]
     announce_schema: Option<u32>,
@@ -261,7 +273,27 @@ fn simulate(a: SimArgs) -> Result<(), RigError> {
 fn run_process(a: RunArgs) -> Result<(), RigError> {
     use plant_proc::process::{run, Fallback, OverrunPolicy, ProcessConfig};
     use shm_schema::os::Timer;
-    let (p, mut plant, periods) = a.plant.build()?;
+    let (p, mut plant, periods) = a.plant.build_with_max_delay(a.max_delay)?;
+    let mut delay_events = Vec::new();
+    for e in &a.delay_events {
+        let (t, spec) = e
+            .split_once('=')
+            .ok_or_else(|| RigError::usage(format!("--delay-event '{e}': expected T=SPEC")))?;
+        let t: f64 =
+            t.parse().ok().filter(|t: &f64| t.is_finite() && *t >= 0.0).ok_or_else(|| {
+                RigError::usage(format!("--delay-event '{e}': '{t}' is not a time in s"))
+            })?;
+        let d = DelayProfile::parse(spec)
+            .map_err(|x| RigError::usage(format!("--delay-event {}", x.msg)))?;
+        if d.max() > a.max_delay.max(0.0) {
+            return Err(RigError::usage(format!(
+                "--delay-event '{e}': beyond --max-delay {}",
+                a.max_delay
+            )));
+        }
+        delay_events.push((t, d));
+    }
+    delay_events.sort_by(|x, y| x.0.total_cmp(&y.0));
     let lockstep = match a.mode.as_str() {
         "lockstep" => true,
         "realtime" => false,
@@ -323,11 +355,12 @@ fn run_process(a: RunArgs) -> Result<(), RigError> {
         wait_subscribers: a.wait_subscribers,
         connect_timeout: std::time::Duration::from_secs_f64(a.connect_timeout),
         schema_version: a.announce_schema.unwrap_or(shm_schema::SCHEMA_VERSION),
+        delay_events,
     };
     let stats = run(&mut plant, p.V, &cfg)?;
     eprintln!(
-        "plant-proc: {} periods, {} overruns, {} watchdog events, {} rejected commands",
-        stats.periods, stats.overruns, stats.watchdog_events, stats.rejected
+        "plant-proc: {} periods, {} overruns, {} watchdog events, {} rejected commands, {} live delay changes, {} rejected controls",
+        stats.periods, stats.overruns, stats.watchdog_events, stats.rejected, stats.delay_changes, stats.rejected_controls
     );
     Ok(())
 }

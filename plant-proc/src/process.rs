@@ -7,12 +7,12 @@
 //! plant thus computes each period one period ahead of the wall clock, and a command that
 //! misses its window is applied one period late.
 
-use crate::discrete::{Plant, Sample};
+use crate::discrete::{DelayProfile, Plant, Sample};
 use crate::error::RigError;
 use iceoryx2::port::update_connections::UpdateConnections as _;
 use iceoryx2::prelude::PortFactory as _;
 use shm_schema::os::{sleep_until, Timer};
-use shm_schema::{flags, now_ns, CurrentCommand, PlantSample, Rig, RigInfo};
+use shm_schema::{control, flags, now_ns, CurrentCommand, PlantSample, Rig, RigControl, RigInfo};
 use std::time::Duration;
 
 /// What to do when a period overruns its deadline.
@@ -56,6 +56,20 @@ pub struct ProcessConfig {
     pub connect_timeout: Duration,
     /// The schema version announced on rig/info (SCHEMA_VERSION but in tests).
     pub schema_version: u32,
+    /// Delay changes at given simulated times (s), sorted: deterministic in lockstep.
+    pub delay_events: Vec<(f64, DelayProfile)>,
+}
+
+/// The delay profile of a RigControl message.
+fn control_delay(c: &RigControl) -> Option<DelayProfile> {
+    let ok = |v: f64| v.is_finite() && v >= 0.0;
+    match c.delay_kind {
+        control::DELAY_CONST if ok(c.delay_a) => Some(DelayProfile::Constant(c.delay_a)),
+        control::DELAY_SINE if ok(c.delay_a) && ok(c.delay_b) => {
+            Some(DelayProfile::Sine { max: c.delay_a, freq: c.delay_b })
+        }
+        _ => None,
+    }
 }
 
 fn rig_err(e: String) -> RigError {
@@ -93,6 +107,14 @@ pub fn run(plant: &mut Plant, v: f64, cfg: &ProcessConfig) -> Result<RunStats, R
         .subscriber_builder()
         .create()
         .map_err(|e| rig_err(format!("iceoryx2: subscriber: {e:?}")))?;
+    let controls = rig
+        .control()
+        .map_err(rig_err)?
+        .subscriber_builder()
+        .create()
+        .map_err(|e| rig_err(format!("iceoryx2: control subscriber: {e:?}")))?;
+    let mut next_event = 0;
+    let mut stop_requested = false;
 
     let start = std::time::Instant::now();
     while samples.dynamic_config().number_of_subscribers() < cfg.wait_subscribers {
@@ -247,6 +269,25 @@ pub fn run(plant: &mut Plant, v: f64, cfg: &ProcessConfig) -> Result<RunStats, R
             wake = now_ns() as i64 - deadline as i64;
             deadline += period_ns;
         }
+        // Delay changes: scheduled ones in simulated time, then live ones as they arrive.
+        let t_now = plant.time();
+        while next_event < cfg.delay_events.len() && cfg.delay_events[next_event].0 <= t_now + 1e-12
+        {
+            if plant.set_delay(cfg.delay_events[next_event].1).is_err() {
+                stats.rejected_controls += 1;
+            }
+            next_event += 1;
+        }
+        while let Ok(Some(c)) = controls.receive() {
+            match c.command {
+                control::SET_DELAY => match control_delay(&c) {
+                    Some(d) if plant.set_delay(d).is_ok() => stats.delay_changes += 1,
+                    _ => stats.rejected_controls += 1,
+                },
+                control::STOP => stop_requested = true,
+                _ => stats.rejected_controls += 1,
+            }
+        }
         plant.step(applied.u);
         let mut fl = lock_flag;
         if applied.fallback {
@@ -255,11 +296,15 @@ pub fn run(plant: &mut Plant, v: f64, cfg: &ProcessConfig) -> Result<RunStats, R
         if overran {
             fl |= flags::OVERRUN;
         }
-        if k + 1 == cfg.periods {
+        let last = k + 1 == cfg.periods || stop_requested;
+        if last {
             fl |= flags::FINAL;
         }
         t_pub = publish(&plant.sample(), fl, &applied, &stats, wake)?;
         stats.periods += 1;
+        if last {
+            break;
+        }
         if k % 256 == 255 {
             // Late joiners (a monitor, a swapped-in controller) get the rig info too.
             let _ = info.update_connections();
@@ -275,4 +320,6 @@ pub struct RunStats {
     pub overruns: u64,
     pub watchdog_events: u64,
     pub rejected: u64,
+    pub delay_changes: u64,
+    pub rejected_controls: u64,
 }

@@ -96,6 +96,34 @@ pub struct RigInfo {
     pub rate_hz: f64,
 }
 
+/// `RigControl::command` values.
+pub mod control {
+    /// Switch the plant's delay profile (kind, a, b) from the next period on.
+    pub const SET_DELAY: u32 = 1;
+    /// End the run: the plant's next sample is its final one.
+    pub const STOP: u32 = 2;
+    /// `delay_kind`: constant `a` seconds.
+    pub const DELAY_CONST: u32 = 0;
+    /// `delay_kind`: a/2 (1 - cos 2π b t), between 0 and `a` seconds at `b` Hz.
+    pub const DELAY_SINE: u32 = 1;
+}
+
+/// A live command to the rig (monitor or tool -> plant), applied when the plant sees it.
+/// Scheduled changes go to the plant at start instead (`--delay-event`), so that lockstep
+/// runs stay deterministic.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("eps_hil::RigControl")]
+#[repr(C)]
+pub struct RigControl {
+    /// `control::*` command.
+    pub command: u32,
+    /// `control::DELAY_*` kind for SET_DELAY.
+    pub delay_kind: u32,
+    /// Delay parameters (s, Hz), by kind.
+    pub delay_a: f64,
+    pub delay_b: f64,
+}
+
 /// Copies a name into the fixed 16-byte field (truncated, NUL-padded).
 pub fn name16(s: &str) -> [u8; 16] {
     let mut out = [0u8; 16];
@@ -140,6 +168,7 @@ mod tests {
         assert_eq!(offset_of!(CurrentCommand, i_m), 24);
         assert_eq!(offset_of!(CurrentCommand, controller), 40);
         assert_eq!((size_of::<RigInfo>(), align_of::<RigInfo>()), (16, 8));
+        assert_eq!((size_of::<RigControl>(), align_of::<RigControl>()), (24, 8));
     }
 
     #[test]

@@ -1,6 +1,6 @@
 //! Service names and QoS, stated where each service is created.
 
-use crate::{CurrentCommand, PlantSample, RigInfo, SCHEMA_VERSION};
+use crate::{CurrentCommand, PlantSample, RigControl, RigInfo, SCHEMA_VERSION};
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
@@ -100,6 +100,36 @@ impl Rig {
             .enable_safe_overflow(true)
             .open_or_create()
             .map_err(|e| err("open rig/info", e))
+    }
+
+    /// `rig/control`: up to 4 publishers (monitor, tools), up to 4 subscribers (the plant, a
+    /// spare), no history (an old command must not reach the next run), buffer 64.
+    pub fn control(&self) -> Result<PortFactory<Ipc, RigControl, ()>, String> {
+        self.node
+            .service_builder(&self.name("rig/control")?)
+            .publish_subscribe::<RigControl>()
+            .max_publishers(4)
+            .max_subscribers(4)
+            .history_size(0)
+            .subscriber_max_buffer_size(64)
+            .enable_safe_overflow(true)
+            .open_or_create()
+            .map_err(|e| err("open rig/control", e))
+    }
+
+    /// Sends one control message to the rig's plant; fails when no plant listens.
+    pub fn send_control(&self, c: RigControl) -> Result<(), String> {
+        use iceoryx2::prelude::PortFactory as _;
+        let svc = self.control()?;
+        let p = svc.publisher_builder().create().map_err(|e| err("publish rig/control", e))?;
+        if svc.dynamic_config().number_of_subscribers() == 0 {
+            return Err(format!("no plant listens on rig '{}'", self.instance));
+        }
+        p.send_copy(c).map_err(|e| err("send rig/control", e))?;
+        // A sample lives in its publisher's memory: keep it until the plant, which polls once
+        // per period, has had time to take it.
+        std::thread::sleep(Duration::from_millis(250));
+        Ok(())
     }
 
     /// Waits up to `timeout` for the plant's RigInfo and checks the schema version.

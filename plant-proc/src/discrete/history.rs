@@ -51,6 +51,11 @@ impl History {
         Self { ring: vec![initial; capacity], newest: 0, mask: capacity as u64 - 1, h, initial }
     }
 
+    /// How far back, in steps, a query may reach.
+    pub fn reach_steps(&self) -> f64 {
+        (self.ring.len() - 2) as f64
+    }
+
     /// Stores the knot at step `k`, which must be the step after the newest one.
     #[inline]
     pub fn push(&mut self, k: u64, knot: Knot) {

@@ -23,6 +23,8 @@ pub struct PlantConfig {
     /// Upper bound on the RK4 sub-step (s); the sub-step is dt / ceil(dt / max_substep).
     pub max_substep: f64,
     pub delay: DelayProfile,
+    /// The largest delay the run may switch to later (s); the delay line is sized for it.
+    pub max_delay: f64,
     pub disturbances: DisturbanceSwitch,
     pub seed: u64,
     pub x0: State,
@@ -35,6 +37,7 @@ impl PlantConfig {
             dt: 1e-3,
             max_substep: DEFAULT_MAX_SUBSTEP,
             delay: DelayProfile::Constant(p.tau),
+            max_delay: 0.0,
             disturbances: DisturbanceSwitch::default(),
             seed: 1,
             x0: State::zeros(),
@@ -102,7 +105,13 @@ impl Plant {
             )));
         }
         let model = EpsModel::new(p);
-        let hist = History::new(cfg.delay.max() / h, h, lagged(&cfg.x0));
+        if !(cfg.max_delay.is_finite() && cfg.max_delay >= 0.0) {
+            return Err(RigError::usage(format!(
+                "--max-delay must be a non-negative number, got {}",
+                cfg.max_delay
+            )));
+        }
+        let hist = History::new(cfg.delay.max().max(cfg.max_delay) / h, h, lagged(&cfg.x0));
         let mut dist = Disturbances::new(p, cfg.dt, cfg.disturbances, cfg.seed);
         let t_sen = model.t_sen(&lagged(&cfg.x0)) + dist.sensor_noise();
         Ok(Self {
@@ -136,6 +145,21 @@ impl Plant {
 
     pub fn time(&self) -> f64 {
         self.k as f64 * self.dt
+    }
+
+    /// Switches the delay profile from the next period on; refused when the delay line was
+    /// not sized for it (`PlantConfig::max_delay`).
+    pub fn set_delay(&mut self, delay: DelayProfile) -> Result<(), RigError> {
+        let reach = self.hist.reach_steps() * self.h;
+        if delay.max() > reach + 1e-12 {
+            return Err(RigError::usage(format!(
+                "delay {:.6} s is beyond the delay line's reach {:.6} s (raise --max-delay)",
+                delay.max(),
+                reach
+            )));
+        }
+        self.delay = delay;
+        Ok(())
     }
 
     /// The sample at the current time.
