@@ -350,3 +350,60 @@ fn live_delay_change_and_stop_reach_a_running_plant() {
     assert_eq!(rows[0][itau], 0.0);
     assert_eq!(rows.last().unwrap()[itau], 1e-5, "the live delay change must show in the samples");
 }
+
+/// A rogue controller (NaN, ±inf, 1e12 A, stale and repeated answers): every bad command is
+/// rejected or clamped and counted, the watchdog covers the gaps, and the plant runs on with a
+/// finite current within its limit.
+#[test]
+fn a_rogue_controller_cannot_corrupt_the_plant() {
+    let d = scratch("rig_rogue");
+    let mut ctrl = pdc_controller();
+    ctrl.push("--rogue".into());
+    let sc = scenario(&d, "rogue", "realtime", 2.0, "sine:2:2", &ctrl);
+    let out = d.join("run");
+    let o = monitor(&sc, &out);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let s = summary(&out);
+    assert_eq!(s["samples"], 2001, "{s}");
+    // Per 6 samples: NaN, +inf, -inf rejected; 1e12 clamped; one stale and one repeat rejected.
+    let rejected = s["rejected_commands"].as_u64().unwrap();
+    assert!(rejected >= 6 * 300, "{s}");
+    let (h, rows) = read_csv(&out.join("samples.csv"));
+    let iu = h.iter().position(|x| x == "u").unwrap();
+    let ix: Vec<usize> = (1..=8).collect();
+    for r in &rows {
+        assert!(r[iu].is_finite() && r[iu].abs() <= 80.0, "applied current {}", r[iu]);
+        assert!(ix.iter().all(|&i| r[i].is_finite()));
+    }
+}
+
+/// The plant killed mid-run: the monitor says so, exits 1, and still writes what it has.
+#[test]
+fn a_killed_plant_fails_the_run_but_the_monitor_keeps_its_data() {
+    let d = scratch("rig_killed");
+    let sc = scenario(&d, "killed", "realtime", 30.0, "sine:2:2", &pdc_controller());
+    let out = d.join("run");
+    let mon = Command::new(bin("monitor"))
+        .args(["run", "--scenario", sc.to_str().unwrap(), "--out", out.to_str().unwrap()])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let instance = instance_of(&sc);
+    let st = Command::new("pkill")
+        .args(["-KILL", "-f", &format!("plant-proc run --instance {instance}")])
+        .status()
+        .unwrap();
+    assert!(st.success(), "pkill found no plant");
+    let o = mon.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(1), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("plant exit"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let s = summary(&out);
+    assert!(s["samples"].as_u64().unwrap() > 500, "{s}");
+    assert!(out.join("samples.csv").exists());
+}

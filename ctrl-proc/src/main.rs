@@ -132,6 +132,9 @@ enum Cmd {
         fifo: Option<i32>,
         #[arg(long)]
         mlock: bool,
+        /// Corrupt commands on purpose (tests of the plant's validation).
+        #[arg(long, hide = true)]
+        rogue: bool,
     },
     /// Section 4 of the paper: all runs, plots, CSVs and a results table into DIR.
     PaperSim {
@@ -250,7 +253,19 @@ fn dispatch(cmd: Cmd) -> Result<(), RigError> {
             }
             Ok(())
         }
-        Cmd::Run { params, instance, cert, gains, wait, idle_timeout, name, cpu, fifo, mlock } => {
+        Cmd::Run {
+            params,
+            instance,
+            cert,
+            gains,
+            wait,
+            idle_timeout,
+            name,
+            cpu,
+            fifo,
+            mlock,
+            rogue,
+        } => {
             use ctrl_proc::process::{run, CtrlConfig, WaitMode};
             let p = params.resolve()?;
             let mut law = load_law(cert.as_deref(), gains.as_deref(), &p)?;
@@ -269,6 +284,7 @@ fn dispatch(cmd: Cmd) -> Result<(), RigError> {
                 wait,
                 idle_timeout: std::time::Duration::from_secs_f64(idle_timeout),
                 name,
+                rogue,
             };
             let st = run(law.as_mut(), &cfg)?;
             eprintln!(

@@ -21,6 +21,9 @@ pub struct CtrlConfig {
     /// A plant silent for this long is taken as gone.
     pub idle_timeout: Duration,
     pub name: String,
+    /// Test mode: corrupt commands on purpose (NaN, ±inf, 1e12 A, stale and repeated sequence
+    /// numbers) to exercise the plant's command validation.
+    pub rogue: bool,
 }
 
 #[derive(Debug, Clone, Default)]
@@ -82,7 +85,7 @@ pub fn run(law: &mut dyn ControlLaw, cfg: &CtrlConfig) -> Result<CtrlStats, RigE
         let u = law.update(&m, dt);
         let exec = now_ns() - t0;
         stats.worst_exec_ns = stats.worst_exec_ns.max(exec);
-        let cmd = CurrentCommand {
+        let mut cmd = CurrentCommand {
             answers_seq: s.seq,
             t_recv_ns: t_recv,
             t_pub_ns: now_ns(),
@@ -90,7 +93,24 @@ pub fn run(law: &mut dyn ControlLaw, cfg: &CtrlConfig) -> Result<CtrlStats, RigE
             exec_ns: exec,
             controller: name,
         };
-        publisher.send_copy(cmd).map_err(|e| RigError::run(format!("iceoryx2: send: {e:?}")))?;
+        let send = |c: CurrentCommand| {
+            publisher.send_copy(c).map_err(|e| RigError::run(format!("iceoryx2: send: {e:?}")))
+        };
+        if cfg.rogue {
+            match s.seq % 6 {
+                1 => cmd.i_m = f64::NAN,
+                2 => cmd.i_m = f64::INFINITY,
+                3 => cmd.i_m = f64::NEG_INFINITY,
+                4 => cmd.i_m = 1e12,
+                5 => {
+                    // A stale answer first, then the valid one twice (a repeat).
+                    send(CurrentCommand { answers_seq: s.seq.saturating_sub(3), ..cmd })?;
+                    send(cmd)?;
+                }
+                _ => {}
+            }
+        }
+        send(cmd)?;
         stats.commands += 1;
         if s.flags & flags::FINAL != 0 {
             return Ok(stats);
