@@ -1,7 +1,7 @@
 //! `ctrl-proc`: controller design (synth, check), offline closed-loop runs (simulate,
 //! paper-sim).
 
-use clap::{Args, Parser, Subcommand};
+use clap::{Parser, Subcommand};
 use ctrl_proc::cert::Certificate;
 use ctrl_proc::law::load::load_law;
 use ctrl_proc::lmi::analysis::analyze;
@@ -11,8 +11,9 @@ use ctrl_proc::sim::metrics::metrics;
 use ctrl_proc::sim::paper::{run_all, PaperSim};
 use ctrl_proc::sim::{run, LoopConfig};
 use nalgebra::DMatrix;
+use plant_proc::cli::ParamArgs;
 use plant_proc::signals::{DisturbanceSwitch, DriverTorque};
-use plant_proc::{Params, RigError};
+use plant_proc::RigError;
 use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -26,25 +27,6 @@ use std::process::ExitCode;
 struct Cli {
     #[command(subcommand)]
     cmd: Cmd,
-}
-
-#[derive(Args)]
-struct ParamArgs {
-    /// Parameter preset: paper or realistic.
-    #[arg(long, default_value = "paper")]
-    preset: String,
-    /// TOML file of NAME = VALUE parameter overrides.
-    #[arg(long)]
-    config: Option<PathBuf>,
-    /// Override one parameter, NAME=VALUE (repeatable).
-    #[arg(long = "set", value_name = "NAME=VALUE")]
-    set: Vec<String>,
-}
-
-impl ParamArgs {
-    fn resolve(&self) -> Result<Params, RigError> {
-        Params::resolve(&self.preset, self.config.as_deref(), &self.set)
-    }
 }
 
 #[derive(Subcommand)]

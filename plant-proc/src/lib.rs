@@ -5,6 +5,7 @@
 //! Layout: [`model`] is the right-hand side and nothing else; [`discrete`] integrates it;
 //! [`signals`] makes its inputs; [`offline`] runs it without any process around it.
 
+pub mod cli;
 pub mod discrete;
 pub mod error;
 pub mod model;

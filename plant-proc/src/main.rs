@@ -1,6 +1,7 @@
 //! `plant-proc`: the EPS plant on the command line (params, linearize, simulate).
 
 use clap::{Args, Parser, Subcommand};
+use plant_proc::cli::ParamArgs;
 use plant_proc::discrete::stability::rk4_step_limit;
 use plant_proc::discrete::{DelayProfile, Plant, PlantConfig, DEFAULT_MAX_SUBSTEP};
 use plant_proc::model::linear::rows;
@@ -16,26 +17,6 @@ use std::process::ExitCode;
 struct Cli {
     #[command(subcommand)]
     cmd: Cmd,
-}
-
-/// The parameter set: a preset, then a TOML file, then each --set, in that order.
-#[derive(Args)]
-struct ParamArgs {
-    /// Parameter preset: paper (Table 1 as printed) or realistic (J_c = 0.04 kg·m²).
-    #[arg(long, default_value = "paper")]
-    preset: String,
-    /// TOML file of NAME = VALUE overrides.
-    #[arg(long)]
-    config: Option<PathBuf>,
-    /// Override one parameter, NAME=VALUE (repeatable).
-    #[arg(long = "set", value_name = "NAME=VALUE")]
-    set: Vec<String>,
-}
-
-impl ParamArgs {
-    fn resolve(&self) -> Result<Params, RigError> {
-        Params::resolve(&self.preset, self.config.as_deref(), &self.set)
-    }
 }
 
 #[derive(Subcommand)]

@@ -1,0 +1,25 @@
+//! Command-line pieces shared by every rig binary.
+
+use crate::{Params, RigError};
+use clap::Args;
+use std::path::PathBuf;
+
+/// The parameter set: a preset, then a TOML file, then each --set, in that order.
+#[derive(Args, Debug, Clone)]
+pub struct ParamArgs {
+    /// Parameter preset: paper (Table 1 as printed) or realistic (J_c = 0.04 kg·m²).
+    #[arg(long, default_value = "paper")]
+    pub preset: String,
+    /// TOML file of NAME = VALUE overrides.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Override one parameter, NAME=VALUE (repeatable).
+    #[arg(long = "set", value_name = "NAME=VALUE")]
+    pub set: Vec<String>,
+}
+
+impl ParamArgs {
+    pub fn resolve(&self) -> Result<Params, RigError> {
+        Params::resolve(&self.preset, self.config.as_deref(), &self.set)
+    }
+}
