@@ -11,7 +11,7 @@ use ctrl_proc::sim::metrics::metrics;
 use ctrl_proc::sim::paper::{run_all, PaperSim};
 use ctrl_proc::sim::{run, LoopConfig};
 use nalgebra::DMatrix;
-use plant_proc::cli::ParamArgs;
+use plant_proc::cli::{OsArgs, ParamArgs};
 use plant_proc::signals::{DisturbanceSwitch, DriverTorque};
 use plant_proc::RigError;
 use std::io::Write;
@@ -108,12 +108,8 @@ enum Cmd {
         /// Name reported in every command (16 bytes).
         #[arg(long, default_value = "ctrl-proc")]
         name: String,
-        #[arg(long)]
-        cpu: Option<usize>,
-        #[arg(long)]
-        fifo: Option<i32>,
-        #[arg(long)]
-        mlock: bool,
+        #[command(flatten)]
+        os: OsArgs,
         /// Corrupt commands on purpose (tests of the plant's validation).
         #[arg(long, hide = true)]
         rogue: bool,
@@ -235,19 +231,7 @@ fn dispatch(cmd: Cmd) -> Result<(), RigError> {
             }
             Ok(())
         }
-        Cmd::Run {
-            params,
-            instance,
-            cert,
-            gains,
-            wait,
-            idle_timeout,
-            name,
-            cpu,
-            fifo,
-            mlock,
-            rogue,
-        } => {
+        Cmd::Run { params, instance, cert, gains, wait, idle_timeout, name, os, rogue } => {
             use ctrl_proc::process::{run, CtrlConfig, WaitMode};
             let p = params.resolve()?;
             let mut law = load_law(cert.as_deref(), gains.as_deref(), &p)?;
@@ -259,8 +243,7 @@ fn dispatch(cmd: Cmd) -> Result<(), RigError> {
             if !(idle_timeout.is_finite() && idle_timeout > 0.0) {
                 return Err(RigError::usage("--idle-timeout must be positive"));
             }
-            shm_schema::os::pin(cpu, "ctrl-proc");
-            shm_schema::os::realtime(fifo, mlock, "ctrl-proc");
+            os.apply("ctrl-proc");
             let cfg = CtrlConfig {
                 instance,
                 wait,

@@ -23,3 +23,25 @@ impl ParamArgs {
         Params::resolve(&self.preset, self.config.as_deref(), &self.set)
     }
 }
+
+/// Operating-system options of a rig process.
+#[derive(Args, Debug, Clone)]
+pub struct OsArgs {
+    /// Pin to this CPU.
+    #[arg(long)]
+    pub cpu: Option<usize>,
+    /// SCHED_FIFO priority (warns and runs normally where not permitted).
+    #[arg(long)]
+    pub fifo: Option<i32>,
+    /// mlockall (warns where not permitted).
+    #[arg(long)]
+    pub mlock: bool,
+}
+
+impl OsArgs {
+    /// Pins, and asks for SCHED_FIFO and mlockall, as given; `who` prefixes any warning.
+    pub fn apply(&self, who: &str) {
+        shm_schema::os::pin(self.cpu, who);
+        shm_schema::os::realtime(self.fifo, self.mlock, who);
+    }
+}

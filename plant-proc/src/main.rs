@@ -1,7 +1,7 @@
 //! `plant-proc`: the EPS plant on the command line (params, linearize, simulate).
 
 use clap::{Args, Parser, Subcommand};
-use plant_proc::cli::ParamArgs;
+use plant_proc::cli::{OsArgs, ParamArgs};
 use plant_proc::discrete::stability::rk4_step_limit;
 use plant_proc::discrete::{DelayProfile, Plant, PlantConfig, DEFAULT_MAX_SUBSTEP};
 use plant_proc::model::linear::rows;
@@ -142,15 +142,8 @@ struct RunArgs {
     /// Seconds to wait for subscribers and, in lockstep, for each answer.
     #[arg(long, default_value_t = 10.0)]
     connect_timeout: f64,
-    /// Pin to this CPU.
-    #[arg(long)]
-    cpu: Option<usize>,
-    /// SCHED_FIFO priority (warns and runs normally where not permitted).
-    #[arg(long)]
-    fifo: Option<i32>,
-    /// mlockall (warns where not permitted).
-    #[arg(long)]
-    mlock: bool,
+    #[command(flatten)]
+    os: OsArgs,
     /// Switch the delay at simulated time T (s) to SPEC (const:S | sine:MAX:FREQ); repeatable.
     #[arg(long = "delay-event", value_name = "T=SPEC")]
     delay_events: Vec<String>,
@@ -321,8 +314,7 @@ fn run_process(a: RunArgs) -> Result<(), RigError> {
     if !(a.connect_timeout.is_finite() && a.connect_timeout > 0.0) {
         return Err(RigError::usage("--connect-timeout must be positive"));
     }
-    shm_schema::os::pin(a.cpu, "plant-proc");
-    shm_schema::os::realtime(a.fifo, a.mlock, "plant-proc");
+    a.os.apply("plant-proc");
     let cfg = ProcessConfig {
         instance: a.instance,
         lockstep,
