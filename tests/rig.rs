@@ -407,3 +407,61 @@ fn a_killed_plant_fails_the_run_but_the_monitor_keeps_its_data() {
     assert!(s["samples"].as_u64().unwrap() > 500, "{s}");
     assert!(out.join("samples.csv").exists());
 }
+
+/// All three processes killed by SIGKILL, then a new run on the same instance starts normally.
+/// (iceoryx2 0.10 already reclaims a dead node's ports when a service is opened again; the rig
+/// also calls try_cleanup_dead_nodes at start. The test checks the outcome, not which does it.)
+#[test]
+fn a_new_run_after_sigkill_of_every_process_starts_normally() {
+    let d = scratch("rig_sigkill");
+    let sc = scenario(&d, "sigkill", "realtime", 30.0, "sine:2:2", &pdc_controller());
+    let instance = instance_of(&sc);
+    let mut mon = Command::new(bin("monitor"))
+        .args([
+            "run",
+            "--scenario",
+            sc.to_str().unwrap(),
+            "--out",
+            d.join("first").to_str().unwrap(),
+        ])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    // Every process of this rig: the plant names the instance on its command line, the
+    // controller has it in its environment; the monitor is our child.
+    let mut pids = Vec::new();
+    for entry in std::fs::read_dir("/proc").unwrap().flatten() {
+        let pid = entry.file_name().to_string_lossy().into_owned();
+        if pid.parse::<u32>().is_err() || pid == std::process::id().to_string() {
+            continue;
+        }
+        let read = |f: &str| std::fs::read(entry.path().join(f)).unwrap_or_default();
+        let env = format!("EPS_HIL_INSTANCE={instance}");
+        let hit = |b: Vec<u8>| {
+            b.split(|&c| c == 0).any(|a| a == instance.as_bytes() || a == env.as_bytes())
+        };
+        if hit(read("cmdline")) || hit(read("environ")) {
+            pids.push(pid);
+        }
+    }
+    assert!(pids.len() >= 2, "plant and controller expected, found {pids:?}");
+    let _ = mon.kill();
+    for pid in &pids {
+        let _ = Command::new("kill").args(["-KILL", pid]).status();
+    }
+    let _ = mon.wait();
+    std::thread::sleep(std::time::Duration::from_millis(200));
+    // The same instance again, in lockstep so that the check is about cleanup, not timing.
+    let text = std::fs::read_to_string(&sc)
+        .unwrap()
+        .replace("mode = \"realtime\"", "mode = \"lockstep\"")
+        .replace("duration = 30", "duration = 1");
+    std::fs::write(&sc, text).unwrap();
+    let out = d.join("second");
+    let o = monitor(&sc, &out);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let s = summary(&out);
+    assert_eq!((s["samples"].as_u64(), s["sample_gaps"].as_u64()), (Some(1001), Some(0)), "{s}");
+}
