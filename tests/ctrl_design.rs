@@ -2,7 +2,6 @@
 
 mod common;
 use common::{run, scratch, stderr};
-use ctrl_proc::cert::Certificate;
 use ctrl_proc::fuzzy::{FuzzyModel, Membership};
 use ctrl_proc::law::{ControlLaw, Measurement, Pdc};
 use ctrl_proc::lmi::analysis::analyze;
@@ -226,5 +225,4 @@ fn certified_pdc_is_bounded_under_a_long_io_delay() {
     let tr = run_loop(&p, &lc, &mut pdc).unwrap();
     let m = metrics(&p, &tr, 2.0, 2.0);
     assert!(m.bounded && m.ripple_rms < 0.5, "{m:?}");
-    let _ = Certificate::load; // the loader is exercised by the CLI tests
 }

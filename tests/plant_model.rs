@@ -3,7 +3,7 @@
 use nalgebra::SVector;
 use plant_proc::discrete::history::Knot;
 use plant_proc::discrete::{DelayProfile, History, Plant, PlantConfig};
-use plant_proc::model::eps::{LAG_THETA_C, LAG_THETA_M, LAG_X_R, OMEGA_M, THETA_C, THETA_M, X_R};
+use plant_proc::model::eps::{LAG_THETA_C, LAG_THETA_M, LAG_X_R, THETA_C, THETA_M, X_R};
 use plant_proc::model::{lagged, linearize, operating_point, EpsModel, Inputs, Lagged, State};
 use plant_proc::offline;
 use plant_proc::signals::{CommandInput, DriverTorque};
@@ -194,8 +194,6 @@ fn plant_sensor_output_is_the_delayed_torsion_torque() {
     }
     assert!(peak > 0.1, "the manoeuvre must load the torsion bar ({peak})");
     assert!(worst < 1e-4 * peak, "delayed T_sen differs by {worst:e} (peak {peak})");
-    // The motor really is decoupled, so the delay did not change the mechanics.
-    assert_eq!(OMEGA_M, 3);
 }
 
 fn max_real_part(p: &Params, omega_c: f64) -> f64 {

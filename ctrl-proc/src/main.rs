@@ -193,7 +193,6 @@ fn dispatch(cmd: Cmd) -> Result<(), RigError> {
             let f =
                 [DMatrix::from_row_slice(1, 8, &c.F[0]), DMatrix::from_row_slice(1, 8, &c.F[1])];
             let a = analyze(&design, &f);
-            let worst = a.checks.iter().map(|l| l.max_eig).fold(f64::NEG_INFINITY, f64::max);
             println!(
                 "{}: inequalities hold; Theorem 1 analysis {} (status {}, largest eigenvalue of (24) {:.3e})",
                 cert.display(),
@@ -201,7 +200,6 @@ fn dispatch(cmd: Cmd) -> Result<(), RigError> {
                 a.status,
                 a.checks.iter().filter(|l| l.name.starts_with('(')).map(|l| l.max_eig).fold(f64::NEG_INFINITY, f64::max)
             );
-            let _ = worst;
             if a.feasible {
                 Ok(())
             } else {

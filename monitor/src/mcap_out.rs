@@ -69,26 +69,24 @@ pub fn write(path: &Path, ss: &[PlantSample], cs: &[CurrentCommand]) -> Result<(
     let meta = BTreeMap::new();
     let s_chan = w.add_channel(s_schema, "/plant/sample", "json", &meta).map_err(|e| err(&e))?;
     let c_chan = w.add_channel(c_schema, "/ctrl/command", "json", &meta).map_err(|e| err(&e))?;
-    for (i, s) in ss.iter().enumerate() {
-        let data = serde_json::to_vec(&sample_json(s)).map_err(|e| err(&e))?;
-        let h = mcap::records::MessageHeader {
-            channel_id: s_chan,
-            sequence: i as u32,
-            log_time: s.t_pub_ns,
-            publish_time: s.t_pub_ns,
+    // One JSON message on a channel, stamped with its publish time.
+    let mut put =
+        |channel_id: u16, sequence: usize, stamp: u64, v: &Value| -> Result<(), RigError> {
+            let data = serde_json::to_vec(v).map_err(|e| err(&e))?;
+            let h = mcap::records::MessageHeader {
+                channel_id,
+                sequence: sequence as u32,
+                log_time: stamp,
+                publish_time: stamp,
+            };
+            w.write_to_known_channel(&h, &data).map_err(|e| err(&e))
         };
-        w.write_to_known_channel(&h, &data).map_err(|e| err(&e))?;
+    for (i, s) in ss.iter().enumerate() {
+        put(s_chan, i, s.t_pub_ns, &sample_json(s))?;
     }
     for (i, c) in cs.iter().enumerate() {
         let v = json!({ "answers_seq": c.answers_seq, "i_m": c.i_m, "exec_ns": c.exec_ns, "controller": name_of(&c.controller) });
-        let data = serde_json::to_vec(&v).map_err(|e| err(&e))?;
-        let h = mcap::records::MessageHeader {
-            channel_id: c_chan,
-            sequence: i as u32,
-            log_time: c.t_pub_ns,
-            publish_time: c.t_pub_ns,
-        };
-        w.write_to_known_channel(&h, &data).map_err(|e| err(&e))?;
+        put(c_chan, i, c.t_pub_ns, &v)?;
     }
     w.finish().map_err(|e| err(&e))?;
     Ok(())

@@ -44,18 +44,6 @@ pub struct Trace {
     pub u: Vec<f64>,
 }
 
-impl Trace {
-    pub fn t(&self) -> Vec<f64> {
-        self.samples.iter().map(|s| s.t).collect()
-    }
-    pub fn t_sen(&self) -> Vec<f64> {
-        self.samples.iter().map(|s| s.t_sen).collect()
-    }
-    pub fn t_d(&self) -> Vec<f64> {
-        self.samples.iter().map(|s| s.t_d).collect()
-    }
-}
-
 /// Runs the loop; the trace ends early at the first non-finite state.
 pub fn run(p: &Params, cfg: &LoopConfig, law: &mut dyn ControlLaw) -> Result<Trace, RigError> {
     if !(cfg.rate_hz.is_finite() && cfg.rate_hz > 0.0) {
