@@ -9,6 +9,7 @@ use ctrl_proc::lmi::design::{Design, Placement};
 use ctrl_proc::sim::metrics::metrics;
 use ctrl_proc::sim::{run as run_loop, LoopConfig};
 use nalgebra::DMatrix;
+use plant_proc::discrete::DelayProfile;
 use plant_proc::model::State;
 use plant_proc::signals::DriverTorque;
 use plant_proc::{Params, Preset};
@@ -221,7 +222,7 @@ fn certified_pdc_is_bounded_under_a_long_io_delay() {
     assert!(cert.success);
     let mut pdc = pdc.unwrap();
     let mut lc = LoopConfig::new(DriverTorque::Sine { amp: 2.0, freq: 2.0 }, 4.0);
-    lc.io_delay_periods = 50;
+    lc.meas_delay = DelayProfile::Constant(50.0 / lc.rate_hz);
     let tr = run_loop(&p, &lc, &mut pdc).unwrap();
     let m = metrics(&p, &tr, 2.0, 2.0);
     assert!(m.bounded && m.ripple_rms < 0.5, "{m:?}");

@@ -12,6 +12,7 @@ use ctrl_proc::sim::paper::{run_all, PaperSim};
 use ctrl_proc::sim::{run, LoopConfig};
 use nalgebra::DMatrix;
 use plant_proc::cli::{OsArgs, ParamArgs};
+use plant_proc::discrete::DelayProfile;
 use plant_proc::signals::{DisturbanceSwitch, DriverTorque};
 use plant_proc::RigError;
 use std::io::Write;
@@ -211,7 +212,7 @@ fn dispatch(cmd: Cmd) -> Result<(), RigError> {
             let mut law = load_law(cert.as_deref(), gains.as_deref(), &p)?;
             let mut lc = LoopConfig::new(DriverTorque::parse(&td, duration)?, duration);
             lc.rate_hz = rate;
-            lc.io_delay_periods = io_delay;
+            lc.meas_delay = DelayProfile::Constant(io_delay as f64 / lc.rate_hz);
             lc.disturbances = DisturbanceSwitch { noise: disturbances, road: disturbances };
             let tr = run(&p, &lc, law.as_mut())?;
             let file = std::fs::File::create(&out)

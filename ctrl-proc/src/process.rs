@@ -80,6 +80,13 @@ pub fn run(law: &mut dyn ControlLaw, cfg: &CtrlConfig) -> Result<CtrlStats, RigE
         let s: PlantSample = *sample;
         drop(sample);
         last = Instant::now();
+        if s.flags & flags::DROPOUT != 0 {
+            // No measurement this period (docs/protocol.md): do not answer.
+            if s.flags & flags::FINAL != 0 {
+                return Ok(stats);
+            }
+            continue;
+        }
         let m = Measurement { t: s.t, x: s.x.into(), t_sen: s.t_sen, v: s.v };
         let t0 = now_ns();
         let u = law.update(&m, dt);

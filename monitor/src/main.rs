@@ -1,6 +1,7 @@
 //! `monitor`: run a rig scenario and write its run folder.
 
 use clap::{Parser, Subcommand};
+use monitor::live;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -33,13 +34,25 @@ enum Cmd {
         #[arg(long)]
         cpu_pong: Option<usize>,
     },
-    /// Change the delay of a running rig's plant, live (applied when the plant sees it).
+    /// Change a delay of a running rig, live (applied when the plant sees it).
     SetDelay {
         #[arg(long, env = "EPS_HIL_INSTANCE")]
         instance: String,
-        /// const:SECONDS | sine:MAX:FREQ
+        /// const:S | ramp:MAX:EPS | saw:MAX:EPS | sine:MAX:FREQ | random:MAX:EPS[:SEED] |
+        /// jump:MAX:PERIOD
         #[arg(long)]
         delay: String,
+        /// Where: plant (the motor-rack coupling), measurement or command.
+        #[arg(long, default_value = "plant")]
+        at: String,
+    },
+    /// Start a fault on a running rig now: KIND[:CHANNEL][:VALUE][+DURATION]
+    /// (docs/protocol.md), or `clear` to end every fault.
+    Fault {
+        #[arg(long, env = "EPS_HIL_INSTANCE")]
+        instance: String,
+        #[arg(long, allow_hyphen_values = true)]
+        spec: String,
     },
     /// End a running rig: the plant's next sample is its last.
     Stop {
@@ -74,8 +87,13 @@ fn main() -> ExitCode {
                 Err(e) => e.report("monitor"),
             };
         }
-        Cmd::SetDelay { instance, delay } => return control(&instance, Some(&delay)),
-        Cmd::Stop { instance } => return control(&instance, None),
+        Cmd::SetDelay { instance, delay, at } => {
+            return control(&instance, live::delay(&delay, &at));
+        }
+        Cmd::Fault { instance, spec } => return control(&instance, live::fault(&spec)),
+        Cmd::Stop { instance } => {
+            return control(&instance, Ok(shm_schema::RigControl::bare(shm_schema::control::STOP)))
+        }
         Cmd::Pong { instance, n, cpu } => {
             shm_schema::os::pin(cpu, "pong");
             return match monitor::pingpong::pong(&instance, n) {
@@ -117,27 +135,9 @@ fn main() -> ExitCode {
     }
 }
 
-/// Sends one live control message: a delay change, or a stop when `delay` is None.
-fn control(instance: &str, delay: Option<&str>) -> ExitCode {
-    use plant_proc::discrete::DelayProfile;
+/// Sends one live control message.
+fn control(instance: &str, msg: Result<shm_schema::RigControl, plant_proc::RigError>) -> ExitCode {
     use plant_proc::RigError;
-    use shm_schema::{control as c, RigControl};
-    let msg = match delay.map(DelayProfile::parse) {
-        None => Ok(RigControl { command: c::STOP, delay_kind: 0, delay_a: 0.0, delay_b: 0.0 }),
-        Some(Ok(DelayProfile::Constant(t))) => Ok(RigControl {
-            command: c::SET_DELAY,
-            delay_kind: c::DELAY_CONST,
-            delay_a: t,
-            delay_b: 0.0,
-        }),
-        Some(Ok(DelayProfile::Sine { max, freq })) => Ok(RigControl {
-            command: c::SET_DELAY,
-            delay_kind: c::DELAY_SINE,
-            delay_a: max,
-            delay_b: freq,
-        }),
-        Some(Err(e)) => Err(e),
-    };
     let sent = msg.and_then(|m| {
         let rig = shm_schema::Rig::new(instance, &format!("ctl{}", std::process::id()))
             .map_err(RigError::usage)?;

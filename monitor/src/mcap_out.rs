@@ -28,6 +28,13 @@ fn sample_json(s: &PlantSample) -> Value {
     {
         m.insert(k.into(), v.into());
     }
+    for (k, v) in [("tau_meas", s.tau_meas), ("tau_cmd", s.tau_cmd), ("T_sen_true", s.t_sen_true)] {
+        m.insert(k.into(), v.into());
+    }
+    for (n, v) in STATE_NAMES.iter().zip(s.x_true) {
+        m.insert(format!("{n}_true"), v.into());
+    }
+    m.insert("faults".into(), s.faults.into());
     m.insert("flags".into(), s.flags.into());
     m.insert("wake_latency_ns".into(), s.wake_latency_ns.into());
     m.insert("round_trip_ns".into(), s.round_trip_ns.into());
@@ -41,12 +48,18 @@ pub fn write(path: &Path, ss: &[PlantSample], cs: &[CurrentCommand]) -> Result<(
     let mut w = mcap::Writer::new(std::io::BufWriter::new(file)).map_err(|e| err(&e))?;
     let mut sample_props: Vec<(&str, &str)> = vec![("seq", "integer"), ("t", "number")];
     sample_props.extend(STATE_NAMES.iter().map(|n| (*n, "number")));
+    let truth: Vec<String> = STATE_NAMES.iter().map(|n| format!("{n}_true")).collect();
+    sample_props.extend(truth.iter().map(|n| (n.as_str(), "number")));
     sample_props.extend([
         ("T_sen", "number"),
         ("T_d", "number"),
         ("v", "number"),
         ("tau", "number"),
         ("u_applied", "number"),
+        ("tau_meas", "number"),
+        ("tau_cmd", "number"),
+        ("T_sen_true", "number"),
+        ("faults", "integer"),
         ("flags", "integer"),
         ("wake_latency_ns", "integer"),
         ("round_trip_ns", "integer"),

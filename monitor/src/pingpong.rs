@@ -13,25 +13,7 @@ fn e(what: &str, x: impl std::fmt::Debug) -> RigError {
 }
 
 fn blank_sample(seq: u64) -> PlantSample {
-    PlantSample {
-        seq,
-        flags: 0,
-        _pad: 0,
-        t: 0.0,
-        t_pub_ns: 0,
-        x: [0.0; 8],
-        t_sen: 0.0,
-        t_d: 0.0,
-        v: 0.0,
-        tau: 0.0,
-        u_applied: 0.0,
-        u_seq: 0,
-        wake_latency_ns: 0,
-        round_trip_ns: 0,
-        overruns: 0,
-        watchdog_events: 0,
-        rejected_commands: 0,
-    }
+    PlantSample { seq, ..Default::default() }
 }
 
 /// The pong side: answer every sample until `n` have been answered.

@@ -2,6 +2,8 @@
 
 use crate::scenario::{bin_dir, Scenario};
 use crate::stats::{Figure, Percentiles};
+use ctrl_proc::sim::verdict::{verdict, Verdict};
+use plant_proc::inject::Placement;
 use plant_proc::RigError;
 use serde::Serialize;
 use shm_schema::{flags, name_of, CurrentCommand, PlantSample, Rig};
@@ -40,9 +42,58 @@ pub struct Summary {
     /// The controller's own computation time (ns).
     pub controller_exec_ns: Percentiles,
     pub controllers: Vec<String>,
+    /// Samples with a fault active, and those of them that were dropouts.
+    pub fault_periods: u64,
+    pub dropout_periods: u64,
+    /// The delays every sample reports against the scenario's declared schedule.
+    pub delay_check: DelayCheck,
+    /// docs/stability.md, from the true states.
+    pub verdict: Verdict,
     pub plant_exit: Option<i32>,
     pub controller_exit: Option<i32>,
     pub interrupted: bool,
+}
+
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct DelayCheck {
+    /// Sample and placement pairs compared.
+    pub checked: u64,
+    /// Of those, the ones off the schedule by more than 1e-9 s (a live change shows here).
+    pub mismatches: u64,
+    pub worst_error_s: f64,
+    pub first_mismatch_t: Option<f64>,
+}
+
+fn check_delays(sc: &Scenario, p: &plant_proc::Params, ss: &[PlantSample]) -> DelayCheck {
+    let sched = sc.schedule(p);
+    let dt = 1.0 / sc.rate_hz;
+    let mut c = DelayCheck::default();
+    for s in ss {
+        for (pl, got) in [
+            (Placement::Plant, s.tau),
+            (Placement::Measurement, s.tau_meas),
+            (Placement::Command, s.tau_cmd),
+        ] {
+            let err = (got - sched.expected(pl, s.t, dt)).abs();
+            c.checked += 1;
+            if err.is_nan() || err > 1e-9 {
+                c.mismatches += 1;
+                c.worst_error_s =
+                    c.worst_error_s.max(if err.is_nan() { f64::INFINITY } else { err });
+                c.first_mismatch_t.get_or_insert(s.t);
+            }
+        }
+    }
+    c
+}
+
+/// What `monitor run` writes besides summary.json.
+#[derive(Debug, Clone, Copy)]
+pub struct RunOptions {
+    /// samples.csv, commands.csv, run.mcap and the plots.
+    pub files: bool,
+    /// Progress on the terminal.
+    pub progress: bool,
 }
 
 fn spawn(cmd: &[String], instance: &str, what: &str) -> Result<Child, RigError> {
@@ -59,11 +110,22 @@ fn kill(c: &mut Child) {
     let _ = c.wait();
 }
 
-/// Runs the scenario; the run folder goes to `out`.
+/// Runs the scenario file; the run folder goes to `out`.
 pub fn run(scenario_path: &Path, out: &Path) -> Result<Summary, RigError> {
     let sc = Scenario::load(scenario_path)?;
     let scenario_dir =
         scenario_path.parent().map(Path::to_path_buf).unwrap_or_else(|| PathBuf::from("."));
+    run_scenario(&sc, &scenario_dir, out, RunOptions { files: true, progress: true })
+}
+
+/// Runs a loaded scenario whose `{scenario}` folder is `scenario_dir`.
+pub fn run_scenario(
+    sc: &Scenario,
+    scenario_dir: &Path,
+    out: &Path,
+    opts: RunOptions,
+) -> Result<Summary, RigError> {
+    let params = sc.params()?;
     let instance = sc.instance.clone().unwrap_or_else(|| format!("m{}", std::process::id()));
     std::fs::create_dir_all(out)
         .map_err(|e| RigError::usage(format!("--out {}: {e}", out.display())))?;
@@ -82,7 +144,7 @@ pub fn run(scenario_path: &Path, out: &Path) -> Result<Summary, RigError> {
         .map_err(|e| RigError::run(format!("iceoryx2: {e:?}")))?;
 
     let bin = bin_dir();
-    let ctrl_cmd = sc.controller_command(&bin, &scenario_dir);
+    let ctrl_cmd = sc.controller_command(&bin, scenario_dir);
     let mut plant_cmd = vec![bin.join("plant-proc").display().to_string()];
     plant_cmd.extend(sc.plant_args(&instance, 2));
     let mut plant = spawn(&plant_cmd, &instance, "plant")?;
@@ -109,7 +171,7 @@ pub fn run(scenario_path: &Path, out: &Path) -> Result<Summary, RigError> {
     let mut plant_exit = None;
     let mut ctrl_exit = None;
     let mut last_progress = 0u64;
-    let show_progress = sc.mode == "realtime" && sc.duration > 3.0;
+    let show_progress = opts.progress && sc.mode == "realtime" && sc.duration > 3.0;
     loop {
         let mut idle = true;
         while let Ok(Some(s)) = sub_s.receive() {
@@ -144,12 +206,7 @@ pub fn run(scenario_path: &Path, out: &Path) -> Result<Summary, RigError> {
         if STOP.load(Ordering::SeqCst) && !stop_sent {
             // Ask the plant to end the run; keep collecting until its final sample.
             stop_sent = true;
-            let _ = rig.send_control(shm_schema::RigControl {
-                command: shm_schema::control::STOP,
-                delay_kind: 0,
-                delay_a: 0.0,
-                delay_b: 0.0,
-            });
+            let _ = rig.send_control(shm_schema::RigControl::bare(shm_schema::control::STOP));
         }
         let grace = done_at.is_some_and(|t| t.elapsed() > Duration::from_millis(200));
         let both_gone = plant_exit.is_some() && ctrl_exit.is_some();
@@ -220,6 +277,19 @@ pub fn run(scenario_path: &Path, out: &Path) -> Result<Summary, RigError> {
         }
     }
     let last = ss.last();
+    let t: Vec<f64> = ss.iter().map(|s| s.t).collect();
+    let x: Vec<plant_proc::model::State> = ss.iter().map(|s| s.x_true.into()).collect();
+    let ts: Vec<f64> = ss.iter().map(|s| s.t_sen_true).collect();
+    let t_off = sc.excitation_end.unwrap_or(sc.duration);
+    let verdict = verdict(
+        &params,
+        &t,
+        &x,
+        &ts,
+        sc.excitation_end,
+        sc.excitation_freq(),
+        sc.ripple_from.unwrap_or(t_off / 2.0),
+    );
     let summary = Summary {
         scenario: sc.name.clone(),
         instance: instance.clone(),
@@ -238,11 +308,20 @@ pub fn run(scenario_path: &Path, out: &Path) -> Result<Summary, RigError> {
         round_trip_ns: rtt.percentiles(),
         controller_exec_ns: exec.percentiles(),
         controllers,
+        fault_periods: ss.iter().filter(|s| s.faults != 0).count() as u64,
+        dropout_periods: ss.iter().filter(|s| s.flags & flags::DROPOUT != 0).count() as u64,
+        delay_check: check_delays(sc, &params, &ss),
+        verdict,
         plant_exit,
         controller_exit: ctrl_exit,
         interrupted,
     };
-    write_folder(out, &summary, &ss, &cs, &rtt)?;
+    let p = out.join("summary.json");
+    std::fs::write(&p, serde_json::to_string_pretty(&summary).map_err(|e| io(&p, e))?)
+        .map_err(|e| io(&p, e))?;
+    if opts.files {
+        write_folder(out, &summary, &ss, &cs, &rtt)?;
+    }
     Ok(summary)
 }
 
@@ -257,20 +336,24 @@ fn write_folder(
     cs: &[CurrentCommand],
     rtt: &Figure,
 ) -> Result<(), RigError> {
-    let p = out.join("summary.json");
-    std::fs::write(&p, serde_json::to_string_pretty(s).map_err(|e| io(&p, e))?)
-        .map_err(|e| io(&p, e))?;
     let p = out.join("samples.csv");
     let mut w = std::io::BufWriter::new(std::fs::File::create(&p).map_err(|e| io(&p, e))?);
     let names = plant_proc::model::STATE_NAMES.join(",");
-    writeln!(w, "seq,t,{names},T_sen,T_d,u,flags,tau,t_pub_ns,wake_latency_ns,round_trip_ns")
-        .map_err(|e| io(&p, e))?;
+    let truth: Vec<String> =
+        plant_proc::model::STATE_NAMES.iter().map(|n| format!("{n}_true")).collect();
+    writeln!(
+        w,
+        "seq,t,{names},T_sen,T_d,u,flags,tau,t_pub_ns,wake_latency_ns,round_trip_ns,\
+         tau_meas,tau_cmd,faults,T_sen_true,{}",
+        truth.join(",")
+    )
+    .map_err(|e| io(&p, e))?;
     for x in ss {
         write!(w, "{},{}", x.seq, x.t).map_err(|e| io(&p, e))?;
         for v in x.x {
             write!(w, ",{v}").map_err(|e| io(&p, e))?;
         }
-        writeln!(
+        write!(
             w,
             ",{},{},{},{},{},{},{},{}",
             x.t_sen,
@@ -283,6 +366,12 @@ fn write_folder(
             x.round_trip_ns
         )
         .map_err(|e| io(&p, e))?;
+        write!(w, ",{},{},{},{}", x.tau_meas, x.tau_cmd, x.faults, x.t_sen_true)
+            .map_err(|e| io(&p, e))?;
+        for v in x.x_true {
+            write!(w, ",{v}").map_err(|e| io(&p, e))?;
+        }
+        writeln!(w).map_err(|e| io(&p, e))?;
     }
     w.flush().map_err(|e| io(&p, e))?;
     let p = out.join("commands.csv");

@@ -1,6 +1,8 @@
 //! A rig scenario file (TOML): what `monitor run` starts and how.
 
-use plant_proc::RigError;
+use plant_proc::discrete::DelayProfile;
+use plant_proc::inject::{DelayEvent, DelaySchedule, Fault};
+use plant_proc::{Params, RigError};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
@@ -23,15 +25,27 @@ pub struct Scenario {
     pub duration: f64,
     /// Driver torque, as plant-proc --td.
     pub td: String,
-    /// Plant delay profile, as plant-proc --delay.
+    /// Delay of the plant's motor-rack coupling (the paper's placement), as plant-proc --delay.
     pub delay: Option<String>,
+    /// Delay of the measurement path (plant to controller), same syntax.
+    pub delay_meas: Option<String>,
+    /// Delay of the command path (controller to plant), same syntax.
+    pub delay_cmd: Option<String>,
+    /// Scheduled faults, KIND[:CHANNEL][:VALUE]@START[+DURATION] (docs/protocol.md).
+    #[serde(default)]
+    pub faults: Vec<String>,
+    /// The driver lets go at this simulated time (T_d = 0 after): the hands-off part that the
+    /// stability verdict judges (docs/stability.md).
+    pub excitation_end: Option<f64>,
+    /// Start of the window of the ripple metric (s); default: half the excitation.
+    pub ripple_from: Option<f64>,
     #[serde(default)]
     pub noise: bool,
     #[serde(default)]
     pub road: bool,
     #[serde(default = "default_seed")]
     pub seed: u64,
-    /// Delay changes in simulated time, "T=SPEC" (deterministic, also in lockstep).
+    /// Delay changes in simulated time, "T=[PLACEMENT:]SPEC" (deterministic, also in lockstep).
     #[serde(default)]
     pub delay_events: Vec<String>,
     /// The largest delay the run may switch to (s).
@@ -86,6 +100,28 @@ impl Scenario {
         if s.controller.command.is_empty() {
             return bad("controller.command", "must name an executable");
         }
+        if let Some(e) = s.excitation_end {
+            if !(e.is_finite() && e > 0.0 && e < s.duration) {
+                return bad("excitation_end", "must lie inside (0, duration)");
+            }
+        }
+        // Parse what the plant will parse, so that a bad entry names this file and field.
+        let check = |field: &str, r: Result<(), RigError>| {
+            r.map_err(|e| RigError::usage(format!("{origin}: field '{field}': {}", e.msg)))
+        };
+        for (field, d) in
+            [("delay", &s.delay), ("delay_meas", &s.delay_meas), ("delay_cmd", &s.delay_cmd)]
+        {
+            if let Some(d) = d {
+                check(field, DelayProfile::parse(d).map(drop))?;
+            }
+        }
+        for e in &s.delay_events {
+            check("delay_events", DelayEvent::parse(e).map(drop))?;
+        }
+        for f in &s.faults {
+            check("faults", Fault::parse(f).map(drop))?;
+        }
         Ok(s)
     }
 
@@ -126,9 +162,23 @@ impl Scenario {
             a.push("--set".into());
             a.push(s.clone());
         }
-        if let Some(d) = &self.delay {
-            a.push("--delay".into());
-            a.push(d.clone());
+        for (flag, d) in [
+            ("--delay", &self.delay),
+            ("--delay-meas", &self.delay_meas),
+            ("--delay-cmd", &self.delay_cmd),
+        ] {
+            if let Some(d) = d {
+                a.push(flag.into());
+                a.push(d.clone());
+            }
+        }
+        for f in &self.faults {
+            a.push("--fault".into());
+            a.push(f.clone());
+        }
+        if let Some(t) = self.excitation_end {
+            a.push("--td-until".into());
+            a.push(t.to_string());
         }
         for e in &self.delay_events {
             a.push("--delay-event".into());
@@ -150,6 +200,35 @@ impl Scenario {
         }
         a.extend(self.plant_args.iter().cloned());
         a
+    }
+}
+
+impl Scenario {
+    /// The parameter set the plant runs with.
+    pub fn params(&self) -> Result<Params, RigError> {
+        Params::resolve(&self.preset, None, &self.set)
+    }
+
+    /// The delays the scenario declares, as the plant applies them (its checks passed in load).
+    pub fn schedule(&self, p: &Params) -> DelaySchedule {
+        let prof = |d: &Option<String>, default: f64| {
+            d.as_deref()
+                .and_then(|d| DelayProfile::parse(d).ok())
+                .unwrap_or(DelayProfile::Constant(default))
+        };
+        DelaySchedule::new(
+            [prof(&self.delay, p.tau), prof(&self.delay_meas, 0.0), prof(&self.delay_cmd, 0.0)],
+            self.delay_events.iter().filter_map(|e| DelayEvent::parse(e).ok()).collect(),
+        )
+    }
+
+    /// The frequency of a sine excitation (for the ripple metric).
+    pub fn excitation_freq(&self) -> Option<f64> {
+        let mut parts = self.td.split(':');
+        match (parts.next(), parts.next(), parts.next()) {
+            (Some("sine"), Some(_), Some(f)) => f.parse().ok(),
+            _ => None,
+        }
     }
 }
 

@@ -8,6 +8,7 @@
 pub mod cli;
 pub mod discrete;
 pub mod error;
+pub mod inject;
 pub mod model;
 pub mod offline;
 pub mod params;

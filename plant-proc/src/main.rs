@@ -37,7 +37,7 @@ enum Cmd {
     /// Simulate the plant open loop and write one CSV row per control period.
     Simulate(SimArgs),
     /// Run as the plant process of a rig (iceoryx2), real time or lockstep.
-    Run(RunArgs),
+    Run(Box<RunArgs>),
 }
 
 /// The plant run, shared by `simulate` (offline) and `run` (the process).
@@ -48,6 +48,9 @@ struct PlantArgs {
     /// Driver torque: sine:AMP:FREQ | step:AMP[:T0] | chirp:AMP:F0:F1[:T_END] | csv:FILE.
     #[arg(long)]
     td: String,
+    /// End the driver torque at this simulated time (s): hands off, T_d = 0 after.
+    #[arg(long)]
+    td_until: Option<f64>,
     /// Simulated time (s).
     #[arg(long, allow_negative_numbers = true)]
     duration: f64,
@@ -57,7 +60,8 @@ struct PlantArgs {
     /// Upper bound on the integrator sub-step (s).
     #[arg(long, default_value_t = DEFAULT_MAX_SUBSTEP, allow_negative_numbers = true)]
     substep: f64,
-    /// Delay profile: const:SECONDS | sine:MAX:FREQ (default: const:tau).
+    /// Delay of the motor-rack coupling (the paper's placement): const:S | ramp:MAX:EPS |
+    /// saw:MAX:EPS | sine:MAX:FREQ | random:MAX:EPS[:SEED] | jump:MAX:PERIOD (default const:tau).
     #[arg(long)]
     delay: Option<String>,
     /// Add white noise of std sigma_sen to the measured T_sen.
@@ -79,12 +83,16 @@ impl PlantArgs {
     /// As `build`, with the delay line sized for delays up to `max_delay` (s).
     fn build_with_max_delay(&self, max_delay: f64) -> Result<(Params, Plant, u64), RigError> {
         let p = self.params.resolve()?;
-        let driver = DriverTorque::parse(&self.td, self.duration)?;
+        let mut driver = DriverTorque::parse(&self.td, self.duration)?;
+        if let Some(t) = self.td_until {
+            driver = driver.until(t)?;
+        }
         let mut cfg = PlantConfig::new(&p);
         cfg.dt = self.dt;
         cfg.max_substep = self.substep;
         if let Some(d) = &self.delay {
-            cfg.delay = DelayProfile::parse(d)?;
+            cfg.delay = DelayProfile::parse(d)
+                .map_err(|e| RigError::usage(format!("--delay {}", e.msg)))?;
         }
         cfg.disturbances = DisturbanceSwitch { noise: self.noise, road: self.road };
         cfg.seed = self.seed;
@@ -144,9 +152,20 @@ struct RunArgs {
     connect_timeout: f64,
     #[command(flatten)]
     os: OsArgs,
-    /// Switch the delay at simulated time T (s) to SPEC (const:S | sine:MAX:FREQ); repeatable.
-    #[arg(long = "delay-event", value_name = "T=SPEC")]
+    /// Delay on the measurement path, plant to controller (same syntax as --delay).
+    #[arg(long, default_value = "const:0")]
+    delay_meas: String,
+    /// Delay on the command path, controller to plant (same syntax as --delay).
+    #[arg(long, default_value = "const:0")]
+    delay_cmd: String,
+    /// At simulated time T (s), switch the delay of PLACEMENT (plant, measurement or command;
+    /// plant when omitted) to SPEC; repeatable.
+    #[arg(long = "delay-event", value_name = "T=[PLACEMENT:]SPEC")]
     delay_events: Vec<String>,
+    /// A scheduled fault, KIND[:CHANNEL][:VALUE]@START[+DURATION] (docs/protocol.md);
+    /// repeatable.
+    #[arg(long = "fault", value_name = "SPEC")]
+    faults: Vec<String>,
     /// The largest delay the run may switch to (s), by event or live control.
     #[arg(long, default_value_t = 0.05)]
     max_delay: f64,
@@ -194,7 +213,7 @@ fn run(cmd: Cmd) -> Result<(), RigError> {
             }))
         }
         Cmd::Simulate(a) => simulate(a),
-        Cmd::Run(a) => run_process(a),
+        Cmd::Run(a) => run_process(*a),
     }
 }
 
@@ -245,29 +264,39 @@ fn simulate(a: SimArgs) -> Result<(), RigError> {
 }
 
 fn run_process(a: RunArgs) -> Result<(), RigError> {
+    use plant_proc::inject::{DelayEvent, DelaySchedule, Fault, Injector, Placement};
     use plant_proc::process::{run, Fallback, OverrunPolicy, ProcessConfig};
     use shm_schema::os::Timer;
-    let (p, mut plant, periods) = a.plant.build_with_max_delay(a.max_delay)?;
-    let mut delay_events = Vec::new();
-    for e in &a.delay_events {
-        let (t, spec) = e
-            .split_once('=')
-            .ok_or_else(|| RigError::usage(format!("--delay-event '{e}': expected T=SPEC")))?;
-        let t: f64 =
-            t.parse().ok().filter(|t: &f64| t.is_finite() && *t >= 0.0).ok_or_else(|| {
-                RigError::usage(format!("--delay-event '{e}': '{t}' is not a time in s"))
-            })?;
-        let d = DelayProfile::parse(spec)
-            .map_err(|x| RigError::usage(format!("--delay-event {}", x.msg)))?;
-        if d.max() > a.max_delay.max(0.0) {
+    let max_delay = a.max_delay.max(0.0);
+    let (p, mut plant, periods) = a.plant.build_with_max_delay(max_delay)?;
+    let flag = |name: &str, e: RigError| RigError::usage(format!("--{name} {}", e.msg));
+    let meas = DelayProfile::parse(&a.delay_meas).map_err(|e| flag("delay-meas", e))?;
+    let cmd = DelayProfile::parse(&a.delay_cmd).map_err(|e| flag("delay-cmd", e))?;
+    let events = a
+        .delay_events
+        .iter()
+        .map(|e| DelayEvent::parse(e).map_err(|x| flag("delay-event", x)))
+        .collect::<Result<Vec<_>, _>>()?;
+    let faults = a
+        .faults
+        .iter()
+        .map(|f| Fault::parse(f).map_err(|x| flag("fault", x)))
+        .collect::<Result<Vec<_>, _>>()?;
+    let plant_delay = match &a.plant.delay {
+        Some(d) => DelayProfile::parse(d).map_err(|e| flag("delay", e))?,
+        None => DelayProfile::Constant(p.tau),
+    };
+    let schedule = DelaySchedule::new([plant_delay, meas, cmd], events);
+    for pl in Placement::ALL {
+        if schedule.max(pl) > max_delay.max(plant_delay.max()) + 1e-12 {
             return Err(RigError::usage(format!(
-                "--delay-event '{e}': beyond --max-delay {}",
-                a.max_delay
+                "the {} delay reaches {} s, beyond --max-delay {max_delay}",
+                pl.name(),
+                schedule.max(pl)
             )));
         }
-        delay_events.push((t, d));
     }
-    delay_events.sort_by(|x, y| x.0.total_cmp(&y.0));
+    let mut inj = Injector::new(a.plant.dt, max_delay, meas, cmd, &faults, a.plant.seed)?;
     let lockstep = match a.mode.as_str() {
         "lockstep" => true,
         "realtime" => false,
@@ -328,12 +357,19 @@ fn run_process(a: RunArgs) -> Result<(), RigError> {
         wait_subscribers: a.wait_subscribers,
         connect_timeout: std::time::Duration::from_secs_f64(a.connect_timeout),
         schema_version: a.announce_schema.unwrap_or(shm_schema::SCHEMA_VERSION),
-        delay_events,
+        schedule,
     };
-    let stats = run(&mut plant, p.V, &cfg)?;
+    let st = run(&mut plant, &mut inj, p.V, &cfg)?;
     eprintln!(
-        "plant-proc: {} periods, {} overruns, {} watchdog events, {} rejected commands, {} live delay changes, {} rejected controls",
-        stats.periods, stats.overruns, stats.watchdog_events, stats.rejected, stats.delay_changes, stats.rejected_controls
+        "plant-proc: {} periods, {} overruns, {} watchdog events, {} rejected and {} lost \
+         commands, {} live controls, {} rejected controls",
+        st.periods,
+        st.overruns,
+        st.watchdog_events,
+        st.rejected,
+        st.lost,
+        st.live_controls,
+        st.rejected_controls
     );
     Ok(())
 }

@@ -7,12 +7,15 @@
 //! plant thus computes each period one period ahead of the wall clock, and a command that
 //! misses its window is applied one period late.
 
-use crate::discrete::{DelayProfile, Plant, Sample};
+use crate::discrete::{Plant, Sample};
 use crate::error::RigError;
+use crate::inject::injector::apply_due;
+use crate::inject::wire::{delay_of, fault_of};
+use crate::inject::{DelaySchedule, Injector, Observed, Placement};
 use iceoryx2::port::update_connections::UpdateConnections as _;
 use iceoryx2::prelude::PortFactory as _;
 use shm_schema::os::{sleep_until, Timer};
-use shm_schema::{control, flags, now_ns, CurrentCommand, PlantSample, Rig, RigControl, RigInfo};
+use shm_schema::{control, flags, now_ns, CurrentCommand, PlantSample, Rig, RigInfo};
 use std::time::Duration;
 
 /// What to do when a period overruns its deadline.
@@ -56,20 +59,8 @@ pub struct ProcessConfig {
     pub connect_timeout: Duration,
     /// The schema version announced on rig/info (SCHEMA_VERSION but in tests).
     pub schema_version: u32,
-    /// Delay changes at given simulated times (s), sorted: deterministic in lockstep.
-    pub delay_events: Vec<(f64, DelayProfile)>,
-}
-
-/// The delay profile of a RigControl message.
-fn control_delay(c: &RigControl) -> Option<DelayProfile> {
-    let ok = |v: f64| v.is_finite() && v >= 0.0;
-    match c.delay_kind {
-        control::DELAY_CONST if ok(c.delay_a) => Some(DelayProfile::Constant(c.delay_a)),
-        control::DELAY_SINE if ok(c.delay_a) && ok(c.delay_b) => {
-            Some(DelayProfile::Sine { max: c.delay_a, freq: c.delay_b })
-        }
-        _ => None,
-    }
+    /// Delay changes at given simulated times (s): deterministic in lockstep.
+    pub schedule: DelaySchedule,
 }
 
 fn rig_err(e: String) -> RigError {
@@ -84,8 +75,14 @@ struct Applied {
     fallback: bool,
 }
 
-/// Runs the plant process to the end of the run.
-pub fn run(plant: &mut Plant, v: f64, cfg: &ProcessConfig) -> Result<RunStats, RigError> {
+/// Runs the plant process to the end of the run; `inj` sits between the plant and the
+/// controller (measurement and command paths, faults).
+pub fn run(
+    plant: &mut Plant,
+    inj: &mut Injector,
+    v: f64,
+    cfg: &ProcessConfig,
+) -> Result<RunStats, RigError> {
     let rig = Rig::new(&cfg.instance, "plant").map_err(RigError::usage)?;
     rig.clean_stale();
     let dt = plant.dt();
@@ -135,42 +132,57 @@ pub fn run(plant: &mut Plant, v: f64, cfg: &ProcessConfig) -> Result<RunStats, R
     let mut stats = RunStats::default();
     let mut applied = Applied { u: 0.0, seq: u64::MAX, rtt: 0, fresh_at: 0, fallback: false };
     let mut last_answered: Option<u64> = None;
-    let publish =
-        |s: &Sample, flags_: u32, a: &Applied, st: &RunStats, wake: i64| -> Result<u64, RigError> {
-            let msg = PlantSample {
-                seq: s.k,
-                flags: flags_,
-                _pad: 0,
-                t: s.t,
-                t_pub_ns: 0,
-                x: s.x.into(),
-                t_sen: s.t_sen,
-                t_d: s.t_d,
-                v,
-                tau: s.tau,
-                u_applied: a.u,
-                u_seq: a.seq,
-                wake_latency_ns: wake,
-                round_trip_ns: a.rtt,
-                overruns: st.overruns,
-                watchdog_events: st.watchdog_events,
-                rejected_commands: st.rejected,
-            };
-            let sample = publisher
-                .loan_uninit()
-                .map_err(|e| RigError::run(format!("iceoryx2: loan: {e:?}")))?;
-            let t_pub = now_ns();
-            let sample = sample.write_payload(PlantSample { t_pub_ns: t_pub, ..msg });
-            sample.send().map_err(|e| RigError::run(format!("iceoryx2: send: {e:?}")))?;
-            Ok(t_pub)
+    let publish = |s: &Sample,
+                   o: &Observed,
+                   inj: &Injector,
+                   flags_: u32,
+                   a: &Applied,
+                   st: &RunStats,
+                   wake: i64|
+     -> Result<u64, RigError> {
+        let flags_ = if o.dropout { flags_ | flags::DROPOUT } else { flags_ };
+        let msg = PlantSample {
+            seq: s.k,
+            flags: flags_,
+            faults: o.faults,
+            t: s.t,
+            t_pub_ns: 0,
+            x: o.x.into(),
+            t_sen: o.t_sen,
+            t_d: s.t_d,
+            v,
+            tau: s.tau,
+            u_applied: a.u,
+            u_seq: a.seq,
+            wake_latency_ns: wake,
+            round_trip_ns: a.rtt,
+            overruns: st.overruns,
+            watchdog_events: st.watchdog_events,
+            rejected_commands: st.rejected,
+            tau_meas: inj.tau(Placement::Measurement, s.t),
+            tau_cmd: inj.tau(Placement::Command, s.t),
+            x_true: s.x.into(),
+            t_sen_true: s.t_sen,
         };
+        let sample =
+            publisher.loan_uninit().map_err(|e| RigError::run(format!("iceoryx2: loan: {e:?}")))?;
+        let t_pub = now_ns();
+        let sample = sample.write_payload(PlantSample { t_pub_ns: t_pub, ..msg });
+        sample.send().map_err(|e| RigError::run(format!("iceoryx2: send: {e:?}")))?;
+        Ok(t_pub)
+    };
     let lock_flag = if cfg.lockstep { flags::LOCKSTEP } else { 0 };
-    let mut t_pub = publish(&plant.sample(), lock_flag, &applied, &stats, 0)?;
+    let s0 = plant.sample();
+    let mut obs = inj.observe(s0.k, s0.t, &s0.x, s0.t_sen);
+    let mut t_pub = publish(&s0, &obs, inj, lock_flag, &applied, &stats, 0)?;
     let mut deadline = now_ns() + period_ns;
 
     for k in 0..cfg.periods {
-        // Watch for the answer to sample k.
-        let window_end = if cfg.lockstep {
+        // Watch for the answer to sample k (none comes for a dropout).
+        let t_k = plant.time();
+        let window_end = if obs.dropout {
+            0
+        } else if cfg.lockstep {
             u64::MAX
         } else {
             t_pub + (cfg.answer_window * period_ns as f64) as u64
@@ -182,8 +194,19 @@ pub fn run(plant: &mut Plant, v: f64, cfg: &ProcessConfig) -> Result<RunStats, R
                 .receive()
                 .map_err(|e| RigError::run(format!("iceoryx2: receive: {e:?}")))?
             {
-                let c: CurrentCommand = *c;
+                let mut c: CurrentCommand = *c;
                 let arrival = now_ns();
+                if c.answers_seq == k {
+                    // Answered, whatever the command path makes of it below.
+                    got = true;
+                }
+                match inj.corrupt(t_k, c.i_m) {
+                    Some(u) => c.i_m = u,
+                    None => {
+                        stats.lost += 1;
+                        continue;
+                    }
+                }
                 if !c.i_m.is_finite()
                     || last_answered.is_some_and(|l| c.answers_seq <= l)
                     || c.answers_seq > k
@@ -204,9 +227,6 @@ pub fn run(plant: &mut Plant, v: f64, cfg: &ProcessConfig) -> Result<RunStats, R
                     fresh_at: k,
                     fallback: false,
                 };
-                if c.answers_seq == k {
-                    got = true;
-                }
             }
             if got || now_ns() >= window_end {
                 break;
@@ -220,10 +240,7 @@ pub fn run(plant: &mut Plant, v: f64, cfg: &ProcessConfig) -> Result<RunStats, R
             std::hint::spin_loop();
         }
         // The command for [t_k, t_k+1): fresh, held, or the fallback.
-        if !cfg.lockstep
-            && k.saturating_sub(applied.fresh_at) >= cfg.watchdog_periods
-            && applied.seq != k
-        {
+        if k.saturating_sub(applied.fresh_at) >= cfg.watchdog_periods && applied.seq != k {
             if !applied.fallback {
                 stats.watchdog_events += 1;
             }
@@ -270,25 +287,33 @@ pub fn run(plant: &mut Plant, v: f64, cfg: &ProcessConfig) -> Result<RunStats, R
             deadline += period_ns;
         }
         // Delay changes: scheduled ones in simulated time, then live ones as they arrive.
-        let t_now = plant.time();
-        while next_event < cfg.delay_events.len() && cfg.delay_events[next_event].0 <= t_now + 1e-12
-        {
-            if plant.set_delay(cfg.delay_events[next_event].1).is_err() {
-                stats.rejected_controls += 1;
-            }
-            next_event += 1;
-        }
+        stats.rejected_controls += apply_due(&cfg.schedule, &mut next_event, t_k, plant, inj);
         while let Ok(Some(c)) = controls.receive() {
-            match c.command {
-                control::SET_DELAY => match control_delay(&c) {
-                    Some(d) if plant.set_delay(d).is_ok() => stats.delay_changes += 1,
-                    _ => stats.rejected_controls += 1,
+            let ok = match c.command {
+                control::SET_DELAY => match delay_of(&c) {
+                    Some((Placement::Plant, d)) => plant.set_delay(d).is_ok(),
+                    Some((p, d)) => inj.set_delay(p, d).is_ok(),
+                    None => false,
                 },
-                control::STOP => stop_requested = true,
-                _ => stats.rejected_controls += 1,
+                control::SET_FAULT => fault_of(&c, t_k).is_some_and(|f| inj.add_fault(f).is_ok()),
+                control::CLEAR_FAULTS => {
+                    inj.clear_faults(t_k);
+                    true
+                }
+                control::STOP => {
+                    stop_requested = true;
+                    true
+                }
+                _ => false,
+            };
+            if !ok {
+                stats.rejected_controls += 1;
+            } else if c.command != control::STOP {
+                stats.live_controls += 1;
             }
         }
-        plant.step(applied.u);
+        let u = inj.command_path(k, t_k, applied.u);
+        plant.step(u);
         let mut fl = lock_flag;
         if applied.fallback {
             fl |= flags::FALLBACK;
@@ -300,7 +325,9 @@ pub fn run(plant: &mut Plant, v: f64, cfg: &ProcessConfig) -> Result<RunStats, R
         if last {
             fl |= flags::FINAL;
         }
-        t_pub = publish(&plant.sample(), fl, &applied, &stats, wake)?;
+        let s = plant.sample();
+        obs = inj.observe(s.k, s.t, &s.x, s.t_sen);
+        t_pub = publish(&s, &obs, inj, fl, &Applied { u, ..applied }, &stats, wake)?;
         stats.periods += 1;
         if last {
             break;
@@ -320,6 +347,9 @@ pub struct RunStats {
     pub overruns: u64,
     pub watchdog_events: u64,
     pub rejected: u64,
-    pub delay_changes: u64,
+    /// Commands lost on the command path (a drop fault).
+    pub lost: u64,
+    /// Live delay changes and faults applied.
+    pub live_controls: u64,
     pub rejected_controls: u64,
 }

@@ -12,7 +12,7 @@ use iceoryx2::prelude::*;
 
 /// Version of the message layouts below. It is published on `rig/info` and every
 /// process compares it on connect.
-pub const SCHEMA_VERSION: u32 = 1;
+pub const SCHEMA_VERSION: u32 = 2;
 
 /// `PlantSample::flags` bits.
 pub mod flags {
@@ -24,10 +24,12 @@ pub mod flags {
     pub const LOCKSTEP: u32 = 1 << 2;
     /// This is the last sample of the run.
     pub const FINAL: u32 = 1 << 3;
+    /// A dropout fault: the measured fields are NaN and the controller must not answer.
+    pub const DROPOUT: u32 = 1 << 4;
 }
 
 /// One plant sample, published once per control period (plant -> controller, monitor).
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
 #[type_name("eps_hil::PlantSample")]
 #[repr(C)]
 pub struct PlantSample {
@@ -35,12 +37,14 @@ pub struct PlantSample {
     pub seq: u64,
     /// `flags::*` bits.
     pub flags: u32,
-    pub _pad: u32,
+    /// Active fault bits, 1 << fault kind (`control::FAULT_*`).
+    pub faults: u32,
     /// Simulated time (s).
     pub t: f64,
     /// CLOCK_MONOTONIC when the sample was published (ns).
     pub t_pub_ns: u64,
-    /// State [theta_c, omega_c, theta_m, omega_m, x_r, v_r, beta, gamma] (SI units).
+    /// Measured state [theta_c, omega_c, theta_m, omega_m, x_r, v_r, beta, gamma] (SI units),
+    /// as the controller sees it: after the measurement-path delay and the sensor faults.
     pub x: [f64; 8],
     /// Measured torque-sensor signal after delay, noise and faults (N·m).
     pub t_sen: f64,
@@ -48,7 +52,7 @@ pub struct PlantSample {
     pub t_d: f64,
     /// Vehicle speed (m/s).
     pub v: f64,
-    /// Delay applied at t (s).
+    /// Delay of the plant's motor-rack coupling applied at t (s).
     pub tau: f64,
     /// Current applied over the period that ended at this sample (A).
     pub u_applied: f64,
@@ -63,6 +67,12 @@ pub struct PlantSample {
     pub overruns: u64,
     pub watchdog_events: u64,
     pub rejected_commands: u64,
+    /// Delays of the measurement and command paths at t (s).
+    pub tau_meas: f64,
+    pub tau_cmd: f64,
+    /// The true state and T_sen (before the measurement path and the faults): the monitor's.
+    pub x_true: [f64; 8],
+    pub t_sen_true: f64,
 }
 
 /// One motor-current command (controller -> plant, monitor).
@@ -96,32 +106,78 @@ pub struct RigInfo {
     pub rate_hz: f64,
 }
 
-/// `RigControl::command` values.
+/// `RigControl` codes.
 pub mod control {
-    /// Switch the plant's delay profile (kind, a, b) from the next period on.
+    /// Switch a delay profile (`target` placement, `kind` DELAY_*, a, b, c) from the next
+    /// period on.
     pub const SET_DELAY: u32 = 1;
     /// End the run: the plant's next sample is its final one.
     pub const STOP: u32 = 2;
-    /// `delay_kind`: constant `a` seconds.
+    /// Start a fault now (`kind` FAULT_*, `target` channel, a = value, b = duration in s,
+    /// infinite or 0: until cleared).
+    pub const SET_FAULT: u32 = 3;
+    /// End every active fault.
+    pub const CLEAR_FAULTS: u32 = 4;
+
+    /// `target` of SET_DELAY: the placement.
+    pub const AT_PLANT: u32 = 0;
+    pub const AT_MEASUREMENT: u32 = 1;
+    pub const AT_COMMAND: u32 = 2;
+
+    /// `kind` of SET_DELAY, with its parameters.
+    /// Constant a seconds.
     pub const DELAY_CONST: u32 = 0;
-    /// `delay_kind`: a/2 (1 - cos 2π b t), between 0 and `a` seconds at `b` Hz.
+    /// a/2 (1 - cos 2π b t): between 0 and a seconds at b Hz.
     pub const DELAY_SINE: u32 = 1;
+    /// Rise from 0 at slope b to a, then hold.
+    pub const DELAY_RAMP: u32 = 2;
+    /// Rise from 0 at slope b to a, drop to 0, repeat.
+    pub const DELAY_SAW: u32 = 3;
+    /// Bounded random walk in [0, a] with |slope| <= b, seed c.
+    pub const DELAY_RANDOM: u32 = 4;
+    /// Square wave between 0 and a, switching every b seconds.
+    pub const DELAY_JUMP: u32 = 5;
+
+    /// `kind` of SET_FAULT (and bit 1 << kind of `PlantSample::faults`).
+    pub const FAULT_STUCK: u32 = 1;
+    pub const FAULT_OFFSET: u32 = 2;
+    pub const FAULT_GAIN: u32 = 3;
+    pub const FAULT_NOISE: u32 = 4;
+    pub const FAULT_DROPOUT: u32 = 5;
+    pub const FAULT_CMD_FREEZE: u32 = 6;
+    pub const FAULT_CMD_DROP: u32 = 7;
+    pub const FAULT_CMD_RANGE: u32 = 8;
+    pub const FAULT_CMD_NAN: u32 = 9;
+    /// `target` of SET_FAULT: states 0..7 in order, T_sen, or every channel.
+    pub const CHANNEL_T_SEN: u32 = 8;
+    pub const CHANNEL_ALL: u32 = 9;
 }
 
 /// A live command to the rig (monitor or tool -> plant), applied when the plant sees it.
-/// Scheduled changes go to the plant at start instead (`--delay-event`), so that lockstep
-/// runs stay deterministic.
+/// Scheduled changes go to the plant at start instead (`--delay-event`, `--fault`), so that
+/// lockstep runs stay deterministic.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[type_name("eps_hil::RigControl")]
 #[repr(C)]
 pub struct RigControl {
     /// `control::*` command.
     pub command: u32,
-    /// `control::DELAY_*` kind for SET_DELAY.
-    pub delay_kind: u32,
-    /// Delay parameters (s, Hz), by kind.
-    pub delay_a: f64,
-    pub delay_b: f64,
+    /// Placement (SET_DELAY) or channel (SET_FAULT).
+    pub target: u32,
+    /// `control::DELAY_*` or `control::FAULT_*`.
+    pub kind: u32,
+    pub _pad: u32,
+    /// Parameters, by kind.
+    pub a: f64,
+    pub b: f64,
+    pub c: f64,
+}
+
+impl RigControl {
+    /// A control message with no parameters (STOP, CLEAR_FAULTS).
+    pub fn bare(command: u32) -> Self {
+        Self { command, target: 0, kind: 0, _pad: 0, a: 0.0, b: 0.0, c: 0.0 }
+    }
 }
 
 /// Copies a name into the fixed 16-byte field (truncated, NUL-padded).
@@ -158,17 +214,20 @@ mod tests {
     /// The layouts docs/protocol.md documents, byte for byte.
     #[test]
     fn layouts_match_the_protocol_document() {
-        assert_eq!((size_of::<PlantSample>(), align_of::<PlantSample>()), (184, 8));
+        assert_eq!((size_of::<PlantSample>(), align_of::<PlantSample>()), (272, 8));
         assert_eq!(offset_of!(PlantSample, t), 16);
         assert_eq!(offset_of!(PlantSample, x), 32);
         assert_eq!(offset_of!(PlantSample, t_sen), 96);
         assert_eq!(offset_of!(PlantSample, u_applied), 128);
         assert_eq!(offset_of!(PlantSample, rejected_commands), 176);
+        assert_eq!(offset_of!(PlantSample, tau_meas), 184);
+        assert_eq!(offset_of!(PlantSample, x_true), 200);
+        assert_eq!(offset_of!(PlantSample, t_sen_true), 264);
         assert_eq!((size_of::<CurrentCommand>(), align_of::<CurrentCommand>()), (56, 8));
         assert_eq!(offset_of!(CurrentCommand, i_m), 24);
         assert_eq!(offset_of!(CurrentCommand, controller), 40);
         assert_eq!((size_of::<RigInfo>(), align_of::<RigInfo>()), (16, 8));
-        assert_eq!((size_of::<RigControl>(), align_of::<RigControl>()), (24, 8));
+        assert_eq!((size_of::<RigControl>(), align_of::<RigControl>()), (40, 8));
     }
 
     #[test]

@@ -1,11 +1,14 @@
 //! The plant and a control law in one loop, offline.
 //!
-//! Each period k: the law sees the measurement of sample k - d (d whole periods of transport
-//! delay on the measurement path, 0 by default), its command is held over [t_k, t_k+1), the
-//! plant advances one period. This is the same order of events as the lockstep rig.
+//! Each period k: the law sees sample k through the rig's injector (the measurement-path delay
+//! and the sensor faults), its command goes through the command path and is held over
+//! [t_k, t_k+1), the plant advances one period. This is the same order of events, and the same
+//! injector code, as the lockstep rig (command-path faults need the plant process's command
+//! validation and watchdog, so they exist only there).
 
 use crate::law::{ControlLaw, Measurement};
 use plant_proc::discrete::{DelayProfile, Plant, PlantConfig, Sample};
+use plant_proc::inject::{Fault, Injector};
 use plant_proc::signals::{DisturbanceSwitch, DriverTorque};
 use plant_proc::{Params, RigError};
 
@@ -15,8 +18,11 @@ pub struct LoopConfig {
     pub rate_hz: f64,
     pub duration: f64,
     pub td: DriverTorque,
-    /// Delay of the measurement path in whole periods.
-    pub io_delay_periods: usize,
+    /// Delays of the measurement and command paths.
+    pub meas_delay: DelayProfile,
+    pub cmd_delay: DelayProfile,
+    /// Sensor faults (command-path kinds are refused here).
+    pub faults: Vec<Fault>,
     /// Delay of the plant's motor-rack coupling and sensor (the paper's placement).
     pub plant_delay: DelayProfile,
     pub disturbances: DisturbanceSwitch,
@@ -29,7 +35,9 @@ impl LoopConfig {
             rate_hz: 1000.0,
             duration,
             td,
-            io_delay_periods: 0,
+            meas_delay: DelayProfile::Constant(0.0),
+            cmd_delay: DelayProfile::Constant(0.0),
+            faults: Vec::new(),
             plant_delay: DelayProfile::Constant(0.0),
             disturbances: DisturbanceSwitch::default(),
             seed: 1,
@@ -55,6 +63,15 @@ pub fn run(p: &Params, cfg: &LoopConfig, law: &mut dyn ControlLaw) -> Result<Tra
     pc.disturbances = cfg.disturbances;
     pc.seed = cfg.seed;
     let mut plant = Plant::new(p, &pc, cfg.td.clone())?;
+    if let Some(f) = cfg.faults.iter().find(|f| !f.kind.on_sensor()) {
+        return Err(RigError::usage(format!(
+            "fault {}: command-path faults run only in the rig",
+            f.kind.name()
+        )));
+    }
+    let reach = cfg.meas_delay.max().max(cfg.cmd_delay.max());
+    let mut inj =
+        Injector::new(pc.dt, reach, cfg.meas_delay, cfg.cmd_delay, &cfg.faults, cfg.seed)?;
     let n = plant_proc::offline::periods(cfg.duration, pc.dt)? as usize;
     let mut trace = Trace { samples: Vec::with_capacity(n + 1), u: Vec::with_capacity(n + 1) };
     law.reset();
@@ -65,9 +82,14 @@ pub fn run(p: &Params, cfg: &LoopConfig, law: &mut dyn ControlLaw) -> Result<Tra
             trace.u.push(f64::NAN);
             break;
         }
-        let seen = &trace.samples[k.saturating_sub(cfg.io_delay_periods)];
-        let m = Measurement { t: s.t, x: seen.x, t_sen: seen.t_sen, v: p.V };
-        let u = law.update(&m, pc.dt);
+        let seen = inj.observe(s.k, s.t, &s.x, s.t_sen);
+        let u = if seen.dropout {
+            // No measurement: the command of the last period stays.
+            trace.u.last().copied().unwrap_or(0.0)
+        } else {
+            law.update(&Measurement { t: s.t, x: seen.x, t_sen: seen.t_sen, v: p.V }, pc.dt)
+        };
+        let u = inj.command_path(s.k, s.t, u);
         trace.u.push(u);
         if k < n {
             plant.step(u);

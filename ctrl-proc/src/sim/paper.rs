@@ -10,6 +10,7 @@ use crate::fuzzy::{FuzzyModel, Membership};
 use crate::law::{Boost, ControlLaw, Pdc, Pid, PidGains};
 use crate::lmi::design::{Design, Placement};
 use crate::lmi::synth::synthesize;
+use plant_proc::discrete::DelayProfile;
 use plant_proc::signals::{DisturbanceSwitch, DriverTorque};
 use plant_proc::{Params, RigError};
 use std::fmt::Write as _;
@@ -244,7 +245,7 @@ pub fn run_all(cfg: &PaperSim) -> Result<PaperSimReport, RigError> {
                     ] {
                         let mut lc = LoopConfig::new(sine(cfg.amp, freq), cfg.duration);
                         lc.rate_hz = cfg.rate_hz;
-                        lc.io_delay_periods = delay;
+                        lc.meas_delay = DelayProfile::Constant(delay as f64 / cfg.rate_hz);
                         lc.disturbances = DisturbanceSwitch { noise: dist, road: dist };
                         let tr = run(&p, &lc, law)?;
                         let m = metrics(&p, &tr, freq, cfg.settle);

@@ -15,6 +15,9 @@ pub enum DriverTorque {
     Chirp { amp: f64, f0: f64, f1: f64, t_end: f64 },
     /// Linear interpolation of a CSV time series.
     Table(Table),
+    /// Another profile until `t_end`, zero from then on (the hands-off test of the stability
+    /// verdict, docs/stability.md).
+    Until { inner: Box<DriverTorque>, t_end: f64 },
 }
 
 impl DriverTorque {
@@ -59,6 +62,14 @@ impl DriverTorque {
         }
     }
 
+    /// This profile until `t_end` (s), then zero.
+    pub fn until(self, t_end: f64) -> Result<Self, RigError> {
+        if !(t_end.is_finite() && t_end >= 0.0) {
+            return Err(RigError::usage(format!("--td-until must be a time in s, got {t_end}")));
+        }
+        Ok(Self::Until { inner: Box::new(self), t_end })
+    }
+
     #[inline]
     pub fn at(&self, t: f64) -> f64 {
         match self {
@@ -77,6 +88,13 @@ impl DriverTorque {
                 amp * phase.sin()
             }
             Self::Table(tab) => tab.at(t),
+            Self::Until { inner, t_end } => {
+                if t < *t_end {
+                    inner.at(t)
+                } else {
+                    0.0
+                }
+            }
         }
     }
 }

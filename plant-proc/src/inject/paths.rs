@@ -1,0 +1,127 @@
+//! Delay lines of the measurement and command paths, at control-period resolution.
+
+use crate::discrete::DelayProfile;
+
+/// The measured vector: the 8 states then T_sen.
+pub type Meas = nalgebra::SVector<f64, 9>;
+
+/// A ring of the last `cap` per-period values, indexed by period.
+#[derive(Debug, Clone)]
+struct Ring<T: Copy> {
+    buf: Vec<T>,
+    /// Period index of the newest value.
+    newest: Option<u64>,
+}
+
+impl<T: Copy> Ring<T> {
+    fn new(cap: usize, fill: T) -> Self {
+        Self { buf: vec![fill; cap.max(2)], newest: None }
+    }
+
+    fn push(&mut self, k: u64, v: T) {
+        let n = self.buf.len();
+        self.buf[(k % n as u64) as usize] = v;
+        self.newest = Some(k);
+    }
+
+    /// The value of period `j`, or the oldest one kept when `j` is older.
+    fn get(&self, j: u64) -> T {
+        let n = self.buf.len() as u64;
+        let newest = self.newest.unwrap_or(0);
+        let j = j.min(newest).max(newest.saturating_sub(n - 1));
+        self.buf[(j % n) as usize]
+    }
+}
+
+/// Periods of history a delay of up to `max_delay` seconds needs at period `dt`.
+fn capacity(max_delay: f64, dt: f64) -> usize {
+    (max_delay / dt).ceil() as usize + 3
+}
+
+/// The plant-to-controller path: the controller sees the plant at t - tau_meas(t), linearly
+/// interpolated between period samples (the plant was at its first sample before t = 0).
+#[derive(Debug, Clone)]
+pub struct MeasurementPath {
+    pub profile: DelayProfile,
+    ring: Ring<Meas>,
+    dt: f64,
+}
+
+impl MeasurementPath {
+    pub fn new(profile: DelayProfile, max_delay: f64, dt: f64) -> Self {
+        Self { profile, ring: Ring::new(capacity(max_delay, dt), Meas::zeros()), dt }
+    }
+
+    /// Records the true measurement of period k and returns the one the controller sees.
+    #[inline]
+    pub fn pass(&mut self, k: u64, t: f64, m: Meas) -> Meas {
+        if self.ring.newest.is_none() {
+            // Before the first sample the plant was at rest in its initial state.
+            for j in 0..self.ring.buf.len() as u64 {
+                self.ring.push(j, m);
+            }
+        }
+        self.ring.push(k, m);
+        let pos = (k as f64 - self.profile.at(t) / self.dt).max(0.0);
+        let j = pos.floor();
+        let frac = pos - j;
+        let a = self.ring.get(j as u64);
+        if frac <= 0.0 {
+            return a;
+        }
+        a + (self.ring.get(j as u64 + 1) - a) * frac
+    }
+}
+
+/// The controller-to-plant path: over [t_k, t_k+1) the plant applies the command that
+/// arrived round(tau_cmd(t_k)/dt) periods earlier (zero current before the first one).
+#[derive(Debug, Clone)]
+pub struct CommandPath {
+    pub profile: DelayProfile,
+    ring: Ring<f64>,
+    dt: f64,
+}
+
+impl CommandPath {
+    pub fn new(profile: DelayProfile, max_delay: f64, dt: f64) -> Self {
+        Self { profile, ring: Ring::new(capacity(max_delay, dt), 0.0), dt }
+    }
+
+    #[inline]
+    pub fn pass(&mut self, k: u64, t: f64, u: f64) -> f64 {
+        self.ring.push(k, u);
+        let d = (self.profile.at(t) / self.dt).round() as u64;
+        if d > k {
+            0.0
+        } else {
+            self.ring.get(k - d)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn measurement_path_delays_by_whole_and_fractional_periods() {
+        let dt = 1e-3;
+        let mut p = MeasurementPath::new(DelayProfile::Constant(2.5e-3), 0.01, dt);
+        let mut seen = Vec::new();
+        for k in 0..10u64 {
+            let m = Meas::from_element(k as f64);
+            seen.push(p.pass(k, k as f64 * dt, m)[0]);
+        }
+        // Period k sees k - 2.5, and the first sample before the start.
+        assert_eq!(&seen[..4], &[0.0, 0.0, 0.0, 0.5]);
+        assert!((seen[9] - 6.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn command_path_holds_back_whole_periods() {
+        let dt = 1e-3;
+        let mut c = CommandPath::new(DelayProfile::Constant(3e-3), 0.01, dt);
+        let out: Vec<f64> = (0..8u64).map(|k| c.pass(k, k as f64 * dt, 10.0 + k as f64)).collect();
+        assert_eq!(out, vec![0.0, 0.0, 0.0, 10.0, 11.0, 12.0, 13.0, 14.0]);
+    }
+}
