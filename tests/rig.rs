@@ -465,3 +465,128 @@ fn a_new_run_after_sigkill_of_every_process_starts_normally() {
     let s = summary(&out);
     assert_eq!((s["samples"].as_u64(), s["sample_gaps"].as_u64()), (Some(1001), Some(0)), "{s}");
 }
+
+/// Appends lines to a scenario file, before its [controller] table.
+fn with_top_lines(path: &Path, extra: &str) {
+    let text = std::fs::read_to_string(path).unwrap();
+    let text = text.replacen("\n[controller]", &format!("\n{extra}\n\n[controller]"), 1);
+    std::fs::write(path, text).unwrap();
+}
+
+/// Delays on the measurement and command paths and sensor faults of every kind, in lockstep:
+/// the true trajectory equals the offline loop with the same injector, the controller saw
+/// what the faults made of it, and every reported delay matches the declared profile.
+#[test]
+fn lockstep_with_path_delays_and_sensor_faults_equals_offline() {
+    let d = scratch("rig_inject");
+    let sc = scenario(&d, "inject", "lockstep", 3.0, "sine:2:2", &pdc_controller());
+    let faults = [
+        "offset:T_sen:0.5@0.5+0.3",
+        "noise:omega_c:0.05@1+0.5",
+        "stuck:all@1.7+0.1",
+        "dropout@2.2+0.002",
+        "gain:theta_m:1.1@2.5+0.2",
+    ];
+    let list: Vec<String> = faults.iter().map(|f| format!("{f:?}")).collect();
+    with_top_lines(
+        &sc,
+        &format!(
+            "delay_meas = \"saw:0.01:0.5\"\ndelay_cmd = \"random:0.005:0.3:3\"\nmax_delay = 0.02\nfaults = [{}]",
+            list.join(", ")
+        ),
+    );
+    let out = d.join("run");
+    let o = monitor(&sc, &out);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let s = summary(&out);
+    assert_eq!(s["delay_check"]["mismatches"], 0, "{}", s["delay_check"]);
+    assert!(s["delay_check"]["checked"].as_u64().unwrap() > 9000);
+    assert_eq!(s["dropout_periods"], 2);
+    assert!(s["fault_periods"].as_u64().unwrap() > 1000);
+
+    let offline = d.join("offline.csv");
+    let mut args: Vec<String> = [
+        "simulate",
+        "--preset",
+        "realistic",
+        "--cert",
+        cert().to_str().unwrap(),
+        "--td",
+        "sine:2:2",
+        "--duration",
+        "3",
+        "--delay-meas",
+        "saw:0.01:0.5",
+        "--delay-cmd",
+        "random:0.005:0.3:3",
+        "--out",
+        offline.to_str().unwrap(),
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    for f in faults {
+        args.push("--fault".into());
+        args.push(f.into());
+    }
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let o = run("ctrl-proc", &args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let (ha, ra) = read_csv(&out.join("samples.csv"));
+    let (hb, rb) = read_csv(&offline);
+    assert_eq!(ra.len(), rb.len());
+    let col = |h: &[String], n: &str| h.iter().position(|x| x == n).unwrap();
+    let mut worst: f64 = 0.0;
+    for name in ["theta_c", "omega_c", "theta_m", "omega_m", "x_r", "v_r", "beta", "gamma", "T_sen"]
+    {
+        let (ia, ib) = (col(&ha, &format!("{name}_true")), col(&hb, name));
+        for (a, b) in ra.iter().zip(&rb) {
+            worst = worst.max((a[ia] - b[ib]).abs());
+        }
+    }
+    assert!(worst <= 1e-9, "lockstep with injection differs from offline by {worst:e}");
+    // What the controller saw: offset on T_sen at t = 0.61, NaN during the dropout.
+    let t = col(&ha, "t");
+    let at = |time: f64| ra.iter().find(|r| (r[t] - time).abs() < 1e-9).unwrap();
+    let (its, itt) = (col(&ha, "T_sen"), col(&ha, "T_sen_true"));
+    let r = at(0.61);
+    let tau_meas = r[col(&ha, "tau_meas")];
+    assert!(tau_meas > 0.0 && tau_meas <= 0.01);
+    assert!(at(2.2)[its].is_nan() && at(2.201)[its].is_nan() && at(2.202)[its].is_finite());
+    // The offset is on the delayed signal: measured minus 0.5 lies within the true signal's
+    // range over the last 10 ms.
+    let k = ra.iter().position(|r| (r[t] - 0.61).abs() < 1e-9).unwrap();
+    let window: Vec<f64> = ra[k - 11..=k].iter().map(|r| r[itt]).collect();
+    let (lo, hi) = window.iter().fold((f64::MAX, f64::MIN), |a, v| (a.0.min(*v), a.1.max(*v)));
+    assert!((lo..=hi).contains(&(r[its] - 0.5)), "{} not in [{lo}, {hi}]", r[its] - 0.5);
+}
+
+/// Command faults on a lockstep run: lost commands bring the watchdog and its fallback,
+/// NaN is rejected, out-of-range is clamped, and the plant runs on to the end.
+#[test]
+fn command_faults_are_caught_by_the_plant() {
+    let d = scratch("rig_cmd_faults");
+    let sc = scenario(&d, "cmdfault", "lockstep", 2.0, "sine:2:2", &pdc_controller());
+    with_top_lines(
+        &sc,
+        "faults = [\"cmd-drop@0.5+0.05\", \"cmd-nan@1+0.01\", \"cmd-range:1e6@1.5+0.01\", \"cmd-freeze@1.7+0.1\"]",
+    );
+    let out = d.join("run");
+    let o = monitor(&sc, &out);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let s = summary(&out);
+    assert_eq!(s["samples"], 2001);
+    assert!(s["watchdog_events"].as_u64().unwrap() >= 2, "drop and NaN starve the watchdog");
+    assert!(s["fallback_periods"].as_u64().unwrap() >= 47, "{}", s["fallback_periods"]);
+    // 10 NaN rejected, 10 clamped.
+    assert_eq!(s["rejected_commands"], 20);
+    let (h, rows) = read_csv(&out.join("samples.csv"));
+    let (iu, it) =
+        (h.iter().position(|x| x == "u").unwrap(), h.iter().position(|x| x == "t").unwrap());
+    let clamped = rows.iter().filter(|r| r[iu].abs() == 80.0).count();
+    assert_eq!(clamped, 10, "the 1e6 A commands are applied clamped to the 80 A limit");
+    // Frozen: the applied current stays constant over the freeze.
+    let frozen: Vec<f64> =
+        rows.iter().filter(|r| r[it] > 1.702 && r[it] < 1.8).map(|r| r[iu]).collect();
+    assert!(frozen.windows(2).all(|w| w[0] == w[1]), "applied current moved during the freeze");
+}

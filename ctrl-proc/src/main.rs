@@ -78,9 +78,18 @@ enum Cmd {
         /// Control rate (Hz).
         #[arg(long, default_value_t = 1000.0, allow_negative_numbers = true)]
         rate: f64,
-        /// Measurement-path delay in whole control periods.
+        /// Measurement-path delay in whole control periods (a shorthand of --delay-meas).
         #[arg(long, default_value_t = 0)]
         io_delay: usize,
+        /// Measurement-path delay profile, as plant-proc run --delay-meas.
+        #[arg(long)]
+        delay_meas: Option<String>,
+        /// Command-path delay profile, as plant-proc run --delay-cmd.
+        #[arg(long)]
+        delay_cmd: Option<String>,
+        /// A sensor fault, as plant-proc run --fault (repeatable; command faults need the rig).
+        #[arg(long = "fault")]
+        faults: Vec<String>,
         /// Sensor noise and road disturbance on.
         #[arg(long)]
         disturbances: bool,
@@ -207,12 +216,44 @@ fn dispatch(cmd: Cmd) -> Result<(), RigError> {
                 Err(RigError::infeasible("Theorem 1 analysis fails for the certificate's gains"))
             }
         }
-        Cmd::Simulate { params, cert, gains, td, duration, rate, io_delay, disturbances, out } => {
+        Cmd::Simulate {
+            params,
+            cert,
+            gains,
+            td,
+            duration,
+            rate,
+            io_delay,
+            delay_meas,
+            delay_cmd,
+            faults,
+            disturbances,
+            out,
+        } => {
             let p = params.resolve()?;
             let mut law = load_law(cert.as_deref(), gains.as_deref(), &p)?;
             let mut lc = LoopConfig::new(DriverTorque::parse(&td, duration)?, duration);
             lc.rate_hz = rate;
-            lc.meas_delay = DelayProfile::Constant(io_delay as f64 / lc.rate_hz);
+            let profile = |flag: &str, d: &str| {
+                DelayProfile::parse(d).map_err(|e| RigError::usage(format!("--{flag} {}", e.msg)))
+            };
+            lc.meas_delay = match (&delay_meas, io_delay) {
+                (Some(_), n) if n > 0 => {
+                    return Err(RigError::usage("give --io-delay or --delay-meas, not both"))
+                }
+                (Some(d), _) => profile("delay-meas", d)?,
+                (None, n) => DelayProfile::Constant(n as f64 / lc.rate_hz),
+            };
+            if let Some(d) = &delay_cmd {
+                lc.cmd_delay = profile("delay-cmd", d)?;
+            }
+            lc.faults = faults
+                .iter()
+                .map(|f| {
+                    plant_proc::inject::Fault::parse(f)
+                        .map_err(|e| RigError::usage(format!("--fault {}", e.msg)))
+                })
+                .collect::<Result<_, _>>()?;
             lc.disturbances = DisturbanceSwitch { noise: disturbances, road: disturbances };
             let tr = run(&p, &lc, law.as_mut())?;
             let file = std::fs::File::create(&out)

@@ -1,4 +1,5 @@
 //! The rig monitor: starts plant and controller, watches every message, measures, reports.
+pub mod campaign;
 pub mod live;
 pub mod mcap_out;
 pub mod pingpong;

@@ -23,6 +23,22 @@ enum Cmd {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Sweep a grid of lockstep runs (delay bound, rate, placement, controller, ...) in
+    /// parallel; write runs.csv, stability maps and a report.
+    Campaign {
+        /// Campaign spec (TOML).
+        #[arg(long)]
+        spec: PathBuf,
+        /// Output folder (default: out/campaign/<spec name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Also write the report to this markdown file, its maps in figures/<name>/ beside it.
+        #[arg(long)]
+        doc: Option<PathBuf>,
+        /// Parallel runs (default: the spec's jobs, else the number of cores).
+        #[arg(long)]
+        jobs: Option<usize>,
+    },
     /// Bare iceoryx2 ping-pong with the rig's payloads (the latency baseline); prints JSON.
     Pingpong {
         #[arg(long, default_value_t = 100_000)]
@@ -78,6 +94,7 @@ fn us(ns: u64) -> f64 {
 fn main() -> ExitCode {
     let (scenario, out) = match Cli::parse().cmd {
         Cmd::Run { scenario, out } => (scenario, out),
+        Cmd::Campaign { spec, out, doc, jobs } => return campaign(spec, out, doc, jobs),
         Cmd::Pingpong { n, warmup, cpu_ping, cpu_pong } => {
             return match monitor::pingpong::ping(n, warmup, cpu_ping, cpu_pong) {
                 Ok(p) => {
@@ -125,6 +142,41 @@ fn main() -> ExitCode {
                     s.plant_exit,
                     s.controller_exit,
                     if s.interrupted { ", interrupted" } else { "" }
+                );
+                ExitCode::from(1)
+            } else {
+                ExitCode::SUCCESS
+            }
+        }
+        Err(e) => e.report("monitor"),
+    }
+}
+
+fn campaign(
+    spec: PathBuf,
+    out: Option<PathBuf>,
+    doc: Option<PathBuf>,
+    jobs: Option<usize>,
+) -> ExitCode {
+    use monitor::campaign::{run, Options};
+    let name = spec.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    let out = out.unwrap_or_else(|| PathBuf::from("out/campaign").join(name));
+    if jobs == Some(0) {
+        return plant_proc::RigError::usage("--jobs must be at least 1").report("monitor");
+    }
+    match run(&spec, &Options { out: out.clone(), doc, jobs }) {
+        Ok(o) => {
+            let failed = o.rows.iter().filter(|r| r.class == "error").count();
+            println!(
+                "monitor: campaign of {} runs in {:.0} s ({} failed); report and maps in {}",
+                o.rows.len(),
+                o.wall_s,
+                failed,
+                out.display()
+            );
+            if failed > 0 {
+                eprintln!(
+                    "monitor: error: {failed} runs failed (see the error column of runs.csv)"
                 );
                 ExitCode::from(1)
             } else {

@@ -15,6 +15,11 @@ use std::time::{Duration, Instant};
 
 static STOP: AtomicBool = AtomicBool::new(false);
 
+/// Whether Ctrl-C (or SIGTERM) ended the work.
+pub fn interrupted() -> bool {
+    STOP.load(Ordering::SeqCst)
+}
+
 extern "C" fn on_signal(_: libc::c_int) {
     STOP.store(true, Ordering::SeqCst);
 }
@@ -90,17 +95,31 @@ fn check_delays(sc: &Scenario, p: &plant_proc::Params, ss: &[PlantSample]) -> De
 /// What `monitor run` writes besides summary.json.
 #[derive(Debug, Clone, Copy)]
 pub struct RunOptions {
-    /// samples.csv, commands.csv, run.mcap and the plots.
+    /// samples.csv, commands.csv, run.mcap and the plots; without them, the processes'
+    /// stderr goes to plant.log and controller.log in the run folder (campaign cells).
     pub files: bool,
     /// Progress on the terminal.
     pub progress: bool,
 }
 
-fn spawn(cmd: &[String], instance: &str, what: &str) -> Result<Child, RigError> {
+/// Starts a rig process; its stderr goes to `log` when given (campaign cells), else to ours.
+fn spawn(
+    cmd: &[String],
+    instance: &str,
+    what: &str,
+    log: Option<&Path>,
+) -> Result<Child, RigError> {
+    let stderr = match log {
+        Some(p) => Stdio::from(
+            std::fs::File::create(p).map_err(|e| RigError::run(format!("{}: {e}", p.display())))?,
+        ),
+        None => Stdio::inherit(),
+    };
     Command::new(&cmd[0])
         .args(&cmd[1..])
         .env("EPS_HIL_INSTANCE", instance)
         .stdin(Stdio::null())
+        .stderr(stderr)
         .spawn()
         .map_err(|e| RigError::usage(format!("{what} command '{}': cannot start: {e}", cmd[0])))
 }
@@ -147,8 +166,10 @@ pub fn run_scenario(
     let ctrl_cmd = sc.controller_command(&bin, scenario_dir);
     let mut plant_cmd = vec![bin.join("plant-proc").display().to_string()];
     plant_cmd.extend(sc.plant_args(&instance, 2));
-    let mut plant = spawn(&plant_cmd, &instance, "plant")?;
-    let mut ctrl = match spawn(&ctrl_cmd, &instance, "controller") {
+    let log = |name: &str| (!opts.files).then(|| out.join(name));
+    let mut plant = spawn(&plant_cmd, &instance, "plant", log("plant.log").as_deref())?;
+    let mut ctrl = match spawn(&ctrl_cmd, &instance, "controller", log("controller.log").as_deref())
+    {
         Ok(c) => c,
         Err(e) => {
             kill(&mut plant);

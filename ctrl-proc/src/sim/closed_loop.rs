@@ -75,6 +75,7 @@ pub fn run(p: &Params, cfg: &LoopConfig, law: &mut dyn ControlLaw) -> Result<Tra
     let n = plant_proc::offline::periods(cfg.duration, pc.dt)? as usize;
     let mut trace = Trace { samples: Vec::with_capacity(n + 1), u: Vec::with_capacity(n + 1) };
     law.reset();
+    let mut u_law = 0.0;
     for k in 0..=n {
         let s = plant.sample();
         trace.samples.push(s);
@@ -83,13 +84,13 @@ pub fn run(p: &Params, cfg: &LoopConfig, law: &mut dyn ControlLaw) -> Result<Tra
             break;
         }
         let seen = inj.observe(s.k, s.t, &s.x, s.t_sen);
-        let u = if seen.dropout {
-            // No measurement: the command of the last period stays.
-            trace.u.last().copied().unwrap_or(0.0)
-        } else {
-            law.update(&Measurement { t: s.t, x: seen.x, t_sen: seen.t_sen, v: p.V }, pc.dt)
-        };
-        let u = inj.command_path(s.k, s.t, u);
+        if !seen.dropout {
+            // Without a measurement the controller does not answer: its last command stays,
+            // as at the plant process (which would fall back after its watchdog period).
+            u_law =
+                law.update(&Measurement { t: s.t, x: seen.x, t_sen: seen.t_sen, v: p.V }, pc.dt);
+        }
+        let u = inj.command_path(s.k, s.t, u_law);
         trace.u.push(u);
         if k < n {
             plant.step(u);

@@ -8,7 +8,8 @@ use std::sync::Once;
 
 static FONT: Once = Once::new();
 
-fn ensure_font() {
+/// Registers the shipped font once (every plot calls it first).
+pub fn ensure_font() {
     FONT.call_once(|| {
         let bytes: &'static [u8] = include_bytes!("../../assets/DejaVuSans.ttf");
         // The font is a fixed, valid TTF; a failure here is a build defect.

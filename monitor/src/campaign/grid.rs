@@ -1,0 +1,191 @@
+//! The cells of a campaign: one lockstep run per (controller, placement, delay, frequency,
+//! preset), and what the controller's certificate promises for each.
+
+use super::spec::Spec;
+use crate::scenario::{Controller, Scenario};
+use ctrl_proc::cert::Certificate;
+use ctrl_proc::lmi::design::Placement as DesignPlacement;
+use plant_proc::discrete::DelayProfile;
+use plant_proc::inject::Placement;
+use plant_proc::RigError;
+use std::path::Path;
+
+/// "measurement+command" and the like.
+pub fn placements(s: &str) -> Option<Vec<Placement>> {
+    let v: Option<Vec<Placement>> = s.split('+').map(Placement::parse).collect();
+    v.filter(|v| !v.is_empty())
+}
+
+/// The region a certificate covers: delays at these placements, any bound, total rise rate
+/// at most `eps` (Theorem 2 is delay-independent).
+#[derive(Debug, Clone)]
+pub struct Coverage {
+    pub placements: Vec<Placement>,
+    pub eps: f64,
+    pub file: String,
+}
+
+impl Coverage {
+    pub fn load(path: &Path) -> Result<Self, RigError> {
+        let c = Certificate::load(path)?;
+        let placements = match c.placement {
+            DesignPlacement::Paper => vec![Placement::Plant],
+            // u = -F x(t - tau): a delay on either path, or the sum of both.
+            DesignPlacement::Io => vec![Placement::Measurement, Placement::Command],
+        };
+        Ok(Self { placements, eps: c.eps, file: path.display().to_string() })
+    }
+
+    /// Whether a cell with this profile on these placements lies in the certified region:
+    /// every delayed path is one the design modelled, and the loop's total delay rises no
+    /// faster than eps (two io paths with the same profile add their rates).
+    pub fn covers(&self, at: &[Placement], profile: &DelayProfile) -> bool {
+        let io = at.iter().filter(|p| **p != Placement::Plant).count();
+        let all_modelled = at.iter().all(|p| self.placements.contains(p));
+        let n = if self.placements.contains(&Placement::Plant) { at.len() } else { io };
+        all_modelled && profile.max_rate() * n as f64 <= self.eps + 1e-12
+    }
+}
+
+#[derive(Debug, Clone)]
+pub struct Cell {
+    pub id: usize,
+    pub controller: usize,
+    pub placement: String,
+    /// The rise-rate column: a number, or infinite for the jump column.
+    pub eps: f64,
+    pub tau: f64,
+    pub profile: DelayProfile,
+    pub freq: f64,
+    pub preset: String,
+    pub certified: Option<bool>,
+}
+
+impl Cell {
+    pub fn profile_name(&self) -> &'static str {
+        match self.profile {
+            DelayProfile::Jump { .. } => "jump",
+            DelayProfile::Saw { .. } => "saw",
+            DelayProfile::Ramp { .. } => "ramp",
+            DelayProfile::Random { .. } => "random",
+            DelayProfile::Sine { .. } => "sine",
+            DelayProfile::Constant(_) => "const",
+        }
+    }
+
+    /// The profile in plant-proc's syntax.
+    pub fn profile_spec(&self) -> String {
+        match self.profile {
+            DelayProfile::Jump { max, period } => format!("jump:{max}:{period}"),
+            DelayProfile::Saw { max, eps } => format!("saw:{max}:{eps}"),
+            DelayProfile::Ramp { max, eps } => format!("ramp:{max}:{eps}"),
+            DelayProfile::Random { max, eps, seed } => format!("random:{max}:{eps}:{seed}"),
+            DelayProfile::Sine { max, freq } => format!("sine:{max}:{freq}"),
+            DelayProfile::Constant(t) => format!("const:{t}"),
+        }
+    }
+
+    /// The scenario of this cell in the given mode.
+    pub fn scenario(&self, spec: &Spec, mode: &str) -> Scenario {
+        let d = Some(self.profile_spec());
+        let at = placements(&self.placement).unwrap_or_default();
+        let on = |p: Placement| if at.contains(&p) { d.clone() } else { None };
+        Scenario {
+            name: format!("{}_{}", spec.name, self.id),
+            // One process runs many cells at once: each needs a rig of its own.
+            instance: Some(format!("c{}-{}-{mode}", std::process::id(), self.id)),
+            preset: self.preset.clone(),
+            set: Vec::new(),
+            mode: mode.into(),
+            rate_hz: spec.rate_hz,
+            duration: spec.duration,
+            td: format!("sine:{}:{}", spec.amplitude, self.freq),
+            delay: on(Placement::Plant),
+            delay_meas: on(Placement::Measurement),
+            delay_cmd: on(Placement::Command),
+            faults: Vec::new(),
+            excitation_end: Some(spec.excitation_end),
+            ripple_from: None,
+            noise: false,
+            road: false,
+            seed: 1,
+            delay_events: Vec::new(),
+            max_delay: Some(self.tau),
+            timer: None,
+            plant_args: Vec::new(),
+            controller: Controller { command: spec.controller[self.controller].command.clone() },
+        }
+    }
+}
+
+/// Every cell, controllers outermost, then placement, frequency, preset, tau, eps.
+pub fn cells(spec: &Spec, coverage: &[Option<Coverage>]) -> Vec<Cell> {
+    let g = &spec.grid;
+    let mut out = Vec::new();
+    let mut columns: Vec<f64> = g.eps.clone();
+    if g.jump {
+        columns.push(f64::INFINITY);
+    }
+    for (ci, _) in spec.controller.iter().enumerate() {
+        for placement in &g.placement {
+            for &freq in &g.freq_hz {
+                for preset in &g.preset {
+                    for &tau in &g.tau {
+                        for &eps in &columns {
+                            let id = out.len();
+                            let profile = if eps.is_infinite() {
+                                DelayProfile::Jump { max: tau, period: spec.jump_period }
+                            } else {
+                                match g.profile.as_str() {
+                                    "ramp" => DelayProfile::Ramp { max: tau, eps },
+                                    "random" => {
+                                        DelayProfile::Random { max: tau, eps, seed: id as u64 + 1 }
+                                    }
+                                    _ => DelayProfile::Saw { max: tau, eps },
+                                }
+                            };
+                            let at = placements(placement).unwrap_or_default();
+                            let certified = coverage[ci].as_ref().map(|c| c.covers(&at, &profile));
+                            out.push(Cell {
+                                id,
+                                controller: ci,
+                                placement: placement.clone(),
+                                eps,
+                                tau,
+                                profile,
+                                freq,
+                                preset: preset.clone(),
+                                certified,
+                            });
+                        }
+                    }
+                }
+            }
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn io_coverage_adds_the_rates_of_both_paths_and_excludes_the_plant() {
+        let c = Coverage {
+            placements: vec![Placement::Measurement, Placement::Command],
+            eps: 0.5,
+            file: String::new(),
+        };
+        let saw = |eps| DelayProfile::Saw { max: 0.01, eps };
+        assert!(c.covers(&[Placement::Measurement], &saw(0.5)));
+        assert!(!c.covers(&[Placement::Measurement], &saw(0.9)));
+        assert!(!c.covers(&[Placement::Plant], &saw(0.1)));
+        assert!(!c.covers(&[Placement::Measurement, Placement::Command], &saw(0.5)));
+        assert!(c.covers(&[Placement::Measurement, Placement::Command], &saw(0.25)));
+        let jump = DelayProfile::Jump { max: 0.01, period: 0.1 };
+        assert!(!c.covers(&[Placement::Command], &jump));
+        assert_eq!(placements("measurement+command").map(|v| v.len()), Some(2));
+        assert!(placements("plant+wheel").is_none());
+    }
+}

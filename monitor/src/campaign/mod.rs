@@ -1,0 +1,232 @@
+//! `monitor campaign --spec FILE`: a grid of lockstep rig runs in parallel, a CSV of every
+//! run, stability maps, a real-time recheck of a sample of cells, and a report
+//! (docs/delay-independence.md is one).
+
+pub mod grid;
+pub mod heatmap;
+pub mod report;
+pub mod spec;
+
+use crate::run::{run_scenario, RunOptions, Summary};
+use ctrl_proc::sim::verdict::Class;
+use grid::{Cell, Coverage};
+use indicatif::{ProgressBar, ProgressStyle};
+use plant_proc::RigError;
+use serde::Serialize;
+use spec::Spec;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
+use std::time::Instant;
+
+/// One row of runs.csv.
+#[derive(Debug, Clone, Serialize)]
+pub struct Row {
+    pub id: usize,
+    pub controller: String,
+    pub placement: String,
+    pub profile: String,
+    pub tau_s: f64,
+    /// The rise-rate column ("inf" for jumps).
+    pub eps: f64,
+    pub freq_hz: f64,
+    pub preset: String,
+    pub mode: String,
+    /// stable, limit-cycle, unstable, bounded, or error.
+    pub class: String,
+    pub certified: String,
+    pub peak_theta_c: f64,
+    pub speed_excited: f64,
+    pub speed_final: f64,
+    pub settle_time_s: Option<f64>,
+    pub decay_rate: Option<f64>,
+    pub ripple_rms: f64,
+    pub delay_mismatches: u64,
+    pub sample_gaps: u64,
+    pub wall_s: f64,
+    pub error: String,
+}
+
+impl Row {
+    fn new(cell: &Cell, spec: &Spec, mode: &str, r: &Result<Summary, RigError>, wall: f64) -> Self {
+        let mut row = Self {
+            id: cell.id,
+            controller: spec.controller[cell.controller].name.clone(),
+            placement: cell.placement.clone(),
+            profile: cell.profile_name().into(),
+            tau_s: cell.tau,
+            eps: cell.eps,
+            freq_hz: cell.freq,
+            preset: cell.preset.clone(),
+            mode: mode.into(),
+            class: "error".into(),
+            certified: cell.certified.map_or("n/a".into(), |c| c.to_string()),
+            peak_theta_c: f64::NAN,
+            speed_excited: f64::NAN,
+            speed_final: f64::NAN,
+            settle_time_s: None,
+            decay_rate: None,
+            ripple_rms: f64::NAN,
+            delay_mismatches: 0,
+            sample_gaps: 0,
+            wall_s: wall,
+            error: String::new(),
+        };
+        match r {
+            Ok(s) if s.plant_exit == Some(0) && s.controller_exit == Some(0) => {
+                let v = &s.verdict;
+                row.class = class_name(v.class).into();
+                row.peak_theta_c = v.peak_theta_c;
+                row.speed_excited = v.speed_excited;
+                row.speed_final = v.speed_final;
+                row.settle_time_s = v.settle_time;
+                row.decay_rate = v.decay_rate;
+                row.ripple_rms = v.ripple_rms;
+                row.delay_mismatches = s.delay_check.mismatches;
+                row.sample_gaps = s.sample_gaps;
+            }
+            Ok(s) => {
+                row.error = format!(
+                    "plant exit {:?}, controller exit {:?}",
+                    s.plant_exit, s.controller_exit
+                )
+            }
+            Err(e) => row.error = e.msg.clone(),
+        }
+        row
+    }
+
+    pub fn class(&self) -> Option<Class> {
+        match self.class.as_str() {
+            "stable" => Some(Class::Stable),
+            "limit-cycle" => Some(Class::LimitCycle),
+            "unstable" => Some(Class::Unstable),
+            "bounded" => Some(Class::Bounded),
+            _ => None,
+        }
+    }
+}
+
+pub fn class_name(c: Class) -> &'static str {
+    match c {
+        Class::Stable => "stable",
+        Class::LimitCycle => "limit-cycle",
+        Class::Unstable => "unstable",
+        Class::Bounded => "bounded",
+    }
+}
+
+pub struct Options {
+    pub out: PathBuf,
+    /// Also write the report here, with its figures beside it in figures/<spec name>/.
+    pub doc: Option<PathBuf>,
+    pub jobs: Option<usize>,
+}
+
+pub struct Outcome {
+    pub rows: Vec<Row>,
+    pub realtime: Vec<(Row, Row)>,
+    pub wall_s: f64,
+}
+
+fn run_cells(
+    cells: &[Cell],
+    spec: &Spec,
+    spec_dir: &Path,
+    out: &Path,
+    mode: &str,
+    jobs: usize,
+    bar: &ProgressBar,
+) -> Vec<Row> {
+    let next = AtomicUsize::new(0);
+    let rows: Mutex<Vec<Row>> = Mutex::new(Vec::with_capacity(cells.len()));
+    std::thread::scope(|s| {
+        for _ in 0..jobs.max(1) {
+            s.spawn(|| loop {
+                let i = next.fetch_add(1, Ordering::SeqCst);
+                let Some(cell) = cells.get(i) else { break };
+                if crate::run::interrupted() {
+                    break;
+                }
+                let sc = cell.scenario(spec, mode);
+                let dir = out.join(format!("{mode}_{:04}", cell.id));
+                let t0 = Instant::now();
+                let r =
+                    run_scenario(&sc, spec_dir, &dir, RunOptions { files: false, progress: false });
+                let row = Row::new(cell, spec, mode, &r, t0.elapsed().as_secs_f64());
+                if let Ok(mut v) = rows.lock() {
+                    v.push(row);
+                }
+                bar.inc(1);
+            });
+        }
+    });
+    let mut v = rows.into_inner().unwrap_or_default();
+    v.sort_by_key(|r| r.id);
+    v
+}
+
+fn write_csv(path: &Path, rows: &[Row]) -> Result<(), RigError> {
+    let err = |e: &dyn std::fmt::Display| RigError::run(format!("{}: {e}", path.display()));
+    let mut w = csv::Writer::from_path(path).map_err(|e| err(&e))?;
+    for r in rows {
+        w.serialize(r).map_err(|e| err(&e))?;
+    }
+    w.flush().map_err(|e| err(&e))
+}
+
+pub fn run(spec_path: &Path, opts: &Options) -> Result<Outcome, RigError> {
+    let spec = Spec::load(spec_path)?;
+    let spec_dir = spec_path.parent().map(Path::to_path_buf).unwrap_or_else(|| PathBuf::from("."));
+    let expand = |s: &str| s.replace("{scenario}", &spec_dir.display().to_string());
+    let coverage: Vec<Option<Coverage>> = spec
+        .controller
+        .iter()
+        .map(|c| {
+            c.certificate.as_deref().map(|f| Coverage::load(Path::new(&expand(f)))).transpose()
+        })
+        .collect::<Result<_, _>>()?;
+    let cells = grid::cells(&spec, &coverage);
+    std::fs::create_dir_all(&opts.out)
+        .map_err(|e| RigError::usage(format!("--out {}: {e}", opts.out.display())))?;
+    let jobs = opts
+        .jobs
+        .or(spec.jobs)
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let bar = ProgressBar::new(cells.len() as u64).with_style(
+        ProgressStyle::with_template(
+            "campaign {bar:40} {pos}/{len} runs, {elapsed} elapsed, eta {eta}",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let t0 = Instant::now();
+    let rows = run_cells(&cells, &spec, &spec_dir, &opts.out, "lockstep", jobs, &bar);
+    bar.finish();
+    let wall_s = t0.elapsed().as_secs_f64();
+    write_csv(&opts.out.join("runs.csv"), &rows)?;
+    // Real-time recheck, one run at a time so that the runs do not disturb each other.
+    let k = spec.realtime_sample.min(cells.len());
+    // Evenly spread over the grid, each pick shifted differently inside its stride, so that the
+    // sample covers other delays and rates than one fixed column.
+    let stride = cells.len() / k.max(1);
+    let picked: Vec<Cell> =
+        (0..k).map(|i| cells[i * stride + (i * 13 + 5) % stride.max(1)].clone()).collect();
+    let rbar = ProgressBar::new(picked.len() as u64).with_style(
+        ProgressStyle::with_template("real-time recheck {bar:40} {pos}/{len}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let rt = run_cells(&picked, &spec, &spec_dir, &opts.out, "realtime", 1, &rbar);
+    rbar.finish();
+    let realtime: Vec<(Row, Row)> = rt
+        .into_iter()
+        .filter_map(|r| rows.iter().find(|l| l.id == r.id).map(|l| (l.clone(), r)))
+        .collect();
+    let rt_rows: Vec<Row> = realtime.iter().map(|(_, r)| r.clone()).collect();
+    write_csv(&opts.out.join("realtime.csv"), &rt_rows)?;
+    if crate::run::interrupted() {
+        return Err(RigError::run("campaign interrupted"));
+    }
+    let outcome = Outcome { rows, realtime, wall_s };
+    report::write(&spec, spec_path, &coverage, &outcome, opts, jobs)?;
+    Ok(outcome)
+}

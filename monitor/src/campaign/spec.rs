@@ -1,0 +1,140 @@
+//! A campaign spec (TOML): the grid of lockstep runs `monitor campaign` sweeps.
+
+use plant_proc::RigError;
+use serde::Deserialize;
+use std::path::Path;
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Spec {
+    pub name: String,
+    #[serde(default = "default_rate")]
+    pub rate_hz: f64,
+    /// Length of every run (s).
+    pub duration: f64,
+    /// The driver lets go here (s); the verdict judges the rest of the run.
+    pub excitation_end: f64,
+    /// Amplitude of the sinusoidal driver torque (N·m).
+    #[serde(default = "default_amplitude")]
+    pub amplitude: f64,
+    /// Switching period of the jump profile (s).
+    #[serde(default = "default_jump_period")]
+    pub jump_period: f64,
+    /// How many cells to rerun in real time, spread evenly over the grid.
+    #[serde(default)]
+    pub realtime_sample: usize,
+    /// Parallel lockstep runs (default: the number of cores).
+    pub jobs: Option<usize>,
+    pub grid: Grid,
+    pub controller: Vec<ControllerSpec>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Grid {
+    /// Delay bounds (s).
+    pub tau: Vec<f64>,
+    /// Rise-rate bounds (s/s); values of 1 and above break the paper's eps < 1 on purpose.
+    pub eps: Vec<f64>,
+    /// The rising profile of each (tau, eps) cell: "saw", "ramp" or "random".
+    #[serde(default = "default_profile")]
+    pub profile: String,
+    /// Add a column of jumps (square waves of height tau).
+    #[serde(default)]
+    pub jump: bool,
+    /// Placements, "plant", "measurement", "command", or several joined by '+'.
+    pub placement: Vec<String>,
+    #[serde(default = "default_freqs")]
+    pub freq_hz: Vec<f64>,
+    #[serde(default = "default_presets")]
+    pub preset: Vec<String>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerSpec {
+    pub name: String,
+    /// As in a scenario: `{bin}` the rig's binaries, `{scenario}` the folder of the spec.
+    pub command: Vec<String>,
+    /// The certificate whose region the maps outline (its placement and eps).
+    pub certificate: Option<String>,
+}
+
+fn default_rate() -> f64 {
+    1000.0
+}
+fn default_amplitude() -> f64 {
+    2.0
+}
+fn default_jump_period() -> f64 {
+    0.1
+}
+fn default_profile() -> String {
+    "saw".into()
+}
+fn default_freqs() -> Vec<f64> {
+    vec![2.0]
+}
+fn default_presets() -> Vec<String> {
+    vec!["realistic".into()]
+}
+
+impl Spec {
+    pub fn load(path: &Path) -> Result<Self, RigError> {
+        let origin = path.display().to_string();
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| RigError::usage(format!("{origin}: cannot read: {e}")))?;
+        let s: Self = toml::from_str(&text).map_err(|e| {
+            RigError::usage(format!("{origin}: {}", e.message().replace('\n', " ")))
+        })?;
+        let bad = |field: &str, why: &str| {
+            Err(RigError::usage(format!("{origin}: field '{field}': {why}")))
+        };
+        let pos = |v: f64| v.is_finite() && v > 0.0;
+        if !(pos(s.duration) && pos(s.excitation_end) && s.excitation_end < s.duration) {
+            return bad("excitation_end", "must lie inside (0, duration)");
+        }
+        let hands_off = 2.0 * ctrl_proc::sim::verdict::FINAL_WINDOW;
+        if s.duration - s.excitation_end < hands_off {
+            return bad(
+                "excitation_end",
+                &format!("leave at least {hands_off} s hands-off for the verdict"),
+            );
+        }
+        if !(pos(s.rate_hz) && s.rate_hz <= 50_000.0) {
+            return bad("rate_hz", "must lie in (0, 50000]");
+        }
+        if !pos(s.jump_period) {
+            return bad("jump_period", "must be positive");
+        }
+        if s.grid.tau.is_empty() || s.grid.tau.iter().any(|t| !pos(*t)) {
+            return bad("grid.tau", "must be a non-empty list of positive delays in s");
+        }
+        if s.grid.eps.iter().any(|e| !pos(*e)) || (s.grid.eps.is_empty() && !s.grid.jump) {
+            return bad("grid.eps", "must list positive rates (or set jump = true)");
+        }
+        if !["saw", "ramp", "random"].contains(&s.grid.profile.as_str()) {
+            return bad("grid.profile", "expected \"saw\", \"ramp\" or \"random\"");
+        }
+        for p in &s.grid.placement {
+            if super::grid::placements(p).is_none() {
+                return bad(
+                    "grid.placement",
+                    &format!("'{p}': expected plant, measurement, command or a '+' join"),
+                );
+            }
+        }
+        if s.grid.placement.is_empty() || s.grid.freq_hz.iter().any(|f| !pos(*f)) {
+            return bad("grid", "needs placements and positive frequencies");
+        }
+        for p in &s.grid.preset {
+            if plant_proc::Preset::from_name(p).is_err() {
+                return bad("grid.preset", &format!("unknown preset '{p}'"));
+            }
+        }
+        if s.controller.is_empty() || s.controller.iter().any(|c| c.command.is_empty()) {
+            return bad("controller", "needs at least one [[controller]] with a command");
+        }
+        Ok(s)
+    }
+}

@@ -1,0 +1,89 @@
+//! `monitor campaign` (issue 5, section 4) on a small grid of real rig runs.
+
+mod common;
+use common::{root, run, scratch, stderr};
+use std::path::Path;
+
+fn spec(dir: &Path, body: &str) -> std::path::PathBuf {
+    let scen = root().join("scenarios");
+    let text = format!(
+        "name = \"mini\"\nduration = 4.0\nexcitation_end = 2.0\nrealtime_sample = 1\n{body}\n\
+         [[controller]]\nname = \"pdc\"\ncommand = [\"{{bin}}/ctrl-proc\", \"run\", \"--cert\", \"{c}\"]\n\
+         certificate = \"{c}\"\n\n\
+         [[controller]]\nname = \"pid_ref\"\ncommand = [\"{{bin}}/ctrl-proc\", \"run\", \"--gains\", \"{g}\"]\n",
+        c = scen.join("cert_realistic_io.json").display(),
+        g = scen.join("pid_ref.toml").display()
+    );
+    let p = dir.join("mini.toml");
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+/// 2 controllers x 2 delay bounds x (1 rate + jumps) on the measurement path: a CSV row per
+/// run, a map per controller, the certificate's cells named in the report, and the rig
+/// tells the certified PDC (stable at 50 ms) from the reference PID (a limit cycle there).
+#[test]
+fn a_small_campaign_writes_rows_maps_and_report() {
+    let d = scratch("campaign_mini");
+    let sp = spec(
+        &d,
+        "[grid]\ntau = [0.001, 0.05]\neps = [0.5]\njump = true\nplacement = [\"measurement\"]\n",
+    );
+    let out = d.join("out");
+    let doc = d.join("doc").join("di.md");
+    let o = run(
+        "monitor",
+        &[
+            "campaign",
+            "--spec",
+            sp.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--doc",
+            doc.to_str().unwrap(),
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let mut r = csv::Reader::from_path(out.join("runs.csv")).unwrap();
+    let rows: Vec<csv::StringRecord> = r.records().map(|x| x.unwrap()).collect();
+    assert_eq!(rows.len(), 8);
+    let h = r.headers().unwrap().clone();
+    let col = |n: &str| h.iter().position(|x| x == n).unwrap();
+    let find = |ctrl: &str, tau: &str, eps: &str| {
+        rows.iter()
+            .find(|x| {
+                &x[col("controller")] == ctrl && &x[col("tau_s")] == tau && &x[col("eps")] == eps
+            })
+            .unwrap_or_else(|| panic!("no row {ctrl} {tau} {eps}"))
+            .clone()
+    };
+    let pdc = find("pdc", "0.05", "0.5");
+    assert_eq!((&pdc[col("class")], &pdc[col("certified")]), ("stable", "true"));
+    assert_eq!(&find("pdc", "0.05", "inf")[col("certified")], "false");
+    assert_eq!(&find("pid_ref", "0.05", "0.5")[col("class")], "limit-cycle");
+    assert_eq!(&find("pid_ref", "0.001", "0.5")[col("class")], "stable");
+    assert!(rows.iter().all(|x| &x[col("delay_mismatches")] == "0"));
+    for m in ["pdc_measurement_2Hz_realistic.png", "pid_ref_measurement_2Hz_realistic.png"] {
+        assert!(out.join("maps").join(m).is_file(), "{m}");
+        assert!(d.join("doc/figures/mini").join(m).is_file(), "{m} beside the doc");
+    }
+    let report = std::fs::read_to_string(&doc).unwrap();
+    assert!(report.contains("the claim **held** in all 2 certified cells"), "{report}");
+    let rt = std::fs::read_to_string(out.join("realtime.csv")).unwrap();
+    assert_eq!(rt.lines().count(), 2, "one real-time recheck");
+}
+
+#[test]
+fn a_bad_campaign_spec_names_the_field() {
+    let d = scratch("campaign_bad");
+    let sp = spec(&d, "[grid]\ntau = [0.001]\neps = [0.5]\nplacement = [\"wheel\"]\n");
+    let o =
+        run("monitor", &["campaign", "--spec", sp.to_str().unwrap(), "--out", d.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = stderr(&o);
+    assert!(
+        e.contains("mini.toml") && e.contains("grid.placement") && e.contains("'wheel'"),
+        "{e}"
+    );
+    assert_eq!(e.lines().count(), 1, "{e}");
+}
