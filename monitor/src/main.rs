@@ -164,7 +164,11 @@ fn campaign(
     if jobs == Some(0) {
         return plant_proc::RigError::usage("--jobs must be at least 1").report("monitor");
     }
-    match run(&spec, &Options { out: out.clone(), doc, jobs }) {
+    let mut command = format!("monitor campaign --spec {} --out {}", spec.display(), out.display());
+    if let Some(d) = &doc {
+        command += &format!(" --doc {}", d.display());
+    }
+    match run(&spec, &Options { command, out: out.clone(), doc, jobs }) {
         Ok(o) => {
             let failed = o.rows.iter().filter(|r| r.class == "error").count();
             println!(

@@ -43,6 +43,9 @@ pub struct Row {
     pub ripple_rms: f64,
     pub delay_mismatches: u64,
     pub sample_gaps: u64,
+    pub overruns: u64,
+    /// Periods on the watchdog's fallback (real time: answers that missed their window).
+    pub fallback_periods: u64,
     pub wall_s: f64,
     pub error: String,
 }
@@ -69,6 +72,8 @@ impl Row {
             ripple_rms: f64::NAN,
             delay_mismatches: 0,
             sample_gaps: 0,
+            overruns: 0,
+            fallback_periods: 0,
             wall_s: wall,
             error: String::new(),
         };
@@ -84,6 +89,8 @@ impl Row {
                 row.ripple_rms = v.ripple_rms;
                 row.delay_mismatches = s.delay_check.mismatches;
                 row.sample_gaps = s.sample_gaps;
+                row.overruns = s.overruns;
+                row.fallback_periods = s.fallback_periods;
             }
             Ok(s) => {
                 row.error = format!(
@@ -117,6 +124,8 @@ pub fn class_name(c: Class) -> &'static str {
 }
 
 pub struct Options {
+    /// The command line as the user gave it, quoted in the report.
+    pub command: String,
     pub out: PathBuf,
     /// Also write the report here, with its figures beside it in figures/<spec name>/.
     pub doc: Option<PathBuf>,
@@ -227,6 +236,6 @@ pub fn run(spec_path: &Path, opts: &Options) -> Result<Outcome, RigError> {
         return Err(RigError::run("campaign interrupted"));
     }
     let outcome = Outcome { rows, realtime, wall_s };
-    report::write(&spec, spec_path, &coverage, &outcome, opts, jobs)?;
+    report::write(&spec, &coverage, &outcome, opts, jobs)?;
     Ok(outcome)
 }

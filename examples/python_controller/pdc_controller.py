@@ -1,0 +1,229 @@
+#!/usr/bin/env python3
+"""A PDC controller for the EPS HIL rig in Python, written from docs/protocol.md alone.
+
+It reads the same certificate as `ctrl-proc run --cert`, joins a rig through the `iceoryx2`
+package from PyPI, and answers every plant sample with u = -(h1 F1 x + h2 F2 x), saturated at
+the certificate's current limit, the sector memberships h computed from omega_c as
+docs/controller.md defines them.
+
+    python3 pdc_controller.py --cert CERT.json [--instance NAME]
+
+The rig instance comes from --instance or EPS_HIL_INSTANCE (set by `monitor run`). Exit codes
+as every rig process: 0 ok, 1 the run failed (no plant, plant gone), 2 bad input.
+"""
+
+import argparse
+import ctypes
+import json
+import math
+import os
+import sys
+import time
+
+import iceoryx2 as iox2
+
+SCHEMA_VERSION = 2
+FLAG_FINAL = 1 << 3
+FLAG_DROPOUT = 1 << 4
+BUFFER = 4096  # subscriber buffer of plant/sample and ctrl/command (docs/protocol.md)
+
+f64, u64, i64, u32 = ctypes.c_double, ctypes.c_uint64, ctypes.c_int64, ctypes.c_uint32
+
+
+class PlantSample(ctypes.Structure):
+    """eps_hil::PlantSample, 272 bytes."""
+
+    _fields_ = [
+        ("seq", u64), ("flags", u32), ("faults", u32), ("t", f64), ("t_pub_ns", u64),
+        ("x", f64 * 8), ("t_sen", f64), ("t_d", f64), ("v", f64), ("tau", f64),
+        ("u_applied", f64), ("u_seq", u64), ("wake_latency_ns", i64), ("round_trip_ns", u64),
+        ("overruns", u64), ("watchdog_events", u64), ("rejected_commands", u64),
+        ("tau_meas", f64), ("tau_cmd", f64), ("x_true", f64 * 8), ("t_sen_true", f64),
+    ]
+
+    @staticmethod
+    def type_name():
+        return "eps_hil::PlantSample"
+
+
+class CurrentCommand(ctypes.Structure):
+    """eps_hil::CurrentCommand, 56 bytes."""
+
+    _fields_ = [
+        ("answers_seq", u64), ("t_recv_ns", u64), ("t_pub_ns", u64), ("i_m", f64),
+        ("exec_ns", u64), ("controller", ctypes.c_uint8 * 16),
+    ]
+
+    @staticmethod
+    def type_name():
+        return "eps_hil::CurrentCommand"
+
+
+class RigInfo(ctypes.Structure):
+    """eps_hil::RigInfo, 16 bytes."""
+
+    _fields_ = [("schema_version", u32), ("lockstep", u32), ("rate_hz", f64)]
+
+    @staticmethod
+    def type_name():
+        return "eps_hil::RigInfo"
+
+
+assert ctypes.sizeof(PlantSample) == 272 and ctypes.sizeof(CurrentCommand) == 56
+assert ctypes.sizeof(RigInfo) == 16
+
+
+class UsageError(Exception):
+    pass
+
+
+class RunError(Exception):
+    pass
+
+
+class Pdc:
+    """The certificate's law: u = -sum_i h_i(omega_c) F_i x, |u| <= imax."""
+
+    def __init__(self, path):
+        try:
+            with open(path, encoding="utf-8") as f:
+                c = json.load(f)
+        except (OSError, ValueError) as e:
+            raise UsageError(f"{path}: cannot read the certificate: {e}") from e
+        for field in ("F", "params", "membership"):
+            if field not in c:
+                raise UsageError(f"{path}: field '{field}' is missing")
+        if not c.get("success", False):
+            raise UsageError(f"{path}: field 'success': the design was infeasible")
+        if c["membership"] != "sector":
+            raise UsageError(f"{path}: field 'membership': only 'sector' is implemented here")
+        self.F = [list(map(float, row)) for row in c["F"]]
+        if len(self.F) != 2 or any(len(r) != 8 for r in self.F):
+            raise UsageError(f"{path}: field 'F': expected two rows of 8 gains")
+        p = c["params"]
+        try:
+            self.d_cc, self.w_s_c = float(p["d_cc"]), float(p["w_s_c"])
+            self.lo, self.hi = float(p["omega_c_min"]), float(p["omega_c_max"])
+        except (KeyError, TypeError, ValueError) as e:
+            raise UsageError(f"{path}: field 'params': {e}") from e
+        self.imax = float(c.get("imax") or 80.0)
+        z_small = 0.0 if self.lo <= 0.0 <= self.hi else min(abs(self.lo), abs(self.hi))
+        z_large = max(abs(self.lo), abs(self.hi))
+        self.g_hi, self.g_lo = self.g_c(z_small), self.g_c(z_large)
+
+    def g_c(self, z):
+        """Equivalent column friction damping d s(z)/z, s the smooth sign (docs/model.md)."""
+        if z == 0.0:
+            return self.d_cc / self.w_s_c
+        return self.d_cc * (z / math.sqrt(z * z + self.w_s_c * self.w_s_c)) / z
+
+    def update(self, x):
+        z = min(max(x[1], self.lo), self.hi)
+        h2 = (self.g_hi - self.g_c(z)) / (self.g_hi - self.g_lo) if self.g_hi > self.g_lo else 0.0
+        h2 = min(max(h2, 0.0), 1.0)
+        h1 = 1.0 - h2
+        u = -sum((h1 * a + h2 * b) * xi for a, b, xi in zip(self.F[0], self.F[1], x))
+        if math.isnan(u):
+            return 0.0
+        return min(max(u, -self.imax), self.imax)
+
+
+def service(node, instance, leaf, payload, publishers, subscribers, history, buffer):
+    """Opens a rig service with the QoS docs/protocol.md states (they must match the plant's)."""
+    name = iox2.ServiceName.new(f"eps-hil/{instance}/{leaf}")
+    return (
+        node.service_builder(name)
+        .publish_subscribe(payload)
+        .max_publishers(publishers)
+        .max_subscribers(subscribers)
+        .history_size(history)
+        .subscriber_max_buffer_size(buffer)
+        .enable_safe_overflow(True)
+        .open_or_create()
+    )
+
+
+def now_ns():
+    return time.clock_gettime_ns(time.CLOCK_MONOTONIC)
+
+
+def serve(law, instance, name, idle_timeout):
+    iox2.set_log_level(iox2.LogLevel.Error)
+    node = (
+        iox2.NodeBuilder.new()
+        .name(iox2.NodeName.new(f"eps-hil-{instance}-py{os.getpid()}"))
+        .create(iox2.ServiceType.Ipc)
+    )
+    info = service(node, instance, "rig/info", RigInfo, 1, 16, 1, 1)
+    info_sub = info.subscriber_builder().history_request(1).create()
+    start = time.monotonic()
+    rig = None
+    while rig is None:
+        s = info_sub.receive()
+        if s is not None:
+            rig = RigInfo.from_buffer_copy(s.payload().contents)
+        elif time.monotonic() - start > idle_timeout:
+            raise RunError(f"no plant on rig '{instance}' after {idle_timeout:.1f} s")
+        else:
+            time.sleep(0.001)
+    if rig.schema_version != SCHEMA_VERSION:
+        raise UsageError(
+            f"schema version mismatch: the plant of rig '{instance}' speaks version "
+            f"{rig.schema_version}, this process version {SCHEMA_VERSION}"
+        )
+    samples = service(node, instance, "plant/sample", PlantSample, 1, 8, 0, BUFFER)
+    commands = service(node, instance, "ctrl/command", CurrentCommand, 2, 8, 0, BUFFER)
+    sub = samples.subscriber_builder().create()
+    pub = commands.publisher_builder().create()
+    label = (ctypes.c_uint8 * 16)(*name.encode("ascii", "replace")[:16])
+    answered = 0
+    last = time.monotonic()
+    while True:
+        s = sub.receive()
+        if s is None:
+            if time.monotonic() - last > idle_timeout:
+                raise RunError(f"no sample from the plant of rig '{instance}': the plant is gone")
+            time.sleep(0)
+            continue
+        t_recv = now_ns()
+        smp = PlantSample.from_buffer_copy(s.payload().contents)
+        del s
+        last = time.monotonic()
+        if smp.flags & FLAG_DROPOUT:
+            if smp.flags & FLAG_FINAL:
+                return answered
+            continue
+        t0 = now_ns()
+        u = law.update(list(smp.x))
+        exec_ns = now_ns() - t0
+        cmd = CurrentCommand(smp.seq, t_recv, now_ns(), u, exec_ns, label)
+        pub.send_copy(cmd)
+        answered += 1
+        if smp.flags & FLAG_FINAL:
+            return answered
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--cert", required=True, help="certificate JSON of a PDC design")
+    ap.add_argument("--instance", default=os.environ.get("EPS_HIL_INSTANCE"))
+    ap.add_argument("--name", default="python-pdc", help="name in every command (16 bytes)")
+    ap.add_argument("--idle-timeout", type=float, default=10.0)
+    a = ap.parse_args()
+    try:
+        if not a.instance:
+            raise UsageError("--instance or EPS_HIL_INSTANCE is required")
+        law = Pdc(a.cert)
+        n = serve(law, a.instance, a.name, a.idle_timeout)
+        print(f"python-pdc: {n} commands", file=sys.stderr)
+        return 0
+    except UsageError as e:
+        print(f"python-pdc: error: {e}", file=sys.stderr)
+        return 2
+    except RunError as e:
+        print(f"python-pdc: error: {e}", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,74 @@
+//! The Python PDC of examples/python_controller joins a rig through the iceoryx2 package from
+//! PyPI (issue 6, section 2). `bash .ci/setup` makes its virtual environment.
+
+mod common;
+use common::{root, run, scratch, stderr};
+use ctrl_proc::cert::Certificate;
+use ctrl_proc::law::{ControlLaw, Measurement, Pdc};
+use plant_proc::model::State;
+
+/// Commands of the Python and the Rust PDC on the same samples agree within this (A).
+const TOLERANCE_A: f64 = 1e-9;
+
+#[test]
+fn the_python_pdc_runs_the_rig_and_agrees_with_ctrl_proc() {
+    let python = root().join("target/py-venv/bin/python");
+    assert!(
+        python.is_file(),
+        "{} is missing: run `bash .ci/setup` (the README's test command does)",
+        python.display()
+    );
+    let d = scratch("python_controller");
+    let out = d.join("run");
+    let sc = root().join("scenarios/python_pdc_lockstep.toml");
+    let o = run(
+        "monitor",
+        &["run", "--scenario", sc.to_str().unwrap(), "--out", out.to_str().unwrap()],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["samples"], 3001);
+    assert_eq!(s["commands"], 3001);
+    assert_eq!(s["sample_gaps"], 0);
+    assert_eq!(s["controllers"][0], "python-pdc");
+    assert_eq!(s["verdict"]["bounded"], true);
+
+    // The Rust law on the very samples the Python one answered.
+    let cert_path = root().join("scenarios/cert_realistic_io.json");
+    let cert = Certificate::load(&cert_path).unwrap();
+    let mut pdc = Pdc::from_certificate(&cert, "cert").unwrap();
+    let mut samples = csv::Reader::from_path(out.join("samples.csv")).unwrap();
+    let h = samples.headers().unwrap().clone();
+    let col = |n: &str| h.iter().position(|x| x == n).unwrap();
+    let names = plant_proc::model::STATE_NAMES;
+    let idx: Vec<usize> = names.iter().map(|n| col(n)).collect();
+    let (it, its, iv) = (col("t"), col("T_sen"), col("seq"));
+    let mut commands = csv::Reader::from_path(out.join("commands.csv")).unwrap();
+    let hc = commands.headers().unwrap().clone();
+    let (ia, iu) = (
+        hc.iter().position(|x| x == "answers_seq").unwrap(),
+        hc.iter().position(|x| x == "i_m").unwrap(),
+    );
+    let cmds: Vec<(u64, f64)> = commands
+        .records()
+        .map(|r| {
+            let r = r.unwrap();
+            (r[ia].parse().unwrap(), r[iu].parse().unwrap())
+        })
+        .collect();
+    let mut worst: f64 = 0.0;
+    let mut peak: f64 = 0.0;
+    for (r, (seq, u_py)) in samples.records().map(|r| r.unwrap()).zip(&cmds) {
+        assert_eq!(r[iv].parse::<u64>().unwrap(), *seq, "commands answer the samples in order");
+        let x = State::from_iterator(idx.iter().map(|&i| r[i].parse::<f64>().unwrap()));
+        let m =
+            Measurement { t: r[it].parse().unwrap(), x, t_sen: r[its].parse().unwrap(), v: 0.0 };
+        let u_rs = pdc.update(&m, 1e-3);
+        worst = worst.max((u_rs - u_py).abs());
+        peak = peak.max(u_rs.abs());
+    }
+    assert!(peak > 0.5, "the run must use the motor ({peak} A)");
+    eprintln!("python vs rust PDC: worst difference {worst:e} A, peak current {peak:.3} A");
+    assert!(worst <= TOLERANCE_A, "Python and Rust PDC differ by {worst:e} A");
+}
