@@ -365,9 +365,11 @@ fn a_rogue_controller_cannot_corrupt_the_plant() {
     assert!(o.status.success(), "{}", stderr(&o));
     let s = summary(&out);
     assert_eq!(s["samples"], 2001, "{s}");
-    // Per 6 samples: NaN, +inf, -inf rejected; 1e12 clamped; one stale and one repeat rejected.
+    // Per 6 samples: NaN, +inf, -inf rejected; 1e12 clamped; a repeat rejected; an answer to a
+    // sample 3 periods old counted late.
     let rejected = s["rejected_commands"].as_u64().unwrap();
-    assert!(rejected >= 6 * 300, "{s}");
+    let late = s["late_commands"].as_u64().unwrap();
+    assert!(rejected >= 5 * 300 && late >= 300, "{s}");
     let (h, rows) = read_csv(&out.join("samples.csv"));
     let iu = h.iter().position(|x| x == "u").unwrap();
     let ix: Vec<usize> = (1..=8).collect();
@@ -589,4 +591,107 @@ fn command_faults_are_caught_by_the_plant() {
     let frozen: Vec<f64> =
         rows.iter().filter(|r| r[it] > 1.702 && r[it] < 1.8).map(|r| r[iu]).collect();
     assert!(frozen.windows(2).all(|w| w[0] == w[1]), "applied current moved during the freeze");
+}
+
+/// Issue 6, section 1: 100 kill-and-restart swaps in one real-time run. The rig stays up (no
+/// sample lost, the run ends normally), every swap is recorded with its successor's first
+/// answer, the step at each handover stays within the run's largest current (the fallback
+/// ramps toward zero and the PDC is static, so the step is at most |u| of the new law), and
+/// no iceoryx2 node or service is left over.
+#[test]
+fn a_hundred_kill_and_restart_swaps_keep_the_rig_up_and_leak_nothing() {
+    let d = scratch("rig_swap100");
+    let sc = scenario(&d, "swap100", "realtime", 11.5, "sine:2:2", &pdc_controller());
+    std::fs::write(
+        &sc,
+        std::fs::read_to_string(&sc).unwrap()
+            + "\n[swap]\nfirst = 0.5\nevery = 0.1\ncount = 100\nkill = true\n",
+    )
+    .unwrap();
+    let out = d.join("run");
+    let o = monitor(&sc, &out);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let s = summary(&out);
+    let swaps = s["swaps"].as_array().unwrap();
+    assert_eq!(swaps.len(), 100);
+    assert_eq!(s["sample_gaps"], 0);
+    assert_eq!(s["census_start"], s["census_end"], "iceoryx2 resources leaked");
+    assert_eq!(s["census_end"]["dead_nodes"], 0);
+    let (h, rows) = read_csv(&out.join("samples.csv"));
+    let iu = h.iter().position(|x| x == "u").unwrap();
+    let peak = rows.iter().map(|r| r[iu].abs()).fold(0.0, f64::max);
+    for w in swaps {
+        assert!(w["first_new_seq"].is_u64(), "a successor never answered: {w}");
+        assert!(w["gap_periods"].as_u64().unwrap() < 100, "{w}");
+        let step = w["handover_step_a"].as_f64().unwrap();
+        assert!(step <= peak + 1e-9, "handover step {step} A above the run's peak {peak} A");
+    }
+    assert!(s["watchdog_events"].as_u64().unwrap() >= 90, "the watchdog covers the gaps");
+}
+
+/// `monitor swap` on a running rig: a graceful stop (SIGTERM, the old controller exits 0) and a
+/// different controller binary takes over; both names show in the run.
+#[test]
+fn a_live_graceful_swap_hands_over_to_another_controller() {
+    let d = scratch("rig_swap_live");
+    let sc = scenario(&d, "swaplive", "realtime", 4.0, "sine:2:2", &pdc_controller());
+    let instance = instance_of(&sc);
+    let out = d.join("run");
+    let child = Command::new(bin("monitor"))
+        .args(["run", "--scenario", sc.to_str().unwrap(), "--out", out.to_str().unwrap()])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let gains = root().join("scenarios/pid_ref.toml");
+    let o = run(
+        "monitor",
+        &[
+            "swap",
+            "--instance",
+            &instance,
+            "--",
+            bin("ctrl-proc").to_str().unwrap(),
+            "run",
+            "--gains",
+            gains.to_str().unwrap(),
+            "--name",
+            "pid-successor",
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = child.wait_with_output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let s = summary(&out);
+    let w = &s["swaps"][0];
+    assert_eq!((w["live"].as_bool(), w["kill"].as_bool()), (Some(true), Some(false)));
+    assert_eq!(w["old_exit"], 0, "SIGTERM is a graceful stop");
+    let names: Vec<&str> =
+        s["controllers"].as_array().unwrap().iter().map(|v| v.as_str().unwrap()).collect();
+    assert_eq!(names, ["ctrl-proc", "pid-successor"]);
+    // Without a monitor on the instance, `monitor swap` says so.
+    let o = run("monitor", &["swap", "--instance", "nobody-here"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("no monitor runs rig 'nobody-here'"), "{}", stderr(&o));
+}
+
+/// Issue 6, section 3: a controller too slow for the rate (3 ms per answer at 1 kHz). Its
+/// answers come too late to use and are counted; the watchdog engages and the fallback is
+/// applied; the plant runs on to the end.
+#[test]
+fn a_controller_too_slow_for_the_rate_brings_the_fallback() {
+    let d = scratch("rig_slow");
+    let mut ctrl = pdc_controller();
+    ctrl.extend(["--slow-us".to_string(), "3000".to_string()]);
+    let sc = scenario(&d, "slow", "realtime", 2.0, "sine:2:2", &ctrl);
+    let out = d.join("run");
+    let o = monitor(&sc, &out);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let s = summary(&out);
+    assert_eq!(s["samples"], 2001);
+    assert!(s["late_commands"].as_u64().unwrap() > 300, "{}", s["late_commands"]);
+    assert!(s["watchdog_events"].as_u64().unwrap() >= 1);
+    assert!(s["fallback_periods"].as_u64().unwrap() > 1000, "{}", s["fallback_periods"]);
+    assert!(s["controller_exec_ns"]["p50"].as_u64().unwrap() >= 3_000_000);
 }

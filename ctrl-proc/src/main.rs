@@ -123,6 +123,9 @@ enum Cmd {
         /// Corrupt commands on purpose (tests of the plant's validation).
         #[arg(long, hide = true)]
         rogue: bool,
+        /// Spin this many microseconds per command (tests of a controller too slow for the rate).
+        #[arg(long, hide = true, default_value_t = 0)]
+        slow_us: u64,
     },
     /// Section 4 of the paper: all runs, plots, CSVs and a results table into DIR.
     PaperSim {
@@ -271,7 +274,18 @@ fn dispatch(cmd: Cmd) -> Result<(), RigError> {
             }
             Ok(())
         }
-        Cmd::Run { params, instance, cert, gains, wait, idle_timeout, name, os, rogue } => {
+        Cmd::Run {
+            params,
+            instance,
+            cert,
+            gains,
+            wait,
+            idle_timeout,
+            name,
+            os,
+            rogue,
+            slow_us,
+        } => {
             use ctrl_proc::process::{run, CtrlConfig, WaitMode};
             let p = params.resolve()?;
             let mut law = load_law(cert.as_deref(), gains.as_deref(), &p)?;
@@ -290,11 +304,12 @@ fn dispatch(cmd: Cmd) -> Result<(), RigError> {
                 idle_timeout: std::time::Duration::from_secs_f64(idle_timeout),
                 name,
                 rogue,
+                slow_ns: slow_us.saturating_mul(1000),
             };
             let st = run(law.as_mut(), &cfg)?;
             eprintln!(
-                "ctrl-proc: {} commands, worst execution {} ns",
-                st.commands, st.worst_exec_ns
+                "ctrl-proc: {} commands, {} samples skipped (behind), worst execution {} ns",
+                st.commands, st.skipped, st.worst_exec_ns
             );
             Ok(())
         }

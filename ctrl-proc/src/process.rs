@@ -3,7 +3,14 @@
 use crate::law::{ControlLaw, Measurement};
 use plant_proc::RigError;
 use shm_schema::{flags, name16, now_ns, CurrentCommand, PlantSample, Rig};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
+
+static TERM: AtomicBool = AtomicBool::new(false);
+
+extern "C" fn on_term(_: libc::c_int) {
+    TERM.store(true, Ordering::Relaxed);
+}
 
 /// How the controller waits for the next sample.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -24,11 +31,15 @@ pub struct CtrlConfig {
     /// Test mode: corrupt commands on purpose (NaN, ±inf, 1e12 A, stale and repeated sequence
     /// numbers) to exercise the plant's command validation.
     pub rogue: bool,
+    /// Test mode: spin this long per command, a controller too slow for the rate (ns).
+    pub slow_ns: u64,
 }
 
 #[derive(Debug, Clone, Default)]
 pub struct CtrlStats {
     pub commands: u64,
+    /// Samples passed over because a newer one was already waiting.
+    pub skipped: u64,
     pub worst_exec_ns: u64,
 }
 
@@ -59,7 +70,16 @@ pub fn run(law: &mut dyn ControlLaw, cfg: &CtrlConfig) -> Result<CtrlStats, RigE
     let mut stats = CtrlStats::default();
     let mut last = Instant::now();
     law.reset();
+    // SAFETY: installs an async-signal-safe handler that only stores to an atomic.
+    unsafe {
+        libc::signal(libc::SIGTERM, on_term as *const () as libc::sighandler_t);
+    }
+    let mut first = true;
     loop {
+        if TERM.load(Ordering::Relaxed) {
+            // Asked to make way (a graceful swap): the last answer is out, leave.
+            return Ok(stats);
+        }
         let received =
             sub.receive().map_err(|e| RigError::run(format!("iceoryx2: receive: {e:?}")))?;
         let Some(sample) = received else {
@@ -77,8 +97,13 @@ pub fn run(law: &mut dyn ControlLaw, cfg: &CtrlConfig) -> Result<CtrlStats, RigE
             continue;
         };
         let t_recv = now_ns();
-        let s: PlantSample = *sample;
+        let mut s: PlantSample = *sample;
         drop(sample);
+        // Behind the plant (a slow law, a busy core): answer only the newest sample.
+        while let Ok(Some(newer)) = sub.receive() {
+            s = *newer;
+            stats.skipped += 1;
+        }
         last = Instant::now();
         if s.flags & flags::DROPOUT != 0 {
             // No measurement this period (docs/protocol.md): do not answer.
@@ -88,8 +113,16 @@ pub fn run(law: &mut dyn ControlLaw, cfg: &CtrlConfig) -> Result<CtrlStats, RigE
             continue;
         }
         let m = Measurement { t: s.t, x: s.x.into(), t_sen: s.t_sen, v: s.v };
+        if first && s.seq > 0 {
+            // Joining a running loop (a swap): continue from the current the plant applies.
+            law.take_over(s.u_applied, &m, dt);
+        }
+        first = false;
         let t0 = now_ns();
         let u = law.update(&m, dt);
+        while cfg.slow_ns > 0 && now_ns() - t0 < cfg.slow_ns {
+            std::hint::spin_loop();
+        }
         let exec = now_ns() - t0;
         stats.worst_exec_ns = stats.worst_exec_ns.max(exec);
         let mut cmd = CurrentCommand {

@@ -31,7 +31,7 @@ f64, u64, i64, u32 = ctypes.c_double, ctypes.c_uint64, ctypes.c_int64, ctypes.c_
 
 
 class PlantSample(ctypes.Structure):
-    """eps_hil::PlantSample, 272 bytes."""
+    """eps_hil::PlantSample, 280 bytes."""
 
     _fields_ = [
         ("seq", u64), ("flags", u32), ("faults", u32), ("t", f64), ("t_pub_ns", u64),
@@ -39,6 +39,7 @@ class PlantSample(ctypes.Structure):
         ("u_applied", f64), ("u_seq", u64), ("wake_latency_ns", i64), ("round_trip_ns", u64),
         ("overruns", u64), ("watchdog_events", u64), ("rejected_commands", u64),
         ("tau_meas", f64), ("tau_cmd", f64), ("x_true", f64 * 8), ("t_sen_true", f64),
+        ("late_commands", u64),
     ]
 
     @staticmethod
@@ -69,7 +70,7 @@ class RigInfo(ctypes.Structure):
         return "eps_hil::RigInfo"
 
 
-assert ctypes.sizeof(PlantSample) == 272 and ctypes.sizeof(CurrentCommand) == 56
+assert ctypes.sizeof(PlantSample) == 280 and ctypes.sizeof(CurrentCommand) == 56
 assert ctypes.sizeof(RigInfo) == 16
 
 

@@ -6,3 +6,4 @@ pub mod pingpong;
 pub mod run;
 pub mod scenario;
 pub mod stats;
+pub mod swap;

@@ -70,6 +70,18 @@ enum Cmd {
         #[arg(long, allow_hyphen_values = true)]
         spec: String,
     },
+    /// Swap the controller of a running rig (`monitor run` does it): stop the running one and
+    /// start CMD (default: the scenario's successor, else its controller) in its place.
+    Swap {
+        #[arg(long, env = "EPS_HIL_INSTANCE")]
+        instance: String,
+        /// SIGKILL the running controller (default: SIGTERM, a graceful stop).
+        #[arg(long)]
+        kill: bool,
+        /// The new controller's command line, after `--`.
+        #[arg(last = true)]
+        to: Vec<String>,
+    },
     /// End a running rig: the plant's next sample is its last.
     Stop {
         #[arg(long, env = "EPS_HIL_INSTANCE")]
@@ -108,6 +120,7 @@ fn main() -> ExitCode {
             return control(&instance, live::delay(&delay, &at));
         }
         Cmd::Fault { instance, spec } => return control(&instance, live::fault(&spec)),
+        Cmd::Swap { instance, kill, to } => return swap(&instance, kill, &to),
         Cmd::Stop { instance } => {
             return control(&instance, Ok(shm_schema::RigControl::bare(shm_schema::control::STOP)))
         }
@@ -135,7 +148,25 @@ fn main() -> ExitCode {
                 us(s.controller_exec_ns.p50)
             );
             println!("monitor: run folder {}", out.display());
-            let failed = s.plant_exit != Some(0) || s.controller_exit != Some(0) || s.interrupted;
+            for w in &s.swaps {
+                println!(
+                    "monitor: swap {} ({}{}): {} periods without a command, {} on fallback, step {:.3} A, {:.1} ms",
+                    w.n,
+                    if w.kill { "SIGKILL" } else { "SIGTERM" },
+                    if w.live { ", live" } else { "" },
+                    w.gap_periods,
+                    w.fallback_periods,
+                    w.handover_step_a,
+                    w.handover_ms
+                );
+            }
+            if let Some(e) = &s.swap_error {
+                eprintln!("monitor: error: swap: {e}");
+            }
+            let failed = s.plant_exit != Some(0)
+                || s.controller_exit != Some(0)
+                || s.interrupted
+                || s.swap_error.is_some();
             if failed {
                 eprintln!(
                     "monitor: error: the run failed (plant exit {:?}, controller exit {:?}{})",
@@ -187,6 +218,34 @@ fn campaign(
                 ExitCode::SUCCESS
             }
         }
+        Err(e) => e.report("monitor"),
+    }
+}
+
+/// Asks the monitor of a running rig to swap its controller.
+fn swap(instance: &str, kill: bool, to: &[String]) -> ExitCode {
+    use iceoryx2::prelude::PortFactory as _;
+    use plant_proc::RigError;
+    let sent = (|| {
+        let req = shm_schema::SwapRequest::new(kill, to)
+            .ok_or_else(|| RigError::usage("the command line after -- is over 2040 bytes"))?;
+        let rig = shm_schema::Rig::new(instance, &format!("swap{}", std::process::id()))
+            .map_err(RigError::usage)?;
+        let svc = rig.swaps().map_err(RigError::run)?;
+        let p = svc
+            .publisher_builder()
+            .create()
+            .map_err(|e| RigError::run(format!("iceoryx2: {e:?}")))?;
+        if svc.dynamic_config().number_of_subscribers() == 0 {
+            return Err(RigError::run(format!("no monitor runs rig '{instance}'")));
+        }
+        p.send_copy(req).map_err(|e| RigError::run(format!("iceoryx2: {e:?}")))?;
+        // The sample lives in this publisher's memory until the monitor takes it.
+        std::thread::sleep(std::time::Duration::from_millis(250));
+        Ok(())
+    })();
+    match sent {
+        Ok(()) => ExitCode::SUCCESS,
         Err(e) => e.report("monitor"),
     }
 }

@@ -2,10 +2,13 @@
 
 use crate::scenario::{bin_dir, Scenario};
 use crate::stats::{Figure, Percentiles};
+use crate::swap::{self, SwapRecord};
 use ctrl_proc::sim::verdict::{verdict, Verdict};
 use plant_proc::inject::Placement;
 use plant_proc::RigError;
 use serde::Serialize;
+use shm_schema::now_ns;
+use shm_schema::services::Census;
 use shm_schema::{flags, name_of, CurrentCommand, PlantSample, Rig};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -37,6 +40,7 @@ pub struct Summary {
     pub overruns: u64,
     pub watchdog_events: u64,
     pub rejected_commands: u64,
+    pub late_commands: u64,
     pub fallback_periods: u64,
     /// |actual - ideal| period between consecutive sample publishes (ns).
     pub period_jitter_ns: Percentiles,
@@ -54,6 +58,13 @@ pub struct Summary {
     pub delay_check: DelayCheck,
     /// docs/stability.md, from the true states.
     pub verdict: Verdict,
+    /// Every controller swap of the run.
+    pub swaps: Vec<SwapRecord>,
+    /// The rig's iceoryx2 nodes and services before the first swap and 0.5 s after the last.
+    pub census_start: Option<Census>,
+    pub census_end: Option<Census>,
+    /// A successor that could not be started.
+    pub swap_error: Option<String>,
     pub plant_exit: Option<i32>,
     pub controller_exit: Option<i32>,
     pub interrupted: bool,
@@ -111,7 +122,11 @@ fn spawn(
 ) -> Result<Child, RigError> {
     let stderr = match log {
         Some(p) => Stdio::from(
-            std::fs::File::create(p).map_err(|e| RigError::run(format!("{}: {e}", p.display())))?,
+            std::fs::OpenOptions::new()
+                .create(true)
+                .append(true)
+                .open(p)
+                .map_err(|e| RigError::run(format!("{}: {e}", p.display())))?,
         ),
         None => Stdio::inherit(),
     };
@@ -161,6 +176,11 @@ pub fn run_scenario(
         .subscriber_builder()
         .create()
         .map_err(|e| RigError::run(format!("iceoryx2: {e:?}")))?;
+    // `monitor swap` requests for this run.
+    let sub_swap =
+        rig.swaps().map_err(RigError::run)?.subscriber_builder().create().map_err(|e| {
+            RigError::run(format!("iceoryx2: monitor/swap (another monitor on this rig?): {e:?}"))
+        })?;
 
     let bin = bin_dir();
     let ctrl_cmd = sc.controller_command(&bin, scenario_dir);
@@ -191,8 +211,24 @@ pub fn run_scenario(
     let mut stop_sent = false;
     let mut plant_exit = None;
     let mut ctrl_exit = None;
-    let mut last_progress = 0u64;
     let show_progress = opts.progress && sc.mode == "realtime" && sc.duration > 3.0;
+    let bar = if show_progress {
+        indicatif::ProgressBar::new(n as u64).with_style(
+            indicatif::ProgressStyle::with_template(
+                "monitor {bar:40} {pos}/{len} samples, {elapsed} of the run",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        )
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    let swap_cmd = sc.swap_command(&bin, scenario_dir);
+    let mut swaps: Vec<SwapRecord> = Vec::new();
+    let mut first_cmd_at: Option<Instant> = None;
+    let mut census_start: Option<Census> = None;
+    let mut census_end: Option<Census> = None;
+    let mut census_due: Option<Instant> = None;
+    let mut swap_error: Option<String> = None;
     loop {
         let mut idle = true;
         while let Ok(Some(s)) = sub_s.receive() {
@@ -206,13 +242,55 @@ pub fn run_scenario(
         while let Ok(Some(c)) = sub_c.receive() {
             idle = false;
             cs.push(*c);
+            first_cmd_at.get_or_insert_with(Instant::now);
         }
-        if show_progress {
-            let pct = (ss.len() as u64 * 100) / n as u64;
-            if pct >= last_progress + 10 {
-                last_progress = pct - pct % 10;
-                eprint!("\rmonitor: {pct:3}% of {:.0} s", sc.duration);
+        bar.set_position(ss.len() as u64);
+        // Swaps: the scenario's plan, then live requests.
+        let mut request: Option<(bool, Vec<String>, bool)> = None;
+        if let (Some(plan), Some(t0)) = (&sc.swap, first_cmd_at) {
+            let k = swaps.iter().filter(|w| !w.live).count() as u32;
+            let due = plan.first + plan.every * k as f64;
+            if k < plan.count && done_at.is_none() && t0.elapsed().as_secs_f64() >= due {
+                request = Some((plan.kill, swap_cmd.clone(), false));
             }
+        }
+        if request.is_none() {
+            if let Ok(Some(r)) = sub_swap.receive() {
+                let args = r.args();
+                request = Some((
+                    r.kill != 0,
+                    if args.is_empty() { swap_cmd.clone() } else { args },
+                    true,
+                ));
+            }
+        }
+        if let Some((kill_it, cmd, live)) = request {
+            if census_start.is_none() {
+                census_start = Some(rig.census());
+            }
+            let mut w = swap::begin(swaps.len() as u32 + 1, kill_it, live, ctrl.id());
+            w.old_exit = swap::stop(&mut ctrl, kill_it);
+            w.t_spawn_ns = now_ns();
+            match spawn(&cmd, &instance, "swap", log("controller.log").as_deref()) {
+                Ok(c) => {
+                    ctrl = c;
+                    w.new_pid = ctrl.id();
+                    ctrl_exit = None;
+                }
+                Err(e) => {
+                    swap_error = Some(e.msg.clone());
+                    ctrl_exit = Some(-1);
+                }
+            }
+            // What the killed controller left in shared memory goes now, not at the next start.
+            rig.clean_stale();
+            swaps.push(w);
+            census_due = Some(Instant::now() + Duration::from_millis(500));
+            idle = false;
+        }
+        if census_due.is_some_and(|t| Instant::now() >= t) && done_at.is_none() {
+            census_end = Some(rig.census());
+            census_due = None;
         }
         if plant_exit.is_none() {
             if let Ok(Some(st)) = plant.try_wait() {
@@ -242,9 +320,7 @@ pub fn run_scenario(
             std::thread::sleep(Duration::from_micros(200));
         }
     }
-    if show_progress {
-        eprintln!();
-    }
+    bar.finish_and_clear();
     let interrupted = STOP.load(Ordering::SeqCst);
     for (c, e) in [(&mut plant, &mut plant_exit), (&mut ctrl, &mut ctrl_exit)] {
         if e.is_none() {
@@ -297,6 +373,7 @@ pub fn run_scenario(
             controllers.push(name);
         }
     }
+    swap::measure(&mut swaps, &ss, &cs);
     let last = ss.last();
     let t: Vec<f64> = ss.iter().map(|s| s.t).collect();
     let x: Vec<plant_proc::model::State> = ss.iter().map(|s| s.x_true.into()).collect();
@@ -323,6 +400,7 @@ pub fn run_scenario(
         overruns: last.map_or(0, |s| s.overruns),
         watchdog_events: last.map_or(0, |s| s.watchdog_events),
         rejected_commands: last.map_or(0, |s| s.rejected_commands),
+        late_commands: last.map_or(0, |s| s.late_commands),
         fallback_periods,
         period_jitter_ns: jitter.percentiles(),
         wake_latency_ns: wake.percentiles(),
@@ -333,6 +411,10 @@ pub fn run_scenario(
         dropout_periods: ss.iter().filter(|s| s.flags & flags::DROPOUT != 0).count() as u64,
         delay_check: check_delays(sc, &params, &ss),
         verdict,
+        swaps,
+        census_start,
+        census_end,
+        swap_error,
         plant_exit,
         controller_exit: ctrl_exit,
         interrupted,

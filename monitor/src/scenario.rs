@@ -1,5 +1,6 @@
 //! A rig scenario file (TOML): what `monitor run` starts and how.
 
+use crate::swap::SwapPlan;
 use plant_proc::discrete::DelayProfile;
 use plant_proc::inject::{DelayEvent, DelaySchedule, Fault};
 use plant_proc::{Params, RigError};
@@ -56,6 +57,8 @@ pub struct Scenario {
     #[serde(default)]
     pub plant_args: Vec<String>,
     pub controller: Controller,
+    /// Hot swaps of the controller during a real-time run.
+    pub swap: Option<SwapPlan>,
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -100,6 +103,21 @@ impl Scenario {
         if s.controller.command.is_empty() {
             return bad("controller.command", "must name an executable");
         }
+        if let Some(w) = &s.swap {
+            if s.mode != "realtime" {
+                return bad("swap", "swaps need mode = \"realtime\" (a lockstep plant waits for the answer to a sample the successor never saw)");
+            }
+            let last = w.first + w.every * (w.count.max(1) - 1) as f64;
+            if !(w.first >= 0.0 && w.every > 0.0 && w.count >= 1 && last < s.duration) {
+                return bad(
+                    "swap",
+                    "needs first >= 0, every > 0, count >= 1 and the last swap inside the run",
+                );
+            }
+            if w.to.as_ref().is_some_and(|t| t.is_empty()) {
+                return bad("swap.to", "must name an executable");
+            }
+        }
         if let Some(e) = s.excitation_end {
             if !(e.is_finite() && e > 0.0 && e < s.duration) {
                 return bad("excitation_end", "must lie inside (0, duration)");
@@ -127,16 +145,31 @@ impl Scenario {
 
     /// The controller command with `{bin}` and `{scenario}` expanded.
     pub fn controller_command(&self, bin: &Path, scenario_dir: &Path) -> Vec<String> {
-        self.controller
-            .command
-            .iter()
+        expand(&self.controller.command, bin, scenario_dir)
+    }
+
+    /// The successor's command of a swap, expanded likewise.
+    pub fn swap_command(&self, bin: &Path, scenario_dir: &Path) -> Vec<String> {
+        match self.swap.as_ref().and_then(|w| w.to.as_ref()) {
+            Some(to) => expand(to, bin, scenario_dir),
+            None => self.controller_command(bin, scenario_dir),
+        }
+    }
+}
+
+/// `{bin}` and `{scenario}` in a command line.
+fn expand(cmd: &[String], bin: &Path, scenario_dir: &Path) -> Vec<String> {
+    {
+        cmd.iter()
             .map(|a| {
                 a.replace("{bin}", &bin.display().to_string())
                     .replace("{scenario}", &scenario_dir.display().to_string())
             })
             .collect()
     }
+}
 
+impl Scenario {
     /// plant-proc arguments for this scenario.
     pub fn plant_args(&self, instance: &str, wait_subscribers: usize) -> Vec<String> {
         let mut a: Vec<String> = vec![

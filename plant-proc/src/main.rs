@@ -361,12 +361,13 @@ fn run_process(a: RunArgs) -> Result<(), RigError> {
     };
     let st = run(&mut plant, &mut inj, p.V, &cfg)?;
     eprintln!(
-        "plant-proc: {} periods, {} overruns, {} watchdog events, {} rejected and {} lost \
-         commands, {} live controls, {} rejected controls",
+        "plant-proc: {} periods, {} overruns, {} watchdog events, {} rejected, {} late and {} \
+         lost commands, {} live controls, {} rejected controls",
         st.periods,
         st.overruns,
         st.watchdog_events,
         st.rejected,
+        st.late,
         st.lost,
         st.live_controls,
         st.rejected_controls

@@ -63,6 +63,9 @@ pub struct ProcessConfig {
     pub schedule: DelaySchedule,
 }
 
+/// Periods between deliveries of the rig info to late subscribers.
+const INFO_EVERY: u64 = 8;
+
 fn rig_err(e: String) -> RigError {
     RigError::run(e)
 }
@@ -163,6 +166,7 @@ pub fn run(
             tau_cmd: inj.tau(Placement::Command, s.t),
             x_true: s.x.into(),
             t_sen_true: s.t_sen,
+            late_commands: st.late,
         };
         let sample =
             publisher.loan_uninit().map_err(|e| RigError::run(format!("iceoryx2: loan: {e:?}")))?;
@@ -206,6 +210,11 @@ pub fn run(
                         stats.lost += 1;
                         continue;
                     }
+                }
+                if c.answers_seq + cfg.watchdog_periods <= k {
+                    // Valid but too old to act on: the controller cannot keep up.
+                    stats.late += 1;
+                    continue;
                 }
                 if !c.i_m.is_finite()
                     || last_answered.is_some_and(|l| c.answers_seq <= l)
@@ -332,8 +341,9 @@ pub fn run(
         if last {
             break;
         }
-        if k % 256 == 255 {
-            // Late joiners (a monitor, a swapped-in controller) get the rig info too.
+        if k % INFO_EVERY == INFO_EVERY - 1 {
+            // Late joiners (a monitor, a swapped-in controller) get the rig info too; a
+            // successor cannot answer before it has, so this bounds a hot swap's gap.
             let _ = info.update_connections();
         }
     }
@@ -349,6 +359,8 @@ pub struct RunStats {
     pub rejected: u64,
     /// Commands lost on the command path (a drop fault).
     pub lost: u64,
+    /// Commands answering a sample `watchdog_periods` or more periods old.
+    pub late: u64,
     /// Live delay changes and faults applied.
     pub live_controls: u64,
     pub rejected_controls: u64,

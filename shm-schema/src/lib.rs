@@ -73,6 +73,9 @@ pub struct PlantSample {
     /// The true state and T_sen (before the measurement path and the faults): the monitor's.
     pub x_true: [f64; 8],
     pub t_sen_true: f64,
+    /// Valid commands that arrived too late to use (they answer a sample `--watchdog` or more
+    /// periods old), since start.
+    pub late_commands: u64,
 }
 
 /// One motor-current command (controller -> plant, monitor).
@@ -180,6 +183,40 @@ impl RigControl {
     }
 }
 
+/// A request to the running monitor to swap the rig's controller (`monitor swap` -> monitor).
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("eps_hil::SwapRequest")]
+#[repr(C)]
+pub struct SwapRequest {
+    /// 1: SIGKILL the running controller; 0: SIGTERM (it finishes its answer and exits).
+    pub kill: u32,
+    /// Bytes used in `argv`.
+    pub len: u32,
+    /// The new controller's command line, arguments separated by NUL; empty: the scenario's.
+    pub argv: [u8; 2040],
+}
+
+impl SwapRequest {
+    /// None when the command line does not fit.
+    pub fn new(kill: bool, argv: &[String]) -> Option<Self> {
+        let joined = argv.join("\0");
+        if joined.len() > 2040 {
+            return None;
+        }
+        let mut a = [0u8; 2040];
+        a[..joined.len()].copy_from_slice(joined.as_bytes());
+        Some(Self { kill: kill as u32, len: joined.len() as u32, argv: a })
+    }
+
+    pub fn args(&self) -> Vec<String> {
+        let n = (self.len as usize).min(self.argv.len());
+        if n == 0 {
+            return Vec::new();
+        }
+        String::from_utf8_lossy(&self.argv[..n]).split('\0').map(String::from).collect()
+    }
+}
+
 /// Copies a name into the fixed 16-byte field (truncated, NUL-padded).
 pub fn name16(s: &str) -> [u8; 16] {
     let mut out = [0u8; 16];
@@ -214,7 +251,7 @@ mod tests {
     /// The layouts docs/protocol.md documents, byte for byte.
     #[test]
     fn layouts_match_the_protocol_document() {
-        assert_eq!((size_of::<PlantSample>(), align_of::<PlantSample>()), (272, 8));
+        assert_eq!((size_of::<PlantSample>(), align_of::<PlantSample>()), (280, 8));
         assert_eq!(offset_of!(PlantSample, t), 16);
         assert_eq!(offset_of!(PlantSample, x), 32);
         assert_eq!(offset_of!(PlantSample, t_sen), 96);
@@ -223,11 +260,22 @@ mod tests {
         assert_eq!(offset_of!(PlantSample, tau_meas), 184);
         assert_eq!(offset_of!(PlantSample, x_true), 200);
         assert_eq!(offset_of!(PlantSample, t_sen_true), 264);
+        assert_eq!(offset_of!(PlantSample, late_commands), 272);
         assert_eq!((size_of::<CurrentCommand>(), align_of::<CurrentCommand>()), (56, 8));
         assert_eq!(offset_of!(CurrentCommand, i_m), 24);
         assert_eq!(offset_of!(CurrentCommand, controller), 40);
         assert_eq!((size_of::<RigInfo>(), align_of::<RigInfo>()), (16, 8));
         assert_eq!((size_of::<RigControl>(), align_of::<RigControl>()), (40, 8));
+    }
+
+    #[test]
+    fn swap_requests_carry_the_command_line() {
+        let argv = vec!["/bin/ctrl".to_string(), "--cert".into(), "a b.json".into()];
+        let r = SwapRequest::new(true, &argv).unwrap();
+        assert_eq!((r.kill, r.args()), (1, argv));
+        assert!(SwapRequest::new(false, &[]).unwrap().args().is_empty());
+        assert!(SwapRequest::new(false, &["x".repeat(3000)]).is_none());
+        assert_eq!(size_of::<SwapRequest>(), 2048);
     }
 
     #[test]

@@ -1,6 +1,7 @@
 //! Service names and QoS, stated where each service is created.
 
-use crate::{CurrentCommand, PlantSample, RigControl, RigInfo, SCHEMA_VERSION};
+use crate::{CurrentCommand, PlantSample, RigControl, RigInfo, SwapRequest, SCHEMA_VERSION};
+use iceoryx2::node::NodeView as _;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
@@ -8,6 +9,14 @@ use iceoryx2::service::port_factory::publish_subscribe::PortFactory;
 use std::time::Duration;
 
 type Ipc = ipc::Service;
+
+/// Counts of a rig's iceoryx2 resources (`Rig::census`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
+pub struct Census {
+    pub alive_nodes: u32,
+    pub dead_nodes: u32,
+    pub services: u32,
+}
 
 /// Subscriber buffers: deep enough that the monitor, draining every few milliseconds, never
 /// loses a sample at 10 kHz.
@@ -115,6 +124,47 @@ impl Rig {
             .enable_safe_overflow(true)
             .open_or_create()
             .map_err(|e| err("open rig/control", e))
+    }
+
+    /// `monitor/swap`: up to 4 publishers (`monitor swap` tools), 1 subscriber (the running
+    /// monitor), no history (a request must not reach a later run), buffer 4.
+    pub fn swaps(&self) -> Result<PortFactory<Ipc, SwapRequest, ()>, String> {
+        self.node
+            .service_builder(&self.name("monitor/swap")?)
+            .publish_subscribe::<SwapRequest>()
+            .max_publishers(4)
+            .max_subscribers(1)
+            .history_size(0)
+            .subscriber_max_buffer_size(4)
+            .enable_safe_overflow(true)
+            .open_or_create()
+            .map_err(|e| err("open monitor/swap", e))
+    }
+
+    /// The iceoryx2 resources of this rig instance: its nodes (alive and dead) and services.
+    pub fn census(&self) -> Census {
+        let node_prefix = format!("eps-hil-{}-", self.instance);
+        let service_prefix = format!("eps-hil/{}/", self.instance);
+        let config = iceoryx2::config::Config::default();
+        let mut c = Census::default();
+        let ours = |d: &Option<iceoryx2::node::NodeDetails>| {
+            d.as_ref().is_some_and(|d| d.name().as_str().starts_with(&node_prefix))
+        };
+        let _ = Node::<Ipc>::list(&config, |n| {
+            match n {
+                NodeState::Alive(v) if ours(v.details()) => c.alive_nodes += 1,
+                NodeState::Dead(v) if ours(v.details()) => c.dead_nodes += 1,
+                _ => {}
+            }
+            CallbackProgression::Continue
+        });
+        let _ = Ipc::list(&config, |s| {
+            if s.static_details.name().as_str().starts_with(&service_prefix) {
+                c.services += 1;
+            }
+            CallbackProgression::Continue
+        });
+        c
     }
 
     /// Sends one control message to the rig's plant; fails when no plant listens.

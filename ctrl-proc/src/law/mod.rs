@@ -34,6 +34,10 @@ pub trait ControlLaw {
     fn reset(&mut self);
     /// The motor current (A) for the coming period of length `dt` (s).
     fn update(&mut self, m: &Measurement, dt: f64) -> f64;
+    /// Taking over a running loop whose plant applies `u_applied` (A): set the internal state
+    /// so that the first update at `m` continues from it (bumpless transfer). Static laws
+    /// have nothing to set.
+    fn take_over(&mut self, _u_applied: f64, _m: &Measurement, _dt: f64) {}
 }
 
 /// Symmetric saturation that maps NaN to zero rather than passing it on.

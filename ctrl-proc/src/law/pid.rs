@@ -70,16 +70,9 @@ impl ControlLaw for Pid {
 
     #[inline]
     fn update(&mut self, m: &Measurement, dt: f64) -> f64 {
-        let x = &m.x;
-        let i_r = self.boost.reference(m.t_sen, m.v);
-        let g = self.g_g / self.r_p;
-        let t_a = self.k_m * (x[THETA_M] - g * x[X_R]);
-        let t_a_rate = self.k_m * (x[OMEGA_M] - g * x[V_R]);
-        let e = self.torque_per_amp * i_r - self.g_g * t_a;
+        let (i_r, e, d) = self.terms(m);
         let g_ = &self.gains;
-        let unsat = |integral: f64| {
-            i_r + (g_.kp * e + g_.ki * integral - g_.kd * self.g_g * t_a_rate) / self.torque_per_amp
-        };
+        let unsat = |integral: f64| i_r + (g_.kp * e + g_.ki * integral - d) / self.torque_per_amp;
         let trial = self.integral + e * dt;
         let u_trial = unsat(trial);
         // Conditional integration: hold the integrator when it would deepen the saturation.
@@ -87,6 +80,30 @@ impl ControlLaw for Pid {
             self.integral = trial;
         }
         saturate(unsat(self.integral), self.limit)
+    }
+
+    /// Bumpless transfer: the integrator such that the first update returns `u_applied`.
+    fn take_over(&mut self, u_applied: f64, m: &Measurement, dt: f64) {
+        let (i_r, e, d) = self.terms(m);
+        let g_ = &self.gains;
+        if g_.ki != 0.0 && u_applied.is_finite() && i_r.is_finite() && e.is_finite() {
+            let u = u_applied.clamp(-self.limit, self.limit);
+            self.integral = ((u - i_r) * self.torque_per_amp - g_.kp * e + d) / g_.ki - e * dt;
+        }
+    }
+}
+
+impl Pid {
+    /// The boost reference (A), the assist-torque error (N·m) and the derivative term (N·m).
+    #[inline]
+    fn terms(&self, m: &Measurement) -> (f64, f64, f64) {
+        let x = &m.x;
+        let i_r = self.boost.reference(m.t_sen, m.v);
+        let g = self.g_g / self.r_p;
+        let t_a = self.k_m * (x[THETA_M] - g * x[X_R]);
+        let t_a_rate = self.k_m * (x[OMEGA_M] - g * x[V_R]);
+        let e = self.torque_per_amp * i_r - self.g_g * t_a;
+        (i_r, e, self.gains.kd * self.g_g * t_a_rate)
     }
 }
 
@@ -109,5 +126,17 @@ mod tests {
         let zero = Measurement { t_sen: 0.0, ..m };
         assert!(pid.update(&zero, 1e-3).abs() < 80.0, "leaves saturation at once");
         assert_eq!(pid.update(&Measurement { t_sen: f64::NAN, ..m }, 1e-3), 0.0);
+    }
+
+    #[test]
+    fn take_over_is_bumpless() {
+        let p = Params::preset(Preset::Realistic);
+        let mut pid = Pid::new(&p, Boost::with_gain_at(3.0, 13.9), PidGains::default(), 80.0);
+        let mut x = State::zeros();
+        x[THETA_M] = 0.3;
+        x[OMEGA_M] = 2.0;
+        let m = Measurement { t: 1.0, x, t_sen: 1.2, v: 13.9 };
+        pid.take_over(17.5, &m, 1e-3);
+        assert!((pid.update(&m, 1e-3) - 17.5).abs() < 1e-9);
     }
 }

@@ -114,6 +114,7 @@ impl Cell {
             timer: None,
             plant_args: Vec::new(),
             controller: Controller { command: spec.controller[self.controller].command.clone() },
+            swap: None,
         }
     }
 }
