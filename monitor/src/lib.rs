@@ -7,3 +7,4 @@ pub mod run;
 pub mod scenario;
 pub mod stats;
 pub mod swap;
+pub mod tally;

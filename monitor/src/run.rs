@@ -3,6 +3,7 @@
 use crate::scenario::{bin_dir, Scenario};
 use crate::stats::{Figure, Percentiles};
 use crate::swap::{self, SwapRecord};
+use crate::tally::Tally;
 use ctrl_proc::sim::verdict::{verdict, Verdict};
 use plant_proc::inject::Placement;
 use plant_proc::RigError;
@@ -35,6 +36,9 @@ pub struct Summary {
     pub rate_hz: f64,
     pub samples: u64,
     pub commands: u64,
+    /// The run folder's CSV, MCAP, plots and verdict hold every Nth sample and command; the
+    /// counts and latency figures here cover all of them.
+    pub recorded_every: u64,
     pub sample_gaps: u64,
     pub command_gaps: u64,
     pub overruns: u64,
@@ -203,9 +207,11 @@ pub fn run_scenario(
     }
 
     let n = (sc.duration * sc.rate_hz).round() as usize + 1;
-    let mut ss: Vec<PlantSample> = Vec::with_capacity(n);
-    let mut cs: Vec<CurrentCommand> = Vec::with_capacity(n);
+    let every = sc.record_every.max(1) as u64;
+    let mut ss: Vec<PlantSample> = Vec::with_capacity(n / every as usize + 2);
+    let mut cs: Vec<CurrentCommand> = Vec::with_capacity(n / every as usize + 2);
     let period_ns = (1e9 / sc.rate_hz).round() as i64;
+    let mut tally = Tally::new(period_ns, sc.mode == "realtime");
     let started = Instant::now();
     let mut done_at: Option<Instant> = None;
     let mut stop_sent = false;
@@ -234,17 +240,25 @@ pub fn run_scenario(
         while let Ok(Some(s)) = sub_s.receive() {
             idle = false;
             let s: PlantSample = *s;
-            if s.flags & flags::FINAL != 0 && done_at.is_none() {
+            let last = s.flags & flags::FINAL != 0;
+            if last && done_at.is_none() {
                 done_at = Some(Instant::now());
             }
-            ss.push(s);
+            tally.sample(&s);
+            if s.seq.is_multiple_of(every) || last {
+                ss.push(s);
+            }
         }
         while let Ok(Some(c)) = sub_c.receive() {
             idle = false;
-            cs.push(*c);
+            let c: CurrentCommand = *c;
+            tally.command(&c);
+            if c.answers_seq.is_multiple_of(every) {
+                cs.push(c);
+            }
             first_cmd_at.get_or_insert_with(Instant::now);
         }
-        bar.set_position(ss.len() as u64);
+        bar.set_position(tally.samples);
         // Swaps: the scenario's plan, then live requests.
         let mut request: Option<(bool, Vec<String>, bool)> = None;
         if let (Some(plan), Some(t0)) = (&sc.swap, first_cmd_at) {
@@ -338,43 +352,8 @@ pub fn run_scenario(
         }
     }
 
-    // Figures.
-    let (mut jitter, mut wake, mut rtt, mut exec) =
-        (Figure::default(), Figure::default(), Figure::default(), Figure::default());
-    let mut sample_gaps = 0;
-    let mut fallback_periods = 0;
-    for w in ss.windows(2) {
-        sample_gaps += w[1].seq.saturating_sub(w[0].seq + 1);
-        if sc.mode == "realtime" {
-            let d = w[1].t_pub_ns as i64 - w[0].t_pub_ns as i64;
-            jitter.record((d - period_ns).unsigned_abs());
-        }
-    }
-    for s in &ss {
-        if s.seq > 0 && sc.mode == "realtime" {
-            wake.record(s.wake_latency_ns.unsigned_abs());
-        }
-        if s.round_trip_ns > 0 {
-            rtt.record(s.round_trip_ns);
-        }
-        if s.flags & flags::FALLBACK != 0 {
-            fallback_periods += 1;
-        }
-    }
-    let mut command_gaps = 0;
-    for w in cs.windows(2) {
-        command_gaps += w[1].answers_seq.saturating_sub(w[0].answers_seq + 1);
-    }
-    let mut controllers: Vec<String> = Vec::new();
-    for c in &cs {
-        exec.record(c.exec_ns);
-        let name = name_of(&c.controller);
-        if !controllers.contains(&name) {
-            controllers.push(name);
-        }
-    }
     swap::measure(&mut swaps, &ss, &cs);
-    let last = ss.last();
+    let last = tally.last.as_ref();
     let t: Vec<f64> = ss.iter().map(|s| s.t).collect();
     let x: Vec<plant_proc::model::State> = ss.iter().map(|s| s.x_true.into()).collect();
     let ts: Vec<f64> = ss.iter().map(|s| s.t_sen_true).collect();
@@ -393,22 +372,23 @@ pub fn run_scenario(
         instance: instance.clone(),
         mode: sc.mode.clone(),
         rate_hz: sc.rate_hz,
-        samples: ss.len() as u64,
-        commands: cs.len() as u64,
-        sample_gaps,
-        command_gaps,
+        samples: tally.samples,
+        commands: tally.commands,
+        recorded_every: every,
+        sample_gaps: tally.sample_gaps,
+        command_gaps: tally.command_gaps,
         overruns: last.map_or(0, |s| s.overruns),
         watchdog_events: last.map_or(0, |s| s.watchdog_events),
         rejected_commands: last.map_or(0, |s| s.rejected_commands),
         late_commands: last.map_or(0, |s| s.late_commands),
-        fallback_periods,
-        period_jitter_ns: jitter.percentiles(),
-        wake_latency_ns: wake.percentiles(),
-        round_trip_ns: rtt.percentiles(),
-        controller_exec_ns: exec.percentiles(),
-        controllers,
-        fault_periods: ss.iter().filter(|s| s.faults != 0).count() as u64,
-        dropout_periods: ss.iter().filter(|s| s.flags & flags::DROPOUT != 0).count() as u64,
+        fallback_periods: tally.fallback_periods,
+        period_jitter_ns: tally.jitter.percentiles(),
+        wake_latency_ns: tally.wake.percentiles(),
+        round_trip_ns: tally.rtt.percentiles(),
+        controller_exec_ns: tally.exec.percentiles(),
+        controllers: tally.controllers.clone(),
+        fault_periods: tally.fault_periods,
+        dropout_periods: tally.dropout_periods,
         delay_check: check_delays(sc, &params, &ss),
         verdict,
         swaps,
@@ -423,7 +403,7 @@ pub fn run_scenario(
     std::fs::write(&p, serde_json::to_string_pretty(&summary).map_err(|e| io(&p, e))?)
         .map_err(|e| io(&p, e))?;
     if opts.files {
-        write_folder(out, &summary, &ss, &cs, &rtt)?;
+        write_folder(out, &summary, &ss, &cs, &tally.rtt)?;
     }
     Ok(summary)
 }

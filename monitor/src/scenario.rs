@@ -59,6 +59,14 @@ pub struct Scenario {
     pub controller: Controller,
     /// Hot swaps of the controller during a real-time run.
     pub swap: Option<SwapPlan>,
+    /// Keep every Nth sample and command for the files and the verdict (long runs); counts,
+    /// gaps and latency figures still cover every message.
+    #[serde(default = "one")]
+    pub record_every: u32,
+}
+
+fn one() -> u32 {
+    1
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -102,6 +110,15 @@ impl Scenario {
         }
         if s.controller.command.is_empty() {
             return bad("controller.command", "must name an executable");
+        }
+        if s.record_every == 0 {
+            return bad("record_every", "must be at least 1");
+        }
+        if s.record_every > 1 && s.swap.is_some() {
+            return bad(
+                "record_every",
+                "swaps are measured from every sample: keep record_every = 1",
+            );
         }
         if let Some(w) = &s.swap {
             if s.mode != "realtime" {

@@ -115,6 +115,7 @@ impl Cell {
             plant_args: Vec::new(),
             controller: Controller { command: spec.controller[self.controller].command.clone() },
             swap: None,
+            record_every: 1,
         }
     }
 }

@@ -1,0 +1,87 @@
+//! Figures kept as samples and commands arrive, so that they cover every message even when the
+//! monitor records only every Nth one (`record_every`, long runs).
+
+use crate::stats::Figure;
+use shm_schema::{flags, name_of, CurrentCommand, PlantSample};
+
+pub struct Tally {
+    period_ns: i64,
+    realtime: bool,
+    pub samples: u64,
+    pub commands: u64,
+    pub sample_gaps: u64,
+    pub command_gaps: u64,
+    pub fallback_periods: u64,
+    pub fault_periods: u64,
+    pub dropout_periods: u64,
+    /// |actual - ideal| period between consecutive sample publishes.
+    pub jitter: Figure,
+    pub wake: Figure,
+    pub rtt: Figure,
+    pub exec: Figure,
+    pub controllers: Vec<String>,
+    pub last: Option<PlantSample>,
+    last_cmd_seq: Option<u64>,
+    last_name: [u8; 16],
+}
+
+impl Tally {
+    pub fn new(period_ns: i64, realtime: bool) -> Self {
+        Self {
+            period_ns,
+            realtime,
+            samples: 0,
+            commands: 0,
+            sample_gaps: 0,
+            command_gaps: 0,
+            fallback_periods: 0,
+            fault_periods: 0,
+            dropout_periods: 0,
+            jitter: Figure::default(),
+            wake: Figure::default(),
+            rtt: Figure::default(),
+            exec: Figure::default(),
+            controllers: Vec::new(),
+            last: None,
+            last_cmd_seq: None,
+            last_name: [0xff; 16],
+        }
+    }
+
+    pub fn sample(&mut self, s: &PlantSample) {
+        self.samples += 1;
+        if let Some(p) = &self.last {
+            self.sample_gaps += s.seq.saturating_sub(p.seq + 1);
+            if self.realtime {
+                let d = s.t_pub_ns as i64 - p.t_pub_ns as i64;
+                self.jitter.record((d - self.period_ns).unsigned_abs());
+            }
+        }
+        if s.seq > 0 && self.realtime {
+            self.wake.record(s.wake_latency_ns.unsigned_abs());
+        }
+        if s.round_trip_ns > 0 {
+            self.rtt.record(s.round_trip_ns);
+        }
+        self.fallback_periods += u64::from(s.flags & flags::FALLBACK != 0);
+        self.fault_periods += u64::from(s.faults != 0);
+        self.dropout_periods += u64::from(s.flags & flags::DROPOUT != 0);
+        self.last = Some(*s);
+    }
+
+    pub fn command(&mut self, c: &CurrentCommand) {
+        self.commands += 1;
+        if let Some(p) = self.last_cmd_seq {
+            self.command_gaps += c.answers_seq.saturating_sub(p + 1);
+        }
+        self.last_cmd_seq = Some(c.answers_seq);
+        self.exec.record(c.exec_ns);
+        if c.controller != self.last_name {
+            self.last_name = c.controller;
+            let name = name_of(&c.controller);
+            if !self.controllers.contains(&name) {
+                self.controllers.push(name);
+            }
+        }
+    }
+}
