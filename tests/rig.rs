@@ -254,6 +254,44 @@ fn a_malformed_scenario_names_the_field() {
     let o = monitor(&p, &d.join("run"));
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("bad.toml") && stderr(&o).contains("duraton"), "{}", stderr(&o));
+    // Injection and swap fields are checked before anything starts, naming file and field.
+    let base = "name = \"x\"\nmode = \"lockstep\"\nduration = 1.0\ntd = \"sine:1:1\"\n";
+    for (extra, field, needle) in [
+        ("faults = [\"offset:1.5@2\"]", "faults", "needs a channel"),
+        ("delay_meas = \"saw:0.01:0\"", "delay_meas", "EPS must be positive"),
+        ("delay_events = [\"1=wheel:const:0.01\"]", "delay_events", "expected const"),
+        ("[swap]\nfirst = 0.5", "swap", "realtime"),
+    ] {
+        std::fs::write(&p, format!("{base}{extra}\n[controller]\ncommand = [\"x\"]\n")).unwrap();
+        let o = monitor(&p, &d.join("run"));
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{extra}: {e}");
+        assert!(e.contains("bad.toml") && e.contains(field) && e.contains(needle), "{extra}: {e}");
+        assert_eq!(e.lines().count(), 1, "{e}");
+    }
+}
+
+/// A malformed certificate given to the controller fails the run (exit 1) and the
+/// controller's one-line error names the file; the monitor still writes its folder.
+#[test]
+fn a_malformed_certificate_fails_the_run_naming_the_file() {
+    let d = scratch("rig_badcert");
+    let bad = d.join("broken_cert.json");
+    std::fs::write(&bad, "{\"schema\": \"eps-hil/certificate/1\", \"F\": [1, 2").unwrap();
+    let ctrl = vec![
+        bin("ctrl-proc").display().to_string(),
+        "run".into(),
+        "--cert".into(),
+        bad.display().to_string(),
+    ];
+    let sc = scenario(&d, "badcert", "lockstep", 1.0, "sine:2:2", &ctrl);
+    with_lines(&sc, "plant_args = [\"--connect-timeout\", \"2\"]");
+    let out = d.join("run");
+    let o = monitor(&sc, &out);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(e.contains("ctrl-proc: error:") && e.contains("broken_cert.json"), "{e}");
+    assert_eq!(summary(&out)["controller_exit"], 2);
 }
 
 fn with_lines(path: &Path, extra: &str) {
@@ -468,13 +506,6 @@ fn a_new_run_after_sigkill_of_every_process_starts_normally() {
     assert_eq!((s["samples"].as_u64(), s["sample_gaps"].as_u64()), (Some(1001), Some(0)), "{s}");
 }
 
-/// Appends lines to a scenario file, before its [controller] table.
-fn with_top_lines(path: &Path, extra: &str) {
-    let text = std::fs::read_to_string(path).unwrap();
-    let text = text.replacen("\n[controller]", &format!("\n{extra}\n\n[controller]"), 1);
-    std::fs::write(path, text).unwrap();
-}
-
 /// Delays on the measurement and command paths and sensor faults of every kind, in lockstep:
 /// the true trajectory equals the offline loop with the same injector, the controller saw
 /// what the faults made of it, and every reported delay matches the declared profile.
@@ -490,7 +521,7 @@ fn lockstep_with_path_delays_and_sensor_faults_equals_offline() {
         "gain:theta_m:1.1@2.5+0.2",
     ];
     let list: Vec<String> = faults.iter().map(|f| format!("{f:?}")).collect();
-    with_top_lines(
+    with_lines(
         &sc,
         &format!(
             "delay_meas = \"saw:0.01:0.5\"\ndelay_cmd = \"random:0.005:0.3:3\"\nmax_delay = 0.02\nfaults = [{}]",
@@ -569,7 +600,7 @@ fn lockstep_with_path_delays_and_sensor_faults_equals_offline() {
 fn command_faults_are_caught_by_the_plant() {
     let d = scratch("rig_cmd_faults");
     let sc = scenario(&d, "cmdfault", "lockstep", 2.0, "sine:2:2", &pdc_controller());
-    with_top_lines(
+    with_lines(
         &sc,
         "faults = [\"cmd-drop@0.5+0.05\", \"cmd-nan@1+0.01\", \"cmd-range:1e6@1.5+0.01\", \"cmd-freeze@1.7+0.1\"]",
     );

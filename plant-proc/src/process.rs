@@ -120,7 +120,7 @@ pub fn run(
     while samples.dynamic_config().number_of_subscribers() < cfg.wait_subscribers {
         if start.elapsed() > cfg.connect_timeout {
             return Err(RigError::run(format!(
-                "plant-proc: {} of {} subscribers on rig '{}' after {:.1} s",
+                "{} of {} subscribers on rig '{}' after {:.1} s",
                 samples.dynamic_config().number_of_subscribers(),
                 cfg.wait_subscribers,
                 cfg.instance,
@@ -242,7 +242,7 @@ pub fn run(
             }
             if cfg.lockstep && now_ns() > answer_timeout {
                 return Err(RigError::run(format!(
-                    "plant-proc: no answer to sample {k} within {:.1} s (controller gone?)",
+                    "no answer to sample {k} within {:.1} s (controller gone?)",
                     cfg.connect_timeout.as_secs_f64()
                 )));
             }
@@ -284,7 +284,7 @@ pub fn run(
                     OverrunPolicy::CatchUp => {}
                     OverrunPolicy::StopAfter(n) if stats.overruns >= n => {
                         return Err(RigError::run(format!(
-                            "plant-proc: {} overruns at period {k}: stopping as configured",
+                            "{} overruns at period {k}: stopping as configured",
                             stats.overruns
                         )));
                     }

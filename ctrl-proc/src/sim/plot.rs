@@ -47,10 +47,15 @@ pub fn panels(path: &Path, y_label: &str, panels: &[Panel]) -> Result<(), RigErr
             (y_lo, y_hi) = (-1.0, 1.0);
         }
         let pad = 0.05 * (y_hi - y_lo);
-        let t_lo =
+        let mut t_lo =
             p.series.iter().filter_map(|s| s.1.first()).fold(f64::INFINITY, |a, &b| a.min(b));
-        let t_hi =
+        let mut t_hi =
             p.series.iter().filter_map(|s| s.1.last()).fold(f64::NEG_INFINITY, |a, &b| a.max(b));
+        if !(t_lo < t_hi && t_hi.is_finite()) {
+            // No data (a run that ended before its first sample): an empty unit frame, since
+            // an infinite range would keep the mesh from ever being drawn.
+            (t_lo, t_hi) = (0.0, 1.0);
+        }
         let mut chart = ChartBuilder::on(area)
             .caption(&p.title, ("sans-serif", 20))
             .margin(12)
