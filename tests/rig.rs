@@ -726,3 +726,30 @@ fn a_controller_too_slow_for_the_rate_brings_the_fallback() {
     assert!(s["fallback_periods"].as_u64().unwrap() > 1000, "{}", s["fallback_periods"]);
     assert!(s["controller_exec_ns"]["p50"].as_u64().unwrap() >= 3_000_000);
 }
+
+/// ctrl-proc --wait event sleeps in an iceoryx2 WaitSet on the plant's sample-ready event:
+/// a lockstep run answers every sample (the same trajectory as busy polling), a real-time run
+/// loses nothing.
+#[test]
+fn an_event_woken_controller_serves_lockstep_and_real_time() {
+    let d = scratch("rig_event");
+    let mut ctrl = pdc_controller();
+    ctrl.extend(["--wait".to_string(), "event".to_string()]);
+    let busy = scenario(&d, "busy", "lockstep", 1.0, "sine:2:2", &pdc_controller());
+    let o = monitor(&busy, &d.join("busy"));
+    assert!(o.status.success(), "{}", stderr(&o));
+    for mode in ["lockstep", "realtime"] {
+        let sc = scenario(&d, &format!("event_{mode}"), mode, 1.0, "sine:2:2", &ctrl);
+        let out = d.join(mode);
+        let o = monitor(&sc, &out);
+        assert!(o.status.success(), "{mode}: {}", stderr(&o));
+        let s = summary(&out);
+        assert_eq!(s["sample_gaps"], 0, "{mode}");
+        let commands = s["commands"].as_u64().unwrap();
+        assert!(commands >= 990, "{mode}: {commands} commands for 1001 samples");
+    }
+    let (h, a) = read_csv(&d.join("busy/samples.csv"));
+    let (_, b) = read_csv(&d.join("lockstep/samples.csv"));
+    let it = h.iter().position(|x| x == "T_sen").unwrap();
+    assert!(a.iter().zip(&b).all(|(x, y)| x[it] == y[it]), "event wake-up changed the trajectory");
+}

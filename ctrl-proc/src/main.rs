@@ -109,7 +109,8 @@ enum Cmd {
         /// Gains file (TOML, law = "pid" or "pdc").
         #[arg(long)]
         gains: Option<PathBuf>,
-        /// busy (spin on the subscriber) or yield (poll, yielding the CPU).
+        /// busy (spin on the subscriber), yield (poll, yielding the CPU) or event (sleep in an
+        /// iceoryx2 WaitSet until the plant's sample-ready event).
         #[arg(long, default_value = "busy")]
         wait: String,
         /// Seconds of silence after which the plant is taken as gone.
@@ -292,7 +293,12 @@ fn dispatch(cmd: Cmd) -> Result<(), RigError> {
             let wait = match wait.as_str() {
                 "busy" => WaitMode::Busy,
                 "yield" => WaitMode::Yield,
-                w => return Err(RigError::usage(format!("--wait '{w}': expected busy or yield"))),
+                "event" => WaitMode::Event,
+                w => {
+                    return Err(RigError::usage(format!(
+                        "--wait '{w}': expected busy, yield or event"
+                    )))
+                }
             };
             if !(idle_timeout.is_finite() && idle_timeout > 0.0) {
                 return Err(RigError::usage("--idle-timeout must be positive"));

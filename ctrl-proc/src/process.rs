@@ -1,6 +1,7 @@
 //! The controller process: wait for a sample, compute the law, publish the command.
 
 use crate::law::{ControlLaw, Measurement};
+use iceoryx2::prelude::*;
 use plant_proc::RigError;
 use shm_schema::{flags, name16, now_ns, CurrentCommand, PlantSample, Rig};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -19,6 +20,8 @@ pub enum WaitMode {
     Busy,
     /// Poll, yielding the CPU between polls.
     Yield,
+    /// Sleep in an iceoryx2 WaitSet on the plant's `plant/sample-ready` event.
+    Event,
 }
 
 #[derive(Debug, Clone)]
@@ -66,6 +69,20 @@ pub fn run(law: &mut dyn ControlLaw, cfg: &CtrlConfig) -> Result<CtrlStats, RigE
         .publisher_builder()
         .create()
         .map_err(|e| RigError::run(format!("iceoryx2: publisher: {e:?}")))?;
+    // Event wake-up: a listener in a WaitSet, with a timeout so that a silent plant is noticed.
+    let ready = rig.sample_ready().map_err(RigError::run)?;
+    let listener = ready
+        .listener_builder()
+        .create()
+        .map_err(|e| RigError::run(format!("iceoryx2: listener: {e:?}")))?;
+    let waitset = WaitSetBuilder::new()
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+        .map_err(|e| RigError::run(format!("iceoryx2: waitset: {e:?}")))?;
+    let _guard = waitset
+        .attach_notification(&listener)
+        .map_err(|e| RigError::run(format!("iceoryx2: waitset attach: {e:?}")))?;
+    let nap = cfg.idle_timeout.min(Duration::from_millis(100));
     let name = name16(&cfg.name);
     let mut stats = CtrlStats::default();
     let mut last = Instant::now();
@@ -93,6 +110,12 @@ pub fn run(law: &mut dyn ControlLaw, cfg: &CtrlConfig) -> Result<CtrlStats, RigE
             match cfg.wait {
                 WaitMode::Busy => std::hint::spin_loop(),
                 WaitMode::Yield => std::thread::yield_now(),
+                WaitMode::Event => {
+                    let _ = waitset
+                        .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, nap);
+                    // Consume the notifications; the samples are read above.
+                    let _ = listener.try_wait(|_| {});
+                }
             }
             continue;
         };

@@ -113,6 +113,14 @@ pub fn run(
         .subscriber_builder()
         .create()
         .map_err(|e| rig_err(format!("iceoryx2: control subscriber: {e:?}")))?;
+    // Wakes controllers that sleep in a WaitSet (ctrl-proc --wait event); with no listener a
+    // notify costs no system call.
+    let ready = rig
+        .sample_ready()
+        .map_err(rig_err)?
+        .notifier_builder()
+        .create()
+        .map_err(|e| rig_err(format!("iceoryx2: notifier: {e:?}")))?;
     let mut next_event = 0;
     let mut stop_requested = false;
 
@@ -173,6 +181,7 @@ pub fn run(
         let t_pub = now_ns();
         let sample = sample.write_payload(PlantSample { t_pub_ns: t_pub, ..msg });
         sample.send().map_err(|e| RigError::run(format!("iceoryx2: send: {e:?}")))?;
+        let _ = ready.notify();
         Ok(t_pub)
     };
     let lock_flag = if cfg.lockstep { flags::LOCKSTEP } else { 0 };

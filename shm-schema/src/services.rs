@@ -96,6 +96,21 @@ impl Rig {
             .map_err(|e| err("open ctrl/command", e))
     }
 
+    /// `plant/sample-ready`: an event service; the plant notifies after each sample so that
+    /// a controller can sleep in a WaitSet instead of polling. 1 notifier (the plant), up to 8
+    /// listeners.
+    pub fn sample_ready(
+        &self,
+    ) -> Result<iceoryx2::service::port_factory::event::PortFactory<Ipc>, String> {
+        self.node
+            .service_builder(&self.name("plant/sample-ready")?)
+            .event()
+            .max_notifiers(1)
+            .max_listeners(8)
+            .open_or_create()
+            .map_err(|e| err("open plant/sample-ready", e))
+    }
+
     /// `rig/info`: one publisher (the plant), history 1 so that a process that connects later
     /// still receives it, buffer 1.
     pub fn info(&self) -> Result<PortFactory<Ipc, RigInfo, ()>, String> {
