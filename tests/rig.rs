@@ -58,6 +58,38 @@ fn monitor(scenario: &Path, out: &Path) -> std::process::Output {
     )
 }
 
+type Table = (Vec<String>, Vec<Vec<f64>>);
+
+/// Runs `ctrl-proc simulate` of the 3 s PDC scenario with `extra` flags into `offline` and
+/// returns both tables and the largest difference of the states and T_sen between the rig's
+/// samples (columns NAME + `suffix`) and the offline rows.
+fn against_offline(
+    run_dir: &Path,
+    offline: &Path,
+    extra: &[&str],
+    suffix: &str,
+) -> (Table, Table, f64) {
+    let cert = cert();
+    let mut args = vec!["simulate", "--preset", "realistic", "--cert", cert.to_str().unwrap()];
+    args.extend(["--td", "sine:2:2", "--duration", "3", "--out", offline.to_str().unwrap()]);
+    args.extend(extra);
+    let o = run("ctrl-proc", &args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let (ha, ra): Table = read_csv(&run_dir.join("samples.csv"));
+    let (hb, rb): Table = read_csv(offline);
+    assert_eq!(ra.len(), rb.len());
+    let col = |h: &[String], n: &str| h.iter().position(|x| x == n).unwrap();
+    let mut worst: f64 = 0.0;
+    for name in ["theta_c", "omega_c", "theta_m", "omega_m", "x_r", "v_r", "beta", "gamma", "T_sen"]
+    {
+        let (ia, ib) = (col(&ha, &format!("{name}{suffix}")), col(&hb, name));
+        for (a, b) in ra.iter().zip(&rb) {
+            worst = worst.max((a[ia] - b[ib]).abs());
+        }
+    }
+    ((ha, ra), (hb, rb), worst)
+}
+
 /// A lockstep run through three processes equals the offline simulation of the same
 /// scenario, sample for sample, to within 1e-9 (here: exactly).
 #[test]
@@ -73,35 +105,8 @@ fn lockstep_run_equals_the_offline_simulation() {
     assert_eq!(s["samples"], 3001);
 
     let offline = d.join("offline.csv");
-    let o = run(
-        "ctrl-proc",
-        &[
-            "simulate",
-            "--preset",
-            "realistic",
-            "--cert",
-            cert().to_str().unwrap(),
-            "--td",
-            "sine:2:2",
-            "--duration",
-            "3",
-            "--out",
-            offline.to_str().unwrap(),
-        ],
-    );
-    assert!(o.status.success(), "{}", stderr(&o));
-    let (ha, ra) = read_csv(&out.join("samples.csv"));
-    let (hb, rb) = read_csv(&offline);
-    assert_eq!(ra.len(), rb.len());
+    let ((ha, ra), (hb, rb), mut worst) = against_offline(&out, &offline, &[], "");
     let col = |h: &[String], n: &str| h.iter().position(|x| x == n).unwrap();
-    let mut worst: f64 = 0.0;
-    for name in ["theta_c", "omega_c", "theta_m", "omega_m", "x_r", "v_r", "beta", "gamma", "T_sen"]
-    {
-        let (ia, ib) = (col(&ha, name), col(&hb, name));
-        for (a, b) in ra.iter().zip(&rb) {
-            worst = worst.max((a[ia] - b[ib]).abs());
-        }
-    }
     // The command applied over period k (rig: in sample k+1) is the offline u of row k.
     let (iu_a, iu_b) = (col(&ha, "u"), col(&hb, "u"));
     for k in 0..ra.len() - 1 {
@@ -538,45 +543,12 @@ fn lockstep_with_path_delays_and_sensor_faults_equals_offline() {
     assert!(s["fault_periods"].as_u64().unwrap() > 1000);
 
     let offline = d.join("offline.csv");
-    let mut args: Vec<String> = [
-        "simulate",
-        "--preset",
-        "realistic",
-        "--cert",
-        cert().to_str().unwrap(),
-        "--td",
-        "sine:2:2",
-        "--duration",
-        "3",
-        "--delay-meas",
-        "saw:0.01:0.5",
-        "--delay-cmd",
-        "random:0.005:0.3:3",
-        "--out",
-        offline.to_str().unwrap(),
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .collect();
+    let mut extra = vec!["--delay-meas", "saw:0.01:0.5", "--delay-cmd", "random:0.005:0.3:3"];
     for f in faults {
-        args.push("--fault".into());
-        args.push(f.into());
+        extra.extend(["--fault", f]);
     }
-    let args: Vec<&str> = args.iter().map(String::as_str).collect();
-    let o = run("ctrl-proc", &args);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let (ha, ra) = read_csv(&out.join("samples.csv"));
-    let (hb, rb) = read_csv(&offline);
-    assert_eq!(ra.len(), rb.len());
+    let ((ha, ra), _, worst) = against_offline(&out, &offline, &extra, "_true");
     let col = |h: &[String], n: &str| h.iter().position(|x| x == n).unwrap();
-    let mut worst: f64 = 0.0;
-    for name in ["theta_c", "omega_c", "theta_m", "omega_m", "x_r", "v_r", "beta", "gamma", "T_sen"]
-    {
-        let (ia, ib) = (col(&ha, &format!("{name}_true")), col(&hb, name));
-        for (a, b) in ra.iter().zip(&rb) {
-            worst = worst.max((a[ia] - b[ib]).abs());
-        }
-    }
     assert!(worst <= 1e-9, "lockstep with injection differs from offline by {worst:e}");
     // What the controller saw: offset on T_sen at t = 0.61, NaN during the dropout.
     let t = col(&ha, "t");

@@ -90,12 +90,7 @@ fn default_seed() -> u64 {
 
 impl Scenario {
     pub fn load(path: &Path) -> Result<Self, RigError> {
-        let origin = path.display().to_string();
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| RigError::usage(format!("{origin}: cannot read: {e}")))?;
-        let s: Self = toml::from_str(&text).map_err(|e| {
-            RigError::usage(format!("{origin}: {}", e.message().replace('\n', " ")))
-        })?;
+        let (s, origin): (Self, String) = load_toml(path)?;
         let bad = |field: &str, why: &str| {
             Err(RigError::usage(format!("{origin}: field '{field}': {why}")))
         };
@@ -280,6 +275,16 @@ impl Scenario {
             _ => None,
         }
     }
+}
+
+/// Reads and parses a TOML file (unknown fields refused by the type); errors name the file.
+pub fn load_toml<T: serde::de::DeserializeOwned>(path: &Path) -> Result<(T, String), RigError> {
+    let origin = path.display().to_string();
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| RigError::usage(format!("{origin}: cannot read: {e}")))?;
+    let v = toml::from_str(&text)
+        .map_err(|e| RigError::usage(format!("{origin}: {}", e.message().replace('\n', " "))))?;
+    Ok((v, origin))
 }
 
 /// Folder of the running executable (where plant-proc and ctrl-proc are built beside it).

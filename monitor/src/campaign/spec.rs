@@ -81,12 +81,7 @@ fn default_presets() -> Vec<String> {
 
 impl Spec {
     pub fn load(path: &Path) -> Result<Self, RigError> {
-        let origin = path.display().to_string();
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| RigError::usage(format!("{origin}: cannot read: {e}")))?;
-        let s: Self = toml::from_str(&text).map_err(|e| {
-            RigError::usage(format!("{origin}: {}", e.message().replace('\n', " ")))
-        })?;
+        let (s, origin): (Self, String) = crate::scenario::load_toml(path)?;
         let bad = |field: &str, why: &str| {
             Err(RigError::usage(format!("{origin}: field '{field}': {why}")))
         };
