@@ -63,7 +63,8 @@ fn a_small_campaign_writes_rows_maps_and_report() {
     assert_eq!(&find("pid_ref", "0.05", "0.5")[col("class")], "limit-cycle");
     assert_eq!(&find("pid_ref", "0.001", "0.5")[col("class")], "stable");
     assert!(rows.iter().all(|x| &x[col("delay_mismatches")] == "0"));
-    for m in ["pdc_measurement_2Hz_realistic.png", "pid_ref_measurement_2Hz_realistic.png"] {
+    for m in ["pdc_measurement_saw_2Hz_realistic.png", "pid_ref_measurement_saw_2Hz_realistic.png"]
+    {
         assert!(out.join("maps").join(m).is_file(), "{m}");
         assert!(d.join("doc/figures/mini").join(m).is_file(), "{m} beside the doc");
     }

@@ -379,6 +379,14 @@ fn live_delay_change_and_stop_reach_a_running_plant() {
     std::thread::sleep(std::time::Duration::from_millis(1500));
     let o = send(&["set-delay", "--instance", &instance, "--delay", "const:0.00001"]);
     assert!(o.status.success(), "{}", stderr(&o));
+    let o =
+        send(&["set-delay", "--instance", &instance, "--at", "command", "--delay", "const:0.0005"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    // A live offset of 2 N·m on the measured T_sen for 0.2 s.
+    let o = send(&["fault", "--instance", &instance, "--spec", "offset:T_sen:2+0.2"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = run("monitor", &["fault", "--instance", &instance, "--spec", "offset:T_sen:2@1"]);
+    assert_eq!(o.status.code(), Some(2), "a live fault has no start time");
     std::thread::sleep(std::time::Duration::from_millis(500));
     let o = send(&["stop", "--instance", &instance]);
     assert!(o.status.success(), "{}", stderr(&o));
@@ -392,6 +400,18 @@ fn live_delay_change_and_stop_reach_a_running_plant() {
     let itau = h.iter().position(|x| x == "tau").unwrap();
     assert_eq!(rows[0][itau], 0.0);
     assert_eq!(rows.last().unwrap()[itau], 1e-5, "the live delay change must show in the samples");
+    let icmd = h.iter().position(|x| x == "tau_cmd").unwrap();
+    assert_eq!(rows.last().unwrap()[icmd], 5e-4, "the command-path delay, live");
+    // 200 periods of the offset, give or take the period the plant saw the message in.
+    let (its, itrue, ifl) = (
+        h.iter().position(|x| x == "T_sen").unwrap(),
+        h.iter().position(|x| x == "T_sen_true").unwrap(),
+        h.iter().position(|x| x == "faults").unwrap(),
+    );
+    let faulted = rows.iter().filter(|r| r[ifl] == 4.0).count();
+    assert!((199..=201).contains(&faulted), "{faulted} periods with the offset fault");
+    let r = rows.iter().find(|r| r[ifl] == 4.0).unwrap();
+    assert!((r[its] - r[itrue] - 2.0).abs() < 1e-9, "measured = true + 2 N·m");
 }
 
 /// A rogue controller (NaN, ±inf, 1e12 A, stale and repeated answers): every bad command is
@@ -654,7 +674,7 @@ fn a_live_graceful_swap_hands_over_to_another_controller() {
             "swap",
             "--instance",
             &instance,
-            "--",
+            "--to",
             bin("ctrl-proc").to_str().unwrap(),
             "run",
             "--gains",

@@ -78,8 +78,9 @@ enum Cmd {
         /// SIGKILL the running controller (default: SIGTERM, a graceful stop).
         #[arg(long)]
         kill: bool,
-        /// The new controller's command line, after `--`.
-        #[arg(last = true)]
+        /// The new controller's command line: every argument after --to (default: the
+        /// scenario's successor, else its controller).
+        #[arg(long, num_args = 1.., allow_hyphen_values = true, trailing_var_arg = true)]
         to: Vec<String>,
     },
     /// End a running rig: the plant's next sample is its last.

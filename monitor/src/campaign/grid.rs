@@ -120,31 +120,32 @@ impl Cell {
     }
 }
 
-/// Every cell, controllers outermost, then placement, frequency, preset, tau, eps.
+/// Every cell, controllers outermost, then placement, frequency, preset, tau, and the columns:
+/// each rising profile at each eps, then the jumps (one column shared by every profile's map).
 pub fn cells(spec: &Spec, coverage: &[Option<Coverage>]) -> Vec<Cell> {
     let g = &spec.grid;
     let mut out = Vec::new();
-    let mut columns: Vec<f64> = g.eps.clone();
+    let mut columns: Vec<(&str, f64)> = Vec::new();
+    for p in &g.profile {
+        columns.extend(g.eps.iter().map(|&e| (p.as_str(), e)));
+    }
     if g.jump {
-        columns.push(f64::INFINITY);
+        columns.push(("jump", f64::INFINITY));
     }
     for (ci, _) in spec.controller.iter().enumerate() {
         for placement in &g.placement {
             for &freq in &g.freq_hz {
                 for preset in &g.preset {
                     for &tau in &g.tau {
-                        for &eps in &columns {
+                        for &(kind, eps) in &columns {
                             let id = out.len();
-                            let profile = if eps.is_infinite() {
-                                DelayProfile::Jump { max: tau, period: spec.jump_period }
-                            } else {
-                                match g.profile.as_str() {
-                                    "ramp" => DelayProfile::Ramp { max: tau, eps },
-                                    "random" => {
-                                        DelayProfile::Random { max: tau, eps, seed: id as u64 + 1 }
-                                    }
-                                    _ => DelayProfile::Saw { max: tau, eps },
+                            let profile = match kind {
+                                "jump" => DelayProfile::Jump { max: tau, period: spec.jump_period },
+                                "ramp" => DelayProfile::Ramp { max: tau, eps },
+                                "random" => {
+                                    DelayProfile::Random { max: tau, eps, seed: id as u64 + 1 }
                                 }
+                                _ => DelayProfile::Saw { max: tau, eps },
                             };
                             let at = placements(placement).unwrap_or_default();
                             let certified = coverage[ci].as_ref().map(|c| c.covers(&at, &profile));

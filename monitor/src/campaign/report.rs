@@ -91,13 +91,13 @@ pub fn write(
          the verdict (docs/stability.md) is computed from the true states: *stable* when the \
          motion dies out after the hands-off, *limit cycle* when it goes on, *unstable* when \
          the states leave their bounds. Delay profile per cell: `{}` rising at the column's \
-         rate eps to the row's bound tau{}.\n",
+         rate eps to the row's bound tau (a map per profile){}.\n",
         spec.rate_hz,
         spec.excitation_end,
         spec.amplitude,
         spec.excitation_end,
         spec.duration,
-        spec.grid.profile,
+        spec.grid.profile.join("`, `"),
         if spec.grid.jump {
             format!(
                 "; the `jump` column is a square wave between 0 and tau every {} s, which \
@@ -131,16 +131,21 @@ pub fn write(
     let _ = writeln!(w, "\n## Results\n");
     let _ = writeln!(
         w,
-        "| controller | placement | f (Hz) | preset | in the certified region | outside it | \
-         largest tau stable at every eps |"
+        "| controller | placement | profile | f (Hz) | preset | in the certified region | \
+         outside it | largest tau stable at every eps |"
     );
-    let _ = writeln!(w, "|---|---|---|---|---|---|---|");
+    let _ = writeln!(w, "|---|---|---|---|---|---|---|---|");
     let mut maps = Vec::new();
     let mut claims = Vec::new();
     for (ci, c) in spec.controller.iter().enumerate() {
         for placement in &spec.grid.placement {
             for &freq in &spec.grid.freq_hz {
-                for preset in &spec.grid.preset {
+                for (preset, profile) in spec
+                    .grid
+                    .preset
+                    .iter()
+                    .flat_map(|pr| spec.grid.profile.iter().map(move |pf| (pr, pf)))
+                {
                     let group: Vec<&Row> = o
                         .rows
                         .iter()
@@ -149,6 +154,7 @@ pub fn write(
                                 && &r.placement == placement
                                 && r.freq_hz == freq
                                 && &r.preset == preset
+                                && (&r.profile == profile || r.profile == "jump")
                         })
                         .collect();
                     let inside: Vec<&Row> =
@@ -164,7 +170,7 @@ pub fn write(
                         .map_or("none".to_string(), |t| format!("{} ms", fmt_ms(*t)));
                     let _ = writeln!(
                         w,
-                        "| {} | {placement} | {freq} | {preset} | {} | {} | {robust} |",
+                        "| {} | {placement} | {profile} | {freq} | {preset} | {} | {} | {robust} |",
                         c.name,
                         if inside.is_empty() { "no cells".into() } else { tally(&inside) },
                         tally(&outside)
@@ -184,15 +190,15 @@ pub fn write(
                             .collect();
                         claims.push(if failed.is_empty() {
                             format!(
-                                "- **{}**, delay on the {placement} path ({freq} Hz, {preset}): the \
-                                 claim **held** in all {} certified cells.",
+                                "- **{}**, `{profile}` delay on the {placement} path ({freq} Hz, \
+                                 {preset}): the claim **held** in all {} certified cells.",
                                 c.name,
                                 inside.len()
                             )
                         } else {
                             format!(
-                                "- **{}**, delay on the {placement} path ({freq} Hz, {preset}): the \
-                                 claim **failed** in {} of {} certified cells: {}.",
+                                "- **{}**, `{profile}` delay on the {placement} path ({freq} Hz, \
+                                 {preset}): the claim **failed** in {} of {} certified cells: {}.",
                                 c.name,
                                 failed.len(),
                                 inside.len(),
@@ -217,7 +223,7 @@ pub fn write(
                         })
                         .collect();
                     let file = format!(
-                        "{}_{}_{}Hz_{}.png",
+                        "{}_{}_{profile}_{}Hz_{}.png",
                         c.name,
                         placement.replace('+', "-"),
                         freq,
@@ -225,7 +231,10 @@ pub fn write(
                     );
                     draw(
                         &maps_dir.join(&file),
-                        &format!("{} | delay on {placement} | {freq} Hz | {preset}", c.name),
+                        &format!(
+                            "{} | delay on {placement} | {profile} | {freq} Hz | {preset}",
+                            c.name
+                        ),
                         &taus.iter().map(|t| fmt_ms(*t)).collect::<Vec<_>>(),
                         &cols.iter().map(|e| fmt_eps(*e)).collect::<Vec<_>>(),
                         &cells,

@@ -36,9 +36,10 @@ pub struct Grid {
     pub tau: Vec<f64>,
     /// Rise-rate bounds (s/s); values of 1 and above break the paper's eps < 1 on purpose.
     pub eps: Vec<f64>,
-    /// The rising profile of each (tau, eps) cell: "saw", "ramp" or "random".
+    /// The rising profiles of the (tau, eps) cells, each a map of its own: "saw", "ramp",
+    /// "random".
     #[serde(default = "default_profile")]
-    pub profile: String,
+    pub profile: Vec<String>,
     /// Add a column of jumps (square waves of height tau).
     #[serde(default)]
     pub jump: bool,
@@ -69,8 +70,8 @@ fn default_amplitude() -> f64 {
 fn default_jump_period() -> f64 {
     0.1
 }
-fn default_profile() -> String {
-    "saw".into()
+fn default_profile() -> Vec<String> {
+    vec!["saw".into()]
 }
 fn default_freqs() -> Vec<f64> {
     vec![2.0]
@@ -108,8 +109,10 @@ impl Spec {
         if s.grid.eps.iter().any(|e| !pos(*e)) || (s.grid.eps.is_empty() && !s.grid.jump) {
             return bad("grid.eps", "must list positive rates (or set jump = true)");
         }
-        if !["saw", "ramp", "random"].contains(&s.grid.profile.as_str()) {
-            return bad("grid.profile", "expected \"saw\", \"ramp\" or \"random\"");
+        if s.grid.profile.is_empty()
+            || s.grid.profile.iter().any(|p| !["saw", "ramp", "random"].contains(&p.as_str()))
+        {
+            return bad("grid.profile", "expected a list of \"saw\", \"ramp\" and \"random\"");
         }
         for p in &s.grid.placement {
             if super::grid::placements(p).is_none() {
