@@ -70,18 +70,31 @@ pub fn run(law: &mut dyn ControlLaw, cfg: &CtrlConfig) -> Result<CtrlStats, RigE
         .create()
         .map_err(|e| RigError::run(format!("iceoryx2: publisher: {e:?}")))?;
     // Event wake-up: a listener in a WaitSet, with a timeout so that a silent plant is noticed.
-    let ready = rig.sample_ready().map_err(RigError::run)?;
-    let listener = ready
-        .listener_builder()
-        .create()
-        .map_err(|e| RigError::run(format!("iceoryx2: listener: {e:?}")))?;
+    // Only in that mode: a listener makes the plant's notify a system call per sample, which
+    // the polling modes would pay in round trip for nothing.
+    let listener = if cfg.wait == WaitMode::Event {
+        let ready = rig.sample_ready().map_err(RigError::run)?;
+        Some(
+            ready
+                .listener_builder()
+                .create()
+                .map_err(|e| RigError::run(format!("iceoryx2: listener: {e:?}")))?,
+        )
+    } else {
+        None
+    };
     let waitset = WaitSetBuilder::new()
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<ipc::Service>()
         .map_err(|e| RigError::run(format!("iceoryx2: waitset: {e:?}")))?;
-    let _guard = waitset
-        .attach_notification(&listener)
-        .map_err(|e| RigError::run(format!("iceoryx2: waitset attach: {e:?}")))?;
+    let _guard = match &listener {
+        Some(l) => Some(
+            waitset
+                .attach_notification(l)
+                .map_err(|e| RigError::run(format!("iceoryx2: waitset attach: {e:?}")))?,
+        ),
+        None => None,
+    };
     let nap = cfg.idle_timeout.min(Duration::from_millis(100));
     let name = name16(&cfg.name);
     let mut stats = CtrlStats::default();
@@ -114,7 +127,9 @@ pub fn run(law: &mut dyn ControlLaw, cfg: &CtrlConfig) -> Result<CtrlStats, RigE
                     let _ = waitset
                         .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, nap);
                     // Consume the notifications; the samples are read above.
-                    let _ = listener.try_wait(|_| {});
+                    if let Some(l) = &listener {
+                        let _ = l.try_wait(|_| {});
+                    }
                 }
             }
             continue;
