@@ -645,6 +645,7 @@ fn a_hundred_kill_and_restart_swaps_keep_the_rig_up_and_leak_nothing() {
     let peak = rows.iter().map(|r| r[iu].abs()).fold(0.0, f64::max);
     for w in swaps {
         assert!(w["first_new_seq"].is_u64(), "a successor never answered: {w}");
+        assert_eq!(w["fallback"], "ramp:200", "the plant's default fallback is recorded");
         assert!(w["gap_periods"].as_u64().unwrap() < 100, "{w}");
         let step = w["handover_step_a"].as_f64().unwrap();
         assert!(step <= peak + 1e-9, "handover step {step} A above the run's peak {peak} A");

@@ -229,6 +229,7 @@ pub fn run_scenario(
         indicatif::ProgressBar::hidden()
     };
     let swap_cmd = sc.swap_command(&bin, scenario_dir);
+    let fallback = sc.plant_flag("--fallback").unwrap_or_else(|| "ramp:200".into());
     let mut swaps: Vec<SwapRecord> = Vec::new();
     let mut first_cmd_at: Option<Instant> = None;
     let mut census_start: Option<Census> = None;
@@ -282,7 +283,7 @@ pub fn run_scenario(
             if census_start.is_none() {
                 census_start = Some(rig.census());
             }
-            let mut w = swap::begin(swaps.len() as u32 + 1, kill_it, live, ctrl.id());
+            let mut w = swap::begin(swaps.len() as u32 + 1, kill_it, live, ctrl.id(), &fallback);
             w.old_exit = swap::stop(&mut ctrl, kill_it);
             w.t_spawn_ns = now_ns();
             match spawn(&cmd, &instance, "swap", log("controller.log").as_deref()) {

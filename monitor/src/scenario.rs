@@ -267,6 +267,12 @@ impl Scenario {
         )
     }
 
+    /// The value of a plant-proc flag given in `plant_args`, if any.
+    pub fn plant_flag(&self, flag: &str) -> Option<String> {
+        let i = self.plant_args.iter().position(|a| a == flag)?;
+        self.plant_args.get(i + 1).cloned()
+    }
+
     /// The frequency of a sine excitation (for the ripple metric).
     pub fn excitation_freq(&self) -> Option<f64> {
         let mut parts = self.td.split(':');

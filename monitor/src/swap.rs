@@ -43,6 +43,8 @@ pub struct SwapRecord {
     pub new_pid: u32,
     /// How the old controller ended (None: by a signal).
     pub old_exit: Option<i32>,
+    /// The plant's fallback while no controller answered (its --fallback).
+    pub fallback: String,
     /// Its last answer, and the successor's first (sequence numbers of the samples answered).
     pub last_old_seq: Option<u64>,
     pub first_new_seq: Option<u64>,
@@ -80,12 +82,13 @@ pub fn stop(c: &mut Child, kill: bool) -> Option<i32> {
     c.wait().ok().and_then(|s| s.code())
 }
 
-pub fn begin(n: u32, kill: bool, live: bool, old_pid: u32) -> SwapRecord {
+pub fn begin(n: u32, kill: bool, live: bool, old_pid: u32, fallback: &str) -> SwapRecord {
     SwapRecord {
         n,
         kill,
         live,
         old_pid,
+        fallback: fallback.to_string(),
         new_pid: 0,
         old_exit: None,
         last_old_seq: None,
