@@ -171,14 +171,12 @@ impl Scenario {
 
 /// `{bin}` and `{scenario}` in a command line.
 fn expand(cmd: &[String], bin: &Path, scenario_dir: &Path) -> Vec<String> {
-    {
-        cmd.iter()
-            .map(|a| {
-                a.replace("{bin}", &bin.display().to_string())
-                    .replace("{scenario}", &scenario_dir.display().to_string())
-            })
-            .collect()
-    }
+    cmd.iter()
+        .map(|a| {
+            a.replace("{bin}", &bin.display().to_string())
+                .replace("{scenario}", &scenario_dir.display().to_string())
+        })
+        .collect()
 }
 
 impl Scenario {

@@ -62,32 +62,9 @@ pub struct Cell {
 }
 
 impl Cell {
-    pub fn profile_name(&self) -> &'static str {
-        match self.profile {
-            DelayProfile::Jump { .. } => "jump",
-            DelayProfile::Saw { .. } => "saw",
-            DelayProfile::Ramp { .. } => "ramp",
-            DelayProfile::Random { .. } => "random",
-            DelayProfile::Sine { .. } => "sine",
-            DelayProfile::Constant(_) => "const",
-        }
-    }
-
-    /// The profile in plant-proc's syntax.
-    pub fn profile_spec(&self) -> String {
-        match self.profile {
-            DelayProfile::Jump { max, period } => format!("jump:{max}:{period}"),
-            DelayProfile::Saw { max, eps } => format!("saw:{max}:{eps}"),
-            DelayProfile::Ramp { max, eps } => format!("ramp:{max}:{eps}"),
-            DelayProfile::Random { max, eps, seed } => format!("random:{max}:{eps}:{seed}"),
-            DelayProfile::Sine { max, freq } => format!("sine:{max}:{freq}"),
-            DelayProfile::Constant(t) => format!("const:{t}"),
-        }
-    }
-
     /// The scenario of this cell in the given mode.
     pub fn scenario(&self, spec: &Spec, mode: &str) -> Scenario {
-        let d = Some(self.profile_spec());
+        let d = Some(self.profile.to_string());
         let at = placements(&self.placement).unwrap_or_default();
         let on = |p: Placement| if at.contains(&p) { d.clone() } else { None };
         Scenario {

@@ -56,7 +56,7 @@ impl Row {
             id: cell.id,
             controller: spec.controller[cell.controller].name.clone(),
             placement: cell.placement.clone(),
-            profile: cell.profile_name().into(),
+            profile: cell.profile.kind().into(),
             tau_s: cell.tau,
             eps: cell.eps,
             freq_hz: cell.freq,

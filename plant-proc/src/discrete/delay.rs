@@ -77,6 +77,18 @@ impl DelayProfile {
         Ok(p)
     }
 
+    /// The kind's name in the spec syntax.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Self::Constant(_) => "const",
+            Self::Ramp { .. } => "ramp",
+            Self::Saw { .. } => "saw",
+            Self::Sine { .. } => "sine",
+            Self::Random { .. } => "random",
+            Self::Jump { .. } => "jump",
+        }
+    }
+
     #[inline]
     pub fn at(&self, t: f64) -> f64 {
         match *self {
@@ -147,6 +159,20 @@ impl DelayProfile {
     }
 }
 
+/// The spec syntax that [`DelayProfile::parse`] reads.
+impl std::fmt::Display for DelayProfile {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match *self {
+            Self::Constant(t) => write!(f, "const:{t}"),
+            Self::Ramp { max, eps } => write!(f, "ramp:{max}:{eps}"),
+            Self::Saw { max, eps } => write!(f, "saw:{max}:{eps}"),
+            Self::Sine { max, freq } => write!(f, "sine:{max}:{freq}"),
+            Self::Random { max, eps, seed } => write!(f, "random:{max}:{eps}:{seed}"),
+            Self::Jump { max, period } => write!(f, "jump:{max}:{period}"),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -185,6 +211,23 @@ mod tests {
         let j = DelayProfile::parse("jump:0.01:0.1").unwrap();
         assert_eq!((j.at(0.05), j.at(0.15), j.at(0.25)), (0.0, 0.01, 0.0));
         assert!(j.max_rate().is_infinite());
+    }
+
+    #[test]
+    fn display_is_the_spec_parse_reads() {
+        for spec in [
+            "const:0.01",
+            "ramp:0.02:0.5",
+            "saw:0.01:0.9",
+            "sine:0.02:3",
+            "random:0.02:0.5:7",
+            "jump:0.01:0.1",
+        ] {
+            let d = DelayProfile::parse(spec).unwrap();
+            assert_eq!(d.to_string(), spec);
+            assert_eq!(DelayProfile::parse(&d.to_string()).unwrap(), d);
+            assert!(spec.starts_with(d.kind()));
+        }
     }
 
     #[test]
