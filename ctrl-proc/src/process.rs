@@ -5,7 +5,7 @@ use iceoryx2::prelude::*;
 use plant_proc::RigError;
 use shm_schema::{flags, name16, now_ns, CurrentCommand, PlantSample, Rig};
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 static TERM: AtomicBool = AtomicBool::new(false);
 
@@ -59,17 +59,8 @@ pub fn run(law: &mut dyn ControlLaw, cfg: &CtrlConfig) -> Result<CtrlStats, RigE
         }
     })?;
     let dt = 1.0 / info.rate_hz;
-    let samples = rig.samples().map_err(RigError::run)?;
-    let sub = samples
-        .subscriber_builder()
-        .create()
-        .map_err(|e| RigError::run(format!("iceoryx2: subscriber: {e:?}")))?;
-    let commands = rig.commands().map_err(RigError::run)?;
-    let publisher = commands
-        .publisher_builder()
-        .create()
-        .map_err(|e| RigError::run(format!("iceoryx2: publisher: {e:?}")))?;
     // Event wake-up: a listener in a WaitSet, with a timeout so that a silent plant is noticed.
+    // Made before the subscriber: the plant looks for listeners when a subscriber joins.
     // Only in that mode: a listener makes the plant's notify a system call per sample, which
     // the polling modes would pay in round trip for nothing.
     let listener = if cfg.wait == WaitMode::Event {
@@ -83,6 +74,16 @@ pub fn run(law: &mut dyn ControlLaw, cfg: &CtrlConfig) -> Result<CtrlStats, RigE
     } else {
         None
     };
+    let samples = rig.samples().map_err(RigError::run)?;
+    let sub = samples
+        .subscriber_builder()
+        .create()
+        .map_err(|e| RigError::run(format!("iceoryx2: subscriber: {e:?}")))?;
+    let commands = rig.commands().map_err(RigError::run)?;
+    let publisher = commands
+        .publisher_builder()
+        .create()
+        .map_err(|e| RigError::run(format!("iceoryx2: publisher: {e:?}")))?;
     let waitset = WaitSetBuilder::new()
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<ipc::Service>()
@@ -98,13 +99,15 @@ pub fn run(law: &mut dyn ControlLaw, cfg: &CtrlConfig) -> Result<CtrlStats, RigE
     let nap = cfg.idle_timeout.min(Duration::from_millis(100));
     let name = name16(&cfg.name);
     let mut stats = CtrlStats::default();
-    let mut last = Instant::now();
+    let idle_ns = cfg.idle_timeout.as_nanos() as u64;
+    let mut last_ns = now_ns();
     law.reset();
     // SAFETY: installs an async-signal-safe handler that only stores to an atomic.
     unsafe {
         libc::signal(libc::SIGTERM, on_term as *const () as libc::sighandler_t);
     }
     let mut first = true;
+    let mut polls = 0u32;
     loop {
         if TERM.load(Ordering::Relaxed) {
             // Asked to make way (a graceful swap): the last answer is out, leave.
@@ -113,7 +116,11 @@ pub fn run(law: &mut dyn ControlLaw, cfg: &CtrlConfig) -> Result<CtrlStats, RigE
         let received =
             sub.receive().map_err(|e| RigError::run(format!("iceoryx2: receive: {e:?}")))?;
         let Some(sample) = received else {
-            if last.elapsed() > cfg.idle_timeout {
+            // The clock is read every few thousand polls only (a read costs as much as a poll).
+            polls = polls.wrapping_add(1);
+            if (cfg.wait != WaitMode::Busy || polls.is_multiple_of(4096))
+                && now_ns().saturating_sub(last_ns) > idle_ns
+            {
                 return Err(RigError::run(format!(
                     "no sample from the plant of rig '{}' for {:.1} s: the plant is gone",
                     cfg.instance,
@@ -142,7 +149,7 @@ pub fn run(law: &mut dyn ControlLaw, cfg: &CtrlConfig) -> Result<CtrlStats, RigE
             s = *newer;
             stats.skipped += 1;
         }
-        last = Instant::now();
+        last_ns = t_recv;
         if s.flags & flags::DROPOUT != 0 {
             // No measurement this period (docs/protocol.md): do not answer.
             if s.flags & flags::FINAL != 0 {
@@ -161,12 +168,13 @@ pub fn run(law: &mut dyn ControlLaw, cfg: &CtrlConfig) -> Result<CtrlStats, RigE
         while cfg.slow_ns > 0 && now_ns() - t0 < cfg.slow_ns {
             std::hint::spin_loop();
         }
-        let exec = now_ns() - t0;
+        let t_done = now_ns();
+        let exec = t_done - t0;
         stats.worst_exec_ns = stats.worst_exec_ns.max(exec);
         let mut cmd = CurrentCommand {
             answers_seq: s.seq,
             t_recv_ns: t_recv,
-            t_pub_ns: now_ns(),
+            t_pub_ns: t_done,
             i_m: u,
             exec_ns: exec,
             controller: name,

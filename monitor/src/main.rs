@@ -49,6 +49,15 @@ enum Cmd {
         cpu_ping: Option<usize>,
         #[arg(long)]
         cpu_pong: Option<usize>,
+        /// Pace the pings at this rate (Hz) as the plant is paced; default back to back.
+        #[arg(long)]
+        rate: Option<f64>,
+        /// SCHED_FIFO priority of the ping side (as plant-proc --fifo).
+        #[arg(long)]
+        fifo: Option<i32>,
+        /// mlockall on the ping side (as plant-proc --mlock).
+        #[arg(long)]
+        mlock: bool,
     },
     /// Change a delay of a running rig, live (applied when the plant sees it).
     SetDelay {
@@ -108,8 +117,8 @@ fn main() -> ExitCode {
     let (scenario, out) = match Cli::parse().cmd {
         Cmd::Run { scenario, out } => (scenario, out),
         Cmd::Campaign { spec, out, doc, jobs } => return campaign(spec, out, doc, jobs),
-        Cmd::Pingpong { n, warmup, cpu_ping, cpu_pong } => {
-            return match monitor::pingpong::ping(n, warmup, cpu_ping, cpu_pong) {
+        Cmd::Pingpong { n, warmup, cpu_ping, cpu_pong, rate, fifo, mlock } => {
+            return match monitor::pingpong::ping(n, warmup, cpu_ping, cpu_pong, rate, fifo, mlock) {
                 Ok(p) => {
                     println!("{}", serde_json::to_string(&p).unwrap_or_default());
                     ExitCode::SUCCESS

@@ -4,6 +4,7 @@
 
 use crate::stats::{Figure, Percentiles};
 use plant_proc::RigError;
+use shm_schema::os::{sleep_until, Timer};
 use shm_schema::{now_ns, CurrentCommand, PlantSample, Rig};
 use std::process::Command;
 use std::time::{Duration, Instant};
@@ -58,11 +59,17 @@ pub fn pong(instance: &str, n: u64) -> Result<(), RigError> {
 }
 
 /// The ping side: starts the pong process, then times `n` round trips after `warmup`.
+/// With `rate_hz`, each ping starts on an absolute deadline (the plant's hybrid timer), so the
+/// baseline sleeps between round trips as the plant does; without it, pings run back to back.
+/// `fifo` and `mlock` give the ping side the plant's scheduling, for a like-for-like baseline.
 pub fn ping(
     n: u64,
     warmup: u64,
     cpu_ping: Option<usize>,
     cpu_pong: Option<usize>,
+    rate_hz: Option<f64>,
+    fifo: Option<i32>,
+    mlock: bool,
 ) -> Result<Percentiles, RigError> {
     let instance = format!("pp{}", std::process::id());
     let rig = Rig::new(&instance, "ping").map_err(RigError::run)?;
@@ -87,7 +94,9 @@ pub fn ping(
     }
     let mut child =
         Command::new(exe).args(&args).spawn().map_err(|x| RigError::run(format!("pong: {x}")))?;
+    // After the spawn: the pong must not inherit the ping's core or priority.
     shm_schema::os::pin(cpu_ping, "ping");
+    shm_schema::os::realtime(fifo, mlock, "ping");
     use iceoryx2::prelude::PortFactory as _;
     let start = Instant::now();
     while samples.dynamic_config().number_of_subscribers() < 1 {
@@ -98,9 +107,16 @@ pub fn ping(
         std::thread::sleep(Duration::from_millis(1));
     }
     let mut fig = Figure::default();
+    let period_ns = rate_hz.map(|r| (1e9 / r).round() as u64);
+    let mut deadline = now_ns();
     for seq in 0..n + warmup {
-        let t0 = now_ns();
+        if let Some(p) = period_ns {
+            deadline += p;
+            sleep_until(deadline, Timer::Hybrid { spin_ns: 50_000 });
+        }
         let s = publ.loan_uninit().map_err(|x| e("loan", x))?;
+        // Stamped where the plant stamps t_pub_ns: after the loan, before the payload write.
+        let t0 = now_ns();
         s.write_payload(blank_sample(seq)).send().map_err(|x| e("send", x))?;
         loop {
             if let Some(c) = sub.receive().map_err(|x| e("receive", x))? {

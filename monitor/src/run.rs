@@ -9,6 +9,7 @@ use plant_proc::inject::Placement;
 use plant_proc::RigError;
 use serde::Serialize;
 use shm_schema::now_ns;
+use shm_schema::os::CpuSet;
 use shm_schema::services::Census;
 use shm_schema::{flags, name_of, CurrentCommand, PlantSample, Rig};
 use std::io::Write;
@@ -123,6 +124,7 @@ fn spawn(
     instance: &str,
     what: &str,
     log: Option<&Path>,
+    cpus: Option<CpuSet>,
 ) -> Result<Child, RigError> {
     let stderr = match log {
         Some(p) => Stdio::from(
@@ -134,12 +136,16 @@ fn spawn(
         ),
         None => Stdio::inherit(),
     };
-    Command::new(&cmd[0])
-        .args(&cmd[1..])
-        .env("EPS_HIL_INSTANCE", instance)
-        .stdin(Stdio::null())
-        .stderr(stderr)
-        .spawn()
+    let mut c = Command::new(&cmd[0]);
+    c.args(&cmd[1..]).env("EPS_HIL_INSTANCE", instance).stdin(Stdio::null()).stderr(stderr);
+    if let Some(set) = cpus {
+        use std::os::unix::process::CommandExt as _;
+        // SAFETY: the closure makes one async-signal-safe system call and allocates nothing.
+        unsafe {
+            c.pre_exec(move || set.apply());
+        }
+    }
+    c.spawn()
         .map_err(|e| RigError::usage(format!("{what} command '{}': cannot start: {e}", cmd[0])))
 }
 
@@ -191,15 +197,18 @@ pub fn run_scenario(
     let mut plant_cmd = vec![bin.join("plant-proc").display().to_string()];
     plant_cmd.extend(sc.plant_args(&instance, 2));
     let log = |name: &str| (!opts.files).then(|| out.join(name));
-    let mut plant = spawn(&plant_cmd, &instance, "plant", log("plant.log").as_deref())?;
-    let mut ctrl = match spawn(&ctrl_cmd, &instance, "controller", log("controller.log").as_deref())
-    {
-        Ok(c) => c,
-        Err(e) => {
-            kill(&mut plant);
-            return Err(e);
-        }
-    };
+    // The monitor's own core (scenario monitor_cpu); what it starts keeps the set it had.
+    let cpus = sc.monitor_cpu.and_then(|_| CpuSet::current());
+    shm_schema::os::pin(sc.monitor_cpu, "monitor");
+    let mut plant = spawn(&plant_cmd, &instance, "plant", log("plant.log").as_deref(), cpus)?;
+    let mut ctrl =
+        match spawn(&ctrl_cmd, &instance, "controller", log("controller.log").as_deref(), cpus) {
+            Ok(c) => c,
+            Err(e) => {
+                kill(&mut plant);
+                return Err(e);
+            }
+        };
     // SAFETY: installs an async-signal-safe handler that only stores to an atomic.
     unsafe {
         libc::signal(libc::SIGINT, on_signal as *const () as libc::sighandler_t);
@@ -238,8 +247,10 @@ pub fn run_scenario(
     let mut swap_error: Option<String> = None;
     loop {
         let mut idle = true;
+        let mut drained = 0usize;
         while let Ok(Some(s)) = sub_s.receive() {
             idle = false;
+            drained += 1;
             let s: PlantSample = *s;
             let last = s.flags & flags::FINAL != 0;
             if last && done_at.is_none() {
@@ -286,7 +297,7 @@ pub fn run_scenario(
             let mut w = swap::begin(swaps.len() as u32 + 1, kill_it, live, ctrl.id(), &fallback);
             w.old_exit = swap::stop(&mut ctrl, kill_it);
             w.t_spawn_ns = now_ns();
-            match spawn(&cmd, &instance, "swap", log("controller.log").as_deref()) {
+            match spawn(&cmd, &instance, "swap", log("controller.log").as_deref(), cpus) {
                 Ok(c) => {
                     ctrl = c;
                     w.new_pid = ctrl.id();
@@ -331,8 +342,11 @@ pub fn run_scenario(
         {
             break;
         }
-        if idle {
-            std::thread::sleep(Duration::from_micros(200));
+        if drained < shm_schema::services::MONITOR_BUFFER / 4 {
+            // Nap even while samples flow: a monitor that spins takes a core from the loop it
+            // watches (lockstep runs as fast as plant and controller can), and a quarter of
+            // the subscriber buffer is far more than a nap lets pile up.
+            std::thread::sleep(Duration::from_millis(1));
         }
     }
     bar.finish_and_clear();

@@ -53,6 +53,10 @@ pub struct Scenario {
     pub max_delay: Option<f64>,
     /// Real-time deadline sleeping: "nanosleep" or "hybrid".
     pub timer: Option<String>,
+    /// Pin the monitor to this CPU (the plant's and controller's are their own --cpu flags,
+    /// in plant_args and the controller command). On two cores: the controller alone on one,
+    /// plant and monitor on the other (README, "Timing").
+    pub monitor_cpu: Option<usize>,
     /// Extra plant-proc arguments (watchdog, fallback, limit, cpu, fifo, ...).
     #[serde(default)]
     pub plant_args: Vec<String>,

@@ -5,7 +5,7 @@
 //! plant over [t_k, t_k+1), publish sample k+1, then watch for its answer until the answer
 //! window closes (lockstep: until it arrives), which stamps the round trip. In real time the
 //! plant thus computes each period one period ahead of the wall clock, and a command that
-//! misses its window is applied one period late.
+//! misses its window is applied one period late. The clock starts when sample 0 is answered.
 
 use crate::discrete::{Plant, Sample};
 use crate::error::RigError;
@@ -66,6 +66,9 @@ pub struct ProcessConfig {
 /// Periods between deliveries of the rig info to late subscribers.
 const INFO_EVERY: u64 = 8;
 
+/// Polls of the command subscriber between two reads of the clock while waiting for an answer.
+const CLOCK_EVERY: u32 = 8;
+
 fn rig_err(e: String) -> RigError {
     RigError::run(e)
 }
@@ -113,14 +116,15 @@ pub fn run(
         .subscriber_builder()
         .create()
         .map_err(|e| rig_err(format!("iceoryx2: control subscriber: {e:?}")))?;
-    // Wakes controllers that sleep in a WaitSet (ctrl-proc --wait event); with no listener a
-    // notify costs no system call.
-    let ready = rig
-        .sample_ready()
-        .map_err(rig_err)?
+    // Wakes controllers that sleep in a WaitSet (ctrl-proc --wait event). Whether anyone
+    // listens is looked up with the rig info's delivery, not per sample: the polling
+    // controllers then pay nothing for it in round trip.
+    let ready_service = rig.sample_ready().map_err(rig_err)?;
+    let ready = ready_service
         .notifier_builder()
         .create()
         .map_err(|e| rig_err(format!("iceoryx2: notifier: {e:?}")))?;
+    let listened = std::cell::Cell::new(false);
     let mut next_event = 0;
     let mut stop_requested = false;
 
@@ -137,6 +141,7 @@ pub fn run(
         }
         // Delivers the rig info (history) to subscribers that joined since.
         let _ = info.update_connections();
+        listened.set(ready_service.dynamic_config().number_of_listeners() > 0);
         std::thread::sleep(Duration::from_millis(1));
     }
 
@@ -181,26 +186,32 @@ pub fn run(
         let t_pub = now_ns();
         let sample = sample.write_payload(PlantSample { t_pub_ns: t_pub, ..msg });
         sample.send().map_err(|e| RigError::run(format!("iceoryx2: send: {e:?}")))?;
-        let _ = ready.notify();
+        if listened.get() {
+            let _ = ready.notify();
+        }
         Ok(t_pub)
     };
     let lock_flag = if cfg.lockstep { flags::LOCKSTEP } else { 0 };
     let s0 = plant.sample();
     let mut obs = inj.observe(s0.k, s0.t, &s0.x, s0.t_sen);
     let mut t_pub = publish(&s0, &obs, inj, lock_flag, &applied, &stats, 0)?;
-    let mut deadline = now_ns() + period_ns;
+    let mut deadline = 0;
 
     for k in 0..cfg.periods {
         // Watch for the answer to sample k (none comes for a dropout).
         let t_k = plant.time();
+        // The clock starts once sample 0 is answered: the first receive from a publisher maps
+        // its memory (with --mlock, faults all of it in), which must not cost a deadline.
+        let unpaced = cfg.lockstep || k == 0;
         let window_end = if obs.dropout {
             0
-        } else if cfg.lockstep {
+        } else if unpaced {
             u64::MAX
         } else {
             t_pub + (cfg.answer_window * period_ns as f64) as u64
         };
         let answer_timeout = now_ns() + cfg.connect_timeout.as_nanos() as u64;
+        let mut polls = 0u32;
         loop {
             let mut got = false;
             while let Some(c) = subscriber
@@ -246,10 +257,20 @@ pub fn run(
                     fallback: false,
                 };
             }
-            if got || now_ns() >= window_end {
+            if got {
                 break;
             }
-            if cfg.lockstep && now_ns() > answer_timeout {
+            // The clock is read every few polls only: each read delays noticing the answer.
+            polls = polls.wrapping_add(1);
+            if !polls.is_multiple_of(CLOCK_EVERY) {
+                std::hint::spin_loop();
+                continue;
+            }
+            let now = now_ns();
+            if now >= window_end {
+                break;
+            }
+            if unpaced && now > answer_timeout {
                 return Err(RigError::run(format!(
                     "no answer to sample {k} within {:.1} s (controller gone?)",
                     cfg.connect_timeout.as_secs_f64()
@@ -280,6 +301,9 @@ pub fn run(
         }
         let mut wake = 0i64;
         let mut overran = false;
+        if k == 0 {
+            deadline = now_ns() + period_ns;
+        }
         if !cfg.lockstep {
             if now_ns() > deadline {
                 overran = true;
@@ -354,6 +378,7 @@ pub fn run(
             // Late joiners (a monitor, a swapped-in controller) get the rig info too; a
             // successor cannot answer before it has, so this bounds a hot swap's gap.
             let _ = info.update_connections();
+            listened.set(ready_service.dynamic_config().number_of_listeners() > 0);
         }
     }
     Ok(stats)

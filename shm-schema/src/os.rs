@@ -11,6 +11,33 @@ pub fn pin(cpu: Option<usize>, who: &str) {
     }
 }
 
+/// A thread's CPU set, kept before [`pin`] so that the processes it starts later get the
+/// set it had, not its pinned one (a child inherits the parent thread's set).
+#[derive(Clone, Copy)]
+pub struct CpuSet(libc::cpu_set_t);
+
+impl CpuSet {
+    /// The calling thread's set, or None where it cannot be read.
+    pub fn current() -> Option<Self> {
+        // SAFETY: cpu_set_t is plain data; sched_getaffinity writes at most its size.
+        unsafe {
+            let mut set: libc::cpu_set_t = std::mem::zeroed();
+            (libc::sched_getaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &mut set) == 0)
+                .then_some(Self(set))
+        }
+    }
+
+    /// Gives the calling thread this set: one system call, safe between fork and exec.
+    pub fn apply(&self) -> std::io::Result<()> {
+        // SAFETY: passes a set we own with its exact size.
+        match unsafe { libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &self.0) }
+        {
+            0 => Ok(()),
+            _ => Err(std::io::Error::last_os_error()),
+        }
+    }
+}
+
 /// Switches to SCHED_FIFO at `prio` and locks memory, as asked; warns and runs normally where
 /// the system does not permit it.
 pub fn realtime(fifo: Option<i32>, mlock: bool, who: &str) {

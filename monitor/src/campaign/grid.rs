@@ -89,6 +89,7 @@ impl Cell {
             delay_events: Vec::new(),
             max_delay: Some(self.tau),
             timer: None,
+            monitor_cpu: None,
             plant_args: Vec::new(),
             controller: Controller { command: spec.controller[self.controller].command.clone() },
             swap: None,
