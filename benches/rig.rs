@@ -61,9 +61,11 @@ fn steps_per_s(out: &Path) -> f64 {
     (stamps.len() - 1) as f64 / ((stamps[stamps.len() - 1] - stamps[0]) * 1e-9)
 }
 
-/// p50, p99 and max (µs) of cyclictest's wake latency at 1 kHz, with the real-time plant's
-/// scheduling (SCHED_FIFO 80, CPU 0, mlockall), or None when cyclictest is unavailable.
-fn cyclictest(loops: u64) -> Option<(f64, f64, f64)> {
+/// cyclictest at 1 kHz with the real-time plant's scheduling (SCHED_FIFO 80, CPU 0,
+/// mlockall): its wake latency p50, p99 and max, and its period jitter p99 in the monitor's
+/// definition (|actual - ideal period| = |L_k - L_k-1| for successive latencies L), all in µs;
+/// None when cyclictest is unavailable.
+fn cyclictest(loops: u64) -> Option<serde_json::Value> {
     let have =
         Command::new("sh").args(["-c", "command -v cyclictest"]).output().ok()?.status.success();
     if !have {
@@ -76,39 +78,31 @@ fn cyclictest(loops: u64) -> Option<(f64, f64, f64)> {
         let _ = Command::new("sh").args(["-c", "apt-get update -qq >/dev/null && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq rt-tests >/dev/null"]).status();
     }
     let o = Command::new("cyclictest")
-        .args(["-t1", "-i1000", "-l", &loops.to_string(), "-q", "-h", "2000"])
+        .args(["-t1", "-i1000", "-d0", "-l", &loops.to_string(), "-v"])
         .args(["-p", "80", "-a", "0", "-m"])
         .output()
         .ok()?;
-    let text = String::from_utf8_lossy(&o.stdout);
-    let mut hist: Vec<(f64, f64)> = Vec::new();
-    let mut max = f64::NAN;
-    for line in text.lines() {
-        let parts: Vec<&str> = line.split_whitespace().collect();
-        if parts.len() == 2 && !line.starts_with('#') {
-            if let (Ok(v), Ok(c)) = (parts[0].parse::<f64>(), parts[1].parse::<f64>()) {
-                hist.push((v, c));
-            }
-        }
-        if line.starts_with("# Max Latencies:") {
-            max = parts.last().and_then(|v| v.parse().ok()).unwrap_or(f64::NAN);
-        }
-    }
-    let total: f64 = hist.iter().map(|h| h.1).sum();
-    if total == 0.0 {
+    // -v prints "thread: loop: latency" per wake-up.
+    let lat: Vec<f64> = String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .filter_map(|l| {
+            let f: Vec<&str> = l.split(':').map(str::trim).collect();
+            (f.len() == 3).then(|| f[2].parse().ok()).flatten()
+        })
+        .collect();
+    if lat.len() < 2 {
         return None;
     }
-    let quant = |q: f64| {
-        let mut acc = 0.0;
-        for &(v, c) in &hist {
-            acc += c;
-            if acc >= q * total {
-                return v;
-            }
-        }
-        f64::NAN
+    let jitter: Vec<f64> = lat.windows(2).map(|w| (w[1] - w[0]).abs()).collect();
+    let q = |v: &[f64], p: f64| {
+        let mut v = v.to_vec();
+        v.sort_by(f64::total_cmp);
+        v[((v.len() - 1) as f64 * p).round() as usize]
     };
-    Some((quant(0.5), quant(0.99), max))
+    Some(serde_json::json!({
+        "p50": q(&lat, 0.5), "p99": q(&lat, 0.99), "max": q(&lat, 1.0),
+        "period_jitter_p99": q(&jitter, 0.99),
+    }))
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -160,6 +154,7 @@ fn main() {
         "--mlock",
     ];
     let sc_rt = scenario(&dir, "rt1k", "realtime", 1000.0, 10.0, &bin);
+    let sc_rt10 = scenario(&dir, "rt10k", "realtime", 10_000.0, 5.0, &bin);
     let sc_ls10 = scenario(&dir, "ls10k", "lockstep", 10_000.0, 10.0, &bin);
     let sc_ls1 = scenario(&dir, "ls1k", "lockstep", 1000.0, 50.0, &bin);
     let mut rounds = Vec::new();
@@ -168,6 +163,7 @@ fn main() {
         let pp_paced = pingpong(&bin, &paced);
         let out = dir.join(format!("rt1k-{i}"));
         let (rt, _) = monitor_run(&bin, &sc_rt, &out);
+        let (rt10, _) = monitor_run(&bin, &sc_rt10, &dir.join(format!("rt10k-{i}")));
         let out10 = dir.join(format!("ls10k-{i}"));
         let (ls10, _) = monitor_run(&bin, &sc_ls10, &out10);
         let out1 = dir.join(format!("ls1k-{i}"));
@@ -177,15 +173,23 @@ fn main() {
             "pingpong_ns": pp_free,
             "pingpong_paced_1khz_ns": pp_paced,
             "rig_1khz": rt,
+            "rig_10khz": rt10,
             "lockstep_steps_per_s_dt_0_1ms": steps_per_s(&out10),
             "lockstep_steps_per_s_dt_1ms": steps_per_s(&out1),
             "lockstep_gaps": ls10["sample_gaps"].as_u64().unwrap_or(u64::MAX)
                 + ls1["sample_gaps"].as_u64().unwrap_or(u64::MAX),
-            "cyclictest_us": cyc.map(|(a, b, c)| serde_json::json!({"p50": a, "p99": b, "max": c})),
+            "cyclictest_us": cyc,
         }));
     }
     let med = |f: &dyn Fn(&serde_json::Value) -> f64| median(rounds.iter().map(f).collect());
     let rt = |q: &'static str| move |r: &serde_json::Value| us(&r["rig_1khz"]["round_trip_ns"][q]);
+    let rt10 =
+        |q: &'static str| move |r: &serde_json::Value| us(&r["rig_10khz"]["round_trip_ns"][q]);
+    let ratio10 = |q: &'static str| {
+        move |r: &serde_json::Value| {
+            us(&r["rig_10khz"]["round_trip_ns"][q]) / us(&r["pingpong_ns"][q])
+        }
+    };
     let pp = |k: &'static str, q: &'static str| move |r: &serde_json::Value| us(&r[k][q]);
     let ratio = |k: &'static str, q: &'static str| {
         move |r: &serde_json::Value| us(&r["rig_1khz"]["round_trip_ns"][q]) / us(&r[k][q])
@@ -193,7 +197,9 @@ fn main() {
     let (free_k, paced_k) = ("pingpong_ns", "pingpong_paced_1khz_ns");
     let jit = |r: &serde_json::Value| us(&r["rig_1khz"]["period_jitter_ns"]["p99"]);
     let wake = |r: &serde_json::Value| us(&r["rig_1khz"]["wake_latency_ns"]["p99"]);
-    let cyc99 = |r: &serde_json::Value| r["cyclictest_us"]["p99"].as_f64().unwrap_or(f64::NAN);
+    let cyc = |k: &'static str| {
+        move |r: &serde_json::Value| r["cyclictest_us"][k].as_f64().unwrap_or(f64::NAN)
+    };
     let num = |k: &'static str| move |r: &serde_json::Value| r[k].as_f64().unwrap_or(f64::NAN);
 
     println!("rig bench: medians of {ROUNDS} rounds (each round: baselines, then the rig)");
@@ -222,11 +228,19 @@ fn main() {
         med(&ratio(free_k, "p50")),
         med(&ratio(free_k, "p99_9"))
     );
+    println!(
+        "  rig round trip, 10 kHz, busy  p50 {:8.2} µs  p99.9 {:8.2} µs; / back-to-back p50 {:.2} p99.9 {:.2}",
+        med(&rt10("p50")),
+        med(&rt10("p99_9")),
+        med(&ratio10("p50")),
+        med(&ratio10("p99_9"))
+    );
     for (i, r) in rounds.iter().enumerate() {
         let x = &r["rig_1khz"];
         println!(
-            "  round {i}: 1 kHz run {} samples, {} gaps, {} overruns; lockstep gaps {}",
-            x["samples"], x["sample_gaps"], x["overruns"], r["lockstep_gaps"]
+            "  round {i}: 1 kHz run {} samples, {} gaps, {} overruns; 10 kHz run {} gaps, {} overruns; lockstep gaps {}",
+            x["samples"], x["sample_gaps"], x["overruns"], r["rig_10khz"]["sample_gaps"],
+            r["rig_10khz"]["overruns"], r["lockstep_gaps"]
         );
     }
     println!(
@@ -235,9 +249,14 @@ fn main() {
         med(&wake)
     );
     println!(
-        "  cyclictest 1 kHz (FIFO 80, CPU 0) wake latency p99 {:8.2} µs; plant jitter / cyclictest p99 {:.2}",
-        med(&cyc99),
-        med(&|r| jit(r) / cyc99(r))
+        "  cyclictest 1 kHz (FIFO 80, CPU 0)  period jitter p99 {:8.2} µs, wake latency p99 {:8.2} µs",
+        med(&cyc("period_jitter_p99")),
+        med(&cyc("p99"))
+    );
+    println!(
+        "  plant / cyclictest p99: period jitter {:.2}, wake latency {:.2}   (target <= 1)",
+        med(&|r| jit(r) / cyc("period_jitter_p99")(r)),
+        med(&|r| wake(r) / cyc("p99")(r))
     );
     println!(
         "  lockstep throughput: {:.0} steps/s at dt = 0.1 ms, {:.0} steps/s at dt = 1 ms (target 200000)",
@@ -251,9 +270,14 @@ fn main() {
             "ratio_p99_9_paced": med(&ratio(paced_k, "p99_9")),
             "ratio_p50_back_to_back": med(&ratio(free_k, "p50")),
             "ratio_p99_9_back_to_back": med(&ratio(free_k, "p99_9")),
+            "ratio_p50_10khz_back_to_back": med(&ratio10("p50")),
+            "ratio_p99_9_10khz_back_to_back": med(&ratio10("p99_9")),
             "plant_jitter_p99_us": med(&jit),
             "plant_wake_p99_us": med(&wake),
-            "cyclictest_p99_us": med(&cyc99),
+            "cyclictest_p99_us": med(&cyc("p99")),
+            "cyclictest_period_jitter_p99_us": med(&cyc("period_jitter_p99")),
+            "ratio_jitter_p99_plant_cyclictest": med(&|r| jit(r) / cyc("period_jitter_p99")(r)),
+            "ratio_wake_p99_plant_cyclictest": med(&|r| wake(r) / cyc("p99")(r)),
             "lockstep_steps_per_s_dt_0_1ms": med(&num("lockstep_steps_per_s_dt_0_1ms")),
             "lockstep_steps_per_s_dt_1ms": med(&num("lockstep_steps_per_s_dt_1ms")),
         },

@@ -46,6 +46,36 @@ pub struct CtrlStats {
     pub worst_exec_ns: u64,
 }
 
+/// What the controller reads of a sample, in place: the leading fields, three of the
+/// sample's five cache lines (a copy of all of them costs the round trip two more transfers
+/// from the plant's core).
+struct Seen {
+    seq: u64,
+    flags: u32,
+    t: f64,
+    t_pub_ns: u64,
+    x: [f64; 8],
+    t_sen: f64,
+    v: f64,
+    u_applied: f64,
+}
+
+impl Seen {
+    #[inline]
+    fn of(p: &PlantSample) -> Self {
+        Self {
+            seq: p.seq,
+            flags: p.flags,
+            t: p.t,
+            t_pub_ns: p.t_pub_ns,
+            x: p.x,
+            t_sen: p.t_sen,
+            v: p.v,
+            u_applied: p.u_applied,
+        }
+    }
+}
+
 /// Serves the rig until the plant's final sample, or fails when the plant goes silent.
 pub fn run(law: &mut dyn ControlLaw, cfg: &CtrlConfig) -> Result<CtrlStats, RigError> {
     let role = format!("ctrl-{}", std::process::id());
@@ -59,6 +89,7 @@ pub fn run(law: &mut dyn ControlLaw, cfg: &CtrlConfig) -> Result<CtrlStats, RigE
         }
     })?;
     let dt = 1.0 / info.rate_hz;
+    let stale_ns = (0.5e9 * dt) as u64;
     // Event wake-up: a listener in a WaitSet, with a timeout so that a silent plant is noticed.
     // Made before the subscriber: the plant looks for listeners when a subscriber joins.
     // Only in that mode: a listener makes the plant's notify a system call per sample, which
@@ -142,12 +173,15 @@ pub fn run(law: &mut dyn ControlLaw, cfg: &CtrlConfig) -> Result<CtrlStats, RigE
             continue;
         };
         let t_recv = now_ns();
-        let mut s: PlantSample = *sample;
+        let mut s = Seen::of(&sample);
         drop(sample);
-        // Behind the plant (a slow law, a busy core): answer only the newest sample.
-        while let Ok(Some(newer)) = sub.receive() {
-            s = *newer;
-            stats.skipped += 1;
+        // Behind the plant (a slow law, a busy core): answer only the newest sample. Looked
+        // for only when this one is stale, which costs an on-time turn nothing.
+        if t_recv.saturating_sub(s.t_pub_ns) > stale_ns {
+            while let Ok(Some(newer)) = sub.receive() {
+                s = Seen::of(&newer);
+                stats.skipped += 1;
+            }
         }
         last_ns = t_recv;
         if s.flags & flags::DROPOUT != 0 {
@@ -163,13 +197,13 @@ pub fn run(law: &mut dyn ControlLaw, cfg: &CtrlConfig) -> Result<CtrlStats, RigE
             law.take_over(s.u_applied, &m, dt);
         }
         first = false;
-        let t0 = now_ns();
         let u = law.update(&m, dt);
-        while cfg.slow_ns > 0 && now_ns() - t0 < cfg.slow_ns {
+        while cfg.slow_ns > 0 && now_ns() - t_recv < cfg.slow_ns {
             std::hint::spin_loop();
         }
+        // The whole turn, receipt to publish: one clock read fewer than timing the law alone.
         let t_done = now_ns();
-        let exec = t_done - t0;
+        let exec = t_done - t_recv;
         stats.worst_exec_ns = stats.worst_exec_ns.max(exec);
         let mut cmd = CurrentCommand {
             answers_seq: s.seq,

@@ -194,10 +194,9 @@ def serve(law, instance, name, idle_timeout):
             if smp.flags & FLAG_FINAL:
                 return answered
             continue
-        t0 = now_ns()
         u = law.update(list(smp.x))
-        exec_ns = now_ns() - t0
-        cmd = CurrentCommand(smp.seq, t_recv, now_ns(), u, exec_ns, label)
+        t_pub = now_ns()
+        cmd = CurrentCommand(smp.seq, t_recv, t_pub, u, t_pub - t_recv, label)
         pub.send_copy(cmd)
         answered += 1
         if smp.flags & FLAG_FINAL:

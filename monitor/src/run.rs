@@ -149,6 +149,31 @@ fn spawn(
         .map_err(|e| RigError::usage(format!("{what} command '{}': cannot start: {e}", cmd[0])))
 }
 
+/// A subscriber to `service`, made once another subscriber is there (or a started process
+/// ended, or JOIN_TIMEOUT passed: the main loop then reports what went wrong).
+fn join_after<T: std::fmt::Debug + iceoryx2::prelude::ZeroCopySend>(
+    service: &iceoryx2::service::port_factory::publish_subscribe::PortFactory<
+        iceoryx2::prelude::ipc::Service,
+        T,
+        (),
+    >,
+    started: &mut [&mut Child],
+) -> Result<iceoryx2::port::subscriber::Subscriber<iceoryx2::prelude::ipc::Service, T, ()>, RigError>
+{
+    use iceoryx2::prelude::PortFactory as _;
+    let t0 = Instant::now();
+    while service.dynamic_config().number_of_subscribers() == 0
+        && t0.elapsed() < JOIN_TIMEOUT
+        && started.iter_mut().all(|c| matches!(c.try_wait(), Ok(None)))
+    {
+        std::thread::sleep(Duration::from_micros(500));
+    }
+    service.subscriber_builder().create().map_err(|e| RigError::run(format!("iceoryx2: {e:?}")))
+}
+
+/// How long the monitor waits for the plant and the controller to connect.
+const JOIN_TIMEOUT: Duration = Duration::from_secs(30);
+
 fn kill(c: &mut Child) {
     let _ = c.kill();
     let _ = c.wait();
@@ -175,17 +200,8 @@ pub fn run_scenario(
         .map_err(|e| RigError::usage(format!("--out {}: {e}", out.display())))?;
     let rig = Rig::new(&instance, "monitor").map_err(RigError::usage)?;
     rig.clean_stale();
-    // Subscribe before anything runs: the plant waits for us, so nothing is lost.
     let samples = rig.samples().map_err(RigError::run)?;
-    let sub_s = samples
-        .subscriber_builder()
-        .create()
-        .map_err(|e| RigError::run(format!("iceoryx2: {e:?}")))?;
     let commands = rig.commands().map_err(RigError::run)?;
-    let sub_c = commands
-        .subscriber_builder()
-        .create()
-        .map_err(|e| RigError::run(format!("iceoryx2: {e:?}")))?;
     // `monitor swap` requests for this run.
     let sub_swap =
         rig.swaps().map_err(RigError::run)?.subscriber_builder().create().map_err(|e| {
@@ -209,6 +225,12 @@ pub fn run_scenario(
                 return Err(e);
             }
         };
+    // Subscribe after the loop's own ends: iceoryx2 delivers to subscribers in the order they
+    // connected, so the plant and the controller get each message before the monitor does.
+    // Nothing is lost: the plant publishes only once this sample subscriber is there, and the
+    // first command answers a sample.
+    let sub_c = join_after(&commands, &mut [&mut plant, &mut ctrl])?;
+    let sub_s = join_after(&samples, &mut [&mut plant, &mut ctrl])?;
     // SAFETY: installs an async-signal-safe handler that only stores to an atomic.
     unsafe {
         libc::signal(libc::SIGINT, on_signal as *const () as libc::sighandler_t);

@@ -90,7 +90,7 @@ pub struct CurrentCommand {
     pub t_pub_ns: u64,
     /// Motor current I_m (A).
     pub i_m: f64,
-    /// The controller's own computation time for this command (ns).
+    /// The controller's turn for this command, from receiving the sample to publishing (ns).
     pub exec_ns: u64,
     /// Controller name, NUL-padded ASCII.
     pub controller: [u8; 16],
