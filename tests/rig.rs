@@ -746,3 +746,42 @@ fn an_event_woken_controller_serves_lockstep_and_real_time() {
     let it = h.iter().position(|x| x == "T_sen").unwrap();
     assert!(a.iter().zip(&b).all(|(x, y)| x[it] == y[it]), "event wake-up changed the trajectory");
 }
+
+/// EPS_HIL_ICEORYX2_CONFIG gives all three processes another iceoryx2 configuration: with its
+/// own root path, a lockstep run works and its node files live there (and not in the default
+/// root); a malformed file is a one-line error naming it (exit 2).
+#[test]
+fn another_iceoryx2_config_is_used_by_every_process_and_a_bad_one_is_refused() {
+    let d = scratch("rig_iox2_config");
+    let root_path = d.join("iox2-root");
+    let cfg = d.join("iceoryx2.toml");
+    let built_in = std::fs::read_to_string(root().join("config/iceoryx2.toml")).unwrap();
+    let own = built_in.replace(
+        "root-path = \"/tmp/iceoryx2/\"",
+        &format!("root-path = \"{}/\"", root_path.display()),
+    );
+    assert_ne!(own, built_in);
+    std::fs::write(&cfg, own).unwrap();
+    let sc = scenario(&d, "iox2cfg", "lockstep", 0.5, "sine:2:2", &pdc_controller());
+    let out = d.join("run");
+    let o = Command::new(bin("monitor"))
+        .args(["run", "--scenario", sc.to_str().unwrap(), "--out", out.to_str().unwrap()])
+        .env("EPS_HIL_ICEORYX2_CONFIG", &cfg)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(summary(&out)["samples"], 501);
+    // iceoryx2 made its folders under the configured root (the run's own files go when its
+    // nodes end).
+    assert!(root_path.join("nodes").is_dir(), "no iceoryx2 folders under {}", root_path.display());
+
+    std::fs::write(&cfg, "[global]\nroot-path = 7\n").unwrap();
+    let o = Command::new(bin("plant-proc"))
+        .args(["run", "--instance", "t-badcfg", "--duration", "0.1", "--td", "sine:1:1"])
+        .env("EPS_HIL_ICEORYX2_CONFIG", &cfg)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(e.contains(cfg.to_str().unwrap()) && e.lines().count() == 1, "{e}");
+}

@@ -148,11 +148,24 @@ def now_ns():
     return time.clock_gettime_ns(time.CLOCK_MONOTONIC)
 
 
+def rig_config():
+    """The rig's iceoryx2 configuration, as the Rust processes load it (docs/protocol.md):
+    the file EPS_HIL_ICEORYX2_CONFIG names, else the repository's config/iceoryx2.toml."""
+    path = os.environ.get("EPS_HIL_ICEORYX2_CONFIG") or os.path.join(
+        os.path.dirname(os.path.abspath(__file__)), "..", "..", "config", "iceoryx2.toml"
+    )
+    try:
+        return iox2.config.from_file(iox2.FilePath.new(os.path.normpath(path)))
+    except Exception as e:
+        raise UsageError(f"iceoryx2 config {path}: {e}") from e
+
+
 def serve(law, instance, name, idle_timeout):
     iox2.set_log_level(iox2.LogLevel.Error)
     node = (
         iox2.NodeBuilder.new()
         .name(iox2.NodeName.new(f"eps-hil-{instance}-py{os.getpid()}"))
+        .config(rig_config())
         .create(iox2.ServiceType.Ipc)
     )
     info = service(node, instance, "rig/info", RigInfo, 1, 16, 1, 1)

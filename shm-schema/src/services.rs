@@ -22,6 +22,37 @@ pub struct Census {
 /// loses a sample at 10 kHz.
 pub const MONITOR_BUFFER: usize = 4096;
 
+/// The environment variable that names another iceoryx2 config file for the rig.
+pub const CONFIG_ENV: &str = "EPS_HIL_ICEORYX2_CONFIG";
+
+/// The rig's iceoryx2 configuration, config/iceoryx2.toml built in, or the file that
+/// EPS_HIL_ICEORYX2_CONFIG names. Handed to the node explicitly, so iceoryx2 never searches
+/// for a config file of its own (nor warns that it found none).
+pub fn iceoryx2_config() -> Result<iceoryx2::config::Config, String> {
+    // toml's message spans lines (position, excerpt, reason): keep position and reason.
+    let first_line = |e: toml::de::Error| {
+        let text = e.to_string();
+        let mut lines = text.lines().map(str::trim).filter(|l| !l.is_empty());
+        let head = lines.next().unwrap_or("").to_string();
+        match lines.last() {
+            Some(reason) => format!("{head}: {reason}"),
+            None => head,
+        }
+    };
+    match std::env::var_os(CONFIG_ENV) {
+        None => toml::from_str(BUILT_IN_CONFIG)
+            .map_err(|e| format!("built-in config/iceoryx2.toml: {}", first_line(e))),
+        Some(path) => {
+            let shown = format!("{CONFIG_ENV}={}", path.to_string_lossy());
+            let text = std::fs::read_to_string(&path).map_err(|e| format!("{shown}: {e}"))?;
+            toml::from_str(&text).map_err(|e| format!("{shown}: {}", first_line(e)))
+        }
+    }
+}
+
+/// config/iceoryx2.toml.
+pub const BUILT_IN_CONFIG: &str = include_str!("../../config/iceoryx2.toml");
+
 /// A rig instance: a node and the service names under `eps-hil/<instance>/`.
 pub struct Rig {
     pub instance: String,
@@ -33,8 +64,7 @@ fn err(what: &str, e: impl std::fmt::Debug) -> String {
 }
 
 impl Rig {
-    /// Creates this process's node (`role` names it), with a built-in configuration so that
-    /// no config file is needed and none is looked for.
+    /// Creates this process's node (`role` names it) with [`iceoryx2_config`].
     pub fn new(instance: &str, role: &str) -> Result<Self, String> {
         if instance.is_empty()
             || !instance.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
@@ -44,7 +74,7 @@ impl Rig {
         set_log_level(LogLevel::Error);
         let name = NodeName::new(&format!("eps-hil-{instance}-{role}"))
             .map_err(|e| err("node name", e))?;
-        let config = iceoryx2::config::Config::default();
+        let config = iceoryx2_config()?;
         let node = NodeBuilder::new()
             .name(&name)
             .config(&config)
@@ -160,12 +190,12 @@ impl Rig {
     pub fn census(&self) -> Census {
         let node_prefix = format!("eps-hil-{}-", self.instance);
         let service_prefix = format!("eps-hil/{}/", self.instance);
-        let config = iceoryx2::config::Config::default();
+        let config = self.node.config();
         let mut c = Census::default();
         let ours = |d: &Option<iceoryx2::node::NodeDetails>| {
             d.as_ref().is_some_and(|d| d.name().as_str().starts_with(&node_prefix))
         };
-        let _ = Node::<Ipc>::list(&config, |n| {
+        let _ = Node::<Ipc>::list(config, |n| {
             match n {
                 NodeState::Alive(v) if ours(v.details()) => c.alive_nodes += 1,
                 NodeState::Dead(v) if ours(v.details()) => c.dead_nodes += 1,
@@ -173,7 +203,7 @@ impl Rig {
             }
             CallbackProgression::Continue
         });
-        let _ = Ipc::list(&config, |s| {
+        let _ = Ipc::list(config, |s| {
             if s.static_details.name().as_str().starts_with(&service_prefix) {
                 c.services += 1;
             }
@@ -235,5 +265,25 @@ impl Rig {
             self.info()?.publisher_builder().create().map_err(|e| err("publish rig/info", e))?;
         p.send_copy(info).map_err(|e| err("send rig/info", e))?;
         Ok(p)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The shipped config parses and keeps what the rig relies on: iceoryx2's own root path
+    /// and prefix (so that controllers on iceoryx2's defaults find the rig) and the dead-node
+    /// cleanups.
+    #[test]
+    fn built_in_config_is_what_the_rig_relies_on() {
+        let c: iceoryx2::config::Config = toml::from_str(BUILT_IN_CONFIG).unwrap();
+        let d = iceoryx2::config::Config::default();
+        assert_eq!(c.global.root_path(), d.global.root_path());
+        assert_eq!(c.global.prefix, d.global.prefix);
+        assert!(c.global.node.cleanup_dead_nodes_on_creation);
+        assert!(c.global.node.cleanup_dead_nodes_on_destruction);
+        assert!(c.global.service.cleanup_dead_nodes_on_open);
+        assert_eq!(c.global.creation_timeout, std::time::Duration::from_secs(1));
     }
 }
