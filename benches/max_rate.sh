@@ -2,7 +2,8 @@
 # The highest real-time rate that runs RATE_SECONDS (default 60) without an overrun (issue 4):
 # one rig run per rate and controller wait mode, certified PDC, 2 Hz steering, in the two-core
 # layout of README "Timing" (LAYOUT=pinned: controller alone on CPU 1, plant at SCHED_FIFO 80
-# with mlockall and the monitor on CPU 0) or unpinned (LAYOUT=free).
+# with mlockall, spinning the last half period, and the monitor on CPU 0) or unpinned with the
+# default timer (LAYOUT=free).
 #   bash benches/max_rate.sh        # writes out/max-rate/report.txt and one run folder per cell
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -11,9 +12,9 @@ rates=${RATES:-"250 500 1000 2000 5000 10000"}
 layout=${LAYOUT:-pinned}
 case "$layout" in
   pinned) monitor_cpu="monitor_cpu = 0"
-          plant_args='plant_args = ["--cpu", "0", "--fifo", "80", "--mlock"]'
+          plant_os='"--cpu", "0", "--fifo", "80", "--mlock"'
           ctrl_cpu='"--cpu", "1", ' ;;
-  free)   monitor_cpu=""; plant_args=""; ctrl_cpu="" ;;
+  free)   monitor_cpu=""; plant_os=""; ctrl_cpu="" ;;
   *) echo "max_rate.sh: LAYOUT '$layout': expected pinned or free" >&2; exit 2 ;;
 esac
 out=out/max-rate
@@ -24,6 +25,13 @@ mkdir -p "$out"
 echo "rate_hz,wait,overruns,sample_gaps,watchdog_events,late_commands,jitter_p99_us,rtt_p50_us" > "$out/report.csv"
 for wait in busy event; do
   for rate in $rates; do
+    # Pinned: the plant spins the last half of each period (waking from idle is what costs a
+    # virtual machine most); free: the default hybrid timer (50 us).
+    if [ "$layout" = pinned ]; then
+      plant_args="plant_args = [\"--timer\", \"hybrid:$((500000 / rate))\", $plant_os]"
+    else
+      plant_args=""
+    fi
     cat > "$out/${wait}_${rate}.toml" <<TOML
 name = "max_rate_${wait}_${rate}"
 preset = "realistic"

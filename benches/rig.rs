@@ -20,13 +20,15 @@ fn sh(cmd: &mut Command) -> std::process::Output {
 }
 
 /// The two-core layout of README "Timing": controller alone on CPU 1, plant and monitor on
-/// CPU 0; the real-time plant at SCHED_FIFO 80 with mlockall (the lockstep plant spins and
+/// CPU 0; the real-time plant at SCHED_FIFO 80 with mlockall, spinning the last half period (the lockstep plant spins and
 /// would starve the monitor on its core at FIFO, so it stays SCHED_OTHER).
 fn scenario(dir: &Path, name: &str, mode: &str, rate: f64, duration: f64, bin: &Path) -> PathBuf {
     let fifo = if mode == "realtime" { ", \"--fifo\", \"80\", \"--mlock\"" } else { "" };
+    // Spin half of each period: on a virtual machine, waking from idle is what costs most.
+    let timer = format!("hybrid:{}", (500_000.0 / rate) as u64);
     let text = format!(
         "name = \"{name}\"\npreset = \"realistic\"\nmode = \"{mode}\"\nrate_hz = {rate}\nduration = {duration}\ntd = \"sine:2:2\"\n\
-         monitor_cpu = 0\nplant_args = [\"--timer\", \"hybrid\", \"--cpu\", \"0\"{fifo}]\n\
+         monitor_cpu = 0\nplant_args = [\"--timer\", \"{timer}\", \"--cpu\", \"0\"{fifo}]\n\
          [controller]\ncommand = [\"{}\", \"run\", \"--wait\", \"busy\", \"--cpu\", \"1\", \"--cert\", \"{}\"]\n",
         bin.join("ctrl-proc").display(),
         root().join("scenarios/cert_realistic_io.json").display()
@@ -138,21 +140,9 @@ fn main() {
     // Baselines: iceoryx2 ping-pong of the rig's payloads, back to back (as iceoryx2's own
     // benchmark), and paced at 1 kHz with the real-time plant's timer, core and priority.
     let free = ["--n", "50000", "--warmup", "5000", "--cpu-ping", "0", "--cpu-pong", "1"];
-    let paced = [
-        "--n",
-        "10000",
-        "--warmup",
-        "500",
-        "--cpu-ping",
-        "0",
-        "--cpu-pong",
-        "1",
-        "--rate",
-        "1000",
-        "--fifo",
-        "80",
-        "--mlock",
-    ];
+    let paced = "--n 10000 --warmup 500 --cpu-ping 0 --cpu-pong 1 --rate 1000 --timer hybrid:500 \
+                 --fifo 80 --mlock";
+    let paced: Vec<&str> = paced.split_whitespace().collect();
     let sc_rt = scenario(&dir, "rt1k", "realtime", 1000.0, 10.0, &bin);
     let sc_rt10 = scenario(&dir, "rt10k", "realtime", 10_000.0, 5.0, &bin);
     let sc_ls10 = scenario(&dir, "ls10k", "lockstep", 10_000.0, 10.0, &bin);

@@ -52,6 +52,9 @@ enum Cmd {
         /// Pace the pings at this rate (Hz) as the plant is paced; default back to back.
         #[arg(long)]
         rate: Option<f64>,
+        /// Deadline timer of the paced pings, as plant-proc --timer.
+        #[arg(long, default_value = "hybrid")]
+        timer: String,
         /// SCHED_FIFO priority of the ping side (as plant-proc --fifo).
         #[arg(long)]
         fifo: Option<i32>,
@@ -117,8 +120,22 @@ fn main() -> ExitCode {
     let (scenario, out) = match Cli::parse().cmd {
         Cmd::Run { scenario, out } => (scenario, out),
         Cmd::Campaign { spec, out, doc, jobs } => return campaign(spec, out, doc, jobs),
-        Cmd::Pingpong { n, warmup, cpu_ping, cpu_pong, rate, fifo, mlock } => {
-            return match monitor::pingpong::ping(n, warmup, cpu_ping, cpu_pong, rate, fifo, mlock) {
+        Cmd::Pingpong { n, warmup, cpu_ping, cpu_pong, rate, timer, fifo, mlock } => {
+            let timer = match shm_schema::os::Timer::parse(&timer) {
+                Ok(t) => t,
+                Err(e) => return plant_proc::RigError::usage(e).report("monitor"),
+            };
+            let cfg = monitor::pingpong::PingConfig {
+                n,
+                warmup,
+                cpu_ping,
+                cpu_pong,
+                rate_hz: rate,
+                timer,
+                fifo,
+                mlock,
+            };
+            return match monitor::pingpong::ping(&cfg) {
                 Ok(p) => {
                     println!("{}", serde_json::to_string(&p).unwrap_or_default());
                     ExitCode::SUCCESS

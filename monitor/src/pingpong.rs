@@ -58,19 +58,25 @@ pub fn pong(instance: &str, n: u64) -> Result<(), RigError> {
     Ok(())
 }
 
-/// The ping side: starts the pong process, then times `n` round trips after `warmup`.
-/// With `rate_hz`, each ping starts on an absolute deadline (the plant's hybrid timer), so the
-/// baseline sleeps between round trips as the plant does; without it, pings run back to back.
-/// `fifo` and `mlock` give the ping side the plant's scheduling, for a like-for-like baseline.
-pub fn ping(
-    n: u64,
-    warmup: u64,
-    cpu_ping: Option<usize>,
-    cpu_pong: Option<usize>,
-    rate_hz: Option<f64>,
-    fifo: Option<i32>,
-    mlock: bool,
-) -> Result<Percentiles, RigError> {
+/// What `ping` runs: `n` timed round trips after `warmup`, the cores of both sides, and, with
+/// `rate_hz`, pings that start on absolute deadlines met with `timer` (as plant-proc --timer),
+/// so that the baseline sleeps between round trips as the plant does (without it, pings run
+/// back to back); `fifo` and `mlock` give the ping side the plant's scheduling.
+#[derive(Debug, Clone)]
+pub struct PingConfig {
+    pub n: u64,
+    pub warmup: u64,
+    pub cpu_ping: Option<usize>,
+    pub cpu_pong: Option<usize>,
+    pub rate_hz: Option<f64>,
+    pub timer: Timer,
+    pub fifo: Option<i32>,
+    pub mlock: bool,
+}
+
+/// The ping side: starts the pong process, then times the round trips.
+pub fn ping(cfg: &PingConfig) -> Result<Percentiles, RigError> {
+    let PingConfig { n, warmup, cpu_ping, cpu_pong, rate_hz, timer, fifo, mlock } = cfg.clone();
     let instance = format!("pp{}", std::process::id());
     let rig = Rig::new(&instance, "ping").map_err(RigError::run)?;
     let samples = rig.samples().map_err(RigError::run)?;
@@ -112,7 +118,7 @@ pub fn ping(
     for seq in 0..n + warmup {
         if let Some(p) = period_ns {
             deadline += p;
-            sleep_until(deadline, Timer::Hybrid { spin_ns: 50_000 });
+            sleep_until(deadline, timer);
         }
         let s = publ.loan_uninit().map_err(|x| e("loan", x))?;
         // Stamped where the plant stamps t_pub_ns: after the loan, before the payload write.

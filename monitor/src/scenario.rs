@@ -51,7 +51,8 @@ pub struct Scenario {
     pub delay_events: Vec<String>,
     /// The largest delay the run may switch to (s).
     pub max_delay: Option<f64>,
-    /// Real-time deadline sleeping: "nanosleep" or "hybrid".
+    /// Real-time deadline sleeping, as plant-proc --timer: "nanosleep", "hybrid", "hybrid:US"
+    /// or "spin".
     pub timer: Option<String>,
     /// Pin the monitor to this CPU (the plant's and controller's are their own --cpu flags,
     /// in plant_args and the controller command). On two cores: the controller alone on one,

@@ -126,7 +126,8 @@ struct RunArgs {
     /// lockstep (advance only when the answer arrives) or realtime (paced by the clock).
     #[arg(long, default_value = "realtime")]
     mode: String,
-    /// Deadline sleeping in real time: nanosleep or hybrid (sleep, then spin the last 50 µs).
+    /// Deadline sleeping in real time: nanosleep, hybrid (sleep, then spin the last 50 µs),
+    /// hybrid:US (spin the last US µs) or spin (never sleep).
     #[arg(long, default_value = "hybrid")]
     timer: String,
     /// Overrun policy: skip, catchup or stop:N.
@@ -302,11 +303,7 @@ fn run_process(a: RunArgs) -> Result<(), RigError> {
         "realtime" => false,
         m => return Err(RigError::usage(format!("--mode '{m}': expected lockstep or realtime"))),
     };
-    let timer = match a.timer.as_str() {
-        "nanosleep" => Timer::Nanosleep,
-        "hybrid" => Timer::Hybrid { spin_ns: 50_000 },
-        t => return Err(RigError::usage(format!("--timer '{t}': expected nanosleep or hybrid"))),
-    };
+    let timer = Timer::parse(&a.timer).map_err(RigError::usage)?;
     let overrun = match a.overrun.as_str() {
         "skip" => OverrunPolicy::Skip,
         "catchup" => OverrunPolicy::CatchUp,

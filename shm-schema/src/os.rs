@@ -69,6 +69,24 @@ pub enum Timer {
     Hybrid { spin_ns: u64 },
 }
 
+impl Timer {
+    /// `nanosleep`, `hybrid` (spin the last 50 µs), `hybrid:US` (spin the last US µs) or `spin`
+    /// (never sleep: a core busy, but no wake-up from idle, which costs a virtual machine the
+    /// most).
+    pub fn parse(spec: &str) -> Result<Self, String> {
+        let bad = || format!("--timer '{spec}': expected nanosleep, hybrid, hybrid:US or spin");
+        match spec {
+            "nanosleep" => Ok(Self::Nanosleep),
+            "hybrid" => Ok(Self::Hybrid { spin_ns: 50_000 }),
+            "spin" => Ok(Self::Hybrid { spin_ns: u64::MAX }),
+            _ => match spec.strip_prefix("hybrid:").map(str::parse::<u64>) {
+                Some(Ok(us)) if us > 0 => Ok(Self::Hybrid { spin_ns: us.saturating_mul(1000) }),
+                _ => Err(bad()),
+            },
+        }
+    }
+}
+
 /// Sleeps until CLOCK_MONOTONIC reaches `deadline_ns`.
 #[inline]
 pub fn sleep_until(deadline_ns: u64, timer: Timer) {
@@ -101,5 +119,30 @@ pub fn sleep_until(deadline_ns: u64, timer: Timer) {
                 std::hint::spin_loop();
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Timer;
+
+    #[test]
+    fn timer_specs_parse_and_bad_ones_name_the_flag() {
+        assert_eq!(Timer::parse("nanosleep"), Ok(Timer::Nanosleep));
+        assert_eq!(Timer::parse("hybrid"), Ok(Timer::Hybrid { spin_ns: 50_000 }));
+        assert_eq!(Timer::parse("hybrid:500"), Ok(Timer::Hybrid { spin_ns: 500_000 }));
+        assert_eq!(Timer::parse("spin"), Ok(Timer::Hybrid { spin_ns: u64::MAX }));
+        for bad in ["hybrid:0", "hybrid:x", "hybrid:", "sleep"] {
+            let e = Timer::parse(bad).unwrap_err();
+            assert!(e.starts_with(&format!("--timer '{bad}'")), "{e}");
+        }
+    }
+
+    /// `spin` never sleeps: a deadline in the past returns at once, one ahead is met exactly.
+    #[test]
+    fn spin_timer_waits_for_the_deadline_without_sleeping() {
+        let t0 = crate::now_ns();
+        super::sleep_until(t0 + 200_000, Timer::parse("spin").unwrap());
+        assert!(crate::now_ns() >= t0 + 200_000);
     }
 }

@@ -34,7 +34,7 @@ pub fn iceoryx2_config() -> Result<iceoryx2::config::Config, String> {
         let text = e.to_string();
         let mut lines = text.lines().map(str::trim).filter(|l| !l.is_empty());
         let head = lines.next().unwrap_or("").to_string();
-        match lines.last() {
+        match lines.next_back() {
             Some(reason) => format!("{head}: {reason}"),
             None => head,
         }
