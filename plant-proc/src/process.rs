@@ -145,6 +145,7 @@ pub fn run(
         std::thread::sleep(Duration::from_millis(1));
     }
 
+    listened.set(ready_service.dynamic_config().number_of_listeners() > 0);
     let mut stats = RunStats::default();
     let mut applied = Applied { u: 0.0, seq: u64::MAX, rtt: 0, fresh_at: 0, fallback: false };
     let mut last_answered: Option<u64> = None;
