@@ -46,9 +46,9 @@ pub struct CtrlStats {
     pub worst_exec_ns: u64,
 }
 
-/// What the controller reads of a sample, in place: the leading fields, three of the
-/// sample's five cache lines (a copy of all of them costs the round trip two more transfers
-/// from the plant's core).
+/// What the controller reads of a sample, in place: the leading fields, two of the sample's
+/// five cache lines (bytes 0-119); `u_applied` (the third line) only when joining a running
+/// loop. Each line read is a transfer from the plant's core inside the round trip.
 struct Seen {
     seq: u64,
     flags: u32,
@@ -57,12 +57,13 @@ struct Seen {
     x: [f64; 8],
     t_sen: f64,
     v: f64,
+    /// Read only when `joining`.
     u_applied: f64,
 }
 
 impl Seen {
     #[inline]
-    fn of(p: &PlantSample) -> Self {
+    fn of(p: &PlantSample, joining: bool) -> Self {
         Self {
             seq: p.seq,
             flags: p.flags,
@@ -71,7 +72,7 @@ impl Seen {
             x: p.x,
             t_sen: p.t_sen,
             v: p.v,
-            u_applied: p.u_applied,
+            u_applied: if joining { p.u_applied } else { 0.0 },
         }
     }
 }
@@ -173,13 +174,13 @@ pub fn run(law: &mut dyn ControlLaw, cfg: &CtrlConfig) -> Result<CtrlStats, RigE
             continue;
         };
         let t_recv = now_ns();
-        let mut s = Seen::of(&sample);
+        let mut s = Seen::of(&sample, first);
         drop(sample);
         // Behind the plant (a slow law, a busy core): answer only the newest sample. Looked
         // for only when this one is stale, which costs an on-time turn nothing.
         if t_recv.saturating_sub(s.t_pub_ns) > stale_ns {
             while let Ok(Some(newer)) = sub.receive() {
-                s = Seen::of(&newer);
+                s = Seen::of(&newer, first);
                 stats.skipped += 1;
             }
         }
