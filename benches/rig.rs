@@ -172,18 +172,17 @@ fn main() {
         }));
     }
     let med = |f: &dyn Fn(&serde_json::Value) -> f64| median(rounds.iter().map(f).collect());
-    let rt = |q: &'static str| move |r: &serde_json::Value| us(&r["rig_1khz"]["round_trip_ns"][q]);
-    let rt10 =
-        |q: &'static str| move |r: &serde_json::Value| us(&r["rig_10khz"]["round_trip_ns"][q]);
-    let ratio10 = |q: &'static str| {
-        move |r: &serde_json::Value| {
-            us(&r["rig_10khz"]["round_trip_ns"][q]) / us(&r["pingpong_ns"][q])
-        }
+    // Figures of one round: a rig run's round trip, a ping-pong's, and their ratio.
+    type Of = Box<dyn Fn(&serde_json::Value) -> f64>;
+    let rtt = |run: &'static str, q: &'static str| -> Of {
+        Box::new(move |r| us(&r[run]["round_trip_ns"][q]))
     };
-    let pp = |k: &'static str, q: &'static str| move |r: &serde_json::Value| us(&r[k][q]);
-    let ratio = |k: &'static str, q: &'static str| {
-        move |r: &serde_json::Value| us(&r["rig_1khz"]["round_trip_ns"][q]) / us(&r[k][q])
+    let pp = |k: &'static str, q: &'static str| -> Of { Box::new(move |r| us(&r[k][q])) };
+    let over = |run: &'static str, k: &'static str, q: &'static str| -> Of {
+        Box::new(move |r| us(&r[run]["round_trip_ns"][q]) / us(&r[k][q]))
     };
+    let ratio = |k: &'static str, q: &'static str| over("rig_1khz", k, q);
+    let ratio10 = |q: &'static str| over("rig_10khz", "pingpong_ns", q);
     let (free_k, paced_k) = ("pingpong_ns", "pingpong_paced_1khz_ns");
     let jit = |r: &serde_json::Value| us(&r["rig_1khz"]["period_jitter_ns"]["p99"]);
     let wake = |r: &serde_json::Value| us(&r["rig_1khz"]["wake_latency_ns"]["p99"]);
@@ -193,35 +192,19 @@ fn main() {
     let num = |k: &'static str| move |r: &serde_json::Value| r[k].as_f64().unwrap_or(f64::NAN);
 
     println!("rig bench: medians of {ROUNDS} rounds (each round: baselines, then the rig)");
-    println!(
-        "  ping-pong, back to back       p50 {:8.2} µs  p99.9 {:8.2} µs",
-        med(&pp(free_k, "p50")),
-        med(&pp(free_k, "p99_9"))
-    );
-    println!(
-        "  ping-pong, paced 1 kHz        p50 {:8.2} µs  p99.9 {:8.2} µs",
-        med(&pp(paced_k, "p50")),
-        med(&pp(paced_k, "p99_9"))
-    );
-    println!(
-        "  rig round trip, 1 kHz, busy   p50 {:8.2} µs  p99.9 {:8.2} µs",
-        med(&rt("p50")),
-        med(&rt("p99_9"))
-    );
-    println!(
-        "  ratio rig / paced ping-pong   p50 {:8.2}     p99.9 {:8.2}   (targets 1.2, 1.5)",
-        med(&ratio(paced_k, "p50")),
-        med(&ratio(paced_k, "p99_9"))
-    );
-    println!(
-        "  ratio rig / back-to-back      p50 {:8.2}     p99.9 {:8.2}",
-        med(&ratio(free_k, "p50")),
-        med(&ratio(free_k, "p99_9"))
-    );
+    let line = |label: &str, a: &Of, b: &Of, unit: &str| {
+        println!("  {label:<30} p50 {:8.2}{unit}  p99.9 {:8.2}{unit}", med(a), med(b));
+    };
+    line("ping-pong, back to back", &pp(free_k, "p50"), &pp(free_k, "p99_9"), " µs");
+    line("ping-pong, paced 1 kHz", &pp(paced_k, "p50"), &pp(paced_k, "p99_9"), " µs");
+    line("rig round trip, 1 kHz, busy", &rtt("rig_1khz", "p50"), &rtt("rig_1khz", "p99_9"), " µs");
+    line("ratio rig / paced ping-pong", &ratio(paced_k, "p50"), &ratio(paced_k, "p99_9"), "");
+    println!("  (targets: p50 1.2, p99.9 1.5)");
+    line("ratio rig / back-to-back", &ratio(free_k, "p50"), &ratio(free_k, "p99_9"), "");
     println!(
         "  rig round trip, 10 kHz, busy  p50 {:8.2} µs  p99.9 {:8.2} µs; / back-to-back p50 {:.2} p99.9 {:.2}",
-        med(&rt10("p50")),
-        med(&rt10("p99_9")),
+        med(&rtt("rig_10khz", "p50")),
+        med(&rtt("rig_10khz", "p99_9")),
         med(&ratio10("p50")),
         med(&ratio10("p99_9"))
     );

@@ -125,6 +125,8 @@ pub fn run(
         .create()
         .map_err(|e| rig_err(format!("iceoryx2: notifier: {e:?}")))?;
     let listened = std::cell::Cell::new(false);
+    let look_for_listeners =
+        || listened.set(ready_service.dynamic_config().number_of_listeners() > 0);
     let mut next_event = 0;
     let mut stop_requested = false;
 
@@ -141,11 +143,11 @@ pub fn run(
         }
         // Delivers the rig info (history) to subscribers that joined since.
         let _ = info.update_connections();
-        listened.set(ready_service.dynamic_config().number_of_listeners() > 0);
+        look_for_listeners();
         std::thread::sleep(Duration::from_millis(1));
     }
 
-    listened.set(ready_service.dynamic_config().number_of_listeners() > 0);
+    look_for_listeners();
     let mut stats = RunStats::default();
     let mut applied = Applied { u: 0.0, seq: u64::MAX, rtt: 0, fresh_at: 0, fallback: false };
     let mut last_answered: Option<u64> = None;
@@ -379,7 +381,7 @@ pub fn run(
             // Late joiners (a monitor, a swapped-in controller) get the rig info too; a
             // successor cannot answer before it has, so this bounds a hot swap's gap.
             let _ = info.update_connections();
-            listened.set(ready_service.dynamic_config().number_of_listeners() > 0);
+            look_for_listeners();
         }
     }
     Ok(stats)
