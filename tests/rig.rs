@@ -722,7 +722,10 @@ fn a_controller_too_slow_for_the_rate_brings_the_fallback() {
 
 /// ctrl-proc --wait event sleeps in an iceoryx2 WaitSet on the plant's sample-ready event:
 /// a lockstep run answers every sample (the same trajectory as busy polling), a real-time run
-/// loses nothing.
+/// loses nothing and is woken by the event: without it the controller would wake only on its
+/// 100 ms timeout, some 10 answers in this second. How many of the 1001 it answers in real
+/// time depends on the load (a late wake-up answers only the newest sample; 962 under the full
+/// test suite on two cores): timing, so it is measured in benches/max_rate.sh, not here.
 #[test]
 fn an_event_woken_controller_serves_lockstep_and_real_time() {
     let d = scratch("rig_event");
@@ -739,7 +742,8 @@ fn an_event_woken_controller_serves_lockstep_and_real_time() {
         let s = summary(&out);
         assert_eq!(s["sample_gaps"], 0, "{mode}");
         let commands = s["commands"].as_u64().unwrap();
-        assert!(commands >= 990, "{mode}: {commands} commands for 1001 samples");
+        let least = if mode == "lockstep" { 1001 } else { 500 };
+        assert!(commands >= least, "{mode}: {commands} commands for 1001 samples");
     }
     let (h, a) = read_csv(&d.join("busy/samples.csv"));
     let (_, b) = read_csv(&d.join("lockstep/samples.csv"));

@@ -303,3 +303,28 @@ pub fn bin_dir() -> PathBuf {
         .and_then(|p| p.parent().map(Path::to_path_buf))
         .unwrap_or_else(|| PathBuf::from("."))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::Scenario;
+
+    /// Every shipped rig scenario loads (the campaign spec and the PID gains are other files).
+    #[test]
+    fn every_shipped_scenario_loads() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios");
+        let mut n = 0;
+        for entry in std::fs::read_dir(&dir).unwrap().flatten() {
+            let p = entry.path();
+            let text = std::fs::read_to_string(&p).unwrap_or_default();
+            if p.extension().is_some_and(|e| e == "toml")
+                && text.lines().any(|l| l.trim() == "[controller]")
+            {
+                if let Err(e) = Scenario::load(&p) {
+                    panic!("{}: {}", p.display(), e.msg);
+                }
+                n += 1;
+            }
+        }
+        assert!(n >= 7, "{n} scenarios found in {}", dir.display());
+    }
+}
