@@ -138,9 +138,9 @@ mod tests {
         }
     }
 
-    /// `spin` never sleeps: a deadline in the past returns at once, one ahead is met exactly.
+    /// `spin` (which never sleeps) still waits until the deadline.
     #[test]
-    fn spin_timer_waits_for_the_deadline_without_sleeping() {
+    fn spin_timer_waits_until_the_deadline() {
         let t0 = crate::now_ns();
         super::sleep_until(t0 + 200_000, Timer::parse("spin").unwrap());
         assert!(crate::now_ns() >= t0 + 200_000);
