@@ -112,8 +112,10 @@ pub fn run(law: &mut dyn ControlLaw, cfg: &CtrlConfig) -> Result<CtrlStats, RigE
         .create()
         .map_err(|e| RigError::run(format!("iceoryx2: subscriber: {e:?}")))?;
     let commands = rig.commands().map_err(RigError::run)?;
+    // Two loans: the next command's, held while waiting, and one for the rogue mode's extras.
     let publisher = commands
         .publisher_builder()
+        .max_loaned_samples(2)
         .create()
         .map_err(|e| RigError::run(format!("iceoryx2: publisher: {e:?}")))?;
     let waitset = WaitSetBuilder::new()
@@ -140,6 +142,12 @@ pub fn run(law: &mut dyn ControlLaw, cfg: &CtrlConfig) -> Result<CtrlStats, RigE
     }
     let mut first = true;
     let mut polls = 0u32;
+    let loan =
+        || publisher.loan_uninit().map_err(|e| RigError::run(format!("iceoryx2: loan: {e:?}")));
+    // The next command's chunk is loaned while waiting: a loan first takes back the chunks
+    // every subscriber has returned (reads from the plant's and the monitor's cores), which
+    // measured 150-200 ns of the command hop at 10 kHz when done between receipt and publish.
+    let mut ahead = Some(loan()?);
     loop {
         if TERM.load(Ordering::Relaxed) {
             // Asked to make way (a graceful swap): the last answer is out, leave.
@@ -175,12 +183,14 @@ pub fn run(law: &mut dyn ControlLaw, cfg: &CtrlConfig) -> Result<CtrlStats, RigE
         };
         let t_recv = now_ns();
         let mut s = Seen::of(&sample, first);
-        drop(sample);
+        // Released only once the command is out: the release writes to the plant's side.
+        let mut held = sample;
         // Behind the plant (a slow law, a busy core): answer only the newest sample. Looked
         // for only when this one is stale, which costs an on-time turn nothing.
         if t_recv.saturating_sub(s.t_pub_ns) > stale_ns {
             while let Ok(Some(newer)) = sub.receive() {
                 s = Seen::of(&newer, first);
+                held = newer;
                 stats.skipped += 1;
             }
         }
@@ -231,7 +241,16 @@ pub fn run(law: &mut dyn ControlLaw, cfg: &CtrlConfig) -> Result<CtrlStats, RigE
                 _ => {}
             }
         }
-        send(cmd)?;
+        let chunk = match ahead.take() {
+            Some(c) => c,
+            None => loan()?,
+        };
+        chunk
+            .write_payload(cmd)
+            .send()
+            .map_err(|e| RigError::run(format!("iceoryx2: send: {e:?}")))?;
+        drop(held);
+        ahead = Some(loan()?);
         stats.commands += 1;
         if s.flags & flags::FINAL != 0 {
             return Ok(stats);

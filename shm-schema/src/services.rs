@@ -96,7 +96,9 @@ impl Rig {
 
     /// `plant/sample`: one publisher (the plant), up to 8 subscribers (controller, monitor,
     /// spares for a hot swap), no history, a subscriber buffer of MONITOR_BUFFER, overflow
-    /// overwrites the oldest sample (a stalled subscriber never blocks the plant).
+    /// overwrites the oldest sample (a stalled subscriber never blocks the plant); a
+    /// subscriber holds up to 2 samples (ctrl-proc keeps one until its answer is out and may
+    /// take a newer one meanwhile).
     pub fn samples(&self) -> Result<PortFactory<Ipc, PlantSample, ()>, String> {
         self.node
             .service_builder(&self.name("plant/sample")?)
@@ -105,6 +107,7 @@ impl Rig {
             .max_subscribers(8)
             .history_size(0)
             .subscriber_max_buffer_size(MONITOR_BUFFER)
+            .subscriber_max_borrowed_samples(2)
             .enable_safe_overflow(true)
             .open_or_create()
             .map_err(|e| err("open plant/sample", e))
