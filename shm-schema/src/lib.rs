@@ -79,7 +79,7 @@ pub struct PlantSample {
 }
 
 /// One motor-current command (controller -> plant, monitor).
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
 #[type_name("eps_hil::CurrentCommand")]
 #[repr(C)]
 pub struct CurrentCommand {
