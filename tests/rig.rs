@@ -720,6 +720,27 @@ fn a_controller_too_slow_for_the_rate_brings_the_fallback() {
     assert!(s["controller_exec_ns"]["p50"].as_u64().unwrap() >= 3_000_000);
 }
 
+/// A controller that takes 1.5 ms per answer at 1 kHz answers each sample one or two periods
+/// late, inside the watchdog's 3 periods, so its answers are applied: the round trip of each
+/// is measured from its own sample's publish, so none can be shorter than the 1.5 ms the
+/// controller spends on it (measured from the newest sample instead, they would be under 1 ms).
+#[test]
+fn a_late_answer_has_its_round_trip_from_its_own_sample() {
+    let d = scratch("rig_late");
+    let mut ctrl = pdc_controller();
+    ctrl.extend(["--slow-us".to_string(), "1500".to_string()]);
+    let sc = scenario(&d, "late", "realtime", 1.0, "sine:2:2", &ctrl);
+    let out = d.join("run");
+    let o = monitor(&sc, &out);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let (h, rows) = read_csv(&out.join("samples.csv"));
+    let i = h.iter().position(|x| x == "round_trip_ns").unwrap();
+    let rtts: Vec<f64> = rows.iter().map(|r| r[i]).filter(|&v| v > 0.0).collect();
+    assert!(rtts.len() > 100, "{} answers applied", rtts.len());
+    let shortest = rtts.iter().cloned().fold(f64::INFINITY, f64::min);
+    assert!(shortest >= 1.5e6, "a late answer's round trip of {shortest} ns");
+}
+
 /// ctrl-proc --wait event sleeps in an iceoryx2 WaitSet on the plant's sample-ready event:
 /// a lockstep run answers every sample (the same trajectory as busy polling), a real-time run
 /// loses nothing and is woken by the event: without it the controller would wake only on its

@@ -69,6 +69,11 @@ const INFO_EVERY: u64 = 8;
 /// Polls of the command subscriber between two reads of the clock while waiting for an answer.
 const CLOCK_EVERY: u32 = 8;
 
+/// Publish stamps kept, by sequence number, so that an answer arriving periods after its sample
+/// gets its round trip from that sample's publish (the watchdog takes answers up to
+/// `--watchdog` periods old; an older one's round trip is not stamped).
+const STAMPS: usize = 64;
+
 fn rig_err(e: String) -> RigError {
     RigError::run(e)
 }
@@ -198,6 +203,8 @@ pub fn run(
     let s0 = plant.sample();
     let mut obs = inj.observe(s0.k, s0.t, &s0.x, s0.t_sen);
     let mut t_pub = publish(&s0, &obs, inj, lock_flag, &applied, &stats, 0)?;
+    let mut stamps = [(u64::MAX, 0u64); STAMPS];
+    stamps[0] = (s0.k, t_pub);
     let mut deadline = 0;
 
     for k in 0..cfg.periods {
@@ -255,7 +262,10 @@ pub fn run(
                 applied = Applied {
                     u,
                     seq: c.answers_seq,
-                    rtt: arrival.saturating_sub(t_pub),
+                    rtt: match stamps[c.answers_seq as usize % STAMPS] {
+                        (seq, sent) if seq == c.answers_seq => arrival.saturating_sub(sent),
+                        _ => 0,
+                    },
                     fresh_at: k,
                     fallback: false,
                 };
@@ -373,6 +383,7 @@ pub fn run(
         let s = plant.sample();
         obs = inj.observe(s.k, s.t, &s.x, s.t_sen);
         t_pub = publish(&s, &obs, inj, fl, &Applied { u, ..applied }, &stats, wake)?;
+        stamps[s.k as usize % STAMPS] = (s.k, t_pub);
         stats.periods += 1;
         if last {
             break;
