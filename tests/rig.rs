@@ -147,7 +147,16 @@ fn realtime_run_at_1_khz_has_no_sequence_gaps() {
     let s = summary(&out);
     assert_eq!(s["samples"], 5001, "{s}");
     assert_eq!(s["sample_gaps"], 0, "{s}");
-    assert!(s["round_trip_ns"]["count"].as_u64().unwrap() > 4000, "{s}");
+    let rtt = &s["round_trip_ns"];
+    let answered = rtt["count"].as_u64().unwrap();
+    assert!(answered > 4000, "{s}");
+    // Every answer is split into its hops; no part of a round trip exceeds the whole.
+    for part in ["measurement_hop_ns", "command_hop_ns"] {
+        let n = s[part]["count"].as_u64().unwrap();
+        assert!(n + 2 >= answered && n <= answered, "{part}: {n} of {answered}");
+        assert!(s[part]["p50"].as_u64().unwrap() > 0, "{part}");
+        assert!(s[part]["max"].as_u64() <= rtt["max"].as_u64(), "{part}: {s}");
+    }
     for f in ["samples.csv", "commands.csv", "tsen.png", "summary.json"] {
         assert!(out.join(f).exists(), "{f}");
     }

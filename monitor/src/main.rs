@@ -168,11 +168,13 @@ fn main() -> ExitCode {
                 s.scenario, s.mode, s.rate_hz, s.samples, s.commands, s.sample_gaps, s.overruns, s.watchdog_events, s.rejected_commands
             );
             println!(
-                "monitor: round trip p50 {:.1} µs p99.9 {:.1} µs; period jitter p99 {:.1} µs; controller {:.2} µs p50",
+                "monitor: round trip p50 {:.2} µs (measurement hop {:.2} + controller {:.2} + command hop {:.2}), p99.9 {:.1} µs; period jitter p99 {:.1} µs",
                 us(s.round_trip_ns.p50),
+                us(s.measurement_hop_ns.p50),
+                us(s.controller_exec_ns.p50),
+                us(s.command_hop_ns.p50),
                 us(s.round_trip_ns.p99_9),
-                us(s.period_jitter_ns.p99),
-                us(s.controller_exec_ns.p50)
+                us(s.period_jitter_ns.p99)
             );
             println!("monitor: run folder {}", out.display());
             for w in &s.swaps {

@@ -53,8 +53,11 @@ pub struct Summary {
     pub wake_latency_ns: Percentiles,
     /// Sample publish to command arrival at the plant (ns).
     pub round_trip_ns: Percentiles,
-    /// The controller's own computation time (ns).
+    /// The round trip's parts (docs/protocol.md, "Timing"): sample publish to the controller's
+    /// receipt, the controller's turn (receipt to publish), its publish to arrival at the plant.
+    pub measurement_hop_ns: Percentiles,
     pub controller_exec_ns: Percentiles,
+    pub command_hop_ns: Percentiles,
     pub controllers: Vec<String>,
     /// Samples with a fault active, and those of them that were dropouts.
     pub fault_periods: u64,
@@ -422,7 +425,9 @@ pub fn run_scenario(
         period_jitter_ns: tally.jitter.percentiles(),
         wake_latency_ns: tally.wake.percentiles(),
         round_trip_ns: tally.rtt.percentiles(),
+        measurement_hop_ns: tally.hops.measurement.percentiles(),
         controller_exec_ns: tally.exec.percentiles(),
+        command_hop_ns: tally.hops.command.percentiles(),
         controllers: tally.controllers.clone(),
         fault_periods: tally.fault_periods,
         dropout_periods: tally.dropout_periods,

@@ -1,6 +1,7 @@
 //! Figures kept as samples and commands arrive, so that they cover every message even when the
 //! monitor records only every Nth one (`record_every`, long runs).
 
+use crate::hops::Hops;
 use crate::stats::Figure;
 use shm_schema::{flags, name_of, CurrentCommand, PlantSample};
 
@@ -19,9 +20,11 @@ pub struct Tally {
     pub wake: Figure,
     pub rtt: Figure,
     pub exec: Figure,
+    pub hops: Hops,
     pub controllers: Vec<String>,
     pub last: Option<PlantSample>,
     last_cmd_seq: Option<u64>,
+    last_rtt_seq: u64,
     last_name: [u8; 16],
 }
 
@@ -41,9 +44,11 @@ impl Tally {
             wake: Figure::default(),
             rtt: Figure::default(),
             exec: Figure::default(),
+            hops: Hops::default(),
             controllers: Vec::new(),
             last: None,
             last_cmd_seq: None,
+            last_rtt_seq: u64::MAX,
             last_name: [0xff; 16],
         }
     }
@@ -60,9 +65,12 @@ impl Tally {
         if s.seq > 0 && self.realtime {
             self.wake.record(s.wake_latency_ns.unsigned_abs());
         }
-        if s.round_trip_ns > 0 {
+        // A held command is reported again by the following samples: counted once.
+        if s.round_trip_ns > 0 && s.u_seq != self.last_rtt_seq {
             self.rtt.record(s.round_trip_ns);
+            self.last_rtt_seq = s.u_seq;
         }
+        self.hops.sample(s);
         self.fallback_periods += u64::from(s.flags & flags::FALLBACK != 0);
         self.fault_periods += u64::from(s.faults != 0);
         self.dropout_periods += u64::from(s.flags & flags::DROPOUT != 0);
@@ -76,6 +84,7 @@ impl Tally {
         }
         self.last_cmd_seq = Some(c.answers_seq);
         self.exec.record(c.exec_ns);
+        self.hops.command(c);
         if c.controller != self.last_name {
             self.last_name = c.controller;
             let name = name_of(&c.controller);
@@ -83,5 +92,27 @@ impl Tally {
                 self.controllers.push(name);
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_held_answer_reported_by_several_samples_counts_once() {
+        let mut t = Tally::new(1_000_000, true);
+        let s = |seq, u_seq, rtt| PlantSample {
+            seq,
+            t_pub_ns: seq * 1_000_000,
+            u_seq,
+            round_trip_ns: rtt,
+            ..Default::default()
+        };
+        // Answer 0 applied in period 1 and held through period 2; answer 2 in period 3.
+        for x in [s(0, u64::MAX, 0), s(1, 0, 2000), s(2, 0, 2000), s(3, 2, 3000)] {
+            t.sample(&x);
+        }
+        assert_eq!(t.rtt.percentiles().count, 2);
     }
 }
