@@ -208,6 +208,15 @@ fn main() {
         med(&ratio10("p50")),
         med(&ratio10("p99_9"))
     );
+    for (run, label) in [("rig_1khz", "1 kHz"), ("rig_10khz", "10 kHz")] {
+        let part = |k: &'static str| med(&|r: &serde_json::Value| us(&r[run][k]["p50"]));
+        println!(
+            "  rig {label:<6} p50 parts: measurement hop {:.2}, controller turn {:.2}, command hop {:.2} µs",
+            part("measurement_hop_ns"),
+            part("controller_exec_ns"),
+            part("command_hop_ns")
+        );
+    }
     for (i, r) in rounds.iter().enumerate() {
         let x = &r["rig_1khz"];
         println!(
