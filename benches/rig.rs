@@ -143,6 +143,10 @@ fn main() {
     let paced = "--n 10000 --warmup 500 --cpu-ping 0 --cpu-pong 1 --rate 1000 --timer hybrid:500 \
                  --fifo 80 --mlock";
     let paced: Vec<&str> = paced.split_whitespace().collect();
+    let paced10 =
+        "--n 50000 --warmup 5000 --cpu-ping 0 --cpu-pong 1 --rate 10000 --timer hybrid:50 \
+                   --fifo 80 --mlock";
+    let paced10: Vec<&str> = paced10.split_whitespace().collect();
     let sc_rt = scenario(&dir, "rt1k", "realtime", 1000.0, 10.0, &bin);
     let sc_rt10 = scenario(&dir, "rt10k", "realtime", 10_000.0, 5.0, &bin);
     let sc_ls10 = scenario(&dir, "ls10k", "lockstep", 10_000.0, 10.0, &bin);
@@ -151,6 +155,7 @@ fn main() {
     for i in 0..ROUNDS {
         let pp_free = pingpong(&bin, &free);
         let pp_paced = pingpong(&bin, &paced);
+        let pp_paced10 = pingpong(&bin, &paced10);
         let out = dir.join(format!("rt1k-{i}"));
         let (rt, _) = monitor_run(&bin, &sc_rt, &out);
         let (rt10, _) = monitor_run(&bin, &sc_rt10, &dir.join(format!("rt10k-{i}")));
@@ -162,6 +167,7 @@ fn main() {
         rounds.push(serde_json::json!({
             "pingpong_ns": pp_free,
             "pingpong_paced_1khz_ns": pp_paced,
+            "pingpong_paced_10khz_ns": pp_paced10,
             "rig_1khz": rt,
             "rig_10khz": rt10,
             "lockstep_steps_per_s_dt_0_1ms": steps_per_s(&out10),
@@ -182,8 +188,9 @@ fn main() {
         Box::new(move |r| us(&r[run]["round_trip_ns"][q]) / us(&r[k][q]))
     };
     let ratio = |k: &'static str, q: &'static str| over("rig_1khz", k, q);
-    let ratio10 = |q: &'static str| over("rig_10khz", "pingpong_ns", q);
-    let (free_k, paced_k) = ("pingpong_ns", "pingpong_paced_1khz_ns");
+    let (free_k, paced_k, paced10_k) =
+        ("pingpong_ns", "pingpong_paced_1khz_ns", "pingpong_paced_10khz_ns");
+    let ratio10 = |k: &'static str, q: &'static str| over("rig_10khz", k, q);
     let jit = |r: &serde_json::Value| us(&r["rig_1khz"]["period_jitter_ns"]["p99"]);
     let wake = |r: &serde_json::Value| us(&r["rig_1khz"]["wake_latency_ns"]["p99"]);
     let cyc = |k: &'static str| {
@@ -197,17 +204,24 @@ fn main() {
     };
     line("ping-pong, back to back", &pp(free_k, "p50"), &pp(free_k, "p99_9"), " µs");
     line("ping-pong, paced 1 kHz", &pp(paced_k, "p50"), &pp(paced_k, "p99_9"), " µs");
+    line("ping-pong, paced 10 kHz", &pp(paced10_k, "p50"), &pp(paced10_k, "p99_9"), " µs");
     line("rig round trip, 1 kHz, busy", &rtt("rig_1khz", "p50"), &rtt("rig_1khz", "p99_9"), " µs");
     line("ratio rig / paced ping-pong", &ratio(paced_k, "p50"), &ratio(paced_k, "p99_9"), "");
     println!("  (targets: p50 1.2, p99.9 1.5)");
     line("ratio rig / back-to-back", &ratio(free_k, "p50"), &ratio(free_k, "p99_9"), "");
-    println!(
-        "  rig round trip, 10 kHz, busy  p50 {:8.2} µs  p99.9 {:8.2} µs; / back-to-back p50 {:.2} p99.9 {:.2}",
-        med(&rtt("rig_10khz", "p50")),
-        med(&rtt("rig_10khz", "p99_9")),
-        med(&ratio10("p50")),
-        med(&ratio10("p99_9"))
+    line(
+        "rig round trip, 10 kHz, busy",
+        &rtt("rig_10khz", "p50"),
+        &rtt("rig_10khz", "p99_9"),
+        " µs",
     );
+    line(
+        "ratio rig / paced ping-pong",
+        &ratio10(paced10_k, "p50"),
+        &ratio10(paced10_k, "p99_9"),
+        "",
+    );
+    line("ratio rig / back-to-back", &ratio10(free_k, "p50"), &ratio10(free_k, "p99_9"), "");
     for (run, label) in [("rig_1khz", "1 kHz"), ("rig_10khz", "10 kHz")] {
         let part = |k: &'static str| med(&|r: &serde_json::Value| us(&r[run][k]["p50"]));
         println!(
@@ -252,8 +266,10 @@ fn main() {
             "ratio_p99_9_paced": med(&ratio(paced_k, "p99_9")),
             "ratio_p50_back_to_back": med(&ratio(free_k, "p50")),
             "ratio_p99_9_back_to_back": med(&ratio(free_k, "p99_9")),
-            "ratio_p50_10khz_back_to_back": med(&ratio10("p50")),
-            "ratio_p99_9_10khz_back_to_back": med(&ratio10("p99_9")),
+            "ratio_p50_10khz_paced": med(&ratio10(paced10_k, "p50")),
+            "ratio_p99_9_10khz_paced": med(&ratio10(paced10_k, "p99_9")),
+            "ratio_p50_10khz_back_to_back": med(&ratio10(free_k, "p50")),
+            "ratio_p99_9_10khz_back_to_back": med(&ratio10(free_k, "p99_9")),
             "plant_jitter_p99_us": med(&jit),
             "plant_wake_p99_us": med(&wake),
             "cyclictest_p99_us": med(&cyc("p99")),
