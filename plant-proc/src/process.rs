@@ -204,7 +204,7 @@ pub fn run(
     let mut obs = inj.observe(s0.k, s0.t, &s0.x, s0.t_sen);
     let mut t_pub = publish(&s0, &obs, inj, lock_flag, &applied, &stats, 0)?;
     let mut stamps = [(u64::MAX, 0u64); STAMPS];
-    stamps[0] = (s0.k, t_pub);
+    stamps[s0.k as usize % STAMPS] = (s0.k, t_pub);
     let mut deadline = 0;
 
     for k in 0..cfg.periods {
