@@ -709,18 +709,24 @@ fn a_live_graceful_swap_hands_over_to_another_controller() {
     assert!(stderr(&o).contains("no monitor runs rig 'nobody-here'"), "{}", stderr(&o));
 }
 
+/// A successful 1 kHz real-time run whose controller spins `slow_us` per answer; its folder.
+fn slow_controller_run(name: &str, slow_us: u32, duration: f64) -> PathBuf {
+    let d = scratch(&format!("rig_{name}"));
+    let mut ctrl = pdc_controller();
+    ctrl.extend(["--slow-us".to_string(), slow_us.to_string()]);
+    let sc = scenario(&d, name, "realtime", duration, "sine:2:2", &ctrl);
+    let out = d.join("run");
+    let o = monitor(&sc, &out);
+    assert!(o.status.success(), "{}", stderr(&o));
+    out
+}
+
 /// Issue 6, section 3: a controller too slow for the rate (3 ms per answer at 1 kHz). Its
 /// answers come too late to use and are counted; the watchdog engages and the fallback is
 /// applied; the plant runs on to the end.
 #[test]
 fn a_controller_too_slow_for_the_rate_brings_the_fallback() {
-    let d = scratch("rig_slow");
-    let mut ctrl = pdc_controller();
-    ctrl.extend(["--slow-us".to_string(), "3000".to_string()]);
-    let sc = scenario(&d, "slow", "realtime", 2.0, "sine:2:2", &ctrl);
-    let out = d.join("run");
-    let o = monitor(&sc, &out);
-    assert!(o.status.success(), "{}", stderr(&o));
+    let out = slow_controller_run("slow", 3000, 2.0);
     let s = summary(&out);
     assert_eq!(s["samples"], 2001);
     assert!(s["late_commands"].as_u64().unwrap() > 300, "{}", s["late_commands"]);
@@ -735,13 +741,7 @@ fn a_controller_too_slow_for_the_rate_brings_the_fallback() {
 /// controller spends on it (measured from the newest sample instead, they would be under 1 ms).
 #[test]
 fn a_late_answer_has_its_round_trip_from_its_own_sample() {
-    let d = scratch("rig_late");
-    let mut ctrl = pdc_controller();
-    ctrl.extend(["--slow-us".to_string(), "1500".to_string()]);
-    let sc = scenario(&d, "late", "realtime", 1.0, "sine:2:2", &ctrl);
-    let out = d.join("run");
-    let o = monitor(&sc, &out);
-    assert!(o.status.success(), "{}", stderr(&o));
+    let out = slow_controller_run("late", 1500, 1.0);
     let (h, rows) = read_csv(&out.join("samples.csv"));
     let i = h.iter().position(|x| x == "round_trip_ns").unwrap();
     let rtts: Vec<f64> = rows.iter().map(|r| r[i]).filter(|&v| v > 0.0).collect();
