@@ -168,7 +168,7 @@ fn main() -> ExitCode {
                 s.scenario, s.mode, s.rate_hz, s.samples, s.commands, s.sample_gaps, s.overruns, s.watchdog_events, s.rejected_commands
             );
             println!(
-                "monitor: round trip p50 {:.2} µs (measurement hop {:.2} + controller {:.2} + command hop {:.2}), p99.9 {:.1} µs; period jitter p99 {:.1} µs",
+                "monitor: round trip p50 {:.2} µs (parts, p50: measurement hop {:.2}, controller {:.2}, command hop {:.2}), p99.9 {:.1} µs; period jitter p99 {:.1} µs",
                 us(s.round_trip_ns.p50),
                 us(s.measurement_hop_ns.p50),
                 us(s.controller_exec_ns.p50),
