@@ -53,8 +53,9 @@ pub struct Summary {
     pub wake_latency_ns: Percentiles,
     /// Sample publish to command arrival at the plant (ns).
     pub round_trip_ns: Percentiles,
-    /// The round trip's parts (docs/protocol.md, "Timing"): sample publish to the controller's
-    /// receipt, the controller's turn (receipt to publish), its publish to arrival at the plant.
+    /// The round trip's parts (docs/protocol.md, "Where the round trip goes"): sample publish
+    /// to the controller's receipt, the controller's turn (receipt to publish, its own
+    /// execution time), its publish to arrival at the plant (ns).
     pub measurement_hop_ns: Percentiles,
     pub controller_exec_ns: Percentiles,
     pub command_hop_ns: Percentiles,
