@@ -150,7 +150,7 @@ pub fn run(law: &mut dyn ControlLaw, cfg: &CtrlConfig) -> Result<CtrlStats, RigE
     };
     // The next command's chunk is loaned, and written once, while waiting: a loan first takes
     // back the chunks every subscriber has returned (reads from the plant's and the monitor's
-    // cores), which measured 150-200 ns of the command hop at 10 kHz when done between receipt
+    // cores), which measured about 190 ns of the command hop at 10 kHz when done between receipt
     // and publish; the early write takes the chunk's line from the cores that last read it
     // (another 40-65 ns at 10 kHz, 140-200 ns at 1 kHz in 2 of 3 interleaved runs).
     let mut ahead = Some(loan()?);
