@@ -77,6 +77,10 @@ impl Seen {
     }
 }
 
+fn send_err(e: impl std::fmt::Debug) -> RigError {
+    RigError::run(format!("iceoryx2: send: {e:?}"))
+}
+
 /// Serves the rig until the plant's final sample, or fails when the plant goes silent.
 pub fn run(law: &mut dyn ControlLaw, cfg: &CtrlConfig) -> Result<CtrlStats, RigError> {
     let role = format!("ctrl-{}", std::process::id());
@@ -230,9 +234,7 @@ pub fn run(law: &mut dyn ControlLaw, cfg: &CtrlConfig) -> Result<CtrlStats, RigE
             exec_ns: exec,
             controller: name,
         };
-        let send = |c: CurrentCommand| {
-            publisher.send_copy(c).map_err(|e| RigError::run(format!("iceoryx2: send: {e:?}")))
-        };
+        let send = |c: CurrentCommand| publisher.send_copy(c).map_err(send_err);
         if cfg.rogue {
             match s.seq % 6 {
                 1 => cmd.i_m = f64::NAN,
@@ -252,7 +254,7 @@ pub fn run(law: &mut dyn ControlLaw, cfg: &CtrlConfig) -> Result<CtrlStats, RigE
             None => loan()?,
         };
         *chunk.payload_mut() = cmd;
-        chunk.send().map_err(|e| RigError::run(format!("iceoryx2: send: {e:?}")))?;
+        chunk.send().map_err(send_err)?;
         drop(held);
         ahead = Some(loan()?);
         stats.commands += 1;

@@ -44,10 +44,14 @@ impl Default for Hops {
     }
 }
 
+fn at(seq: u64) -> usize {
+    seq as usize % SLOTS
+}
+
 impl Hops {
     /// The slot of `seq`, emptied first if it held an older sequence number.
     fn slot(&mut self, seq: u64) -> &mut Slot {
-        let s = &mut self.slots[seq as usize % SLOTS];
+        let s = &mut self.slots[at(seq)];
         if s.seq != seq {
             *s = Slot { seq, ..EMPTY };
         }
@@ -57,7 +61,7 @@ impl Hops {
     pub fn sample(&mut self, s: &PlantSample) {
         self.slot(s.seq).t_pub = s.t_pub_ns;
         if s.round_trip_ns > 0 && s.u_seq != u64::MAX {
-            let answered = &mut self.slots[s.u_seq as usize % SLOTS];
+            let answered = &mut self.slots[at(s.u_seq)];
             if answered.seq == s.u_seq && answered.t_pub > 0 {
                 answered.arrival = answered.t_pub + s.round_trip_ns;
                 self.complete(s.u_seq);
@@ -73,13 +77,13 @@ impl Hops {
     }
 
     fn complete(&mut self, seq: u64) {
-        let s = self.slots[seq as usize % SLOTS];
+        let s = self.slots[at(seq)];
         if s.seq != seq || s.t_pub == 0 || s.arrival == 0 || s.c_recv == 0 || s.c_pub == 0 {
             return;
         }
         self.measurement.record(s.c_recv.saturating_sub(s.t_pub));
         self.command.record(s.arrival.saturating_sub(s.c_pub));
-        self.slots[seq as usize % SLOTS] = EMPTY;
+        self.slots[at(seq)] = EMPTY;
     }
 }
 
