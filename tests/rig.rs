@@ -655,11 +655,41 @@ fn a_hundred_kill_and_restart_swaps_keep_the_rig_up_and_leak_nothing() {
     for w in swaps {
         assert!(w["first_new_seq"].is_u64(), "a successor never answered: {w}");
         assert_eq!(w["fallback"], "ramp:200", "the plant's default fallback is recorded");
-        assert!(w["gap_periods"].as_u64().unwrap() < 100, "{w}");
+        // The watchdog (3 periods) put the plant on its fallback until the successor answered.
+        let (gap, fb) =
+            (w["gap_periods"].as_u64().unwrap(), w["fallback_periods"].as_u64().unwrap());
+        assert!(fb > 0 && gap <= fb + 3, "{w}");
         let step = w["handover_step_a"].as_f64().unwrap();
         assert!(step <= peak + 1e-9, "handover step {step} A above the run's peak {peak} A");
     }
     assert!(s["watchdog_events"].as_u64().unwrap() >= 90, "the watchdog covers the gaps");
+}
+
+/// A successor slower to start than the plan's interval (here 250 ms against 100 ms): each
+/// planned swap waits for the last successor's first answer, so all of them are whole
+/// handovers, and the later ones catch up with the plan.
+#[test]
+fn planned_swaps_wait_for_a_slow_successor_to_answer() {
+    let d = scratch("rig_swap_slow");
+    let sc = scenario(&d, "swapslow", "realtime", 3.0, "sine:2:2", &pdc_controller());
+    let slow = format!("sleep 0.25; exec {}", pdc_controller().join(" "));
+    with_lines(
+        &sc,
+        &format!(
+            "\n[swap]\nfirst = 0.3\nevery = 0.1\ncount = 4\nkill = true\nto = [\"sh\", \"-c\", {slow:?}]"
+        ),
+    );
+    let out = d.join("run");
+    let o = monitor(&sc, &out);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let s = summary(&out);
+    let swaps = s["swaps"].as_array().unwrap();
+    assert_eq!(swaps.len(), 4, "{}", s["swaps"]);
+    assert_eq!(s["sample_gaps"], 0);
+    for w in swaps {
+        assert!(w["first_new_seq"].is_u64(), "a successor was stopped before it answered: {w}");
+        assert!(w["handover_ms"].as_f64().unwrap() >= 250.0, "{w}");
+    }
 }
 
 /// `monitor swap` on a running rig: a graceful stop (SIGTERM, the old controller exits 0) and a

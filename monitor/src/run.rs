@@ -271,6 +271,8 @@ pub fn run_scenario(
     let mut census_end: Option<Census> = None;
     let mut census_due: Option<Instant> = None;
     let mut swap_error: Option<String> = None;
+    // The spawn time of a successor that has not answered yet.
+    let mut successor_spawned_ns: Option<u64> = None;
     loop {
         let mut idle = true;
         let mut drained = 0usize;
@@ -295,6 +297,9 @@ pub fn run_scenario(
                 cs.push(c);
             }
             first_cmd_at.get_or_insert_with(Instant::now);
+            if successor_spawned_ns.is_some_and(|t| c.t_pub_ns > t) {
+                successor_spawned_ns = None;
+            }
         }
         bar.set_position(tally.samples);
         // Swaps: the scenario's plan, then live requests.
@@ -302,7 +307,11 @@ pub fn run_scenario(
         if let (Some(plan), Some(t0)) = (&sc.swap, first_cmd_at) {
             let k = swaps.iter().filter(|w| !w.live).count() as u32;
             let due = plan.first + plan.every * k as f64;
-            if k < plan.count && done_at.is_none() && t0.elapsed().as_secs_f64() >= due {
+            // A planned swap waits for the last successor's first answer, so that each one
+            // is a whole handover even when a start is slow (a loaded machine: up to 130 ms
+            // seen); the plan's times are absolute, so later swaps catch up.
+            let ready = successor_spawned_ns.is_none();
+            if k < plan.count && done_at.is_none() && ready && t0.elapsed().as_secs_f64() >= due {
                 request = Some((plan.kill, swap_cmd.clone(), false));
             }
         }
@@ -328,6 +337,7 @@ pub fn run_scenario(
                     ctrl = c;
                     w.new_pid = ctrl.id();
                     ctrl_exit = None;
+                    successor_spawned_ns = Some(w.t_spawn_ns);
                 }
                 Err(e) => {
                     swap_error = Some(e.msg.clone());

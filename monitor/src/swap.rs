@@ -45,7 +45,8 @@ pub struct SwapRecord {
     pub old_exit: Option<i32>,
     /// The plant's fallback while no controller answered (its --fallback).
     pub fallback: String,
-    /// Its last answer, and the successor's first (sequence numbers of the samples answered).
+    /// Its last answer, and the successor's first (sequence numbers of the samples answered;
+    /// None: the successor never answered before the next swap or the end).
     pub last_old_seq: Option<u64>,
     pub first_new_seq: Option<u64>,
     /// Samples between them that got no answer.
@@ -106,9 +107,11 @@ pub fn begin(n: u32, kill: bool, live: bool, old_pid: u32, fallback: &str) -> Sw
 pub fn measure(swaps: &mut [SwapRecord], ss: &[PlantSample], cs: &[CurrentCommand]) {
     let first_seq = ss.first().map_or(0, |s| s.seq);
     let at = |seq: u64| ss.get(seq.checked_sub(first_seq)? as usize).filter(|s| s.seq == seq);
-    for w in swaps.iter_mut() {
+    let stops: Vec<u64> = swaps.iter().skip(1).map(|w| w.t_stop_ns).chain([u64::MAX]).collect();
+    for (w, next_stop) in swaps.iter_mut().zip(stops) {
         let last_old = cs.iter().rev().find(|c| c.t_pub_ns < w.t_stop_ns);
-        let first_new = cs.iter().find(|c| c.t_pub_ns > w.t_spawn_ns);
+        // The successor's first answer is one it sent before the next swap stopped it.
+        let first_new = cs.iter().find(|c| c.t_pub_ns > w.t_spawn_ns && c.t_pub_ns < next_stop);
         w.last_old_seq = last_old.map(|c| c.answers_seq);
         w.first_new_seq = first_new.map(|c| c.answers_seq);
         if let (Some(a), Some(b)) = (w.last_old_seq, first_new) {
@@ -128,5 +131,43 @@ pub fn measure(swaps: &mut [SwapRecord], ss: &[PlantSample], cs: &[CurrentComman
             }
             w.handover_ms = b.t_pub_ns.saturating_sub(w.t_stop_ns) as f64 / 1e6;
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sample(seq: u64, fallback: bool) -> PlantSample {
+        let flags = if fallback { flags::FALLBACK } else { 0 };
+        PlantSample {
+            seq,
+            flags,
+            u_applied: if fallback { 0.0 } else { 1.0 },
+            ..Default::default()
+        }
+    }
+    fn command(answers_seq: u64, t_pub_ns: u64) -> CurrentCommand {
+        CurrentCommand { answers_seq, t_pub_ns, ..Default::default() }
+    }
+    fn swap_at(n: u32, t_stop_ns: u64) -> SwapRecord {
+        SwapRecord { t_stop_ns, t_spawn_ns: t_stop_ns + 1, ..begin(n, true, false, 1, "ramp:200") }
+    }
+
+    /// A successor stopped by the next swap before its first answer has none; the next
+    /// successor's answer is not taken for it.
+    #[test]
+    fn a_successor_that_never_answered_has_no_first_answer() {
+        let ss: Vec<PlantSample> = (0..40).map(|k| sample(k, (13..=30).contains(&k))).collect();
+        // Answers up to sample 9 (t 100..190), swap 1 at 200, swap 2 at 250, the second
+        // successor answers sample 30 at t 400.
+        let mut cs: Vec<CurrentCommand> = (0..10).map(|k| command(k, 100 + 10 * k)).collect();
+        cs.push(command(30, 400));
+        let mut swaps = vec![swap_at(1, 200), swap_at(2, 250)];
+        measure(&mut swaps, &ss, &cs);
+        assert_eq!((swaps[0].last_old_seq, swaps[0].first_new_seq), (Some(9), None));
+        assert_eq!((swaps[1].last_old_seq, swaps[1].first_new_seq), (Some(9), Some(30)));
+        assert_eq!((swaps[1].gap_periods, swaps[1].fallback_periods), (20, 18));
+        assert_eq!(swaps[1].handover_step_a, 1.0);
     }
 }
