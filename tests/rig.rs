@@ -275,6 +275,8 @@ fn a_malformed_scenario_names_the_field() {
         ("delay_meas = \"saw:0.01:0\"", "delay_meas", "EPS must be positive"),
         ("delay_events = [\"1=wheel:const:0.01\"]", "delay_events", "expected const"),
         ("[swap]\nfirst = 0.5", "swap", "realtime"),
+        ("checks = [\"round_trip.p99 < 5\"]", "checks", "has no 'round_trip'"),
+        ("checks = [\"verdict.class < stable\"]", "checks", "only == or !="),
     ] {
         std::fs::write(&p, format!("{base}{extra}\n[controller]\ncommand = [\"x\"]\n")).unwrap();
         let o = monitor(&p, &d.join("run"));
@@ -283,6 +285,43 @@ fn a_malformed_scenario_names_the_field() {
         assert!(e.contains("bad.toml") && e.contains(field) && e.contains(needle), "{extra}: {e}");
         assert_eq!(e.lines().count(), 1, "{e}");
     }
+}
+
+/// Pass criteria: the scenario's `checks` and `--check` are judged on summary.json after the
+/// run; one failing makes the run fail (exit 1) and shows in summary.json and junit.xml; a
+/// misspelt figure on the command line is refused before anything starts (exit 2).
+#[test]
+fn pass_criteria_gate_the_run() {
+    let d = scratch("rig_checks");
+    let sc = scenario(&d, "checks", "lockstep", 0.5, "sine:2:2", &pdc_controller());
+    with_lines(&sc, "checks = [\"sample_gaps == 0\", \"verdict.bounded == true\"]");
+    let out = d.join("run");
+    let o = monitor(&sc, &out);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let s = summary(&out);
+    assert_eq!(s["checks"].as_array().unwrap().len(), 2);
+    assert!(s["checks"].as_array().unwrap().iter().all(|c| c["pass"] == true), "{}", s["checks"]);
+    let junit = std::fs::read_to_string(out.join("junit.xml")).unwrap();
+    assert!(junit.contains("tests=\"2\" failures=\"0\""), "{junit}");
+
+    let args = |extra: &str| {
+        let (sc, out) = (sc.to_str().unwrap().to_string(), out.to_str().unwrap().to_string());
+        run("monitor", &["run", "--scenario", &sc, "--out", &out, "--check", extra])
+    };
+    let o = args("controller_exec_ns.max < 1");
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("1 of 3 checks failed"), "{}", stderr(&o));
+    let s = summary(&out);
+    let c = &s["checks"][2];
+    assert_eq!((&c["check"], &c["pass"]), (&"controller_exec_ns.max < 1".into(), &false.into()));
+    assert_eq!(c["value"], s["controller_exec_ns"]["max"]);
+    assert!(std::fs::read_to_string(out.join("junit.xml")).unwrap().contains("failures=\"1\""));
+
+    let o = args("round_trip_ns.p42 < 1");
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(e.contains("--check") && e.contains("round_trip_ns has no 'p42'"), "{e}");
+    assert_eq!(e.lines().count(), 1, "{e}");
 }
 
 /// A malformed certificate given to the controller fails the run (exit 1) and the

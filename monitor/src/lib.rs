@@ -1,5 +1,6 @@
 //! The rig monitor: starts plant and controller, watches every message, measures, reports.
 pub mod campaign;
+pub mod checks;
 pub mod hops;
 pub mod live;
 pub mod mcap_out;

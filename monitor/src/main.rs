@@ -22,6 +22,11 @@ enum Cmd {
         /// Run folder (default: out/rig/<scenario name>).
         #[arg(long)]
         out: Option<PathBuf>,
+        /// A pass criterion besides the scenario's `checks`: "PATH OP VALUE" on a figure of
+        /// summary.json, e.g. "round_trip_ns.p99_9 <= 50000" (repeatable; README, "Pass
+        /// criteria").
+        #[arg(long = "check", value_name = "CHECK")]
+        checks: Vec<String>,
     },
     /// Sweep a grid of lockstep runs (delay bound, rate, placement, controller, ...) in
     /// parallel; write runs.csv, stability maps and a report.
@@ -117,8 +122,8 @@ fn us(ns: u64) -> f64 {
 }
 
 fn main() -> ExitCode {
-    let (scenario, out) = match Cli::parse().cmd {
-        Cmd::Run { scenario, out } => (scenario, out),
+    let (scenario, out, checks) = match Cli::parse().cmd {
+        Cmd::Run { scenario, out, checks } => (scenario, out, checks),
         Cmd::Campaign { spec, out, doc, jobs } => return campaign(spec, out, doc, jobs),
         Cmd::Pingpong { n, warmup, cpu_ping, cpu_pong, rate, timer, fifo, mlock } => {
             let timer = match shm_schema::os::Timer::parse(&timer) {
@@ -161,7 +166,7 @@ fn main() -> ExitCode {
     };
     let name = scenario.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
     let out = out.unwrap_or_else(|| PathBuf::from("out/rig").join(name));
-    match monitor::run::run(&scenario, &out) {
+    match monitor::run::run(&scenario, &out, &checks) {
         Ok(s) => {
             println!(
                 "monitor: {} ({}, {} Hz): {} samples, {} commands, {} sample gaps, {} overruns, {} watchdog events, {} rejected",
@@ -192,6 +197,11 @@ fn main() -> ExitCode {
             if let Some(e) = &s.swap_error {
                 eprintln!("monitor: error: swap: {e}");
             }
+            for c in &s.checks {
+                let n = c.elements.map_or(String::new(), |n| format!(", {n} elements"));
+                let verdict = if c.pass { "pass" } else { "FAIL" };
+                println!("monitor: check {verdict}: {} (found {}{n})", c.check, c.value);
+            }
             let failed = s.plant_exit != Some(0)
                 || s.controller_exit != Some(0)
                 || s.interrupted
@@ -202,6 +212,13 @@ fn main() -> ExitCode {
                     s.plant_exit,
                     s.controller_exit,
                     if s.interrupted { ", interrupted" } else { "" }
+                );
+                ExitCode::from(1)
+            } else if !s.passed() {
+                let failed = s.checks.iter().filter(|c| !c.pass).count();
+                eprintln!(
+                    "monitor: error: {failed} of {} checks failed (summary.json \"checks\", junit.xml)",
+                    s.checks.len()
                 );
                 ExitCode::from(1)
             } else {

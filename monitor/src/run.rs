@@ -1,5 +1,6 @@
 //! `monitor run`: start a rig, watch every sample and command, write the run folder.
 
+use crate::checks::{self, CheckResult};
 use crate::scenario::{bin_dir, Scenario};
 use crate::stats::{Figure, Percentiles};
 use crate::swap::{self, SwapRecord};
@@ -29,7 +30,7 @@ extern "C" fn on_signal(_: libc::c_int) {
     STOP.store(true, Ordering::SeqCst);
 }
 
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Default, Serialize)]
 pub struct Summary {
     pub scenario: String,
     pub instance: String,
@@ -77,6 +78,27 @@ pub struct Summary {
     pub plant_exit: Option<i32>,
     pub controller_exit: Option<i32>,
     pub interrupted: bool,
+    /// The scenario's pass criteria, judged on the figures above (crate::checks).
+    pub checks: Vec<CheckResult>,
+}
+
+impl Summary {
+    /// The form of summary.json with every optional part present and one swap: what a
+    /// check's path is checked against before a run.
+    pub fn shape() -> serde_json::Value {
+        let s = Summary {
+            census_start: Some(Census::default()),
+            census_end: Some(Census::default()),
+            swaps: vec![SwapRecord::default()],
+            ..Default::default()
+        };
+        serde_json::to_value(s).unwrap_or_default()
+    }
+
+    /// Whether every check passed.
+    pub fn passed(&self) -> bool {
+        self.checks.iter().all(|c| c.pass)
+    }
 }
 
 #[derive(Debug, Clone, Default, Serialize)]
@@ -183,9 +205,10 @@ fn kill(c: &mut Child) {
     let _ = c.wait();
 }
 
-/// Runs the scenario file; the run folder goes to `out`.
-pub fn run(scenario_path: &Path, out: &Path) -> Result<Summary, RigError> {
-    let sc = Scenario::load(scenario_path)?;
+/// Runs the scenario file, with `checks` besides its own; the run folder goes to `out`.
+pub fn run(scenario_path: &Path, out: &Path, checks: &[String]) -> Result<Summary, RigError> {
+    let mut sc = Scenario::load(scenario_path)?;
+    sc.add_checks(checks).map_err(|e| RigError::usage(format!("--check {e}")))?;
     let scenario_dir =
         scenario_path.parent().map(Path::to_path_buf).unwrap_or_else(|| PathBuf::from("."));
     run_scenario(&sc, &scenario_dir, out, RunOptions { files: true, progress: true })
@@ -418,7 +441,7 @@ pub fn run_scenario(
         sc.excitation_freq(),
         sc.ripple_from.unwrap_or(t_off / 2.0),
     );
-    let summary = Summary {
+    let mut summary = Summary {
         scenario: sc.name.clone(),
         instance: instance.clone(),
         mode: sc.mode.clone(),
@@ -451,7 +474,14 @@ pub fn run_scenario(
         plant_exit,
         controller_exit: ctrl_exit,
         interrupted,
+        checks: Vec::new(),
     };
+    if !sc.checks.is_empty() {
+        let figures = serde_json::to_value(&summary).unwrap_or_default();
+        summary.checks = sc.checks.iter().map(|c| c.judge(&figures)).collect();
+        let p = out.join("junit.xml");
+        std::fs::write(&p, checks::junit(&sc.name, &summary.checks)).map_err(|e| io(&p, e))?;
+    }
     let p = out.join("summary.json");
     std::fs::write(&p, serde_json::to_string_pretty(&summary).map_err(|e| io(&p, e))?)
         .map_err(|e| io(&p, e))?;

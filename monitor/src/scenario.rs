@@ -1,5 +1,6 @@
 //! A rig scenario file (TOML): what `monitor run` starts and how.
 
+use crate::checks::Check;
 use crate::swap::SwapPlan;
 use plant_proc::discrete::DelayProfile;
 use plant_proc::inject::{DelayEvent, DelaySchedule, Fault};
@@ -68,6 +69,12 @@ pub struct Scenario {
     /// gaps and latency figures still cover every message.
     #[serde(default = "one")]
     pub record_every: u32,
+    /// Pass criteria, "PATH OP VALUE" on summary.json's figures (crate::checks).
+    #[serde(default, rename = "checks")]
+    pub check_texts: Vec<String>,
+    /// The same, parsed by `load`.
+    #[serde(skip)]
+    pub checks: Vec<Check>,
 }
 
 fn one() -> u32 {
@@ -95,7 +102,7 @@ fn default_seed() -> u64 {
 
 impl Scenario {
     pub fn load(path: &Path) -> Result<Self, RigError> {
-        let (s, origin): (Self, String) = load_toml(path)?;
+        let (mut s, origin): (Self, String) = load_toml(path)?;
         let bad = |field: &str, why: &str| {
             Err(RigError::usage(format!("{origin}: field '{field}': {why}")))
         };
@@ -157,7 +164,20 @@ impl Scenario {
         for f in &s.faults {
             check("faults", Fault::parse(f).map(drop))?;
         }
+        let texts = s.check_texts.clone();
+        s.add_checks(&texts)
+            .map_err(|e| RigError::usage(format!("{origin}: field 'checks': {e}")))?;
         Ok(s)
+    }
+
+    /// Parses pass criteria (the scenario's, or `monitor run --check`) against the form of
+    /// summary.json, so that a misspelt figure is refused before the run.
+    pub fn add_checks(&mut self, texts: &[String]) -> Result<(), String> {
+        let shape = crate::run::Summary::shape();
+        for t in texts {
+            self.checks.push(Check::parse(t, &shape)?);
+        }
+        Ok(())
     }
 
     /// The controller command with `{bin}` and `{scenario}` expanded.

@@ -33,7 +33,7 @@ fn one_u() -> u32 {
     1
 }
 
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Default, Serialize)]
 pub struct SwapRecord {
     pub n: u32,
     pub kill: bool,

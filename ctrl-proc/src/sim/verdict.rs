@@ -21,7 +21,7 @@ pub const ENVELOPE_WINDOW: f64 = 0.02;
 /// The final speed is the RMS over this last part of the run (s).
 pub const FINAL_WINDOW: f64 = 0.5;
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Class {
     /// Bounded, and the motion died out after the excitation.
@@ -31,10 +31,11 @@ pub enum Class {
     /// Non-finite or beyond the bounds.
     Unstable,
     /// Bounded, but the run has no hands-off part to judge the decay.
+    #[default]
     Bounded,
 }
 
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Default, Serialize)]
 pub struct Verdict {
     pub class: Class,
     pub bounded: bool,

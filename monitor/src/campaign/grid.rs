@@ -94,6 +94,8 @@ impl Cell {
             controller: Controller { command: spec.controller[self.controller].command.clone() },
             swap: None,
             record_every: 1,
+            check_texts: Vec::new(),
+            checks: Vec::new(),
         }
     }
 }

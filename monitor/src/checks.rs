@@ -1,0 +1,263 @@
+//! Pass criteria of a run: `checks = ["round_trip_ns.p99_9 <= 50000", "verdict.class ==
+//! stable", ...]` in a scenario (or `monitor run --check`), each a figure of summary.json, a
+//! comparison and a value. The monitor judges them after the run, records them in summary.json
+//! and junit.xml, and exits 1 when one fails, so that a CI job can gate a controller build on
+//! a rig run.
+
+use serde::Serialize;
+use serde_json::Value;
+use std::fmt;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Op {
+    Eq,
+    Ne,
+    Lt,
+    Le,
+    Gt,
+    Ge,
+}
+
+impl Op {
+    /// Two-character operators first, so that "<=" is not read as "<".
+    const ALL: [(&'static str, Op); 6] = [
+        ("==", Op::Eq),
+        ("!=", Op::Ne),
+        ("<=", Op::Le),
+        (">=", Op::Ge),
+        ("<", Op::Lt),
+        (">", Op::Gt),
+    ];
+
+    fn ordering(self) -> bool {
+        !matches!(self, Op::Eq | Op::Ne)
+    }
+
+    fn holds(self, got: &Value, want: &Value) -> bool {
+        match (got.as_f64(), want.as_f64()) {
+            (Some(g), Some(w)) => match self {
+                Op::Eq => g == w,
+                Op::Ne => g != w,
+                Op::Lt => g < w,
+                Op::Le => g <= w,
+                Op::Gt => g > w,
+                Op::Ge => g >= w,
+            },
+            // A missing figure (null: never settled, no first mismatch) meets no bound.
+            _ => match self {
+                Op::Eq => got == want,
+                Op::Ne => !got.is_null() && got != want,
+                _ => false,
+            },
+        }
+    }
+}
+
+/// One criterion: a path into summary.json (`*` for every element of a list), a comparison
+/// and the value to compare with.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Check {
+    text: String,
+    path: Vec<String>,
+    op: Op,
+    want: Value,
+}
+
+impl fmt::Display for Check {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.text)
+    }
+}
+
+/// What a check found after the run.
+#[derive(Debug, Clone, Serialize)]
+pub struct CheckResult {
+    pub check: String,
+    pub pass: bool,
+    /// The figure (with `*`: the first element that failed, else the last one).
+    pub value: Value,
+    /// With `*`: how many elements were judged.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub elements: Option<usize>,
+}
+
+impl Check {
+    /// Parses "PATH OP VALUE" and checks PATH and VALUE against `shape`, a summary.json of the
+    /// same form as the run's (every list with one element, every optional part present).
+    pub fn parse(text: &str, shape: &Value) -> Result<Self, String> {
+        let (at, sym, op) = Op::ALL
+            .iter()
+            .filter_map(|&(sym, op)| text.find(sym).map(|at| (at, sym, op)))
+            .min_by_key(|&(at, sym, _)| (at, std::cmp::Reverse(sym.len())))
+            .ok_or_else(|| {
+                format!("'{text}': expected PATH OP VALUE, OP one of == != < <= > >=")
+            })?;
+        let (lhs, rhs) = (text[..at].trim(), text[at + sym.len()..].trim());
+        if lhs.is_empty() || rhs.is_empty() {
+            return Err(format!("'{text}': expected PATH OP VALUE"));
+        }
+        let path: Vec<String> = lhs.split('.').map(str::to_string).collect();
+        let want = match rhs {
+            "true" => Value::Bool(true),
+            "false" => Value::Bool(false),
+            "null" => Value::Null,
+            _ => match rhs.parse::<f64>() {
+                Ok(x) if x.is_finite() => serde_json::json!(x),
+                _ => Value::String(rhs.trim_matches('"').to_string()),
+            },
+        };
+        let mut node = shape;
+        for (i, key) in path.iter().enumerate() {
+            let next = match (node, key.as_str()) {
+                (Value::Array(a), "*") => a.first(),
+                (Value::Object(m), k) => m.get(k),
+                _ => None,
+            };
+            node = next.ok_or_else(|| {
+                let known: Vec<&str> = match node {
+                    Value::Object(m) => m.keys().map(String::as_str).collect(),
+                    Value::Array(_) => vec!["*"],
+                    _ => vec![],
+                };
+                let prefix = path[..i].join(".");
+                let place = if prefix.is_empty() { "summary.json".into() } else { prefix };
+                format!("'{text}': {place} has no '{key}' (known: {})", known.join(", "))
+            })?;
+        }
+        match node {
+            Value::Object(_) | Value::Array(_) => {
+                return Err(format!("'{text}': {lhs} is not a single figure"));
+            }
+            Value::Number(_) if !want.is_number() => {
+                return Err(format!("'{text}': {lhs} is a number, '{rhs}' is not"));
+            }
+            Value::String(_) | Value::Bool(_) if op.ordering() => {
+                return Err(format!("'{text}': {lhs} takes only == or !="));
+            }
+            _ => {}
+        }
+        Ok(Self { text: text.trim().to_string(), path, op, want })
+    }
+
+    /// Judges the check on a run's summary.json.
+    pub fn judge(&self, summary: &Value) -> CheckResult {
+        let mut found: Vec<&Value> = vec![summary];
+        let mut listed = false;
+        for key in &self.path {
+            found = found
+                .into_iter()
+                .flat_map(|v| match (v, key.as_str()) {
+                    (Value::Array(a), "*") => a.iter().collect::<Vec<_>>(),
+                    (v, k) => v.get(k).into_iter().collect(),
+                })
+                .collect();
+            listed |= key == "*";
+        }
+        let failed = found.iter().find(|v| !self.op.holds(v, &self.want));
+        CheckResult {
+            check: self.text.clone(),
+            // An empty list meets no check: a criterion on the swaps of a run without any.
+            pass: failed.is_none() && !found.is_empty(),
+            value: failed.or(found.last()).map_or(Value::Null, |v| (*v).clone()),
+            elements: listed.then_some(found.len()),
+        }
+    }
+}
+
+/// The checks as a JUnit report (one test case each), which CI servers show as tests.
+pub fn junit(suite: &str, results: &[CheckResult]) -> String {
+    let esc = |s: &str| {
+        s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
+    };
+    let failures = results.iter().filter(|r| !r.pass).count();
+    let mut x = format!(
+        "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<testsuite name=\"{}\" tests=\"{}\" failures=\"{failures}\">\n",
+        esc(suite),
+        results.len()
+    );
+    for r in results {
+        x += &format!("  <testcase classname=\"{}\" name=\"{}\"", esc(suite), esc(&r.check));
+        if r.pass {
+            x += "/>\n";
+        } else {
+            x += &format!(
+                "><failure message=\"{}\"/></testcase>\n",
+                esc(&format!("found {}", r.value))
+            );
+        }
+    }
+    x + "</testsuite>\n"
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use serde_json::json;
+
+    fn shape() -> Value {
+        json!({
+            "sample_gaps": 0,
+            "round_trip_ns": {"p50": 0, "p99_9": 0},
+            "verdict": {"class": "stable", "bounded": true, "settle_time": null},
+            "swaps": [{"handover_ms": 0.0}],
+        })
+    }
+
+    #[test]
+    fn checks_parse_against_the_summary_shape() {
+        let s = shape();
+        assert!(Check::parse("round_trip_ns.p99_9 <= 50000", &s).is_ok());
+        assert!(Check::parse("verdict.class == limit-cycle", &s).is_ok());
+        assert!(Check::parse("swaps.*.handover_ms<200", &s).is_ok());
+        let e = |t: &str| Check::parse(t, &s).unwrap_err();
+        assert!(
+            e("round_trip_ns.p98 < 1").contains("round_trip_ns has no 'p98' (known: p50, p99_9)")
+        );
+        assert!(e("sample_gaps 0").contains("expected PATH OP VALUE"));
+        assert!(e("sample_gaps == none").contains("is a number"));
+        assert!(e("verdict.class < stable").contains("only == or !="));
+        assert!(e("verdict <= 1").contains("not a single figure"));
+        assert!(e("== 3").contains("expected PATH OP VALUE"));
+    }
+
+    #[test]
+    fn checks_judge_figures_lists_and_missing_values() {
+        let s = shape();
+        let run = json!({
+            "sample_gaps": 2,
+            "round_trip_ns": {"p50": 1800, "p99_9": 61000},
+            "verdict": {"class": "stable", "bounded": true, "settle_time": null},
+            "swaps": [{"handover_ms": 20.5}, {"handover_ms": 250.0}, {"handover_ms": 30.0}],
+        });
+        let j = |t: &str| Check::parse(t, &s).unwrap().judge(&run);
+        assert!(j("round_trip_ns.p50 <= 2000").pass);
+        assert!(!j("round_trip_ns.p99_9 <= 50000").pass);
+        assert_eq!(j("round_trip_ns.p99_9 <= 50000").value, json!(61000));
+        assert!(!j("sample_gaps == 0").pass);
+        assert!(j("verdict.class == stable").pass && !j("verdict.class != stable").pass);
+        assert!(j("verdict.bounded == true").pass);
+        // A run that never settled meets no bound on its settling time.
+        assert!(!j("verdict.settle_time < 5").pass && j("verdict.settle_time == null").pass);
+        let w = j("swaps.*.handover_ms < 200");
+        assert!(!w.pass);
+        assert_eq!((w.value, w.elements), (json!(250.0), Some(3)));
+        assert!(j("swaps.*.handover_ms < 300").pass);
+        let none =
+            Check::parse("swaps.*.handover_ms < 300", &s).unwrap().judge(&json!({"swaps": []}));
+        assert!(!none.pass, "a check on an empty list fails");
+    }
+
+    #[test]
+    fn junit_lists_every_check_and_escapes_it() {
+        let s = shape();
+        let run = json!({"sample_gaps": 1, "round_trip_ns": {"p50": 1, "p99_9": 1}});
+        let r: Vec<CheckResult> = ["sample_gaps == 0", "round_trip_ns.p50 < 5"]
+            .iter()
+            .map(|t| Check::parse(t, &s).unwrap().judge(&run))
+            .collect();
+        let x = junit("paper_2Hz", &r);
+        assert!(x.contains("tests=\"2\" failures=\"1\""), "{x}");
+        assert!(x.contains("name=\"round_trip_ns.p50 &lt; 5\"/>"), "{x}");
+        assert!(x.contains("<failure message=\"found 1\"/>"), "{x}");
+    }
+}
