@@ -324,6 +324,67 @@ fn pass_criteria_gate_the_run() {
     assert_eq!(e.lines().count(), 1, "{e}");
 }
 
+/// `monitor compare`: a controller build against another on one lockstep scenario. The same
+/// build twice is identical; the PID in place of the PDC is caught by --tol on u; the rig run
+/// equals `ctrl-proc simulate` to 0 in every signal, u included (one period apart by
+/// definition); a --tol on a signal that is not there is a usage error.
+#[test]
+fn compare_tells_a_controller_build_from_another() {
+    let d = scratch("rig_compare");
+    let gains = root().join("scenarios/pid_ref.toml");
+    let pid = vec![
+        bin("ctrl-proc").display().to_string(),
+        "run".into(),
+        "--gains".into(),
+        gains.display().to_string(),
+    ];
+    let mut dirs = Vec::new();
+    for (name, ctrl) in [("pdc_a", pdc_controller()), ("pdc_b", pdc_controller()), ("pid", pid)] {
+        let sc = scenario(&d, name, "lockstep", 1.0, "sine:2:2", &ctrl);
+        let out = d.join(name);
+        let o = monitor(&sc, &out);
+        assert!(o.status.success(), "{name}: {}", stderr(&o));
+        dirs.push(out.display().to_string());
+    }
+    let cmp = |a: &str, b: &str, tol: &str| run("monitor", &["compare", a, b, "--tol", tol]);
+    let o = cmp(&dirs[0], &dirs[1], "u=0");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("1001 common samples"), "{text}");
+    let o = cmp(&dirs[0], &dirs[2], "u=1e-3");
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("beyond --tol: u by"), "{}", stderr(&o));
+    let offline = d.join("offline.csv");
+    let cert = cert();
+    let o = run(
+        "ctrl-proc",
+        &[
+            "simulate",
+            "--preset",
+            "realistic",
+            "--cert",
+            cert.to_str().unwrap(),
+            "--td",
+            "sine:2:2",
+            "--duration",
+            "1",
+            "--out",
+            offline.to_str().unwrap(),
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let mut args = vec!["compare".to_string(), dirs[0].clone(), offline.display().to_string()];
+    for c in ["u", "T_sen", "theta_c", "omega_m", "x_r"] {
+        args.extend(["--tol".into(), format!("{c}=0")]);
+    }
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let o = run("monitor", &args);
+    assert!(o.status.success(), "{}\n{}", String::from_utf8_lossy(&o.stdout), stderr(&o));
+    let o = cmp(&dirs[0], &dirs[1], "wheel=1");
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--tol wheel: not a signal of both"), "{}", stderr(&o));
+}
+
 /// A malformed certificate given to the controller fails the run (exit 1) and the
 /// controller's one-line error names the file; the monitor still writes its folder.
 #[test]

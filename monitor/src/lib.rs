@@ -1,6 +1,7 @@
 //! The rig monitor: starts plant and controller, watches every message, measures, reports.
 pub mod campaign;
 pub mod checks;
+pub mod compare;
 pub mod hops;
 pub mod live;
 pub mod mcap_out;

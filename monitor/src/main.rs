@@ -100,6 +100,17 @@ enum Cmd {
         #[arg(long, num_args = 1.., allow_hyphen_values = true, trailing_var_arg = true)]
         to: Vec<String>,
     },
+    /// Compare two runs' trajectories sample for sample (run folders or simulate CSVs), joined
+    /// on simulated time: the largest and RMS difference per signal; exit 1 when a --tol fails.
+    Compare {
+        /// Run folder (its samples.csv) or CSV file.
+        a: PathBuf,
+        /// The reference: run folder or CSV file.
+        b: PathBuf,
+        /// COLUMN=BOUND: the largest |a - b| allowed for that signal (repeatable).
+        #[arg(long = "tol", value_name = "COLUMN=BOUND")]
+        tols: Vec<String>,
+    },
     /// End a running rig: the plant's next sample is its last.
     Stop {
         #[arg(long, env = "EPS_HIL_INSTANCE")]
@@ -153,6 +164,7 @@ fn main() -> ExitCode {
         }
         Cmd::Fault { instance, spec } => return control(&instance, live::fault(&spec)),
         Cmd::Swap { instance, kill, to } => return swap(&instance, kill, &to),
+        Cmd::Compare { a, b, tols } => return compare(&a, &b, &tols),
         Cmd::Stop { instance } => {
             return control(&instance, Ok(shm_schema::RigControl::bare(shm_schema::control::STOP)))
         }
@@ -307,5 +319,52 @@ fn control(instance: &str, msg: Result<shm_schema::RigControl, plant_proc::RigEr
     match sent {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => e.report("monitor"),
+    }
+}
+
+fn compare(a: &std::path::Path, b: &std::path::Path, tols: &[String]) -> ExitCode {
+    use monitor::compare::{compare, parse_tol};
+    let c = match tols.iter().map(|t| parse_tol(t)).collect::<Result<Vec<_>, _>>() {
+        Ok(tols) => compare(a, b, &tols),
+        Err(e) => Err(e),
+    };
+    let c = match c {
+        Ok(c) => c,
+        Err(e) => return e.report("monitor"),
+    };
+    println!(
+        "monitor compare: {} common samples ({} only in {}, {} only in {})",
+        c.common_samples,
+        c.only_a,
+        a.display(),
+        c.only_b,
+        b.display()
+    );
+    if c.u_shifted {
+        println!(
+            "monitor compare: u of the run is the current applied up to t, of the CSV the command \
+             issued at t: the run's u one period later is compared"
+        );
+    }
+    println!("{:<14} {:>12} {:>10} {:>12} {:>10}", "signal", "max |a-b|", "at t (s)", "rms", "tol");
+    for d in &c.diffs {
+        let tol = d.tol.map_or(String::new(), |t| format!("{t:.1e}"));
+        let mark = if d.pass() { "" } else { "  FAIL" };
+        println!(
+            "{:<14} {:>12.3e} {:>10.4} {:>12.3e} {tol:>10}{mark}",
+            d.column, d.max_abs, d.at_t, d.rms
+        );
+    }
+    let failed: Vec<String> = c
+        .diffs
+        .iter()
+        .filter(|d| !d.pass())
+        .map(|d| format!("{} by {:e} at t = {} s", d.column, d.max_abs, d.at_t))
+        .collect();
+    if failed.is_empty() {
+        ExitCode::SUCCESS
+    } else {
+        eprintln!("monitor: error: beyond --tol: {}", failed.join("; "));
+        ExitCode::from(1)
     }
 }
