@@ -385,6 +385,41 @@ fn compare_tells_a_controller_build_from_another() {
     assert!(stderr(&o).contains("--tol wheel: not a signal of both"), "{}", stderr(&o));
 }
 
+/// A real-time run is the lockstep trajectory for as long as every period runs on the answer
+/// to the sample before it: simulated time does not depend on wall time, only on which command
+/// each period got. Up to the first held period (if any: a late command on a loaded machine)
+/// every signal equals the lockstep run's exactly; `held_periods` counts those periods.
+#[test]
+fn a_realtime_run_follows_lockstep_until_a_command_is_held() {
+    let d = scratch("rig_rt_vs_lockstep");
+    let mut runs = Vec::new();
+    for mode in ["lockstep", "realtime"] {
+        let sc = scenario(&d, mode, mode, 2.0, "sine:2:2", &pdc_controller());
+        let out = d.join(mode);
+        let o = monitor(&sc, &out);
+        assert!(o.status.success(), "{mode}: {}", stderr(&o));
+        runs.push((summary(&out), read_csv(&out.join("samples.csv"))));
+    }
+    let [(s_ls, (h, ls)), (s_rt, (h_rt, rt))] = <[_; 2]>::try_from(runs).unwrap();
+    assert_eq!(h, h_rt);
+    assert_eq!(s_ls["held_periods"], 0, "lockstep runs every period on its answer");
+    let col = |n: &str| h.iter().position(|x| x == n).unwrap();
+    let (iseq, iuseq) = (col("seq"), col("u_seq"));
+    let held: Vec<usize> = (1..rt.len()).filter(|&k| rt[k][iuseq] != rt[k][iseq] - 1.0).collect();
+    assert_eq!(s_rt["held_periods"], held.len() as u64, "{}", s_rt);
+    let until = held.first().copied().unwrap_or(rt.len());
+    assert_eq!((ls.len(), rt.len()), (2001, 2001));
+    let mut signals = plant_proc::model::STATE_NAMES.to_vec();
+    signals.extend(["T_sen", "u"]);
+    for name in signals {
+        let i = col(name);
+        for k in 0..until {
+            assert_eq!(rt[k][i].to_bits(), ls[k][i].to_bits(), "{name} at sample {k}");
+        }
+    }
+    eprintln!("real time = lockstep over {until} of 2001 samples ({} held)", held.len());
+}
+
 /// A malformed certificate given to the controller fails the run (exit 1) and the
 /// controller's one-line error names the file; the monitor still writes its folder.
 #[test]

@@ -8,8 +8,8 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 /// Columns that are wall-clock measurements of one run, not its trajectory.
-const NOT_TRAJECTORY: [&str; 6] =
-    ["seq", "t", "t_pub_ns", "wake_latency_ns", "round_trip_ns", "flags"];
+const NOT_TRAJECTORY: [&str; 7] =
+    ["seq", "t", "u_seq", "t_pub_ns", "wake_latency_ns", "round_trip_ns", "flags"];
 
 /// One signal's difference between the runs.
 #[derive(Debug, Clone, PartialEq)]

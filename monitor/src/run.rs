@@ -48,6 +48,10 @@ pub struct Summary {
     pub rejected_commands: u64,
     pub late_commands: u64,
     pub fallback_periods: u64,
+    /// Periods (after the first) not run on the answer to the sample before them: a command
+    /// that came late or not at all was held, or the fallback ran. With none, a real-time run
+    /// follows the lockstep trajectory exactly.
+    pub held_periods: u64,
     /// |actual - ideal| period between consecutive sample publishes (ns).
     pub period_jitter_ns: Percentiles,
     /// Wake-up latency of the plant's period timer (ns).
@@ -456,6 +460,7 @@ pub fn run_scenario(
         rejected_commands: last.map_or(0, |s| s.rejected_commands),
         late_commands: last.map_or(0, |s| s.late_commands),
         fallback_periods: tally.fallback_periods,
+        held_periods: tally.held_periods,
         period_jitter_ns: tally.jitter.percentiles(),
         wake_latency_ns: tally.wake.percentiles(),
         round_trip_ns: tally.rtt.percentiles(),
@@ -509,7 +514,7 @@ fn write_folder(
         plant_proc::model::STATE_NAMES.iter().map(|n| format!("{n}_true")).collect();
     writeln!(
         w,
-        "seq,t,{names},T_sen,T_d,u,flags,tau,t_pub_ns,wake_latency_ns,round_trip_ns,\
+        "seq,t,{names},T_sen,T_d,u,u_seq,flags,tau,t_pub_ns,wake_latency_ns,round_trip_ns,\
          tau_meas,tau_cmd,faults,T_sen_true,{}",
         truth.join(",")
     )
@@ -519,9 +524,11 @@ fn write_folder(
         for v in x.x {
             write!(w, ",{v}").map_err(|e| io(&p, e))?;
         }
+        // u_seq -1: no command was applied (the fallback).
+        let u_seq = if x.u_seq == u64::MAX { -1 } else { x.u_seq as i64 };
         write!(
             w,
-            ",{},{},{},{},{},{},{},{}",
+            ",{},{},{},{u_seq},{},{},{},{},{}",
             x.t_sen,
             x.t_d,
             x.u_applied,

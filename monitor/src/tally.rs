@@ -13,6 +13,8 @@ pub struct Tally {
     pub sample_gaps: u64,
     pub command_gaps: u64,
     pub fallback_periods: u64,
+    /// Periods after the first not run on the answer to the sample before them.
+    pub held_periods: u64,
     pub fault_periods: u64,
     pub dropout_periods: u64,
     /// |actual - ideal| period between consecutive sample publishes.
@@ -38,6 +40,7 @@ impl Tally {
             sample_gaps: 0,
             command_gaps: 0,
             fallback_periods: 0,
+            held_periods: 0,
             fault_periods: 0,
             dropout_periods: 0,
             jitter: Figure::default(),
@@ -72,6 +75,7 @@ impl Tally {
         }
         self.hops.sample(s);
         self.fallback_periods += u64::from(s.flags & flags::FALLBACK != 0);
+        self.held_periods += u64::from(s.seq > 0 && s.u_seq != s.seq - 1);
         self.fault_periods += u64::from(s.faults != 0);
         self.dropout_periods += u64::from(s.flags & flags::DROPOUT != 0);
         self.last = Some(*s);
