@@ -385,12 +385,13 @@ fn compare_tells_a_controller_build_from_another() {
     assert!(stderr(&o).contains("--tol wheel: not a signal of both"), "{}", stderr(&o));
 }
 
-/// A real-time run is the lockstep trajectory for as long as every period runs on the answer
-/// to the sample before it: simulated time does not depend on wall time, only on which command
-/// each period got. Up to the first held period (if any: a late command on a loaded machine)
-/// every signal equals the lockstep run's exactly; `held_periods` counts those periods.
+/// Simulated time does not depend on wall time, only on which command each period got. So a
+/// real-time run is the lockstep trajectory up to its first held period (if any: a late
+/// command on a loaded machine), bit for bit, and `held_periods` counts those periods; and the
+/// whole run, held periods and fallback included, is the offline plant (`plant-proc simulate
+/// --u csv:`) driven by the currents the run applied.
 #[test]
-fn a_realtime_run_follows_lockstep_until_a_command_is_held() {
+fn a_realtime_run_is_the_model_driven_by_the_currents_it_applied() {
     let d = scratch("rig_rt_vs_lockstep");
     let mut runs = Vec::new();
     for mode in ["lockstep", "realtime"] {
@@ -418,6 +419,38 @@ fn a_realtime_run_follows_lockstep_until_a_command_is_held() {
         }
     }
     eprintln!("real time = lockstep over {until} of 2001 samples ({} held)", held.len());
+
+    // The applied currents as a sample-and-hold input: u of sample k+1 is what ran over
+    // [t_k, t_k+1).
+    let (it, iu) = (col("t"), col("u"));
+    let currents: String = rt.windows(2).map(|w| format!("{},{}\n", w[0][it], w[1][iu])).collect();
+    let (u_csv, replay) = (d.join("applied.csv"), d.join("replay.csv"));
+    std::fs::write(&u_csv, format!("t,u\n{currents}")).unwrap();
+    let o = run(
+        "plant-proc",
+        &[
+            "simulate",
+            "--preset",
+            "realistic",
+            "--td",
+            "sine:2:2",
+            "--duration",
+            "2",
+            "--u",
+            &format!("csv:{}", u_csv.display()),
+            "--out",
+            replay.to_str().unwrap(),
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let (hr, rows) = read_csv(&replay);
+    assert_eq!(rows.len(), rt.len());
+    for name in plant_proc::model::STATE_NAMES.iter().chain(&["T_sen"]) {
+        let (i, j) = (col(name), hr.iter().position(|x| x == name).unwrap());
+        for (k, (a, b)) in rt.iter().zip(&rows).enumerate() {
+            assert_eq!(a[i].to_bits(), b[j].to_bits(), "{name} at sample {k}: run vs replay");
+        }
+    }
 }
 
 /// A malformed certificate given to the controller fails the run (exit 1) and the
