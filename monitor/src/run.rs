@@ -500,6 +500,18 @@ fn io(path: &Path, e: impl std::fmt::Display) -> RigError {
     RigError::run(format!("{}: {e}", path.display()))
 }
 
+/// samples.csv's columns (docs/run-folder.md).
+fn samples_header() -> String {
+    let names = plant_proc::model::STATE_NAMES.join(",");
+    let truth: Vec<String> =
+        plant_proc::model::STATE_NAMES.iter().map(|n| format!("{n}_true")).collect();
+    format!(
+        "seq,t,{names},T_sen,T_d,u,u_seq,flags,tau,t_pub_ns,wake_latency_ns,round_trip_ns,\
+         tau_meas,tau_cmd,faults,T_sen_true,{}",
+        truth.join(",")
+    )
+}
+
 fn write_folder(
     out: &Path,
     s: &Summary,
@@ -509,16 +521,7 @@ fn write_folder(
 ) -> Result<(), RigError> {
     let p = out.join("samples.csv");
     let mut w = std::io::BufWriter::new(std::fs::File::create(&p).map_err(|e| io(&p, e))?);
-    let names = plant_proc::model::STATE_NAMES.join(",");
-    let truth: Vec<String> =
-        plant_proc::model::STATE_NAMES.iter().map(|n| format!("{n}_true")).collect();
-    writeln!(
-        w,
-        "seq,t,{names},T_sen,T_d,u,u_seq,flags,tau,t_pub_ns,wake_latency_ns,round_trip_ns,\
-         tau_meas,tau_cmd,faults,T_sen_true,{}",
-        truth.join(",")
-    )
-    .map_err(|e| io(&p, e))?;
+    writeln!(w, "{}", samples_header()).map_err(|e| io(&p, e))?;
     for x in ss {
         write!(w, "{},{}", x.seq, x.t).map_err(|e| io(&p, e))?;
         for v in x.x {
@@ -592,4 +595,67 @@ fn write_folder(
         )?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn run_folder_doc() -> String {
+        let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/run-folder.md");
+        std::fs::read_to_string(&p).unwrap()
+    }
+
+    /// docs/run-folder.md lists every key of summary.json: each top-level key in a code span,
+    /// each nested field by name.
+    #[test]
+    fn every_summary_figure_is_documented() {
+        fn leaves(v: &serde_json::Value, path: &mut Vec<String>, out: &mut Vec<Vec<String>>) {
+            match v {
+                serde_json::Value::Object(m) => {
+                    for (k, x) in m {
+                        path.push(k.clone());
+                        leaves(x, path, out);
+                        path.pop();
+                    }
+                }
+                serde_json::Value::Array(a) => {
+                    path.push("*".into());
+                    a.iter().for_each(|x| leaves(x, path, out));
+                    path.pop();
+                }
+                _ => out.push(path.clone()),
+            }
+        }
+        let mut shape = Summary::shape();
+        shape["checks"] = serde_json::to_value(vec![CheckResult {
+            check: String::new(),
+            pass: true,
+            value: serde_json::Value::Null,
+            elements: Some(0),
+        }])
+        .unwrap();
+        let mut all = Vec::new();
+        leaves(&shape, &mut Vec::new(), &mut all);
+        let doc = run_folder_doc();
+        let missing: Vec<String> = all
+            .iter()
+            .filter(|p| {
+                let last = p.last().unwrap();
+                !doc.contains(&format!("`{}", p[0])) || !doc.contains(last.as_str())
+            })
+            .map(|p| p.join("."))
+            .collect();
+        assert!(all.len() > 60, "{} figures", all.len());
+        assert!(missing.is_empty(), "not in docs/run-folder.md: {missing:?}");
+    }
+
+    #[test]
+    fn every_samples_column_is_documented() {
+        let doc = run_folder_doc();
+        let header = samples_header();
+        let missing: Vec<&str> =
+            header.split(',').filter(|c| !doc.contains(&format!("`{c}`"))).collect();
+        assert!(missing.is_empty(), "not in docs/run-folder.md: {missing:?}");
+    }
 }
