@@ -134,6 +134,12 @@ impl Check {
             Value::String(_) | Value::Bool(_) if op.ordering() => {
                 return Err(format!("'{text}': {lhs} takes only == or !="));
             }
+            Value::Bool(_) if !want.is_boolean() => {
+                return Err(format!("'{text}': {lhs} is true or false, '{rhs}' is not"));
+            }
+            Value::String(_) if !want.is_string() => {
+                return Err(format!("'{text}': {lhs} is a word, '{rhs}' is not"));
+            }
             _ => {}
         }
         Ok(Self { text: text.trim().to_string(), path, op, want })
@@ -217,6 +223,8 @@ mod tests {
         assert!(e("sample_gaps == none").contains("is a number"));
         assert!(e("verdict.class < stable").contains("only == or !="));
         assert!(e("verdict <= 1").contains("not a single figure"));
+        assert!(e("verdict.bounded == yes").contains("true or false"));
+        assert!(e("verdict.class == 3").contains("is a word"));
         assert!(e("== 3").contains("expected PATH OP VALUE"));
     }
 
