@@ -103,6 +103,12 @@ fn lockstep_run_equals_the_offline_simulation() {
     assert_eq!(s["sample_gaps"], 0);
     assert_eq!(s["command_gaps"], 0);
     assert_eq!(s["samples"], 3001);
+    // The folder says what ran: the scenario file, both command lines, the schema version.
+    assert_eq!(std::fs::read(out.join("scenario.toml")).unwrap(), std::fs::read(&sc).unwrap());
+    assert_eq!(s["controller_command"], serde_json::json!(pdc_controller()));
+    let plant = s["plant_command"].as_array().unwrap();
+    assert!(plant[0].as_str().unwrap().ends_with("plant-proc") && plant.len() > 4, "{plant:?}");
+    assert_eq!(s["schema_version"], shm_schema::SCHEMA_VERSION);
 
     let offline = d.join("offline.csv");
     let ((ha, ra), (hb, rb), mut worst) = against_offline(&out, &offline, &[], "");

@@ -34,6 +34,13 @@ extern "C" fn on_signal(_: libc::c_int) {
 pub struct Summary {
     pub scenario: String,
     pub instance: String,
+    /// What ran: the plant's and the first controller's command lines, the wire schema
+    /// version, the monitor's version, and the wall-clock start (s since 1970, UTC).
+    pub plant_command: Vec<String>,
+    pub controller_command: Vec<String>,
+    pub schema_version: u32,
+    pub monitor_version: String,
+    pub started_unix_s: f64,
     pub mode: String,
     pub rate_hz: f64,
     pub samples: u64,
@@ -215,7 +222,12 @@ pub fn run(scenario_path: &Path, out: &Path, checks: &[String]) -> Result<Summar
     sc.add_checks(checks).map_err(|e| RigError::usage(format!("--check {e}")))?;
     let scenario_dir =
         scenario_path.parent().map(Path::to_path_buf).unwrap_or_else(|| PathBuf::from("."));
-    run_scenario(&sc, &scenario_dir, out, RunOptions { files: true, progress: true })
+    let summary =
+        run_scenario(&sc, &scenario_dir, out, RunOptions { files: true, progress: true })?;
+    // The run folder describes its run: the scenario as it was read.
+    let copy = out.join("scenario.toml");
+    std::fs::copy(scenario_path, &copy).map_err(|e| io(&copy, e))?;
+    Ok(summary)
 }
 
 /// Runs a loaded scenario whose `{scenario}` folder is `scenario_dir`.
@@ -226,6 +238,9 @@ pub fn run_scenario(
     opts: RunOptions,
 ) -> Result<Summary, RigError> {
     let params = sc.params()?;
+    let started_unix_s = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0.0, |d| d.as_secs_f64());
     let instance = sc.instance.clone().unwrap_or_else(|| format!("m{}", std::process::id()));
     std::fs::create_dir_all(out)
         .map_err(|e| RigError::usage(format!("--out {}: {e}", out.display())))?;
@@ -448,6 +463,11 @@ pub fn run_scenario(
     let mut summary = Summary {
         scenario: sc.name.clone(),
         instance: instance.clone(),
+        plant_command: plant_cmd,
+        controller_command: ctrl_cmd,
+        schema_version: shm_schema::SCHEMA_VERSION,
+        monitor_version: env!("CARGO_PKG_VERSION").to_string(),
+        started_unix_s,
         mode: sc.mode.clone(),
         rate_hz: sc.rate_hz,
         samples: tally.samples,
