@@ -298,7 +298,8 @@ fn a_malformed_scenario_names_the_field() {
 
 /// Pass criteria: the scenario's `checks` and `--check` are judged on summary.json after the
 /// run; one failing makes the run fail (exit 1) and shows in summary.json and junit.xml; a
-/// misspelt figure on the command line is refused before anything starts (exit 2).
+/// misspelt figure on the command line is refused before anything starts (exit 2); `monitor
+/// check` judges the finished run again.
 #[test]
 fn pass_criteria_gate_the_run() {
     let d = scratch("rig_checks");
@@ -331,6 +332,20 @@ fn pass_criteria_gate_the_run() {
     let e = stderr(&o);
     assert!(e.contains("--check") && e.contains("round_trip_ns has no 'p42'"), "{e}");
     assert_eq!(e.lines().count(), 1, "{e}");
+
+    // `monitor check` judges the finished run again, without running it.
+    let (run_dir, junit) = (out.to_str().unwrap(), d.join("again.xml"));
+    let o = run(
+        "monitor",
+        &["check", run_dir, "--check", "sample_gaps == 0", "--junit", junit.to_str().unwrap()],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(std::fs::read_to_string(&junit).unwrap().contains("tests=\"1\" failures=\"0\""));
+    let o = run("monitor", &["check", run_dir, "--check", "controller_exec_ns.max < 1"]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let o = run("monitor", &["check", "/nonexistent/run", "--check", "sample_gaps == 0"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("/nonexistent/run: cannot read"), "{}", stderr(&o));
 }
 
 /// `monitor compare`: a controller build against another on one lockstep scenario. The same

@@ -170,6 +170,33 @@ impl Check {
     }
 }
 
+/// Judges `checks` on a finished run (its folder or its summary.json); with `junit`, writes
+/// the verdicts there too. A check that names no figure is a usage error, as before a run.
+pub fn judge_folder(
+    run: &std::path::Path,
+    checks: &[String],
+    junit_path: Option<&std::path::Path>,
+) -> Result<Vec<CheckResult>, plant_proc::RigError> {
+    use plant_proc::RigError;
+    let p = if run.is_dir() { run.join("summary.json") } else { run.to_path_buf() };
+    let text = std::fs::read_to_string(&p)
+        .map_err(|e| RigError::usage(format!("{}: cannot read: {e}", p.display())))?;
+    let summary: Value = serde_json::from_str(&text)
+        .map_err(|e| RigError::usage(format!("{}: not a summary.json: {e}", p.display())))?;
+    let shape = crate::run::Summary::shape();
+    let mut results = Vec::new();
+    for t in checks {
+        let c = Check::parse(t, &shape).map_err(|e| RigError::usage(format!("--check {e}")))?;
+        results.push(c.judge(&summary));
+    }
+    if let Some(j) = junit_path {
+        let name = summary["scenario"].as_str().unwrap_or("run");
+        std::fs::write(j, junit(name, &results))
+            .map_err(|e| RigError::run(format!("{}: {e}", j.display())))?;
+    }
+    Ok(results)
+}
+
 /// The checks as a JUnit report (one test case each), which CI servers show as tests.
 pub fn junit(suite: &str, results: &[CheckResult]) -> String {
     let esc = |s: &str| {

@@ -111,6 +111,18 @@ enum Cmd {
         #[arg(long = "tol", value_name = "COLUMN=BOUND")]
         tols: Vec<String>,
     },
+    /// Judge a finished run's summary.json against pass criteria ("PATH OP VALUE", as a
+    /// scenario's checks), without running it again; exit 1 when one fails.
+    Check {
+        /// Run folder (or its summary.json).
+        run: PathBuf,
+        /// A pass criterion (repeatable, at least one).
+        #[arg(long = "check", value_name = "CHECK", required = true)]
+        checks: Vec<String>,
+        /// Also write the verdicts as a JUnit report here.
+        #[arg(long)]
+        junit: Option<PathBuf>,
+    },
     /// End a running rig: the plant's next sample is its last.
     Stop {
         #[arg(long, env = "EPS_HIL_INSTANCE")]
@@ -165,6 +177,12 @@ fn main() -> ExitCode {
         Cmd::Fault { instance, spec } => return control(&instance, live::fault(&spec)),
         Cmd::Swap { instance, kill, to } => return swap(&instance, kill, &to),
         Cmd::Compare { a, b, tols } => return compare(&a, &b, &tols),
+        Cmd::Check { run, checks, junit } => {
+            return match monitor::checks::judge_folder(&run, &checks, junit.as_deref()) {
+                Ok(results) => report_checks(&results),
+                Err(e) => e.report("monitor"),
+            }
+        }
         Cmd::Stop { instance } => {
             return control(&instance, Ok(shm_schema::RigControl::bare(shm_schema::control::STOP)))
         }
@@ -209,11 +227,7 @@ fn main() -> ExitCode {
             if let Some(e) = &s.swap_error {
                 eprintln!("monitor: error: swap: {e}");
             }
-            for c in &s.checks {
-                let n = c.elements.map_or(String::new(), |n| format!(", {n} elements"));
-                let verdict = if c.pass { "pass" } else { "FAIL" };
-                println!("monitor: check {verdict}: {} (found {}{n})", c.check, c.value);
-            }
+            let checks = report_checks(&s.checks);
             let failed = s.plant_exit != Some(0)
                 || s.controller_exit != Some(0)
                 || s.interrupted
@@ -226,15 +240,8 @@ fn main() -> ExitCode {
                     if s.interrupted { ", interrupted" } else { "" }
                 );
                 ExitCode::from(1)
-            } else if !s.passed() {
-                let failed = s.checks.iter().filter(|c| !c.pass).count();
-                eprintln!(
-                    "monitor: error: {failed} of {} checks failed (summary.json \"checks\", junit.xml)",
-                    s.checks.len()
-                );
-                ExitCode::from(1)
             } else {
-                ExitCode::SUCCESS
+                checks
             }
         }
         Err(e) => e.report("monitor"),
@@ -365,6 +372,22 @@ fn compare(a: &std::path::Path, b: &std::path::Path, tols: &[String]) -> ExitCod
         ExitCode::SUCCESS
     } else {
         eprintln!("monitor: error: beyond --tol: {}", failed.join("; "));
+        ExitCode::from(1)
+    }
+}
+
+/// Prints each check's verdict; exit 1 when one failed.
+fn report_checks(results: &[monitor::checks::CheckResult]) -> ExitCode {
+    for c in results {
+        let n = c.elements.map_or(String::new(), |n| format!(", {n} elements"));
+        let verdict = if c.pass { "pass" } else { "FAIL" };
+        println!("monitor: check {verdict}: {} (found {}{n})", c.check, c.value);
+    }
+    let failed = results.iter().filter(|c| !c.pass).count();
+    if failed == 0 {
+        ExitCode::SUCCESS
+    } else {
+        eprintln!("monitor: error: {failed} of {} checks failed", results.len());
         ExitCode::from(1)
     }
 }
