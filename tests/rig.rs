@@ -60,7 +60,18 @@ fn monitor(scenario: &Path, out: &Path) -> std::process::Output {
 
 type Table = (Vec<String>, Vec<Vec<f64>>);
 
-/// Runs `ctrl-proc simulate` of the 3 s PDC scenario with `extra` flags into `offline` and
+/// Runs `ctrl-proc simulate` of the PDC scenario (`sine:2:2`) for `duration` s with `extra`
+/// flags into the CSV `offline`.
+fn simulate_offline(offline: &Path, duration: &str, extra: &[&str]) {
+    let cert = cert();
+    let mut args = vec!["simulate", "--preset", "realistic", "--cert", cert.to_str().unwrap()];
+    args.extend(["--td", "sine:2:2", "--duration", duration, "--out", offline.to_str().unwrap()]);
+    args.extend(extra);
+    let o = run("ctrl-proc", &args);
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
+/// Runs the offline simulation of the 3 s PDC scenario with `extra` flags into `offline` and
 /// returns both tables and the largest difference of the states and T_sen between the rig's
 /// samples (columns NAME + `suffix`) and the offline rows.
 fn against_offline(
@@ -69,12 +80,7 @@ fn against_offline(
     extra: &[&str],
     suffix: &str,
 ) -> (Table, Table, f64) {
-    let cert = cert();
-    let mut args = vec!["simulate", "--preset", "realistic", "--cert", cert.to_str().unwrap()];
-    args.extend(["--td", "sine:2:2", "--duration", "3", "--out", offline.to_str().unwrap()]);
-    args.extend(extra);
-    let o = run("ctrl-proc", &args);
-    assert!(o.status.success(), "{}", stderr(&o));
+    simulate_offline(offline, "3", extra);
     let (ha, ra): Table = read_csv(&run_dir.join("samples.csv"));
     let (hb, rb): Table = read_csv(offline);
     assert_eq!(ra.len(), rb.len());
@@ -379,24 +385,7 @@ fn compare_tells_a_controller_build_from_another() {
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     assert!(stderr(&o).contains("beyond --tol: u by"), "{}", stderr(&o));
     let offline = d.join("offline.csv");
-    let cert = cert();
-    let o = run(
-        "ctrl-proc",
-        &[
-            "simulate",
-            "--preset",
-            "realistic",
-            "--cert",
-            cert.to_str().unwrap(),
-            "--td",
-            "sine:2:2",
-            "--duration",
-            "1",
-            "--out",
-            offline.to_str().unwrap(),
-        ],
-    );
-    assert!(o.status.success(), "{}", stderr(&o));
+    simulate_offline(&offline, "1", &[]);
     let mut args = vec!["compare".to_string(), dirs[0].clone(), offline.display().to_string()];
     for c in ["u", "T_sen", "theta_c", "omega_m", "x_r"] {
         args.extend(["--tol".into(), format!("{c}=0")]);
