@@ -331,11 +331,8 @@ fn control(instance: &str, msg: Result<shm_schema::RigControl, plant_proc::RigEr
 
 fn compare(a: &std::path::Path, b: &std::path::Path, tols: &[String]) -> ExitCode {
     use monitor::compare::{compare, parse_tol};
-    let c = match tols.iter().map(|t| parse_tol(t)).collect::<Result<Vec<_>, _>>() {
-        Ok(tols) => compare(a, b, &tols),
-        Err(e) => Err(e),
-    };
-    let c = match c {
+    let parsed = tols.iter().map(|t| parse_tol(t)).collect::<Result<Vec<_>, _>>();
+    let c = match parsed.and_then(|tols| compare(a, b, &tols)) {
         Ok(c) => c,
         Err(e) => return e.report("monitor"),
     };
