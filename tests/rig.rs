@@ -354,6 +354,40 @@ fn pass_criteria_gate_the_run() {
     assert!(stderr(&o).contains("/nonexistent/run: cannot read"), "{}", stderr(&o));
 }
 
+/// The shipped gate scenario (10 ms of measurement delay, lockstep) passes the certified PDC
+/// and fails the reference PID on its verdict: the pass criteria tell one controller build from
+/// another the way a CI job would use them.
+#[test]
+fn the_gate_scenario_passes_the_pdc_and_fails_the_pid() {
+    let d = scratch("rig_gate");
+    let shipped = root().join("scenarios/gate_delay_10ms_lockstep.toml");
+    let o = monitor(&shipped, &d.join("pdc"));
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&shipped).unwrap();
+    let pid = text
+        .replace(
+            r#""--cert", "{scenario}/cert_realistic_io.json""#,
+            r#""--gains", "{scenario}/pid_ref.toml""#,
+        )
+        .replace("{scenario}", root().join("scenarios").to_str().unwrap());
+    assert_ne!(pid, text);
+    let sc = d.join("gate_pid.toml");
+    std::fs::write(&sc, pid).unwrap();
+    let out = d.join("pid");
+    let o = monitor(&sc, &out);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let s = summary(&out);
+    let failed: Vec<&str> = s["checks"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|c| c["pass"] == false)
+        .map(|c| c["check"].as_str().unwrap())
+        .collect();
+    assert_eq!(failed, ["verdict.class == stable", "verdict.settle_time < 1.5"], "{}", s["checks"]);
+    assert_eq!(s["verdict"]["class"], "limit-cycle");
+}
+
 /// `monitor compare`: a controller build against another on one lockstep scenario. The same
 /// build twice is identical; the PID in place of the PDC is caught by --tol on u; the rig run
 /// equals `ctrl-proc simulate` to 0 in every signal, u included (one period apart by
