@@ -6,7 +6,6 @@
 
 use serde::Serialize;
 use serde_json::Value;
-use std::fmt;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Op {
@@ -61,12 +60,6 @@ pub struct Check {
     path: Vec<String>,
     op: Op,
     want: Value,
-}
-
-impl fmt::Display for Check {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(&self.text)
-    }
 }
 
 /// What a check found after the run.
