@@ -105,11 +105,6 @@ impl Summary {
         };
         serde_json::to_value(s).unwrap_or_default()
     }
-
-    /// Whether every check passed.
-    pub fn passed(&self) -> bool {
-        self.checks.iter().all(|c| c.pass)
-    }
 }
 
 #[derive(Debug, Clone, Default, Serialize)]
