@@ -1,13 +1,13 @@
-//! Cost of the control laws per step and of the LMI synthesis (issue 3, section 6).
+//! Cost of the control laws per step and of the LMI synthesis.
 //! Baseline in the same run: one 1×8 by 8×1 product, the arithmetic core of a PDC rule.
 //!
 //! cargo bench --bench control
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use ctrl_proc::fuzzy::{FuzzyModel, Membership};
 use ctrl_proc::law::{Boost, ControlLaw, Measurement, Pdc, Pid, PidGains};
-use ctrl_proc::lmi::design::{Design, Placement};
 use ctrl_proc::lmi::synth::synthesize;
+use eps_design::fuzzy::{FuzzyModel, Membership};
+use eps_design::lmi::design::{Design, DesignPlacement};
 use nalgebra::SMatrix;
 use plant_proc::model::State;
 use plant_proc::{Params, Preset};
@@ -30,7 +30,7 @@ fn benches(c: &mut Criterion) {
     let mut g = c.benchmark_group("synthesis");
     g.sample_size(10);
     for (name, preset) in [("realistic_io", Preset::Realistic), ("paper_io", Preset::Paper)] {
-        let design = Design::new(&Params::preset(preset), Placement::Io, Some(80.0), 3.0);
+        let design = Design::new(&Params::preset(preset), DesignPlacement::Io, Some(80.0), 3.0);
         g.bench_function(name, |b| b.iter(|| black_box(synthesize(&design).success())));
     }
     g.finish();

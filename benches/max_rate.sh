@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
-# The highest real-time rate that runs RATE_SECONDS (default 60) without an overrun (issue 4):
+# The highest real-time rate that runs RATE_SECONDS (default 60) without an overrun:
 # one rig run per rate and controller wait mode, certified PDC, 2 Hz steering, in the two-core
-# layout of README "Timing" (LAYOUT=pinned: controller alone on CPU 1, plant at SCHED_FIFO 80
+# layout of docs/performance.md "Timing" (LAYOUT=pinned: controller alone on CPU 1, plant at SCHED_FIFO 80
 # with mlockall, spinning the last half period, and the monitor on CPU 0) or unpinned with the
 # default timer (LAYOUT=free).
 #   bash benches/max_rate.sh        # writes out/max-rate/report.txt and one run folder per cell

@@ -1,14 +1,15 @@
-//! Cost of the plant's real-time path (issue 2, section 6): one 1 ms control period, and 10 s
+//! Cost of the plant's real-time path: one 1 ms control period, and 10 s
 //! of simulated time at 1 kHz. The baseline in the same run is one evaluation of the
 //! right-hand side; a period at the default 50 µs sub-step makes 80 of them.
 //!
 //! cargo bench --bench plant_step
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use plant_proc::discrete::{DelayProfile, Plant, PlantConfig};
+use plant_proc::discrete::{Plant, PlantConfig};
 use plant_proc::model::{lagged, EpsModel, Inputs, State};
 use plant_proc::signals::{DisturbanceSwitch, DriverTorque};
 use plant_proc::{Params, Preset};
+use rig_vocab::DelayProfile;
 use std::hint::black_box;
 
 fn plant(delay: DelayProfile, noise: bool) -> Plant {

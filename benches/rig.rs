@@ -1,4 +1,4 @@
-//! Rig performance (issue 4, section 8), measured in one run against baselines from the same
+//! Rig performance, measured in one run against baselines from the same
 //! run: the sensor-to-actuator round trip against a bare iceoryx2 ping-pong of the same
 //! payloads, lockstep throughput, and the plant's 1 kHz timing against cyclictest.
 //!
@@ -19,7 +19,7 @@ fn sh(cmd: &mut Command) -> std::process::Output {
     o
 }
 
-/// The two-core layout of README "Timing": controller alone on CPU 1, plant and monitor on
+/// The two-core layout of docs/performance.md "Timing": controller alone on CPU 1, plant and monitor on
 /// CPU 0; the real-time plant at SCHED_FIFO 80 with mlockall, spinning the last half period (the lockstep plant spins and
 /// would starve the monitor on its core at FIFO, so it stays SCHED_OTHER).
 fn scenario(dir: &Path, name: &str, mode: &str, rate: f64, duration: f64, bin: &Path) -> PathBuf {

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Soak: one long real-time run at 1 kHz (the certified PDC, 2 Hz steering), with the resident
 # memory of plant-proc, ctrl-proc and the monitor sampled every 10 s. Not a test: it takes
-# SOAK_SECONDS (default 1800, the 30 minutes of issue 6).
+# SOAK_SECONDS (default 1800: 30 minutes).
 #   bash benches/soak.sh            # writes out/soak/: summary.json, rss.csv, soak.txt
 set -euo pipefail
 cd "$(dirname "$0")/.."

@@ -1,4 +1,4 @@
-//! `monitor campaign` (issue 5, section 4) on a small grid of real rig runs.
+//! `monitor campaign` on a small grid of real rig runs.
 
 mod common;
 use common::{root, run, scratch, stderr};

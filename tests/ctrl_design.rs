@@ -1,18 +1,18 @@
-//! Controller design end to end: certificates, their checks, the laws (issue 3).
+//! Controller design end to end: certificates, their checks, the laws.
 
 mod common;
 use common::{run, scratch, stderr};
-use ctrl_proc::fuzzy::{FuzzyModel, Membership};
 use ctrl_proc::law::{ControlLaw, Measurement, Pdc};
 use ctrl_proc::lmi::analysis::analyze;
-use ctrl_proc::lmi::design::{Design, Placement};
 use ctrl_proc::sim::metrics::metrics;
 use ctrl_proc::sim::{run as run_loop, LoopConfig};
+use eps_design::fuzzy::{FuzzyModel, Membership};
+use eps_design::lmi::design::{Design, DesignPlacement};
 use nalgebra::DMatrix;
-use plant_proc::discrete::DelayProfile;
 use plant_proc::model::State;
 use plant_proc::signals::DriverTorque;
 use plant_proc::{Params, Preset};
+use rig_vocab::DelayProfile;
 use serde_json::Value;
 use std::path::Path;
 
@@ -203,8 +203,9 @@ fn pdc_law_is_equation_21() {
 #[test]
 fn theorem_1_separates_certified_from_uncertified_gains() {
     let p = Params::preset(Preset::Realistic);
-    let design = Design::new(&p, Placement::Io, Some(80.0), 3.0);
-    let (cert, _) = ctrl_proc::sim::paper::design_pdc("realistic", &p, Placement::Io, 3.0, 80.0);
+    let design = Design::new(&p, DesignPlacement::Io, Some(80.0), 3.0);
+    let (cert, _) =
+        ctrl_proc::sim::paper::design_pdc("realistic", &p, DesignPlacement::Io, 3.0, 80.0);
     assert!(cert.success);
     let f = [DMatrix::from_row_slice(1, 8, &cert.F[0]), DMatrix::from_row_slice(1, 8, &cert.F[1])];
     assert!(analyze(&design, &f).feasible);
@@ -218,7 +219,8 @@ fn theorem_1_separates_certified_from_uncertified_gains() {
 #[test]
 fn certified_pdc_is_bounded_under_a_long_io_delay() {
     let p = Params::preset(Preset::Realistic);
-    let (cert, pdc) = ctrl_proc::sim::paper::design_pdc("realistic", &p, Placement::Io, 3.0, 80.0);
+    let (cert, pdc) =
+        ctrl_proc::sim::paper::design_pdc("realistic", &p, DesignPlacement::Io, 3.0, 80.0);
     assert!(cert.success);
     let mut pdc = pdc.unwrap();
     let mut lc = LoopConfig::new(DriverTorque::Sine { amp: 2.0, freq: 2.0 }, 4.0);

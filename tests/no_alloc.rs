@@ -1,9 +1,10 @@
 //! The real-time paths allocate nothing: a counting global allocator watches 1000 plant
 //! periods (delay, noise and road disturbance on) and 1000 updates of each control law.
 
-use plant_proc::discrete::{DelayProfile, Plant, PlantConfig};
+use plant_proc::discrete::{Plant, PlantConfig};
 use plant_proc::signals::{DisturbanceSwitch, DriverTorque};
 use plant_proc::{Params, Preset};
+use rig_vocab::DelayProfile;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -51,8 +52,8 @@ fn plant_step_allocates_nothing() {
 }
 
 fn control_laws_allocate_nothing() {
-    use ctrl_proc::fuzzy::{FuzzyModel, Membership};
     use ctrl_proc::law::{Boost, ControlLaw, Measurement, Pdc, Pid, PidGains};
+    use eps_design::fuzzy::{FuzzyModel, Membership};
     use nalgebra::SMatrix;
     let p = Params::preset(Preset::Realistic);
     let f = SMatrix::<f64, 1, 8>::from_row_slice(&[1.0, 0.1, 2.0, 0.01, 300.0, 1.0, 5.0, 0.5]);

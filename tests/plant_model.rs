@@ -1,13 +1,14 @@
-//! Verification of the plant model and its integrator (issue 2, section 4).
+//! Verification of the plant model and its integrator.
 
 use nalgebra::SVector;
 use plant_proc::discrete::history::Knot;
-use plant_proc::discrete::{DelayProfile, History, Plant, PlantConfig};
+use plant_proc::discrete::{History, Plant, PlantConfig};
 use plant_proc::model::eps::{LAG_THETA_C, LAG_THETA_M, LAG_X_R, THETA_C, THETA_M, X_R};
 use plant_proc::model::{lagged, linearize, operating_point, EpsModel, Inputs, Lagged, State};
 use plant_proc::offline;
 use plant_proc::signals::{CommandInput, DriverTorque};
 use plant_proc::{Params, Preset};
+use rig_vocab::DelayProfile;
 
 /// Typical magnitudes of the states in a 2 N·m steering manoeuvre, to compare states of
 /// different units on one scale.

@@ -1,10 +1,10 @@
 //! The Python PDC of examples/python_controller joins a rig through the iceoryx2 package from
-//! PyPI (issue 6, section 2). `bash .ci/setup` makes its virtual environment.
+//! PyPI. `bash .ci/setup` makes its virtual environment.
 
 mod common;
 use common::{root, run, scratch, stderr};
-use ctrl_proc::cert::Certificate;
 use ctrl_proc::law::{ControlLaw, Measurement, Pdc};
+use eps_design::cert::Certificate;
 use plant_proc::model::State;
 
 /// Commands of the Python and the Rust PDC on the same samples agree within this (A).
@@ -41,7 +41,7 @@ fn the_python_pdc_runs_the_rig_and_agrees_with_ctrl_proc() {
     let mut samples = csv::Reader::from_path(out.join("samples.csv")).unwrap();
     let h = samples.headers().unwrap().clone();
     let col = |n: &str| h.iter().position(|x| x == n).unwrap();
-    let names = plant_proc::model::STATE_NAMES;
+    let names = rig_vocab::STATE_NAMES;
     let idx: Vec<usize> = names.iter().map(|n| col(n)).collect();
     let (it, its, iv) = (col("t"), col("T_sen"), col("seq"));
     let mut commands = csv::Reader::from_path(out.join("commands.csv")).unwrap();

@@ -1,6 +1,4 @@
 //! Controller design and control laws for the EPS rig.
-pub mod cert;
-pub mod fuzzy;
 pub mod law;
 pub mod lmi;
 pub mod process;

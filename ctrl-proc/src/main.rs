@@ -2,19 +2,19 @@
 //! paper-sim).
 
 use clap::{Parser, Subcommand};
-use ctrl_proc::cert::Certificate;
 use ctrl_proc::law::load::load_law;
 use ctrl_proc::lmi::analysis::analyze;
-use ctrl_proc::lmi::design::{Design, Placement};
 use ctrl_proc::lmi::synth::synthesize;
 use ctrl_proc::sim::metrics::metrics;
 use ctrl_proc::sim::paper::{run_all, PaperSim};
 use ctrl_proc::sim::{run, LoopConfig};
+use eps_design::cert::Certificate;
+use eps_design::lmi::design::{Design, DesignPlacement};
 use nalgebra::DMatrix;
 use plant_proc::cli::{OsArgs, ParamArgs};
-use plant_proc::discrete::DelayProfile;
 use plant_proc::signals::{DisturbanceSwitch, DriverTorque};
-use plant_proc::RigError;
+use rig_vocab::DelayProfile;
+use rig_vocab::{RigError, SpecError};
 use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -43,7 +43,7 @@ enum Cmd {
         #[arg(long)]
         eps: Option<f64>,
         /// Motor-current limit over the operating envelope (A).
-        #[arg(long, default_value_t = 80.0)]
+        #[arg(long, default_value_t = rig_vocab::defaults::CURRENT_LIMIT_A)]
         imax: f64,
         /// Drop the current limit (the gains are then unbounded).
         #[arg(long)]
@@ -167,10 +167,12 @@ fn dispatch(cmd: Cmd) -> Result<(), RigError> {
             if !kb.is_finite() {
                 return Err(RigError::usage("--kb must be a finite number"));
             }
-            let placement = Placement::parse(&placement)?;
+            let placement: DesignPlacement = placement.parse().map_err(|e: SpecError| {
+                RigError::usage(format!("--placement '{placement}': {}", e.why))
+            })?;
             let design = Design::new(&p, placement, (!no_current_limit).then_some(imax), kb);
             let s = synthesize(&design);
-            let cert = Certificate::new(&params.preset, &p, &design, &s);
+            let cert = s.certificate(&params.preset, &p, &design);
             eprintln!(
                 "ctrl-proc: clarabel {} after {} iterations in {:.3} s",
                 cert.solver.status, cert.solver.iterations, cert.solver.solve_time_s
@@ -239,7 +241,7 @@ fn dispatch(cmd: Cmd) -> Result<(), RigError> {
             let mut lc = LoopConfig::new(DriverTorque::parse(&td, duration)?, duration);
             lc.rate_hz = rate;
             let profile = |flag: &str, d: &str| {
-                DelayProfile::parse(d).map_err(|e| RigError::usage(format!("--{flag} {}", e.msg)))
+                DelayProfile::parse(d).map_err(|e| RigError::usage(format!("--{flag} {e}")))
             };
             lc.meas_delay = match (&delay_meas, io_delay) {
                 (Some(_), n) if n > 0 => {
@@ -254,8 +256,7 @@ fn dispatch(cmd: Cmd) -> Result<(), RigError> {
             lc.faults = faults
                 .iter()
                 .map(|f| {
-                    plant_proc::inject::Fault::parse(f)
-                        .map_err(|e| RigError::usage(format!("--fault {}", e.msg)))
+                    rig_vocab::Fault::parse(f).map_err(|e| RigError::usage(format!("--fault {e}")))
                 })
                 .collect::<Result<_, _>>()?;
             lc.disturbances = DisturbanceSwitch { noise: disturbances, road: disturbances };

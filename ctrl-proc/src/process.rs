@@ -2,7 +2,7 @@
 
 use crate::law::{ControlLaw, Measurement};
 use iceoryx2::prelude::*;
-use plant_proc::RigError;
+use rig_vocab::RigError;
 use shm_schema::{flags, name16, now_ns, CurrentCommand, PlantSample, Rig};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
@@ -84,15 +84,9 @@ fn send_err(e: impl std::fmt::Debug) -> RigError {
 /// Serves the rig until the plant's final sample, or fails when the plant goes silent.
 pub fn run(law: &mut dyn ControlLaw, cfg: &CtrlConfig) -> Result<CtrlStats, RigError> {
     let role = format!("ctrl-{}", std::process::id());
-    let rig = Rig::new(&cfg.instance, &role).map_err(RigError::usage)?;
+    let rig = Rig::new(&cfg.instance, &role)?;
     rig.clean_stale();
-    let info = rig.wait_info(cfg.idle_timeout).map_err(|e| {
-        if e.contains("schema version") {
-            RigError::usage(e)
-        } else {
-            RigError::run(e)
-        }
-    })?;
+    let info = rig.wait_info(cfg.idle_timeout)?;
     let dt = 1.0 / info.rate_hz;
     let stale_ns = (0.5e9 * dt) as u64;
     // Event wake-up: a listener in a WaitSet, with a timeout so that a silent plant is noticed.
@@ -100,7 +94,7 @@ pub fn run(law: &mut dyn ControlLaw, cfg: &CtrlConfig) -> Result<CtrlStats, RigE
     // Only in that mode: a listener makes the plant's notify a system call per sample, which
     // the polling modes would pay in round trip for nothing.
     let listener = if cfg.wait == WaitMode::Event {
-        let ready = rig.sample_ready().map_err(RigError::run)?;
+        let ready = rig.sample_ready()?;
         Some(
             ready
                 .listener_builder()
@@ -110,12 +104,12 @@ pub fn run(law: &mut dyn ControlLaw, cfg: &CtrlConfig) -> Result<CtrlStats, RigE
     } else {
         None
     };
-    let samples = rig.samples().map_err(RigError::run)?;
+    let samples = rig.samples()?;
     let sub = samples
         .subscriber_builder()
         .create()
         .map_err(|e| RigError::run(format!("iceoryx2: subscriber: {e:?}")))?;
-    let commands = rig.commands().map_err(RigError::run)?;
+    let commands = rig.commands()?;
     // Two loans: the next command's, held while waiting, and one for the rogue mode's extras.
     let publisher = commands
         .publisher_builder()

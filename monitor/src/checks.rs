@@ -169,8 +169,8 @@ pub fn judge_folder(
     run: &std::path::Path,
     checks: &[String],
     junit_path: Option<&std::path::Path>,
-) -> Result<Vec<CheckResult>, plant_proc::RigError> {
-    use plant_proc::RigError;
+) -> Result<Vec<CheckResult>, rig_vocab::RigError> {
+    use rig_vocab::RigError;
     let p = if run.is_dir() { run.join("summary.json") } else { run.to_path_buf() };
     let text = std::fs::read_to_string(&p)
         .map_err(|e| RigError::usage(format!("{}: cannot read: {e}", p.display())))?;

@@ -3,7 +3,7 @@
 //! `ctrl-proc simulate`), the largest difference per signal says whether the new build
 //! behaves as the old one, and `--tol` turns that into a pass or a fail.
 
-use plant_proc::RigError;
+use rig_vocab::RigError;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 

@@ -1,16 +1,14 @@
 //! Live control messages from the command line (`monitor set-delay`, `monitor fault`).
 
-use plant_proc::discrete::DelayProfile;
-use plant_proc::inject::wire::{delay_message, fault_message};
-use plant_proc::inject::{Fault, Placement};
-use plant_proc::RigError;
+use rig_vocab::{DelayProfile, Fault, Placement, RigError};
+use shm_schema::wire::{delay_message, fault_message};
 use shm_schema::{control, RigControl};
 
 pub fn delay(spec: &str, at: &str) -> Result<RigControl, RigError> {
     let p = Placement::parse(at).ok_or_else(|| {
         RigError::usage(format!("--at '{at}': expected plant, measurement or command"))
     })?;
-    let d = DelayProfile::parse(spec).map_err(|e| RigError::usage(format!("--delay {}", e.msg)))?;
+    let d = DelayProfile::parse(spec).map_err(|e| RigError::usage(format!("--delay {e}")))?;
     Ok(delay_message(p, d))
 }
 
@@ -29,6 +27,6 @@ pub fn fault(spec: &str) -> Result<RigControl, RigError> {
         Some((what, dur)) => format!("{what}@0+{dur}"),
         None => format!("{spec}@0"),
     };
-    let f = Fault::parse(&scheduled).map_err(|e| RigError::usage(format!("--spec {}", e.msg)))?;
+    let f = Fault::parse(&scheduled).map_err(|e| RigError::usage(format!("--spec {e}")))?;
     Ok(fault_message(&f))
 }

@@ -23,7 +23,7 @@ enum Cmd {
         #[arg(long)]
         out: Option<PathBuf>,
         /// A pass criterion besides the scenario's `checks`: "PATH OP VALUE" on a figure of
-        /// summary.json, e.g. "round_trip_ns.p99_9 <= 50000" (repeatable; README, "Pass
+        /// summary.json, e.g. "round_trip_ns.p99_9 <= 50000" (repeatable; docs/guide.md, "Pass
         /// criteria").
         #[arg(long = "check", value_name = "CHECK")]
         checks: Vec<String>,
@@ -151,7 +151,10 @@ fn main() -> ExitCode {
         Cmd::Pingpong { n, warmup, cpu_ping, cpu_pong, rate, timer, fifo, mlock } => {
             let timer = match shm_schema::os::Timer::parse(&timer) {
                 Ok(t) => t,
-                Err(e) => return plant_proc::RigError::usage(e).report("monitor"),
+                Err(e) => {
+                    return rig_vocab::RigError::usage(format!("--timer '{timer}': {}", e.why))
+                        .report("monitor")
+                }
             };
             let cfg = monitor::pingpong::PingConfig {
                 n,
@@ -258,7 +261,7 @@ fn campaign(
     let name = spec.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
     let out = out.unwrap_or_else(|| PathBuf::from("out/campaign").join(name));
     if jobs == Some(0) {
-        return plant_proc::RigError::usage("--jobs must be at least 1").report("monitor");
+        return rig_vocab::RigError::usage("--jobs must be at least 1").report("monitor");
     }
     let mut command = format!("monitor campaign --spec {} --out {}", spec.display(), out.display());
     if let Some(d) = &doc {
@@ -290,13 +293,12 @@ fn campaign(
 /// Asks the monitor of a running rig to swap its controller.
 fn swap(instance: &str, kill: bool, to: &[String]) -> ExitCode {
     use iceoryx2::prelude::PortFactory as _;
-    use plant_proc::RigError;
+    use rig_vocab::RigError;
     let sent = (|| {
         let req = shm_schema::SwapRequest::new(kill, to)
             .ok_or_else(|| RigError::usage("the command line after -- is over 2040 bytes"))?;
-        let rig = shm_schema::Rig::new(instance, &format!("swap{}", std::process::id()))
-            .map_err(RigError::usage)?;
-        let svc = rig.swaps().map_err(RigError::run)?;
+        let rig = shm_schema::Rig::new(instance, &format!("swap{}", std::process::id()))?;
+        let svc = rig.swaps()?;
         let p = svc
             .publisher_builder()
             .create()
@@ -316,12 +318,10 @@ fn swap(instance: &str, kill: bool, to: &[String]) -> ExitCode {
 }
 
 /// Sends one live control message.
-fn control(instance: &str, msg: Result<shm_schema::RigControl, plant_proc::RigError>) -> ExitCode {
-    use plant_proc::RigError;
+fn control(instance: &str, msg: Result<shm_schema::RigControl, rig_vocab::RigError>) -> ExitCode {
     let sent = msg.and_then(|m| {
-        let rig = shm_schema::Rig::new(instance, &format!("ctl{}", std::process::id()))
-            .map_err(RigError::usage)?;
-        rig.send_control(m).map_err(RigError::run)
+        let rig = shm_schema::Rig::new(instance, &format!("ctl{}", std::process::id()))?;
+        Ok(rig.send_control(m)?)
     });
     match sent {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,8 +1,8 @@
 //! The run's samples and commands as an MCAP file (JSON messages with JSON schemas), which
 //! Foxglove and PlotJuggler open. Log times are the publish stamps (CLOCK_MONOTONIC ns).
 
-use plant_proc::model::STATE_NAMES;
-use plant_proc::RigError;
+use rig_vocab::RigError;
+use rig_vocab::STATE_NAMES;
 use serde_json::{json, Map, Value};
 use shm_schema::{name_of, CurrentCommand, PlantSample};
 use std::collections::BTreeMap;

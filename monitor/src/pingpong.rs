@@ -3,7 +3,7 @@
 //! sensor-to-actuator round trip is compared with (benches/rig.rs).
 
 use crate::stats::{Figure, Percentiles};
-use plant_proc::RigError;
+use rig_vocab::RigError;
 use shm_schema::os::{sleep_until, Timer};
 use shm_schema::{now_ns, CurrentCommand, PlantSample, Rig};
 use std::process::Command;
@@ -19,19 +19,9 @@ fn blank_sample(seq: u64) -> PlantSample {
 
 /// The pong side: answer every sample until `n` have been answered.
 pub fn pong(instance: &str, n: u64) -> Result<(), RigError> {
-    let rig = Rig::new(instance, "pong").map_err(RigError::run)?;
-    let sub = rig
-        .samples()
-        .map_err(RigError::run)?
-        .subscriber_builder()
-        .create()
-        .map_err(|x| e("sub", x))?;
-    let publ = rig
-        .commands()
-        .map_err(RigError::run)?
-        .publisher_builder()
-        .create()
-        .map_err(|x| e("pub", x))?;
+    let rig = Rig::new(instance, "pong")?;
+    let sub = rig.samples()?.subscriber_builder().create().map_err(|x| e("sub", x))?;
+    let publ = rig.commands()?.publisher_builder().create().map_err(|x| e("pub", x))?;
     let mut answered = 0;
     let mut last = Instant::now();
     while answered < n {
@@ -78,15 +68,10 @@ pub struct PingConfig {
 pub fn ping(cfg: &PingConfig) -> Result<Percentiles, RigError> {
     let PingConfig { n, warmup, cpu_ping, cpu_pong, rate_hz, timer, fifo, mlock } = cfg.clone();
     let instance = format!("pp{}", std::process::id());
-    let rig = Rig::new(&instance, "ping").map_err(RigError::run)?;
-    let samples = rig.samples().map_err(RigError::run)?;
+    let rig = Rig::new(&instance, "ping")?;
+    let samples = rig.samples()?;
     let publ = samples.publisher_builder().create().map_err(|x| e("pub", x))?;
-    let sub = rig
-        .commands()
-        .map_err(RigError::run)?
-        .subscriber_builder()
-        .create()
-        .map_err(|x| e("sub", x))?;
+    let sub = rig.commands()?.subscriber_builder().create().map_err(|x| e("sub", x))?;
     let exe = std::env::current_exe().map_err(|x| RigError::run(x.to_string()))?;
     let mut args = vec![
         "pong".to_string(),

@@ -2,9 +2,9 @@
 
 use crate::checks::Check;
 use crate::swap::SwapPlan;
-use plant_proc::discrete::DelayProfile;
-use plant_proc::inject::{DelayEvent, DelaySchedule, Fault};
-use plant_proc::{Params, RigError};
+use plant_proc::inject::DelaySchedule;
+use plant_proc::Params;
+use rig_vocab::{DelayEvent, DelayProfile, Fault, Mode, RigError};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
@@ -20,8 +20,7 @@ pub struct Scenario {
     /// Parameter overrides, "NAME=VALUE".
     #[serde(default)]
     pub set: Vec<String>,
-    /// "lockstep" or "realtime".
-    pub mode: String,
+    pub mode: Mode,
     #[serde(default = "default_rate")]
     pub rate_hz: f64,
     pub duration: f64,
@@ -57,7 +56,7 @@ pub struct Scenario {
     pub timer: Option<String>,
     /// Pin the monitor to this CPU (the plant's and controller's are their own --cpu flags,
     /// in plant_args and the controller command). On two cores: the controller alone on one,
-    /// plant and monitor on the other (README, "Timing").
+    /// plant and monitor on the other (docs/performance.md, "Timing").
     pub monitor_cpu: Option<usize>,
     /// Extra plant-proc arguments (watchdog, fallback, limit, cpu, fifo, ...).
     #[serde(default)]
@@ -106,9 +105,6 @@ impl Scenario {
         let bad = |field: &str, why: &str| {
             Err(RigError::usage(format!("{origin}: field '{field}': {why}")))
         };
-        if s.mode != "lockstep" && s.mode != "realtime" {
-            return bad("mode", "expected \"lockstep\" or \"realtime\"");
-        }
         if !(s.rate_hz.is_finite() && s.rate_hz > 0.0 && s.rate_hz <= 50_000.0) {
             return bad("rate_hz", "must lie in (0, 50000]");
         }
@@ -128,7 +124,7 @@ impl Scenario {
             );
         }
         if let Some(w) = &s.swap {
-            if s.mode != "realtime" {
+            if s.mode != Mode::Realtime {
                 return bad("swap", "swaps need mode = \"realtime\" (a lockstep plant waits for the answer to a sample the successor never saw)");
             }
             let last = w.first + w.every * (w.count.max(1) - 1) as f64;
@@ -148,8 +144,8 @@ impl Scenario {
             }
         }
         // Parse what the plant will parse, so that a bad entry names this file and field.
-        let check = |field: &str, r: Result<(), RigError>| {
-            r.map_err(|e| RigError::usage(format!("{origin}: field '{field}': {}", e.msg)))
+        let check = |field: &str, r: Result<(), rig_vocab::SpecError>| {
+            r.map_err(|e| RigError::usage(format!("{origin}: field '{field}': {e}")))
         };
         for (field, d) in
             [("delay", &s.delay), ("delay_meas", &s.delay_meas), ("delay_cmd", &s.delay_cmd)]
@@ -214,7 +210,7 @@ impl Scenario {
             "--preset".into(),
             self.preset.clone(),
             "--mode".into(),
-            self.mode.clone(),
+            self.mode.name().into(),
             "--td".into(),
             self.td.clone(),
             "--duration".into(),
@@ -346,5 +342,44 @@ mod tests {
             }
         }
         assert!(n >= 7, "{n} scenarios found in {}", dir.display());
+    }
+
+    /// The keys a file of type `T` accepts, read off its own refusal of an unknown key
+    /// (every file type here denies unknown fields and lists the ones it expects).
+    fn keys_of<T: serde::de::DeserializeOwned + std::fmt::Debug>() -> Vec<String> {
+        let e = toml::from_str::<T>("not_a_key_of_any_file = 1\n").unwrap_err().to_string();
+        let refusal = e.lines().find(|l| l.starts_with("unknown field")).unwrap_or("");
+        let (_, expected) = refusal.split_once("expected").unwrap_or_else(|| panic!("{e}"));
+        expected.split('`').skip(1).step_by(2).map(String::from).collect()
+    }
+
+    /// docs/scenario.md lists every key of a scenario, its [controller] and [swap] tables, a
+    /// campaign spec, its [grid] and [[controller]] tables, each in a code span.
+    #[test]
+    fn every_scenario_and_campaign_key_is_documented() {
+        use crate::campaign::spec::{ControllerSpec, Grid, Spec};
+        use crate::swap::SwapPlan;
+        let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/scenario.md");
+        let doc = std::fs::read_to_string(&p).unwrap();
+        let tables = [
+            ("scenario", keys_of::<Scenario>()),
+            ("[controller]", keys_of::<super::Controller>()),
+            ("[swap]", keys_of::<SwapPlan>()),
+            ("campaign spec", keys_of::<Spec>()),
+            ("[grid]", keys_of::<Grid>()),
+            ("[[controller]]", keys_of::<ControllerSpec>()),
+        ];
+        let mut missing = Vec::new();
+        for (table, keys) in &tables {
+            assert!(!keys.is_empty(), "{table}: {keys:?}");
+            missing.extend(
+                keys.iter()
+                    .filter(|k| !doc.contains(&format!("`{k}`")))
+                    .map(|k| format!("{table}: {k}")),
+            );
+        }
+        // The refusal was read whole: the scenario's first and last keys are there.
+        assert!(["name", "checks"].iter().all(|k| tables[0].1.iter().any(|x| x == k)));
+        assert!(missing.is_empty(), "not in docs/scenario.md: {missing:?}");
     }
 }

@@ -1,7 +1,8 @@
 //! Command-line pieces shared by every rig binary.
 
-use crate::{Params, RigError};
+use crate::Params;
 use clap::Args;
+use rig_vocab::RigError;
 use std::path::PathBuf;
 
 /// The parameter set: a preset, then a TOML file, then each --set, in that order.

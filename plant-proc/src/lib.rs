@@ -7,7 +7,6 @@
 
 pub mod cli;
 pub mod discrete;
-pub mod error;
 pub mod inject;
 pub mod model;
 pub mod offline;
@@ -15,5 +14,4 @@ pub mod params;
 pub mod process;
 pub mod signals;
 
-pub use error::{ErrorKind, RigError};
 pub use params::{Params, Preset};

@@ -3,11 +3,13 @@
 use clap::{Args, Parser, Subcommand};
 use plant_proc::cli::{OsArgs, ParamArgs};
 use plant_proc::discrete::stability::rk4_step_limit;
-use plant_proc::discrete::{DelayProfile, Plant, PlantConfig, DEFAULT_MAX_SUBSTEP};
+use plant_proc::discrete::{Plant, PlantConfig, DEFAULT_MAX_SUBSTEP};
 use plant_proc::model::linear::rows;
 use plant_proc::model::linearize;
 use plant_proc::signals::{CommandInput, DisturbanceSwitch, DriverTorque};
-use plant_proc::{offline, Params, RigError};
+use plant_proc::{offline, Params};
+use rig_vocab::RigError;
+use rig_vocab::{defaults, DelayProfile, SpecError};
 use std::io::{BufWriter, Write};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -91,8 +93,7 @@ impl PlantArgs {
         cfg.dt = self.dt;
         cfg.max_substep = self.substep;
         if let Some(d) = &self.delay {
-            cfg.delay = DelayProfile::parse(d)
-                .map_err(|e| RigError::usage(format!("--delay {}", e.msg)))?;
+            cfg.delay = DelayProfile::parse(d).map_err(|e| flag("delay", e))?;
         }
         cfg.disturbances = DisturbanceSwitch { noise: self.noise, road: self.road };
         cfg.seed = self.seed;
@@ -134,16 +135,16 @@ struct RunArgs {
     #[arg(long, default_value = "skip")]
     overrun: String,
     /// Periods without a fresh command before the fallback engages.
-    #[arg(long, default_value_t = 3)]
+    #[arg(long, default_value_t = defaults::WATCHDOG_PERIODS)]
     watchdog: u64,
     /// Fallback: hold, zero or ramp:AMPS_PER_S.
-    #[arg(long, default_value = "ramp:200")]
+    #[arg(long, default_value = defaults::FALLBACK)]
     fallback: String,
     /// Plant-side current limit (A): larger commands are clamped and counted.
-    #[arg(long, default_value_t = 80.0)]
+    #[arg(long, default_value_t = defaults::CURRENT_LIMIT_A)]
     limit: f64,
     /// Fraction of the period to watch for the answer in real time.
-    #[arg(long, default_value_t = 0.5)]
+    #[arg(long, default_value_t = defaults::ANSWER_WINDOW)]
     answer_window: f64,
     /// Subscribers to wait for before the first sample (controller, monitor).
     #[arg(long, default_value_t = 1)]
@@ -203,7 +204,7 @@ fn run(cmd: Cmd) -> Result<(), RigError> {
             print_json(&serde_json::json!({
                 "preset": params.preset,
                 "omega_c": omega_c,
-                "state": plant_proc::model::STATE_NAMES,
+                "state": rig_vocab::STATE_NAMES,
                 "A1": rows(&l.a1),
                 "A2": rows(&l.a2),
                 "B1": rows(&l.b1),
@@ -264,13 +265,22 @@ fn simulate(a: SimArgs) -> Result<(), RigError> {
     Ok(())
 }
 
+/// A spec flag's value (`--delay-meas`, `--fault`, ...): the error names the flag.
+fn flag(name: &str, e: impl std::fmt::Display) -> RigError {
+    RigError::usage(format!("--{name} {e}"))
+}
+
+/// A policy flag's value (`--mode`, `--timer`, `--overrun`, `--fallback`), parsed by its type.
+fn policy<T: std::str::FromStr<Err = SpecError>>(name: &str, value: &str) -> Result<T, RigError> {
+    value.parse().map_err(|e: SpecError| RigError::usage(format!("--{name} '{value}': {}", e.why)))
+}
+
 fn run_process(a: RunArgs) -> Result<(), RigError> {
-    use plant_proc::inject::{DelayEvent, DelaySchedule, Fault, Injector, Placement};
-    use plant_proc::process::{run, Fallback, OverrunPolicy, ProcessConfig};
-    use shm_schema::os::Timer;
+    use plant_proc::inject::{DelaySchedule, Injector};
+    use plant_proc::process::{run, ProcessConfig};
+    use rig_vocab::{DelayEvent, Fault, Placement};
     let max_delay = a.max_delay.max(0.0);
     let (p, mut plant, periods) = a.plant.build_with_max_delay(max_delay)?;
-    let flag = |name: &str, e: RigError| RigError::usage(format!("--{name} {}", e.msg));
     let meas = DelayProfile::parse(&a.delay_meas).map_err(|e| flag("delay-meas", e))?;
     let cmd = DelayProfile::parse(&a.delay_cmd).map_err(|e| flag("delay-cmd", e))?;
     let events = a
@@ -298,36 +308,10 @@ fn run_process(a: RunArgs) -> Result<(), RigError> {
         }
     }
     let mut inj = Injector::new(a.plant.dt, max_delay, meas, cmd, &faults, a.plant.seed)?;
-    let lockstep = match a.mode.as_str() {
-        "lockstep" => true,
-        "realtime" => false,
-        m => return Err(RigError::usage(format!("--mode '{m}': expected lockstep or realtime"))),
-    };
-    let timer = Timer::parse(&a.timer).map_err(RigError::usage)?;
-    let overrun = match a.overrun.as_str() {
-        "skip" => OverrunPolicy::Skip,
-        "catchup" => OverrunPolicy::CatchUp,
-        o => match o.strip_prefix("stop:").and_then(|n| n.parse().ok()) {
-            Some(n) if n > 0 => OverrunPolicy::StopAfter(n),
-            _ => {
-                return Err(RigError::usage(format!(
-                    "--overrun '{o}': expected skip, catchup or stop:N"
-                )))
-            }
-        },
-    };
-    let fallback = match a.fallback.as_str() {
-        "hold" => Fallback::Hold,
-        "zero" => Fallback::Zero,
-        f => match f.strip_prefix("ramp:").and_then(|r| r.parse::<f64>().ok()) {
-            Some(r) if r.is_finite() && r > 0.0 => Fallback::Ramp(r),
-            _ => {
-                return Err(RigError::usage(format!(
-                    "--fallback '{f}': expected hold, zero or ramp:AMPS_PER_S"
-                )))
-            }
-        },
-    };
+    let mode = policy("mode", &a.mode)?;
+    let timer = policy("timer", &a.timer)?;
+    let overrun = policy("overrun", &a.overrun)?;
+    let fallback = policy("fallback", &a.fallback)?;
     if !(a.limit.is_finite() && a.limit > 0.0) {
         return Err(RigError::usage(format!("--limit must be positive, got {}", a.limit)));
     }
@@ -343,7 +327,7 @@ fn run_process(a: RunArgs) -> Result<(), RigError> {
     a.os.apply("plant-proc");
     let cfg = ProcessConfig {
         instance: a.instance,
-        lockstep,
+        mode,
         periods,
         timer,
         overrun,

@@ -1,9 +1,9 @@
 //! The offline simulator: the plant driven by an open-loop command, one row per period.
 
 use crate::discrete::{Plant, Sample};
-use crate::error::RigError;
 use crate::model::STATE_NAMES;
 use crate::signals::CommandInput;
+use rig_vocab::RigError;
 use std::io::Write;
 
 /// CSV header of `plant-proc simulate`.

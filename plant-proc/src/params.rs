@@ -5,7 +5,7 @@
 //! (Table 1 with `J_c = 0.04`). Values the paper uses without giving them are the same in both
 //! presets and are documented, with their source, in `docs/model.md`.
 
-use crate::error::RigError;
+use rig_vocab::RigError;
 use serde::Serialize;
 use std::path::Path;
 

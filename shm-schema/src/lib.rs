@@ -5,8 +5,10 @@
 //! Every process opens its services through [`Rig`], which puts them under one instance name,
 //! so that two rigs on one machine never see each other.
 
+pub mod error;
 pub mod os;
 pub mod services;
+pub mod wire;
 
 use iceoryx2::prelude::*;
 
@@ -37,7 +39,7 @@ pub struct PlantSample {
     pub seq: u64,
     /// `flags::*` bits.
     pub flags: u32,
-    /// Active fault bits, 1 << fault kind (`control::FAULT_*`).
+    /// Active fault bits, 1 << `FaultKind` code.
     pub faults: u32,
     /// Simulated time (s).
     pub t: f64,
@@ -111,49 +113,19 @@ pub struct RigInfo {
 
 /// `RigControl` codes.
 pub mod control {
-    /// Switch a delay profile (`target` placement, `kind` DELAY_*, a, b, c) from the next
-    /// period on.
+    /// Switch a delay profile (`target` a `Placement` code, `kind` a delay-kind code, a, b,
+    /// c: crate::wire) from the next period on.
     pub const SET_DELAY: u32 = 1;
     /// End the run: the plant's next sample is its final one.
     pub const STOP: u32 = 2;
-    /// Start a fault now (`kind` FAULT_*, `target` channel, a = value, b = duration in s,
-    /// infinite or 0: until cleared).
+    /// Start a fault now (`kind` a `FaultKind` code, `target` a channel, a = value, b =
+    /// duration in s, infinite or 0: until cleared).
     pub const SET_FAULT: u32 = 3;
     /// End every active fault.
     pub const CLEAR_FAULTS: u32 = 4;
 
-    /// `target` of SET_DELAY: the placement.
-    pub const AT_PLANT: u32 = 0;
-    pub const AT_MEASUREMENT: u32 = 1;
-    pub const AT_COMMAND: u32 = 2;
-
-    /// `kind` of SET_DELAY, with its parameters.
-    /// Constant a seconds.
-    pub const DELAY_CONST: u32 = 0;
-    /// a/2 (1 - cos 2π b t): between 0 and a seconds at b Hz.
-    pub const DELAY_SINE: u32 = 1;
-    /// Rise from 0 at slope b to a, then hold.
-    pub const DELAY_RAMP: u32 = 2;
-    /// Rise from 0 at slope b to a, drop to 0, repeat.
-    pub const DELAY_SAW: u32 = 3;
-    /// Bounded random walk in [0, a] with |slope| <= b, seed c.
-    pub const DELAY_RANDOM: u32 = 4;
-    /// Square wave between 0 and a, switching every b seconds.
-    pub const DELAY_JUMP: u32 = 5;
-
-    /// `kind` of SET_FAULT (and bit 1 << kind of `PlantSample::faults`).
-    pub const FAULT_STUCK: u32 = 1;
-    pub const FAULT_OFFSET: u32 = 2;
-    pub const FAULT_GAIN: u32 = 3;
-    pub const FAULT_NOISE: u32 = 4;
-    pub const FAULT_DROPOUT: u32 = 5;
-    pub const FAULT_CMD_FREEZE: u32 = 6;
-    pub const FAULT_CMD_DROP: u32 = 7;
-    pub const FAULT_CMD_RANGE: u32 = 8;
-    pub const FAULT_CMD_NAN: u32 = 9;
-    /// `target` of SET_FAULT: states 0..7 in order, T_sen, or every channel.
-    pub const CHANNEL_T_SEN: u32 = 8;
-    pub const CHANNEL_ALL: u32 = 9;
+    // The codes of `target` (a `Placement` or a fault `Channel`) and of `kind` (a delay
+    // profile's or a `FaultKind`'s) are those of the vocabulary's types: crate::wire.
 }
 
 /// A live command to the rig (monitor or tool -> plant), applied when the plant sees it.
@@ -167,7 +139,7 @@ pub struct RigControl {
     pub command: u32,
     /// Placement (SET_DELAY) or channel (SET_FAULT).
     pub target: u32,
-    /// `control::DELAY_*` or `control::FAULT_*`.
+    /// A delay kind (SET_DELAY) or a `FaultKind` (SET_FAULT): crate::wire.
     pub kind: u32,
     pub _pad: u32,
     /// Parameters, by kind.

@@ -60,6 +60,8 @@ pub fn realtime(fifo: Option<i32>, mlock: bool, who: &str) {
     }
 }
 
+use rig_vocab::SpecError;
+
 /// How the plant waits for its next deadline.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Timer {
@@ -73,8 +75,16 @@ impl Timer {
     /// `nanosleep`, `hybrid` (spin the last 50 µs), `hybrid:US` (spin the last US µs) or `spin`
     /// (never sleep: a core busy, but no wake-up from idle, which costs a virtual machine the
     /// most).
-    pub fn parse(spec: &str) -> Result<Self, String> {
-        let bad = || format!("--timer '{spec}': expected nanosleep, hybrid, hybrid:US or spin");
+    pub fn parse(spec: &str) -> Result<Self, SpecError> {
+        spec.parse()
+    }
+}
+
+impl std::str::FromStr for Timer {
+    type Err = SpecError;
+
+    fn from_str(spec: &str) -> Result<Self, SpecError> {
+        let bad = || SpecError::new("timer", spec, "expected nanosleep, hybrid, hybrid:US or spin");
         match spec {
             "nanosleep" => Ok(Self::Nanosleep),
             "hybrid" => Ok(Self::Hybrid { spin_ns: 50_000 }),
@@ -127,14 +137,14 @@ mod tests {
     use super::Timer;
 
     #[test]
-    fn timer_specs_parse_and_bad_ones_name_the_flag() {
+    fn timer_specs_parse_and_bad_ones_say_what_is_allowed() {
         assert_eq!(Timer::parse("nanosleep"), Ok(Timer::Nanosleep));
         assert_eq!(Timer::parse("hybrid"), Ok(Timer::Hybrid { spin_ns: 50_000 }));
         assert_eq!(Timer::parse("hybrid:500"), Ok(Timer::Hybrid { spin_ns: 500_000 }));
         assert_eq!(Timer::parse("spin"), Ok(Timer::Hybrid { spin_ns: u64::MAX }));
         for bad in ["hybrid:0", "hybrid:x", "hybrid:", "sleep"] {
             let e = Timer::parse(bad).unwrap_err();
-            assert!(e.starts_with(&format!("--timer '{bad}'")), "{e}");
+            assert_eq!((e.what, e.spec.as_str()), ("timer", bad), "{e}");
         }
     }
 

@@ -1,5 +1,6 @@
 //! Service names and QoS, stated where each service is created.
 
+use crate::error::SchemaError;
 use crate::{CurrentCommand, PlantSample, RigControl, RigInfo, SwapRequest, SCHEMA_VERSION};
 use iceoryx2::node::NodeView as _;
 use iceoryx2::port::publisher::Publisher;
@@ -28,7 +29,7 @@ pub const CONFIG_ENV: &str = "EPS_HIL_ICEORYX2_CONFIG";
 /// The rig's iceoryx2 configuration, config/iceoryx2.toml built in, or the file that
 /// EPS_HIL_ICEORYX2_CONFIG names. Handed to the node explicitly, so iceoryx2 never searches
 /// for a config file of its own (nor warns that it found none).
-pub fn iceoryx2_config() -> Result<iceoryx2::config::Config, String> {
+pub fn iceoryx2_config() -> Result<iceoryx2::config::Config, SchemaError> {
     // toml's message spans lines (position, excerpt, reason): keep position and reason.
     let first_line = |e: toml::de::Error| {
         let text = e.to_string();
@@ -40,12 +41,15 @@ pub fn iceoryx2_config() -> Result<iceoryx2::config::Config, String> {
         }
     };
     match std::env::var_os(CONFIG_ENV) {
-        None => toml::from_str(BUILT_IN_CONFIG)
-            .map_err(|e| format!("built-in config/iceoryx2.toml: {}", first_line(e))),
+        None => toml::from_str(BUILT_IN_CONFIG).map_err(|e| SchemaError::Config {
+            source: "built-in config/iceoryx2.toml".into(),
+            why: first_line(e),
+        }),
         Some(path) => {
-            let shown = format!("{CONFIG_ENV}={}", path.to_string_lossy());
-            let text = std::fs::read_to_string(&path).map_err(|e| format!("{shown}: {e}"))?;
-            toml::from_str(&text).map_err(|e| format!("{shown}: {}", first_line(e)))
+            let source = format!("{CONFIG_ENV}={}", path.to_string_lossy());
+            let text = std::fs::read_to_string(&path)
+                .map_err(|e| SchemaError::Config { source: source.clone(), why: e.to_string() })?;
+            toml::from_str(&text).map_err(|e| SchemaError::Config { source, why: first_line(e) })
         }
     }
 }
@@ -59,17 +63,17 @@ pub struct Rig {
     pub node: Node<Ipc>,
 }
 
-fn err(what: &str, e: impl std::fmt::Debug) -> String {
-    format!("iceoryx2: {what}: {e:?}")
+fn err(what: &str, e: impl std::fmt::Debug) -> SchemaError {
+    SchemaError::ipc(what, e)
 }
 
 impl Rig {
     /// Creates this process's node (`role` names it) with [`iceoryx2_config`].
-    pub fn new(instance: &str, role: &str) -> Result<Self, String> {
+    pub fn new(instance: &str, role: &str) -> Result<Self, SchemaError> {
         if instance.is_empty()
             || !instance.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
         {
-            return Err(format!("--instance '{instance}': use letters, digits, '-' and '_'"));
+            return Err(SchemaError::Instance { name: instance.to_string() });
         }
         set_log_level(LogLevel::Error);
         let name = NodeName::new(&format!("eps-hil-{instance}-{role}"))
@@ -80,11 +84,11 @@ impl Rig {
             .config(&config)
             .signal_handling_mode(SignalHandlingMode::Disabled)
             .create::<Ipc>()
-            .map_err(|e| err("create node", e))?;
+            .map_err(|e| SchemaError::Node { detail: format!("{e:?}") })?;
         Ok(Self { instance: instance.to_string(), node })
     }
 
-    fn name(&self, leaf: &str) -> Result<ServiceName, String> {
+    fn name(&self, leaf: &str) -> Result<ServiceName, SchemaError> {
         ServiceName::new(&format!("eps-hil/{}/{leaf}", self.instance))
             .map_err(|e| err("service name", e))
     }
@@ -99,7 +103,7 @@ impl Rig {
     /// overwrites the oldest sample (a stalled subscriber never blocks the plant); a
     /// subscriber holds up to 2 samples (ctrl-proc keeps one until its answer is out and may
     /// take a newer one meanwhile).
-    pub fn samples(&self) -> Result<PortFactory<Ipc, PlantSample, ()>, String> {
+    pub fn samples(&self) -> Result<PortFactory<Ipc, PlantSample, ()>, SchemaError> {
         self.node
             .service_builder(&self.name("plant/sample")?)
             .publish_subscribe::<PlantSample>()
@@ -116,7 +120,7 @@ impl Rig {
     /// `ctrl/command`: up to 2 publishers (the controller, and its successor during a swap),
     /// up to 8 subscribers (plant, monitor), no history, buffer MONITOR_BUFFER, overflow
     /// overwrites the oldest.
-    pub fn commands(&self) -> Result<PortFactory<Ipc, CurrentCommand, ()>, String> {
+    pub fn commands(&self) -> Result<PortFactory<Ipc, CurrentCommand, ()>, SchemaError> {
         self.node
             .service_builder(&self.name("ctrl/command")?)
             .publish_subscribe::<CurrentCommand>()
@@ -134,7 +138,7 @@ impl Rig {
     /// listeners.
     pub fn sample_ready(
         &self,
-    ) -> Result<iceoryx2::service::port_factory::event::PortFactory<Ipc>, String> {
+    ) -> Result<iceoryx2::service::port_factory::event::PortFactory<Ipc>, SchemaError> {
         self.node
             .service_builder(&self.name("plant/sample-ready")?)
             .event()
@@ -146,7 +150,7 @@ impl Rig {
 
     /// `rig/info`: one publisher (the plant), history 1 so that a process that connects later
     /// still receives it, buffer 1.
-    pub fn info(&self) -> Result<PortFactory<Ipc, RigInfo, ()>, String> {
+    pub fn info(&self) -> Result<PortFactory<Ipc, RigInfo, ()>, SchemaError> {
         self.node
             .service_builder(&self.name("rig/info")?)
             .publish_subscribe::<RigInfo>()
@@ -161,7 +165,7 @@ impl Rig {
 
     /// `rig/control`: up to 4 publishers (monitor, tools), up to 4 subscribers (the plant, a
     /// spare), no history (an old command must not reach the next run), buffer 64.
-    pub fn control(&self) -> Result<PortFactory<Ipc, RigControl, ()>, String> {
+    pub fn control(&self) -> Result<PortFactory<Ipc, RigControl, ()>, SchemaError> {
         self.node
             .service_builder(&self.name("rig/control")?)
             .publish_subscribe::<RigControl>()
@@ -176,7 +180,7 @@ impl Rig {
 
     /// `monitor/swap`: up to 4 publishers (`monitor swap` tools), 1 subscriber (the running
     /// monitor), no history (a request must not reach a later run), buffer 4.
-    pub fn swaps(&self) -> Result<PortFactory<Ipc, SwapRequest, ()>, String> {
+    pub fn swaps(&self) -> Result<PortFactory<Ipc, SwapRequest, ()>, SchemaError> {
         self.node
             .service_builder(&self.name("monitor/swap")?)
             .publish_subscribe::<SwapRequest>()
@@ -216,12 +220,12 @@ impl Rig {
     }
 
     /// Sends one control message to the rig's plant; fails when no plant listens.
-    pub fn send_control(&self, c: RigControl) -> Result<(), String> {
+    pub fn send_control(&self, c: RigControl) -> Result<(), SchemaError> {
         use iceoryx2::prelude::PortFactory as _;
         let svc = self.control()?;
         let p = svc.publisher_builder().create().map_err(|e| err("publish rig/control", e))?;
         if svc.dynamic_config().number_of_subscribers() == 0 {
-            return Err(format!("no plant listens on rig '{}'", self.instance));
+            return Err(SchemaError::NoListener { instance: self.instance.clone(), who: "plant" });
         }
         p.send_copy(c).map_err(|e| err("send rig/control", e))?;
         // A sample lives in its publisher's memory: keep it until the plant, which polls once
@@ -231,7 +235,7 @@ impl Rig {
     }
 
     /// Waits up to `timeout` for the plant's RigInfo and checks the schema version.
-    pub fn wait_info(&self, timeout: Duration) -> Result<RigInfo, String> {
+    pub fn wait_info(&self, timeout: Duration) -> Result<RigInfo, SchemaError> {
         let sub: Subscriber<Ipc, RigInfo, ()> = self
             .info()?
             .subscriber_builder()
@@ -243,27 +247,26 @@ impl Rig {
             if let Some(s) = sub.receive().map_err(|e| err("receive rig/info", e))? {
                 let info = *s;
                 if info.schema_version != SCHEMA_VERSION {
-                    return Err(format!(
-                        "schema version mismatch: the plant of rig '{}' speaks version {}, this process version {}",
-                        self.instance, info.schema_version, SCHEMA_VERSION
-                    ));
+                    return Err(SchemaError::VersionMismatch {
+                        instance: self.instance.clone(),
+                        plant: info.schema_version,
+                        ours: SCHEMA_VERSION,
+                    });
                 }
                 return Ok(info);
             }
             if start.elapsed() > timeout {
-                return Err(format!(
-                    "no plant on rig '{}' after {:.1} s (is plant-proc running with --instance {}?)",
-                    self.instance,
-                    timeout.as_secs_f64(),
-                    self.instance
-                ));
+                return Err(SchemaError::NoPlant {
+                    instance: self.instance.clone(),
+                    timeout_s: timeout.as_secs_f64(),
+                });
             }
             std::thread::sleep(Duration::from_millis(1));
         }
     }
 
     /// Publishes this rig's info (the plant does, once, at start).
-    pub fn publish_info(&self, info: RigInfo) -> Result<Publisher<Ipc, RigInfo, ()>, String> {
+    pub fn publish_info(&self, info: RigInfo) -> Result<Publisher<Ipc, RigInfo, ()>, SchemaError> {
         let p =
             self.info()?.publisher_builder().create().map_err(|e| err("publish rig/info", e))?;
         p.send_copy(info).map_err(|e| err("send rig/info", e))?;

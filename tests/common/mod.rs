@@ -1,6 +1,8 @@
 //! Helpers shared by the integration tests that run the rig's binaries.
 #![allow(dead_code)]
 
+pub mod rig;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::OnceLock;

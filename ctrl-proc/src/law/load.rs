@@ -14,10 +14,11 @@
 //! ```
 
 use super::{Boost, ControlLaw, Pdc, Pid, PidGains};
-use crate::cert::Certificate;
-use crate::fuzzy::{FuzzyModel, Membership};
+use eps_design::cert::Certificate;
+use eps_design::fuzzy::{FuzzyModel, Membership};
 use nalgebra::SMatrix;
-use plant_proc::{Params, RigError};
+use plant_proc::Params;
+use rig_vocab::RigError;
 use std::path::Path;
 
 /// Loads the law of a certificate (always a PDC) or of a gains file.
@@ -54,7 +55,7 @@ fn gains_file(path: &Path, p: &Params) -> Result<Box<dyn ControlLaw + Send>, Rig
                 .ok_or_else(|| RigError::usage(format!("{origin}: field '{key}' is missing"))),
         }
     };
-    let imax = num("imax", Some(80.0))?;
+    let imax = num("imax", Some(rig_vocab::defaults::CURRENT_LIMIT_A))?;
     if imax <= 0.0 {
         return Err(RigError::usage(format!("{origin}: field 'imax' must be positive")));
     }

@@ -2,11 +2,11 @@
 //! current limit.
 
 use super::{saturate, ControlLaw, Measurement};
-use crate::cert::Certificate;
-use crate::fuzzy::{FuzzyModel, Membership};
+use eps_design::cert::Certificate;
+use eps_design::fuzzy::{FuzzyModel, Membership};
 use nalgebra::SMatrix;
 use plant_proc::model::eps::OMEGA_C;
-use plant_proc::RigError;
+use rig_vocab::RigError;
 
 type Row8 = SMatrix<f64, 1, 8>;
 
@@ -26,7 +26,12 @@ impl Pdc {
     /// The law of a loaded certificate, limited to its design current (or 80 A without one).
     pub fn from_certificate(c: &Certificate, origin: &str) -> Result<Self, RigError> {
         let p = c.parameters(origin)?;
-        Ok(Self::new(c.gains(), FuzzyModel::new(&p), c.membership, c.imax.unwrap_or(80.0)))
+        Ok(Self::new(
+            c.gains(),
+            FuzzyModel::new(&p),
+            c.membership,
+            c.imax.unwrap_or(rig_vocab::defaults::CURRENT_LIMIT_A),
+        ))
     }
 
     pub fn gains(&self) -> &[Row8; 2] {

@@ -5,9 +5,9 @@
 //! Y_j = F_j X, which is linear in (X, Q) once the gains are fixed; that form is far better
 //! conditioned here (P would have entries of 1e8 where X has 1e-8), so the test poses it.
 
-use super::design::{to_psd, Decision, Design, Inequality, Sense, N_VARS};
 use super::sdp::Sdp;
-use super::synth::{check_all, LmiCheck};
+use eps_design::lmi::check::{check_all, LmiCheck};
+use eps_design::lmi::design::{to_psd, Decision, Design, Inequality, Sense, N_VARS};
 use nalgebra::DMatrix;
 
 /// Outcome of the analysis test.

@@ -10,7 +10,7 @@ use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
-use nalgebra::{DMatrix, DVector, SymmetricEigen};
+use nalgebra::DMatrix;
 
 /// Minimise c'v subject to every matrix returned by `blocks(v)` being positive semidefinite.
 /// `blocks` must be affine in v and return the same number and sizes of square matrices for
@@ -58,17 +58,6 @@ fn svec_all(ms: &[DMatrix<f64>]) -> Vec<f64> {
         svec(m, &mut out);
     }
     out
-}
-
-/// Largest eigenvalue of the symmetric part of `m`.
-pub fn max_eig(m: &DMatrix<f64>) -> f64 {
-    let sym = (m + m.transpose()) * 0.5;
-    SymmetricEigen::new(sym).eigenvalues.iter().copied().fold(f64::NEG_INFINITY, f64::max)
-}
-
-/// Smallest eigenvalue of the symmetric part of `m`.
-pub fn min_eig(m: &DMatrix<f64>) -> f64 {
-    -max_eig(&(-m))
 }
 
 impl<'a> Sdp<'a> {
@@ -134,50 +123,10 @@ impl<'a> Sdp<'a> {
     }
 }
 
-/// Symmetric n×n matrix from its n(n+1)/2 free entries (upper triangle, column by column).
-pub fn sym_from(v: &[f64], n: usize) -> DMatrix<f64> {
-    let mut m = DMatrix::zeros(n, n);
-    let mut k = 0;
-    for col in 0..n {
-        for row in 0..=col {
-            m[(row, col)] = v[k];
-            m[(col, row)] = v[k];
-            k += 1;
-        }
-    }
-    m
-}
-
-/// Number of free entries of a symmetric n×n matrix.
-pub const fn sym_len(n: usize) -> usize {
-    n * (n + 1) / 2
-}
-
-/// Stacks blocks into one matrix; `blocks[i][j]` must have consistent sizes.
-pub fn block(blocks: &[&[&DMatrix<f64>]]) -> DMatrix<f64> {
-    let heights: Vec<usize> = blocks.iter().map(|r| r[0].nrows()).collect();
-    let widths: Vec<usize> = blocks[0].iter().map(|m| m.ncols()).collect();
-    let mut out = DMatrix::zeros(heights.iter().sum(), widths.iter().sum());
-    let mut r0 = 0;
-    for (i, row) in blocks.iter().enumerate() {
-        let mut c0 = 0;
-        for (j, m) in row.iter().enumerate() {
-            out.view_mut((r0, c0), (heights[i], widths[j])).copy_from(*m);
-            c0 += widths[j];
-        }
-        r0 += heights[i];
-    }
-    out
-}
-
-/// A column vector as an n×1 matrix.
-pub fn col(v: &DVector<f64>) -> DMatrix<f64> {
-    DMatrix::from_column_slice(v.len(), 1, v.as_slice())
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use eps_design::lmi::check::min_eig;
 
     /// min t s.t. [[t, 1], [1, x]] ⪰ 0 and x <= 4 (as [[4 - x]] ⪰ 0): t = 1/4 at x = 4.
     #[test]

@@ -1,53 +1,10 @@
 //! Theorem 2 synthesis: solve the design SDP with clarabel and check the result.
 
-use super::design::{Decision, Design, Inequality, Sense, N_VARS};
-use super::sdp::{max_eig, min_eig, Sdp, SdpResult};
-use serde::{Deserialize, Serialize};
-
-/// The recomputed extreme eigenvalue of one inequality.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-pub struct LmiCheck {
-    pub name: String,
-    pub sense: Sense,
-    pub size: usize,
-    /// Largest eigenvalue (the figure that matters for "< 0" and "<= 0").
-    pub max_eig: f64,
-    /// Smallest eigenvalue (the figure that matters for "> 0" and ">= 0").
-    pub min_eig: f64,
-    pub satisfied: bool,
-}
-
-/// Tolerance on semidefinite inequalities, relative to the matrix's largest |eigenvalue|.
-const SEMIDEFINITE_TOL: f64 = 1e-7;
-
-/// Recomputes every inequality's eigenvalues in f64 from the decision matrices.
-pub fn check(design: &Design, d: &Decision) -> Vec<LmiCheck> {
-    check_all(&design.inequalities(d))
-}
-
-/// Recomputes the eigenvalues of the given inequalities.
-pub fn check_all(inequalities: &[Inequality]) -> Vec<LmiCheck> {
-    inequalities.iter().map(check_one).collect()
-}
-
-fn check_one(q: &Inequality) -> LmiCheck {
-    let (hi, lo) = (max_eig(&q.m), min_eig(&q.m));
-    let tol = SEMIDEFINITE_TOL * hi.abs().max(lo.abs()).max(1.0);
-    let satisfied = match q.sense {
-        Sense::NegativeDefinite => hi < 0.0,
-        Sense::NegativeSemidefinite => hi <= tol,
-        Sense::PositiveDefinite => lo > 0.0,
-        Sense::PositiveSemidefinite => lo >= -tol,
-    };
-    LmiCheck {
-        name: q.name.clone(),
-        sense: q.sense,
-        size: q.m.nrows(),
-        max_eig: hi,
-        min_eig: lo,
-        satisfied,
-    }
-}
+use super::sdp::{Sdp, SdpResult};
+use eps_design::cert::{Certificate, SolverReport};
+use eps_design::lmi::check::{check, LmiCheck};
+use eps_design::lmi::design::{Decision, Design, N_VARS};
+use plant_proc::Params;
 
 /// The SDP's answer with the decision matrices and their check.
 pub struct Synthesis {
@@ -60,6 +17,29 @@ impl Synthesis {
     /// Solved and every inequality holds when recomputed.
     pub fn success(&self) -> bool {
         self.result.solved() && self.checks.iter().all(|c| c.satisfied)
+    }
+
+    /// What the solver said, as the certificate records it.
+    pub fn report(&self) -> SolverReport {
+        SolverReport {
+            name: "clarabel 0.11".into(),
+            status: format!("{:?}", self.result.status),
+            iterations: self.result.iterations,
+            solve_time_s: self.result.solve_time,
+        }
+    }
+
+    /// The certificate of this synthesis of `design` for parameters `p` of `preset`.
+    pub fn certificate(&self, preset: &str, p: &Params, design: &Design) -> Certificate {
+        Certificate::new(
+            preset,
+            p,
+            design,
+            &self.decision,
+            &self.checks,
+            self.success(),
+            self.report(),
+        )
     }
 }
 
@@ -78,13 +58,13 @@ pub fn synthesize(design: &Design) -> Synthesis {
 mod tests {
     use super::*;
     use crate::lmi::analysis::analyze;
-    use crate::lmi::design::Placement;
-    use plant_proc::{Params, Preset};
+    use eps_design::lmi::design::DesignPlacement;
+    use plant_proc::Preset;
 
     #[test]
     fn io_design_is_feasible_and_passes_theorem_1() {
         let p = Params::preset(Preset::Realistic);
-        let d = Design::new(&p, Placement::Io, Some(80.0), 3.0);
+        let d = Design::new(&p, DesignPlacement::Io, Some(80.0), 3.0);
         let s = synthesize(&d);
         for c in &s.checks {
             eprintln!(
@@ -107,7 +87,7 @@ mod tests {
     #[test]
     fn paper_design_is_infeasible_at_80_a() {
         let p = Params::preset(Preset::Realistic);
-        let d = Design::new(&p, Placement::Paper, Some(80.0), 3.0);
+        let d = Design::new(&p, DesignPlacement::Paper, Some(80.0), 3.0);
         let s = synthesize(&d);
         eprintln!("{:?}", s.result.status);
         assert!(!s.success());

@@ -7,10 +7,12 @@
 //! validation and watchdog, so they exist only there).
 
 use crate::law::{ControlLaw, Measurement};
-use plant_proc::discrete::{DelayProfile, Plant, PlantConfig, Sample};
-use plant_proc::inject::{Fault, Injector};
+use plant_proc::discrete::{Plant, PlantConfig, Sample};
+use plant_proc::inject::Injector;
 use plant_proc::signals::{DisturbanceSwitch, DriverTorque};
-use plant_proc::{Params, RigError};
+use plant_proc::Params;
+use rig_vocab::RigError;
+use rig_vocab::{DelayProfile, Fault};
 
 #[derive(Debug, Clone)]
 pub struct LoopConfig {

@@ -4,8 +4,6 @@
 pub mod closed_loop;
 pub mod metrics;
 pub mod paper;
-pub mod plot;
-pub mod verdict;
 
 pub use closed_loop::{run, LoopConfig, Trace};
-pub use metrics::{sine_fit, Metrics};
+pub use metrics::Metrics;

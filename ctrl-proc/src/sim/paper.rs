@@ -4,15 +4,16 @@
 
 use super::closed_loop::{run, LoopConfig, Trace};
 use super::metrics::{metrics, Metrics};
-use super::plot::{panels, Panel};
-use crate::cert::Certificate;
-use crate::fuzzy::{FuzzyModel, Membership};
 use crate::law::{Boost, ControlLaw, Pdc, Pid, PidGains};
-use crate::lmi::design::{Design, Placement};
 use crate::lmi::synth::synthesize;
-use plant_proc::discrete::DelayProfile;
+use eps_design::cert::Certificate;
+use eps_design::fuzzy::{FuzzyModel, Membership};
+use eps_design::lmi::design::{Design, DesignPlacement};
 use plant_proc::signals::{DisturbanceSwitch, DriverTorque};
-use plant_proc::{Params, RigError};
+use plant_proc::Params;
+use rig_analysis::plot::{panels, Panel};
+use rig_vocab::DelayProfile;
+use rig_vocab::RigError;
 use std::fmt::Write as _;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
@@ -51,7 +52,7 @@ impl PaperSim {
             io_delays: vec![0, 5],
             rate_hz: 1000.0,
             kb: 3.0,
-            imax: 80.0,
+            imax: rig_vocab::defaults::CURRENT_LIMIT_A,
             study_rates: vec![500.0, 1000.0, 2000.0, 5000.0, 10000.0],
             reference_rate: 20000.0,
         }
@@ -95,7 +96,7 @@ fn io(path: &Path, e: std::io::Error) -> RigError {
 fn write_trace(path: &Path, tr: &Trace) -> Result<(), RigError> {
     let f = std::fs::File::create(path).map_err(|e| io(path, e))?;
     let mut w = std::io::BufWriter::new(f);
-    let names = plant_proc::model::STATE_NAMES.join(",");
+    let names = rig_vocab::STATE_NAMES.join(",");
     writeln!(w, "t,T_sen,T_d,u,{names}").map_err(|e| io(path, e))?;
     for (s, u) in tr.samples.iter().zip(&tr.u) {
         write!(w, "{:.6},{:.6e},{:.6e},{:.6e}", s.t, s.t_sen, s.t_d, u).map_err(|e| io(path, e))?;
@@ -111,13 +112,13 @@ fn write_trace(path: &Path, tr: &Trace) -> Result<(), RigError> {
 pub fn design_pdc(
     preset: &str,
     p: &Params,
-    placement: Placement,
+    placement: DesignPlacement,
     kb: f64,
     imax: f64,
 ) -> (Certificate, Option<Pdc>) {
     let design = Design::new(p, placement, Some(imax), kb);
     let s = synthesize(&design);
-    let cert = Certificate::new(preset, p, &design, &s);
+    let cert = s.certificate(preset, p, &design);
     let pdc =
         cert.success.then(|| Pdc::new(cert.gains(), FuzzyModel::new(p), Membership::Sector, imax));
     (cert, pdc)
@@ -197,8 +198,8 @@ pub fn run_all(cfg: &PaperSim) -> Result<PaperSimReport, RigError> {
     );
     for preset in &cfg.presets {
         let p = Params::resolve(preset, None, &cfg.sets)?;
-        let (paper_cert, _) = design_pdc(preset, &p, Placement::Paper, cfg.kb, cfg.imax);
-        let (cert, pdc) = design_pdc(preset, &p, Placement::Io, cfg.kb, cfg.imax);
+        let (paper_cert, _) = design_pdc(preset, &p, DesignPlacement::Paper, cfg.kb, cfg.imax);
+        let (cert, pdc) = design_pdc(preset, &p, DesignPlacement::Io, cfg.kb, cfg.imax);
         for (c, tag) in [(&paper_cert, "paper"), (&cert, "io")] {
             let path = cfg.out.join(format!("cert_{preset}_{tag}.json"));
             let text = serde_json::to_string_pretty(c).map_err(|e| RigError::run(e.to_string()))?;

@@ -3,11 +3,8 @@
 
 use super::spec::Spec;
 use crate::scenario::{Controller, Scenario};
-use ctrl_proc::cert::Certificate;
-use ctrl_proc::lmi::design::Placement as DesignPlacement;
-use plant_proc::discrete::DelayProfile;
-use plant_proc::inject::Placement;
-use plant_proc::RigError;
+use eps_design::cert::Certificate;
+use rig_vocab::{DelayProfile, Mode, Placement, RigError};
 use std::path::Path;
 
 /// "measurement+command" and the like.
@@ -28,11 +25,8 @@ pub struct Coverage {
 impl Coverage {
     pub fn load(path: &Path) -> Result<Self, RigError> {
         let c = Certificate::load(path)?;
-        let placements = match c.placement {
-            DesignPlacement::Paper => vec![Placement::Plant],
-            // u = -F x(t - tau): a delay on either path, or the sum of both.
-            DesignPlacement::Io => vec![Placement::Measurement, Placement::Command],
-        };
+        // Io: u = -F x(t - tau), a delay on either path, or the sum of both.
+        let placements = c.placement.covers().to_vec();
         Ok(Self { placements, eps: c.eps, file: path.display().to_string() })
     }
 
@@ -63,7 +57,7 @@ pub struct Cell {
 
 impl Cell {
     /// The scenario of this cell in the given mode.
-    pub fn scenario(&self, spec: &Spec, mode: &str) -> Scenario {
+    pub fn scenario(&self, spec: &Spec, mode: Mode) -> Scenario {
         let d = Some(self.profile.to_string());
         let at = placements(&self.placement).unwrap_or_default();
         let on = |p: Placement| if at.contains(&p) { d.clone() } else { None };
@@ -73,7 +67,7 @@ impl Cell {
             instance: Some(format!("c{}-{}-{mode}", std::process::id(), self.id)),
             preset: self.preset.clone(),
             set: Vec::new(),
-            mode: mode.into(),
+            mode,
             rate_hz: spec.rate_hz,
             duration: spec.duration,
             td: format!("sine:{}:{}", spec.amplitude, self.freq),

@@ -1,10 +1,10 @@
 //! Stability maps: one PNG per controller and placement, tau against eps, each cell coloured
 //! by its verdict and labelled with its ripple, the certified region outlined.
 
-use ctrl_proc::sim::plot::ensure_font;
-use ctrl_proc::sim::verdict::Class;
-use plant_proc::RigError;
 use plotters::prelude::*;
+use rig_analysis::plot::ensure_font;
+use rig_analysis::verdict::Class;
+use rig_vocab::RigError;
 use std::path::Path;
 
 /// One cell of a map.

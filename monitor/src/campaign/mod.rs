@@ -8,10 +8,10 @@ pub mod report;
 pub mod spec;
 
 use crate::run::{run_scenario, RunOptions, Summary};
-use ctrl_proc::sim::verdict::Class;
 use grid::{Cell, Coverage};
 use indicatif::{ProgressBar, ProgressStyle};
-use plant_proc::RigError;
+use rig_analysis::verdict::Class;
+use rig_vocab::{Mode, RigError};
 use serde::Serialize;
 use spec::Spec;
 use std::path::{Path, PathBuf};
@@ -31,7 +31,7 @@ pub struct Row {
     pub eps: f64,
     pub freq_hz: f64,
     pub preset: String,
-    pub mode: String,
+    pub mode: Mode,
     /// stable, limit-cycle, unstable, bounded, or error.
     pub class: String,
     pub certified: String,
@@ -51,7 +51,7 @@ pub struct Row {
 }
 
 impl Row {
-    fn new(cell: &Cell, spec: &Spec, mode: &str, r: &Result<Summary, RigError>, wall: f64) -> Self {
+    fn new(cell: &Cell, spec: &Spec, mode: Mode, r: &Result<Summary, RigError>, wall: f64) -> Self {
         let mut row = Self {
             id: cell.id,
             controller: spec.controller[cell.controller].name.clone(),
@@ -61,7 +61,7 @@ impl Row {
             eps: cell.eps,
             freq_hz: cell.freq,
             preset: cell.preset.clone(),
-            mode: mode.into(),
+            mode,
             class: "error".into(),
             certified: cell.certified.map_or("n/a".into(), |c| c.to_string()),
             peak_theta_c: f64::NAN,
@@ -143,7 +143,7 @@ fn run_cells(
     spec: &Spec,
     spec_dir: &Path,
     out: &Path,
-    mode: &str,
+    mode: Mode,
     jobs: usize,
     bar: &ProgressBar,
 ) -> Vec<Row> {
@@ -209,7 +209,7 @@ pub fn run(spec_path: &Path, opts: &Options) -> Result<Outcome, RigError> {
         .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     let t0 = Instant::now();
-    let rows = run_cells(&cells, &spec, &spec_dir, &opts.out, "lockstep", jobs, &bar);
+    let rows = run_cells(&cells, &spec, &spec_dir, &opts.out, Mode::Lockstep, jobs, &bar);
     bar.finish();
     let wall_s = t0.elapsed().as_secs_f64();
     write_csv(&opts.out.join("runs.csv"), &rows)?;
@@ -224,7 +224,7 @@ pub fn run(spec_path: &Path, opts: &Options) -> Result<Outcome, RigError> {
         ProgressStyle::with_template("real-time recheck {bar:40} {pos}/{len}")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
-    let rt = run_cells(&picked, &spec, &spec_dir, &opts.out, "realtime", 1, &rbar);
+    let rt = run_cells(&picked, &spec, &spec_dir, &opts.out, Mode::Realtime, 1, &rbar);
     rbar.finish();
     let realtime: Vec<(Row, Row)> = rt
         .into_iter()

@@ -5,7 +5,7 @@ use super::grid::Coverage;
 use super::heatmap::{draw, MapCell};
 use super::spec::Spec;
 use super::{Options, Outcome, Row};
-use plant_proc::RigError;
+use rig_vocab::RigError;
 use std::fmt::Write as _;
 use std::path::Path;
 

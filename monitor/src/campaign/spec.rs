@@ -1,6 +1,6 @@
 //! A campaign spec (TOML): the grid of lockstep runs `monitor campaign` sweeps.
 
-use plant_proc::RigError;
+use rig_vocab::RigError;
 use serde::Deserialize;
 use std::path::Path;
 
@@ -90,7 +90,7 @@ impl Spec {
         if !(pos(s.duration) && pos(s.excitation_end) && s.excitation_end < s.duration) {
             return bad("excitation_end", "must lie inside (0, duration)");
         }
-        let hands_off = 2.0 * ctrl_proc::sim::verdict::FINAL_WINDOW;
+        let hands_off = 2.0 * rig_analysis::verdict::FINAL_WINDOW;
         if s.duration - s.excitation_end < hands_off {
             return bad(
                 "excitation_end",

@@ -3,14 +3,14 @@
 //! sub-steps, keeping the delay line and the disturbances up to date. The offline simulator
 //! and the plant process both drive this one type.
 
-use super::delay::DelayProfile;
 use super::history::History;
 use super::rk4;
 use super::stability::rk4_step_limit;
-use crate::error::RigError;
 use crate::model::{lagged, EpsModel, Inputs, State};
 use crate::params::Params;
 use crate::signals::{DisturbanceSwitch, Disturbances, DriverTorque};
+use rig_vocab::DelayProfile;
+use rig_vocab::RigError;
 
 /// Default upper bound of the integrator's sub-step: 50 µs resolves the ~750 Hz motor-rack
 /// mode with about 27 steps per period (docs/model.md, "Integration").

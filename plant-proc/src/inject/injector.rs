@@ -1,14 +1,14 @@
 //! The injector of one run: the measurement and command paths, and the faults.
 
-use super::fault::{Channel, Fault, FaultKind};
 use super::paths::{CommandPath, Meas, MeasurementPath};
-use super::schedule::{DelaySchedule, Placement};
-use crate::discrete::{DelayProfile, Plant};
-use crate::error::RigError;
+use super::schedule::DelaySchedule;
+use crate::discrete::Plant;
 use crate::model::State;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
+use rig_vocab::RigError;
+use rig_vocab::{Channel, DelayProfile, Fault, FaultKind, Placement};
 
 /// Faults a run can hold at once, scheduled and live together (storage fixed at start).
 pub const MAX_FAULTS: usize = 32;

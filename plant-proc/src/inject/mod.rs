@@ -6,12 +6,9 @@
 //! so that a lockstep run with delays and faults stays deterministic. The storage is
 //! allocated once at start; the per-period calls allocate nothing.
 
-pub mod fault;
 pub mod injector;
 pub mod paths;
 pub mod schedule;
-pub mod wire;
 
-pub use fault::{Channel, Fault, FaultKind};
 pub use injector::{Injector, Observed};
-pub use schedule::{DelayEvent, DelaySchedule, Placement};
+pub use schedule::DelaySchedule;

@@ -1,6 +1,6 @@
 //! Delay lines of the measurement and command paths, at control-period resolution.
 
-use crate::discrete::DelayProfile;
+use rig_vocab::DelayProfile;
 
 /// The measured vector: the 8 states then T_sen.
 pub type Meas = nalgebra::SVector<f64, 9>;

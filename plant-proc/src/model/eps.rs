@@ -4,8 +4,8 @@ use super::friction::smooth_sign;
 use crate::params::Params;
 use nalgebra::SVector;
 
-/// Number of states.
-pub const N_STATES: usize = 8;
+/// The state's names and units, as every file and flag spells them.
+pub use rig_vocab::state::{N_STATES, STATE_NAMES, STATE_UNITS};
 
 /// x = [theta_c, omega_c, theta_m, omega_m, x_r, v_r, beta, gamma] (section 2, after (14)).
 pub type State = SVector<f64, N_STATES>;
@@ -18,11 +18,6 @@ pub const X_R: usize = 4;
 pub const V_R: usize = 5;
 pub const BETA: usize = 6;
 pub const GAMMA: usize = 7;
-
-pub const STATE_NAMES: [&str; N_STATES] =
-    ["theta_c", "omega_c", "theta_m", "omega_m", "x_r", "v_r", "beta", "gamma"];
-pub const STATE_UNITS: [&str; N_STATES] =
-    ["rad", "rad/s", "rad", "rad/s", "m", "m/s", "rad", "rad/s"];
 
 /// The states that the model sees through the delay tau(t): [theta_c, theta_m, x_r].
 /// theta_m and x_r drive the motor-rack coupling T_a of (5) and (7); theta_c and x_r the

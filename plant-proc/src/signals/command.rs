@@ -1,7 +1,7 @@
 //! Open-loop motor current u(t) for `plant-proc simulate --u`.
 
 use super::table::{Interp, Table};
-use crate::error::RigError;
+use rig_vocab::RigError;
 use std::path::Path;
 
 #[derive(Debug, Clone, PartialEq)]

@@ -1,7 +1,7 @@
 //! Driver torque profiles T_d(t) (section 4 uses sines at 0.5, 2 and 4 Hz).
 
 use super::table::{Interp, Table};
-use crate::error::RigError;
+use rig_vocab::RigError;
 use std::f64::consts::PI;
 use std::path::Path;
 

@@ -1,7 +1,7 @@
 //! A time series read from a two-column CSV file (time in s, value), evaluated without
 //! allocation by binary search.
 
-use crate::error::RigError;
+use rig_vocab::RigError;
 use std::path::Path;
 
 /// How a table is evaluated between its rows.

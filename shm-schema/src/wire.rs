@@ -1,20 +1,37 @@
-//! Delay profiles and faults as `RigControl` messages (docs/protocol.md), both ways.
+//! Delay profiles and faults as `RigControl` messages (docs/protocol.md), both ways: the one
+//! codec of the live controls. A placement's and a fault kind's code is its enum's
+//! discriminant (rig_vocab); a delay kind's code is below.
 
-use super::fault::{Channel, Fault, FaultKind};
-use super::schedule::Placement;
-use crate::discrete::DelayProfile;
-use shm_schema::{control as c, RigControl};
+use crate::{control, RigControl};
+use rig_vocab::{Channel, DelayProfile, Fault, FaultKind, Placement};
+
+/// `kind` of SET_DELAY, with its parameters a, b, c.
+pub mod delay_kind {
+    /// Constant a seconds.
+    pub const CONST: u32 = 0;
+    /// a/2 (1 - cos 2π b t): between 0 and a seconds at b Hz.
+    pub const SINE: u32 = 1;
+    /// Rise from 0 at slope b to a, then hold.
+    pub const RAMP: u32 = 2;
+    /// Rise from 0 at slope b to a, drop to 0, repeat.
+    pub const SAW: u32 = 3;
+    /// Bounded random walk in [0, a] with |slope| <= b, seed c.
+    pub const RANDOM: u32 = 4;
+    /// Square wave between 0 and a, switching every b seconds.
+    pub const JUMP: u32 = 5;
+}
+use delay_kind as c;
 
 pub fn delay_message(p: Placement, d: DelayProfile) -> RigControl {
     let (kind, a, b, cc) = match d {
-        DelayProfile::Constant(t) => (c::DELAY_CONST, t, 0.0, 0.0),
-        DelayProfile::Sine { max, freq } => (c::DELAY_SINE, max, freq, 0.0),
-        DelayProfile::Ramp { max, eps } => (c::DELAY_RAMP, max, eps, 0.0),
-        DelayProfile::Saw { max, eps } => (c::DELAY_SAW, max, eps, 0.0),
-        DelayProfile::Random { max, eps, seed } => (c::DELAY_RANDOM, max, eps, seed as f64),
-        DelayProfile::Jump { max, period } => (c::DELAY_JUMP, max, period, 0.0),
+        DelayProfile::Constant(t) => (c::CONST, t, 0.0, 0.0),
+        DelayProfile::Sine { max, freq } => (c::SINE, max, freq, 0.0),
+        DelayProfile::Ramp { max, eps } => (c::RAMP, max, eps, 0.0),
+        DelayProfile::Saw { max, eps } => (c::SAW, max, eps, 0.0),
+        DelayProfile::Random { max, eps, seed } => (c::RANDOM, max, eps, seed as f64),
+        DelayProfile::Jump { max, period } => (c::JUMP, max, period, 0.0),
     };
-    RigControl { command: c::SET_DELAY, target: p as u32, kind, _pad: 0, a, b, c: cc }
+    RigControl { command: control::SET_DELAY, target: p as u32, kind, _pad: 0, a, b, c: cc }
 }
 
 /// The placement and profile of a SET_DELAY message; None when malformed.
@@ -24,14 +41,14 @@ pub fn delay_of(m: &RigControl) -> Option<(Placement, DelayProfile)> {
     let p = Placement::from_code(m.target)?;
     let (a, b) = (m.a, m.b);
     let d = match m.kind {
-        c::DELAY_CONST if ok(a) => DelayProfile::Constant(a),
-        c::DELAY_SINE if ok(a) && ok(b) => DelayProfile::Sine { max: a, freq: b },
-        c::DELAY_RAMP if ok(a) && pos(b) => DelayProfile::Ramp { max: a, eps: b },
-        c::DELAY_SAW if ok(a) && pos(b) => DelayProfile::Saw { max: a, eps: b },
-        c::DELAY_RANDOM if ok(a) && pos(b) && ok(m.c) => {
+        c::CONST if ok(a) => DelayProfile::Constant(a),
+        c::SINE if ok(a) && ok(b) => DelayProfile::Sine { max: a, freq: b },
+        c::RAMP if ok(a) && pos(b) => DelayProfile::Ramp { max: a, eps: b },
+        c::SAW if ok(a) && pos(b) => DelayProfile::Saw { max: a, eps: b },
+        c::RANDOM if ok(a) && pos(b) && ok(m.c) => {
             DelayProfile::Random { max: a, eps: b, seed: m.c as u64 }
         }
-        c::DELAY_JUMP if ok(a) && pos(b) => DelayProfile::Jump { max: a, period: b },
+        c::JUMP if ok(a) && pos(b) => DelayProfile::Jump { max: a, period: b },
         _ => return None,
     };
     Some((p, d))
@@ -40,7 +57,7 @@ pub fn delay_of(m: &RigControl) -> Option<(Placement, DelayProfile)> {
 /// A live fault: it starts when the plant sees it, so `start` is not sent.
 pub fn fault_message(f: &Fault) -> RigControl {
     RigControl {
-        command: c::SET_FAULT,
+        command: control::SET_FAULT,
         target: f.channel.0,
         kind: f.kind as u32,
         _pad: 0,
@@ -53,7 +70,7 @@ pub fn fault_message(f: &Fault) -> RigControl {
 /// The fault of a SET_FAULT message, starting at `now`; None when malformed.
 pub fn fault_of(m: &RigControl, now: f64) -> Option<Fault> {
     let kind = FaultKind::from_code(m.kind)?;
-    if m.target > c::CHANNEL_ALL || !m.a.is_finite() || m.b.is_nan() || m.b < 0.0 {
+    if m.target > Channel::ALL.0 || !m.a.is_finite() || m.b.is_nan() || m.b < 0.0 {
         return None;
     }
     let duration = if m.b == 0.0 { f64::INFINITY } else { m.b };

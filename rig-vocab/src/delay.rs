@@ -4,7 +4,7 @@
 //! but `Jump` keeps its rise rate at most a stated bound; `Jump` breaks eps < 1 on purpose.
 //! Falls may be steep (the sawtooth drops at once): the assumption bounds only the rise.
 
-use crate::error::RigError;
+use crate::error::SpecError;
 use std::f64::consts::PI;
 
 /// The time-varying delay of (3), (5) and (7), or of a measurement or command path.
@@ -41,19 +41,19 @@ impl DelayProfile {
                                       random:MAX:EPS[:SEED] | jump:MAX:PERIOD";
 
     /// Parses the syntax above (seconds, hertz, seconds per second).
-    pub fn parse(spec: &str) -> Result<Self, RigError> {
-        let err = |why: &str| RigError::usage(format!("delay '{spec}': {why}"));
+    pub fn parse(spec: &str) -> Result<Self, SpecError> {
+        let err = |why: &str| SpecError::new("delay", spec, why);
         let mut parts = spec.split(':');
         let kind = parts.next().unwrap_or("");
         let rest: Vec<&str> = parts.collect();
-        let num = |s: &str| -> Result<f64, RigError> {
+        let num = |s: &str| -> Result<f64, SpecError> {
             let v: f64 = s.parse().map_err(|_| err(&format!("'{s}' is not a number")))?;
             if !v.is_finite() || v < 0.0 {
                 return Err(err(&format!("'{s}' must be a finite non-negative number")));
             }
             Ok(v)
         };
-        let positive = |s: &str, what: &str| -> Result<f64, RigError> {
+        let positive = |s: &str, what: &str| -> Result<f64, SpecError> {
             let v = num(s)?;
             if v == 0.0 {
                 return Err(err(&format!("{what} must be positive")));
@@ -247,7 +247,7 @@ mod tests {
             ("random:0.01:0.5:x", "seed 'x'"),
         ] {
             let e = DelayProfile::parse(spec).unwrap_err();
-            assert!(e.msg.contains(needle), "{spec}: {}", e.msg);
+            assert!(e.to_string().contains(needle), "{spec}: {e}");
         }
     }
 }

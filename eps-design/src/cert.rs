@@ -4,11 +4,12 @@
 //! is refused rather than run.
 
 use crate::fuzzy::Membership;
-use crate::lmi::design::{Decision, Design, Placement, ENVELOPE};
-use crate::lmi::synth::{check, LmiCheck, Synthesis};
+use crate::lmi::check::{check, LmiCheck};
+use crate::lmi::design::{Decision, Design, DesignPlacement, ENVELOPE};
 use nalgebra::DMatrix;
 use plant_proc::model::linear::rows;
-use plant_proc::{Params, RigError};
+use plant_proc::Params;
+use rig_vocab::RigError;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -34,7 +35,7 @@ pub struct Certificate {
     pub preset: String,
     /// Every effective parameter (the PDC law rebuilds its memberships from them).
     pub params: BTreeMap<String, f64>,
-    pub placement: Placement,
+    pub placement: DesignPlacement,
     pub eps: f64,
     /// Motor-current limit (A) over the envelope; null when the design had none.
     pub imax: Option<f64>,
@@ -89,14 +90,24 @@ fn from_rows(
 }
 
 impl Certificate {
-    pub fn new(preset: &str, p: &Params, design: &Design, s: &Synthesis) -> Self {
+    /// The certificate of `design` solved to `decision`, whose inequalities recomputed give
+    /// `checks`; `success` when the solver solved it and every check holds.
+    pub fn new(
+        preset: &str,
+        p: &Params,
+        design: &Design,
+        decision: &Decision,
+        checks: &[LmiCheck],
+        success: bool,
+        solver: SolverReport,
+    ) -> Self {
         let f = design
-            .physical_gains(&s.decision)
+            .physical_gains(decision)
             .unwrap_or_else(|| [DMatrix::zeros(1, 8), DMatrix::zeros(1, 8)]);
-        let obj = s.decision.t.max(0.0).sqrt() * design.s_u;
+        let obj = decision.t.max(0.0).sqrt() * design.s_u;
         Self {
             schema: SCHEMA.into(),
-            success: s.success(),
+            success,
             preset: preset.into(),
             params: p.table().into_iter().map(|r| (r.name.to_string(), r.value)).collect(),
             placement: design.placement,
@@ -115,17 +126,12 @@ impl Certificate {
             A1_scaled: design.a_s.iter().map(drows).collect(),
             A2_scaled: vec![drows(&design.a_d_s), drows(&design.a_d_s)],
             B1_scaled: drows(&design.b_s),
-            X: drows(&s.decision.x),
-            Q: drows(&s.decision.q),
-            Y: s.decision.y.iter().map(drows).collect(),
+            X: drows(&decision.x),
+            Q: drows(&decision.q),
+            Y: decision.y.iter().map(drows).collect(),
             F: f.iter().map(|r| r.iter().copied().collect()).collect(),
-            solver: SolverReport {
-                name: "clarabel 0.11".into(),
-                status: format!("{:?}", s.result.status),
-                iterations: s.result.iterations,
-                solve_time_s: s.result.solve_time,
-            },
-            lmis: s.checks.clone(),
+            solver,
+            lmis: checks.to_vec(),
         }
     }
 

@@ -1,6 +1,6 @@
 //! The one error type of the rig's command-line tools, carrying its documented exit code.
 //!
-//! Exit codes (README, "Exit codes"): 0 ok, 1 run failed, 2 usage or configuration error,
+//! Exit codes (README and docs/guide.md, "Exit codes"): 0 ok, 1 run failed, 2 usage or configuration error,
 //! 3 infeasible design.
 
 use std::fmt;
@@ -58,3 +58,34 @@ impl fmt::Display for RigError {
 }
 
 impl std::error::Error for RigError {}
+
+/// A malformed spec string: a delay profile, a fault, a delay event, a mode or a policy.
+/// Its text names what was read and why it was refused, e.g. `delay 'saw:1': expected ...`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct SpecError {
+    /// What the string was meant to be ("delay", "fault", "delay event", ...).
+    pub what: &'static str,
+    pub spec: String,
+    pub why: String,
+}
+
+impl SpecError {
+    pub fn new(what: &'static str, spec: &str, why: impl Into<String>) -> Self {
+        Self { what, spec: spec.to_string(), why: why.into() }
+    }
+}
+
+impl fmt::Display for SpecError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{} '{}': {}", self.what, self.spec, self.why)
+    }
+}
+
+impl std::error::Error for SpecError {}
+
+/// A spec is input: a bad one is a usage error.
+impl From<SpecError> for RigError {
+    fn from(e: SpecError) -> Self {
+        Self::usage(e.to_string())
+    }
+}

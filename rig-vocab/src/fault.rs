@@ -1,7 +1,7 @@
 //! Sensor and command faults, each active over [start, start + duration) in simulated time.
 
-use crate::error::RigError;
-use crate::model::STATE_NAMES;
+use crate::error::SpecError;
+use crate::state::STATE_NAMES;
 
 /// What goes wrong. The codes are those of `RigControl::kind` and the bits of
 /// `PlantSample::faults` (1 << code), docs/protocol.md.
@@ -109,11 +109,11 @@ impl Fault {
     }
 
     /// Parses [`Fault::SYNTAX`], e.g. `offset:T_sen:1.5@2+0.5` or `cmd-drop@1+0.02`.
-    pub fn parse(spec: &str) -> Result<Self, RigError> {
-        let err = |why: String| RigError::usage(format!("fault '{spec}': {why}"));
+    pub fn parse(spec: &str) -> Result<Self, SpecError> {
+        let err = |why: String| SpecError::new("fault", spec, why);
         let (what, when) =
             spec.split_once('@').ok_or_else(|| err(format!("expected {}", Self::SYNTAX)))?;
-        let time = |s: &str, name: &str| -> Result<f64, RigError> {
+        let time = |s: &str, name: &str| -> Result<f64, SpecError> {
             s.parse::<f64>()
                 .ok()
                 .filter(|v| v.is_finite() && *v >= 0.0)
@@ -191,7 +191,7 @@ mod tests {
             ("dropout@-1", "START '-1'"),
         ] {
             let e = Fault::parse(spec).unwrap_err();
-            assert!(e.msg.contains(needle), "{spec}: {}", e.msg);
+            assert!(e.to_string().contains(needle), "{spec}: {e}");
         }
     }
 }

@@ -1,8 +1,8 @@
 //! PNG plots with plotters, text rendered from a font shipped in the crate (no system fonts).
 
-use plant_proc::RigError;
 use plotters::prelude::*;
 use plotters::style::{register_font, FontStyle};
+use rig_vocab::RigError;
 use std::path::Path;
 use std::sync::Once;
 
@@ -11,7 +11,7 @@ static FONT: Once = Once::new();
 /// Registers the shipped font once (every plot calls it first).
 pub fn ensure_font() {
     FONT.call_once(|| {
-        let bytes: &'static [u8] = include_bytes!("../../assets/DejaVuSans.ttf");
+        let bytes: &'static [u8] = include_bytes!("../assets/DejaVuSans.ttf");
         // The font is a fixed, valid TTF; a failure here is a build defect.
         let _ = register_font("sans-serif", FontStyle::Normal, bytes);
     });

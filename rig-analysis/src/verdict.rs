@@ -2,7 +2,7 @@
 //! after the driver lets go (T_d = 0 from `t_off`) the motion dies out, with its decay rate
 //! and settling time; and the paper's ripple metric during the excitation.
 
-use super::metrics::sine_fit;
+use crate::fit::sine_fit;
 use plant_proc::model::eps::{OMEGA_C, OMEGA_M, THETA_C, V_R, X_R};
 use plant_proc::model::State;
 use plant_proc::Params;

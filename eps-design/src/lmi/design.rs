@@ -12,28 +12,39 @@ use plant_proc::model::N_STATES;
 use plant_proc::Params;
 use serde::{Deserialize, Serialize};
 
-use super::sdp::block;
+use super::matrix::block;
+use rig_vocab::{Placement, SpecError};
 
 const N: usize = N_STATES;
 
 /// Where the delay acts in the design model (docs/controller.md).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
-pub enum Placement {
+pub enum DesignPlacement {
     /// The paper's: the motor-rack coupling A_2 is delayed; the controller sees x(t).
     Paper,
     /// The rig's transport delay: the plant is undelayed, the controller acts on x(t - tau).
     Io,
 }
 
-impl Placement {
-    pub fn parse(s: &str) -> Result<Self, plant_proc::RigError> {
+impl DesignPlacement {
+    /// The rig's delay placements a certificate of this design covers.
+    pub fn covers(self) -> &'static [Placement] {
+        match self {
+            Self::Paper => &[Placement::Plant],
+            Self::Io => &[Placement::Measurement, Placement::Command],
+        }
+    }
+}
+
+impl std::str::FromStr for DesignPlacement {
+    type Err = SpecError;
+
+    fn from_str(s: &str) -> Result<Self, SpecError> {
         match s {
             "paper" => Ok(Self::Paper),
             "io" => Ok(Self::Io),
-            _ => {
-                Err(plant_proc::RigError::usage(format!("--placement '{s}': expected paper or io")))
-            }
+            _ => Err(SpecError::new("placement", s, "expected paper or io")),
         }
     }
 }
@@ -83,8 +94,8 @@ pub const N_VARS: usize = 2 * (N * (N + 1) / 2) + 2 * N + 1;
 impl Decision {
     pub fn from_vec(v: &[f64]) -> Self {
         let s = N * (N + 1) / 2;
-        let x = super::sdp::sym_from(&v[..s], N);
-        let q = super::sdp::sym_from(&v[s..2 * s], N);
+        let x = super::matrix::sym_from(&v[..s], N);
+        let q = super::matrix::sym_from(&v[s..2 * s], N);
         let y1 = DMatrix::from_row_slice(1, N, &v[2 * s..2 * s + N]);
         let y2 = DMatrix::from_row_slice(1, N, &v[2 * s + N..2 * s + 2 * N]);
         Self { x, q, y: [y1, y2], t: v[2 * s + 2 * N] }
@@ -94,7 +105,7 @@ impl Decision {
 /// Everything the LMIs need, in scaled coordinates x = T z, u = s_u v.
 #[derive(Debug, Clone)]
 pub struct Design {
-    pub placement: Placement,
+    pub placement: DesignPlacement,
     pub eps: f64,
     /// Motor-current limit (A); `None` drops the limit.
     pub imax: Option<f64>,
@@ -141,11 +152,11 @@ pub fn envelope_vertices(p: &Params) -> Vec<DVector<f64>> {
 }
 
 impl Design {
-    pub fn new(p: &Params, placement: Placement, imax: Option<f64>, kb: f64) -> Self {
+    pub fn new(p: &Params, placement: DesignPlacement, imax: Option<f64>, kb: f64) -> Self {
         let fm = FuzzyModel::new(p);
         let (a, a_d) = match placement {
-            Placement::Paper => ([fm.rules[0].a1, fm.rules[1].a1], fm.rules[0].a2),
-            Placement::Io => {
+            DesignPlacement::Paper => ([fm.rules[0].a1, fm.rules[1].a1], fm.rules[0].a2),
+            DesignPlacement::Io => {
                 ([fm.rules[0].a1 + fm.rules[0].a2, fm.rules[1].a1 + fm.rules[1].a2], Mat8::zeros())
             }
         };
@@ -156,7 +167,7 @@ impl Design {
         let scale = DVector::from_fn(N, |i, _| {
             vertices.iter().map(|v| v[i].abs()).fold(0.0, f64::max).max(1e-12)
         });
-        let s_u = imax.unwrap_or(80.0);
+        let s_u = imax.unwrap_or(rig_vocab::defaults::CURRENT_LIMIT_A);
         let t = DMatrix::from_diagonal(&scale);
         let t_inv = DMatrix::from_diagonal(&scale.map(|v| 1.0 / v));
         let sc = |m: &Mat8| &t_inv * dm(m) * &t;
@@ -197,8 +208,8 @@ impl Design {
         let mut tl = x * a.transpose() + a * x + q / (1.0 - self.eps);
         let mut off = &self.a_d_s * x;
         match self.placement {
-            Placement::Paper => tl -= &by + by.transpose(),
-            Placement::Io => off -= by,
+            DesignPlacement::Paper => tl -= &by + by.transpose(),
+            DesignPlacement::Io => off -= by,
         }
         let neg_q = -q;
         block(&[&[&tl, &off], &[&off.transpose(), &neg_q]])

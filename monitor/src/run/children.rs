@@ -1,0 +1,127 @@
+//! The run's child processes: the plant and the controller (and its successors), started with
+//! the rig instance in their environment, watched for their exit, and reaped at the end.
+
+use rig_vocab::RigError;
+use shm_schema::os::CpuSet;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// How every child of this run is started.
+#[derive(Clone)]
+pub struct Launch {
+    pub instance: String,
+    /// Where a child's stderr goes: a log file in the run folder (campaign cells), or ours.
+    pub logs: Option<PathBuf>,
+    /// The CPU set the monitor had before it pinned itself.
+    pub cpus: Option<CpuSet>,
+}
+
+impl Launch {
+    fn log(&self, name: &str) -> Option<PathBuf> {
+        self.logs.as_ref().map(|d| d.join(name))
+    }
+
+    /// Starts one rig process (`what` names it in errors).
+    pub fn spawn(&self, cmd: &[String], what: &str, log: &str) -> Result<Child, RigError> {
+        spawn(cmd, &self.instance, what, self.log(log).as_deref(), self.cpus)
+    }
+}
+
+fn spawn(
+    cmd: &[String],
+    instance: &str,
+    what: &str,
+    log: Option<&Path>,
+    cpus: Option<CpuSet>,
+) -> Result<Child, RigError> {
+    let stderr = match log {
+        Some(p) => Stdio::from(
+            std::fs::OpenOptions::new()
+                .create(true)
+                .append(true)
+                .open(p)
+                .map_err(|e| RigError::run(format!("{}: {e}", p.display())))?,
+        ),
+        None => Stdio::inherit(),
+    };
+    let mut c = Command::new(&cmd[0]);
+    c.args(&cmd[1..]).env("EPS_HIL_INSTANCE", instance).stdin(Stdio::null()).stderr(stderr);
+    if let Some(set) = cpus {
+        use std::os::unix::process::CommandExt as _;
+        // SAFETY: the closure makes one async-signal-safe system call and allocates nothing.
+        unsafe {
+            c.pre_exec(move || set.apply());
+        }
+    }
+    c.spawn()
+        .map_err(|e| RigError::usage(format!("{what} command '{}': cannot start: {e}", cmd[0])))
+}
+
+fn kill(c: &mut Child) {
+    let _ = c.kill();
+    let _ = c.wait();
+}
+
+/// The plant and the controller in charge, with their exit codes once they ended (-1: by a
+/// signal, or a successor that could not start).
+pub struct Children {
+    pub plant: Child,
+    pub ctrl: Child,
+    pub plant_exit: Option<i32>,
+    pub ctrl_exit: Option<i32>,
+}
+
+impl Children {
+    /// Starts the plant, then the controller; a controller that cannot start takes the plant
+    /// down with it.
+    pub fn start(l: &Launch, plant_cmd: &[String], ctrl_cmd: &[String]) -> Result<Self, RigError> {
+        let mut plant = l.spawn(plant_cmd, "plant", "plant.log")?;
+        let ctrl = match l.spawn(ctrl_cmd, "controller", "controller.log") {
+            Ok(c) => c,
+            Err(e) => {
+                kill(&mut plant);
+                return Err(e);
+            }
+        };
+        Ok(Self { plant, ctrl, plant_exit: None, ctrl_exit: None })
+    }
+
+    /// Notes the exit of a child that has ended since the last look.
+    pub fn poll(&mut self) {
+        for (c, e) in
+            [(&mut self.plant, &mut self.plant_exit), (&mut self.ctrl, &mut self.ctrl_exit)]
+        {
+            if e.is_none() {
+                if let Ok(Some(st)) = c.try_wait() {
+                    *e = Some(st.code().unwrap_or(-1));
+                }
+            }
+        }
+    }
+
+    pub fn all_running(&mut self) -> bool {
+        [&mut self.plant, &mut self.ctrl].into_iter().all(|c| matches!(c.try_wait(), Ok(None)))
+    }
+
+    /// Gives each child still running 2 s to end on its own, then kills it.
+    pub fn reap(&mut self) {
+        for (c, e) in
+            [(&mut self.plant, &mut self.plant_exit), (&mut self.ctrl, &mut self.ctrl_exit)]
+        {
+            if e.is_none() {
+                let deadline = Instant::now() + Duration::from_secs(2);
+                while Instant::now() < deadline {
+                    if let Ok(Some(st)) = c.try_wait() {
+                        *e = Some(st.code().unwrap_or(-1));
+                        break;
+                    }
+                    std::thread::sleep(Duration::from_millis(10));
+                }
+                if e.is_none() {
+                    kill(c);
+                }
+            }
+        }
+    }
+}

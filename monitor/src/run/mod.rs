@@ -1,0 +1,340 @@
+//! `monitor run`: start a rig, watch every sample and command, write the run folder.
+//!
+//! A run goes through five steps:
+//!
+//! 1. **start** the plant and the controller ([`children`]);
+//! 2. **join** their two services after them: iceoryx2 delivers to subscribers in the order
+//!    they connected, so the loop's own ends get each message before the monitor does, and
+//!    nothing is lost (the plant publishes only once the monitor's sample subscriber is there,
+//!    and the first command answers a sample);
+//! 3. **watch** until the plant's final sample: drain both services ([`watch`]), carry out
+//!    due swaps ([`swaps`]), note exits, turn Ctrl-C into a STOP for the plant;
+//! 4. **finish**: reap the children, measure the swaps, the verdict and every figure
+//!    ([`summary`]), judge the pass criteria;
+//! 5. **write** summary.json, junit.xml and the run folder's data files ([`folder`]).
+
+mod children;
+mod folder;
+mod summary;
+mod swaps;
+mod watch;
+
+pub use summary::{DelayCheck, Summary};
+pub use swaps::SwapOrder;
+
+use crate::checks;
+use crate::scenario::{bin_dir, Scenario};
+use crate::swap;
+use crate::tally::Tally;
+use children::{Children, Launch};
+use folder::io;
+use iceoryx2::prelude::PortFactory as _;
+use rig_vocab::{defaults, Mode, RigError};
+use shm_schema::os::CpuSet;
+use shm_schema::Rig;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+use swaps::Swaps;
+use watch::Watch;
+
+static STOP: AtomicBool = AtomicBool::new(false);
+
+/// Whether Ctrl-C (or SIGTERM) ended the work.
+pub fn interrupted() -> bool {
+    STOP.load(Ordering::SeqCst)
+}
+
+extern "C" fn on_signal(_: libc::c_int) {
+    STOP.store(true, Ordering::SeqCst);
+}
+
+fn catch_signals() {
+    // SAFETY: installs an async-signal-safe handler that only stores to an atomic.
+    unsafe {
+        libc::signal(libc::SIGINT, on_signal as *const () as libc::sighandler_t);
+        libc::signal(libc::SIGTERM, on_signal as *const () as libc::sighandler_t);
+    }
+}
+
+/// What `monitor run` writes besides summary.json.
+#[derive(Debug, Clone, Copy)]
+pub struct RunOptions {
+    /// samples.csv, commands.csv, run.mcap and the plots; without them, the processes'
+    /// stderr goes to plant.log and controller.log in the run folder (campaign cells).
+    pub files: bool,
+    /// Progress on the terminal.
+    pub progress: bool,
+}
+
+/// How long the monitor waits for the plant and the controller to connect.
+const JOIN_TIMEOUT: Duration = Duration::from_secs(30);
+
+/// How long the monitor keeps watching after the final sample for the processes to end.
+const GRACE: Duration = Duration::from_millis(200);
+
+/// A subscriber to `service`, made once another subscriber is there (or a started process
+/// ended, or JOIN_TIMEOUT passed: the watch then reports what went wrong).
+fn join_after<T: std::fmt::Debug + iceoryx2::prelude::ZeroCopySend>(
+    service: &iceoryx2::service::port_factory::publish_subscribe::PortFactory<
+        iceoryx2::prelude::ipc::Service,
+        T,
+        (),
+    >,
+    kids: &mut Children,
+) -> Result<watch::Subscriber<T>, RigError> {
+    let t0 = Instant::now();
+    while service.dynamic_config().number_of_subscribers() == 0
+        && t0.elapsed() < JOIN_TIMEOUT
+        && kids.all_running()
+    {
+        std::thread::sleep(Duration::from_micros(500));
+    }
+    service.subscriber_builder().create().map_err(|e| RigError::run(format!("iceoryx2: {e:?}")))
+}
+
+/// Whether the watch ends: the run is over (its final sample `GRACE` ago and both processes
+/// gone), the user interrupted it, or a process failed and nothing more arrives.
+pub fn watch_ends(
+    since_final: Option<Duration>,
+    plant_exit: Option<i32>,
+    ctrl_exit: Option<i32>,
+    interrupted: bool,
+    idle: bool,
+    running_for: Duration,
+) -> bool {
+    let grace = since_final.is_some_and(|t| t > GRACE);
+    let both_gone = plant_exit.is_some() && ctrl_exit.is_some();
+    let failed = plant_exit.is_some_and(|c| c != 0) || ctrl_exit.is_some_and(|c| c != 0);
+    grace && both_gone
+        || interrupted
+        || (failed && idle && running_for > Duration::from_millis(300))
+}
+
+/// Runs the scenario file, with `checks` besides its own; the run folder goes to `out`.
+pub fn run(scenario_path: &Path, out: &Path, checks: &[String]) -> Result<Summary, RigError> {
+    let mut sc = Scenario::load(scenario_path)?;
+    sc.add_checks(checks).map_err(|e| RigError::usage(format!("--check {e}")))?;
+    let scenario_dir =
+        scenario_path.parent().map(Path::to_path_buf).unwrap_or_else(|| PathBuf::from("."));
+    let summary =
+        run_scenario(&sc, &scenario_dir, out, RunOptions { files: true, progress: true })?;
+    // The run folder describes its run: the scenario as it was read.
+    let copy = out.join("scenario.toml");
+    std::fs::copy(scenario_path, &copy).map_err(|e| io(&copy, e))?;
+    Ok(summary)
+}
+
+/// Runs a loaded scenario whose `{scenario}` folder is `scenario_dir`.
+pub fn run_scenario(
+    sc: &Scenario,
+    scenario_dir: &Path,
+    out: &Path,
+    opts: RunOptions,
+) -> Result<Summary, RigError> {
+    let params = sc.params()?;
+    let started_unix_s = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0.0, |d| d.as_secs_f64());
+    let instance = sc.instance.clone().unwrap_or_else(|| format!("m{}", std::process::id()));
+    std::fs::create_dir_all(out)
+        .map_err(|e| RigError::usage(format!("--out {}: {e}", out.display())))?;
+    let rig = Rig::new(&instance, "monitor")?;
+    rig.clean_stale();
+    let samples = rig.samples()?;
+    let commands = rig.commands()?;
+    // `monitor swap` requests for this run.
+    let sub_swap = rig.swaps()?.subscriber_builder().create().map_err(|e| {
+        RigError::run(format!("iceoryx2: monitor/swap (another monitor on this rig?): {e:?}"))
+    })?;
+
+    // 1. start
+    let bin = bin_dir();
+    let ctrl_cmd = sc.controller_command(&bin, scenario_dir);
+    let mut plant_cmd = vec![bin.join("plant-proc").display().to_string()];
+    plant_cmd.extend(sc.plant_args(&instance, 2));
+    // The monitor's own core (scenario monitor_cpu); what it starts keeps the set it had.
+    let launch = Launch {
+        instance: instance.clone(),
+        logs: (!opts.files).then(|| out.to_path_buf()),
+        cpus: sc.monitor_cpu.and_then(|_| CpuSet::current()),
+    };
+    shm_schema::os::pin(sc.monitor_cpu, "monitor");
+    let mut kids = Children::start(&launch, &plant_cmd, &ctrl_cmd)?;
+    // 2. join
+    let sub_c = join_after(&commands, &mut kids)?;
+    let sub_s = join_after(&samples, &mut kids)?;
+    catch_signals();
+
+    // 3. watch
+    let n = (sc.duration * sc.rate_hz).round() as usize + 1;
+    let period_ns = (1e9 / sc.rate_hz).round() as i64;
+    let tally = Tally::new(period_ns, sc.mode == Mode::Realtime);
+    let mut w = Watch::new(tally, n, sc.record_every.max(1) as u64);
+    let fallback = sc.plant_flag("--fallback").unwrap_or_else(|| defaults::FALLBACK.into());
+    let mut sw = Swaps::new(sc.swap.clone(), sc.swap_command(&bin, scenario_dir), fallback);
+    let bar = progress_bar(opts.progress && sc.mode == Mode::Realtime && sc.duration > 3.0, n);
+    let started = Instant::now();
+    let mut stop_sent = false;
+    loop {
+        let drained = w.drain(&sub_s, &sub_c, |c| sw.saw(c));
+        let mut idle = drained.idle();
+        bar.set_position(w.tally.samples);
+        let order =
+            sw.next(w.first_cmd_at, w.done(), || sub_swap.receive().ok().flatten().map(|r| *r));
+        if let Some(o) = order {
+            sw.execute(o, &mut kids, &launch, &rig);
+            idle = false;
+        }
+        sw.census_if_due(&rig, w.done());
+        kids.poll();
+        if interrupted() && !stop_sent {
+            // Ask the plant to end the run; keep collecting until its final sample.
+            stop_sent = true;
+            let _ = rig.send_control(shm_schema::RigControl::bare(shm_schema::control::STOP));
+        }
+        let since_final = w.done_at.map(|t| t.elapsed());
+        if watch_ends(
+            since_final,
+            kids.plant_exit,
+            kids.ctrl_exit,
+            interrupted(),
+            idle,
+            started.elapsed(),
+        ) {
+            break;
+        }
+        if drained.samples < shm_schema::services::MONITOR_BUFFER / 4 {
+            // Nap even while samples flow: a monitor that spins takes a core from the loop it
+            // watches (lockstep runs as fast as plant and controller can), and a quarter of
+            // the subscriber buffer is far more than a nap lets pile up.
+            std::thread::sleep(Duration::from_millis(1));
+        }
+    }
+    bar.finish_and_clear();
+
+    // 4. finish
+    let interrupted = interrupted();
+    kids.reap();
+    swap::measure(&mut sw.records, &w.samples, &w.commands);
+    let what = summary::Provenance {
+        instance,
+        plant_command: plant_cmd,
+        controller_command: ctrl_cmd,
+        started_unix_s,
+    };
+    let mut summary = summary::build(sc, &params, what, &w, sw, &kids, interrupted);
+    if !sc.checks.is_empty() {
+        let figures = serde_json::to_value(&summary).unwrap_or_default();
+        summary.checks = sc.checks.iter().map(|c| c.judge(&figures)).collect();
+    }
+
+    // 5. write
+    if !sc.checks.is_empty() {
+        let p = out.join("junit.xml");
+        std::fs::write(&p, checks::junit(&sc.name, &summary.checks)).map_err(|e| io(&p, e))?;
+    }
+    let p = out.join("summary.json");
+    std::fs::write(&p, serde_json::to_string_pretty(&summary).map_err(|e| io(&p, e))?)
+        .map_err(|e| io(&p, e))?;
+    if opts.files {
+        folder::write_folder(out, &summary, &w.samples, &w.commands, &w.tally.rtt)?;
+    }
+    Ok(summary)
+}
+
+fn progress_bar(show: bool, n: usize) -> indicatif::ProgressBar {
+    if !show {
+        return indicatif::ProgressBar::hidden();
+    }
+    indicatif::ProgressBar::new(n as u64).with_style(
+        indicatif::ProgressStyle::with_template(
+            "monitor {bar:40} {pos}/{len} samples, {elapsed} of the run",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::checks::CheckResult;
+    use folder::samples_header;
+
+    fn run_folder_doc() -> String {
+        let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/run-folder.md");
+        std::fs::read_to_string(&p).unwrap()
+    }
+
+    /// docs/run-folder.md lists every key of summary.json: each top-level key in a code span,
+    /// each nested field by name.
+    #[test]
+    fn every_summary_figure_is_documented() {
+        fn leaves(v: &serde_json::Value, path: &mut Vec<String>, out: &mut Vec<Vec<String>>) {
+            match v {
+                serde_json::Value::Object(m) => {
+                    for (k, x) in m {
+                        path.push(k.clone());
+                        leaves(x, path, out);
+                        path.pop();
+                    }
+                }
+                serde_json::Value::Array(a) => {
+                    path.push("*".into());
+                    a.iter().for_each(|x| leaves(x, path, out));
+                    path.pop();
+                }
+                _ => out.push(path.clone()),
+            }
+        }
+        let mut shape = Summary::shape();
+        shape["checks"] = serde_json::to_value(vec![CheckResult {
+            check: String::new(),
+            pass: true,
+            value: serde_json::Value::Null,
+            elements: Some(0),
+        }])
+        .unwrap();
+        let mut all = Vec::new();
+        leaves(&shape, &mut Vec::new(), &mut all);
+        let doc = run_folder_doc();
+        let missing: Vec<String> = all
+            .iter()
+            .filter(|p| {
+                let last = p.last().unwrap();
+                !doc.contains(&format!("`{}", p[0])) || !doc.contains(last.as_str())
+            })
+            .map(|p| p.join("."))
+            .collect();
+        assert!(all.len() > 60, "{} figures", all.len());
+        assert!(missing.is_empty(), "not in docs/run-folder.md: {missing:?}");
+    }
+
+    #[test]
+    fn every_samples_column_is_documented() {
+        let doc = run_folder_doc();
+        let header = samples_header();
+        let missing: Vec<&str> =
+            header.split(',').filter(|c| !doc.contains(&format!("`{c}`"))).collect();
+        assert!(missing.is_empty(), "not in docs/run-folder.md: {missing:?}");
+    }
+
+    #[test]
+    fn the_watch_ends_after_the_final_sample_once_both_processes_are_gone() {
+        let ms = Duration::from_millis;
+        let (ok, t) = (Some(0), ms(5_000));
+        assert!(!watch_ends(Some(ms(100)), ok, ok, false, true, t), "within the grace");
+        assert!(!watch_ends(Some(ms(300)), ok, None, false, true, t), "the controller runs on");
+        assert!(watch_ends(Some(ms(300)), ok, ok, false, true, t));
+        assert!(!watch_ends(None, ok, ok, false, true, t), "no final sample yet, both ended well");
+    }
+
+    #[test]
+    fn an_interrupt_or_a_failed_process_ends_the_watch() {
+        let ms = Duration::from_millis;
+        assert!(watch_ends(None, None, None, true, false, ms(1)));
+        assert!(watch_ends(None, Some(1), None, false, true, ms(400)), "the plant failed");
+        assert!(!watch_ends(None, Some(1), None, false, false, ms(400)), "data still arrives");
+        assert!(!watch_ends(None, None, Some(-1), false, true, ms(200)), "too early to tell");
+    }
+}

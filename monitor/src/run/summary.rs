@@ -1,0 +1,201 @@
+//! summary.json: every figure of a finished run (docs/run-folder.md lists them all).
+
+use super::children::Children;
+use super::swaps::Swaps;
+use super::watch::Watch;
+use crate::checks::CheckResult;
+use crate::scenario::Scenario;
+use crate::stats::Percentiles;
+use crate::swap::SwapRecord;
+use rig_analysis::verdict::{verdict, Verdict};
+use rig_vocab::{Mode, Placement};
+use serde::Serialize;
+use shm_schema::services::Census;
+use shm_schema::PlantSample;
+
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct Summary {
+    pub scenario: String,
+    pub instance: String,
+    /// What ran: the plant's and the first controller's command lines, the wire schema
+    /// version, the monitor's version, and the wall-clock start (s since 1970, UTC).
+    pub plant_command: Vec<String>,
+    pub controller_command: Vec<String>,
+    pub schema_version: u32,
+    pub monitor_version: String,
+    pub started_unix_s: f64,
+    pub mode: Mode,
+    pub rate_hz: f64,
+    pub samples: u64,
+    pub commands: u64,
+    /// The run folder's CSV, MCAP, plots and verdict hold every Nth sample and command; the
+    /// counts and latency figures here cover all of them.
+    pub recorded_every: u64,
+    pub sample_gaps: u64,
+    pub command_gaps: u64,
+    pub overruns: u64,
+    pub watchdog_events: u64,
+    pub rejected_commands: u64,
+    pub late_commands: u64,
+    pub fallback_periods: u64,
+    /// Periods (after the first) not run on the answer to the sample before them: a command
+    /// that came late or not at all was held, or the fallback ran. With none, a real-time run
+    /// follows the lockstep trajectory exactly.
+    pub held_periods: u64,
+    /// |actual - ideal| period between consecutive sample publishes (ns).
+    pub period_jitter_ns: Percentiles,
+    /// Wake-up latency of the plant's period timer (ns).
+    pub wake_latency_ns: Percentiles,
+    /// Sample publish to command arrival at the plant (ns).
+    pub round_trip_ns: Percentiles,
+    /// The round trip's parts (docs/protocol.md, "Where the round trip goes"): sample publish
+    /// to the controller's receipt, the controller's turn (receipt to publish, its own
+    /// execution time), its publish to arrival at the plant (ns).
+    pub measurement_hop_ns: Percentiles,
+    pub controller_exec_ns: Percentiles,
+    pub command_hop_ns: Percentiles,
+    pub controllers: Vec<String>,
+    /// Samples with a fault active, and those of them that were dropouts.
+    pub fault_periods: u64,
+    pub dropout_periods: u64,
+    /// The delays every sample reports against the scenario's declared schedule.
+    pub delay_check: DelayCheck,
+    /// docs/stability.md, from the true states.
+    pub verdict: Verdict,
+    /// Every controller swap of the run.
+    pub swaps: Vec<SwapRecord>,
+    /// The rig's iceoryx2 nodes and services before the first swap and 0.5 s after the last.
+    pub census_start: Option<Census>,
+    pub census_end: Option<Census>,
+    /// A successor that could not be started.
+    pub swap_error: Option<String>,
+    pub plant_exit: Option<i32>,
+    pub controller_exit: Option<i32>,
+    pub interrupted: bool,
+    /// The scenario's pass criteria, judged on the figures above (crate::checks).
+    pub checks: Vec<CheckResult>,
+}
+
+impl Summary {
+    /// The form of summary.json with every optional part present and one swap: what a
+    /// check's path is checked against before a run.
+    pub fn shape() -> serde_json::Value {
+        let s = Summary {
+            census_start: Some(Census::default()),
+            census_end: Some(Census::default()),
+            swaps: vec![SwapRecord::default()],
+            ..Default::default()
+        };
+        serde_json::to_value(s).unwrap_or_default()
+    }
+}
+
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct DelayCheck {
+    /// Sample and placement pairs compared.
+    pub checked: u64,
+    /// Of those, the ones off the schedule by more than 1e-9 s (a live change shows here).
+    pub mismatches: u64,
+    pub worst_error_s: f64,
+    pub first_mismatch_t: Option<f64>,
+}
+
+fn check_delays(sc: &Scenario, p: &plant_proc::Params, ss: &[PlantSample]) -> DelayCheck {
+    let sched = sc.schedule(p);
+    let dt = 1.0 / sc.rate_hz;
+    let mut c = DelayCheck::default();
+    for s in ss {
+        for (pl, got) in [
+            (Placement::Plant, s.tau),
+            (Placement::Measurement, s.tau_meas),
+            (Placement::Command, s.tau_cmd),
+        ] {
+            let err = (got - sched.expected(pl, s.t, dt)).abs();
+            c.checked += 1;
+            if err.is_nan() || err > 1e-9 {
+                c.mismatches += 1;
+                c.worst_error_s =
+                    c.worst_error_s.max(if err.is_nan() { f64::INFINITY } else { err });
+                c.first_mismatch_t.get_or_insert(s.t);
+            }
+        }
+    }
+    c
+}
+
+/// What ran, known before the run starts.
+pub struct Provenance {
+    pub instance: String,
+    pub plant_command: Vec<String>,
+    pub controller_command: Vec<String>,
+    pub started_unix_s: f64,
+}
+
+/// The summary of a finished run, its checks not judged yet.
+pub fn build(
+    sc: &Scenario,
+    params: &plant_proc::Params,
+    what: Provenance,
+    w: &Watch,
+    sw: Swaps,
+    kids: &Children,
+    interrupted: bool,
+) -> Summary {
+    let ss = &w.samples;
+    let tally = &w.tally;
+    let last = tally.last.as_ref();
+    let t: Vec<f64> = ss.iter().map(|s| s.t).collect();
+    let x: Vec<plant_proc::model::State> = ss.iter().map(|s| s.x_true.into()).collect();
+    let ts: Vec<f64> = ss.iter().map(|s| s.t_sen_true).collect();
+    let t_off = sc.excitation_end.unwrap_or(sc.duration);
+    let verdict = verdict(
+        params,
+        &t,
+        &x,
+        &ts,
+        sc.excitation_end,
+        sc.excitation_freq(),
+        sc.ripple_from.unwrap_or(t_off / 2.0),
+    );
+    Summary {
+        scenario: sc.name.clone(),
+        instance: what.instance,
+        plant_command: what.plant_command,
+        controller_command: what.controller_command,
+        schema_version: shm_schema::SCHEMA_VERSION,
+        monitor_version: env!("CARGO_PKG_VERSION").to_string(),
+        started_unix_s: what.started_unix_s,
+        mode: sc.mode,
+        rate_hz: sc.rate_hz,
+        samples: tally.samples,
+        commands: tally.commands,
+        recorded_every: sc.record_every.max(1) as u64,
+        sample_gaps: tally.sample_gaps,
+        command_gaps: tally.command_gaps,
+        overruns: last.map_or(0, |s| s.overruns),
+        watchdog_events: last.map_or(0, |s| s.watchdog_events),
+        rejected_commands: last.map_or(0, |s| s.rejected_commands),
+        late_commands: last.map_or(0, |s| s.late_commands),
+        fallback_periods: tally.fallback_periods,
+        held_periods: tally.held_periods,
+        period_jitter_ns: tally.jitter.percentiles(),
+        wake_latency_ns: tally.wake.percentiles(),
+        round_trip_ns: tally.rtt.percentiles(),
+        measurement_hop_ns: tally.hops.measurement.percentiles(),
+        controller_exec_ns: tally.exec.percentiles(),
+        command_hop_ns: tally.hops.command.percentiles(),
+        controllers: tally.controllers.clone(),
+        fault_periods: tally.fault_periods,
+        dropout_periods: tally.dropout_periods,
+        delay_check: check_delays(sc, params, ss),
+        verdict,
+        swaps: sw.records,
+        census_start: sw.census_start,
+        census_end: sw.census_end,
+        swap_error: sw.error,
+        plant_exit: kids.plant_exit,
+        controller_exit: kids.ctrl_exit,
+        interrupted,
+        checks: Vec::new(),
+    }
+}

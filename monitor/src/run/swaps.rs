@@ -1,0 +1,183 @@
+//! Swaps during a run: the scenario's plan and `monitor swap` requests become [`SwapOrder`]s,
+//! each carried out by stopping the controller in charge and starting its successor while the
+//! plant's watchdog holds the loop (crate::swap records and measures them).
+
+use super::children::{Children, Launch};
+use crate::swap::{self, SwapPlan, SwapRecord};
+use shm_schema::services::Census;
+use shm_schema::{now_ns, CurrentCommand, Rig, SwapRequest};
+use std::time::{Duration, Instant};
+
+/// One swap to carry out.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct SwapOrder {
+    /// SIGKILL the controller in charge (else SIGTERM: it finishes its answer).
+    pub kill: bool,
+    /// The successor's command line.
+    pub command: Vec<String>,
+    /// From `monitor swap` rather than the scenario's plan.
+    pub live: bool,
+}
+
+/// Whether the plan's next swap is due: `planned` swaps of it done so far, `since_first` the
+/// time since the run's first command (None before it). A planned swap waits for the last
+/// successor's first answer, so that each is a whole handover even when a start is slow (a
+/// loaded machine: up to 130 ms seen); the plan's times are absolute, so later swaps catch up.
+pub fn plan_due(
+    plan: &SwapPlan,
+    planned: u32,
+    since_first: Option<Duration>,
+    run_done: bool,
+    successor_pending: bool,
+) -> bool {
+    let Some(t) = since_first else { return false };
+    let due = plan.first + plan.every * planned as f64;
+    planned < plan.count && !run_done && !successor_pending && t.as_secs_f64() >= due
+}
+
+/// The order a `monitor swap` request makes: its command line, or the scenario's successor.
+pub fn order_of(r: &SwapRequest, default_command: &[String]) -> SwapOrder {
+    let args = r.args();
+    SwapOrder {
+        kill: r.kill != 0,
+        command: if args.is_empty() { default_command.to_vec() } else { args },
+        live: true,
+    }
+}
+
+/// The swaps of one run so far.
+pub struct Swaps {
+    pub plan: Option<SwapPlan>,
+    /// The successor's command line when the plan or a request names none.
+    pub successor: Vec<String>,
+    /// The plant's fallback (recorded with each swap).
+    pub fallback: String,
+    pub records: Vec<SwapRecord>,
+    pub census_start: Option<Census>,
+    pub census_end: Option<Census>,
+    census_due: Option<Instant>,
+    pub error: Option<String>,
+    /// The spawn time of a successor that has not answered yet.
+    successor_spawned_ns: Option<u64>,
+}
+
+impl Swaps {
+    pub fn new(plan: Option<SwapPlan>, successor: Vec<String>, fallback: String) -> Self {
+        Self {
+            plan,
+            successor,
+            fallback,
+            records: Vec::new(),
+            census_start: None,
+            census_end: None,
+            census_due: None,
+            error: None,
+            successor_spawned_ns: None,
+        }
+    }
+
+    /// A command the monitor saw: a successor's first answer ends its pending state.
+    pub fn saw(&mut self, c: &CurrentCommand) {
+        if self.successor_spawned_ns.is_some_and(|t| c.t_pub_ns > t) {
+            self.successor_spawned_ns = None;
+        }
+    }
+
+    /// The next swap to carry out, if any: the plan's when due, else a live request.
+    pub fn next(
+        &self,
+        first_cmd_at: Option<Instant>,
+        run_done: bool,
+        request: impl FnOnce() -> Option<SwapRequest>,
+    ) -> Option<SwapOrder> {
+        if let Some(plan) = &self.plan {
+            let planned = self.records.iter().filter(|w| !w.live).count() as u32;
+            let since = first_cmd_at.map(|t| t.elapsed());
+            if plan_due(plan, planned, since, run_done, self.successor_spawned_ns.is_some()) {
+                return Some(SwapOrder {
+                    kill: plan.kill,
+                    command: self.successor.clone(),
+                    live: false,
+                });
+            }
+        }
+        request().map(|r| order_of(&r, &self.successor))
+    }
+
+    /// Stops the controller in charge and starts the order's successor in its place.
+    pub fn execute(&mut self, o: SwapOrder, kids: &mut Children, launch: &Launch, rig: &Rig) {
+        if self.census_start.is_none() {
+            self.census_start = Some(rig.census());
+        }
+        let n = self.records.len() as u32 + 1;
+        let mut w = swap::begin(n, o.kill, o.live, kids.ctrl.id(), &self.fallback);
+        w.old_exit = swap::stop(&mut kids.ctrl, o.kill);
+        w.t_spawn_ns = now_ns();
+        match launch.spawn(&o.command, "swap", "controller.log") {
+            Ok(c) => {
+                kids.ctrl = c;
+                w.new_pid = kids.ctrl.id();
+                kids.ctrl_exit = None;
+                self.successor_spawned_ns = Some(w.t_spawn_ns);
+            }
+            Err(e) => {
+                self.error = Some(e.msg.clone());
+                kids.ctrl_exit = Some(-1);
+            }
+        }
+        // What the stopped controller left in shared memory goes now, not at the next start.
+        rig.clean_stale();
+        self.records.push(w);
+        self.census_due = Some(Instant::now() + Duration::from_millis(500));
+    }
+
+    /// The rig's census 0.5 s after the last swap, while the run goes on.
+    pub fn census_if_due(&mut self, rig: &Rig, run_done: bool) {
+        if self.census_due.is_some_and(|t| Instant::now() >= t) && !run_done {
+            self.census_end = Some(rig.census());
+            self.census_due = None;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn plan() -> SwapPlan {
+        SwapPlan { first: 0.5, every: 0.1, count: 3, kill: true, to: None }
+    }
+
+    #[test]
+    fn the_plan_is_due_on_its_clock_from_the_first_command() {
+        let s = |ms| Some(Duration::from_millis(ms));
+        assert!(!plan_due(&plan(), 0, None, false, false), "before the first command");
+        assert!(!plan_due(&plan(), 0, s(499), false, false));
+        assert!(plan_due(&plan(), 0, s(500), false, false));
+        assert!(!plan_due(&plan(), 1, s(599), false, false));
+        assert!(plan_due(&plan(), 1, s(600), false, false));
+        assert!(!plan_due(&plan(), 3, s(10_000), false, false), "all done");
+        assert!(!plan_due(&plan(), 0, s(500), true, false), "run over");
+    }
+
+    #[test]
+    fn a_planned_swap_waits_for_the_last_successor_and_then_catches_up() {
+        let s = Some(Duration::from_millis(750));
+        assert!(!plan_due(&plan(), 1, s, false, true));
+        assert!(plan_due(&plan(), 1, s, false, false));
+        assert!(plan_due(&plan(), 2, s, false, false), "the next is overdue too");
+    }
+
+    #[test]
+    fn a_request_without_a_command_swaps_to_the_scenarios_successor() {
+        let default = vec!["ctrl".to_string()];
+        let r = SwapRequest::new(false, &[]).unwrap();
+        assert_eq!(
+            order_of(&r, &default),
+            SwapOrder { kill: false, command: default.clone(), live: true }
+        );
+        let to = vec!["/bin/other".to_string(), "--x".into()];
+        let r = SwapRequest::new(true, &to).unwrap();
+        assert_eq!(order_of(&r, &default), SwapOrder { kill: true, command: to, live: true });
+    }
+}

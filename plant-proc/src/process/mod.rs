@@ -1,0 +1,375 @@
+//! The plant process: the same [`Plant`] as offline, paced by a clock (real time) or by the
+//! controller's answers (lockstep), talking over the rig's iceoryx2 services.
+//!
+//! Sample k is out; period k runs in five phases over [`PlantLoop`]:
+//!
+//! 1. **receive answers** and **accept or reject** each ([`answer::decide`]) until the answer
+//!    to sample k is in or its window closes (lockstep: until it arrives);
+//! 2. **watchdog**: no fresh command for `watchdog_periods` periods engages the fallback
+//!    ([`watchdog::Applied::watch`]);
+//! 3. **pace** (real time): apply the overrun policy and sleep to the period's deadline
+//!    ([`pacing::Pacer`]);
+//! 4. **controls**: delay changes due by the schedule (simulated time), then live controls;
+//! 5. **step and publish**: the command path, the plant over [t_k, t_k+1), sample k+1 out.
+//!
+//! In real time the plant thus computes each period one period ahead of the wall clock, and
+//! a command that misses its window is applied one period late. The clock starts when
+//! sample 0 is answered: the first receive from a publisher maps its memory (with --mlock,
+//! faults all of it in), which must not cost a deadline.
+
+pub mod answer;
+pub mod pacing;
+mod ports;
+pub mod watchdog;
+
+pub use pacing::OverrunPolicy;
+pub use watchdog::Fallback;
+
+use crate::discrete::Plant;
+use crate::inject::injector::apply_due;
+use crate::inject::{DelaySchedule, Injector, Observed};
+use answer::{Decision, Stamps};
+use pacing::{Pacer, Wake};
+use ports::Ports;
+use rig_vocab::{Mode, Placement, RigError};
+use shm_schema::os::Timer;
+use shm_schema::wire::{delay_of, fault_of};
+use shm_schema::{control, flags, now_ns, CurrentCommand, RigControl, RigInfo};
+use std::time::Duration;
+use watchdog::Applied;
+
+#[derive(Debug, Clone)]
+pub struct ProcessConfig {
+    pub instance: String,
+    pub mode: Mode,
+    pub periods: u64,
+    pub timer: Timer,
+    pub overrun: OverrunPolicy,
+    /// Periods without a fresh command before the fallback engages.
+    pub watchdog_periods: u64,
+    pub fallback: Fallback,
+    /// Commands beyond ±limit are clamped and counted (A).
+    pub limit: f64,
+    /// Fraction of the period the plant watches for the answer in real time.
+    pub answer_window: f64,
+    /// Subscribers to wait for on `plant/sample` before the first sample.
+    pub wait_subscribers: usize,
+    pub connect_timeout: Duration,
+    /// The schema version announced on rig/info (SCHEMA_VERSION but in tests).
+    pub schema_version: u32,
+    /// Delay changes at given simulated times (s): deterministic in lockstep.
+    pub schedule: DelaySchedule,
+}
+
+/// Periods between deliveries of the rig info to late subscribers.
+const INFO_EVERY: u64 = 8;
+
+/// Polls of the command subscriber between two reads of the clock while waiting for an answer.
+const CLOCK_EVERY: u32 = 8;
+
+/// Counters of a finished run.
+#[derive(Debug, Clone, Default)]
+pub struct RunStats {
+    pub periods: u64,
+    pub overruns: u64,
+    pub watchdog_events: u64,
+    pub rejected: u64,
+    /// Commands lost on the command path (a drop fault).
+    pub lost: u64,
+    /// Commands answering a sample `watchdog_periods` or more periods old.
+    pub late: u64,
+    /// Live delay changes and faults applied.
+    pub live_controls: u64,
+    pub rejected_controls: u64,
+}
+
+/// Everything one period reads and writes.
+struct PlantLoop<'a> {
+    cfg: &'a ProcessConfig,
+    plant: &'a mut Plant,
+    inj: &'a mut Injector,
+    ports: Ports,
+    /// Vehicle speed (m/s), published with every sample.
+    v: f64,
+    dt: f64,
+    stats: RunStats,
+    /// The command in force.
+    applied: Applied,
+    /// The newest sample an applied command answered.
+    last_answered: Option<u64>,
+    stamps: Stamps,
+    /// The last published sample as the controller saw it, and its publish stamp.
+    obs: Observed,
+    t_pub: u64,
+    pacer: Pacer,
+    /// The schedule's next delay event.
+    next_event: usize,
+    stop_requested: bool,
+}
+
+/// Runs the plant process to the end of the run; `inj` sits between the plant and the
+/// controller (measurement and command paths, faults).
+pub fn run(
+    plant: &mut Plant,
+    inj: &mut Injector,
+    v: f64,
+    cfg: &ProcessConfig,
+) -> Result<RunStats, RigError> {
+    let dt = plant.dt();
+    let info = RigInfo {
+        schema_version: cfg.schema_version,
+        lockstep: cfg.mode.code(),
+        rate_hz: 1.0 / dt,
+    };
+    let mut ports = Ports::open(&cfg.instance, info)?;
+    wait_for_subscribers(&mut ports, cfg)?;
+    ports.greet_late_joiners();
+    let period_ns = (dt * 1e9).round() as u64;
+    let s0 = plant.sample();
+    let obs = inj.observe(s0.k, s0.t, &s0.x, s0.t_sen);
+    let mut l = PlantLoop {
+        cfg,
+        plant,
+        inj,
+        ports,
+        v,
+        dt,
+        stats: RunStats::default(),
+        applied: Applied::default(),
+        last_answered: None,
+        stamps: Stamps::default(),
+        obs,
+        t_pub: 0,
+        pacer: Pacer::new(period_ns, cfg.timer, cfg.overrun),
+        next_event: 0,
+        stop_requested: false,
+    };
+    l.publish(&s0, l.mode_flag(), &l.applied.clone(), 0)?;
+    for k in 0..cfg.periods {
+        let t_k = l.plant.time();
+        l.receive_answers(k, t_k)?;
+        l.watchdog(k);
+        let wake = l.pace(k)?;
+        l.controls(t_k);
+        let last = l.step_and_publish(k, t_k, wake)?;
+        l.stats.periods += 1;
+        if last {
+            break;
+        }
+        if k % INFO_EVERY == INFO_EVERY - 1 {
+            // Late joiners (a monitor, a swapped-in controller) get the rig info too; a
+            // successor cannot answer before it has, so this bounds a hot swap's gap.
+            l.ports.greet_late_joiners();
+        }
+    }
+    Ok(l.stats)
+}
+
+/// Holds sample 0 until `wait_subscribers` subscribers (the controller, the monitor) are on
+/// `plant/sample`, delivering the rig info to each as it joins.
+fn wait_for_subscribers(ports: &mut Ports, cfg: &ProcessConfig) -> Result<(), RigError> {
+    let start = std::time::Instant::now();
+    while ports.subscribers() < cfg.wait_subscribers {
+        if start.elapsed() > cfg.connect_timeout {
+            return Err(RigError::run(format!(
+                "{} of {} subscribers on rig '{}' after {:.1} s",
+                ports.subscribers(),
+                cfg.wait_subscribers,
+                cfg.instance,
+                cfg.connect_timeout.as_secs_f64()
+            )));
+        }
+        ports.greet_late_joiners();
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    Ok(())
+}
+
+impl PlantLoop<'_> {
+    fn mode_flag(&self) -> u32 {
+        if self.cfg.mode.is_lockstep() {
+            flags::LOCKSTEP
+        } else {
+            0
+        }
+    }
+
+    /// Whether period k waits for its answer without a deadline.
+    fn unpaced(&self, k: u64) -> bool {
+        self.cfg.mode.is_lockstep() || k == 0
+    }
+
+    /// Phases 1 and 2: every command that arrived, judged, until the answer to sample k is
+    /// in (none comes for a dropout) or the answer window closes.
+    fn receive_answers(&mut self, k: u64, t_k: f64) -> Result<(), RigError> {
+        let unpaced = self.unpaced(k);
+        let window_end = if self.obs.dropout {
+            0
+        } else if unpaced {
+            u64::MAX
+        } else {
+            self.t_pub + (self.cfg.answer_window * self.pacer.period_ns as f64) as u64
+        };
+        let answer_timeout = now_ns() + self.cfg.connect_timeout.as_nanos() as u64;
+        let mut polls = 0u32;
+        loop {
+            if self.drain_commands(k, t_k)? {
+                return Ok(());
+            }
+            // The clock is read every few polls only: each read delays noticing the answer.
+            polls = polls.wrapping_add(1);
+            if !polls.is_multiple_of(CLOCK_EVERY) {
+                std::hint::spin_loop();
+                continue;
+            }
+            let now = now_ns();
+            if now >= window_end {
+                return Ok(());
+            }
+            if unpaced && now > answer_timeout {
+                return Err(RigError::run(format!(
+                    "no answer to sample {k} within {:.1} s (controller gone?)",
+                    self.cfg.connect_timeout.as_secs_f64()
+                )));
+            }
+            std::hint::spin_loop();
+        }
+    }
+
+    /// Takes every command waiting; returns whether one answered sample k (whatever the
+    /// command path and the rules made of it).
+    fn drain_commands(&mut self, k: u64, t_k: f64) -> Result<bool, RigError> {
+        let mut answered = false;
+        while let Some(c) = self
+            .ports
+            .commands
+            .receive()
+            .map_err(|e| RigError::run(format!("iceoryx2: receive: {e:?}")))?
+        {
+            let c: CurrentCommand = *c;
+            let arrival = now_ns();
+            answered |= c.answers_seq == k;
+            self.accept(c, k, t_k, arrival);
+        }
+        Ok(answered)
+    }
+
+    /// One command through the command path's faults and the acceptance rules.
+    fn accept(&mut self, c: CurrentCommand, k: u64, t_k: f64, arrival_ns: u64) {
+        let Some(i_m) = self.inj.corrupt(t_k, c.i_m) else {
+            self.stats.lost += 1;
+            return;
+        };
+        let cfg = self.cfg;
+        match answer::decide(
+            c.answers_seq,
+            i_m,
+            k,
+            self.last_answered,
+            cfg.watchdog_periods,
+            cfg.limit,
+        ) {
+            Decision::Late => self.stats.late += 1,
+            Decision::Rejected => self.stats.rejected += 1,
+            Decision::Apply { u, clamped } => {
+                self.stats.rejected += u64::from(clamped);
+                self.last_answered = Some(c.answers_seq);
+                let rtt = self.stamps.round_trip(c.answers_seq, arrival_ns);
+                self.applied = Applied::fresh(u, c.answers_seq, rtt, k);
+            }
+        }
+    }
+
+    /// Phase 2: the command for [t_k, t_k+1) is fresh, held, or the fallback.
+    fn watchdog(&mut self, k: u64) {
+        let cfg = self.cfg;
+        if self.applied.watch(k, cfg.watchdog_periods, cfg.fallback, self.dt) {
+            self.stats.watchdog_events += 1;
+        }
+    }
+
+    /// Phase 3: in real time, sleep to this period's deadline (the clock starts at period 0).
+    fn pace(&mut self, k: u64) -> Result<Wake, RigError> {
+        if k == 0 {
+            self.pacer.start();
+        }
+        if self.cfg.mode.is_lockstep() {
+            return Ok(Wake::default());
+        }
+        let wake = self.pacer.wait().map_err(|e| {
+            RigError::run(format!("{} overruns at period {k}: stopping as configured", e.0))
+        });
+        self.stats.overruns = self.pacer.overruns;
+        wake
+    }
+
+    /// Phase 4: delay changes, the schedule's in simulated time, then live ones as they came.
+    fn controls(&mut self, t_k: f64) {
+        self.stats.rejected_controls +=
+            apply_due(&self.cfg.schedule, &mut self.next_event, t_k, self.plant, self.inj);
+        while let Ok(Some(c)) = self.ports.controls.receive() {
+            let c: RigControl = *c;
+            if !self.apply_control(&c, t_k) {
+                self.stats.rejected_controls += 1;
+            } else if c.command != control::STOP {
+                self.stats.live_controls += 1;
+            }
+        }
+    }
+
+    /// A live control; false when refused (malformed, or beyond the delay lines' reach).
+    fn apply_control(&mut self, c: &RigControl, t_k: f64) -> bool {
+        match c.command {
+            control::SET_DELAY => match delay_of(c) {
+                Some((Placement::Plant, d)) => self.plant.set_delay(d).is_ok(),
+                Some((p, d)) => self.inj.set_delay(p, d).is_ok(),
+                None => false,
+            },
+            control::SET_FAULT => fault_of(c, t_k).is_some_and(|f| self.inj.add_fault(f).is_ok()),
+            control::CLEAR_FAULTS => {
+                self.inj.clear_faults(t_k);
+                true
+            }
+            control::STOP => {
+                self.stop_requested = true;
+                true
+            }
+            _ => false,
+        }
+    }
+
+    /// Phase 5: the applied command through the command path, one plant period, sample k+1
+    /// out. Returns whether it was the run's final sample.
+    fn step_and_publish(&mut self, k: u64, t_k: f64, wake: Wake) -> Result<bool, RigError> {
+        let u = self.inj.command_path(k, t_k, self.applied.u);
+        self.plant.step(u);
+        let mut fl = self.mode_flag();
+        if self.applied.fallback {
+            fl |= flags::FALLBACK;
+        }
+        if wake.overran {
+            fl |= flags::OVERRUN;
+        }
+        let last = k + 1 == self.cfg.periods || self.stop_requested;
+        if last {
+            fl |= flags::FINAL;
+        }
+        let s = self.plant.sample();
+        self.obs = self.inj.observe(s.k, s.t, &s.x, s.t_sen);
+        self.publish(&s, fl, &Applied { u, ..self.applied }, wake.latency_ns)?;
+        Ok(last)
+    }
+
+    fn publish(
+        &mut self,
+        s: &crate::discrete::Sample,
+        fl: u32,
+        a: &Applied,
+        wake_ns: i64,
+    ) -> Result<(), RigError> {
+        self.t_pub =
+            self.ports.publish(s, &self.obs, self.inj, self.v, fl, a, &self.stats, wake_ns)?;
+        self.stamps.record(s.k, self.t_pub);
+        Ok(())
+    }
+}

@@ -1,0 +1,131 @@
+//! The plant's iceoryx2 ports (QoS is stated where each service is created:
+//! shm_schema::services) and its one publish path.
+
+use super::watchdog::Applied;
+use super::RunStats;
+use crate::discrete::Sample;
+use crate::inject::{Injector, Observed};
+use iceoryx2::port::update_connections::UpdateConnections as _;
+use iceoryx2::prelude::*;
+use rig_vocab::{Placement, RigError};
+use shm_schema::{flags, now_ns, CurrentCommand, PlantSample, Rig, RigControl, RigInfo};
+
+type Ipc = ipc::Service;
+type SampleService =
+    iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, PlantSample, ()>;
+type EventService = iceoryx2::service::port_factory::event::PortFactory<Ipc>;
+
+fn ipc_err(what: &str, e: impl std::fmt::Debug) -> RigError {
+    RigError::run(format!("iceoryx2: {what}: {e:?}"))
+}
+
+pub struct Ports {
+    /// The node: it lives as long as its ports.
+    _rig: Rig,
+    info: iceoryx2::port::publisher::Publisher<Ipc, RigInfo, ()>,
+    pub samples: SampleService,
+    publisher: iceoryx2::port::publisher::Publisher<Ipc, PlantSample, ()>,
+    pub commands: iceoryx2::port::subscriber::Subscriber<Ipc, CurrentCommand, ()>,
+    pub controls: iceoryx2::port::subscriber::Subscriber<Ipc, RigControl, ()>,
+    ready_service: EventService,
+    ready: iceoryx2::port::notifier::Notifier<Ipc>,
+    /// Whether a controller sleeps in a WaitSet on `plant/sample-ready`.
+    listened: bool,
+}
+
+impl Ports {
+    /// Joins rig `instance` as its plant and announces `info` (with history, for late
+    /// subscribers).
+    pub fn open(instance: &str, info: RigInfo) -> Result<Self, RigError> {
+        let rig = Rig::new(instance, "plant")?;
+        rig.clean_stale();
+        let info = rig.publish_info(info)?;
+        let samples = rig.samples()?;
+        let publisher =
+            samples.publisher_builder().create().map_err(|e| ipc_err("publisher", e))?;
+        let commands =
+            rig.commands()?.subscriber_builder().create().map_err(|e| ipc_err("subscriber", e))?;
+        let controls = rig
+            .control()?
+            .subscriber_builder()
+            .create()
+            .map_err(|e| ipc_err("control subscriber", e))?;
+        // Wakes controllers that sleep in a WaitSet (ctrl-proc --wait event).
+        let ready_service = rig.sample_ready()?;
+        let ready =
+            ready_service.notifier_builder().create().map_err(|e| ipc_err("notifier", e))?;
+        Ok(Self {
+            _rig: rig,
+            info,
+            samples,
+            publisher,
+            commands,
+            controls,
+            ready_service,
+            ready,
+            listened: false,
+        })
+    }
+
+    pub fn subscribers(&self) -> usize {
+        self.samples.dynamic_config().number_of_subscribers()
+    }
+
+    /// Delivers the rig info to subscribers that joined since, and looks up whether anyone
+    /// listens for the sample-ready event. Done with the info's delivery, not per sample: the
+    /// polling controllers then pay nothing for the event in round trip.
+    pub fn greet_late_joiners(&mut self) {
+        let _ = self.info.update_connections();
+        self.listened = self.ready_service.dynamic_config().number_of_listeners() > 0;
+    }
+
+    /// Publishes sample `s` as the controller sees it (`o`), with the command `a` applied over
+    /// the period that ended at it; returns its publish stamp.
+    #[allow(clippy::too_many_arguments)]
+    pub fn publish(
+        &self,
+        s: &Sample,
+        o: &Observed,
+        inj: &Injector,
+        v: f64,
+        flags_: u32,
+        a: &Applied,
+        st: &RunStats,
+        wake_ns: i64,
+    ) -> Result<u64, RigError> {
+        let flags_ = if o.dropout { flags_ | flags::DROPOUT } else { flags_ };
+        let msg = PlantSample {
+            seq: s.k,
+            flags: flags_,
+            faults: o.faults,
+            t: s.t,
+            t_pub_ns: 0,
+            x: o.x.into(),
+            t_sen: o.t_sen,
+            t_d: s.t_d,
+            v,
+            tau: s.tau,
+            u_applied: a.u,
+            u_seq: a.seq,
+            wake_latency_ns: wake_ns,
+            round_trip_ns: a.rtt,
+            overruns: st.overruns,
+            watchdog_events: st.watchdog_events,
+            rejected_commands: st.rejected,
+            tau_meas: inj.tau(Placement::Measurement, s.t),
+            tau_cmd: inj.tau(Placement::Command, s.t),
+            x_true: s.x.into(),
+            t_sen_true: s.t_sen,
+            late_commands: st.late,
+        };
+        let sample = self.publisher.loan_uninit().map_err(|e| ipc_err("loan", e))?;
+        // Stamped as late as possible: the round trip starts here.
+        let t_pub = now_ns();
+        let sample = sample.write_payload(PlantSample { t_pub_ns: t_pub, ..msg });
+        sample.send().map_err(|e| ipc_err("send", e))?;
+        if self.listened {
+            let _ = self.ready.notify();
+        }
+        Ok(t_pub)
+    }
+}

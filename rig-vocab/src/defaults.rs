@@ -1,0 +1,15 @@
+//! Defaults that more than one process relies on, named once.
+
+/// The motor-current limit (A): the plant clamps commands beyond it, the laws saturate at it
+/// and the LMI design scales its input by it. 80 A is a typical column-EPS motor's peak.
+pub const CURRENT_LIMIT_A: f64 = 80.0;
+
+/// The watchdog's fallback: ramp the last current to zero at 200 A/s (0.4 s from the limit),
+/// so that a lost controller does not drop the assist in one period.
+pub const FALLBACK: &str = "ramp:200";
+
+/// Periods without a fresh command before the fallback engages.
+pub const WATCHDOG_PERIODS: u64 = 3;
+
+/// Fraction of the period the real-time plant watches for the answer to its sample.
+pub const ANSWER_WINDOW: f64 = 0.5;

@@ -1,0 +1,69 @@
+//! Live control of a running plant: a delay change and a stop.
+
+use crate::common::rig::{instance_of, pdc_controller, read_csv, scenario, summary, with_lines};
+use crate::common::{bin, run, scratch, stderr};
+use std::process::Command;
+
+/// `monitor set-delay` reaches a running real-time plant, and `monitor stop` ends the run early
+/// and cleanly.
+#[test]
+fn live_delay_change_and_stop_reach_a_running_plant() {
+    let d = scratch("rig_live");
+    let sc = scenario(&d, "live", "realtime", 30.0, "sine:2:2", &pdc_controller());
+    with_lines(&sc, "max_delay = 0.001");
+    let instance = instance_of(&sc);
+    let out = d.join("run");
+    let mut mon = Command::new(bin("monitor"))
+        .args(["run", "--scenario", sc.to_str().unwrap(), "--out", out.to_str().unwrap()])
+        .stdout(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let send = |args: &[&str]| {
+        let deadline = std::time::Instant::now() + std::time::Duration::from_secs(10);
+        loop {
+            let o = run("monitor", args);
+            if o.status.success() || std::time::Instant::now() > deadline {
+                return o;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(100));
+        }
+    };
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let o = send(&["set-delay", "--instance", &instance, "--delay", "const:0.00001"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o =
+        send(&["set-delay", "--instance", &instance, "--at", "command", "--delay", "const:0.0005"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    // A live offset of 2 N·m on the measured T_sen for 0.2 s.
+    let o = send(&["fault", "--instance", &instance, "--spec", "offset:T_sen:2+0.2"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = run("monitor", &["fault", "--instance", &instance, "--spec", "offset:T_sen:2@1"]);
+    assert_eq!(o.status.code(), Some(2), "a live fault has no start time");
+    // The fault lasts 0.2 s of simulated time; 1 s of wall time covers it on a loaded machine
+    // (stalls of up to 1 s seen in CI).
+    std::thread::sleep(std::time::Duration::from_millis(1000));
+    let o = send(&["stop", "--instance", &instance]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let status = mon.wait().unwrap();
+    assert!(status.success(), "monitor exit {status:?}");
+    let s = summary(&out);
+    let n = s["samples"].as_u64().unwrap();
+    assert!(n > 500 && n < 20_000, "the stop must end the 30 s run early ({n} samples)");
+    assert_eq!(s["sample_gaps"], 0);
+    let (h, rows) = read_csv(&out.join("samples.csv"));
+    let itau = h.iter().position(|x| x == "tau").unwrap();
+    assert_eq!(rows[0][itau], 0.0);
+    assert_eq!(rows.last().unwrap()[itau], 1e-5, "the live delay change must show in the samples");
+    let icmd = h.iter().position(|x| x == "tau_cmd").unwrap();
+    assert_eq!(rows.last().unwrap()[icmd], 5e-4, "the command-path delay, live");
+    // 200 periods of the offset, give or take the period the plant saw the message in.
+    let (its, itrue, ifl) = (
+        h.iter().position(|x| x == "T_sen").unwrap(),
+        h.iter().position(|x| x == "T_sen_true").unwrap(),
+        h.iter().position(|x| x == "faults").unwrap(),
+    );
+    let faulted = rows.iter().filter(|r| r[ifl] == 4.0).count();
+    assert!((199..=201).contains(&faulted), "{faulted} periods with the offset fault");
+    let r = rows.iter().find(|r| r[ifl] == 4.0).unwrap();
+    assert!((r[its] - r[itrue] - 2.0).abs() < 1e-9, "measured = true + 2 N·m");
+}

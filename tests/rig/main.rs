@@ -1,0 +1,14 @@
+//! The rig as separate processes over iceoryx2, one module per topic. Every test starts the
+//! real binaries; each uses its own rig instance so that tests running at once never meet.
+
+#[path = "../common/mod.rs"]
+mod common;
+
+mod config;
+mod delays_faults;
+mod equivalence;
+mod gating;
+mod live_control;
+mod realtime;
+mod robustness;
+mod swaps;

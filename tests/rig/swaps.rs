@@ -1,0 +1,121 @@
+//! Hot swaps of the controller: planned, live, graceful, and a hundred kills in one run.
+
+use crate::common::rig::{
+    instance_of, monitor, pdc_controller, read_csv, scenario, summary, with_lines,
+};
+use crate::common::{bin, root, run, scratch, stderr};
+use std::process::Command;
+
+/// 100 kill-and-restart swaps in one real-time run. The rig stays up (no
+/// sample lost, the run ends normally), every swap is recorded with its successor's first
+/// answer, the step at each handover stays within the run's largest current (the fallback
+/// ramps toward zero and the PDC is static, so the step is at most |u| of the new law), and
+/// no iceoryx2 node or service is left over.
+#[test]
+fn a_hundred_kill_and_restart_swaps_keep_the_rig_up_and_leak_nothing() {
+    let d = scratch("rig_swap100");
+    let sc = scenario(&d, "swap100", "realtime", 11.5, "sine:2:2", &pdc_controller());
+    std::fs::write(
+        &sc,
+        std::fs::read_to_string(&sc).unwrap()
+            + "\n[swap]\nfirst = 0.5\nevery = 0.1\ncount = 100\nkill = true\n",
+    )
+    .unwrap();
+    let out = d.join("run");
+    let o = monitor(&sc, &out);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let s = summary(&out);
+    let swaps = s["swaps"].as_array().unwrap();
+    assert_eq!(swaps.len(), 100);
+    assert_eq!(s["sample_gaps"], 0);
+    assert_eq!(s["census_start"], s["census_end"], "iceoryx2 resources leaked");
+    assert_eq!(s["census_end"]["dead_nodes"], 0);
+    let (h, rows) = read_csv(&out.join("samples.csv"));
+    let iu = h.iter().position(|x| x == "u").unwrap();
+    let peak = rows.iter().map(|r| r[iu].abs()).fold(0.0, f64::max);
+    for w in swaps {
+        assert!(w["first_new_seq"].is_u64(), "a successor never answered: {w}");
+        assert_eq!(w["fallback"], "ramp:200", "the plant's default fallback is recorded");
+        // The watchdog (3 periods) put the plant on its fallback until the successor answered.
+        let (gap, fb) =
+            (w["gap_periods"].as_u64().unwrap(), w["fallback_periods"].as_u64().unwrap());
+        assert!(fb > 0 && gap <= fb + 3, "{w}");
+        let step = w["handover_step_a"].as_f64().unwrap();
+        assert!(step <= peak + 1e-9, "handover step {step} A above the run's peak {peak} A");
+    }
+    assert!(s["watchdog_events"].as_u64().unwrap() >= 90, "the watchdog covers the gaps");
+}
+
+/// A successor slower to start than the plan's interval (here 250 ms against 100 ms): each
+/// planned swap waits for the last successor's first answer, so all of them are whole
+/// handovers, and the later ones catch up with the plan.
+#[test]
+fn planned_swaps_wait_for_a_slow_successor_to_answer() {
+    let d = scratch("rig_swap_slow");
+    let sc = scenario(&d, "swapslow", "realtime", 3.0, "sine:2:2", &pdc_controller());
+    let slow = format!("sleep 0.25; exec {}", pdc_controller().join(" "));
+    with_lines(
+        &sc,
+        &format!(
+            "\n[swap]\nfirst = 0.3\nevery = 0.1\ncount = 4\nkill = true\nto = [\"sh\", \"-c\", {slow:?}]"
+        ),
+    );
+    let out = d.join("run");
+    let o = monitor(&sc, &out);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let s = summary(&out);
+    let swaps = s["swaps"].as_array().unwrap();
+    assert_eq!(swaps.len(), 4, "{}", s["swaps"]);
+    assert_eq!(s["sample_gaps"], 0);
+    for w in swaps {
+        assert!(w["first_new_seq"].is_u64(), "a successor was stopped before it answered: {w}");
+        assert!(w["handover_ms"].as_f64().unwrap() >= 250.0, "{w}");
+    }
+}
+
+/// `monitor swap` on a running rig: a graceful stop (SIGTERM, the old controller exits 0) and a
+/// different controller binary takes over; both names show in the run.
+#[test]
+fn a_live_graceful_swap_hands_over_to_another_controller() {
+    let d = scratch("rig_swap_live");
+    let sc = scenario(&d, "swaplive", "realtime", 4.0, "sine:2:2", &pdc_controller());
+    let instance = instance_of(&sc);
+    let out = d.join("run");
+    let child = Command::new(bin("monitor"))
+        .args(["run", "--scenario", sc.to_str().unwrap(), "--out", out.to_str().unwrap()])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let gains = root().join("scenarios/pid_ref.toml");
+    let o = run(
+        "monitor",
+        &[
+            "swap",
+            "--instance",
+            &instance,
+            "--to",
+            bin("ctrl-proc").to_str().unwrap(),
+            "run",
+            "--gains",
+            gains.to_str().unwrap(),
+            "--name",
+            "pid-successor",
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = child.wait_with_output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let s = summary(&out);
+    let w = &s["swaps"][0];
+    assert_eq!((w["live"].as_bool(), w["kill"].as_bool()), (Some(true), Some(false)));
+    assert_eq!(w["old_exit"], 0, "SIGTERM is a graceful stop");
+    let names: Vec<&str> =
+        s["controllers"].as_array().unwrap().iter().map(|v| v.as_str().unwrap()).collect();
+    assert_eq!(names, ["ctrl-proc", "pid-successor"]);
+    // Without a monitor on the instance, `monitor swap` says so.
+    let o = run("monitor", &["swap", "--instance", "nobody-here"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("no monitor runs rig 'nobody-here'"), "{}", stderr(&o));
+}
