@@ -24,6 +24,19 @@ pub enum WaitMode {
     Event,
 }
 
+impl std::str::FromStr for WaitMode {
+    type Err = rig_vocab::SpecError;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "busy" => Ok(Self::Busy),
+            "yield" => Ok(Self::Yield),
+            "event" => Ok(Self::Event),
+            _ => Err(rig_vocab::SpecError::new("wait mode", s, "expected busy, yield or event")),
+        }
+    }
+}
+
 #[derive(Debug, Clone)]
 pub struct CtrlConfig {
     pub instance: String,

@@ -2,7 +2,9 @@
 
 use clap::{Parser, Subcommand};
 use monitor::live;
-use std::path::PathBuf;
+use plant_proc::cli::flag_value;
+use rig_vocab::RigError;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 #[derive(Parser)]
@@ -144,110 +146,102 @@ fn us(ns: u64) -> f64 {
     ns as f64 / 1000.0
 }
 
+/// Each subcommand: Ok(exit code) when it ran (1 for a failed run or check), Err for an
+/// error before or while running (its own exit code).
 fn main() -> ExitCode {
-    let (scenario, out, checks) = match Cli::parse().cmd {
-        Cmd::Run { scenario, out, checks } => (scenario, out, checks),
-        Cmd::Campaign { spec, out, doc, jobs } => return campaign(spec, out, doc, jobs),
+    let done = match Cli::parse().cmd {
+        Cmd::Run { scenario, out, checks } => run(&scenario, out, &checks),
+        Cmd::Campaign { spec, out, doc, jobs } => campaign(spec, out, doc, jobs),
         Cmd::Pingpong { n, warmup, cpu_ping, cpu_pong, rate, timer, fifo, mlock } => {
-            let timer = match shm_schema::os::Timer::parse(&timer) {
-                Ok(t) => t,
-                Err(e) => {
-                    return rig_vocab::RigError::usage(format!("--timer '{timer}': {}", e.why))
-                        .report("monitor")
-                }
-            };
-            let cfg = monitor::pingpong::PingConfig {
-                n,
-                warmup,
-                cpu_ping,
-                cpu_pong,
-                rate_hz: rate,
-                timer,
-                fifo,
-                mlock,
-            };
-            return match monitor::pingpong::ping(&cfg) {
-                Ok(p) => {
-                    println!("{}", serde_json::to_string(&p).unwrap_or_default());
-                    ExitCode::SUCCESS
-                }
-                Err(e) => e.report("monitor"),
-            };
+            flag_value("timer", &timer).and_then(|timer| {
+                let cfg = monitor::pingpong::PingConfig {
+                    n,
+                    warmup,
+                    cpu_ping,
+                    cpu_pong,
+                    rate_hz: rate,
+                    timer,
+                    fifo,
+                    mlock,
+                };
+                let p = monitor::pingpong::ping(&cfg)?;
+                println!("{}", serde_json::to_string(&p).unwrap_or_default());
+                Ok(ExitCode::SUCCESS)
+            })
         }
         Cmd::SetDelay { instance, delay, at } => {
-            return control(&instance, live::delay(&delay, &at));
+            live::delay(&delay, &at).and_then(|m| control(&instance, m))
         }
-        Cmd::Fault { instance, spec } => return control(&instance, live::fault(&spec)),
-        Cmd::Swap { instance, kill, to } => return swap(&instance, kill, &to),
-        Cmd::Compare { a, b, tols } => return compare(&a, &b, &tols),
+        Cmd::Fault { instance, spec } => live::fault(&spec).and_then(|m| control(&instance, m)),
+        Cmd::Swap { instance, kill, to } => swap(&instance, kill, &to),
+        Cmd::Compare { a, b, tols } => compare(&a, &b, &tols),
         Cmd::Check { run, checks, junit } => {
-            return match monitor::checks::judge_folder(&run, &checks, junit.as_deref()) {
-                Ok(results) => report_checks(&results),
-                Err(e) => e.report("monitor"),
-            }
+            monitor::checks::judge_folder(&run, &checks, junit.as_deref())
+                .map(|r| report_checks(&r))
         }
         Cmd::Stop { instance } => {
-            return control(&instance, Ok(shm_schema::RigControl::bare(shm_schema::control::STOP)))
+            control(&instance, shm_schema::RigControl::bare(shm_schema::control::STOP))
         }
         Cmd::Pong { instance, n, cpu } => {
             shm_schema::os::pin(cpu, "pong");
-            return match monitor::pingpong::pong(&instance, n) {
-                Ok(()) => ExitCode::SUCCESS,
-                Err(e) => e.report("monitor"),
-            };
+            monitor::pingpong::pong(&instance, n).map(|()| ExitCode::SUCCESS)
         }
     };
+    done.unwrap_or_else(|e| e.report("monitor"))
+}
+
+/// `monitor run`: one scenario, its figures printed, exit 1 when the run or a check failed.
+fn run(scenario: &Path, out: Option<PathBuf>, checks: &[String]) -> Result<ExitCode, RigError> {
     let name = scenario.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
     let out = out.unwrap_or_else(|| PathBuf::from("out/rig").join(name));
-    match monitor::run::run(&scenario, &out, &checks) {
-        Ok(s) => {
-            println!(
-                "monitor: {} ({}, {} Hz): {} samples, {} commands, {} sample gaps, {} overruns, {} watchdog events, {} rejected",
-                s.scenario, s.mode, s.rate_hz, s.samples, s.commands, s.sample_gaps, s.overruns, s.watchdog_events, s.rejected_commands
-            );
-            println!(
-                "monitor: round trip p50 {:.2} µs (parts, p50: measurement hop {:.2}, controller {:.2}, command hop {:.2}), p99.9 {:.1} µs; period jitter p99 {:.1} µs",
-                us(s.round_trip_ns.p50),
-                us(s.measurement_hop_ns.p50),
-                us(s.controller_exec_ns.p50),
-                us(s.command_hop_ns.p50),
-                us(s.round_trip_ns.p99_9),
-                us(s.period_jitter_ns.p99)
-            );
-            println!("monitor: run folder {}", out.display());
-            for w in &s.swaps {
-                println!(
-                    "monitor: swap {} ({}{}): {} periods without a command, {} on fallback, step {:.3} A, {:.1} ms",
-                    w.n,
-                    if w.kill { "SIGKILL" } else { "SIGTERM" },
-                    if w.live { ", live" } else { "" },
-                    w.gap_periods,
-                    w.fallback_periods,
-                    w.handover_step_a,
-                    w.handover_ms
-                );
-            }
-            if let Some(e) = &s.swap_error {
-                eprintln!("monitor: error: swap: {e}");
-            }
-            let checks = report_checks(&s.checks);
-            let failed = s.plant_exit != Some(0)
-                || s.controller_exit != Some(0)
-                || s.interrupted
-                || s.swap_error.is_some();
-            if failed {
-                eprintln!(
-                    "monitor: error: the run failed (plant exit {:?}, controller exit {:?}{})",
-                    s.plant_exit,
-                    s.controller_exit,
-                    if s.interrupted { ", interrupted" } else { "" }
-                );
-                ExitCode::from(1)
-            } else {
-                checks
-            }
-        }
-        Err(e) => e.report("monitor"),
+    let s = monitor::run::run(scenario, &out, checks)?;
+    print_summary(&s, &out);
+    let checks = report_checks(&s.checks);
+    let failed = s.plant_exit != Some(0)
+        || s.controller_exit != Some(0)
+        || s.interrupted
+        || s.swap_error.is_some();
+    if !failed {
+        return Ok(checks);
+    }
+    eprintln!(
+        "monitor: error: the run failed (plant exit {:?}, controller exit {:?}{})",
+        s.plant_exit,
+        s.controller_exit,
+        if s.interrupted { ", interrupted" } else { "" }
+    );
+    Ok(ExitCode::from(1))
+}
+
+fn print_summary(s: &monitor::run::Summary, out: &Path) {
+    println!(
+        "monitor: {} ({}, {} Hz): {} samples, {} commands, {} sample gaps, {} overruns, {} watchdog events, {} rejected",
+        s.scenario, s.mode, s.rate_hz, s.samples, s.commands, s.sample_gaps, s.overruns, s.watchdog_events, s.rejected_commands
+    );
+    println!(
+        "monitor: round trip p50 {:.2} µs (parts, p50: measurement hop {:.2}, controller {:.2}, command hop {:.2}), p99.9 {:.1} µs; period jitter p99 {:.1} µs",
+        us(s.round_trip_ns.p50),
+        us(s.measurement_hop_ns.p50),
+        us(s.controller_exec_ns.p50),
+        us(s.command_hop_ns.p50),
+        us(s.round_trip_ns.p99_9),
+        us(s.period_jitter_ns.p99)
+    );
+    println!("monitor: run folder {}", out.display());
+    for w in &s.swaps {
+        println!(
+            "monitor: swap {} ({}{}): {} periods without a command, {} on fallback, step {:.3} A, {:.1} ms",
+            w.n,
+            if w.kill { "SIGKILL" } else { "SIGTERM" },
+            if w.live { ", live" } else { "" },
+            w.gap_periods,
+            w.fallback_periods,
+            w.handover_step_a,
+            w.handover_ms
+        );
+    }
+    if let Some(e) = &s.swap_error {
+        eprintln!("monitor: error: swap: {e}");
     }
 }
 
@@ -256,86 +250,62 @@ fn campaign(
     out: Option<PathBuf>,
     doc: Option<PathBuf>,
     jobs: Option<usize>,
-) -> ExitCode {
+) -> Result<ExitCode, RigError> {
     use monitor::campaign::{run, Options};
     let name = spec.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
     let out = out.unwrap_or_else(|| PathBuf::from("out/campaign").join(name));
     if jobs == Some(0) {
-        return rig_vocab::RigError::usage("--jobs must be at least 1").report("monitor");
+        return Err(RigError::usage("--jobs must be at least 1"));
     }
     let mut command = format!("monitor campaign --spec {} --out {}", spec.display(), out.display());
     if let Some(d) = &doc {
         command += &format!(" --doc {}", d.display());
     }
-    match run(&spec, &Options { command, out: out.clone(), doc, jobs }) {
-        Ok(o) => {
-            let failed = o.rows.iter().filter(|r| r.class == "error").count();
-            println!(
-                "monitor: campaign of {} runs in {:.0} s ({} failed); report and maps in {}",
-                o.rows.len(),
-                o.wall_s,
-                failed,
-                out.display()
-            );
-            if failed > 0 {
-                eprintln!(
-                    "monitor: error: {failed} runs failed (see the error column of runs.csv)"
-                );
-                ExitCode::from(1)
-            } else {
-                ExitCode::SUCCESS
-            }
-        }
-        Err(e) => e.report("monitor"),
+    let o = run(&spec, &Options { command, out: out.clone(), doc, jobs })?;
+    let failed = o.rows.iter().filter(|r| r.class == "error").count();
+    println!(
+        "monitor: campaign of {} runs in {:.0} s ({} failed); report and maps in {}",
+        o.rows.len(),
+        o.wall_s,
+        failed,
+        out.display()
+    );
+    if failed > 0 {
+        eprintln!("monitor: error: {failed} runs failed (see the error column of runs.csv)");
+        return Ok(ExitCode::from(1));
     }
+    Ok(ExitCode::SUCCESS)
 }
 
 /// Asks the monitor of a running rig to swap its controller.
-fn swap(instance: &str, kill: bool, to: &[String]) -> ExitCode {
+fn swap(instance: &str, kill: bool, to: &[String]) -> Result<ExitCode, RigError> {
     use iceoryx2::prelude::PortFactory as _;
-    use rig_vocab::RigError;
-    let sent = (|| {
-        let req = shm_schema::SwapRequest::new(kill, to)
-            .ok_or_else(|| RigError::usage("the command line after -- is over 2040 bytes"))?;
-        let rig = shm_schema::Rig::new(instance, &format!("swap{}", std::process::id()))?;
-        let svc = rig.swaps()?;
-        let p = svc
-            .publisher_builder()
-            .create()
-            .map_err(|e| RigError::run(format!("iceoryx2: {e:?}")))?;
-        if svc.dynamic_config().number_of_subscribers() == 0 {
-            return Err(RigError::run(format!("no monitor runs rig '{instance}'")));
-        }
-        p.send_copy(req).map_err(|e| RigError::run(format!("iceoryx2: {e:?}")))?;
-        // The sample lives in this publisher's memory until the monitor takes it.
-        std::thread::sleep(std::time::Duration::from_millis(250));
-        Ok(())
-    })();
-    match sent {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => e.report("monitor"),
+    let req = shm_schema::SwapRequest::new(kill, to)
+        .ok_or_else(|| RigError::usage("the command line after -- is over 2040 bytes"))?;
+    let rig = shm_schema::Rig::new(instance, &format!("swap{}", std::process::id()))?;
+    let svc = rig.swaps()?;
+    let p =
+        svc.publisher_builder().create().map_err(|e| RigError::run(format!("iceoryx2: {e:?}")))?;
+    if svc.dynamic_config().number_of_subscribers() == 0 {
+        return Err(RigError::run(format!("no monitor runs rig '{instance}'")));
     }
+    p.send_copy(req).map_err(|e| RigError::run(format!("iceoryx2: {e:?}")))?;
+    // The sample lives in this publisher's memory until the monitor takes it.
+    std::thread::sleep(std::time::Duration::from_millis(250));
+    Ok(ExitCode::SUCCESS)
 }
 
 /// Sends one live control message.
-fn control(instance: &str, msg: Result<shm_schema::RigControl, rig_vocab::RigError>) -> ExitCode {
-    let sent = msg.and_then(|m| {
-        let rig = shm_schema::Rig::new(instance, &format!("ctl{}", std::process::id()))?;
-        Ok(rig.send_control(m)?)
-    });
-    match sent {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => e.report("monitor"),
-    }
+fn control(instance: &str, m: shm_schema::RigControl) -> Result<ExitCode, RigError> {
+    let rig = shm_schema::Rig::new(instance, &format!("ctl{}", std::process::id()))?;
+    rig.send_control(m)?;
+    Ok(ExitCode::SUCCESS)
 }
 
-fn compare(a: &std::path::Path, b: &std::path::Path, tols: &[String]) -> ExitCode {
+fn compare(a: &Path, b: &Path, tols: &[String]) -> Result<ExitCode, RigError> {
     use monitor::compare::{compare, parse_tol};
-    let parsed = tols.iter().map(|t| parse_tol(t)).collect::<Result<Vec<_>, _>>();
-    let c = match parsed.and_then(|tols| compare(a, b, &tols)) {
-        Ok(c) => c,
-        Err(e) => return e.report("monitor"),
-    };
+    let tols = tols.iter().map(|t| parse_tol(t)).collect::<Result<Vec<_>, _>>()?;
+    let c = compare(a, b, &tols)?;
     println!(
         "monitor compare: {} common samples ({} only in {}, {} only in {})",
         c.common_samples,
@@ -366,11 +336,10 @@ fn compare(a: &std::path::Path, b: &std::path::Path, tols: &[String]) -> ExitCod
         .map(|d| format!("{} by {:e} at t = {} s", d.column, d.max_abs, d.at_t))
         .collect();
     if failed.is_empty() {
-        ExitCode::SUCCESS
-    } else {
-        eprintln!("monitor: error: beyond --tol: {}", failed.join("; "));
-        ExitCode::from(1)
+        return Ok(ExitCode::SUCCESS);
     }
+    eprintln!("monitor: error: beyond --tol: {}", failed.join("; "));
+    Ok(ExitCode::from(1))
 }
 
 /// Prints each check's verdict; exit 1 when one failed.

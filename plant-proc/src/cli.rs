@@ -2,8 +2,17 @@
 
 use crate::Params;
 use clap::Args;
-use rig_vocab::RigError;
+use rig_vocab::{RigError, SpecError};
 use std::path::PathBuf;
+
+/// A policy flag's value (`--mode`, `--timer`, `--overrun`, `--fallback`, `--wait`, ...),
+/// parsed by its type; a bad one is a usage error naming the flag and what it allows.
+pub fn flag_value<T: std::str::FromStr<Err = SpecError>>(
+    flag: &str,
+    value: &str,
+) -> Result<T, RigError> {
+    value.parse().map_err(|e: SpecError| RigError::usage(format!("--{flag} '{value}': {}", e.why)))
+}
 
 /// The parameter set: a preset, then a TOML file, then each --set, in that order.
 #[derive(Args, Debug, Clone)]

@@ -1,15 +1,15 @@
 //! `plant-proc`: the EPS plant on the command line (params, linearize, simulate).
 
 use clap::{Args, Parser, Subcommand};
-use plant_proc::cli::{OsArgs, ParamArgs};
+use plant_proc::cli::{flag_value, OsArgs, ParamArgs};
 use plant_proc::discrete::stability::rk4_step_limit;
 use plant_proc::discrete::{Plant, PlantConfig, DEFAULT_MAX_SUBSTEP};
 use plant_proc::model::linear::rows;
 use plant_proc::model::linearize;
 use plant_proc::signals::{CommandInput, DisturbanceSwitch, DriverTorque};
 use plant_proc::{offline, Params};
-use rig_vocab::RigError;
-use rig_vocab::{defaults, DelayProfile, SpecError};
+
+use rig_vocab::{defaults, DelayProfile, RigError};
 use std::io::{BufWriter, Write};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -270,11 +270,6 @@ fn flag(name: &str, e: impl std::fmt::Display) -> RigError {
     RigError::usage(format!("--{name} {e}"))
 }
 
-/// A policy flag's value (`--mode`, `--timer`, `--overrun`, `--fallback`), parsed by its type.
-fn policy<T: std::str::FromStr<Err = SpecError>>(name: &str, value: &str) -> Result<T, RigError> {
-    value.parse().map_err(|e: SpecError| RigError::usage(format!("--{name} '{value}': {}", e.why)))
-}
-
 fn run_process(a: RunArgs) -> Result<(), RigError> {
     use plant_proc::inject::{DelaySchedule, Injector};
     use plant_proc::process::{run, ProcessConfig};
@@ -308,10 +303,10 @@ fn run_process(a: RunArgs) -> Result<(), RigError> {
         }
     }
     let mut inj = Injector::new(a.plant.dt, max_delay, meas, cmd, &faults, a.plant.seed)?;
-    let mode = policy("mode", &a.mode)?;
-    let timer = policy("timer", &a.timer)?;
-    let overrun = policy("overrun", &a.overrun)?;
-    let fallback = policy("fallback", &a.fallback)?;
+    let mode = flag_value("mode", &a.mode)?;
+    let timer = flag_value("timer", &a.timer)?;
+    let overrun = flag_value("overrun", &a.overrun)?;
+    let fallback = flag_value("fallback", &a.fallback)?;
     if !(a.limit.is_finite() && a.limit > 0.0) {
         return Err(RigError::usage(format!("--limit must be positive, got {}", a.limit)));
     }

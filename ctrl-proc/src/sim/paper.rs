@@ -182,13 +182,36 @@ pub struct PaperSimReport {
     pub markdown: String,
 }
 
+/// The three laws of one preset's comparison.
+struct Laws {
+    /// The PID with its boost tuned to the PDC's assist.
+    pid: Pid,
+    pdc: Pdc,
+    /// The PID at the reference assist.
+    pid_ref: RefAssist,
+}
+
+impl Laws {
+    fn each(&mut self) -> [&mut dyn ControlLaw; 3] {
+        [&mut self.pid, &mut self.pdc, &mut self.pid_ref]
+    }
+}
+
+/// The report's three tables as they fill.
+#[derive(Default)]
+struct Tables {
+    rows: Vec<RunRow>,
+    /// Rows of the designs table and the tuning notes.
+    designs: String,
+    /// Rows of the sampling-rate study.
+    study: String,
+}
+
 /// Runs everything and writes `out/`: certificates, CSVs, PNGs, results.md, results.json.
 pub fn run_all(cfg: &PaperSim) -> Result<PaperSimReport, RigError> {
     std::fs::create_dir_all(cfg.out.join("runs")).map_err(|e| io(&cfg.out, e))?;
-    let mut rows = Vec::new();
+    let mut t = Tables::default();
     let mut md = String::new();
-    let mut design_md = String::new();
-    let mut study_md = String::new();
     let _ = writeln!(md, "# Paper simulations (section 4), offline\n");
     let _ = writeln!(
         md,
@@ -198,164 +221,208 @@ pub fn run_all(cfg: &PaperSim) -> Result<PaperSimReport, RigError> {
     );
     for preset in &cfg.presets {
         let p = Params::resolve(preset, None, &cfg.sets)?;
-        let (paper_cert, _) = design_pdc(preset, &p, DesignPlacement::Paper, cfg.kb, cfg.imax);
-        let (cert, pdc) = design_pdc(preset, &p, DesignPlacement::Io, cfg.kb, cfg.imax);
-        for (c, tag) in [(&paper_cert, "paper"), (&cert, "io")] {
-            let path = cfg.out.join(format!("cert_{preset}_{tag}.json"));
-            let text = serde_json::to_string_pretty(c).map_err(|e| RigError::run(e.to_string()))?;
-            std::fs::write(&path, text).map_err(|e| io(&path, e))?;
-            let _ = writeln!(
-                design_md,
-                "| {preset} | {tag} | {} | {} | {} | {:.3} | {} |",
-                c.solver.status,
-                if c.success { "yes" } else { "**no**" },
-                c.solver.iterations,
-                c.solver.solve_time_s,
-                if c.success { format!("{:.1}", c.objective_a) } else { "-".into() },
-            );
-        }
-        let Some(mut pdc) = pdc else {
+        let Some(pdc) = designs(cfg, preset, &p, &mut t.designs)? else {
             let _ =
                 writeln!(md, "\n**{preset}: the io design is infeasible; only the PID runs.**\n");
             continue;
         };
-        let pdc_assist = assist_at(&p, cfg, &mut pdc, 0.5)?;
-        let (mut pid, pid_assist) = tune_pid(&p, cfg, pdc_assist)?;
-        let _ = writeln!(
-            design_md,
-            "\n{preset}: PDC assist ratio at 0.5 Hz {pdc_assist:.3}; PID boost tuned to k_b = {:.3} A/(N·m) \
-             at 13.9 m/s, assist ratio {pid_assist:.3}.\n",
-            pid.boost.gain(p.V)
-        );
-        // The EPS as it would be tuned without a certificate: the reference assist k_b with
-        // the same PID terms, to show what the certified design gave up.
-        let mut pid_ref = RefAssist(Pid::new(
-            &p,
-            Boost::with_gain_at(cfg.kb, p.V),
-            PidGains::default(),
-            cfg.imax,
-        ));
+        let mut laws = tune(cfg, preset, &p, pdc, &mut t.designs)?;
         for &freq in &cfg.freqs {
             for &delay in &cfg.io_delays {
-                let mut plot_traces: Vec<(String, Trace)> = Vec::new();
-                for dist in [false, true] {
-                    for law in [
-                        &mut pid as &mut dyn ControlLaw,
-                        &mut pdc as &mut dyn ControlLaw,
-                        &mut pid_ref as &mut dyn ControlLaw,
-                    ] {
-                        let mut lc = LoopConfig::new(sine(cfg.amp, freq), cfg.duration);
-                        lc.rate_hz = cfg.rate_hz;
-                        lc.meas_delay = DelayProfile::Constant(delay as f64 / cfg.rate_hz);
-                        lc.disturbances = DisturbanceSwitch { noise: dist, road: dist };
-                        let tr = run(&p, &lc, law)?;
-                        let m = metrics(&p, &tr, freq, cfg.settle);
-                        let delay_ms = delay as f64 * 1e3 / cfg.rate_hz;
-                        let name = format!(
-                            "{preset}_{}_{freq}Hz_{}_delay{delay_ms}ms.csv",
-                            law.name(),
-                            if dist { "dist" } else { "clean" }
-                        );
-                        write_trace(&cfg.out.join("runs").join(&name), &tr)?;
-                        rows.push(RunRow {
-                            preset: preset.clone(),
-                            controller: law.name().into(),
-                            freq_hz: freq,
-                            disturbances: dist,
-                            io_delay_ms: delay_ms,
-                            m,
-                        });
-                        if !dist {
-                            plot_traces.push((law.name().to_string(), tr));
-                        }
-                    }
-                }
-                let window = (2.0 / freq).max(1.0);
-                let cut: Vec<PlotCut> = plot_traces
-                    .iter()
-                    .map(|(n, tr)| {
-                        let keep: Vec<_> =
-                            tr.samples.iter().filter(|s| s.t >= cfg.duration - window).collect();
-                        (
-                            n.clone(),
-                            keep.iter().map(|s| s.t).collect(),
-                            keep.iter().map(|s| s.t_d).collect(),
-                            keep.iter().map(|s| s.t_sen).collect(),
-                        )
-                    })
-                    .collect();
-                let ps: Vec<Panel> = cut
-                    .iter()
-                    .map(|(n, t, td, ts)| Panel {
-                        title: format!(
-                            "{} | {preset} | {freq} Hz | delay {} ms",
-                            match n.as_str() {
-                                "pdc" => "fuzzy PDC",
-                                "pid" => "PID (matched assist)",
-                                _ => "PID (reference assist)",
-                            },
-                            delay as f64 * 1e3 / cfg.rate_hz
-                        ),
-                        series: vec![("T_d", t, td), ("T_sen", t, ts)],
-                    })
-                    .collect();
-                let png = cfg.out.join(format!("tsen_{preset}_{freq}Hz_delay{delay}.png"));
-                panels(&png, "torque (N·m)", &ps)?;
+                comparison(cfg, preset, &p, &mut laws, freq, delay, &mut t.rows)?;
             }
         }
-        // Sampling-rate study, no delay, no disturbance.
         for &freq in cfg.freqs.iter().filter(|&&f| f >= 2.0) {
-            for law in [
-                &mut pid as &mut dyn ControlLaw,
-                &mut pdc as &mut dyn ControlLaw,
-                &mut pid_ref as &mut dyn ControlLaw,
-            ] {
-                let at = |rate: f64, law: &mut dyn ControlLaw| {
-                    let mut lc = LoopConfig::new(sine(cfg.amp, freq), cfg.duration);
-                    lc.rate_hz = rate;
-                    run(&p, &lc, law)
-                };
-                let reference = at(cfg.reference_rate, law)?;
-                let mref = metrics(&p, &reference, freq, cfg.settle);
-                for &rate in &cfg.study_rates {
-                    let tr = at(rate, law)?;
-                    let m = metrics(&p, &tr, freq, cfg.settle);
-                    let e = mismatch(&tr, &reference, cfg.settle, cfg.amp);
-                    let _ = writeln!(
-                        study_md,
-                        "| {preset} | {} | {freq} | {rate} | {:.4} | {:.2} | {:.4} | {} | {} |",
-                        law.name(),
-                        m.amplitude_ratio,
-                        m.phase_lag_deg,
-                        m.ripple_rms,
-                        if e.is_finite() {
-                            format!("{:.2} %", 100.0 * e)
-                        } else {
-                            "diverged".into()
-                        },
-                        if e < 0.01 { "yes" } else { "no" }
-                    );
-                }
-                let _ = writeln!(
-                    study_md,
-                    "| {preset} | {} | {freq} | {} (reference) | {:.4} | {:.2} | {:.4} | - | - |",
-                    law.name(),
-                    cfg.reference_rate,
-                    mref.amplitude_ratio,
-                    mref.phase_lag_deg,
-                    mref.ripple_rms
-                );
+            sampling_study(cfg, preset, &p, &mut laws, freq, &mut t.study)?;
+        }
+    }
+    assemble(&mut md, &t);
+    let path = cfg.out.join("results.md");
+    std::fs::write(&path, &md).map_err(|e| io(&path, e))?;
+    let path = cfg.out.join("results.json");
+    let json = serde_json::to_string_pretty(&t.rows).map_err(|e| RigError::run(e.to_string()))?;
+    std::fs::write(&path, json).map_err(|e| io(&path, e))?;
+    Ok(PaperSimReport { rows: t.rows, markdown: md })
+}
+
+/// Both placements' designs for one preset: their certificates written, a row each in the
+/// designs table; the io design's PDC when it is certified.
+fn designs(
+    cfg: &PaperSim,
+    preset: &str,
+    p: &Params,
+    design_md: &mut String,
+) -> Result<Option<Pdc>, RigError> {
+    let (paper_cert, _) = design_pdc(preset, p, DesignPlacement::Paper, cfg.kb, cfg.imax);
+    let (cert, pdc) = design_pdc(preset, p, DesignPlacement::Io, cfg.kb, cfg.imax);
+    for (c, tag) in [(&paper_cert, "paper"), (&cert, "io")] {
+        let path = cfg.out.join(format!("cert_{preset}_{tag}.json"));
+        let text = serde_json::to_string_pretty(c).map_err(|e| RigError::run(e.to_string()))?;
+        std::fs::write(&path, text).map_err(|e| io(&path, e))?;
+        let _ = writeln!(
+            design_md,
+            "| {preset} | {tag} | {} | {} | {} | {:.3} | {} |",
+            c.solver.status,
+            if c.success { "yes" } else { "**no**" },
+            c.solver.iterations,
+            c.solver.solve_time_s,
+            if c.success { format!("{:.1}", c.objective_a) } else { "-".into() },
+        );
+    }
+    Ok(pdc)
+}
+
+/// The PID tuned to the PDC's assist at 0.5 Hz, and the reference-assist PID beside them.
+fn tune(
+    cfg: &PaperSim,
+    preset: &str,
+    p: &Params,
+    mut pdc: Pdc,
+    design_md: &mut String,
+) -> Result<Laws, RigError> {
+    let pdc_assist = assist_at(p, cfg, &mut pdc, 0.5)?;
+    let (pid, pid_assist) = tune_pid(p, cfg, pdc_assist)?;
+    let _ = writeln!(
+        design_md,
+        "\n{preset}: PDC assist ratio at 0.5 Hz {pdc_assist:.3}; PID boost tuned to k_b = {:.3} A/(N·m) \
+         at 13.9 m/s, assist ratio {pid_assist:.3}.\n",
+        pid.boost.gain(p.V)
+    );
+    // The EPS as it would be tuned without a certificate: the reference assist k_b with the
+    // same PID terms, to show what the certified design gave up.
+    let pid_ref =
+        RefAssist(Pid::new(p, Boost::with_gain_at(cfg.kb, p.V), PidGains::default(), cfg.imax));
+    Ok(Laws { pid, pdc, pid_ref })
+}
+
+/// The three laws at one frequency and measurement delay, with and without disturbances:
+/// a row and a CSV each, and a plot of the undisturbed runs' last window.
+fn comparison(
+    cfg: &PaperSim,
+    preset: &str,
+    p: &Params,
+    laws: &mut Laws,
+    freq: f64,
+    delay: usize,
+    rows: &mut Vec<RunRow>,
+) -> Result<(), RigError> {
+    let delay_ms = delay as f64 * 1e3 / cfg.rate_hz;
+    let mut plot_traces: Vec<(String, Trace)> = Vec::new();
+    for dist in [false, true] {
+        for law in laws.each() {
+            let mut lc = LoopConfig::new(sine(cfg.amp, freq), cfg.duration);
+            lc.rate_hz = cfg.rate_hz;
+            lc.meas_delay = DelayProfile::Constant(delay as f64 / cfg.rate_hz);
+            lc.disturbances = DisturbanceSwitch { noise: dist, road: dist };
+            let tr = run(p, &lc, law)?;
+            let m = metrics(p, &tr, freq, cfg.settle);
+            let name = format!(
+                "{preset}_{}_{freq}Hz_{}_delay{delay_ms}ms.csv",
+                law.name(),
+                if dist { "dist" } else { "clean" }
+            );
+            write_trace(&cfg.out.join("runs").join(&name), &tr)?;
+            rows.push(RunRow {
+                preset: preset.to_string(),
+                controller: law.name().into(),
+                freq_hz: freq,
+                disturbances: dist,
+                io_delay_ms: delay_ms,
+                m,
+            });
+            if !dist {
+                plot_traces.push((law.name().to_string(), tr));
             }
         }
     }
+    let window = (2.0 / freq).max(1.0);
+    let cut: Vec<PlotCut> = plot_traces
+        .iter()
+        .map(|(n, tr)| {
+            let keep: Vec<_> = tr.samples.iter().filter(|s| s.t >= cfg.duration - window).collect();
+            (
+                n.clone(),
+                keep.iter().map(|s| s.t).collect(),
+                keep.iter().map(|s| s.t_d).collect(),
+                keep.iter().map(|s| s.t_sen).collect(),
+            )
+        })
+        .collect();
+    let ps: Vec<Panel> = cut
+        .iter()
+        .map(|(n, t, td, ts)| Panel {
+            title: format!(
+                "{} | {preset} | {freq} Hz | delay {} ms",
+                match n.as_str() {
+                    "pdc" => "fuzzy PDC",
+                    "pid" => "PID (matched assist)",
+                    _ => "PID (reference assist)",
+                },
+                delay_ms
+            ),
+            series: vec![("T_d", t, td), ("T_sen", t, ts)],
+        })
+        .collect();
+    let png = cfg.out.join(format!("tsen_{preset}_{freq}Hz_delay{delay}.png"));
+    panels(&png, "torque (N·m)", &ps)
+}
+
+/// Sampling-rate study at one frequency, no delay, no disturbance: each law at each rate
+/// against its own run at the reference rate.
+fn sampling_study(
+    cfg: &PaperSim,
+    preset: &str,
+    p: &Params,
+    laws: &mut Laws,
+    freq: f64,
+    study_md: &mut String,
+) -> Result<(), RigError> {
+    for law in laws.each() {
+        let at = |rate: f64, law: &mut dyn ControlLaw| {
+            let mut lc = LoopConfig::new(sine(cfg.amp, freq), cfg.duration);
+            lc.rate_hz = rate;
+            run(p, &lc, law)
+        };
+        let reference = at(cfg.reference_rate, law)?;
+        let mref = metrics(p, &reference, freq, cfg.settle);
+        for &rate in &cfg.study_rates {
+            let tr = at(rate, law)?;
+            let m = metrics(p, &tr, freq, cfg.settle);
+            let e = mismatch(&tr, &reference, cfg.settle, cfg.amp);
+            let _ = writeln!(
+                study_md,
+                "| {preset} | {} | {freq} | {rate} | {:.4} | {:.2} | {:.4} | {} | {} |",
+                law.name(),
+                m.amplitude_ratio,
+                m.phase_lag_deg,
+                m.ripple_rms,
+                if e.is_finite() { format!("{:.2} %", 100.0 * e) } else { "diverged".into() },
+                if e < 0.01 { "yes" } else { "no" }
+            );
+        }
+        let _ = writeln!(
+            study_md,
+            "| {preset} | {} | {freq} | {} (reference) | {:.4} | {:.2} | {:.4} | - | - |",
+            law.name(),
+            cfg.reference_rate,
+            mref.amplitude_ratio,
+            mref.phase_lag_deg,
+            mref.ripple_rms
+        );
+    }
+    Ok(())
+}
+
+/// results.md's tables after its heading.
+fn assemble(md: &mut String, t: &Tables) {
     let _ = writeln!(md, "## Designs\n");
     let _ = writeln!(md, "| preset | placement | solver status | certified | iterations | time (s) | worst-case deviation from the reference assist (A) |");
     let _ = writeln!(md, "|---|---|---|---|---|---|---|");
-    md.push_str(&design_md);
+    md.push_str(&t.designs);
     let _ = writeln!(md, "\n## Runs\n");
     let _ = writeln!(md, "| preset | controller | f (Hz) | disturbances | delay (ms) | amplitude ratio | phase lag (deg) | ripple RMS (N·m) | ripple peak (N·m) | assist ratio | peak current (A) | bounded |");
     let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|");
-    for r in &rows {
+    for r in &t.rows {
         let m = &r.m;
         let _ = writeln!(
             md,
@@ -378,11 +445,5 @@ pub fn run_all(cfg: &PaperSim) -> Result<PaperSimReport, RigError> {
     let _ = writeln!(md, "Mismatch: largest |T_sen - T_sen,ref| over the steady-state window at the shared sample times, relative to the T_d amplitude; \"matches\" means below 1 %.\n");
     let _ = writeln!(md, "| preset | controller | f (Hz) | rate (Hz) | amplitude ratio | phase lag (deg) | ripple RMS (N·m) | mismatch | matches |");
     let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|");
-    md.push_str(&study_md);
-    let path = cfg.out.join("results.md");
-    std::fs::write(&path, &md).map_err(|e| io(&path, e))?;
-    let path = cfg.out.join("results.json");
-    let json = serde_json::to_string_pretty(&rows).map_err(|e| RigError::run(e.to_string()))?;
-    std::fs::write(&path, json).map_err(|e| io(&path, e))?;
-    Ok(PaperSimReport { rows, markdown: md })
+    md.push_str(&t.study);
 }

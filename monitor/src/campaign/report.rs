@@ -55,6 +55,149 @@ fn tally(rows: &[&Row]) -> String {
     }
 }
 
+/// The map axes: delay bounds down, rise rates across (and the jump column).
+struct Axes {
+    taus: Vec<f64>,
+    cols: Vec<f64>,
+}
+
+impl Axes {
+    fn of(spec: &Spec) -> Self {
+        let mut taus = spec.grid.tau.clone();
+        taus.sort_by(f64::total_cmp);
+        let mut cols = spec.grid.eps.clone();
+        cols.sort_by(f64::total_cmp);
+        if spec.grid.jump {
+            cols.push(f64::INFINITY);
+        }
+        Self { taus, cols }
+    }
+}
+
+/// One map of the grid: a controller, placement, frequency, preset and profile.
+struct Group<'a> {
+    controller: &'a str,
+    placement: &'a str,
+    freq: f64,
+    preset: &'a str,
+    profile: &'a str,
+    rows: Vec<&'a Row>,
+}
+
+impl<'a> Group<'a> {
+    /// Every group of the campaign, in the report's order.
+    fn all(spec: &'a Spec, o: &'a Outcome) -> Vec<(usize, Group<'a>)> {
+        let mut out = Vec::new();
+        for (ci, c) in spec.controller.iter().enumerate() {
+            for placement in &spec.grid.placement {
+                for &freq in &spec.grid.freq_hz {
+                    for (preset, profile) in spec
+                        .grid
+                        .preset
+                        .iter()
+                        .flat_map(|pr| spec.grid.profile.iter().map(move |pf| (pr, pf)))
+                    {
+                        let rows = o
+                            .rows
+                            .iter()
+                            .filter(|r| {
+                                r.controller == c.name
+                                    && &r.placement == placement
+                                    && r.freq_hz == freq
+                                    && &r.preset == preset
+                                    && (&r.profile == profile || r.profile == "jump")
+                            })
+                            .collect();
+                        let g =
+                            Group { controller: &c.name, placement, freq, preset, profile, rows };
+                        out.push((ci, g));
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    fn inside(&self) -> Vec<&'a Row> {
+        self.rows.iter().copied().filter(|r| r.certified == "true").collect()
+    }
+
+    fn outside(&self) -> Vec<&'a Row> {
+        self.rows.iter().copied().filter(|r| r.certified != "true").collect()
+    }
+
+    /// The largest delay bound at which every rate gave a stable run.
+    fn robust(&self, taus: &[f64]) -> String {
+        taus.iter()
+            .take_while(|&&t| {
+                self.rows.iter().filter(|r| r.tau_s == t).all(|r| r.class == "stable")
+            })
+            .last()
+            .map_or("none".to_string(), |t| format!("{} ms", fmt_ms(*t)))
+    }
+
+    /// Whether the claim held in every certified cell, as a line of the report.
+    fn claim(&self) -> String {
+        let inside = self.inside();
+        let failed: Vec<String> = inside
+            .iter()
+            .filter(|r| r.class != "stable")
+            .map(|r| format!("tau {} ms, eps {} ({})", fmt_ms(r.tau_s), fmt_eps(r.eps), r.class))
+            .collect();
+        let (c, placement, freq, preset, profile) =
+            (self.controller, self.placement, self.freq, self.preset, self.profile);
+        if failed.is_empty() {
+            format!(
+                "- **{c}**, `{profile}` delay on the {placement} path ({freq} Hz, \
+                 {preset}): the claim **held** in all {} certified cells.",
+                inside.len()
+            )
+        } else {
+            format!(
+                "- **{c}**, `{profile}` delay on the {placement} path ({freq} Hz, \
+                 {preset}): the claim **failed** in {} of {} certified cells: {}.",
+                failed.len(),
+                inside.len(),
+                failed.join("; ")
+            )
+        }
+    }
+
+    /// Draws its stability map into `dir`; returns the file name.
+    fn draw_map(&self, axes: &Axes, dir: &Path) -> Result<String, RigError> {
+        let cells: Vec<MapCell> = self
+            .rows
+            .iter()
+            .filter_map(|r| {
+                let row = axes.taus.iter().position(|t| *t == r.tau_s)?;
+                let col = axes
+                    .cols
+                    .iter()
+                    .position(|e| *e == r.eps || (e.is_infinite() && r.eps.is_infinite()))?;
+                Some(MapCell {
+                    row,
+                    col,
+                    class: r.class(),
+                    ripple: r.ripple_rms,
+                    certified: r.certified == "true",
+                })
+            })
+            .collect();
+        let (c, placement, freq, preset, profile) =
+            (self.controller, self.placement, self.freq, self.preset, self.profile);
+        let file = format!("{c}_{}_{profile}_{freq}Hz_{preset}.png", placement.replace('+', "-"));
+        draw(
+            &dir.join(&file),
+            &format!("{c} | delay on {placement} | {profile} | {freq} Hz | {preset}"),
+            &axes.taus.iter().map(|t| fmt_ms(*t)).collect::<Vec<_>>(),
+            &axes.cols.iter().map(|e| fmt_eps(*e)).collect::<Vec<_>>(),
+            &cells,
+        )?;
+        Ok(file)
+    }
+}
+
+/// Writes the maps and report.md into the campaign folder (and `--doc`, with its maps).
 pub fn write(
     spec: &Spec,
     coverage: &[Option<Coverage>],
@@ -65,15 +208,34 @@ pub fn write(
     let maps_dir = opts.out.join("maps");
     std::fs::create_dir_all(&maps_dir)
         .map_err(|e| RigError::run(format!("{}: {e}", maps_dir.display())))?;
-    let mut taus = spec.grid.tau.clone();
-    taus.sort_by(f64::total_cmp);
-    let mut cols = spec.grid.eps.clone();
-    cols.sort_by(f64::total_cmp);
-    if spec.grid.jump {
-        cols.push(f64::INFINITY);
-    }
     let mut md = String::new();
-    let w = &mut md;
+    intro(&mut md, spec, o, opts, jobs);
+    promises(&mut md, spec, coverage);
+    let maps = results(&mut md, spec, coverage, o, &maps_dir)?;
+    findings(&mut md, coverage, o);
+    let fig_rel = format!("figures/{}", spec.name);
+    let _ = writeln!(md, "\n## Maps\n");
+    for m in &maps {
+        let _ = writeln!(md, "![{m}]({fig_rel}/{m})\n");
+    }
+    realtime(&mut md, o);
+    let io = |p: &Path, e: std::io::Error| RigError::run(format!("{}: {e}", p.display()));
+    let p = opts.out.join("report.md");
+    std::fs::write(&p, &md).map_err(|e| io(&p, e))?;
+    if let Some(doc) = &opts.doc {
+        let dir = doc.parent().unwrap_or(Path::new(".")).join(&fig_rel);
+        std::fs::create_dir_all(&dir).map_err(|e| io(&dir, e))?;
+        for m in &maps {
+            let to = dir.join(m);
+            std::fs::copy(maps_dir.join(m), &to).map_err(|e| io(&to, e))?;
+        }
+        std::fs::write(doc, &md).map_err(|e| io(doc, e))?;
+    }
+    Ok(())
+}
+
+/// What ran, how, and how to read a verdict.
+fn intro(w: &mut String, spec: &Spec, o: &Outcome, opts: &Options, jobs: usize) {
     let _ = writeln!(w, "# Delay independence on the running rig\n");
     let _ = writeln!(
         w,
@@ -108,6 +270,10 @@ pub fn write(
             String::new()
         }
     );
+}
+
+/// What each controller's certificate promises.
+fn promises(w: &mut String, spec: &Spec, coverage: &[Option<Coverage>]) {
     let _ = writeln!(w, "## What the certificates promise\n");
     for (c, cov) in spec.controller.iter().zip(coverage) {
         match cov {
@@ -128,6 +294,17 @@ pub fn write(
             }
         }
     }
+}
+
+/// The results table, a map per group, and where the claim held; returns the maps' files.
+fn results(
+    w: &mut String,
+    spec: &Spec,
+    coverage: &[Option<Coverage>],
+    o: &Outcome,
+    maps_dir: &Path,
+) -> Result<Vec<String>, RigError> {
+    let axes = Axes::of(spec);
     let _ = writeln!(w, "\n## Results\n");
     let _ = writeln!(
         w,
@@ -137,112 +314,24 @@ pub fn write(
     let _ = writeln!(w, "|---|---|---|---|---|---|---|---|");
     let mut maps = Vec::new();
     let mut claims = Vec::new();
-    for (ci, c) in spec.controller.iter().enumerate() {
-        for placement in &spec.grid.placement {
-            for &freq in &spec.grid.freq_hz {
-                for (preset, profile) in spec
-                    .grid
-                    .preset
-                    .iter()
-                    .flat_map(|pr| spec.grid.profile.iter().map(move |pf| (pr, pf)))
-                {
-                    let group: Vec<&Row> = o
-                        .rows
-                        .iter()
-                        .filter(|r| {
-                            r.controller == c.name
-                                && &r.placement == placement
-                                && r.freq_hz == freq
-                                && &r.preset == preset
-                                && (&r.profile == profile || r.profile == "jump")
-                        })
-                        .collect();
-                    let inside: Vec<&Row> =
-                        group.iter().copied().filter(|r| r.certified == "true").collect();
-                    let outside: Vec<&Row> =
-                        group.iter().copied().filter(|r| r.certified != "true").collect();
-                    let robust = taus
-                        .iter()
-                        .take_while(|&&t| {
-                            group.iter().filter(|r| r.tau_s == t).all(|r| r.class == "stable")
-                        })
-                        .last()
-                        .map_or("none".to_string(), |t| format!("{} ms", fmt_ms(*t)));
-                    let _ = writeln!(
-                        w,
-                        "| {} | {placement} | {profile} | {freq} | {preset} | {} | {} | {robust} |",
-                        c.name,
-                        if inside.is_empty() { "no cells".into() } else { tally(&inside) },
-                        tally(&outside)
-                    );
-                    if coverage[ci].is_some() && !inside.is_empty() {
-                        let failed: Vec<String> = inside
-                            .iter()
-                            .filter(|r| r.class != "stable")
-                            .map(|r| {
-                                format!(
-                                    "tau {} ms, eps {} ({})",
-                                    fmt_ms(r.tau_s),
-                                    fmt_eps(r.eps),
-                                    r.class
-                                )
-                            })
-                            .collect();
-                        claims.push(if failed.is_empty() {
-                            format!(
-                                "- **{}**, `{profile}` delay on the {placement} path ({freq} Hz, \
-                                 {preset}): the claim **held** in all {} certified cells.",
-                                c.name,
-                                inside.len()
-                            )
-                        } else {
-                            format!(
-                                "- **{}**, `{profile}` delay on the {placement} path ({freq} Hz, \
-                                 {preset}): the claim **failed** in {} of {} certified cells: {}.",
-                                c.name,
-                                failed.len(),
-                                inside.len(),
-                                failed.join("; ")
-                            )
-                        });
-                    }
-                    let cells: Vec<MapCell> = group
-                        .iter()
-                        .filter_map(|r| {
-                            let row = taus.iter().position(|t| *t == r.tau_s)?;
-                            let col = cols.iter().position(|e| {
-                                *e == r.eps || (e.is_infinite() && r.eps.is_infinite())
-                            })?;
-                            Some(MapCell {
-                                row,
-                                col,
-                                class: r.class(),
-                                ripple: r.ripple_rms,
-                                certified: r.certified == "true",
-                            })
-                        })
-                        .collect();
-                    let file = format!(
-                        "{}_{}_{profile}_{}Hz_{}.png",
-                        c.name,
-                        placement.replace('+', "-"),
-                        freq,
-                        preset
-                    );
-                    draw(
-                        &maps_dir.join(&file),
-                        &format!(
-                            "{} | delay on {placement} | {profile} | {freq} Hz | {preset}",
-                            c.name
-                        ),
-                        &taus.iter().map(|t| fmt_ms(*t)).collect::<Vec<_>>(),
-                        &cols.iter().map(|e| fmt_eps(*e)).collect::<Vec<_>>(),
-                        &cells,
-                    )?;
-                    maps.push(file);
-                }
-            }
+    for (ci, g) in Group::all(spec, o) {
+        let inside = g.inside();
+        let _ = writeln!(
+            w,
+            "| {} | {} | {} | {} | {} | {} | {} | {} |",
+            g.controller,
+            g.placement,
+            g.profile,
+            g.freq,
+            g.preset,
+            if inside.is_empty() { "no cells".into() } else { tally(&inside) },
+            tally(&g.outside()),
+            g.robust(&axes.taus)
+        );
+        if coverage[ci].is_some() && !inside.is_empty() {
+            claims.push(g.claim());
         }
+        maps.push(g.draw_map(&axes, maps_dir)?);
     }
     let _ = writeln!(w, "\n## Where the delay-independent claim held\n");
     if claims.is_empty() {
@@ -251,6 +340,11 @@ pub fn write(
     for c in &claims {
         let _ = writeln!(w, "{c}");
     }
+    Ok(maps)
+}
+
+/// What the runs outside the certified regions and in the plant placement showed.
+fn findings(w: &mut String, coverage: &[Option<Coverage>], o: &Outcome) {
     let beyond: Vec<&Row> =
         o.rows.iter().filter(|r| r.certified == "false" && r.class == "stable").collect();
     let _ = writeln!(
@@ -282,11 +376,10 @@ pub fn write(
             tally(&plant)
         );
     }
-    let _ = writeln!(w, "\n## Maps\n");
-    let fig_rel = format!("figures/{}", spec.name);
-    for m in &maps {
-        let _ = writeln!(w, "![{m}]({fig_rel}/{m})\n");
-    }
+}
+
+/// The real-time reruns against their lockstep cells.
+fn realtime(w: &mut String, o: &Outcome) {
     let _ = writeln!(w, "## Real time agrees with lockstep\n");
     let agree = o.realtime.iter().filter(|(l, r)| l.class == r.class).count();
     let _ = writeln!(
@@ -328,17 +421,4 @@ pub fn write(
          ({} mismatches in all).",
         o.rows.iter().map(|r| r.delay_mismatches).sum::<u64>()
     );
-    let io = |p: &Path, e: std::io::Error| RigError::run(format!("{}: {e}", p.display()));
-    let p = opts.out.join("report.md");
-    std::fs::write(&p, &md).map_err(|e| io(&p, e))?;
-    if let Some(doc) = &opts.doc {
-        let dir = doc.parent().unwrap_or(Path::new(".")).join(&fig_rel);
-        std::fs::create_dir_all(&dir).map_err(|e| io(&dir, e))?;
-        for m in &maps {
-            let to = dir.join(m);
-            std::fs::copy(maps_dir.join(m), &to).map_err(|e| io(&to, e))?;
-        }
-        std::fs::write(doc, &md).map_err(|e| io(doc, e))?;
-    }
-    Ok(())
 }
