@@ -94,6 +94,10 @@ fn send_err(e: impl std::fmt::Debug) -> RigError {
     RigError::run(format!("iceoryx2: send: {e:?}"))
 }
 
+type Ipc = ipc::Service;
+type Subscriber = iceoryx2::port::subscriber::Subscriber<Ipc, PlantSample, ()>;
+type Publisher = iceoryx2::port::publisher::Publisher<Ipc, CurrentCommand, ()>;
+
 /// Serves the rig until the plant's final sample, or fails when the plant goes silent.
 pub fn run(law: &mut dyn ControlLaw, cfg: &CtrlConfig) -> Result<CtrlStats, RigError> {
     let role = format!("ctrl-{}", std::process::id());
@@ -101,7 +105,6 @@ pub fn run(law: &mut dyn ControlLaw, cfg: &CtrlConfig) -> Result<CtrlStats, RigE
     rig.clean_stale();
     let info = rig.wait_info(cfg.idle_timeout)?;
     let dt = 1.0 / info.rate_hz;
-    let stale_ns = (0.5e9 * dt) as u64;
     // Event wake-up: a listener in a WaitSet, with a timeout so that a silent plant is noticed.
     // Made before the subscriber: the plant looks for listeners when a subscriber joins.
     // Only in that mode: a listener makes the plant's notify a system call per sample, which
@@ -117,21 +120,21 @@ pub fn run(law: &mut dyn ControlLaw, cfg: &CtrlConfig) -> Result<CtrlStats, RigE
     } else {
         None
     };
-    let samples = rig.samples()?;
-    let sub = samples
+    let sub = rig
+        .samples()?
         .subscriber_builder()
         .create()
         .map_err(|e| RigError::run(format!("iceoryx2: subscriber: {e:?}")))?;
-    let commands = rig.commands()?;
     // Two loans: the next command's, held while waiting, and one for the rogue mode's extras.
-    let publisher = commands
+    let publisher = rig
+        .commands()?
         .publisher_builder()
         .max_loaned_samples(2)
         .create()
         .map_err(|e| RigError::run(format!("iceoryx2: publisher: {e:?}")))?;
     let waitset = WaitSetBuilder::new()
         .signal_handling_mode(SignalHandlingMode::Disabled)
-        .create::<ipc::Service>()
+        .create::<Ipc>()
         .map_err(|e| RigError::run(format!("iceoryx2: waitset: {e:?}")))?;
     let _guard = match &listener {
         Some(l) => Some(
@@ -141,18 +144,106 @@ pub fn run(law: &mut dyn ControlLaw, cfg: &CtrlConfig) -> Result<CtrlStats, RigE
         ),
         None => None,
     };
-    let nap = cfg.idle_timeout.min(Duration::from_millis(100));
-    let name = name16(&cfg.name);
-    let mut stats = CtrlStats::default();
-    let idle_ns = cfg.idle_timeout.as_nanos() as u64;
-    let mut last_ns = now_ns();
     law.reset();
     // SAFETY: installs an async-signal-safe handler that only stores to an atomic.
     unsafe {
         libc::signal(libc::SIGTERM, on_term as *const () as libc::sighandler_t);
     }
+    let idle = Idle {
+        cfg,
+        waitset: &waitset,
+        listener: listener.as_ref(),
+        nap: cfg.idle_timeout.min(Duration::from_millis(100)),
+        idle_ns: cfg.idle_timeout.as_nanos() as u64,
+        polls: 0,
+    };
+    serve(law, cfg, dt, &sub, &publisher, idle)
+}
+
+/// Waiting between samples, as `--wait` asks, and noticing a plant gone silent.
+struct Idle<'a> {
+    cfg: &'a CtrlConfig,
+    waitset: &'a WaitSet<Ipc>,
+    listener: Option<&'a iceoryx2::port::listener::Listener<Ipc>>,
+    nap: Duration,
+    idle_ns: u64,
+    polls: u32,
+}
+
+impl Idle<'_> {
+    /// One wait with no sample there; an error once the plant has been silent too long
+    /// (since `last_ns`).
+    fn wait(&mut self, last_ns: u64) -> Result<(), RigError> {
+        // The clock is read every few thousand polls only (a read costs as much as a poll).
+        self.polls = self.polls.wrapping_add(1);
+        let cfg = self.cfg;
+        if (cfg.wait != WaitMode::Busy || self.polls.is_multiple_of(4096))
+            && now_ns().saturating_sub(last_ns) > self.idle_ns
+        {
+            return Err(RigError::run(format!(
+                "no sample from the plant of rig '{}' for {:.1} s: the plant is gone",
+                cfg.instance,
+                cfg.idle_timeout.as_secs_f64()
+            )));
+        }
+        match cfg.wait {
+            WaitMode::Busy => std::hint::spin_loop(),
+            WaitMode::Yield => std::thread::yield_now(),
+            WaitMode::Event => {
+                let _ = self.waitset.wait_and_process_once_with_timeout(
+                    |_| CallbackProgression::Continue,
+                    self.nap,
+                );
+                // Consume the notifications; the samples are read above.
+                if let Some(l) = self.listener {
+                    let _ = l.try_wait(|_| {});
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The rogue test mode: a command corrupted by the sample's number, or extra commands sent
+/// before it (a stale answer, then the valid one twice: a repeat).
+fn rogue(
+    cmd: &mut CurrentCommand,
+    send: impl Fn(CurrentCommand) -> Result<(), RigError>,
+) -> Result<(), RigError> {
+    match cmd.answers_seq % 6 {
+        1 => cmd.i_m = f64::NAN,
+        2 => cmd.i_m = f64::INFINITY,
+        3 => cmd.i_m = f64::NEG_INFINITY,
+        4 => cmd.i_m = 1e12,
+        5 => {
+            send(CurrentCommand { answers_seq: cmd.answers_seq.saturating_sub(3), ..*cmd })?;
+            send(*cmd)?;
+        }
+        _ => {}
+    }
+    Ok(())
+}
+
+/// The controller's loop: receive, compute, publish, per sample.
+///
+/// One function on purpose, in this order, because each step's place was measured on the
+/// round trip (docs/performance.md): the next command's chunk is loaned and written while
+/// waiting, not between receipt and publish; the sample is read in place and released only
+/// after the command is out (the release writes to the plant's side); a newer sample is
+/// looked for only when this one is stale.
+fn serve(
+    law: &mut dyn ControlLaw,
+    cfg: &CtrlConfig,
+    dt: f64,
+    sub: &Subscriber,
+    publisher: &Publisher,
+    mut idle: Idle,
+) -> Result<CtrlStats, RigError> {
+    let stale_ns = (0.5e9 * dt) as u64;
+    let name = name16(&cfg.name);
+    let mut stats = CtrlStats::default();
+    let mut last_ns = now_ns();
     let mut first = true;
-    let mut polls = 0u32;
     let loan = || {
         publisher
             .loan_uninit()
@@ -173,29 +264,7 @@ pub fn run(law: &mut dyn ControlLaw, cfg: &CtrlConfig) -> Result<CtrlStats, RigE
         let received =
             sub.receive().map_err(|e| RigError::run(format!("iceoryx2: receive: {e:?}")))?;
         let Some(sample) = received else {
-            // The clock is read every few thousand polls only (a read costs as much as a poll).
-            polls = polls.wrapping_add(1);
-            if (cfg.wait != WaitMode::Busy || polls.is_multiple_of(4096))
-                && now_ns().saturating_sub(last_ns) > idle_ns
-            {
-                return Err(RigError::run(format!(
-                    "no sample from the plant of rig '{}' for {:.1} s: the plant is gone",
-                    cfg.instance,
-                    cfg.idle_timeout.as_secs_f64()
-                )));
-            }
-            match cfg.wait {
-                WaitMode::Busy => std::hint::spin_loop(),
-                WaitMode::Yield => std::thread::yield_now(),
-                WaitMode::Event => {
-                    let _ = waitset
-                        .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, nap);
-                    // Consume the notifications; the samples are read above.
-                    if let Some(l) = &listener {
-                        let _ = l.try_wait(|_| {});
-                    }
-                }
-            }
+            idle.wait(last_ns)?;
             continue;
         };
         let t_recv = now_ns();
@@ -241,20 +310,8 @@ pub fn run(law: &mut dyn ControlLaw, cfg: &CtrlConfig) -> Result<CtrlStats, RigE
             exec_ns: exec,
             controller: name,
         };
-        let send = |c: CurrentCommand| publisher.send_copy(c).map_err(send_err);
         if cfg.rogue {
-            match s.seq % 6 {
-                1 => cmd.i_m = f64::NAN,
-                2 => cmd.i_m = f64::INFINITY,
-                3 => cmd.i_m = f64::NEG_INFINITY,
-                4 => cmd.i_m = 1e12,
-                5 => {
-                    // A stale answer first, then the valid one twice (a repeat).
-                    send(CurrentCommand { answers_seq: s.seq.saturating_sub(3), ..cmd })?;
-                    send(cmd)?;
-                }
-                _ => {}
-            }
+            rogue(&mut cmd, |c| publisher.send_copy(c).map(drop).map_err(send_err))?;
         }
         let mut chunk = match ahead.take() {
             Some(c) => c,

@@ -1,9 +1,10 @@
 //! The run's samples and commands as an MCAP file (JSON messages with JSON schemas), which
-//! Foxglove and PlotJuggler open. Log times are the publish stamps (CLOCK_MONOTONIC ns).
+//! Foxglove and PlotJuggler open. Log times are the publish stamps (CLOCK_MONOTONIC ns). A
+//! sample's fields are samples.csv's columns, by the same names (shm_schema::columns).
 
 use rig_vocab::RigError;
-use rig_vocab::STATE_NAMES;
 use serde_json::{json, Map, Value};
+use shm_schema::columns::{sample_columns, Value as Cell};
 use shm_schema::{name_of, CurrentCommand, PlantSample};
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -16,28 +17,17 @@ fn schema(props: &[(&str, &str)]) -> Vec<u8> {
     serde_json::to_vec(&json!({ "type": "object", "properties": p })).unwrap_or_default()
 }
 
+/// A sample as a JSON object with samples.csv's column names.
 fn sample_json(s: &PlantSample) -> Value {
     let mut m = Map::new();
-    m.insert("seq".into(), s.seq.into());
-    m.insert("t".into(), s.t.into());
-    for (n, v) in STATE_NAMES.iter().zip(s.x) {
-        m.insert((*n).into(), v.into());
+    for c in sample_columns() {
+        let v = match c.get(s) {
+            Cell::Float(v) => v.into(),
+            Cell::Int(v) => v.into(),
+            Cell::UInt(v) => v.into(),
+        };
+        m.insert(c.name().into_owned(), v);
     }
-    for (k, v) in
-        [("T_sen", s.t_sen), ("T_d", s.t_d), ("v", s.v), ("tau", s.tau), ("u_applied", s.u_applied)]
-    {
-        m.insert(k.into(), v.into());
-    }
-    for (k, v) in [("tau_meas", s.tau_meas), ("tau_cmd", s.tau_cmd), ("T_sen_true", s.t_sen_true)] {
-        m.insert(k.into(), v.into());
-    }
-    for (n, v) in STATE_NAMES.iter().zip(s.x_true) {
-        m.insert(format!("{n}_true"), v.into());
-    }
-    m.insert("faults".into(), s.faults.into());
-    m.insert("flags".into(), s.flags.into());
-    m.insert("wake_latency_ns".into(), s.wake_latency_ns.into());
-    m.insert("round_trip_ns".into(), s.round_trip_ns.into());
     Value::Object(m)
 }
 
@@ -46,24 +36,9 @@ pub fn write(path: &Path, ss: &[PlantSample], cs: &[CurrentCommand]) -> Result<(
     let err = |e: &dyn std::fmt::Display| RigError::run(format!("{}: {e}", path.display()));
     let file = std::fs::File::create(path).map_err(|e| err(&e))?;
     let mut w = mcap::Writer::new(std::io::BufWriter::new(file)).map_err(|e| err(&e))?;
-    let mut sample_props: Vec<(&str, &str)> = vec![("seq", "integer"), ("t", "number")];
-    sample_props.extend(STATE_NAMES.iter().map(|n| (*n, "number")));
-    let truth: Vec<String> = STATE_NAMES.iter().map(|n| format!("{n}_true")).collect();
-    sample_props.extend(truth.iter().map(|n| (n.as_str(), "number")));
-    sample_props.extend([
-        ("T_sen", "number"),
-        ("T_d", "number"),
-        ("v", "number"),
-        ("tau", "number"),
-        ("u_applied", "number"),
-        ("tau_meas", "number"),
-        ("tau_cmd", "number"),
-        ("T_sen_true", "number"),
-        ("faults", "integer"),
-        ("flags", "integer"),
-        ("wake_latency_ns", "integer"),
-        ("round_trip_ns", "integer"),
-    ]);
+    let names: Vec<(String, &str)> =
+        sample_columns().map(|c| (c.name().into_owned(), c.json_type())).collect();
+    let sample_props: Vec<(&str, &str)> = names.iter().map(|(n, t)| (n.as_str(), *t)).collect();
     let s_schema = w
         .add_schema("eps_hil.PlantSample", "jsonschema", &schema(&sample_props))
         .map_err(|e| err(&e))?;

@@ -5,6 +5,7 @@
 //! Every process opens its services through [`Rig`], which puts them under one instance name,
 //! so that two rigs on one machine never see each other.
 
+pub mod columns;
 pub mod error;
 pub mod os;
 pub mod services;

@@ -104,4 +104,27 @@ mod tests {
         bad.target = 7;
         assert_eq!(delay_of(&bad), None);
     }
+
+    /// docs/protocol.md's tables give every fault kind's and delay kind's code as the code
+    /// defines it, and the placements' and channels' codes.
+    #[test]
+    fn the_protocol_document_states_the_codes() {
+        let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/protocol.md");
+        let doc = std::fs::read_to_string(p).unwrap();
+        for (name, kind) in FaultKind::NAMES {
+            let row = format!("| {} | `{name}", kind as u32);
+            assert!(doc.contains(&row), "docs/protocol.md lacks the fault row '{row}'");
+        }
+        for spec in ["const:0", "sine:1:1", "ramp:1:1", "saw:1:1", "random:1:1", "jump:1:1"] {
+            let m = delay_message(Placement::Plant, DelayProfile::parse(spec).unwrap());
+            let (kind, _) = spec.split_once(':').unwrap();
+            let row = format!("| `{kind}:");
+            let line = doc.lines().find(|l| l.starts_with(&row)).unwrap_or_else(|| panic!("{row}"));
+            assert!(line.contains(&format!("| {} |", m.kind)), "{line}");
+        }
+        for p in Placement::ALL {
+            assert!(doc.contains(&format!("{} {}", p as u32, p.name())), "placement {}", p.name());
+        }
+        assert!(doc.contains(&format!("{} T_sen, {} all", Channel::T_SEN.0, Channel::ALL.0)));
+    }
 }

@@ -4,6 +4,7 @@ use super::summary::Summary;
 use crate::stats::Figure;
 use rig_analysis::plot::{panels, Panel};
 use rig_vocab::RigError;
+use shm_schema::columns::{sample_columns, sample_header};
 use shm_schema::{name_of, CurrentCommand, PlantSample};
 use std::io::Write;
 use std::path::Path;
@@ -12,15 +13,9 @@ pub fn io(path: &Path, e: impl std::fmt::Display) -> RigError {
     RigError::run(format!("{}: {e}", path.display()))
 }
 
-/// samples.csv's columns (docs/run-folder.md).
+/// samples.csv's columns (docs/run-folder.md): shm_schema::columns.
 pub fn samples_header() -> String {
-    let names = rig_vocab::STATE_NAMES.join(",");
-    let truth: Vec<String> = rig_vocab::STATE_NAMES.iter().map(|n| format!("{n}_true")).collect();
-    format!(
-        "seq,t,{names},T_sen,T_d,u,u_seq,flags,tau,t_pub_ns,wake_latency_ns,round_trip_ns,\
-         tau_meas,tau_cmd,faults,T_sen_true,{}",
-        truth.join(",")
-    )
+    sample_header()
 }
 
 pub fn write_folder(
@@ -34,31 +29,8 @@ pub fn write_folder(
     let mut w = std::io::BufWriter::new(std::fs::File::create(&p).map_err(|e| io(&p, e))?);
     writeln!(w, "{}", samples_header()).map_err(|e| io(&p, e))?;
     for x in ss {
-        write!(w, "{},{}", x.seq, x.t).map_err(|e| io(&p, e))?;
-        for v in x.x {
-            write!(w, ",{v}").map_err(|e| io(&p, e))?;
-        }
-        // u_seq -1: no command was applied (the fallback).
-        let u_seq = if x.u_seq == u64::MAX { -1 } else { x.u_seq as i64 };
-        write!(
-            w,
-            ",{},{},{},{u_seq},{},{},{},{},{}",
-            x.t_sen,
-            x.t_d,
-            x.u_applied,
-            x.flags,
-            x.tau,
-            x.t_pub_ns,
-            x.wake_latency_ns,
-            x.round_trip_ns
-        )
-        .map_err(|e| io(&p, e))?;
-        write!(w, ",{},{},{},{}", x.tau_meas, x.tau_cmd, x.faults, x.t_sen_true)
-            .map_err(|e| io(&p, e))?;
-        for v in x.x_true {
-            write!(w, ",{v}").map_err(|e| io(&p, e))?;
-        }
-        writeln!(w).map_err(|e| io(&p, e))?;
+        let row: Vec<String> = sample_columns().map(|c| c.get(x).to_string()).collect();
+        writeln!(w, "{}", row.join(",")).map_err(|e| io(&p, e))?;
     }
     w.flush().map_err(|e| io(&p, e))?;
     let p = out.join("commands.csv");

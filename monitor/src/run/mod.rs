@@ -111,6 +111,63 @@ pub fn watch_ends(
         || (failed && idle && running_for > Duration::from_millis(300))
 }
 
+/// The monitor's three subscribers.
+struct Subs {
+    samples: watch::Subscriber<shm_schema::PlantSample>,
+    commands: watch::Subscriber<shm_schema::CurrentCommand>,
+    swaps: watch::Subscriber<shm_schema::SwapRequest>,
+}
+
+/// Step 3: drain, swap, note exits, pass Ctrl-C on as a STOP, until [`watch_ends`].
+fn watch_until_done(
+    rig: &Rig,
+    subs: &Subs,
+    kids: &mut Children,
+    launch: &Launch,
+    w: &mut Watch,
+    sw: &mut Swaps,
+    bar: &indicatif::ProgressBar,
+) {
+    let started = Instant::now();
+    let mut stop_sent = false;
+    loop {
+        let drained = w.drain(&subs.samples, &subs.commands, |c| sw.saw(c));
+        let mut idle = drained.idle();
+        bar.set_position(w.tally.samples);
+        let order =
+            sw.next(w.first_cmd_at, w.done(), || subs.swaps.receive().ok().flatten().map(|r| *r));
+        if let Some(o) = order {
+            sw.execute(o, kids, launch, rig);
+            idle = false;
+        }
+        sw.census_if_due(rig, w.done());
+        kids.poll();
+        if interrupted() && !stop_sent {
+            // Ask the plant to end the run; keep collecting until its final sample.
+            stop_sent = true;
+            let _ = rig.send_control(shm_schema::RigControl::bare(shm_schema::control::STOP));
+        }
+        let since_final = w.done_at.map(|t| t.elapsed());
+        let (p, c) = (kids.plant_exit, kids.ctrl_exit);
+        if watch_ends(since_final, p, c, interrupted(), idle, started.elapsed()) {
+            return;
+        }
+        if drained.samples < shm_schema::services::MONITOR_BUFFER / 4 {
+            // Nap even while samples flow: a monitor that spins takes a core from the loop it
+            // watches (lockstep runs as fast as plant and controller can), and a quarter of
+            // the subscriber buffer is far more than a nap lets pile up.
+            std::thread::sleep(Duration::from_millis(1));
+        }
+    }
+}
+
+/// `monitor swap` requests for this run: one subscriber per rig, so a second monitor fails.
+fn swap_requests(rig: &Rig) -> Result<watch::Subscriber<shm_schema::SwapRequest>, RigError> {
+    rig.swaps()?.subscriber_builder().create().map_err(|e| {
+        RigError::run(format!("iceoryx2: monitor/swap (another monitor on this rig?): {e:?}"))
+    })
+}
+
 /// Runs the scenario file, with `checks` besides its own; the run folder goes to `out`.
 pub fn run(scenario_path: &Path, out: &Path, checks: &[String]) -> Result<Summary, RigError> {
     let mut sc = Scenario::load(scenario_path)?;
@@ -143,10 +200,7 @@ pub fn run_scenario(
     rig.clean_stale();
     let samples = rig.samples()?;
     let commands = rig.commands()?;
-    // `monitor swap` requests for this run.
-    let sub_swap = rig.swaps()?.subscriber_builder().create().map_err(|e| {
-        RigError::run(format!("iceoryx2: monitor/swap (another monitor on this rig?): {e:?}"))
-    })?;
+    let sub_swap = swap_requests(&rig)?;
 
     // 1. start
     let bin = bin_dir();
@@ -174,43 +228,8 @@ pub fn run_scenario(
     let fallback = sc.plant_flag("--fallback").unwrap_or_else(|| defaults::FALLBACK.into());
     let mut sw = Swaps::new(sc.swap.clone(), sc.swap_command(&bin, scenario_dir), fallback);
     let bar = progress_bar(opts.progress && sc.mode == Mode::Realtime && sc.duration > 3.0, n);
-    let started = Instant::now();
-    let mut stop_sent = false;
-    loop {
-        let drained = w.drain(&sub_s, &sub_c, |c| sw.saw(c));
-        let mut idle = drained.idle();
-        bar.set_position(w.tally.samples);
-        let order =
-            sw.next(w.first_cmd_at, w.done(), || sub_swap.receive().ok().flatten().map(|r| *r));
-        if let Some(o) = order {
-            sw.execute(o, &mut kids, &launch, &rig);
-            idle = false;
-        }
-        sw.census_if_due(&rig, w.done());
-        kids.poll();
-        if interrupted() && !stop_sent {
-            // Ask the plant to end the run; keep collecting until its final sample.
-            stop_sent = true;
-            let _ = rig.send_control(shm_schema::RigControl::bare(shm_schema::control::STOP));
-        }
-        let since_final = w.done_at.map(|t| t.elapsed());
-        if watch_ends(
-            since_final,
-            kids.plant_exit,
-            kids.ctrl_exit,
-            interrupted(),
-            idle,
-            started.elapsed(),
-        ) {
-            break;
-        }
-        if drained.samples < shm_schema::services::MONITOR_BUFFER / 4 {
-            // Nap even while samples flow: a monitor that spins takes a core from the loop it
-            // watches (lockstep runs as fast as plant and controller can), and a quarter of
-            // the subscriber buffer is far more than a nap lets pile up.
-            std::thread::sleep(Duration::from_millis(1));
-        }
-    }
+    let subs = Subs { samples: sub_s, commands: sub_c, swaps: sub_swap };
+    watch_until_done(&rig, &subs, &mut kids, &launch, &mut w, &mut sw, &bar);
     bar.finish_and_clear();
 
     // 4. finish
@@ -228,19 +247,31 @@ pub fn run_scenario(
         let figures = serde_json::to_value(&summary).unwrap_or_default();
         summary.checks = sc.checks.iter().map(|c| c.judge(&figures)).collect();
     }
-
     // 5. write
+    write_outputs(sc, out, opts, &summary, &w)?;
+    Ok(summary)
+}
+
+/// summary.json, junit.xml when the scenario has checks, and (with `opts.files`) the data
+/// files and plots.
+fn write_outputs(
+    sc: &Scenario,
+    out: &Path,
+    opts: RunOptions,
+    summary: &Summary,
+    w: &Watch,
+) -> Result<(), RigError> {
     if !sc.checks.is_empty() {
         let p = out.join("junit.xml");
         std::fs::write(&p, checks::junit(&sc.name, &summary.checks)).map_err(|e| io(&p, e))?;
     }
     let p = out.join("summary.json");
-    std::fs::write(&p, serde_json::to_string_pretty(&summary).map_err(|e| io(&p, e))?)
+    std::fs::write(&p, serde_json::to_string_pretty(summary).map_err(|e| io(&p, e))?)
         .map_err(|e| io(&p, e))?;
     if opts.files {
-        folder::write_folder(out, &summary, &w.samples, &w.commands, &w.tally.rtt)?;
+        folder::write_folder(out, summary, &w.samples, &w.commands, &w.tally.rtt)?;
     }
-    Ok(summary)
+    Ok(())
 }
 
 fn progress_bar(show: bool, n: usize) -> indicatif::ProgressBar {
