@@ -29,6 +29,9 @@ enum Cmd {
         /// criteria").
         #[arg(long = "check", value_name = "CHECK")]
         checks: Vec<String>,
+        /// Replace the run folder when it holds an earlier run (default: refuse, exit 2).
+        #[arg(long)]
+        force: bool,
     },
     /// Sweep a grid of lockstep runs (delay bound, rate, placement, controller, ...) in
     /// parallel; write runs.csv, stability maps and a report.
@@ -150,7 +153,7 @@ fn us(ns: u64) -> f64 {
 /// error before or while running (its own exit code).
 fn main() -> ExitCode {
     let done = match Cli::parse().cmd {
-        Cmd::Run { scenario, out, checks } => run(&scenario, out, &checks),
+        Cmd::Run { scenario, out, checks, force } => run(&scenario, out, &checks, force),
         Cmd::Campaign { spec, out, doc, jobs } => campaign(spec, out, doc, jobs),
         Cmd::Pingpong { n, warmup, cpu_ping, cpu_pong, rate, timer, fifo, mlock } => {
             flag_value("timer", &timer).and_then(|timer| {
@@ -191,10 +194,15 @@ fn main() -> ExitCode {
 }
 
 /// `monitor run`: one scenario, its figures printed, exit 1 when the run or a check failed.
-fn run(scenario: &Path, out: Option<PathBuf>, checks: &[String]) -> Result<ExitCode, RigError> {
+fn run(
+    scenario: &Path,
+    out: Option<PathBuf>,
+    checks: &[String],
+    force: bool,
+) -> Result<ExitCode, RigError> {
     let name = scenario.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
     let out = out.unwrap_or_else(|| PathBuf::from("out/rig").join(name));
-    let s = monitor::run::run(scenario, &out, checks)?;
+    let s = monitor::run::run(scenario, &out, checks, force)?;
     print_summary(&s, &out);
     let checks = report_checks(&s.checks);
     let failed = s.plant_exit != Some(0)

@@ -3,11 +3,12 @@
 
 use crate::hops::Hops;
 use crate::stats::Figure;
+use rig_vocab::Mode;
 use shm_schema::{flags, name_of, CurrentCommand, PlantSample};
 
 pub struct Tally {
     period_ns: i64,
-    realtime: bool,
+    mode: Mode,
     pub samples: u64,
     pub commands: u64,
     pub sample_gaps: u64,
@@ -31,10 +32,10 @@ pub struct Tally {
 }
 
 impl Tally {
-    pub fn new(period_ns: i64, realtime: bool) -> Self {
+    pub fn new(period_ns: i64, mode: Mode) -> Self {
         Self {
             period_ns,
-            realtime,
+            mode,
             samples: 0,
             commands: 0,
             sample_gaps: 0,
@@ -60,12 +61,12 @@ impl Tally {
         self.samples += 1;
         if let Some(p) = &self.last {
             self.sample_gaps += s.seq.saturating_sub(p.seq + 1);
-            if self.realtime {
+            if self.mode == Mode::Realtime {
                 let d = s.t_pub_ns as i64 - p.t_pub_ns as i64;
                 self.jitter.record((d - self.period_ns).unsigned_abs());
             }
         }
-        if s.seq > 0 && self.realtime {
+        if s.seq > 0 && self.mode == Mode::Realtime {
             self.wake.record(s.wake_latency_ns.unsigned_abs());
         }
         // A held command is reported again by the following samples: counted once.
@@ -105,7 +106,7 @@ mod tests {
 
     #[test]
     fn a_held_answer_reported_by_several_samples_counts_once() {
-        let mut t = Tally::new(1_000_000, true);
+        let mut t = Tally::new(1_000_000, Mode::Realtime);
         let s = |seq, u_seq, rtt| PlantSample {
             seq,
             t_pub_ns: seq * 1_000_000,

@@ -68,6 +68,18 @@ fn rms(v: impl Iterator<Item = f64>) -> f64 {
     }
 }
 
+/// The paper's ripple metric: the RMS of T_sen minus its fitted fundamental at `freq` over
+/// [from, to); NaN with fewer than 10 samples there.
+fn ripple(t: &[f64], t_sen: &[f64], from: f64, to: f64, freq: f64) -> f64 {
+    let (tt, ts): (Vec<f64>, Vec<f64>) =
+        t.iter().zip(t_sen).filter(|(ti, _)| **ti >= from && **ti < to).unzip();
+    if tt.len() < 10 {
+        return f64::NAN;
+    }
+    let (_, _, _, r) = sine_fit(&tt, &ts, freq);
+    rms(r.into_iter())
+}
+
 /// `t`, true states and true T_sen per sample; `t_off` when the excitation ends (None: it
 /// lasts the whole run); the ripple of a sine excitation of `freq` Hz from `ripple_from`.
 pub fn verdict(
@@ -92,17 +104,8 @@ pub fn verdict(
     let speed_final =
         rms(t.iter().zip(&w).filter(|(ti, _)| **ti > end - FINAL_WINDOW).map(|(_, w)| *w));
     let ripple_rms = match freq {
-        Some(f) => {
-            let (tt, ts): (Vec<f64>, Vec<f64>) =
-                t.iter().zip(t_sen).filter(|(ti, _)| **ti >= ripple_from && **ti < off).unzip();
-            if tt.len() < 10 || !bounded {
-                f64::NAN
-            } else {
-                let (_, _, _, r) = sine_fit(&tt, &ts, f);
-                rms(r.into_iter())
-            }
-        }
-        None => f64::NAN,
+        Some(f) if bounded => ripple(t, t_sen, ripple_from, off, f),
+        _ => f64::NAN,
     };
     let threshold = (SETTLE_FRACTION * speed_excited).max(SETTLE_FLOOR);
     let hands_off = t_off.is_some_and(|o| end - o >= 2.0 * FINAL_WINDOW);

@@ -105,3 +105,30 @@ pub fn instance_of(path: &Path) -> String {
     let line = text.lines().find(|l| l.starts_with("instance")).unwrap();
     line.split('"').nth(1).unwrap().to_string()
 }
+
+/// The processes of rig `instance` (by pid): the plant names the instance on its command
+/// line, every process the monitor starts has it in its environment.
+pub fn rig_processes(instance: &str) -> Vec<String> {
+    let env = format!("EPS_HIL_INSTANCE={instance}");
+    let mut pids = Vec::new();
+    for entry in std::fs::read_dir("/proc").unwrap().flatten() {
+        let pid = entry.file_name().to_string_lossy().into_owned();
+        if pid.parse::<u32>().is_err() || pid == std::process::id().to_string() {
+            continue;
+        }
+        let read = |f: &str| std::fs::read(entry.path().join(f)).unwrap_or_default();
+        let hit = |b: Vec<u8>| {
+            b.split(|&c| c == 0).any(|a| a == instance.as_bytes() || a == env.as_bytes())
+        };
+        // A zombie (ended, not yet reaped) is not running.
+        let state =
+            String::from_utf8_lossy(&read("stat")).split(") ").nth(1).unwrap_or("").to_string();
+        if state.starts_with('Z') {
+            continue;
+        }
+        if hit(read("cmdline")) || hit(read("environ")) {
+            pids.push(pid);
+        }
+    }
+    pids
+}

@@ -23,7 +23,7 @@ fn pass_criteria_gate_the_run() {
 
     let args = |extra: &str| {
         let (sc, out) = (sc.to_str().unwrap().to_string(), out.to_str().unwrap().to_string());
-        run("monitor", &["run", "--scenario", &sc, "--out", &out, "--check", extra])
+        run("monitor", &["run", "--scenario", &sc, "--out", &out, "--force", "--check", extra])
     };
     let o = args("controller_exec_ns.max < 1");
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));

@@ -1,7 +1,9 @@
 //! Faults of the processes themselves: a rogue controller, a killed plant, SIGKILL of all, a
 //! schema mismatch.
 
-use crate::common::rig::{cert, instance_of, monitor, pdc_controller, read_csv, scenario, summary};
+use crate::common::rig::{
+    cert, instance_of, monitor, pdc_controller, read_csv, rig_processes, scenario, summary,
+};
 use crate::common::{bin, run, scratch, stderr};
 use std::process::Command;
 
@@ -139,23 +141,7 @@ fn a_new_run_after_sigkill_of_every_process_starts_normally() {
         .spawn()
         .unwrap();
     std::thread::sleep(std::time::Duration::from_millis(1500));
-    // Every process of this rig: the plant names the instance on its command line, the
-    // controller has it in its environment; the monitor is our child.
-    let mut pids = Vec::new();
-    for entry in std::fs::read_dir("/proc").unwrap().flatten() {
-        let pid = entry.file_name().to_string_lossy().into_owned();
-        if pid.parse::<u32>().is_err() || pid == std::process::id().to_string() {
-            continue;
-        }
-        let read = |f: &str| std::fs::read(entry.path().join(f)).unwrap_or_default();
-        let env = format!("EPS_HIL_INSTANCE={instance}");
-        let hit = |b: Vec<u8>| {
-            b.split(|&c| c == 0).any(|a| a == instance.as_bytes() || a == env.as_bytes())
-        };
-        if hit(read("cmdline")) || hit(read("environ")) {
-            pids.push(pid);
-        }
-    }
+    let pids = rig_processes(&instance);
     assert!(pids.len() >= 2, "plant and controller expected, found {pids:?}");
     let _ = mon.kill();
     for pid in &pids {
@@ -174,4 +160,62 @@ fn a_new_run_after_sigkill_of_every_process_starts_normally() {
     assert!(o.status.success(), "{}", stderr(&o));
     let s = summary(&out);
     assert_eq!((s["samples"].as_u64(), s["sample_gaps"].as_u64()), (Some(1001), Some(0)), "{s}");
+}
+
+/// A monitor killed with SIGKILL in the middle of a real-time run takes its plant and its
+/// controller with it: none is left behind to run on as an orphan.
+#[test]
+fn a_killed_monitor_leaves_no_rig_process_behind() {
+    let d = scratch("rig_monitor_killed");
+    let sc = scenario(&d, "monkilled", "realtime", 30.0, "sine:2:2", &pdc_controller());
+    let instance = instance_of(&sc);
+    let mut mon = Command::new(bin("monitor"))
+        .args(["run", "--scenario", sc.to_str().unwrap(), "--out", d.join("run").to_str().unwrap()])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let t0 = std::time::Instant::now();
+    while rig_processes(&instance).len() < 2 && t0.elapsed().as_secs() < 30 {
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    assert_eq!(rig_processes(&instance).len(), 2, "plant and controller never both started");
+    let _ = mon.kill();
+    let _ = mon.wait();
+    // The kernel kills them as the monitor dies; give a loaded machine time to schedule it.
+    let t1 = std::time::Instant::now();
+    while !rig_processes(&instance).is_empty() && t1.elapsed().as_secs() < 10 {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let left = rig_processes(&instance);
+    for pid in &left {
+        let _ = Command::new("kill").args(["-KILL", pid]).status();
+    }
+    assert!(left.is_empty(), "left running after the monitor's SIGKILL: {left:?}");
+}
+
+/// A run folder that holds an earlier run is refused (exit 2, naming --force), so no file of
+/// that run passes for this one's; --force clears it first.
+#[test]
+fn a_run_folder_holding_an_earlier_run_is_refused_unless_forced() {
+    let d = scratch("rig_fresh_folder");
+    let sc = scenario(&d, "fresh", "lockstep", 0.2, "sine:2:2", &pdc_controller());
+    let out = d.join("run");
+    let o = monitor(&sc, &out);
+    assert!(o.status.success(), "{}", stderr(&o));
+    std::fs::write(out.join("junit.xml"), "<testsuites/>").unwrap();
+    let o = monitor(&sc, &out);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(
+        e.contains("holds an earlier run") && e.contains("--force") && e.lines().count() == 1,
+        "{e}"
+    );
+    let o = run(
+        "monitor",
+        &["run", "--scenario", sc.to_str().unwrap(), "--out", out.to_str().unwrap(), "--force"],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(!out.join("junit.xml").exists(), "the earlier run's junit.xml survived --force");
+    assert_eq!(summary(&out)["samples"], 201);
 }

@@ -47,15 +47,34 @@ fn spawn(
     };
     let mut c = Command::new(&cmd[0]);
     c.args(&cmd[1..]).env("EPS_HIL_INSTANCE", instance).stdin(Stdio::null()).stderr(stderr);
-    if let Some(set) = cpus {
-        use std::os::unix::process::CommandExt as _;
-        // SAFETY: the closure makes one async-signal-safe system call and allocates nothing.
-        unsafe {
-            c.pre_exec(move || set.apply());
-        }
+    // SAFETY: getpid is async-signal-safe; it is read here, before the fork.
+    let monitor = unsafe { libc::getpid() };
+    use std::os::unix::process::CommandExt as _;
+    // SAFETY: the closure makes async-signal-safe system calls only and allocates nothing.
+    unsafe {
+        c.pre_exec(move || die_with(monitor, cpus));
     }
     c.spawn()
         .map_err(|e| RigError::usage(format!("{what} command '{}': cannot start: {e}", cmd[0])))
+}
+
+/// In the child, before exec: it gets SIGKILL when the monitor ends, however the monitor
+/// ends (a crash, SIGKILL), so a run never leaves a plant or controller behind; and it runs
+/// on `cpus`. A monitor already gone by then (the fork raced its death) fails the start.
+fn die_with(monitor: libc::pid_t, cpus: Option<CpuSet>) -> std::io::Result<()> {
+    // SAFETY: prctl and getppid are async-signal-safe and touch no memory of ours.
+    unsafe {
+        if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL as libc::c_ulong) != 0 {
+            return Err(std::io::Error::last_os_error());
+        }
+        if libc::getppid() != monitor {
+            return Err(std::io::Error::from_raw_os_error(libc::ESRCH));
+        }
+    }
+    match cpus {
+        Some(set) => set.apply(),
+        None => Ok(()),
+    }
 }
 
 fn kill(c: &mut Child) {

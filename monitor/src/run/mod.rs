@@ -168,10 +168,37 @@ fn swap_requests(rig: &Rig) -> Result<watch::Subscriber<shm_schema::SwapRequest>
     })
 }
 
-/// Runs the scenario file, with `checks` besides its own; the run folder goes to `out`.
-pub fn run(scenario_path: &Path, out: &Path, checks: &[String]) -> Result<Summary, RigError> {
+/// The files that show a folder holds a run.
+const RUN_FILES: [&str; 6] =
+    ["summary.json", "junit.xml", "samples.csv", "commands.csv", "run.mcap", "scenario.toml"];
+
+/// A run folder is fresh: one that holds an earlier run is refused, so that no file of that
+/// run is taken for this one's, unless `force`, which clears it first.
+pub fn fresh_folder(out: &Path, force: bool) -> Result<(), RigError> {
+    let Some(earlier) = RUN_FILES.iter().find(|f| out.join(f).exists()) else {
+        return Ok(());
+    };
+    if !force {
+        return Err(RigError::usage(format!(
+            "--out {}: holds an earlier run ({earlier}); give --force to replace it",
+            out.display()
+        )));
+    }
+    std::fs::remove_dir_all(out)
+        .map_err(|e| RigError::usage(format!("--out {}: {e}", out.display())))
+}
+
+/// Runs the scenario file, with `checks` besides its own; the run folder goes to `out`, which
+/// must be fresh unless `force`.
+pub fn run(
+    scenario_path: &Path,
+    out: &Path,
+    checks: &[String],
+    force: bool,
+) -> Result<Summary, RigError> {
     let mut sc = Scenario::load(scenario_path)?;
     sc.add_checks(checks).map_err(|e| RigError::usage(format!("--check {e}")))?;
+    fresh_folder(out, force)?;
     let scenario_dir =
         scenario_path.parent().map(Path::to_path_buf).unwrap_or_else(|| PathBuf::from("."));
     let summary =
@@ -223,7 +250,7 @@ pub fn run_scenario(
     // 3. watch
     let n = (sc.duration * sc.rate_hz).round() as usize + 1;
     let period_ns = (1e9 / sc.rate_hz).round() as i64;
-    let tally = Tally::new(period_ns, sc.mode == Mode::Realtime);
+    let tally = Tally::new(period_ns, sc.mode);
     let mut w = Watch::new(tally, n, sc.record_every.max(1) as u64);
     let fallback = sc.plant_flag("--fallback").unwrap_or_else(|| defaults::FALLBACK.into());
     let mut sw = Swaps::new(sc.swap.clone(), sc.swap_command(&bin, scenario_dir), fallback);
