@@ -39,7 +39,7 @@ for i in $(seq 1 "$rounds"); do
   for b in A B; do
     dir=$([ $b = A ] && echo "$1" || echo "$2")
     for rate in 1000 10000; do
-      "$dir/monitor" run --scenario "$out/$b-$rate.toml" --out "$out/$b-$rate-$i" >/dev/null
+      "$dir/monitor" run --scenario "$out/$b-$rate.toml" --out "$out/$b-$rate-$i" >/dev/null 2>>"$out/stderr.log"
     done
   done
 done

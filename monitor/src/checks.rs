@@ -184,35 +184,56 @@ pub fn judge_folder(
     }
     if let Some(j) = junit_path {
         let name = summary["scenario"].as_str().unwrap_or("run");
-        std::fs::write(j, junit(name, &results))
+        // A summary from before `failures` was recorded says nothing of its run's end.
+        let failures: Vec<String> = match summary.get("failures") {
+            Some(Value::Array(a)) => {
+                a.iter().map(|v| v.as_str().unwrap_or("?").to_string()).collect()
+            }
+            _ => vec!["summary.json does not say how the run ended (no 'failures')".into()],
+        };
+        let wall_s = summary["wall_s"].as_f64().unwrap_or(0.0);
+        crate::run::write_atomic(j, junit(name, &failures, &results, wall_s).as_bytes())
             .map_err(|e| RigError::run(format!("{}: {e}", j.display())))?;
     }
     Ok(results)
 }
 
-/// The checks as a JUnit report (one test case each), which CI servers show as tests.
-pub fn junit(suite: &str, results: &[CheckResult]) -> String {
-    let esc = |s: &str| {
-        s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
+/// The run as a JUnit report, which CI servers show as tests: a "run" case first, failing
+/// with `failures` (why the run itself failed; a run that failed makes no check pass), then
+/// a case per check with the value it found. The suite carries the run's wall time.
+pub fn junit(suite: &str, failures: &[String], results: &[CheckResult], wall_s: f64) -> String {
+    use quick_junit::{NonSuccessKind, Report, TestCase, TestCaseStatus, TestSuite};
+    let failed = |message: String| {
+        let mut st = TestCaseStatus::non_success(NonSuccessKind::Failure);
+        st.set_message(message);
+        st
     };
-    let failures = results.iter().filter(|r| !r.pass).count();
-    let mut x = format!(
-        "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<testsuite name=\"{}\" tests=\"{}\" failures=\"{failures}\">\n",
-        esc(suite),
-        results.len()
-    );
+    let time = std::time::Duration::from_secs_f64(wall_s.max(0.0));
+    let mut s = TestSuite::new(suite);
+    s.set_time(time);
+    let status = match failures {
+        [] => TestCaseStatus::success(),
+        f => failed(f.join("; ")),
+    };
+    let mut run = TestCase::new("run", status);
+    run.set_classname(suite).set_time(time);
+    s.add_test_case(run);
     for r in results {
-        x += &format!("  <testcase classname=\"{}\" name=\"{}\"", esc(suite), esc(&r.check));
-        if r.pass {
-            x += "/>\n";
+        let found = format!("found {}", r.value);
+        let status = if r.pass && failures.is_empty() {
+            TestCaseStatus::success()
+        } else if r.pass {
+            failed(format!("{found}, but the run failed"))
         } else {
-            x += &format!(
-                "><failure message=\"{}\"/></testcase>\n",
-                esc(&format!("found {}", r.value))
-            );
-        }
+            failed(found.clone())
+        };
+        let mut case = TestCase::new(r.check.as_str(), status);
+        case.set_classname(suite).set_system_out(found);
+        s.add_test_case(case);
     }
-    x + "</testsuite>\n"
+    let mut report = Report::new(suite);
+    report.set_time(time).add_test_suite(s);
+    report.to_string().unwrap_or_default()
 }
 
 #[cfg(test)]
@@ -276,16 +297,26 @@ mod tests {
     }
 
     #[test]
-    fn junit_lists_every_check_and_escapes_it() {
+    fn junit_has_the_run_and_every_check_with_its_value() {
         let s = shape();
         let run = json!({"sample_gaps": 1, "round_trip_ns": {"p50": 1, "p99_9": 1}});
         let r: Vec<CheckResult> = ["sample_gaps == 0", "round_trip_ns.p50 < 5"]
             .iter()
             .map(|t| Check::parse(t, &s).unwrap().judge(&run))
             .collect();
-        let x = junit("paper_2Hz", &r);
-        assert!(x.contains("tests=\"2\" failures=\"1\""), "{x}");
-        assert!(x.contains("name=\"round_trip_ns.p50 &lt; 5\"/>"), "{x}");
-        assert!(x.contains("<failure message=\"found 1\"/>"), "{x}");
+        let x = junit("paper_2Hz", &[], &r, 1.5);
+        assert!(x.contains("tests=\"3\"") && x.contains("failures=\"1\""), "{x}");
+        assert!(x.contains("name=\"round_trip_ns.p50 &lt; 5\""), "{x}");
+        assert!(x.contains("<failure message=\"found 1\""), "{x}");
+        assert!(x.contains("<system-out>found 1</system-out>"), "{x}");
+        assert!(
+            x.contains("<testcase name=\"run\" classname=\"paper_2Hz\" time=\"1.500\"/>"),
+            "{x}"
+        );
+        // A failed run fails its "run" case and every check, even those whose figure passed.
+        let x = junit("paper_2Hz", &["no sample arrived".into()], &r, 0.0);
+        assert!(x.contains("failures=\"3\""), "{x}");
+        assert!(x.contains("message=\"no sample arrived\""), "{x}");
+        assert!(x.contains("found 1, but the run failed"), "{x}");
     }
 }

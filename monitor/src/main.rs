@@ -205,19 +205,10 @@ fn run(
     let s = monitor::run::run(scenario, &out, checks, force)?;
     print_summary(&s, &out);
     let checks = report_checks(&s.checks);
-    let failed = s.plant_exit != Some(0)
-        || s.controller_exit != Some(0)
-        || s.interrupted
-        || s.swap_error.is_some();
-    if !failed {
+    if s.failures.is_empty() {
         return Ok(checks);
     }
-    eprintln!(
-        "monitor: error: the run failed (plant exit {:?}, controller exit {:?}{})",
-        s.plant_exit,
-        s.controller_exit,
-        if s.interrupted { ", interrupted" } else { "" }
-    );
+    eprintln!("monitor: error: the run failed: {}", s.failures.join("; "));
     Ok(ExitCode::from(1))
 }
 

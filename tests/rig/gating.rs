@@ -19,7 +19,7 @@ fn pass_criteria_gate_the_run() {
     assert_eq!(s["checks"].as_array().unwrap().len(), 2);
     assert!(s["checks"].as_array().unwrap().iter().all(|c| c["pass"] == true), "{}", s["checks"]);
     let junit = std::fs::read_to_string(out.join("junit.xml")).unwrap();
-    assert!(junit.contains("tests=\"2\" failures=\"0\""), "{junit}");
+    assert!(junit.contains("tests=\"3\"") && junit.contains("failures=\"0\""), "{junit}");
 
     let args = |extra: &str| {
         let (sc, out) = (sc.to_str().unwrap().to_string(), out.to_str().unwrap().to_string());
@@ -47,7 +47,8 @@ fn pass_criteria_gate_the_run() {
         &["check", run_dir, "--check", "sample_gaps == 0", "--junit", junit.to_str().unwrap()],
     );
     assert!(o.status.success(), "{}", stderr(&o));
-    assert!(std::fs::read_to_string(&junit).unwrap().contains("tests=\"1\" failures=\"0\""));
+    let x = std::fs::read_to_string(&junit).unwrap();
+    assert!(x.contains("tests=\"2\"") && x.contains("failures=\"0\""), "{x}");
     let o = run("monitor", &["check", run_dir, "--check", "controller_exec_ns.max < 1"]);
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     let o = run("monitor", &["check", "/nonexistent/run", "--check", "sample_gaps == 0"]);

@@ -111,7 +111,7 @@ fn a_killed_plant_fails_the_run_but_the_monitor_keeps_its_data() {
     let o = mon.wait_with_output().unwrap();
     assert_eq!(o.status.code(), Some(1), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(
-        String::from_utf8_lossy(&o.stderr).contains("plant exit"),
+        String::from_utf8_lossy(&o.stderr).contains("the plant was ended by a signal"),
         "{}",
         String::from_utf8_lossy(&o.stderr)
     );
@@ -216,6 +216,47 @@ fn a_run_folder_holding_an_earlier_run_is_refused_unless_forced() {
         &["run", "--scenario", sc.to_str().unwrap(), "--out", out.to_str().unwrap(), "--force"],
     );
     assert!(o.status.success(), "{}", stderr(&o));
-    assert!(!out.join("junit.xml").exists(), "the earlier run's junit.xml survived --force");
+    let junit = std::fs::read_to_string(out.join("junit.xml")).unwrap();
+    assert!(
+        junit.contains("name=\"run\""),
+        "the earlier run's junit.xml survived --force: {junit}"
+    );
     assert_eq!(summary(&out)["samples"], 201);
+}
+
+/// A run folder on a full disk (a 64 KiB tmpfs this test mounts, as root) fails the run (exit
+/// 1), and no verdict on disk says otherwise: a summary.json or junit.xml that could be
+/// written records the failure, none is left half-written.
+#[test]
+fn a_full_disk_fails_the_run_and_no_verdict_says_otherwise() {
+    let d = scratch("rig_full_disk");
+    let small = d.join("small");
+    std::fs::create_dir_all(&small).unwrap();
+    let mounted = Command::new("mount")
+        .args(["-t", "tmpfs", "-o", "size=64k", "tmpfs", small.to_str().unwrap()])
+        .stderr(std::process::Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success());
+    if !mounted {
+        eprintln!("a_full_disk_fails_the_run: SKIPPED, cannot mount a tmpfs here (needs root)");
+        return;
+    }
+    let sc = scenario(&d, "fulldisk", "lockstep", 2.0, "sine:2:2", &pdc_controller());
+    let out = small.join("run");
+    let o = monitor(&sc, &out);
+    let names: Vec<String> = std::fs::read_dir(&out)
+        .map(|r| r.flatten().map(|e| e.file_name().to_string_lossy().into_owned()).collect())
+        .unwrap_or_default();
+    let summary_text = std::fs::read_to_string(out.join("summary.json")).ok();
+    let junit = std::fs::read_to_string(out.join("junit.xml")).ok();
+    let _ = Command::new("umount").arg(&small).status();
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(!names.iter().any(|n| n.ends_with(".tmp")), "half-written files left: {names:?}");
+    if let Some(t) = summary_text {
+        let s: serde_json::Value = serde_json::from_str(&t).expect("summary.json is whole");
+        assert!(!s["failures"].as_array().unwrap().is_empty(), "summary.json says the run passed");
+    }
+    if let Some(x) = junit {
+        assert!(!x.contains("failures=\"0\""), "junit.xml is green: {x}");
+    }
 }

@@ -241,6 +241,7 @@ pub fn run_scenario(
         cpus: sc.monitor_cpu.and_then(|_| CpuSet::current()),
     };
     shm_schema::os::pin(sc.monitor_cpu, "monitor");
+    let started = Instant::now();
     let mut kids = Children::start(&launch, &plant_cmd, &ctrl_cmd)?;
     // 2. join
     let sub_c = join_after(&commands, &mut kids)?;
@@ -268,6 +269,7 @@ pub fn run_scenario(
         plant_command: plant_cmd,
         controller_command: ctrl_cmd,
         started_unix_s,
+        started,
     };
     let mut summary = summary::build(sc, &params, what, &w, sw, &kids, interrupted);
     if !sc.checks.is_empty() {
@@ -275,28 +277,47 @@ pub fn run_scenario(
         summary.checks = sc.checks.iter().map(|c| c.judge(&figures)).collect();
     }
     // 5. write
-    write_outputs(sc, out, opts, &summary, &w)?;
+    write_outputs(sc, out, opts, &mut summary, &w)?;
     Ok(summary)
 }
 
-/// summary.json, junit.xml when the scenario has checks, and (with `opts.files`) the data
-/// files and plots.
+/// The run folder, crash-safe: the data files first, then summary.json, then junit.xml, each
+/// written under a temporary name and renamed, so that a verdict is never on disk beside
+/// data it does not describe. A data file that cannot be written fails the run (it joins
+/// `summary.failures`); a summary or report that cannot be written is an error.
 fn write_outputs(
     sc: &Scenario,
     out: &Path,
     opts: RunOptions,
-    summary: &Summary,
+    summary: &mut Summary,
     w: &Watch,
 ) -> Result<(), RigError> {
-    if !sc.checks.is_empty() {
-        let p = out.join("junit.xml");
-        std::fs::write(&p, checks::junit(&sc.name, &summary.checks)).map_err(|e| io(&p, e))?;
+    if opts.files {
+        if let Err(e) = folder::write_folder(out, summary, &w.samples, &w.commands, &w.tally.rtt) {
+            summary.failures.push(format!("run folder: {e}"));
+        }
     }
     let p = out.join("summary.json");
-    std::fs::write(&p, serde_json::to_string_pretty(summary).map_err(|e| io(&p, e))?)
-        .map_err(|e| io(&p, e))?;
-    if opts.files {
-        folder::write_folder(out, summary, &w.samples, &w.commands, &w.tally.rtt)?;
+    let text = serde_json::to_string_pretty(summary).map_err(|e| io(&p, e))?;
+    write_atomic(&p, text.as_bytes()).map_err(|e| io(&p, e))?;
+    let p = out.join("junit.xml");
+    let report = checks::junit(&sc.name, &summary.failures, &summary.checks, summary.wall_s);
+    write_atomic(&p, report.as_bytes()).map_err(|e| io(&p, e))
+}
+
+/// Writes `path` whole or not at all: to a temporary name beside it, synced, then renamed.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    use std::io::Write as _;
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let tmp = path.with_file_name(format!(".{name}.tmp"));
+    let written = (|| {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()
+    })();
+    if let Err(e) = written.and_then(|()| std::fs::rename(&tmp, path)) {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(e);
     }
     Ok(())
 }

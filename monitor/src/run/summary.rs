@@ -72,6 +72,14 @@ pub struct Summary {
     pub plant_exit: Option<i32>,
     pub controller_exit: Option<i32>,
     pub interrupted: bool,
+    /// The plant's final sample arrived: the run went to its end (or to a requested stop).
+    pub completed: bool,
+    /// Wall-clock length of the run (s), from starting the processes to the end of the watch.
+    pub wall_s: f64,
+    /// Why the run itself failed; empty: it ran to its end, every process exited with 0 and
+    /// the run folder was written. Any entry fails the run (exit 1, a failing "run" case in
+    /// junit.xml), whatever the checks say.
+    pub failures: Vec<String>,
     /// The scenario's pass criteria, judged on the figures above (crate::checks).
     pub checks: Vec<CheckResult>,
 }
@@ -123,12 +131,46 @@ fn check_delays(sc: &Scenario, p: &plant_proc::Params, ss: &[PlantSample]) -> De
     c
 }
 
+/// Why a run failed, from how it ended (pure, so that every way is unit-tested).
+pub fn run_failures(
+    plant_exit: Option<i32>,
+    controller_exit: Option<i32>,
+    interrupted: bool,
+    swap_error: Option<&str>,
+    samples: u64,
+    completed: bool,
+) -> Vec<String> {
+    let mut f = Vec::new();
+    let exit = |who: &str, e: Option<i32>| match e {
+        Some(0) => None,
+        Some(-1) => Some(format!("the {who} was ended by a signal")),
+        Some(c) => Some(format!("the {who} exited with {c}")),
+        None => Some(format!("the {who} did not end and was killed")),
+    };
+    f.extend(exit("plant", plant_exit));
+    f.extend(exit("controller", controller_exit));
+    if interrupted {
+        f.push("interrupted (Ctrl-C or SIGTERM)".into());
+    }
+    if let Some(e) = swap_error {
+        f.push(format!("swap: {e}"));
+    }
+    if samples == 0 {
+        f.push("no sample arrived".into());
+    } else if !completed {
+        f.push("the plant's final sample never arrived".into());
+    }
+    f
+}
+
 /// What ran, known before the run starts.
 pub struct Provenance {
     pub instance: String,
     pub plant_command: Vec<String>,
     pub controller_command: Vec<String>,
     pub started_unix_s: f64,
+    /// When the processes were started.
+    pub started: std::time::Instant,
 }
 
 /// The summary of a finished run, its checks not judged yet.
@@ -192,10 +234,51 @@ pub fn build(
         swaps: sw.records,
         census_start: sw.census_start,
         census_end: sw.census_end,
-        swap_error: sw.error,
+        swap_error: sw.error.clone(),
         plant_exit: kids.plant_exit,
         controller_exit: kids.ctrl_exit,
         interrupted,
+        completed: w.done(),
+        wall_s: what.started.elapsed().as_secs_f64(),
+        failures: run_failures(
+            kids.plant_exit,
+            kids.ctrl_exit,
+            interrupted,
+            sw.error.as_deref(),
+            tally.samples,
+            w.done(),
+        ),
         checks: Vec::new(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::run_failures;
+
+    #[test]
+    fn a_whole_run_has_no_failures() {
+        assert!(run_failures(Some(0), Some(0), false, None, 501, true).is_empty());
+    }
+
+    #[test]
+    fn every_way_a_run_can_fail_is_named() {
+        let f = |p, c, i, s, n, done| run_failures(p, c, i, s, n, done).join("; ");
+        assert_eq!(f(Some(1), Some(0), false, None, 9, true), "the plant exited with 1");
+        assert_eq!(
+            f(Some(0), Some(-1), false, None, 9, true),
+            "the controller was ended by a signal"
+        );
+        assert_eq!(f(None, Some(0), false, None, 9, true), "the plant did not end and was killed");
+        assert_eq!(f(Some(0), Some(0), true, None, 9, true), "interrupted (Ctrl-C or SIGTERM)");
+        assert_eq!(
+            f(Some(0), Some(0), false, Some("x: cannot start"), 9, true),
+            "swap: x: cannot start"
+        );
+        assert_eq!(f(Some(0), Some(0), false, None, 0, false), "no sample arrived");
+        assert_eq!(
+            f(Some(0), Some(0), false, None, 9, false),
+            "the plant's final sample never arrived"
+        );
     }
 }
