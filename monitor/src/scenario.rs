@@ -4,7 +4,7 @@ use crate::checks::Check;
 use crate::swap::SwapPlan;
 use plant_proc::inject::DelaySchedule;
 use plant_proc::Params;
-use rig_vocab::{DelayEvent, DelayProfile, Fault, Mode, RigError};
+use rig_vocab::{defaults, DelayEvent, DelayProfile, Fault, Mode, Placement, RigError};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
@@ -76,6 +76,18 @@ pub struct Scenario {
     pub checks: Vec<Check>,
 }
 
+/// The most samples (and as many commands) a run keeps in memory for its files and verdict,
+/// about 3.4 GB: longer runs record every Nth (`record_every`).
+pub const MAX_RECORDED: u64 = 10_000_000;
+
+/// The folder `{scenario}` stands for: the file's own, "." for a bare file name.
+pub fn folder_of(path: &Path) -> PathBuf {
+    match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    }
+}
+
 fn one() -> u32 {
     1
 }
@@ -143,6 +155,40 @@ impl Scenario {
                 return bad("excitation_end", "must lie inside (0, duration)");
             }
         }
+        if let Some(r) = s.ripple_from {
+            if !(r.is_finite() && r >= 0.0 && r < s.duration) {
+                return bad("ripple_from", "must lie inside [0, duration)");
+            }
+        }
+        if let Some(m) = s.max_delay {
+            if !(m.is_finite() && (0.0..=defaults::MAX_DELAY_LIMIT_S).contains(&m)) {
+                let limit = defaults::MAX_DELAY_LIMIT_S;
+                return bad("max_delay", &format!("must lie in [0, {limit}] s"));
+            }
+        }
+        let recorded = s.duration * s.rate_hz / s.record_every as f64;
+        if recorded > MAX_RECORDED as f64 {
+            return bad(
+                "duration",
+                &format!(
+                    "duration × rate_hz / record_every = {recorded:.0} recorded samples, more \
+                     than the {MAX_RECORDED} the monitor keeps; raise record_every"
+                ),
+            );
+        }
+        if let Some(i) = &s.instance {
+            if let Err(e) = shm_schema::services::check_instance(i) {
+                return bad("instance", &e.to_string());
+            }
+        }
+        if let Err(e) = plant_proc::signals::DriverTorque::parse(&s.td, s.duration) {
+            return bad("td", &e.msg);
+        }
+        if let Some(t) = &s.timer {
+            if let Err(e) = shm_schema::os::Timer::parse(t) {
+                return bad("timer", &e.to_string());
+            }
+        }
         // Parse what the plant will parse, so that a bad entry names this file and field.
         let check = |field: &str, r: Result<(), rig_vocab::SpecError>| {
             r.map_err(|e| RigError::usage(format!("{origin}: field '{field}': {e}")))
@@ -160,10 +206,30 @@ impl Scenario {
         for f in &s.faults {
             check("faults", Fault::parse(f).map(drop))?;
         }
+        s.check_reach(&origin)?;
         let texts = s.check_texts.clone();
         s.add_checks(&texts)
             .map_err(|e| RigError::usage(format!("{origin}: field 'checks': {e}")))?;
         Ok(s)
+    }
+
+    /// Every declared delay within the delay lines' reach (`max_delay`, or the plant's default),
+    /// as the plant checks it, so that the error names this file's field.
+    fn check_reach(&self, origin: &str) -> Result<(), RigError> {
+        let p = self.params()?;
+        let sched = self.schedule(&p);
+        let plant_delay = sched.initial[Placement::Plant as usize].max();
+        let max_delay = self.max_delay.unwrap_or(defaults::MAX_DELAY_S);
+        for pl in Placement::ALL {
+            if sched.max(pl) > max_delay.max(plant_delay) + 1e-12 {
+                return Err(RigError::usage(format!(
+                    "{origin}: field 'max_delay': the {} delay reaches {} s, beyond max_delay = {max_delay} s",
+                    pl.name(),
+                    sched.max(pl)
+                )));
+            }
+        }
+        Ok(())
     }
 
     /// Parses pass criteria (the scenario's, or `monitor run --check`) against the form of

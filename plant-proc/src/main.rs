@@ -169,7 +169,7 @@ struct RunArgs {
     #[arg(long = "fault", value_name = "SPEC")]
     faults: Vec<String>,
     /// The largest delay the run may switch to (s), by event or live control.
-    #[arg(long, default_value_t = 0.05)]
+    #[arg(long, default_value_t = defaults::MAX_DELAY_S, allow_negative_numbers = true)]
     max_delay: f64,
     /// Announce this schema version instead of the built-in one (to test peers' checks).
     #[arg(long, hide = true)]
@@ -274,7 +274,14 @@ fn run_process(a: RunArgs) -> Result<(), RigError> {
     use plant_proc::inject::{DelaySchedule, Injector};
     use plant_proc::process::{run, ProcessConfig};
     use rig_vocab::{DelayEvent, Fault, Placement};
-    let max_delay = a.max_delay.max(0.0);
+    if !(a.max_delay.is_finite() && (0.0..=defaults::MAX_DELAY_LIMIT_S).contains(&a.max_delay)) {
+        return Err(RigError::usage(format!(
+            "--max-delay {}: must lie in [0, {}] s (the delay lines are allocated for it)",
+            a.max_delay,
+            defaults::MAX_DELAY_LIMIT_S
+        )));
+    }
+    let max_delay = a.max_delay;
     let (p, mut plant, periods) = a.plant.build_with_max_delay(max_delay)?;
     let meas = DelayProfile::parse(&a.delay_meas).map_err(|e| flag("delay-meas", e))?;
     let cmd = DelayProfile::parse(&a.delay_cmd).map_err(|e| flag("delay-cmd", e))?;

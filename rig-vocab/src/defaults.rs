@@ -11,5 +11,11 @@ pub const FALLBACK: &str = "ramp:200";
 /// Periods without a fresh command before the fallback engages.
 pub const WATCHDOG_PERIODS: u64 = 3;
 
+/// The largest delay a run may switch to when it names none (s): it sizes the delay lines.
+pub const MAX_DELAY_S: f64 = 0.05;
+
+/// The largest `max_delay` a run may ask for (s): the delay lines are allocated for it at start.
+pub const MAX_DELAY_LIMIT_S: f64 = 10.0;
+
 /// Fraction of the period the real-time plant watches for the answer to its sample.
 pub const ANSWER_WINDOW: f64 = 0.5;

@@ -33,7 +33,11 @@ impl fmt::Display for SchemaError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             Self::Instance { name } => {
-                write!(f, "--instance '{name}': use letters, digits, '-' and '_'")
+                write!(
+                    f,
+                    "--instance '{name}': use 1 to {} letters, digits, '-' and '_'",
+                    crate::services::MAX_INSTANCE_LEN
+                )
             }
             Self::Config { source, why } => write!(f, "{source}: {why}"),
             Self::Node { detail } => write!(f, "iceoryx2: create node: {detail}"),

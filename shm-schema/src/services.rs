@@ -57,6 +57,22 @@ pub fn iceoryx2_config() -> Result<iceoryx2::config::Config, SchemaError> {
 /// config/iceoryx2.toml.
 pub const BUILT_IN_CONFIG: &str = include_str!("../../config/iceoryx2.toml");
 
+/// The longest instance name: every node and service name built from it (the longest,
+/// `eps-hil-<instance>-ctrl-<pid>` and `eps-hil/<instance>/plant/sample-ready`) then stays
+/// far inside what iceoryx2 accepts, in every process.
+pub const MAX_INSTANCE_LEN: usize = 64;
+
+/// An instance name every rig process accepts: 1 to MAX_INSTANCE_LEN letters, digits, '-', '_'.
+pub fn check_instance(instance: &str) -> Result<(), SchemaError> {
+    let ok = (1..=MAX_INSTANCE_LEN).contains(&instance.len())
+        && instance.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_');
+    if ok {
+        Ok(())
+    } else {
+        Err(SchemaError::Instance { name: instance.to_string() })
+    }
+}
+
 /// A rig instance: a node and the service names under `eps-hil/<instance>/`.
 pub struct Rig {
     pub instance: String,
@@ -70,11 +86,7 @@ fn err(what: &str, e: impl std::fmt::Debug) -> SchemaError {
 impl Rig {
     /// Creates this process's node (`role` names it) with [`iceoryx2_config`].
     pub fn new(instance: &str, role: &str) -> Result<Self, SchemaError> {
-        if instance.is_empty()
-            || !instance.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
-        {
-            return Err(SchemaError::Instance { name: instance.to_string() });
-        }
+        check_instance(instance)?;
         set_log_level(LogLevel::Error);
         let name = NodeName::new(&format!("eps-hil-{instance}-{role}"))
             .map_err(|e| err("node name", e))?;

@@ -1,7 +1,7 @@
 //! Bad configuration: a wrong controller path, a malformed scenario or certificate, another
 //! iceoryx2 configuration.
 
-use crate::common::rig::{monitor, pdc_controller, scenario, summary, with_lines};
+use crate::common::rig::{cert, monitor, pdc_controller, scenario, summary, with_lines};
 use crate::common::{bin, root, scratch, stderr};
 use std::process::Command;
 
@@ -45,6 +45,16 @@ fn a_malformed_scenario_names_the_field() {
         ("[swap]\nfirst = 0.5", "swap", "realtime"),
         ("checks = [\"round_trip.p99 < 5\"]", "checks", "has no 'round_trip'"),
         ("checks = [\"verdict.class < stable\"]", "checks", "only == or !="),
+        ("max_delay = nan", "max_delay", "must lie in [0, 10] s"),
+        ("max_delay = 1e9", "max_delay", "must lie in [0, 10] s"),
+        ("ripple_from = nan", "ripple_from", "must lie inside"),
+        ("delay_meas = \"const:0.2\"", "max_delay", "the measurement delay reaches 0.2 s"),
+        ("timer = \"sleepy\"", "timer", "expected nanosleep"),
+        (
+            "instance = \"i23456789012345678901234567890123456789012345678901234567890123456\"",
+            "instance",
+            "1 to 64",
+        ),
     ] {
         std::fs::write(&p, format!("{base}{extra}\n[controller]\ncommand = [\"x\"]\n")).unwrap();
         let o = monitor(&p, &d.join("run"));
@@ -53,6 +63,45 @@ fn a_malformed_scenario_names_the_field() {
         assert!(e.contains("bad.toml") && e.contains(field) && e.contains(needle), "{extra}: {e}");
         assert_eq!(e.lines().count(), 1, "{e}");
     }
+    // What memory cannot hold, and what the plant would refuse, is refused before it starts.
+    for (body, field, needle) in [
+        ("duration = 1e5\ntd = \"sine:1:1\"\n", "duration", "raise record_every"),
+        ("duration = 1.0\ntd = \"sine:1\"\n", "td", "sine"),
+    ] {
+        let text =
+            format!("name = \"x\"\nmode = \"lockstep\"\n{body}[controller]\ncommand = [\"x\"]\n");
+        std::fs::write(&p, text).unwrap();
+        let o = monitor(&p, &d.join("run"));
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{body}: {e}");
+        assert!(e.contains(&format!("field '{field}'")) && e.contains(needle), "{body}: {e}");
+        assert_eq!(e.lines().count(), 1, "{e}");
+    }
+}
+
+/// `{scenario}` in a scenario started by its bare file name (from its own folder) is that
+/// folder, ".", not "/".
+#[test]
+fn a_bare_scenario_file_name_expands_scenario_to_its_folder() {
+    let d = scratch("rig_bare_name");
+    std::fs::copy(cert(), d.join("cert.json")).unwrap();
+    let ctrl = [
+        bin("ctrl-proc").display().to_string(),
+        "run".into(),
+        "--cert".into(),
+        "{scenario}/cert.json".into(),
+    ];
+    let sc = scenario(&d, "bare", "lockstep", 0.2, "sine:2:2", &ctrl);
+    let name = sc.file_name().unwrap().to_str().unwrap();
+    let o = Command::new(bin("monitor"))
+        .args(["run", "--scenario", name, "--out", "run"])
+        .current_dir(&d)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let s = summary(&d.join("run"));
+    assert_eq!(s["samples"], 201, "{s}");
+    assert!(s["controller_command"][3].as_str().unwrap().starts_with("./cert.json"), "{s}");
 }
 
 /// A malformed certificate given to the controller fails the run (exit 1) and the

@@ -186,7 +186,7 @@ fn write_csv(path: &Path, rows: &[Row]) -> Result<(), RigError> {
 
 pub fn run(spec_path: &Path, opts: &Options) -> Result<Outcome, RigError> {
     let spec = Spec::load(spec_path)?;
-    let spec_dir = spec_path.parent().map(Path::to_path_buf).unwrap_or_else(|| PathBuf::from("."));
+    let spec_dir = crate::scenario::folder_of(spec_path);
     let expand = |s: &str| s.replace("{scenario}", &spec_dir.display().to_string());
     let coverage: Vec<Option<Coverage>> = spec
         .controller

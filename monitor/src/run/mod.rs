@@ -32,7 +32,7 @@ use iceoryx2::prelude::PortFactory as _;
 use rig_vocab::{defaults, Mode, RigError};
 use shm_schema::os::CpuSet;
 use shm_schema::Rig;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 use swaps::Swaps;
@@ -199,8 +199,7 @@ pub fn run(
     let mut sc = Scenario::load(scenario_path)?;
     sc.add_checks(checks).map_err(|e| RigError::usage(format!("--check {e}")))?;
     fresh_folder(out, force)?;
-    let scenario_dir =
-        scenario_path.parent().map(Path::to_path_buf).unwrap_or_else(|| PathBuf::from("."));
+    let scenario_dir = crate::scenario::folder_of(scenario_path);
     let summary =
         run_scenario(&sc, &scenario_dir, out, RunOptions { files: true, progress: true })?;
     // The run folder describes its run: the scenario as it was read.

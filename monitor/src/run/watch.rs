@@ -36,7 +36,8 @@ impl Drained {
 impl Watch {
     /// `expected` samples at most are kept, of which every `every`-th.
     pub fn new(tally: Tally, expected: usize, every: u64) -> Self {
-        let keep = expected / every as usize + 2;
+        // Reserved up to a million: the rest grows as it comes (a run may stop early).
+        let keep = (expected / every as usize + 2).min(1 << 20);
         Self {
             tally,
             samples: Vec::with_capacity(keep),
