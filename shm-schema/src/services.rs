@@ -73,6 +73,13 @@ pub fn check_instance(instance: &str) -> Result<(), SchemaError> {
     }
 }
 
+/// A node role of the loop itself (the role exactly, so that instance `a` never takes
+/// instance `a-b`'s `b-plant` for its own).
+fn is_loop_role(role: &str) -> bool {
+    let pid = |s: &str| !s.is_empty() && s.bytes().all(|b| b.is_ascii_digit());
+    role == "plant" || role == "monitor" || role.strip_prefix("ctrl-").is_some_and(pid)
+}
+
 /// A rig instance: a node and the service names under `eps-hil/<instance>/`.
 pub struct Rig {
     pub instance: String,
@@ -231,6 +238,28 @@ impl Rig {
         c
     }
 
+    /// The loop's processes alive on this instance besides this one, by role (`plant`,
+    /// `monitor`, `ctrl-<pid>`): a rig already running, or its orphans. Tools that only send a
+    /// request (`monitor swap`, `monitor set-delay`) are not counted.
+    pub fn live_nodes(&self) -> Vec<String> {
+        let prefix = format!("eps-hil-{}-", self.instance);
+        let own = *self.node.id();
+        let mut roles = Vec::new();
+        let _ = Node::<Ipc>::list(self.node.config(), |n| {
+            if let NodeState::Alive(v) = n {
+                let name = v.details().as_ref().map(|d| d.name().as_str().to_string());
+                let other = *v.id() != own;
+                let role = name.as_deref().filter(|_| other).and_then(|n| n.strip_prefix(&prefix));
+                if let Some(r) = role.filter(|r| is_loop_role(r)) {
+                    roles.push(r.to_string());
+                }
+            }
+            CallbackProgression::Continue
+        });
+        roles.sort();
+        roles
+    }
+
     /// Sends one control message to the rig's plant; fails when no plant listens.
     pub fn send_control(&self, c: RigControl) -> Result<(), SchemaError> {
         use iceoryx2::prelude::PortFactory as _;
@@ -293,6 +322,14 @@ mod tests {
     /// The shipped config parses and keeps what the rig relies on: iceoryx2's own root path
     /// and prefix (so that controllers on iceoryx2's defaults find the rig) and the dead-node
     /// cleanups.
+    #[test]
+    fn only_the_loops_own_roles_count_as_a_running_rig() {
+        assert!(is_loop_role("plant") && is_loop_role("monitor") && is_loop_role("ctrl-4711"));
+        for r in ["b-plant", "ctrl-", "ctrl-x1", "swap42", "ctl42", "pong"] {
+            assert!(!is_loop_role(r), "{r}");
+        }
+    }
+
     #[test]
     fn built_in_config_is_what_the_rig_relies_on() {
         let c: iceoryx2::config::Config = toml::from_str(BUILT_IN_CONFIG).unwrap();

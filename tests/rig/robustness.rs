@@ -260,3 +260,32 @@ fn a_full_disk_fails_the_run_and_no_verdict_says_otherwise() {
         assert!(!x.contains("failures=\"0\""), "junit.xml is green: {x}");
     }
 }
+
+/// A start on an instance whose loop is alive (here a plant started by hand, as an orphan
+/// would be) is refused with exit 2 naming it, instead of recording that loop's samples as its
+/// own.
+#[test]
+fn a_start_on_a_live_instance_is_refused_naming_its_processes() {
+    let d = scratch("rig_live_instance");
+    let sc = scenario(&d, "liveinst", "lockstep", 0.5, "sine:2:2", &pdc_controller());
+    let instance = instance_of(&sc);
+    let mut plant = Command::new(bin("plant-proc"))
+        .args(["run", "--instance", &instance, "--duration", "1", "--td", "sine:2:2"])
+        .args(["--mode", "lockstep", "--connect-timeout", "60"])
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    // The plant is up once its control subscriber is: `monitor stop` then finds it (the
+    // stop is never read: the plant waits for subscribers before its first period).
+    let t0 = std::time::Instant::now();
+    while !run("monitor", &["stop", "--instance", &instance]).status.success() {
+        assert!(t0.elapsed().as_secs() < 30, "the plant never came up");
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    }
+    let o = monitor(&sc, &d.join("run"));
+    let _ = plant.kill();
+    let _ = plant.wait();
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(e.contains("is running already (plant alive)") && e.lines().count() == 1, "{e}");
+}

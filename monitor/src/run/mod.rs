@@ -224,6 +224,13 @@ pub fn run_scenario(
         .map_err(|e| RigError::usage(format!("--out {}: {e}", out.display())))?;
     let rig = Rig::new(&instance, "monitor")?;
     rig.clean_stale();
+    let live = rig.live_nodes();
+    if !live.is_empty() {
+        return Err(RigError::usage(format!(
+            "rig '{instance}' is running already ({} alive): stop it, or give the scenario another instance",
+            live.join(", ")
+        )));
+    }
     let samples = rig.samples()?;
     let commands = rig.commands()?;
     let sub_swap = swap_requests(&rig)?;
