@@ -132,3 +132,14 @@ pub fn rig_processes(instance: &str) -> Vec<String> {
     }
     pids
 }
+
+/// `monitor run` of `scenario` into `out`, started in the background (stdout dropped, stderr
+/// kept for the test to read).
+pub fn spawn_monitor(scenario: &Path, out: &Path) -> std::process::Child {
+    std::process::Command::new(bin("monitor"))
+        .args(["run", "--scenario", scenario.to_str().unwrap(), "--out", out.to_str().unwrap()])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap()
+}

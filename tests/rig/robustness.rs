@@ -2,7 +2,8 @@
 //! schema mismatch.
 
 use crate::common::rig::{
-    cert, instance_of, monitor, pdc_controller, read_csv, rig_processes, scenario, summary,
+    cert, instance_of, monitor, pdc_controller, read_csv, rig_processes, scenario, spawn_monitor,
+    summary,
 };
 use crate::common::{bin, run, scratch, stderr};
 use std::process::Command;
@@ -95,12 +96,7 @@ fn a_killed_plant_fails_the_run_but_the_monitor_keeps_its_data() {
     let d = scratch("rig_killed");
     let sc = scenario(&d, "killed", "realtime", 30.0, "sine:2:2", &pdc_controller());
     let out = d.join("run");
-    let mon = Command::new(bin("monitor"))
-        .args(["run", "--scenario", sc.to_str().unwrap(), "--out", out.to_str().unwrap()])
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
+    let mon = spawn_monitor(&sc, &out);
     std::thread::sleep(std::time::Duration::from_millis(1500));
     let instance = instance_of(&sc);
     let st = Command::new("pkill")
@@ -128,18 +124,7 @@ fn a_new_run_after_sigkill_of_every_process_starts_normally() {
     let d = scratch("rig_sigkill");
     let sc = scenario(&d, "sigkill", "realtime", 30.0, "sine:2:2", &pdc_controller());
     let instance = instance_of(&sc);
-    let mut mon = Command::new(bin("monitor"))
-        .args([
-            "run",
-            "--scenario",
-            sc.to_str().unwrap(),
-            "--out",
-            d.join("first").to_str().unwrap(),
-        ])
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .unwrap();
+    let mut mon = spawn_monitor(&sc, &d.join("first"));
     std::thread::sleep(std::time::Duration::from_millis(1500));
     let pids = rig_processes(&instance);
     assert!(pids.len() >= 2, "plant and controller expected, found {pids:?}");
@@ -169,12 +154,7 @@ fn a_killed_monitor_leaves_no_rig_process_behind() {
     let d = scratch("rig_monitor_killed");
     let sc = scenario(&d, "monkilled", "realtime", 30.0, "sine:2:2", &pdc_controller());
     let instance = instance_of(&sc);
-    let mut mon = Command::new(bin("monitor"))
-        .args(["run", "--scenario", sc.to_str().unwrap(), "--out", d.join("run").to_str().unwrap()])
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .unwrap();
+    let mut mon = spawn_monitor(&sc, &d.join("run"));
     let t0 = std::time::Instant::now();
     while rig_processes(&instance).len() < 2 && t0.elapsed().as_secs() < 30 {
         std::thread::sleep(std::time::Duration::from_millis(50));
