@@ -11,7 +11,11 @@
 //!    due swaps ([`swaps`]), note exits, turn Ctrl-C into a STOP for the plant;
 //! 4. **finish**: reap the children, measure the swaps, the verdict and every figure
 //!    ([`summary`]), judge the pass criteria;
-//! 5. **write** summary.json, junit.xml and the run folder's data files ([`folder`]).
+//! 5. **write** the run folder's data files ([`folder`]), then summary.json, then junit.xml,
+//!    each whole or not at all ([`write_atomic`]).
+//!
+//! Before step 1 the run is refused when its folder holds an earlier run (unless forced) or
+//! its instance has a live loop; the children die with the monitor (`children::die_with`).
 
 mod children;
 mod folder;
