@@ -155,39 +155,8 @@ impl Scenario {
                 return bad("excitation_end", "must lie inside (0, duration)");
             }
         }
-        if let Some(r) = s.ripple_from {
-            if !(r.is_finite() && r >= 0.0 && r < s.duration) {
-                return bad("ripple_from", "must lie inside [0, duration)");
-            }
-        }
-        if let Some(m) = s.max_delay {
-            if !(m.is_finite() && (0.0..=defaults::MAX_DELAY_LIMIT_S).contains(&m)) {
-                let limit = defaults::MAX_DELAY_LIMIT_S;
-                return bad("max_delay", &format!("must lie in [0, {limit}] s"));
-            }
-        }
-        let recorded = s.duration * s.rate_hz / s.record_every as f64;
-        if recorded > MAX_RECORDED as f64 {
-            return bad(
-                "duration",
-                &format!(
-                    "duration × rate_hz / record_every = {recorded:.0} recorded samples, more \
-                     than the {MAX_RECORDED} the monitor keeps; raise record_every"
-                ),
-            );
-        }
-        if let Some(i) = &s.instance {
-            if let Err(e) = shm_schema::services::check_instance(i) {
-                return bad("instance", &e.to_string());
-            }
-        }
-        if let Err(e) = plant_proc::signals::DriverTorque::parse(&s.td, s.duration) {
-            return bad("td", &e.msg);
-        }
-        if let Some(t) = &s.timer {
-            if let Err(e) = shm_schema::os::Timer::parse(t) {
-                return bad("timer", &e.to_string());
-            }
+        if let Err((field, why)) = s.check_values() {
+            return bad(field, &why);
         }
         // Parse what the plant will parse, so that a bad entry names this file and field.
         let check = |field: &str, r: Result<(), rig_vocab::SpecError>| {
@@ -211,6 +180,45 @@ impl Scenario {
         s.add_checks(&texts)
             .map_err(|e| RigError::usage(format!("{origin}: field 'checks': {e}")))?;
         Ok(s)
+    }
+
+    /// The values the plant would refuse, or memory could not hold: the field and why.
+    fn check_values(&self) -> Result<(), (&'static str, String)> {
+        if let Some(r) = self.ripple_from {
+            if !(r.is_finite() && r >= 0.0 && r < self.duration) {
+                return Err(("ripple_from", "must lie inside [0, duration)".into()));
+            }
+        }
+        if let Some(m) = self.max_delay {
+            if !(m.is_finite() && (0.0..=defaults::MAX_DELAY_LIMIT_S).contains(&m)) {
+                let limit = defaults::MAX_DELAY_LIMIT_S;
+                return Err(("max_delay", format!("must lie in [0, {limit}] s")));
+            }
+        }
+        let recorded = self.duration * self.rate_hz / self.record_every as f64;
+        if recorded > MAX_RECORDED as f64 {
+            return Err((
+                "duration",
+                format!(
+                    "duration × rate_hz / record_every = {recorded:.0} recorded samples, more \
+                     than the {MAX_RECORDED} the monitor keeps; raise record_every"
+                ),
+            ));
+        }
+        if let Some(i) = &self.instance {
+            if let Err(e) = shm_schema::services::check_instance(i) {
+                return Err(("instance", e.to_string()));
+            }
+        }
+        if let Err(e) = plant_proc::signals::DriverTorque::parse(&self.td, self.duration) {
+            return Err(("td", e.msg));
+        }
+        if let Some(t) = &self.timer {
+            if let Err(e) = shm_schema::os::Timer::parse(t) {
+                return Err(("timer", e.to_string()));
+            }
+        }
+        Ok(())
     }
 
     /// Every declared delay within the delay lines' reach (`max_delay`, or the plant's default),

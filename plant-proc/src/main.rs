@@ -270,19 +270,15 @@ fn flag(name: &str, e: impl std::fmt::Display) -> RigError {
     RigError::usage(format!("--{name} {e}"))
 }
 
-fn run_process(a: RunArgs) -> Result<(), RigError> {
-    use plant_proc::inject::{DelaySchedule, Injector};
-    use plant_proc::process::{run, ProcessConfig};
+/// The delay schedule (plant, measurement, command) and the faults a run declares, every
+/// delay within the delay lines' reach.
+fn injections(
+    a: &RunArgs,
+    p: &Params,
+    max_delay: f64,
+) -> Result<(plant_proc::inject::DelaySchedule, Vec<rig_vocab::Fault>), RigError> {
+    use plant_proc::inject::DelaySchedule;
     use rig_vocab::{DelayEvent, Fault, Placement};
-    if !(a.max_delay.is_finite() && (0.0..=defaults::MAX_DELAY_LIMIT_S).contains(&a.max_delay)) {
-        return Err(RigError::usage(format!(
-            "--max-delay {}: must lie in [0, {}] s (the delay lines are allocated for it)",
-            a.max_delay,
-            defaults::MAX_DELAY_LIMIT_S
-        )));
-    }
-    let max_delay = a.max_delay;
-    let (p, mut plant, periods) = a.plant.build_with_max_delay(max_delay)?;
     let meas = DelayProfile::parse(&a.delay_meas).map_err(|e| flag("delay-meas", e))?;
     let cmd = DelayProfile::parse(&a.delay_cmd).map_err(|e| flag("delay-cmd", e))?;
     let events = a
@@ -309,6 +305,23 @@ fn run_process(a: RunArgs) -> Result<(), RigError> {
             )));
         }
     }
+    Ok((schedule, faults))
+}
+
+fn run_process(a: RunArgs) -> Result<(), RigError> {
+    use plant_proc::inject::Injector;
+    use plant_proc::process::{run, ProcessConfig};
+    if !(a.max_delay.is_finite() && (0.0..=defaults::MAX_DELAY_LIMIT_S).contains(&a.max_delay)) {
+        return Err(RigError::usage(format!(
+            "--max-delay {}: must lie in [0, {}] s (the delay lines are allocated for it)",
+            a.max_delay,
+            defaults::MAX_DELAY_LIMIT_S
+        )));
+    }
+    let max_delay = a.max_delay;
+    let (p, mut plant, periods) = a.plant.build_with_max_delay(max_delay)?;
+    let (schedule, faults) = injections(&a, &p, max_delay)?;
+    let [_, meas, cmd] = schedule.initial;
     let mut inj = Injector::new(a.plant.dt, max_delay, meas, cmd, &faults, a.plant.seed)?;
     let mode = flag_value("mode", &a.mode)?;
     let timer = flag_value("timer", &a.timer)?;
