@@ -72,6 +72,15 @@ fn a_small_campaign_writes_rows_maps_and_report() {
     assert!(report.contains("the claim **held** in all 2 certified cells"), "{report}");
     let rt = std::fs::read_to_string(out.join("realtime.csv")).unwrap();
     assert_eq!(rt.lines().count(), 2, "one real-time recheck");
+    // One JUnit report: a case per cell and per recheck; a lockstep cell fails only when its
+    // run failed or its certificate's promise did not hold (none here).
+    let junit = std::fs::read_to_string(out.join("junit.xml")).unwrap();
+    assert!(junit.contains("tests=\"9\""), "{junit}");
+    assert!(
+        junit.contains("pdc measurement saw tau=0.05 eps=0.5 2 Hz realistic lockstep"),
+        "{junit}"
+    );
+    assert!(junit.contains("verdict limit-cycle, certified n/a"), "{junit}");
 }
 
 #[test]

@@ -78,7 +78,7 @@ impl Row {
             error: String::new(),
         };
         match r {
-            Ok(s) if s.plant_exit == Some(0) && s.controller_exit == Some(0) => {
+            Ok(s) if s.failures.is_empty() => {
                 let v = &s.verdict;
                 row.class = class_name(v.class).into();
                 row.peak_theta_c = v.peak_theta_c;
@@ -92,12 +92,7 @@ impl Row {
                 row.overruns = s.overruns;
                 row.fallback_periods = s.fallback_periods;
             }
-            Ok(s) => {
-                row.error = format!(
-                    "plant exit {:?}, controller exit {:?}",
-                    s.plant_exit, s.controller_exit
-                )
-            }
+            Ok(s) => row.error = s.failures.join("; "),
             Err(e) => row.error = e.msg.clone(),
         }
         row
@@ -184,6 +179,46 @@ fn write_csv(path: &Path, rows: &[Row]) -> Result<(), RigError> {
     w.flush().map_err(|e| err(&e))
 }
 
+/// Why a cell fails as a test: its run failed, or its certificate promised stability and
+/// the verdict is not stable.
+pub fn cell_failure(r: &Row) -> Option<String> {
+    if r.class == "error" {
+        return Some(format!("the run failed: {}", r.error));
+    }
+    (r.certified == "true" && r.class != "stable")
+        .then(|| format!("certified, but the verdict is {}", r.class))
+}
+
+/// The campaign as a JUnit report: a case per lockstep cell (and per real-time recheck).
+pub fn junit(name: &str, o: &Outcome) -> String {
+    use quick_junit::{NonSuccessKind, Report, TestCase, TestCaseStatus, TestSuite};
+    let mut suite = TestSuite::new(name);
+    suite.set_time(std::time::Duration::from_secs_f64(o.wall_s.max(0.0)));
+    let rt = o.realtime.iter().map(|(_, r)| r);
+    for r in o.rows.iter().chain(rt) {
+        let status = match cell_failure(r) {
+            None => TestCaseStatus::success(),
+            Some(why) => {
+                let mut st = TestCaseStatus::non_success(NonSuccessKind::Failure);
+                st.set_message(why);
+                st
+            }
+        };
+        let case_name = format!(
+            "{} {} {} tau={} eps={} {} Hz {} {}",
+            r.controller, r.placement, r.profile, r.tau_s, r.eps, r.freq_hz, r.preset, r.mode
+        );
+        let mut case = TestCase::new(case_name, status);
+        case.set_classname(name)
+            .set_time(std::time::Duration::from_secs_f64(r.wall_s.max(0.0)))
+            .set_system_out(format!("verdict {}, certified {}", r.class, r.certified));
+        suite.add_test_case(case);
+    }
+    let mut report = Report::new(name);
+    report.add_test_suite(suite);
+    report.to_string().unwrap_or_default()
+}
+
 pub fn run(spec_path: &Path, opts: &Options) -> Result<Outcome, RigError> {
     let spec = Spec::load(spec_path)?;
     let spec_dir = crate::scenario::folder_of(spec_path);
@@ -236,6 +271,9 @@ pub fn run(spec_path: &Path, opts: &Options) -> Result<Outcome, RigError> {
         return Err(RigError::run("campaign interrupted"));
     }
     let outcome = Outcome { rows, realtime, wall_s };
+    let p = opts.out.join("junit.xml");
+    crate::run::write_atomic(&p, junit(&spec.name, &outcome).as_bytes())
+        .map_err(|e| RigError::run(format!("{}: {e}", p.display())))?;
     report::write(&spec, &coverage, &outcome, opts, jobs)?;
     Ok(outcome)
 }
