@@ -381,9 +381,26 @@ pub fn load_toml<T: serde::de::DeserializeOwned>(path: &Path) -> Result<(T, Stri
     let origin = path.display().to_string();
     let text = std::fs::read_to_string(path)
         .map_err(|e| RigError::usage(format!("{origin}: cannot read: {e}")))?;
-    let v = toml::from_str(&text)
-        .map_err(|e| RigError::usage(format!("{origin}: {}", e.message().replace('\n', " "))))?;
+    let v = toml::from_str(&text).map_err(|e| {
+        let why = e.message().replace('\n', " ");
+        RigError::usage(match e.span() {
+            Some(span) => format!("{origin}: {}: {why}", where_in(&text, span.start)),
+            None => format!("{origin}: {why}"),
+        })
+    })?;
     Ok((v, origin))
+}
+
+/// "line L, column C (`the line`)" of byte `at` in `text`: where a TOML error is, with the
+/// line itself, so that the message names the key even for a type error.
+fn where_in(text: &str, at: usize) -> String {
+    let at = at.min(text.len());
+    let before = &text[..at];
+    let line = before.matches('\n').count() + 1;
+    let start = before.rfind('\n').map_or(0, |i| i + 1);
+    let column = before[start..].chars().count() + 1;
+    let shown = text[start..].lines().next().unwrap_or("").trim();
+    format!("line {line}, column {column} (`{shown}`)")
 }
 
 /// Folder of the running executable (where plant-proc and ctrl-proc are built beside it).
@@ -455,5 +472,23 @@ mod tests {
         // The refusal was read whole: the scenario's first and last keys are there.
         assert!(["name", "checks"].iter().all(|k| tables[0].1.iter().any(|x| x == k)));
         assert!(missing.is_empty(), "not in docs/scenario.md: {missing:?}");
+    }
+
+    #[test]
+    fn a_toml_error_keeps_its_line_column_and_key() {
+        let d = std::env::temp_dir().join(format!("scenario-toml-{}", std::process::id()));
+        std::fs::create_dir_all(&d).unwrap();
+        let p = d.join("bad.toml");
+        let head = "name = \"x\"\nmode = \"lockstep\"\n";
+        for (body, needle) in [
+            ("duration = \"long\"\n", "line 3, column 12 (`duration = \"long\"`)"),
+            ("duration = 1.0\nduration = 2.0\n", "line 4, column 1 (`duration = 2.0`)"),
+        ] {
+            std::fs::write(&p, format!("{head}{body}")).unwrap();
+            let e = Scenario::load(&p).unwrap_err().msg;
+            assert!(e.contains(needle) && e.contains("bad.toml"), "{e}");
+            assert_eq!(e.lines().count(), 1, "{e}");
+        }
+        let _ = std::fs::remove_dir_all(&d);
     }
 }
