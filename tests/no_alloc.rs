@@ -6,14 +6,25 @@ use plant_proc::signals::{DisturbanceSwitch, DriverTorque};
 use plant_proc::{Params, Preset};
 use rig_vocab::DelayProfile;
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::cell::Cell;
 
 struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+
+thread_local! {
+    /// Allocations made by this thread: the test harness's own threads (output capture, the
+    /// slow-test timer) allocate too, and on a loaded machine they did so inside the window.
+    static ALLOCS: Cell<usize> = const { Cell::new(0) };
+}
+
+/// Allocations of the calling thread so far.
+fn allocs() -> usize {
+    ALLOCS.with(Cell::get)
+}
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        // try_with: no count (rather than a panic) while the thread's locals are torn down.
+        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
         unsafe { System.alloc(l) }
     }
     unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
@@ -24,7 +35,7 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
-/// One test, so that no other test thread allocates while the counter is watched.
+/// One test; the counts are per thread, so nothing else running can add to them.
 #[test]
 fn real_time_paths_allocate_nothing() {
     plant_step_allocates_nothing();
@@ -40,13 +51,13 @@ fn plant_step_allocates_nothing() {
         Plant::new(&p, &cfg, DriverTorque::Chirp { amp: 2.0, f0: 0.5, f1: 4.0, t_end: 1.0 })
             .unwrap();
     plant.step(1.0);
-    let before = ALLOCS.load(Ordering::Relaxed);
+    let before = allocs();
     let mut acc = 0.0;
     for k in 0..1000 {
         plant.step(if k % 2 == 0 { 3.0 } else { -3.0 });
         acc += plant.sample().t_sen;
     }
-    let after = ALLOCS.load(Ordering::Relaxed);
+    let after = allocs();
     assert!(acc.is_finite());
     assert_eq!(after - before, 0, "the plant step allocated {} times", after - before);
 }
@@ -61,14 +72,14 @@ fn control_laws_allocate_nothing() {
     let mut lsq = Pdc::new([f, f * 0.5], FuzzyModel::new(&p), Membership::Lsq, 80.0);
     let mut pid = Pid::new(&p, Boost::default(), PidGains::default(), 80.0);
     let mut x = plant_proc::model::State::zeros();
-    let before = ALLOCS.load(Ordering::Relaxed);
+    let before = allocs();
     let mut acc = 0.0;
     for k in 0..1000 {
         x[1] = (k as f64 * 0.01).sin();
         let m = Measurement { t: k as f64 * 1e-3, x, t_sen: x[1], v: 13.9 };
         acc += pdc.update(&m, 1e-3) + lsq.update(&m, 1e-3) + pid.update(&m, 1e-3);
     }
-    let after = ALLOCS.load(Ordering::Relaxed);
+    let after = allocs();
     assert!(acc.is_finite());
     assert_eq!(after - before, 0, "the control laws allocated {} times", after - before);
 }
