@@ -12,7 +12,7 @@ use ctrl_proc::sim::{run, LoopConfig};
 use eps_design::cert::Certificate;
 use eps_design::lmi::design::{Design, DesignPlacement};
 use nalgebra::DMatrix;
-use plant_proc::cli::{flag_value, OsArgs, ParamArgs};
+use plant_proc::cli::{flag_error, flag_value, OsArgs, ParamArgs};
 use plant_proc::signals::{DisturbanceSwitch, DriverTorque};
 use plant_proc::Params;
 use rig_vocab::DelayProfile;
@@ -259,9 +259,7 @@ fn check(a: CheckArgs) -> Result<(), RigError> {
 fn loop_config(a: &SimulateArgs) -> Result<LoopConfig, RigError> {
     let mut lc = LoopConfig::new(DriverTorque::parse(&a.td, a.duration)?, a.duration);
     lc.rate_hz = a.rate;
-    let profile = |flag: &str, d: &str| {
-        DelayProfile::parse(d).map_err(|e| RigError::usage(format!("--{flag} {e}")))
-    };
+    let profile = |flag: &str, d: &str| DelayProfile::parse(d).map_err(|e| flag_error(flag, e));
     lc.meas_delay = match (&a.delay_meas, a.io_delay) {
         (Some(_), n) if n > 0 => {
             return Err(RigError::usage("give --io-delay or --delay-meas, not both"))
@@ -275,7 +273,7 @@ fn loop_config(a: &SimulateArgs) -> Result<LoopConfig, RigError> {
     lc.faults = a
         .faults
         .iter()
-        .map(|f| rig_vocab::Fault::parse(f).map_err(|e| RigError::usage(format!("--fault {e}"))))
+        .map(|f| rig_vocab::Fault::parse(f).map_err(|e| flag_error("fault", e)))
         .collect::<Result<_, _>>()?;
     lc.disturbances = DisturbanceSwitch { noise: a.disturbances, road: a.disturbances };
     Ok(lc)

@@ -224,13 +224,16 @@ fn rogue(
     Ok(())
 }
 
+/// A received sample, held in place until its answer is out.
+type Received = iceoryx2::sample::Sample<Ipc, PlantSample, ()>;
+
 /// The controller's loop: receive, compute, publish, per sample.
 ///
-/// One function on purpose, in this order, because each step's place was measured on the
-/// round trip (docs/performance.md): the next command's chunk is loaned and written while
-/// waiting, not between receipt and publish; the sample is read in place and released only
-/// after the command is out (the release writes to the plant's side); a newer sample is
-/// looked for only when this one is stale.
+/// The phases are functions, but their order is the measured one and must stay
+/// (docs/performance.md): the next command's chunk is loaned and written while waiting, not
+/// between receipt and publish; the sample is read in place and released only after the
+/// command is out (the release writes to the plant's side); a newer sample is looked for only
+/// when this one is stale.
 fn serve(
     law: &mut dyn ControlLaw,
     cfg: &CtrlConfig,
@@ -255,12 +258,13 @@ fn serve(
     // cores), which measured about 190 ns of the command hop at 10 kHz when done between receipt
     // and publish; the early write takes the chunk's line from the cores that last read it
     // (another 40-65 ns at 10 kHz, 140-200 ns at 1 kHz in 2 of 3 interleaved runs).
-    let mut ahead = Some(loan()?);
+    let mut ahead = loan()?;
     loop {
         if TERM.load(Ordering::Relaxed) {
             // Asked to make way (a graceful swap): the last answer is out, leave.
             return Ok(stats);
         }
+        // Receive.
         let received =
             sub.receive().map_err(|e| RigError::run(format!("iceoryx2: receive: {e:?}")))?;
         let Some(sample) = received else {
@@ -268,19 +272,8 @@ fn serve(
             continue;
         };
         let t_recv = now_ns();
-        let mut s = Seen::of(&sample, first);
-        // Released only once the command is out: the release writes to the plant's side.
-        let mut held = sample;
-        // Behind the plant (a slow law, a busy core): answer only the newest sample. Looked
-        // for only when this one is stale, which costs an on-time turn nothing.
-        if t_recv.saturating_sub(s.t_pub_ns) > stale_ns {
-            while let Ok(Some(newer)) = sub.receive() {
-                s = Seen::of(&newer, first);
-                held = newer;
-                stats.skipped += 1;
-            }
-        }
         last_ns = t_recv;
+        let (s, held) = newest(sub, sample, first, t_recv, stale_ns, &mut stats.skipped);
         if s.flags & flags::DROPOUT != 0 {
             // No measurement this period (docs/protocol.md): do not answer.
             if s.flags & flags::FINAL != 0 {
@@ -288,42 +281,75 @@ fn serve(
             }
             continue;
         }
-        let m = Measurement { t: s.t, x: s.x.into(), t_sen: s.t_sen, v: s.v };
-        if first && s.seq > 0 {
-            // Joining a running loop (a swap): continue from the current the plant applies.
-            law.take_over(s.u_applied, &m, dt);
-        }
+        // Compute.
+        let u = compute(law, &s, first, dt);
         first = false;
-        let u = law.update(&m, dt);
-        while cfg.slow_ns > 0 && now_ns() - t_recv < cfg.slow_ns {
-            std::hint::spin_loop();
-        }
-        // The whole turn, receipt to publish: one clock read fewer than timing the law alone.
-        let t_done = now_ns();
-        let exec = t_done - t_recv;
-        stats.worst_exec_ns = stats.worst_exec_ns.max(exec);
-        let mut cmd = CurrentCommand {
-            answers_seq: s.seq,
-            t_recv_ns: t_recv,
-            t_pub_ns: t_done,
-            i_m: u,
-            exec_ns: exec,
-            controller: name,
-        };
+        let mut cmd = answer(&s, u, t_recv, cfg.slow_ns, name);
+        stats.worst_exec_ns = stats.worst_exec_ns.max(cmd.exec_ns);
+        // Publish, then release the sample, then loan the next chunk.
         if cfg.rogue {
             rogue(&mut cmd, |c| publisher.send_copy(c).map(drop).map_err(send_err))?;
         }
-        let mut chunk = match ahead.take() {
-            Some(c) => c,
-            None => loan()?,
-        };
+        let mut chunk = ahead;
         *chunk.payload_mut() = cmd;
         chunk.send().map_err(send_err)?;
         drop(held);
-        ahead = Some(loan()?);
+        ahead = loan()?;
         stats.commands += 1;
         if s.flags & flags::FINAL != 0 {
             return Ok(stats);
         }
+    }
+}
+
+/// The sample to answer: this one, or, when it is stale (a slow law, a busy core: the
+/// controller is behind), the newest one waiting, the others counted in `skipped`.
+#[inline]
+fn newest(
+    sub: &Subscriber,
+    sample: Received,
+    first: bool,
+    t_recv: u64,
+    stale_ns: u64,
+    skipped: &mut u64,
+) -> (Seen, Received) {
+    let mut s = Seen::of(&sample, first);
+    let mut held = sample;
+    if t_recv.saturating_sub(s.t_pub_ns) > stale_ns {
+        while let Ok(Some(newer)) = sub.receive() {
+            s = Seen::of(&newer, first);
+            held = newer;
+            *skipped += 1;
+        }
+    }
+    (s, held)
+}
+
+/// The law's current for sample `s`; the first sample of a controller joining a running
+/// loop (a swap) first takes over from the current the plant applies.
+#[inline]
+fn compute(law: &mut dyn ControlLaw, s: &Seen, first: bool, dt: f64) -> f64 {
+    let m = Measurement { t: s.t, x: s.x.into(), t_sen: s.t_sen, v: s.v };
+    if first && s.seq > 0 {
+        law.take_over(s.u_applied, &m, dt);
+    }
+    law.update(&m, dt)
+}
+
+/// The command answering `s` with current `u`, stamped; `slow_ns` pads the turn (tests).
+#[inline]
+fn answer(s: &Seen, u: f64, t_recv: u64, slow_ns: u64, controller: [u8; 16]) -> CurrentCommand {
+    while slow_ns > 0 && now_ns() - t_recv < slow_ns {
+        std::hint::spin_loop();
+    }
+    // The whole turn, receipt to publish: one clock read fewer than timing the law alone.
+    let t_done = now_ns();
+    CurrentCommand {
+        answers_seq: s.seq,
+        t_recv_ns: t_recv,
+        t_pub_ns: t_done,
+        i_m: u,
+        exec_ns: t_done - t_recv,
+        controller,
     }
 }

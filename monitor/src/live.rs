@@ -1,5 +1,6 @@
 //! Live control messages from the command line (`monitor set-delay`, `monitor fault`).
 
+use plant_proc::cli::flag_error;
 use rig_vocab::{DelayProfile, Fault, Placement, RigError};
 use shm_schema::wire::{delay_message, fault_message};
 use shm_schema::{control, RigControl};
@@ -8,7 +9,7 @@ pub fn delay(spec: &str, at: &str) -> Result<RigControl, RigError> {
     let p = Placement::parse(at).ok_or_else(|| {
         RigError::usage(format!("--at '{at}': expected plant, measurement or command"))
     })?;
-    let d = DelayProfile::parse(spec).map_err(|e| RigError::usage(format!("--delay {e}")))?;
+    let d = DelayProfile::parse(spec).map_err(|e| flag_error("delay", e))?;
     Ok(delay_message(p, d))
 }
 
@@ -27,6 +28,6 @@ pub fn fault(spec: &str) -> Result<RigControl, RigError> {
         Some((what, dur)) => format!("{what}@0+{dur}"),
         None => format!("{spec}@0"),
     };
-    let f = Fault::parse(&scheduled).map_err(|e| RigError::usage(format!("--spec {e}")))?;
+    let f = Fault::parse(&scheduled).map_err(|e| flag_error("spec", e))?;
     Ok(fault_message(&f))
 }

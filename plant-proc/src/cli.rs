@@ -5,6 +5,12 @@ use clap::Args;
 use rig_vocab::{RigError, SpecError};
 use std::path::PathBuf;
 
+/// A spec flag's value that did not parse (`--delay-meas`, `--fault`, ...): a usage error
+/// naming the flag, then what the spec's parser said.
+pub fn flag_error(flag: &str, e: impl std::fmt::Display) -> RigError {
+    RigError::usage(format!("--{flag} {e}"))
+}
+
 /// A policy flag's value (`--mode`, `--timer`, `--overrun`, `--fallback`, `--wait`, ...),
 /// parsed by its type; a bad one is a usage error naming the flag and what it allows.
 pub fn flag_value<T: std::str::FromStr<Err = SpecError>>(

@@ -1,7 +1,7 @@
 //! `plant-proc`: the EPS plant on the command line (params, linearize, simulate).
 
 use clap::{Args, Parser, Subcommand};
-use plant_proc::cli::{flag_value, OsArgs, ParamArgs};
+use plant_proc::cli::{flag_error, flag_value, OsArgs, ParamArgs};
 use plant_proc::discrete::stability::rk4_step_limit;
 use plant_proc::discrete::{Plant, PlantConfig, DEFAULT_MAX_SUBSTEP};
 use plant_proc::model::linear::rows;
@@ -93,7 +93,7 @@ impl PlantArgs {
         cfg.dt = self.dt;
         cfg.max_substep = self.substep;
         if let Some(d) = &self.delay {
-            cfg.delay = DelayProfile::parse(d).map_err(|e| flag("delay", e))?;
+            cfg.delay = DelayProfile::parse(d).map_err(|e| flag_error("delay", e))?;
         }
         cfg.disturbances = DisturbanceSwitch { noise: self.noise, road: self.road };
         cfg.seed = self.seed;
@@ -265,11 +265,6 @@ fn simulate(a: SimArgs) -> Result<(), RigError> {
     Ok(())
 }
 
-/// A spec flag's value (`--delay-meas`, `--fault`, ...): the error names the flag.
-fn flag(name: &str, e: impl std::fmt::Display) -> RigError {
-    RigError::usage(format!("--{name} {e}"))
-}
-
 /// The delay schedule (plant, measurement, command) and the faults a run declares, every
 /// delay within the delay lines' reach.
 fn injections(
@@ -279,20 +274,20 @@ fn injections(
 ) -> Result<(plant_proc::inject::DelaySchedule, Vec<rig_vocab::Fault>), RigError> {
     use plant_proc::inject::DelaySchedule;
     use rig_vocab::{DelayEvent, Fault, Placement};
-    let meas = DelayProfile::parse(&a.delay_meas).map_err(|e| flag("delay-meas", e))?;
-    let cmd = DelayProfile::parse(&a.delay_cmd).map_err(|e| flag("delay-cmd", e))?;
+    let meas = DelayProfile::parse(&a.delay_meas).map_err(|e| flag_error("delay-meas", e))?;
+    let cmd = DelayProfile::parse(&a.delay_cmd).map_err(|e| flag_error("delay-cmd", e))?;
     let events = a
         .delay_events
         .iter()
-        .map(|e| DelayEvent::parse(e).map_err(|x| flag("delay-event", x)))
+        .map(|e| DelayEvent::parse(e).map_err(|x| flag_error("delay-event", x)))
         .collect::<Result<Vec<_>, _>>()?;
     let faults = a
         .faults
         .iter()
-        .map(|f| Fault::parse(f).map_err(|x| flag("fault", x)))
+        .map(|f| Fault::parse(f).map_err(|x| flag_error("fault", x)))
         .collect::<Result<Vec<_>, _>>()?;
     let plant_delay = match &a.plant.delay {
-        Some(d) => DelayProfile::parse(d).map_err(|e| flag("delay", e))?,
+        Some(d) => DelayProfile::parse(d).map_err(|e| flag_error("delay", e))?,
         None => DelayProfile::Constant(p.tau),
     };
     let schedule = DelaySchedule::new([plant_delay, meas, cmd], events);

@@ -80,6 +80,55 @@ fn ripple(t: &[f64], t_sen: &[f64], from: f64, to: f64, freq: f64) -> f64 {
     rms(r.into_iter())
 }
 
+/// The envelope of the speed after the hands-off at `off`: its peak in consecutive windows of
+/// ENVELOPE_WINDOW, as (window index, peak).
+fn envelope(t: &[f64], w: &[f64], off: f64) -> Vec<(f64, f64)> {
+    let mut env: Vec<(f64, f64)> = Vec::new();
+    for (ti, wi) in t.iter().zip(w).filter(|(ti, _)| **ti >= off) {
+        let slot = ((ti - off) / ENVELOPE_WINDOW).floor();
+        match env.last_mut() {
+            Some((s, m)) if *s == slot => *m = m.max(*wi),
+            _ => env.push((slot, *wi)),
+        }
+    }
+    env
+}
+
+/// The last window whose peak exceeds `threshold`.
+fn last_above(env: &[(f64, f64)], threshold: f64) -> Option<usize> {
+    env.iter().rposition(|(_, m)| *m > threshold)
+}
+
+/// Time after the hands-off from which the envelope stays below `threshold`; None when it
+/// never does within the run.
+fn settle_time(env: &[(f64, f64)], threshold: f64) -> Option<f64> {
+    match last_above(env, threshold) {
+        None => Some(0.0),
+        Some(i) if i + 1 < env.len() => Some((i + 1) as f64 * ENVELOPE_WINDOW),
+        Some(_) => None,
+    }
+}
+
+/// Decay rate (1/s): least squares of ln(envelope) over the part above `threshold`; None with
+/// fewer than three points there.
+fn decay_rate(env: &[(f64, f64)], threshold: f64) -> Option<f64> {
+    let pts: Vec<(f64, f64)> = env
+        .iter()
+        .take(last_above(env, threshold).map_or(0, |i| i + 1))
+        .filter(|(_, m)| *m > 0.0)
+        .map(|(s, m)| (s * ENVELOPE_WINDOW, m.ln()))
+        .collect();
+    if pts.len() < 3 {
+        return None;
+    }
+    let n = pts.len() as f64;
+    let (mx, my) = pts.iter().fold((0.0, 0.0), |a, p| (a.0 + p.0 / n, a.1 + p.1 / n));
+    let (sxy, sxx) = pts
+        .iter()
+        .fold((0.0, 0.0), |a, p| (a.0 + (p.0 - mx) * (p.1 - my), a.1 + (p.0 - mx).powi(2)));
+    (sxx > 0.0).then(|| -sxy / sxx)
+}
+
 /// `t`, true states and true T_sen per sample; `t_off` when the excitation ends (None: it
 /// lasts the whole run); the ripple of a sine excitation of `freq` Hz from `ripple_from`.
 pub fn verdict(
@@ -109,41 +158,12 @@ pub fn verdict(
     };
     let threshold = (SETTLE_FRACTION * speed_excited).max(SETTLE_FLOOR);
     let hands_off = t_off.is_some_and(|o| end - o >= 2.0 * FINAL_WINDOW);
-    let (mut settle_time, mut decay_rate) = (None, None);
-    if bounded && hands_off {
-        // Envelope: the peak speed in consecutive windows after t_off.
-        let mut env: Vec<(f64, f64)> = Vec::new();
-        for (ti, wi) in t.iter().zip(&w).filter(|(ti, _)| **ti >= off) {
-            let slot = ((ti - off) / ENVELOPE_WINDOW).floor();
-            match env.last_mut() {
-                Some((s, m)) if *s == slot => *m = m.max(*wi),
-                _ => env.push((slot, *wi)),
-            }
-        }
-        let last_above = env.iter().rposition(|(_, m)| *m > threshold);
-        settle_time = match last_above {
-            None => Some(0.0),
-            Some(i) if i + 1 < env.len() => Some((i + 1) as f64 * ENVELOPE_WINDOW),
-            Some(_) => None,
-        };
-        // Decay rate: least squares of ln(envelope) over the part above the threshold.
-        let pts: Vec<(f64, f64)> = env
-            .iter()
-            .take(last_above.map_or(0, |i| i + 1))
-            .filter(|(_, m)| *m > 0.0)
-            .map(|(s, m)| (s * ENVELOPE_WINDOW, m.ln()))
-            .collect();
-        if pts.len() >= 3 {
-            let n = pts.len() as f64;
-            let (mx, my) = pts.iter().fold((0.0, 0.0), |a, p| (a.0 + p.0 / n, a.1 + p.1 / n));
-            let (sxy, sxx) = pts
-                .iter()
-                .fold((0.0, 0.0), |a, p| (a.0 + (p.0 - mx) * (p.1 - my), a.1 + (p.0 - mx).powi(2)));
-            if sxx > 0.0 {
-                decay_rate = Some(-sxy / sxx);
-            }
-        }
-    }
+    let (settle_time, decay_rate) = if bounded && hands_off {
+        let env = envelope(t, &w, off);
+        (settle_time(&env, threshold), decay_rate(&env, threshold))
+    } else {
+        (None, None)
+    };
     let class = if !bounded {
         Class::Unstable
     } else if !hands_off {

@@ -16,11 +16,6 @@ pub fn sym_from(v: &[f64], n: usize) -> DMatrix<f64> {
     m
 }
 
-/// Number of free entries of a symmetric n×n matrix.
-pub const fn sym_len(n: usize) -> usize {
-    n * (n + 1) / 2
-}
-
 /// Stacks blocks into one matrix; `blocks[i][j]` must have consistent sizes.
 pub fn block(blocks: &[&[&DMatrix<f64>]]) -> DMatrix<f64> {
     let heights: Vec<usize> = blocks.iter().map(|r| r[0].nrows()).collect();

@@ -13,11 +13,6 @@ pub fn io(path: &Path, e: impl std::fmt::Display) -> RigError {
     RigError::run(format!("{}: {e}", path.display()))
 }
 
-/// samples.csv's columns (docs/run-folder.md): shm_schema::columns.
-pub fn samples_header() -> String {
-    sample_header()
-}
-
 pub fn write_folder(
     out: &Path,
     s: &Summary,
@@ -27,10 +22,13 @@ pub fn write_folder(
 ) -> Result<(), RigError> {
     let p = out.join("samples.csv");
     let mut w = std::io::BufWriter::new(std::fs::File::create(&p).map_err(|e| io(&p, e))?);
-    writeln!(w, "{}", samples_header()).map_err(|e| io(&p, e))?;
+    writeln!(w, "{}", sample_header()).map_err(|e| io(&p, e))?;
     for x in ss {
-        let row: Vec<String> = sample_columns().map(|c| c.get(x).to_string()).collect();
-        writeln!(w, "{}", row.join(",")).map_err(|e| io(&p, e))?;
+        for (i, c) in sample_columns().enumerate() {
+            let sep = if i == 0 { "" } else { "," };
+            write!(w, "{sep}{}", c.get(x)).map_err(|e| io(&p, e))?;
+        }
+        writeln!(w).map_err(|e| io(&p, e))?;
     }
     w.flush().map_err(|e| io(&p, e))?;
     let p = out.join("commands.csv");

@@ -348,7 +348,7 @@ fn progress_bar(show: bool, n: usize) -> indicatif::ProgressBar {
 mod tests {
     use super::*;
     use crate::checks::CheckResult;
-    use folder::samples_header;
+    use shm_schema::columns::sample_header as samples_header;
 
     fn run_folder_doc() -> String {
         let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/run-folder.md");

@@ -141,12 +141,14 @@ mod tests {
 
     #[test]
     fn a_pacer_waits_a_period_and_counts_an_overrun() {
+        let t0 = now_ns();
         let mut pacer =
             Pacer::new(200_000, Timer::Hybrid { spin_ns: u64::MAX }, OverrunPolicy::Skip);
         pacer.start();
-        let t0 = now_ns();
         let w = pacer.wait().unwrap();
-        assert!(now_ns() >= t0 && w.latency_ns >= 0 && pacer.overruns <= 1);
+        // Never early: the wait ends at or after the first deadline, a period after the start.
+        let waited = now_ns() - t0;
+        assert!(waited >= 200_000 && w.latency_ns >= 0, "woke {waited} ns after the start");
         // A deadline long past is an overrun, and StopAfter(1) ends at the first.
         let mut stop = Pacer::new(1, Timer::Nanosleep, OverrunPolicy::StopAfter(1));
         stop.start();
