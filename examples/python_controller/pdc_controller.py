@@ -22,7 +22,7 @@ import time
 
 import iceoryx2 as iox2
 
-SCHEMA_VERSION = 2
+SCHEMA_VERSION = 3
 FLAG_FINAL = 1 << 3
 FLAG_DROPOUT = 1 << 4
 BUFFER = 4096  # subscriber buffer of plant/sample and ctrl/command (docs/protocol.md)
@@ -31,7 +31,7 @@ f64, u64, i64, u32 = ctypes.c_double, ctypes.c_uint64, ctypes.c_int64, ctypes.c_
 
 
 class PlantSample(ctypes.Structure):
-    """eps_hil::PlantSample, 280 bytes."""
+    """eps_hil::PlantSample, 288 bytes."""
 
     _fields_ = [
         ("seq", u64), ("flags", u32), ("faults", u32), ("t", f64), ("t_pub_ns", u64),
@@ -39,7 +39,7 @@ class PlantSample(ctypes.Structure):
         ("u_applied", f64), ("u_seq", u64), ("wake_latency_ns", i64), ("round_trip_ns", u64),
         ("overruns", u64), ("watchdog_events", u64), ("rejected_commands", u64),
         ("tau_meas", f64), ("tau_cmd", f64), ("x_true", f64 * 8), ("t_sen_true", f64),
-        ("late_commands", u64),
+        ("late_commands", u64), ("foreign_commands", u64),
     ]
 
     @staticmethod
@@ -70,7 +70,7 @@ class RigInfo(ctypes.Structure):
         return "eps_hil::RigInfo"
 
 
-assert ctypes.sizeof(PlantSample) == 280 and ctypes.sizeof(CurrentCommand) == 56
+assert ctypes.sizeof(PlantSample) == 288 and ctypes.sizeof(CurrentCommand) == 56
 assert ctypes.sizeof(RigInfo) == 16
 
 
@@ -186,7 +186,7 @@ def serve(law, instance, name, idle_timeout):
             f"{rig.schema_version}, this process version {SCHEMA_VERSION}"
         )
     samples = service(node, instance, "plant/sample", PlantSample, 1, 8, 0, BUFFER)
-    commands = service(node, instance, "ctrl/command", CurrentCommand, 2, 8, 0, BUFFER)
+    commands = service(node, instance, "ctrl/command", CurrentCommand, 8, 8, 0, BUFFER)
     sub = samples.subscriber_builder().create()
     pub = commands.publisher_builder().create()
     label = (ctypes.c_uint8 * 16)(*name.encode("ascii", "replace")[:16])

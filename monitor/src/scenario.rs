@@ -276,7 +276,7 @@ fn expand(cmd: &[String], bin: &Path, scenario_dir: &Path) -> Vec<String> {
 
 impl Scenario {
     /// plant-proc arguments for this scenario.
-    pub fn plant_args(&self, instance: &str, wait_subscribers: usize) -> Vec<String> {
+    pub fn plant_args(&self, instance: &str) -> Vec<String> {
         let mut a: Vec<String> = vec![
             "run".into(),
             "--instance".into(),
@@ -293,8 +293,6 @@ impl Scenario {
             (1.0 / self.rate_hz).to_string(),
             "--seed".into(),
             self.seed.to_string(),
-            "--wait-subscribers".into(),
-            wait_subscribers.to_string(),
         ];
         for s in &self.set {
             a.push("--set".into());

@@ -29,6 +29,30 @@ pub struct Tally {
     last_cmd_seq: Option<u64>,
     last_rtt_seq: u64,
     last_name: [u8; 16],
+    /// Bit k: a command answering sample k was seen; bit k of `applied`: the plant applied
+    /// one. Every applied answer must have been seen: [`Tally::unrecorded_commands`].
+    seen: Bits,
+    applied: Bits,
+}
+
+/// A growable bit set over sample numbers (an eighth of a byte per period).
+#[derive(Default)]
+struct Bits(Vec<u64>);
+
+impl Bits {
+    fn set(&mut self, k: u64) {
+        let (w, b) = ((k / 64) as usize, k % 64);
+        if w >= self.0.len() {
+            self.0.resize(w + 1, 0);
+        }
+        self.0[w] |= 1 << b;
+    }
+
+    /// How many bits are set here and not in `other`.
+    fn count_not_in(&self, other: &Bits) -> u64 {
+        let o = |i: usize| other.0.get(i).copied().unwrap_or(0);
+        self.0.iter().enumerate().map(|(i, w)| u64::from((w & !o(i)).count_ones())).sum()
+    }
 }
 
 impl Tally {
@@ -54,6 +78,8 @@ impl Tally {
             last_cmd_seq: None,
             last_rtt_seq: u64::MAX,
             last_name: [0xff; 16],
+            seen: Bits::default(),
+            applied: Bits::default(),
         }
     }
 
@@ -75,6 +101,9 @@ impl Tally {
             self.last_rtt_seq = s.u_seq;
         }
         self.hops.sample(s);
+        if s.u_seq != u64::MAX {
+            self.applied.set(s.u_seq);
+        }
         self.fallback_periods += u64::from(s.flags & flags::FALLBACK != 0);
         self.held_periods += u64::from(s.seq > 0 && s.u_seq != s.seq - 1);
         self.fault_periods += u64::from(s.faults != 0);
@@ -88,6 +117,7 @@ impl Tally {
             self.command_gaps += c.answers_seq.saturating_sub(p + 1);
         }
         self.last_cmd_seq = Some(c.answers_seq);
+        self.seen.set(c.answers_seq);
         self.exec.record(c.exec_ns);
         self.hops.command(c);
         if c.controller != self.last_name {
@@ -97,6 +127,14 @@ impl Tally {
                 self.controllers.push(name);
             }
         }
+    }
+}
+
+impl Tally {
+    /// Answers the plant applied that the monitor never saw: its record of commands is
+    /// incomplete (a lost message, or a subscriber that joined too late).
+    pub fn unrecorded_commands(&self) -> u64 {
+        self.applied.count_not_in(&self.seen)
     }
 }
 
@@ -119,5 +157,21 @@ mod tests {
             t.sample(&x);
         }
         assert_eq!(t.rtt.percentiles().count, 2);
+    }
+
+    #[test]
+    fn an_applied_answer_the_monitor_never_saw_is_unrecorded() {
+        let mut t = Tally::new(1_000_000, Mode::Lockstep);
+        let c = |answers_seq| CurrentCommand { answers_seq, ..Default::default() };
+        let s = |seq, u_seq| PlantSample { seq, u_seq, ..Default::default() };
+        t.sample(&s(0, u64::MAX));
+        for k in 1..200 {
+            t.sample(&s(k, k - 1));
+        }
+        (0..199).filter(|k| *k != 70 && *k != 130).for_each(|k| t.command(&c(k)));
+        assert_eq!(t.unrecorded_commands(), 2);
+        t.command(&c(70));
+        t.command(&c(130));
+        assert_eq!(t.unrecorded_commands(), 0);
     }
 }

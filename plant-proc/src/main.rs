@@ -146,9 +146,14 @@ struct RunArgs {
     /// Fraction of the period to watch for the answer in real time.
     #[arg(long, default_value_t = defaults::ANSWER_WINDOW)]
     answer_window: f64,
-    /// Subscribers to wait for before the first sample (controller, monitor).
-    #[arg(long, default_value_t = 1)]
-    wait_subscribers: usize,
+    /// The controller's process: only its commands count (default: the first process that
+    /// both subscribes to plant/sample and publishes on ctrl/command).
+    #[arg(long)]
+    controller_pid: Option<i32>,
+    /// The monitor's process: sample 0 waits for its subscribers on plant/sample and
+    /// ctrl/command, and only it may hand the loop to a successor controller.
+    #[arg(long)]
+    monitor_pid: Option<i32>,
     /// Seconds to wait for subscribers and, in lockstep, for each answer.
     #[arg(long, default_value_t = 10.0)]
     connect_timeout: f64,
@@ -345,7 +350,8 @@ fn run_process(a: RunArgs) -> Result<(), RigError> {
         fallback,
         limit: a.limit,
         answer_window: a.answer_window,
-        wait_subscribers: a.wait_subscribers,
+        controller_pid: a.controller_pid,
+        monitor_pid: a.monitor_pid,
         connect_timeout: std::time::Duration::from_secs_f64(a.connect_timeout),
         schema_version: a.announce_schema.unwrap_or(shm_schema::SCHEMA_VERSION),
         schedule,
@@ -353,13 +359,15 @@ fn run_process(a: RunArgs) -> Result<(), RigError> {
     let st = run(&mut plant, &mut inj, p.V, &cfg)?;
     eprintln!(
         "plant-proc: {} periods, {} overruns, {} watchdog events, {} rejected, {} late and {} \
-         lost commands, {} live controls, {} rejected controls",
+         lost commands, {} commands refused from other processes, {} live controls, {} rejected \
+         controls",
         st.periods,
         st.overruns,
         st.watchdog_events,
         st.rejected,
         st.late,
         st.lost,
+        st.foreign,
         st.live_controls,
         st.rejected_controls
     );

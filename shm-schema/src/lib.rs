@@ -7,6 +7,7 @@
 
 pub mod columns;
 pub mod error;
+pub mod origin;
 pub mod os;
 pub mod services;
 pub mod wire;
@@ -15,7 +16,7 @@ use iceoryx2::prelude::*;
 
 /// Version of the message layouts below. It is published on `rig/info` and every
 /// process compares it on connect.
-pub const SCHEMA_VERSION: u32 = 2;
+pub const SCHEMA_VERSION: u32 = 3;
 
 /// `PlantSample::flags` bits.
 pub mod flags {
@@ -79,6 +80,9 @@ pub struct PlantSample {
     /// Valid commands that arrived too late to use (they answer a sample `--watchdog` or more
     /// periods old), since start.
     pub late_commands: u64,
+    /// Commands refused because another process than the controller in charge sent them,
+    /// since start.
+    pub foreign_commands: u64,
 }
 
 /// One motor-current command (controller -> plant, monitor).
@@ -124,6 +128,9 @@ pub mod control {
     pub const SET_FAULT: u32 = 3;
     /// End every active fault.
     pub const CLEAR_FAULTS: u32 = 4;
+    /// Hand the loop to another controller (`a` = its process id): from now on only its
+    /// commands count (and its predecessor's last ones). Accepted from the run's monitor only.
+    pub const HAND_OVER: u32 = 5;
 
     // The codes of `target` (a `Placement` or a fault `Channel`) and of `kind` (a delay
     // profile's or a `FaultKind`'s) are those of the vocabulary's types: crate::wire.
@@ -224,7 +231,7 @@ mod tests {
     /// The layouts docs/protocol.md documents, byte for byte.
     #[test]
     fn layouts_match_the_protocol_document() {
-        assert_eq!((size_of::<PlantSample>(), align_of::<PlantSample>()), (280, 8));
+        assert_eq!((size_of::<PlantSample>(), align_of::<PlantSample>()), (288, 8));
         assert_eq!(offset_of!(PlantSample, t), 16);
         assert_eq!(offset_of!(PlantSample, x), 32);
         assert_eq!(offset_of!(PlantSample, t_sen), 96);
@@ -234,6 +241,7 @@ mod tests {
         assert_eq!(offset_of!(PlantSample, x_true), 200);
         assert_eq!(offset_of!(PlantSample, t_sen_true), 264);
         assert_eq!(offset_of!(PlantSample, late_commands), 272);
+        assert_eq!(offset_of!(PlantSample, foreign_commands), 280);
         assert_eq!((size_of::<CurrentCommand>(), align_of::<CurrentCommand>()), (56, 8));
         assert_eq!(offset_of!(CurrentCommand, i_m), 24);
         assert_eq!(offset_of!(CurrentCommand, controller), 40);

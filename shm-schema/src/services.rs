@@ -136,14 +136,14 @@ impl Rig {
             .map_err(|e| err("open plant/sample", e))
     }
 
-    /// `ctrl/command`: up to 2 publishers (the controller, and its successor during a swap),
-    /// up to 8 subscribers (plant, monitor), no history, buffer MONITOR_BUFFER, overflow
-    /// overwrites the oldest.
+    /// `ctrl/command`: up to 8 publishers (the controller, its successor during a swap, and
+    /// room for others, whose commands the plant refuses: crate::origin), up to 8 subscribers
+    /// (plant, monitor), no history, buffer MONITOR_BUFFER, overflow overwrites the oldest.
     pub fn commands(&self) -> Result<PortFactory<Ipc, CurrentCommand, ()>, SchemaError> {
         self.node
             .service_builder(&self.name("ctrl/command")?)
             .publish_subscribe::<CurrentCommand>()
-            .max_publishers(2)
+            .max_publishers(8)
             .max_subscribers(8)
             .history_size(0)
             .subscriber_max_buffer_size(MONITOR_BUFFER)

@@ -8,6 +8,7 @@ mod config;
 mod delays_faults;
 mod equivalence;
 mod gating;
+mod handshake;
 mod live_control;
 mod realtime;
 mod robustness;

@@ -92,18 +92,30 @@ pub struct Children {
 }
 
 impl Children {
-    /// Starts the plant, then the controller; a controller that cannot start takes the plant
-    /// down with it.
-    pub fn start(l: &Launch, plant_cmd: &[String], ctrl_cmd: &[String]) -> Result<Self, RigError> {
-        let mut plant = l.spawn(plant_cmd, "plant", "plant.log")?;
-        let ctrl = match l.spawn(ctrl_cmd, "controller", "controller.log") {
-            Ok(c) => c,
+    /// Starts the controller, then the plant, told which process its controller is and
+    /// that this monitor watches (docs/protocol.md, "Handshake"); a plant that cannot start
+    /// takes the controller down with it. Returns the plant's full command line too.
+    pub fn start(
+        l: &Launch,
+        plant_cmd: &[String],
+        ctrl_cmd: &[String],
+    ) -> Result<(Self, Vec<String>), RigError> {
+        let mut ctrl = l.spawn(ctrl_cmd, "controller", "controller.log")?;
+        let mut plant_cmd = plant_cmd.to_vec();
+        let monitor = std::process::id();
+        plant_cmd.extend(
+            ["--controller-pid".into(), ctrl.id().to_string()]
+                .into_iter()
+                .chain(["--monitor-pid".into(), monitor.to_string()]),
+        );
+        let plant = match l.spawn(&plant_cmd, "plant", "plant.log") {
+            Ok(p) => p,
             Err(e) => {
-                kill(&mut plant);
+                kill(&mut ctrl);
                 return Err(e);
             }
         };
-        Ok(Self { plant, ctrl, plant_exit: None, ctrl_exit: None })
+        Ok((Self { plant, ctrl, plant_exit: None, ctrl_exit: None }, plant_cmd))
     }
 
     /// Notes the exit of a child that has ended since the last look.

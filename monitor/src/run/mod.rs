@@ -32,8 +32,8 @@ use crate::swap;
 use crate::tally::Tally;
 use children::{Children, Launch};
 use folder::io;
-use iceoryx2::prelude::PortFactory as _;
 use rig_vocab::{defaults, Mode, RigError};
+use shm_schema::origin::{publisher_pids, subscriber_pids, Origins};
 use shm_schema::os::CpuSet;
 use shm_schema::Rig;
 use std::path::Path;
@@ -77,21 +77,15 @@ const JOIN_TIMEOUT: Duration = Duration::from_secs(30);
 /// How long the monitor keeps watching after the final sample for the processes to end.
 const GRACE: Duration = Duration::from_millis(200);
 
-/// A subscriber to `service`, made once another subscriber is there (or a started process
-/// ended, or JOIN_TIMEOUT passed: the watch then reports what went wrong).
-fn join_after<T: std::fmt::Debug + iceoryx2::prelude::ZeroCopySend>(
-    service: &iceoryx2::service::port_factory::publish_subscribe::PortFactory<
-        iceoryx2::prelude::ipc::Service,
-        T,
-        (),
-    >,
+/// A subscriber to `service`, made once `ready` holds (or a started process ended, or
+/// JOIN_TIMEOUT passed: the watch then reports what went wrong).
+fn join_when<T: std::fmt::Debug + iceoryx2::prelude::ZeroCopySend>(
+    service: &watch::Service<T>,
+    ready: impl Fn(&watch::Service<T>) -> bool,
     kids: &mut Children,
 ) -> Result<watch::Subscriber<T>, RigError> {
     let t0 = Instant::now();
-    while service.dynamic_config().number_of_subscribers() == 0
-        && t0.elapsed() < JOIN_TIMEOUT
-        && kids.all_running()
-    {
+    while !ready(service) && t0.elapsed() < JOIN_TIMEOUT && kids.all_running() {
         std::thread::sleep(Duration::from_micros(500));
     }
     service.subscriber_builder().create().map_err(|e| RigError::run(format!("iceoryx2: {e:?}")))
@@ -115,11 +109,17 @@ pub fn watch_ends(
         || (failed && idle && running_for > Duration::from_millis(300))
 }
 
-/// The monitor's three subscribers.
+/// The monitor's three subscribers, and its publisher of handovers to the plant.
 struct Subs {
     samples: watch::Subscriber<shm_schema::PlantSample>,
+    command_service: watch::Service<shm_schema::CurrentCommand>,
     commands: watch::Subscriber<shm_schema::CurrentCommand>,
     swaps: watch::Subscriber<shm_schema::SwapRequest>,
+    controls: iceoryx2::port::publisher::Publisher<
+        iceoryx2::prelude::ipc::Service,
+        shm_schema::RigControl,
+        (),
+    >,
 }
 
 /// Step 3: drain, swap, note exits, pass Ctrl-C on as a STOP, until [`watch_ends`].
@@ -135,13 +135,19 @@ fn watch_until_done(
     let started = Instant::now();
     let mut stop_sent = false;
     loop {
-        let drained = w.drain(&subs.samples, &subs.commands, |c| sw.saw(c));
+        let drained = w.drain(&subs.samples, &subs.commands, &subs.command_service, |c| sw.saw(c));
         let mut idle = drained.idle();
         bar.set_position(w.tally.samples);
         let order =
             sw.next(w.first_cmd_at, w.done(), || subs.swaps.receive().ok().flatten().map(|r| *r));
         if let Some(o) = order {
-            sw.execute(o, kids, launch, rig);
+            if let Some(pid) = sw.execute(o, kids, launch, rig) {
+                w.origins.hand_over(pid);
+                let _ = subs.controls.send_copy(shm_schema::RigControl {
+                    a: f64::from(pid),
+                    ..shm_schema::RigControl::bare(shm_schema::control::HAND_OVER)
+                });
+            }
             idle = false;
         }
         sw.census_if_due(rig, w.done());
@@ -243,7 +249,7 @@ pub fn run_scenario(
     let bin = bin_dir();
     let ctrl_cmd = sc.controller_command(&bin, scenario_dir);
     let mut plant_cmd = vec![bin.join("plant-proc").display().to_string()];
-    plant_cmd.extend(sc.plant_args(&instance, 2));
+    plant_cmd.extend(sc.plant_args(&instance));
     // The monitor's own core (scenario monitor_cpu); what it starts keeps the set it had.
     let launch = Launch {
         instance: instance.clone(),
@@ -252,21 +258,42 @@ pub fn run_scenario(
     };
     shm_schema::os::pin(sc.monitor_cpu, "monitor");
     let started = Instant::now();
-    let mut kids = Children::start(&launch, &plant_cmd, &ctrl_cmd)?;
+    let (mut kids, plant_cmd) = Children::start(&launch, &plant_cmd, &ctrl_cmd)?;
     // 2. join
-    let sub_c = join_after(&commands, &mut kids)?;
-    let sub_s = join_after(&samples, &mut kids)?;
+    let (plant, ctrl) = (kids.plant.id() as i32, kids.ctrl.id() as i32);
+    let sub_c = join_when(
+        &commands,
+        |s| subscriber_pids(s).contains(&plant) && publisher_pids(s).contains(&ctrl),
+        &mut kids,
+    )?;
+    // Whose commands are the run's, looked up while the controller lives: the plant starts
+    // once the monitor is on both services, and a lockstep run can then end within
+    // milliseconds, its controller with it.
+    let mut origins = Origins::new(Some(ctrl));
+    origins.learn(&commands);
+    let sub_s = join_when(&samples, |s| subscriber_pids(s).contains(&ctrl), &mut kids)?;
     catch_signals();
 
     // 3. watch
     let n = (sc.duration * sc.rate_hz).round() as usize + 1;
     let period_ns = (1e9 / sc.rate_hz).round() as i64;
     let tally = Tally::new(period_ns, sc.mode);
-    let mut w = Watch::new(tally, n, sc.record_every.max(1) as u64);
+    let mut w = Watch::new(tally, n, sc.record_every.max(1) as u64, origins);
     let fallback = sc.plant_flag("--fallback").unwrap_or_else(|| defaults::FALLBACK.into());
     let mut sw = Swaps::new(sc.swap.clone(), sc.swap_command(&bin, scenario_dir), fallback);
     let bar = progress_bar(opts.progress && sc.mode == Mode::Realtime && sc.duration > 3.0, n);
-    let subs = Subs { samples: sub_s, commands: sub_c, swaps: sub_swap };
+    let controls = rig
+        .control()?
+        .publisher_builder()
+        .create()
+        .map_err(|e| RigError::run(format!("iceoryx2: publish rig/control: {e:?}")))?;
+    let subs = Subs {
+        samples: sub_s,
+        command_service: commands,
+        commands: sub_c,
+        swaps: sub_swap,
+        controls,
+    };
     watch_until_done(&rig, &subs, &mut kids, &launch, &mut w, &mut sw, &bar);
     bar.finish_and_clear();
 

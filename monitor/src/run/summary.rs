@@ -37,6 +37,13 @@ pub struct Summary {
     pub watchdog_events: u64,
     pub rejected_commands: u64,
     pub late_commands: u64,
+    /// Commands from processes other than the run's controllers: refused by the plant (its
+    /// count), and the processes the monitor saw sending them.
+    pub foreign_commands: u64,
+    pub foreign_pids: Vec<i32>,
+    /// Commands the plant applied that the monitor never saw (a gap in its record; any
+    /// fails the run).
+    pub unrecorded_commands: u64,
     pub fallback_periods: u64,
     /// Periods (after the first) not run on the answer to the sample before them: a command
     /// that came late or not at all was held, or the fallback ran. With none, a real-time run
@@ -163,6 +170,16 @@ pub fn run_failures(
     f
 }
 
+/// An incomplete record of commands fails the run: its figures would not be the loop's.
+pub fn record_failure(unrecorded: u64, recorded: u64) -> Option<String> {
+    (unrecorded > 0).then(|| {
+        format!(
+            "the monitor's record of commands is incomplete: {unrecorded} commands the plant \
+             applied were never seen ({recorded} recorded)"
+        )
+    })
+}
+
 /// What ran, known before the run starts.
 pub struct Provenance {
     pub instance: String,
@@ -218,6 +235,9 @@ pub fn build(
         watchdog_events: last.map_or(0, |s| s.watchdog_events),
         rejected_commands: last.map_or(0, |s| s.rejected_commands),
         late_commands: last.map_or(0, |s| s.late_commands),
+        foreign_commands: last.map_or(0, |s| s.foreign_commands),
+        foreign_pids: w.foreign_pids.clone(),
+        unrecorded_commands: tally.unrecorded_commands(),
         fallback_periods: tally.fallback_periods,
         held_periods: tally.held_periods,
         period_jitter_ns: tally.jitter.percentiles(),
@@ -247,7 +267,10 @@ pub fn build(
             sw.error.as_deref(),
             tally.samples,
             w.done(),
-        ),
+        )
+        .into_iter()
+        .chain(record_failure(tally.unrecorded_commands(), tally.commands))
+        .collect(),
         checks: Vec::new(),
     }
 }

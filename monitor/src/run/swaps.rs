@@ -104,8 +104,15 @@ impl Swaps {
         request().map(|r| order_of(&r, &self.successor))
     }
 
-    /// Stops the controller in charge and starts the order's successor in its place.
-    pub fn execute(&mut self, o: SwapOrder, kids: &mut Children, launch: &Launch, rig: &Rig) {
+    /// Stops the controller in charge and starts the order's successor in its place; returns
+    /// the successor's process (None: it could not start).
+    pub fn execute(
+        &mut self,
+        o: SwapOrder,
+        kids: &mut Children,
+        launch: &Launch,
+        rig: &Rig,
+    ) -> Option<i32> {
         if self.census_start.is_none() {
             self.census_start = Some(rig.census());
         }
@@ -113,22 +120,25 @@ impl Swaps {
         let mut w = swap::begin(n, o.kill, o.live, kids.ctrl.id(), &self.fallback);
         w.old_exit = swap::stop(&mut kids.ctrl, o.kill);
         w.t_spawn_ns = now_ns();
-        match launch.spawn(&o.command, "swap", "controller.log") {
+        let successor = match launch.spawn(&o.command, "swap", "controller.log") {
             Ok(c) => {
                 kids.ctrl = c;
                 w.new_pid = kids.ctrl.id();
                 kids.ctrl_exit = None;
                 self.successor_spawned_ns = Some(w.t_spawn_ns);
+                Some(w.new_pid as i32)
             }
             Err(e) => {
                 self.error = Some(e.msg.clone());
                 kids.ctrl_exit = Some(-1);
+                None
             }
-        }
+        };
         // What the stopped controller left in shared memory goes now, not at the next start.
         rig.clean_stale();
         self.records.push(w);
         self.census_due = Some(Instant::now() + Duration::from_millis(500));
+        successor
     }
 
     /// The rig's census 0.5 s after the last swap, while the run goes on.

@@ -2,11 +2,13 @@
 //! that counts and latency figures cover all of them); every Nth is kept for the run folder.
 
 use crate::tally::Tally;
+use shm_schema::origin::{Origins, Pid};
 use shm_schema::{flags, CurrentCommand, PlantSample};
 use std::time::Instant;
 
 type Ipc = iceoryx2::prelude::ipc::Service;
 pub type Subscriber<T> = iceoryx2::port::subscriber::Subscriber<Ipc, T, ()>;
+pub type Service<T> = iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, T, ()>;
 
 pub struct Watch {
     pub tally: Tally,
@@ -18,6 +20,12 @@ pub struct Watch {
     pub done_at: Option<Instant>,
     /// When the first command arrived (a swap plan's clock starts there).
     pub first_cmd_at: Option<Instant>,
+    /// Whose commands are the run's: the controllers this monitor started, as the plant
+    /// judges them (docs/protocol.md, "Handshake"). Others are counted, not recorded.
+    pub origins: Origins,
+    pub foreign_commands: u64,
+    /// The processes those came from.
+    pub foreign_pids: Vec<Pid>,
 }
 
 /// What one drain saw.
@@ -35,7 +43,7 @@ impl Drained {
 
 impl Watch {
     /// `expected` samples at most are kept, of which every `every`-th.
-    pub fn new(tally: Tally, expected: usize, every: u64) -> Self {
+    pub fn new(tally: Tally, expected: usize, every: u64, origins: Origins) -> Self {
         // Reserved up to a million: the rest grows as it comes (a run may stop early).
         let keep = (expected / every as usize + 2).min(1 << 20);
         Self {
@@ -45,6 +53,9 @@ impl Watch {
             every,
             done_at: None,
             first_cmd_at: None,
+            origins,
+            foreign_commands: 0,
+            foreign_pids: Vec::new(),
         }
     }
 
@@ -54,6 +65,7 @@ impl Watch {
         &mut self,
         samples: &Subscriber<PlantSample>,
         commands: &Subscriber<CurrentCommand>,
+        command_service: &Service<CurrentCommand>,
         mut on_command: impl FnMut(&CurrentCommand),
     ) -> Drained {
         let mut d = Drained::default();
@@ -61,8 +73,18 @@ impl Watch {
             d.samples += 1;
             self.sample(*s);
         }
+
+        self.origins.learn(command_service);
         while let Ok(Some(c)) = commands.receive() {
             d.commands += 1;
+            if let Err(pid) = self.origins.judge(command_service, c.header().publisher_id()) {
+                self.foreign_commands += 1;
+                let pid = pid.unwrap_or(-1);
+                if !self.foreign_pids.contains(&pid) {
+                    self.foreign_pids.push(pid);
+                }
+                continue;
+            }
             let c: CurrentCommand = *c;
             self.command(c);
             on_command(&c);

@@ -18,6 +18,7 @@
 //! faults all of it in), which must not cost a deadline.
 
 pub mod answer;
+pub mod handshake;
 pub mod pacing;
 mod ports;
 pub mod watchdog;
@@ -32,6 +33,7 @@ use answer::{Decision, Stamps};
 use pacing::{Pacer, Wake};
 use ports::Ports;
 use rig_vocab::{Mode, Placement, RigError};
+use shm_schema::origin::{pid_of, Origins, Pid};
 use shm_schema::os::Timer;
 use shm_schema::wire::{delay_of, fault_of};
 use shm_schema::{control, flags, now_ns, CurrentCommand, RigControl, RigInfo};
@@ -52,8 +54,10 @@ pub struct ProcessConfig {
     pub limit: f64,
     /// Fraction of the period the plant watches for the answer in real time.
     pub answer_window: f64,
-    /// Subscribers to wait for on `plant/sample` before the first sample.
-    pub wait_subscribers: usize,
+    /// The controller's process (None: the first to join, docs/protocol.md "Handshake").
+    pub controller_pid: Option<Pid>,
+    /// The monitor's process: sample 0 waits for it; only it may hand the loop over.
+    pub monitor_pid: Option<Pid>,
     pub connect_timeout: Duration,
     /// The schema version announced on rig/info (SCHEMA_VERSION but in tests).
     pub schema_version: u32,
@@ -78,6 +82,8 @@ pub struct RunStats {
     pub lost: u64,
     /// Commands answering a sample `watchdog_periods` or more periods old.
     pub late: u64,
+    /// Commands refused because another process than the controller in charge sent them.
+    pub foreign: u64,
     /// Live delay changes and faults applied.
     pub live_controls: u64,
     pub rejected_controls: u64,
@@ -105,6 +111,8 @@ struct PlantLoop<'a> {
     /// The schedule's next delay event.
     next_event: usize,
     stop_requested: bool,
+    /// Whose commands count.
+    origins: Origins,
 }
 
 /// Runs the plant process to the end of the run; `inj` sits between the plant and the
@@ -122,7 +130,7 @@ pub fn run(
         rate_hz: 1.0 / dt,
     };
     let mut ports = Ports::open(&cfg.instance, info)?;
-    wait_for_subscribers(&mut ports, cfg)?;
+    let controller = wait_for_controller(&mut ports, cfg)?;
     ports.greet_late_joiners();
     let period_ns = (dt * 1e9).round() as u64;
     let s0 = plant.sample();
@@ -143,7 +151,9 @@ pub fn run(
         pacer: Pacer::new(period_ns, cfg.timer, cfg.overrun),
         next_event: 0,
         stop_requested: false,
+        origins: Origins::new(Some(controller)),
     };
+    l.origins.learn(&l.ports.command_service);
     l.publish(&s0, l.mode_flag(), &l.applied.clone(), 0)?;
     for k in 0..cfg.periods {
         let t_k = l.plant.time();
@@ -165,24 +175,27 @@ pub fn run(
     Ok(l.stats)
 }
 
-/// Holds sample 0 until `wait_subscribers` subscribers (the controller, the monitor) are on
-/// `plant/sample`, delivering the rig info to each as it joins.
-fn wait_for_subscribers(ports: &mut Ports, cfg: &ProcessConfig) -> Result<(), RigError> {
+/// Holds sample 0 until the controller (and the monitor, when the run has one) has joined
+/// ([`handshake::joined`]), delivering the rig info to each process as it comes; returns the
+/// controller's process.
+fn wait_for_controller(ports: &mut Ports, cfg: &ProcessConfig) -> Result<Pid, RigError> {
     let start = std::time::Instant::now();
-    while ports.subscribers() < cfg.wait_subscribers {
+    loop {
+        let on = ports.presence();
+        if let Some(c) = handshake::joined(cfg.controller_pid, cfg.monitor_pid, &on) {
+            return Ok(c);
+        }
         if start.elapsed() > cfg.connect_timeout {
             return Err(RigError::run(format!(
-                "{} of {} subscribers on rig '{}' after {:.1} s",
-                ports.subscribers(),
-                cfg.wait_subscribers,
+                "rig '{}' did not start within {:.1} s: {}",
                 cfg.instance,
-                cfg.connect_timeout.as_secs_f64()
+                cfg.connect_timeout.as_secs_f64(),
+                handshake::missing(cfg.controller_pid, cfg.monitor_pid, &on)
             )));
         }
         ports.greet_late_joiners();
         std::thread::sleep(Duration::from_millis(1));
     }
-    Ok(())
 }
 
 impl PlantLoop<'_> {
@@ -246,8 +259,13 @@ impl PlantLoop<'_> {
             .receive()
             .map_err(|e| RigError::run(format!("iceoryx2: receive: {e:?}")))?
         {
-            let c: CurrentCommand = *c;
             let arrival = now_ns();
+            let from = c.header().publisher_id();
+            if self.origins.judge(&self.ports.command_service, from).is_err() {
+                self.stats.foreign += 1;
+                continue;
+            }
+            let c: CurrentCommand = *c;
             answered |= c.answers_seq == k;
             self.accept(c, k, t_k, arrival);
         }
@@ -307,14 +325,36 @@ impl PlantLoop<'_> {
     fn controls(&mut self, t_k: f64) {
         self.stats.rejected_controls +=
             apply_due(&self.cfg.schedule, &mut self.next_event, t_k, self.plant, self.inj);
-        while let Ok(Some(c)) = self.ports.controls.receive() {
-            let c: RigControl = *c;
-            if !self.apply_control(&c, t_k) {
+        while let Ok(Some(m)) = self.ports.controls.receive() {
+            let c: RigControl = *m;
+            let ok = if c.command == control::HAND_OVER {
+                self.hand_over(&c, m.header().publisher_id())
+            } else {
+                self.apply_control(&c, t_k)
+            };
+            if !ok {
                 self.stats.rejected_controls += 1;
-            } else if c.command != control::STOP {
+            } else if ![control::STOP, control::HAND_OVER].contains(&c.command) {
                 self.stats.live_controls += 1;
             }
         }
+    }
+
+    /// A handover to the controller process `c.a` names; refused unless the run's monitor
+    /// sent it.
+    fn hand_over(
+        &mut self,
+        c: &RigControl,
+        from: iceoryx2::identifiers::UniquePublisherId,
+    ) -> bool {
+        let sender = pid_of(&self.ports.control_service, from);
+        let by_monitor = self.cfg.monitor_pid.is_some() && sender == self.cfg.monitor_pid;
+        let pid = c.a as Pid;
+        if !by_monitor || pid as f64 != c.a || pid <= 0 {
+            return false;
+        }
+        self.origins.hand_over(pid);
+        true
     }
 
     /// A live control; false when refused (malformed, or beyond the delay lines' reach).

@@ -1,6 +1,7 @@
 //! The plant's iceoryx2 ports (QoS is stated where each service is created:
 //! shm_schema::services) and its one publish path.
 
+use super::handshake::Presence;
 use super::watchdog::Applied;
 use super::RunStats;
 use crate::discrete::Sample;
@@ -8,11 +9,16 @@ use crate::inject::{Injector, Observed};
 use iceoryx2::port::update_connections::UpdateConnections as _;
 use iceoryx2::prelude::*;
 use rig_vocab::{Placement, RigError};
+use shm_schema::origin::{publisher_pids, subscriber_pids};
 use shm_schema::{flags, now_ns, CurrentCommand, PlantSample, Rig, RigControl, RigInfo};
 
 type Ipc = ipc::Service;
 type SampleService =
     iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, PlantSample, ()>;
+type CommandService =
+    iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, CurrentCommand, ()>;
+type ControlService =
+    iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, RigControl, ()>;
 type EventService = iceoryx2::service::port_factory::event::PortFactory<Ipc>;
 
 fn ipc_err(what: &str, e: impl std::fmt::Debug) -> RigError {
@@ -25,7 +31,10 @@ pub struct Ports {
     info: iceoryx2::port::publisher::Publisher<Ipc, RigInfo, ()>,
     pub samples: SampleService,
     publisher: iceoryx2::port::publisher::Publisher<Ipc, PlantSample, ()>,
+    /// Looked up for the process behind a command's or a control's publisher.
+    pub command_service: CommandService,
     pub commands: iceoryx2::port::subscriber::Subscriber<Ipc, CurrentCommand, ()>,
+    pub control_service: ControlService,
     pub controls: iceoryx2::port::subscriber::Subscriber<Ipc, RigControl, ()>,
     ready_service: EventService,
     ready: iceoryx2::port::notifier::Notifier<Ipc>,
@@ -34,19 +43,20 @@ pub struct Ports {
 }
 
 impl Ports {
-    /// Joins rig `instance` as its plant and announces `info` (with history, for late
-    /// subscribers).
+    /// Joins rig `instance` as its plant and, once every port is there, announces `info`
+    /// (with history, for late subscribers): a process that has the info finds the plant's
+    /// ports made, so none is created while a peer's is.
     pub fn open(instance: &str, info: RigInfo) -> Result<Self, RigError> {
         let rig = Rig::new(instance, "plant")?;
         rig.clean_stale();
-        let info = rig.publish_info(info)?;
         let samples = rig.samples()?;
         let publisher =
             samples.publisher_builder().create().map_err(|e| ipc_err("publisher", e))?;
+        let command_service = rig.commands()?;
         let commands =
-            rig.commands()?.subscriber_builder().create().map_err(|e| ipc_err("subscriber", e))?;
-        let controls = rig
-            .control()?
+            command_service.subscriber_builder().create().map_err(|e| ipc_err("subscriber", e))?;
+        let control_service = rig.control()?;
+        let controls = control_service
             .subscriber_builder()
             .create()
             .map_err(|e| ipc_err("control subscriber", e))?;
@@ -54,12 +64,15 @@ impl Ports {
         let ready_service = rig.sample_ready()?;
         let ready =
             ready_service.notifier_builder().create().map_err(|e| ipc_err("notifier", e))?;
+        let info = rig.publish_info(info)?;
         Ok(Self {
             _rig: rig,
             info,
             samples,
             publisher,
+            command_service,
             commands,
+            control_service,
             controls,
             ready_service,
             ready,
@@ -67,8 +80,13 @@ impl Ports {
         })
     }
 
-    pub fn subscribers(&self) -> usize {
-        self.samples.dynamic_config().number_of_subscribers()
+    /// Who is on the loop's services (the handshake's view; allocates, not per sample).
+    pub fn presence(&self) -> Presence {
+        Presence {
+            sample_subscribers: subscriber_pids(&self.samples),
+            command_publishers: publisher_pids(&self.command_service),
+            command_subscribers: subscriber_pids(&self.command_service),
+        }
     }
 
     /// Delivers the rig info to subscribers that joined since, and looks up whether anyone
@@ -117,6 +135,7 @@ impl Ports {
             x_true: s.x.into(),
             t_sen_true: s.t_sen,
             late_commands: st.late,
+            foreign_commands: st.foreign,
         };
         let sample = self.publisher.loan_uninit().map_err(|e| ipc_err("loan", e))?;
         // Stamped as late as possible: the round trip starts here.

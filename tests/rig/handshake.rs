@@ -1,0 +1,90 @@
+//! The start of a run and who may command it (docs/protocol.md, "Handshake"): observers never
+//! count as the controller, another process's commands are refused and reported, and the
+//! monitor's record of commands is complete.
+
+use crate::common::rig::{
+    instance_of, pdc_controller, read_csv, scenario, spawn_monitor, summary, with_lines,
+};
+use crate::common::{bin, scratch};
+use shm_schema::Rig;
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// Two observers subscribe to `plant/sample` before the rig starts: the plant still waits for
+/// its controller, and sample 0 is answered. A second `ctrl-proc run` (a rogue one: NaN,
+/// 1e12 A, stale answers) joins the live loop: the plant refuses every one of its commands
+/// and counts them, the monitor names its process, and no per-command figure takes them in.
+#[test]
+fn observers_never_start_the_run_and_an_intruder_is_refused() {
+    let d = scratch("rig_handshake");
+    let sc = scenario(&d, "handshake", "realtime", 3.0, "sine:2:2", &pdc_controller());
+    with_lines(&sc, "checks = [\"sample_gaps == 0\"]");
+    let instance = instance_of(&sc);
+    let observer = Rig::new(&instance, "observer").unwrap();
+    let samples = observer.samples().unwrap();
+    let early: Vec<_> = (0..2).map(|_| samples.subscriber_builder().create().unwrap()).collect();
+    let out = d.join("run");
+    let mut mon = spawn_monitor(&sc, &out);
+    // The rig is running once the first sample is out.
+    let t0 = Instant::now();
+    let mut first = None;
+    while first.is_none() && t0.elapsed() < Duration::from_secs(30) {
+        first = early[0].receive().unwrap().map(|s| s.seq);
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    assert_eq!(first, Some(0), "the observers see the run from sample 0");
+    let mut intruder = Command::new(bin("ctrl-proc"))
+        .args(["run", "--cert"])
+        .arg(crate::common::rig::cert())
+        .args(["--instance", &instance, "--name", "intruder", "--rogue", "--wait", "yield"])
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let status = mon.wait().unwrap();
+    let _ = intruder.kill();
+    let _ = intruder.wait();
+    let s = summary(&out);
+    assert!(status.success(), "monitor exit {status:?}: {}", s["failures"]);
+    let (n, cmds, gaps) = (
+        s["samples"].as_u64().unwrap(),
+        s["commands"].as_u64().unwrap(),
+        s["command_gaps"].as_u64().unwrap(),
+    );
+    assert_eq!(n, 3001);
+    assert!(s["foreign_commands"].as_u64().unwrap() > 100, "{}", s["foreign_commands"]);
+    assert_eq!(s["foreign_pids"], serde_json::json!([intruder.id()]));
+    assert_eq!(s["rejected_commands"], 0, "no rogue command reached the plant's rules");
+    assert_eq!(s["controllers"], serde_json::json!(["ctrl-proc"]));
+    assert!(cmds + gaps <= n, "{cmds} commands and {gaps} gaps over {n} samples");
+    assert_eq!(s["unrecorded_commands"], 0);
+    // The applied current never saw the intruder's 1e12 A or NaN.
+    let (h, rows) = read_csv(&out.join("samples.csv"));
+    let iu = h.iter().position(|x| x == "u").unwrap();
+    assert_eq!(rows[0][0], 0.0, "the record starts at sample 0");
+    assert!(rows.iter().all(|r| r[iu].is_finite() && r[iu].abs() < 10.0));
+    drop(early);
+}
+
+/// A hundred short lockstep runs: each one's record of commands is complete, as the plant's
+/// counts say it must be (every period ran on the answer to the sample before it).
+#[test]
+fn the_record_of_commands_is_complete_in_a_hundred_short_runs() {
+    let d = scratch("rig_record");
+    let sc = scenario(&d, "record", "lockstep", 0.1, "sine:2:2", &pdc_controller());
+    for i in 0..100 {
+        let out = d.join(format!("run{i}"));
+        let o = Command::new(bin("monitor"))
+            .args(["run", "--scenario", sc.to_str().unwrap(), "--out", out.to_str().unwrap()])
+            .output()
+            .unwrap();
+        let s = summary(&out);
+        assert!(o.status.success(), "run {i}: {}", s["failures"]);
+        assert_eq!(s["held_periods"], 0, "run {i}: the plant ran every period on its answer");
+        assert_eq!(
+            (s["samples"].as_u64(), s["commands"].as_u64(), s["unrecorded_commands"].as_u64()),
+            (Some(101), Some(101), Some(0)),
+            "run {i}"
+        );
+        std::fs::remove_dir_all(&out).unwrap();
+    }
+}
