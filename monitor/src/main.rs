@@ -32,6 +32,10 @@ enum Cmd {
         /// Replace the run folder when it holds an earlier run (default: refuse, exit 2).
         #[arg(long)]
         force: bool,
+        /// Let `monitor swap --to` start any command line (default: only the controllers the
+        /// scenario names; docs/protocol.md, "Who may observe, control and swap").
+        #[arg(long)]
+        allow_any_swap: bool,
     },
     /// Sweep a grid of lockstep runs (delay bound, rate, placement, controller, ...) in
     /// parallel; write runs.csv, stability maps and a report.
@@ -153,7 +157,9 @@ fn us(ns: u64) -> f64 {
 /// error before or while running (its own exit code).
 fn main() -> ExitCode {
     let done = match Cli::parse().cmd {
-        Cmd::Run { scenario, out, checks, force } => run(&scenario, out, &checks, force),
+        Cmd::Run { scenario, out, checks, force, allow_any_swap } => {
+            run(&scenario, out, &checks, force, allow_any_swap)
+        }
         Cmd::Campaign { spec, out, doc, jobs } => campaign(spec, out, doc, jobs),
         Cmd::Pingpong { n, warmup, cpu_ping, cpu_pong, rate, timer, fifo, mlock } => {
             flag_value("timer", &timer).and_then(|timer| {
@@ -199,10 +205,11 @@ fn run(
     out: Option<PathBuf>,
     checks: &[String],
     force: bool,
+    allow_any_swap: bool,
 ) -> Result<ExitCode, RigError> {
     let name = scenario.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
     let out = out.unwrap_or_else(|| PathBuf::from("out/rig").join(name));
-    let s = monitor::run::run(scenario, &out, checks, force)?;
+    let s = monitor::run::run(scenario, &out, checks, force, allow_any_swap)?;
     print_summary(&s, &out);
     let checks = report_checks(&s.checks);
     if s.failures.is_empty() {
@@ -276,28 +283,20 @@ fn campaign(
     Ok(ExitCode::SUCCESS)
 }
 
-/// Asks the monitor of a running rig to swap its controller.
+/// Asks the monitor of a running rig to swap its controller; exit 1 when it refuses or the
+/// successor cannot start.
 fn swap(instance: &str, kill: bool, to: &[String]) -> Result<ExitCode, RigError> {
-    use iceoryx2::prelude::PortFactory as _;
-    let req = shm_schema::SwapRequest::new(kill, to)
-        .ok_or_else(|| RigError::usage("the command line after -- is over 2040 bytes"))?;
     let rig = shm_schema::Rig::new(instance, &format!("swap{}", std::process::id()))?;
-    let svc = rig.swaps()?;
-    let p =
-        svc.publisher_builder().create().map_err(|e| RigError::run(format!("iceoryx2: {e:?}")))?;
-    if svc.dynamic_config().number_of_subscribers() == 0 {
-        return Err(RigError::run(format!("no monitor runs rig '{instance}'")));
-    }
-    p.send_copy(req).map_err(|e| RigError::run(format!("iceoryx2: {e:?}")))?;
-    // The sample lives in this publisher's memory until the monitor takes it.
-    std::thread::sleep(std::time::Duration::from_millis(250));
+    let pid = rig.send_swap(kill, to)?;
+    println!("monitor: swapped: the successor runs as pid {pid}");
     Ok(ExitCode::SUCCESS)
 }
 
-/// Sends one live control message.
+/// Sends one live control message; exit 1 when the plant refuses it.
 fn control(instance: &str, m: shm_schema::RigControl) -> Result<ExitCode, RigError> {
     let rig = shm_schema::Rig::new(instance, &format!("ctl{}", std::process::id()))?;
-    rig.send_control(m)?;
+    let r = rig.send_control(m)?;
+    println!("monitor: accepted: applied from t = {} s", r.t);
     Ok(ExitCode::SUCCESS)
 }
 

@@ -64,6 +64,10 @@ pub struct Scenario {
     pub controller: Controller,
     /// Hot swaps of the controller during a real-time run.
     pub swap: Option<SwapPlan>,
+    /// Command lines (as `controller.command`) a live `monitor swap --to` may start, besides
+    /// the controller's and the swap plan's successor's.
+    #[serde(default)]
+    pub swap_to: Vec<Vec<String>>,
     /// Keep every Nth sample and command for the files and the verdict (long runs); counts,
     /// gaps and latency figures still cover every message.
     #[serde(default = "one")]
@@ -253,6 +257,14 @@ impl Scenario {
     /// The controller command with `{bin}` and `{scenario}` expanded.
     pub fn controller_command(&self, bin: &Path, scenario_dir: &Path) -> Vec<String> {
         expand(&self.controller.command, bin, scenario_dir)
+    }
+
+    /// The command lines a live swap may start: every controller the scenario names.
+    pub fn permitted_swaps(&self, bin: &Path, scenario_dir: &Path) -> Vec<Vec<String>> {
+        let mut all =
+            vec![self.controller_command(bin, scenario_dir), self.swap_command(bin, scenario_dir)];
+        all.extend(self.swap_to.iter().map(|c| expand(c, bin, scenario_dir)));
+        all
     }
 
     /// The successor's command of a swap, expanded likewise.

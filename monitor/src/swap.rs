@@ -130,6 +130,14 @@ pub fn measure(swaps: &mut [SwapRecord], ss: &[PlantSample], cs: &[CurrentComman
                 }
             }
             w.handover_ms = b.t_pub_ns.saturating_sub(w.t_stop_ns) as f64 / 1e6;
+        } else if let (Some(a), None) = (w.last_old_seq, first_new) {
+            // A successor that never answered: no command came from the last old answer to
+            // the next swap, or to the end of the run.
+            let end = ss.iter().rev().find(|s| s.t_pub_ns < next_stop).map_or(a, |s| s.seq);
+            w.gap_periods = end.saturating_sub(a);
+            w.fallback_periods = (a + 1..=end)
+                .filter(|&k| at(k).is_some_and(|s| s.flags & flags::FALLBACK != 0))
+                .count() as u64;
         }
     }
 }
@@ -143,6 +151,7 @@ mod tests {
         PlantSample {
             seq,
             flags,
+            t_pub_ns: 100 + 10 * seq,
             u_applied: if fallback { 0.0 } else { 1.0 },
             ..Default::default()
         }
@@ -166,8 +175,21 @@ mod tests {
         let mut swaps = vec![swap_at(1, 200), swap_at(2, 250)];
         measure(&mut swaps, &ss, &cs);
         assert_eq!((swaps[0].last_old_seq, swaps[0].first_new_seq), (Some(9), None));
+        // Samples 10..=14 were published before swap 2 stopped the silent successor.
+        assert_eq!((swaps[0].gap_periods, swaps[0].fallback_periods), (5, 2));
         assert_eq!((swaps[1].last_old_seq, swaps[1].first_new_seq), (Some(9), Some(30)));
         assert_eq!((swaps[1].gap_periods, swaps[1].fallback_periods), (20, 18));
         assert_eq!(swaps[1].handover_step_a, 1.0);
+    }
+
+    /// The last successor never answers: every sample to the end of the run went without.
+    #[test]
+    fn a_last_successor_that_never_answered_leaves_the_rest_of_the_run_unanswered() {
+        let ss: Vec<PlantSample> = (0..40).map(|k| sample(k, k >= 13)).collect();
+        let cs: Vec<CurrentCommand> = (0..10).map(|k| command(k, 100 + 10 * k)).collect();
+        let mut swaps = vec![swap_at(1, 200)];
+        measure(&mut swaps, &ss, &cs);
+        assert_eq!(swaps[0].first_new_seq, None);
+        assert_eq!((swaps[0].gap_periods, swaps[0].fallback_periods), (30, 27));
     }
 }

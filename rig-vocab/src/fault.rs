@@ -80,6 +80,15 @@ impl Channel {
         }
     }
 
+    /// The name `parse` reads.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::T_SEN => "T_sen",
+            Self::ALL => "all",
+            Channel(i) => STATE_NAMES.get(i as usize).copied().unwrap_or("?"),
+        }
+    }
+
     /// Whether measured index i (0..8 states, 8 T_sen) is affected.
     #[inline]
     pub fn covers(self, i: usize) -> bool {

@@ -21,6 +21,12 @@ pub enum SchemaError {
     NoPlant { instance: String, timeout_s: f64 },
     /// Nobody listens where a message was to go (`who`: "plant", "monitor").
     NoListener { instance: String, who: &'static str },
+    /// A control or swap request got no answer in time.
+    NoReply { instance: String, who: &'static str },
+    /// The plant or monitor refused a request, for `why`.
+    Refused { instance: String, who: &'static str, why: String },
+    /// A field does not fit its message.
+    TooLong { what: &'static str, max: usize },
 }
 
 impl SchemaError {
@@ -53,6 +59,13 @@ impl fmt::Display for SchemaError {
                  with --instance {instance}?)"
             ),
             Self::NoListener { instance, who } => write!(f, "no {who} listens on rig '{instance}'"),
+            Self::NoReply { instance, who } => {
+                write!(f, "the {who} of rig '{instance}' did not answer the request")
+            }
+            Self::Refused { instance, who, why } => {
+                write!(f, "the {who} of rig '{instance}' refused the request: {why}")
+            }
+            Self::TooLong { what, max } => write!(f, "{what} is over {max} bytes"),
         }
     }
 }
@@ -67,10 +80,13 @@ impl From<SchemaError> for RigError {
             SchemaError::Instance { .. }
             | SchemaError::Config { .. }
             | SchemaError::Node { .. }
-            | SchemaError::VersionMismatch { .. } => RigError::usage(e.to_string()),
+            | SchemaError::VersionMismatch { .. }
+            | SchemaError::TooLong { .. } => RigError::usage(e.to_string()),
             SchemaError::Ipc { .. }
             | SchemaError::NoPlant { .. }
-            | SchemaError::NoListener { .. } => RigError::run(e.to_string()),
+            | SchemaError::NoListener { .. }
+            | SchemaError::NoReply { .. }
+            | SchemaError::Refused { .. } => RigError::run(e.to_string()),
         }
     }
 }

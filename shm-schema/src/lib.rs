@@ -149,7 +149,8 @@ pub struct RigControl {
     pub target: u32,
     /// A delay kind (SET_DELAY) or a `FaultKind` (SET_FAULT): crate::wire.
     pub kind: u32,
-    pub _pad: u32,
+    /// Chosen by the sender; the plant's [`ControlReply`] carries it back.
+    pub request: u32,
     /// Parameters, by kind.
     pub a: f64,
     pub b: f64,
@@ -159,8 +160,45 @@ pub struct RigControl {
 impl RigControl {
     /// A control message with no parameters (STOP, CLEAR_FAULTS).
     pub fn bare(command: u32) -> Self {
-        Self { command, target: 0, kind: 0, _pad: 0, a: 0.0, b: 0.0, c: 0.0 }
+        Self { command, target: 0, kind: 0, request: 0, a: 0.0, b: 0.0, c: 0.0 }
     }
+}
+
+/// `ControlReply::reason` codes: why the plant refused a control.
+pub mod refusal {
+    pub const NONE: u32 = 0;
+    /// An unknown command, or parameters no delay profile or fault has.
+    pub const MALFORMED: u32 = 1;
+    /// A delay beyond the delay lines' reach (`--max-delay`), or a fault the injector refuses.
+    pub const BEYOND_REACH: u32 = 2;
+    /// A handover from another process than the run's monitor.
+    pub const NOT_PERMITTED: u32 = 3;
+
+    /// The reason in words.
+    pub fn text(code: u32) -> &'static str {
+        match code {
+            NONE => "accepted",
+            MALFORMED => "malformed: no such command, delay profile or fault",
+            BEYOND_REACH => "beyond the rig's reach (a delay over --max-delay, or a fault the plant cannot inject)",
+            NOT_PERMITTED => "not permitted: only the run's monitor hands the loop over",
+            _ => "refused",
+        }
+    }
+}
+
+/// The plant's answer to one [`RigControl`] (plant -> the sender, the monitor).
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("eps_hil::ControlReply")]
+#[repr(C)]
+pub struct ControlReply {
+    /// The control as the plant received it (its `request` identifies it).
+    pub control: RigControl,
+    /// 1 applied, 0 refused.
+    pub accepted: u32,
+    /// A `refusal` code.
+    pub reason: u32,
+    /// Simulated time of the period start from which it applies (s).
+    pub t: f64,
 }
 
 /// A request to the running monitor to swap the rig's controller (`monitor swap` -> monitor).
@@ -172,20 +210,26 @@ pub struct SwapRequest {
     pub kill: u32,
     /// Bytes used in `argv`.
     pub len: u32,
+    /// Chosen by the sender; the monitor's [`SwapReply`] carries it back.
+    pub request: u32,
+    pub _pad: u32,
     /// The new controller's command line, arguments separated by NUL; empty: the scenario's.
-    pub argv: [u8; 2040],
+    pub argv: [u8; SWAP_ARGV],
 }
+
+/// Bytes of a swap request's command line.
+pub const SWAP_ARGV: usize = 2032;
 
 impl SwapRequest {
     /// None when the command line does not fit.
-    pub fn new(kill: bool, argv: &[String]) -> Option<Self> {
+    pub fn new(kill: bool, argv: &[String], request: u32) -> Option<Self> {
         let joined = argv.join("\0");
-        if joined.len() > 2040 {
+        if joined.len() > SWAP_ARGV {
             return None;
         }
-        let mut a = [0u8; 2040];
+        let mut a = [0u8; SWAP_ARGV];
         a[..joined.len()].copy_from_slice(joined.as_bytes());
-        Some(Self { kill: kill as u32, len: joined.len() as u32, argv: a })
+        Some(Self { kill: kill as u32, len: joined.len() as u32, request, _pad: 0, argv: a })
     }
 
     pub fn args(&self) -> Vec<String> {
@@ -195,6 +239,46 @@ impl SwapRequest {
         }
         String::from_utf8_lossy(&self.argv[..n]).split('\0').map(String::from).collect()
     }
+}
+
+/// The running monitor's answer to one [`SwapRequest`] (monitor -> `monitor swap`).
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("eps_hil::SwapReply")]
+#[repr(C)]
+pub struct SwapReply {
+    pub request: u32,
+    /// 1 the successor runs, 0 refused or failed to start.
+    pub accepted: u32,
+    /// The successor's process id (0 when refused).
+    pub pid: u32,
+    /// Bytes used in `reason`.
+    pub len: u32,
+    /// Why it was refused, UTF-8.
+    pub reason: [u8; 240],
+}
+
+impl SwapReply {
+    pub fn new(request: u32, outcome: Result<u32, &str>) -> Self {
+        let mut r = [0u8; 240];
+        let (accepted, pid, why) = match outcome {
+            Ok(pid) => (1, pid, ""),
+            Err(why) => (0, 0, why),
+        };
+        let n = (0..=why.len().min(240)).rev().find(|&i| why.is_char_boundary(i)).unwrap_or(0);
+        r[..n].copy_from_slice(&why.as_bytes()[..n]);
+        Self { request, accepted, pid, len: n as u32, reason: r }
+    }
+
+    pub fn reason(&self) -> String {
+        let n = (self.len as usize).min(self.reason.len());
+        String::from_utf8_lossy(&self.reason[..n]).into_owned()
+    }
+}
+
+/// A request id for a control or swap message: unlikely to repeat across senders.
+pub fn request_id() -> u32 {
+    let mix = now_ns() ^ (u64::from(std::process::id()) << 32);
+    (mix ^ (mix >> 29)).wrapping_mul(0x9E37_79B9_7F4A_7C15) as u32 | 1
 }
 
 /// Copies a name into the fixed 16-byte field (truncated, NUL-padded).
@@ -247,16 +331,22 @@ mod tests {
         assert_eq!(offset_of!(CurrentCommand, controller), 40);
         assert_eq!((size_of::<RigInfo>(), align_of::<RigInfo>()), (16, 8));
         assert_eq!((size_of::<RigControl>(), align_of::<RigControl>()), (40, 8));
+        assert_eq!((size_of::<ControlReply>(), align_of::<ControlReply>()), (56, 8));
+        assert_eq!((size_of::<SwapReply>(), align_of::<SwapReply>()), (256, 4));
     }
 
     #[test]
     fn swap_requests_carry_the_command_line() {
         let argv = vec!["/bin/ctrl".to_string(), "--cert".into(), "a b.json".into()];
-        let r = SwapRequest::new(true, &argv).unwrap();
-        assert_eq!((r.kill, r.args()), (1, argv));
-        assert!(SwapRequest::new(false, &[]).unwrap().args().is_empty());
-        assert!(SwapRequest::new(false, &["x".repeat(3000)]).is_none());
+        let r = SwapRequest::new(true, &argv, 7).unwrap();
+        assert_eq!((r.kill, r.args(), r.request), (1, argv, 7));
+        assert!(SwapRequest::new(false, &[], 1).unwrap().args().is_empty());
+        assert!(SwapRequest::new(false, &["x".repeat(3000)], 1).is_none());
         assert_eq!(size_of::<SwapRequest>(), 2048);
+        let long = "é".repeat(200);
+        let r = SwapReply::new(3, Err(&long));
+        assert_eq!((r.accepted, r.reason().len()), (0, 240), "cut at a character boundary");
+        assert_eq!(SwapReply::new(3, Ok(42)).pid, 42);
     }
 
     #[test]

@@ -1,7 +1,10 @@
 //! Service names and QoS, stated where each service is created.
 
 use crate::error::SchemaError;
-use crate::{CurrentCommand, PlantSample, RigControl, RigInfo, SwapRequest, SCHEMA_VERSION};
+use crate::{
+    refusal, request_id, ControlReply, CurrentCommand, PlantSample, RigControl, RigInfo, SwapReply,
+    SwapRequest, SCHEMA_VERSION,
+};
 use iceoryx2::node::NodeView as _;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
@@ -197,6 +200,36 @@ impl Rig {
             .map_err(|e| err("open rig/control", e))
     }
 
+    /// `rig/control-reply`: 1 publisher (the plant), up to 8 subscribers (the senders, the
+    /// monitor), no history (a sender subscribes before it sends), buffer 64.
+    pub fn control_replies(&self) -> Result<PortFactory<Ipc, ControlReply, ()>, SchemaError> {
+        self.node
+            .service_builder(&self.name("rig/control-reply")?)
+            .publish_subscribe::<ControlReply>()
+            .max_publishers(1)
+            .max_subscribers(8)
+            .history_size(0)
+            .subscriber_max_buffer_size(64)
+            .enable_safe_overflow(true)
+            .open_or_create()
+            .map_err(|e| err("open rig/control-reply", e))
+    }
+
+    /// `monitor/swap-reply`: 1 publisher (the running monitor), up to 4 subscribers
+    /// (`monitor swap` tools), no history, buffer 4.
+    pub fn swap_replies(&self) -> Result<PortFactory<Ipc, SwapReply, ()>, SchemaError> {
+        self.node
+            .service_builder(&self.name("monitor/swap-reply")?)
+            .publish_subscribe::<SwapReply>()
+            .max_publishers(1)
+            .max_subscribers(4)
+            .history_size(0)
+            .subscriber_max_buffer_size(4)
+            .enable_safe_overflow(true)
+            .open_or_create()
+            .map_err(|e| err("open monitor/swap-reply", e))
+    }
+
     /// `monitor/swap`: up to 4 publishers (`monitor swap` tools), 1 subscriber (the running
     /// monitor), no history (a request must not reach a later run), buffer 4.
     pub fn swaps(&self) -> Result<PortFactory<Ipc, SwapRequest, ()>, SchemaError> {
@@ -260,19 +293,86 @@ impl Rig {
         roles
     }
 
-    /// Sends one control message to the rig's plant; fails when no plant listens.
-    pub fn send_control(&self, c: RigControl) -> Result<(), SchemaError> {
+    /// Sends one control message to the rig's plant and waits up to REPLY_TIMEOUT for its
+    /// answer: Ok when applied, else the plant's reason (or that no plant answered).
+    pub fn send_control(&self, c: RigControl) -> Result<ControlReply, SchemaError> {
         use iceoryx2::prelude::PortFactory as _;
+        // Subscribed before sending, so that the answer cannot pass us by.
+        let replies: Subscriber<Ipc, ControlReply, ()> = self
+            .control_replies()?
+            .subscriber_builder()
+            .create()
+            .map_err(|e| err("subscribe rig/control-reply", e))?;
         let svc = self.control()?;
         let p = svc.publisher_builder().create().map_err(|e| err("publish rig/control", e))?;
         if svc.dynamic_config().number_of_subscribers() == 0 {
             return Err(SchemaError::NoListener { instance: self.instance.clone(), who: "plant" });
         }
-        p.send_copy(c).map_err(|e| err("send rig/control", e))?;
-        // A sample lives in its publisher's memory: keep it until the plant, which polls once
-        // per period, has had time to take it.
-        std::thread::sleep(Duration::from_millis(250));
-        Ok(())
+        let request = request_id();
+        p.send_copy(RigControl { request, ..c }).map_err(|e| err("send rig/control", e))?;
+        let reply = wait_for(REPLY_TIMEOUT, || {
+            while let Some(r) =
+                replies.receive().map_err(|e| err("receive rig/control-reply", e))?
+            {
+                if r.control.request == request {
+                    return Ok(Some(*r));
+                }
+            }
+            Ok(None)
+        })?;
+        match reply {
+            None => Err(SchemaError::NoReply { instance: self.instance.clone(), who: "plant" }),
+            Some(r) if r.accepted == 1 => Ok(r),
+            Some(r) => Err(SchemaError::Refused {
+                instance: self.instance.clone(),
+                who: "plant",
+                why: refusal::text(r.reason).into(),
+            }),
+        }
+    }
+
+    /// Sends a swap request to the rig's running monitor and waits up to SWAP_TIMEOUT for its
+    /// answer: the successor's process id, or why there is none.
+    pub fn send_swap(&self, kill: bool, to: &[String]) -> Result<u32, SchemaError> {
+        use iceoryx2::prelude::PortFactory as _;
+        let request = request_id();
+        let req = SwapRequest::new(kill, to, request).ok_or(SchemaError::TooLong {
+            what: "the command line after --to",
+            max: crate::SWAP_ARGV,
+        })?;
+        let replies: Subscriber<Ipc, SwapReply, ()> = self
+            .swap_replies()?
+            .subscriber_builder()
+            .create()
+            .map_err(|e| err("subscribe monitor/swap-reply", e))?;
+        let svc = self.swaps()?;
+        let p = svc.publisher_builder().create().map_err(|e| err("publish monitor/swap", e))?;
+        if svc.dynamic_config().number_of_subscribers() == 0 {
+            return Err(SchemaError::NoListener {
+                instance: self.instance.clone(),
+                who: "monitor",
+            });
+        }
+        p.send_copy(req).map_err(|e| err("send monitor/swap", e))?;
+        let reply = wait_for(SWAP_TIMEOUT, || {
+            while let Some(r) =
+                replies.receive().map_err(|e| err("receive monitor/swap-reply", e))?
+            {
+                if r.request == request {
+                    return Ok(Some(*r));
+                }
+            }
+            Ok(None)
+        })?;
+        match reply {
+            None => Err(SchemaError::NoReply { instance: self.instance.clone(), who: "monitor" }),
+            Some(r) if r.accepted == 1 => Ok(r.pid),
+            Some(r) => Err(SchemaError::Refused {
+                instance: self.instance.clone(),
+                who: "monitor",
+                why: r.reason(),
+            }),
+        }
     }
 
     /// Waits up to `timeout` for the plant's RigInfo and checks the schema version.
@@ -312,6 +412,31 @@ impl Rig {
             self.info()?.publisher_builder().create().map_err(|e| err("publish rig/info", e))?;
         p.send_copy(info).map_err(|e| err("send rig/info", e))?;
         Ok(p)
+    }
+}
+
+/// How long a sender waits for the plant's answer to a control (it answers within a period
+/// once it sees the message; a loaded machine can stall a process for a second).
+pub const REPLY_TIMEOUT: Duration = Duration::from_secs(5);
+
+/// How long `monitor swap` waits: the old controller gets up to 2 s to leave, then the
+/// successor is started.
+pub const SWAP_TIMEOUT: Duration = Duration::from_secs(10);
+
+/// Polls `f` every millisecond until it yields a value or `timeout` passes (then None).
+fn wait_for<T>(
+    timeout: Duration,
+    mut f: impl FnMut() -> Result<Option<T>, SchemaError>,
+) -> Result<Option<T>, SchemaError> {
+    let start = std::time::Instant::now();
+    loop {
+        if let Some(v) = f()? {
+            return Ok(Some(v));
+        }
+        if start.elapsed() > timeout {
+            return Ok(None);
+        }
+        std::thread::sleep(Duration::from_millis(1));
     }
 }
 

@@ -31,7 +31,7 @@ pub fn delay_message(p: Placement, d: DelayProfile) -> RigControl {
         DelayProfile::Random { max, eps, seed } => (c::RANDOM, max, eps, seed as f64),
         DelayProfile::Jump { max, period } => (c::JUMP, max, period, 0.0),
     };
-    RigControl { command: control::SET_DELAY, target: p as u32, kind, _pad: 0, a, b, c: cc }
+    RigControl { command: control::SET_DELAY, target: p as u32, kind, request: 0, a, b, c: cc }
 }
 
 /// The placement and profile of a SET_DELAY message; None when malformed.
@@ -60,7 +60,7 @@ pub fn fault_message(f: &Fault) -> RigControl {
         command: control::SET_FAULT,
         target: f.channel.0,
         kind: f.kind as u32,
-        _pad: 0,
+        request: 0,
         a: f.value,
         b: f.duration,
         c: 0.0,

@@ -4,8 +4,9 @@ use crate::common::rig::{instance_of, pdc_controller, read_csv, scenario, summar
 use crate::common::{bin, run, scratch, stderr};
 use std::process::Command;
 
-/// `monitor set-delay` reaches a running real-time plant, and `monitor stop` ends the run early
-/// and cleanly.
+/// `monitor set-delay` reaches a running real-time plant and reports the plant's acceptance (a
+/// delay beyond reach is refused: exit 1 with the reason); the live changes join the schedule
+/// the delay check compares against; `monitor stop` ends the run early and cleanly.
 #[test]
 fn live_delay_change_and_stop_reach_a_running_plant() {
     let d = scratch("rig_live");
@@ -34,6 +35,10 @@ fn live_delay_change_and_stop_reach_a_running_plant() {
     let o =
         send(&["set-delay", "--instance", &instance, "--at", "command", "--delay", "const:0.0005"]);
     assert!(o.status.success(), "{}", stderr(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("accepted: applied from t = "));
+    let o = run("monitor", &["set-delay", "--instance", &instance, "--delay", "const:0.5"]);
+    assert_eq!(o.status.code(), Some(1), "beyond the 1 ms reach: {}", stderr(&o));
+    assert!(stderr(&o).contains("refused the request: beyond the rig's reach"), "{}", stderr(&o));
     // A live offset of 2 N·m on the measured T_sen for 0.2 s.
     let o = send(&["fault", "--instance", &instance, "--spec", "offset:T_sen:2+0.2"]);
     assert!(o.status.success(), "{}", stderr(&o));
@@ -50,6 +55,23 @@ fn live_delay_change_and_stop_reach_a_running_plant() {
     let n = s["samples"].as_u64().unwrap();
     assert!(n > 500 && n < 20_000, "the stop must end the 30 s run early ({n} samples)");
     assert_eq!(s["sample_gaps"], 0);
+    assert_eq!(s["delay_check"]["mismatches"], 0, "{}", s["delay_check"]);
+    let live: Vec<(bool, &str)> = s["live_controls"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| (c["accepted"].as_bool().unwrap(), c["control"].as_str().unwrap()))
+        .collect();
+    assert_eq!(
+        live,
+        [
+            (true, "set-delay plant const:0.00001"),
+            (true, "set-delay command const:0.0005"),
+            (false, "set-delay plant const:0.5"),
+            (true, "fault offset on T_sen (2)"),
+            (true, "stop"),
+        ]
+    );
     let (h, rows) = read_csv(&out.join("samples.csv"));
     let itau = h.iter().position(|x| x == "tau").unwrap();
     assert_eq!(rows[0][itau], 0.0);

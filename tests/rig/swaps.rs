@@ -79,6 +79,16 @@ fn planned_swaps_wait_for_a_slow_successor_to_answer() {
 fn a_live_graceful_swap_hands_over_to_another_controller() {
     let d = scratch("rig_swap_live");
     let sc = scenario(&d, "swaplive", "realtime", 4.0, "sine:2:2", &pdc_controller());
+    let gains = root().join("scenarios/pid_ref.toml");
+    let successor = [
+        bin("ctrl-proc").display().to_string(),
+        "run".into(),
+        "--gains".into(),
+        gains.display().to_string(),
+        "--name".into(),
+        "pid-successor".into(),
+    ];
+    with_lines(&sc, &format!("swap_to = [{:?}]", successor));
     let instance = instance_of(&sc);
     let out = d.join("run");
     let child = Command::new(bin("monitor"))
@@ -88,27 +98,20 @@ fn a_live_graceful_swap_hands_over_to_another_controller() {
         .spawn()
         .unwrap();
     std::thread::sleep(std::time::Duration::from_millis(1500));
-    let gains = root().join("scenarios/pid_ref.toml");
-    let o = run(
-        "monitor",
-        &[
-            "swap",
-            "--instance",
-            &instance,
-            "--to",
-            bin("ctrl-proc").to_str().unwrap(),
-            "run",
-            "--gains",
-            gains.to_str().unwrap(),
-            "--name",
-            "pid-successor",
-        ],
-    );
+    // A command line the scenario does not name is refused: the monitor runs nothing for it.
+    let o = run("monitor", &["swap", "--instance", &instance, "--to", "id"]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("'id' is not a controller the scenario names"), "{}", stderr(&o));
+    let mut args = vec!["swap", "--instance", &instance, "--to"];
+    args.extend(successor.iter().map(String::as_str));
+    let o = run("monitor", &args);
     assert!(o.status.success(), "{}", stderr(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("the successor runs as pid"));
     let o = child.wait_with_output().unwrap();
     assert!(o.status.success(), "{}", stderr(&o));
     let s = summary(&out);
     let w = &s["swaps"][0];
+    assert_eq!(s["swaps"].as_array().unwrap().len(), 1, "the refused request swapped nothing");
     assert_eq!((w["live"].as_bool(), w["kill"].as_bool()), (Some(true), Some(false)));
     assert_eq!(w["old_exit"], 0, "SIGTERM is a graceful stop");
     let names: Vec<&str> =
@@ -117,5 +120,5 @@ fn a_live_graceful_swap_hands_over_to_another_controller() {
     // Without a monitor on the instance, `monitor swap` says so.
     let o = run("monitor", &["swap", "--instance", "nobody-here"]);
     assert_eq!(o.status.code(), Some(1));
-    assert!(stderr(&o).contains("no monitor runs rig 'nobody-here'"), "{}", stderr(&o));
+    assert!(stderr(&o).contains("no monitor listens on rig 'nobody-here'"), "{}", stderr(&o));
 }

@@ -87,6 +87,7 @@ impl Cell {
             plant_args: Vec::new(),
             controller: Controller { command: spec.controller[self.controller].command.clone() },
             swap: None,
+            swap_to: Vec::new(),
             record_every: 1,
             check_texts: Vec::new(),
             checks: Vec::new(),

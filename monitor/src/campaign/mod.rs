@@ -155,8 +155,12 @@ fn run_cells(
                 let sc = cell.scenario(spec, mode);
                 let dir = out.join(format!("{mode}_{:04}", cell.id));
                 let t0 = Instant::now();
-                let r =
-                    run_scenario(&sc, spec_dir, &dir, RunOptions { files: false, progress: false });
+                let r = run_scenario(
+                    &sc,
+                    spec_dir,
+                    &dir,
+                    RunOptions { files: false, progress: false, allow_any_swap: false },
+                );
                 let row = Row::new(cell, spec, mode, &r, t0.elapsed().as_secs_f64());
                 if let Ok(mut v) = rows.lock() {
                     v.push(row);

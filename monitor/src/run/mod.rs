@@ -24,6 +24,7 @@ mod swaps;
 mod watch;
 
 pub use summary::{DelayCheck, Summary};
+use swaps::Next;
 pub use swaps::SwapOrder;
 
 use crate::checks;
@@ -35,7 +36,7 @@ use folder::io;
 use rig_vocab::{defaults, Mode, RigError};
 use shm_schema::origin::{publisher_pids, subscriber_pids, Origins};
 use shm_schema::os::CpuSet;
-use shm_schema::Rig;
+use shm_schema::{Rig, SwapReply};
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -69,6 +70,8 @@ pub struct RunOptions {
     pub files: bool,
     /// Progress on the terminal.
     pub progress: bool,
+    /// Let a live `monitor swap --to` start any command line, not only the scenario's.
+    pub allow_any_swap: bool,
 }
 
 /// How long the monitor waits for the plant and the controller to connect.
@@ -115,12 +118,13 @@ struct Subs {
     command_service: watch::Service<shm_schema::CurrentCommand>,
     commands: watch::Subscriber<shm_schema::CurrentCommand>,
     swaps: watch::Subscriber<shm_schema::SwapRequest>,
-    controls: iceoryx2::port::publisher::Publisher<
-        iceoryx2::prelude::ipc::Service,
-        shm_schema::RigControl,
-        (),
-    >,
+    controls: Publisher<shm_schema::RigControl>,
+    /// The plant's answers to live controls (whoever sent them), and ours to swap requests.
+    control_replies: watch::Subscriber<shm_schema::ControlReply>,
+    swap_replies: Publisher<SwapReply>,
 }
+
+type Publisher<T> = iceoryx2::port::publisher::Publisher<iceoryx2::prelude::ipc::Service, T, ()>;
 
 /// Step 3: drain, swap, note exits, pass Ctrl-C on as a STOP, until [`watch_ends`].
 fn watch_until_done(
@@ -138,24 +142,43 @@ fn watch_until_done(
         let drained = w.drain(&subs.samples, &subs.commands, &subs.command_service, |c| sw.saw(c));
         let mut idle = drained.idle();
         bar.set_position(w.tally.samples);
-        let order =
+        let next =
             sw.next(w.first_cmd_at, w.done(), || subs.swaps.receive().ok().flatten().map(|r| *r));
-        if let Some(o) = order {
-            if let Some(pid) = sw.execute(o, kids, launch, rig) {
-                w.origins.hand_over(pid);
-                let _ = subs.controls.send_copy(shm_schema::RigControl {
-                    a: f64::from(pid),
-                    ..shm_schema::RigControl::bare(shm_schema::control::HAND_OVER)
-                });
+        match next {
+            Some(Next::Swap(o)) => {
+                let request = o.request;
+                let started = sw.execute(o, kids, launch, rig);
+                if let Ok(pid) = started {
+                    w.origins.hand_over(pid as i32);
+                    let _ = subs.controls.send_copy(shm_schema::RigControl {
+                        a: f64::from(pid),
+                        ..shm_schema::RigControl::bare(shm_schema::control::HAND_OVER)
+                    });
+                }
+                if let Some(r) = request {
+                    let _ = subs.swap_replies.send_copy(SwapReply::new(
+                        r,
+                        started.as_ref().copied().map_err(String::as_str),
+                    ));
+                }
+                idle = false;
             }
-            idle = false;
+            Some(Next::Refuse { request, why }) => {
+                let _ = subs.swap_replies.send_copy(SwapReply::new(request, Err(&why)));
+            }
+            None => {}
+        }
+        while let Ok(Some(r)) = subs.control_replies.receive() {
+            w.live_control(*r);
         }
         sw.census_if_due(rig, w.done());
         kids.poll();
         if interrupted() && !stop_sent {
             // Ask the plant to end the run; keep collecting until its final sample.
             stop_sent = true;
-            let _ = rig.send_control(shm_schema::RigControl::bare(shm_schema::control::STOP));
+            // Sent without waiting: the plant's answer arrives with the others below.
+            let _ =
+                subs.controls.send_copy(shm_schema::RigControl::bare(shm_schema::control::STOP));
         }
         let since_final = w.done_at.map(|t| t.elapsed());
         let (p, c) = (kids.plant_exit, kids.ctrl_exit);
@@ -205,13 +228,18 @@ pub fn run(
     out: &Path,
     checks: &[String],
     force: bool,
+    allow_any_swap: bool,
 ) -> Result<Summary, RigError> {
     let mut sc = Scenario::load(scenario_path)?;
     sc.add_checks(checks).map_err(|e| RigError::usage(format!("--check {e}")))?;
     fresh_folder(out, force)?;
     let scenario_dir = crate::scenario::folder_of(scenario_path);
-    let summary =
-        run_scenario(&sc, &scenario_dir, out, RunOptions { files: true, progress: true })?;
+    let summary = run_scenario(
+        &sc,
+        &scenario_dir,
+        out,
+        RunOptions { files: true, progress: true, allow_any_swap },
+    )?;
     // The run folder describes its run: the scenario as it was read.
     let copy = out.join("scenario.toml");
     std::fs::copy(scenario_path, &copy).map_err(|e| io(&copy, e))?;
@@ -244,6 +272,16 @@ pub fn run_scenario(
     let samples = rig.samples()?;
     let commands = rig.commands()?;
     let sub_swap = swap_requests(&rig)?;
+    let control_replies = rig
+        .control_replies()?
+        .subscriber_builder()
+        .create()
+        .map_err(|e| RigError::run(format!("iceoryx2: subscribe rig/control-reply: {e:?}")))?;
+    let swap_replies = rig
+        .swap_replies()?
+        .publisher_builder()
+        .create()
+        .map_err(|e| RigError::run(format!("iceoryx2: publish monitor/swap-reply: {e:?}")))?;
 
     // 1. start
     let bin = bin_dir();
@@ -280,7 +318,13 @@ pub fn run_scenario(
     let tally = Tally::new(period_ns, sc.mode);
     let mut w = Watch::new(tally, n, sc.record_every.max(1) as u64, origins);
     let fallback = sc.plant_flag("--fallback").unwrap_or_else(|| defaults::FALLBACK.into());
-    let mut sw = Swaps::new(sc.swap.clone(), sc.swap_command(&bin, scenario_dir), fallback);
+    let mut sw = Swaps::new(
+        sc.swap.clone(),
+        sc.swap_command(&bin, scenario_dir),
+        sc.permitted_swaps(&bin, scenario_dir),
+        opts.allow_any_swap,
+        fallback,
+    );
     let bar = progress_bar(opts.progress && sc.mode == Mode::Realtime && sc.duration > 3.0, n);
     let controls = rig
         .control()?
@@ -293,6 +337,8 @@ pub fn run_scenario(
         commands: sub_c,
         swaps: sub_swap,
         controls,
+        control_replies,
+        swap_replies,
     };
     watch_until_done(&rig, &subs, &mut kids, &launch, &mut w, &mut sw, &bar);
     bar.finish_and_clear();

@@ -65,8 +65,12 @@ pub struct Summary {
     /// Samples with a fault active, and those of them that were dropouts.
     pub fault_periods: u64,
     pub dropout_periods: u64,
-    /// The delays every sample reports against the scenario's declared schedule.
+    /// The delays every sample reports against the scenario's declared schedule and the live
+    /// delay changes the plant applied.
     pub delay_check: DelayCheck,
+    /// Every live control the plant answered during the run (`monitor set-delay`, `fault`,
+    /// `stop`, the monitor's handovers).
+    pub live_controls: Vec<super::watch::LiveControl>,
     /// docs/stability.md, from the true states.
     pub verdict: Verdict,
     /// Every controller swap of the run.
@@ -99,6 +103,7 @@ impl Summary {
             census_start: Some(Census::default()),
             census_end: Some(Census::default()),
             swaps: vec![SwapRecord::default()],
+            live_controls: vec![Default::default()],
             ..Default::default()
         };
         serde_json::to_value(s).unwrap_or_default()
@@ -115,8 +120,15 @@ pub struct DelayCheck {
     pub first_mismatch_t: Option<f64>,
 }
 
-fn check_delays(sc: &Scenario, p: &plant_proc::Params, ss: &[PlantSample]) -> DelayCheck {
-    let sched = sc.schedule(p);
+fn check_delays(
+    sc: &Scenario,
+    p: &plant_proc::Params,
+    live: &[rig_vocab::DelayEvent],
+    ss: &[PlantSample],
+) -> DelayCheck {
+    let declared = sc.schedule(p);
+    let events = declared.events.iter().chain(live).copied().collect();
+    let sched = plant_proc::inject::DelaySchedule::new(declared.initial, events);
     let dt = 1.0 / sc.rate_hz;
     let mut c = DelayCheck::default();
     for s in ss {
@@ -249,7 +261,8 @@ pub fn build(
         controllers: tally.controllers.clone(),
         fault_periods: tally.fault_periods,
         dropout_periods: tally.dropout_periods,
-        delay_check: check_delays(sc, params, ss),
+        delay_check: check_delays(sc, params, &w.live_delays, ss),
+        live_controls: w.live_controls.clone(),
         verdict,
         swaps: sw.records,
         census_start: sw.census_start,

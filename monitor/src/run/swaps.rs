@@ -17,6 +17,19 @@ pub struct SwapOrder {
     pub command: Vec<String>,
     /// From `monitor swap` rather than the scenario's plan.
     pub live: bool,
+    /// The `monitor swap` request to answer.
+    pub request: Option<u32>,
+}
+
+/// What the watch does next about swaps.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Next {
+    Swap(SwapOrder),
+    /// A `monitor swap` request refused, and why.
+    Refuse {
+        request: u32,
+        why: String,
+    },
 }
 
 /// Whether the plan's next swap is due: `planned` swaps of it done so far, `since_first` the
@@ -36,13 +49,32 @@ pub fn plan_due(
 }
 
 /// The order a `monitor swap` request makes: its command line, or the scenario's successor.
-pub fn order_of(r: &SwapRequest, default_command: &[String]) -> SwapOrder {
+/// A command line is permitted only when it is one the scenario names (`permitted`), unless
+/// the monitor was started with --allow-any-swap: anyone who can publish on the rig's swap
+/// service could otherwise make the monitor run any program.
+pub fn order_of(
+    r: &SwapRequest,
+    default_command: &[String],
+    permitted: &[Vec<String>],
+    any: bool,
+) -> Next {
     let args = r.args();
-    SwapOrder {
+    if !args.is_empty() && !any && !permitted.contains(&args) {
+        return Next::Refuse {
+            request: r.request,
+            why: format!(
+                "'{}' is not a controller the scenario names (controller.command, [swap].to, \
+                 swap_to); start the monitor with --allow-any-swap to permit any",
+                args.join(" ")
+            ),
+        };
+    }
+    Next::Swap(SwapOrder {
         kill: r.kill != 0,
         command: if args.is_empty() { default_command.to_vec() } else { args },
         live: true,
-    }
+        request: Some(r.request),
+    })
 }
 
 /// The swaps of one run so far.
@@ -50,6 +82,9 @@ pub struct Swaps {
     pub plan: Option<SwapPlan>,
     /// The successor's command line when the plan or a request names none.
     pub successor: Vec<String>,
+    /// The command lines a `monitor swap --to` may start, and whether any may.
+    pub permitted: Vec<Vec<String>>,
+    pub any: bool,
     /// The plant's fallback (recorded with each swap).
     pub fallback: String,
     pub records: Vec<SwapRecord>,
@@ -62,10 +97,18 @@ pub struct Swaps {
 }
 
 impl Swaps {
-    pub fn new(plan: Option<SwapPlan>, successor: Vec<String>, fallback: String) -> Self {
+    pub fn new(
+        plan: Option<SwapPlan>,
+        successor: Vec<String>,
+        permitted: Vec<Vec<String>>,
+        any: bool,
+        fallback: String,
+    ) -> Self {
         Self {
             plan,
             successor,
+            permitted,
+            any,
             fallback,
             records: Vec::new(),
             census_start: None,
@@ -89,30 +132,31 @@ impl Swaps {
         first_cmd_at: Option<Instant>,
         run_done: bool,
         request: impl FnOnce() -> Option<SwapRequest>,
-    ) -> Option<SwapOrder> {
+    ) -> Option<Next> {
         if let Some(plan) = &self.plan {
             let planned = self.records.iter().filter(|w| !w.live).count() as u32;
             let since = first_cmd_at.map(|t| t.elapsed());
             if plan_due(plan, planned, since, run_done, self.successor_spawned_ns.is_some()) {
-                return Some(SwapOrder {
+                return Some(Next::Swap(SwapOrder {
                     kill: plan.kill,
                     command: self.successor.clone(),
                     live: false,
-                });
+                    request: None,
+                }));
             }
         }
-        request().map(|r| order_of(&r, &self.successor))
+        request().map(|r| order_of(&r, &self.successor, &self.permitted, self.any))
     }
 
     /// Stops the controller in charge and starts the order's successor in its place; returns
-    /// the successor's process (None: it could not start).
+    /// the successor's process, or why it could not start.
     pub fn execute(
         &mut self,
         o: SwapOrder,
         kids: &mut Children,
         launch: &Launch,
         rig: &Rig,
-    ) -> Option<i32> {
+    ) -> Result<u32, String> {
         if self.census_start.is_none() {
             self.census_start = Some(rig.census());
         }
@@ -126,12 +170,12 @@ impl Swaps {
                 w.new_pid = kids.ctrl.id();
                 kids.ctrl_exit = None;
                 self.successor_spawned_ns = Some(w.t_spawn_ns);
-                Some(w.new_pid as i32)
+                Ok(w.new_pid)
             }
             Err(e) => {
                 self.error = Some(e.msg.clone());
                 kids.ctrl_exit = Some(-1);
-                None
+                Err(e.msg)
             }
         };
         // What the stopped controller left in shared memory goes now, not at the next start.
@@ -181,13 +225,26 @@ mod tests {
     #[test]
     fn a_request_without_a_command_swaps_to_the_scenarios_successor() {
         let default = vec!["ctrl".to_string()];
-        let r = SwapRequest::new(false, &[]).unwrap();
-        assert_eq!(
-            order_of(&r, &default),
-            SwapOrder { kill: false, command: default.clone(), live: true }
-        );
+        let r = SwapRequest::new(false, &[], 5).unwrap();
+        let order =
+            |kill, command| Next::Swap(SwapOrder { kill, command, live: true, request: Some(5) });
+        assert_eq!(order_of(&r, &default, &[], false), order(false, default.clone()));
         let to = vec!["/bin/other".to_string(), "--x".into()];
-        let r = SwapRequest::new(true, &to).unwrap();
-        assert_eq!(order_of(&r, &default), SwapOrder { kill: true, command: to, live: true });
+        let r = SwapRequest::new(true, &to, 5).unwrap();
+        let named = vec![to.clone()];
+        assert_eq!(order_of(&r, &default, &named, false), order(true, to.clone()));
+        assert_eq!(order_of(&r, &default, &[], true), order(true, to.clone()), "any permitted");
+    }
+
+    #[test]
+    fn a_command_line_the_scenario_does_not_name_is_refused() {
+        let r = SwapRequest::new(false, &["id".to_string()], 9).unwrap();
+        match order_of(&r, &["ctrl".to_string()], &[vec!["ctrl".to_string()]], false) {
+            Next::Refuse { request, why } => {
+                assert_eq!(request, 9);
+                assert!(why.contains("'id' is not a controller the scenario names"), "{why}");
+            }
+            n => panic!("{n:?}"),
+        }
     }
 }

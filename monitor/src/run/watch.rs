@@ -2,8 +2,10 @@
 //! that counts and latency figures cover all of them); every Nth is kept for the run folder.
 
 use crate::tally::Tally;
+use rig_vocab::DelayEvent;
 use shm_schema::origin::{Origins, Pid};
-use shm_schema::{flags, CurrentCommand, PlantSample};
+use shm_schema::wire::{delay_of, fault_of};
+use shm_schema::{control, flags, refusal, ControlReply, CurrentCommand, PlantSample};
 use std::time::Instant;
 
 type Ipc = iceoryx2::prelude::ipc::Service;
@@ -26,6 +28,22 @@ pub struct Watch {
     pub foreign_commands: u64,
     /// The processes those came from.
     pub foreign_pids: Vec<Pid>,
+    /// Live controls the plant answered during the run, and the delay changes among them
+    /// that it applied (they join the schedule the delay check compares against).
+    pub live_controls: Vec<LiveControl>,
+    pub live_delays: Vec<DelayEvent>,
+}
+
+/// One live control as the plant answered it.
+#[derive(Debug, Clone, Default, serde::Serialize)]
+pub struct LiveControl {
+    /// Simulated time from which it applies (s).
+    pub t: f64,
+    /// What was asked, e.g. "set-delay command const:0.0005".
+    pub control: String,
+    pub accepted: bool,
+    /// The plant's reason when refused.
+    pub reason: String,
 }
 
 /// What one drain saw.
@@ -56,6 +74,8 @@ impl Watch {
             origins,
             foreign_commands: 0,
             foreign_pids: Vec::new(),
+            live_controls: Vec::new(),
+            live_delays: Vec::new(),
         }
     }
 
@@ -109,6 +129,32 @@ impl Watch {
             self.commands.push(c);
         }
         self.first_cmd_at.get_or_insert_with(Instant::now);
+    }
+
+    /// Notes the plant's answer to a live control.
+    pub fn live_control(&mut self, r: ControlReply) {
+        let c = &r.control;
+        let delay = (c.command == control::SET_DELAY).then(|| delay_of(c)).flatten();
+        let what = match (c.command, delay) {
+            (control::SET_DELAY, Some((p, d))) => format!("set-delay {} {d}", p.name()),
+            (control::SET_FAULT, _) => match fault_of(c, r.t) {
+                Some(f) => format!("fault {} on {} ({})", f.kind.name(), f.channel.name(), f.value),
+                None => "fault (malformed)".into(),
+            },
+            (control::CLEAR_FAULTS, _) => "clear faults".into(),
+            (control::STOP, _) => "stop".into(),
+            (control::HAND_OVER, _) => format!("hand over to pid {}", c.a),
+            (code, _) => format!("control {code}"),
+        };
+        if let (Some((placement, profile)), 1) = (delay, r.accepted) {
+            self.live_delays.push(DelayEvent { t: r.t, placement, profile });
+        }
+        self.live_controls.push(LiveControl {
+            t: r.t,
+            control: what,
+            accepted: r.accepted == 1,
+            reason: if r.accepted == 1 { String::new() } else { refusal::text(r.reason).into() },
+        });
     }
 
     pub fn done(&self) -> bool {

@@ -30,13 +30,14 @@ use crate::discrete::Plant;
 use crate::inject::injector::apply_due;
 use crate::inject::{DelaySchedule, Injector, Observed};
 use answer::{Decision, Stamps};
+use iceoryx2::identifiers::UniquePublisherId;
 use pacing::{Pacer, Wake};
 use ports::Ports;
 use rig_vocab::{Mode, Placement, RigError};
 use shm_schema::origin::{pid_of, Origins, Pid};
 use shm_schema::os::Timer;
 use shm_schema::wire::{delay_of, fault_of};
-use shm_schema::{control, flags, now_ns, CurrentCommand, RigControl, RigInfo};
+use shm_schema::{control, flags, now_ns, refusal, CurrentCommand, RigControl, RigInfo};
 use std::time::Duration;
 use watchdog::Applied;
 
@@ -327,54 +328,60 @@ impl PlantLoop<'_> {
             apply_due(&self.cfg.schedule, &mut self.next_event, t_k, self.plant, self.inj);
         while let Ok(Some(m)) = self.ports.controls.receive() {
             let c: RigControl = *m;
-            let ok = if c.command == control::HAND_OVER {
+            let outcome = if c.command == control::HAND_OVER {
                 self.hand_over(&c, m.header().publisher_id())
             } else {
                 self.apply_control(&c, t_k)
             };
-            if !ok {
-                self.stats.rejected_controls += 1;
-            } else if ![control::STOP, control::HAND_OVER].contains(&c.command) {
-                self.stats.live_controls += 1;
+            match outcome {
+                Err(_) => self.stats.rejected_controls += 1,
+                Ok(()) if ![control::STOP, control::HAND_OVER].contains(&c.command) => {
+                    self.stats.live_controls += 1
+                }
+                Ok(()) => {}
             }
+            self.ports.reply(c, outcome.err().unwrap_or(refusal::NONE), t_k);
         }
     }
 
     /// A handover to the controller process `c.a` names; refused unless the run's monitor
     /// sent it.
-    fn hand_over(
-        &mut self,
-        c: &RigControl,
-        from: iceoryx2::identifiers::UniquePublisherId,
-    ) -> bool {
+    fn hand_over(&mut self, c: &RigControl, from: UniquePublisherId) -> Result<(), u32> {
         let sender = pid_of(&self.ports.control_service, from);
         let by_monitor = self.cfg.monitor_pid.is_some() && sender == self.cfg.monitor_pid;
         let pid = c.a as Pid;
-        if !by_monitor || pid as f64 != c.a || pid <= 0 {
-            return false;
+        if !by_monitor {
+            return Err(refusal::NOT_PERMITTED);
+        }
+        if pid as f64 != c.a || pid <= 0 {
+            return Err(refusal::MALFORMED);
         }
         self.origins.hand_over(pid);
-        true
+        Ok(())
     }
 
-    /// A live control; false when refused (malformed, or beyond the delay lines' reach).
-    fn apply_control(&mut self, c: &RigControl, t_k: f64) -> bool {
+    /// A live control, or the `refusal` code why not.
+    fn apply_control(&mut self, c: &RigControl, t_k: f64) -> Result<(), u32> {
+        let reach = |ok: bool| if ok { Ok(()) } else { Err(refusal::BEYOND_REACH) };
         match c.command {
             control::SET_DELAY => match delay_of(c) {
-                Some((Placement::Plant, d)) => self.plant.set_delay(d).is_ok(),
-                Some((p, d)) => self.inj.set_delay(p, d).is_ok(),
-                None => false,
+                Some((Placement::Plant, d)) => reach(self.plant.set_delay(d).is_ok()),
+                Some((p, d)) => reach(self.inj.set_delay(p, d).is_ok()),
+                None => Err(refusal::MALFORMED),
             },
-            control::SET_FAULT => fault_of(c, t_k).is_some_and(|f| self.inj.add_fault(f).is_ok()),
+            control::SET_FAULT => match fault_of(c, t_k) {
+                Some(f) => reach(self.inj.add_fault(f).is_ok()),
+                None => Err(refusal::MALFORMED),
+            },
             control::CLEAR_FAULTS => {
                 self.inj.clear_faults(t_k);
-                true
+                Ok(())
             }
             control::STOP => {
                 self.stop_requested = true;
-                true
+                Ok(())
             }
-            _ => false,
+            _ => Err(refusal::MALFORMED),
         }
     }
 

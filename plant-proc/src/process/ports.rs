@@ -10,7 +10,9 @@ use iceoryx2::port::update_connections::UpdateConnections as _;
 use iceoryx2::prelude::*;
 use rig_vocab::{Placement, RigError};
 use shm_schema::origin::{publisher_pids, subscriber_pids};
-use shm_schema::{flags, now_ns, CurrentCommand, PlantSample, Rig, RigControl, RigInfo};
+use shm_schema::{
+    flags, now_ns, refusal, ControlReply, CurrentCommand, PlantSample, Rig, RigControl, RigInfo,
+};
 
 type Ipc = ipc::Service;
 type SampleService =
@@ -36,6 +38,7 @@ pub struct Ports {
     pub commands: iceoryx2::port::subscriber::Subscriber<Ipc, CurrentCommand, ()>,
     pub control_service: ControlService,
     pub controls: iceoryx2::port::subscriber::Subscriber<Ipc, RigControl, ()>,
+    replies: iceoryx2::port::publisher::Publisher<Ipc, ControlReply, ()>,
     ready_service: EventService,
     ready: iceoryx2::port::notifier::Notifier<Ipc>,
     /// Whether a controller sleeps in a WaitSet on `plant/sample-ready`.
@@ -60,6 +63,11 @@ impl Ports {
             .subscriber_builder()
             .create()
             .map_err(|e| ipc_err("control subscriber", e))?;
+        let replies = rig
+            .control_replies()?
+            .publisher_builder()
+            .create()
+            .map_err(|e| ipc_err("control reply publisher", e))?;
         // Wakes controllers that sleep in a WaitSet (ctrl-proc --wait event).
         let ready_service = rig.sample_ready()?;
         let ready =
@@ -74,10 +82,17 @@ impl Ports {
             commands,
             control_service,
             controls,
+            replies,
             ready_service,
             ready,
             listened: false,
         })
+    }
+
+    /// Answers a control: applied from the period starting at `t`, or refused for `reason`.
+    pub fn reply(&self, control: RigControl, reason: u32, t: f64) {
+        let accepted = u32::from(reason == refusal::NONE);
+        let _ = self.replies.send_copy(ControlReply { control, accepted, reason, t });
     }
 
     /// Who is on the loop's services (the handshake's view; allocates, not per sample).
