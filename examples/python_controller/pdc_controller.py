@@ -155,9 +155,15 @@ def rig_config():
         os.path.dirname(os.path.abspath(__file__)), "..", "..", "config", "iceoryx2.toml"
     )
     try:
-        return iox2.config.from_file(iox2.FilePath.new(os.path.normpath(path)))
+        config = iox2.config.from_file(iox2.FilePath.new(os.path.normpath(path)))
     except Exception as e:
         raise UsageError(f"iceoryx2 config {path}: {e}") from e
+    if not os.environ.get("EPS_HIL_ICEORYX2_CONFIG"):
+        # The built-in configuration puts each user under a root of their own.
+        uid = os.geteuid()
+        config.global_cfg.root_path = iox2.Path.new(f"/tmp/eps-hil-{uid}/")
+        config.global_cfg.prefix = iox2.FileName.new(f"iox2_{uid}_")
+    return config
 
 
 def serve(law, instance, name, idle_timeout):

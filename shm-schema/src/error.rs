@@ -25,6 +25,8 @@ pub enum SchemaError {
     NoReply { instance: String, who: &'static str },
     /// The plant or monitor refused a request, for `why`.
     Refused { instance: String, who: &'static str, why: String },
+    /// The iceoryx2 root directory belongs to another user and is closed to this one.
+    RootNotOurs { dir: String, owner: u32, uid: u32 },
     /// A field does not fit its message.
     TooLong { what: &'static str, max: usize },
 }
@@ -66,6 +68,12 @@ impl fmt::Display for SchemaError {
                 write!(f, "the {who} of rig '{instance}' refused the request: {why}")
             }
             Self::TooLong { what, max } => write!(f, "{what} is over {max} bytes"),
+            Self::RootNotOurs { dir, owner, uid } => write!(
+                f,
+                "iceoryx2 root {dir} belongs to uid {owner} and is closed to uid {uid}: remove \
+                 it, or name another root in a file given by {}",
+                crate::services::CONFIG_ENV
+            ),
         }
     }
 }
@@ -81,7 +89,8 @@ impl From<SchemaError> for RigError {
             | SchemaError::Config { .. }
             | SchemaError::Node { .. }
             | SchemaError::VersionMismatch { .. }
-            | SchemaError::TooLong { .. } => RigError::usage(e.to_string()),
+            | SchemaError::TooLong { .. }
+            | SchemaError::RootNotOurs { .. } => RigError::usage(e.to_string()),
             SchemaError::Ipc { .. }
             | SchemaError::NoPlant { .. }
             | SchemaError::NoListener { .. }

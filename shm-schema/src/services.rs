@@ -44,10 +44,15 @@ pub fn iceoryx2_config() -> Result<iceoryx2::config::Config, SchemaError> {
         }
     };
     match std::env::var_os(CONFIG_ENV) {
-        None => toml::from_str(BUILT_IN_CONFIG).map_err(|e| SchemaError::Config {
-            source: "built-in config/iceoryx2.toml".into(),
-            why: first_line(e),
-        }),
+        None => {
+            let mut c: iceoryx2::config::Config =
+                toml::from_str(BUILT_IN_CONFIG).map_err(|e| SchemaError::Config {
+                    source: "built-in config/iceoryx2.toml".into(),
+                    why: first_line(e),
+                })?;
+            per_user(&mut c)?;
+            Ok(c)
+        }
         Some(path) => {
             let source = format!("{CONFIG_ENV}={}", path.to_string_lossy());
             let text = std::fs::read_to_string(&path)
@@ -55,6 +60,42 @@ pub fn iceoryx2_config() -> Result<iceoryx2::config::Config, SchemaError> {
             toml::from_str(&text).map_err(|e| SchemaError::Config { source, why: first_line(e) })
         }
     }
+}
+
+/// The user's own iceoryx2 root and file prefix (docs/protocol.md, "Who may observe, control
+/// and swap"): `/tmp/eps-hil-<uid>/` and `iox2_<uid>_`, so that one user's rigs never lock
+/// another's out (a shared root belongs to whoever made it first, mode 0750).
+pub fn user_root() -> (String, String) {
+    // SAFETY: geteuid has no preconditions.
+    let uid = unsafe { libc::geteuid() };
+    (format!("/tmp/eps-hil-{uid}/"), format!("iox2_{uid}_"))
+}
+
+fn per_user(c: &mut iceoryx2::config::Config) -> Result<(), SchemaError> {
+    use iceoryx2::prelude::{FileName, Path};
+    let (root, prefix) = user_root();
+    let bad = |why: String| SchemaError::Config { source: format!("iceoryx2 root {root}"), why };
+    let path = Path::new(root.as_bytes()).map_err(|e| bad(format!("{e:?}")))?;
+    c.global.set_root_path(&path);
+    c.global.prefix = FileName::new(prefix.as_bytes()).map_err(|e| bad(format!("{e:?}")))?;
+    Ok(())
+}
+
+/// A root directory this process cannot use, named with its owner: iceoryx2 itself would
+/// only fail to create the node.
+fn check_root(c: &iceoryx2::config::Config) -> Result<(), SchemaError> {
+    use std::os::unix::fs::MetadataExt as _;
+    let dir = c.global.root_path().to_string();
+    let Ok(meta) = std::fs::metadata(&dir) else { return Ok(()) };
+    // SAFETY: geteuid has no preconditions; access only reads the path.
+    let (uid, writable) = unsafe {
+        let c_dir = std::ffi::CString::new(dir.clone()).unwrap_or_default();
+        (libc::geteuid(), libc::access(c_dir.as_ptr(), libc::W_OK | libc::X_OK) == 0)
+    };
+    if writable {
+        return Ok(());
+    }
+    Err(SchemaError::RootNotOurs { dir, owner: meta.uid(), uid })
 }
 
 /// config/iceoryx2.toml.
@@ -101,6 +142,7 @@ impl Rig {
         let name = NodeName::new(&format!("eps-hil-{instance}-{role}"))
             .map_err(|e| err("node name", e))?;
         let config = iceoryx2_config()?;
+        check_root(&config)?;
         let node = NodeBuilder::new()
             .name(&name)
             .config(&config)
@@ -444,9 +486,7 @@ fn wait_for<T>(
 mod tests {
     use super::*;
 
-    /// The shipped config parses and keeps what the rig relies on: iceoryx2's own root path
-    /// and prefix (so that controllers on iceoryx2's defaults find the rig) and the dead-node
-    /// cleanups.
+    /// The shipped config parses and keeps what the rig relies on: the dead-node cleanups.
     #[test]
     fn only_the_loops_own_roles_count_as_a_running_rig() {
         assert!(is_loop_role("plant") && is_loop_role("monitor") && is_loop_role("ctrl-4711"));
@@ -458,12 +498,19 @@ mod tests {
     #[test]
     fn built_in_config_is_what_the_rig_relies_on() {
         let c: iceoryx2::config::Config = toml::from_str(BUILT_IN_CONFIG).unwrap();
-        let d = iceoryx2::config::Config::default();
-        assert_eq!(c.global.root_path(), d.global.root_path());
-        assert_eq!(c.global.prefix, d.global.prefix);
         assert!(c.global.node.cleanup_dead_nodes_on_creation);
         assert!(c.global.node.cleanup_dead_nodes_on_destruction);
         assert!(c.global.service.cleanup_dead_nodes_on_open);
         assert_eq!(c.global.creation_timeout, std::time::Duration::from_secs(1));
+    }
+
+    /// Without EPS_HIL_ICEORYX2_CONFIG, each user gets a root and a prefix of their own.
+    #[test]
+    fn the_built_in_config_puts_each_user_under_their_own_root() {
+        let mut c: iceoryx2::config::Config = toml::from_str(BUILT_IN_CONFIG).unwrap();
+        per_user(&mut c).unwrap();
+        let uid = unsafe { libc::geteuid() };
+        assert_eq!(c.global.root_path().to_string(), format!("/tmp/eps-hil-{uid}/"));
+        assert_eq!(c.global.prefix.to_string(), format!("iox2_{uid}_"));
     }
 }

@@ -165,3 +165,71 @@ fn another_iceoryx2_config_is_used_by_every_process_and_a_bad_one_is_refused() {
     let e = stderr(&o);
     assert!(e.contains(cfg.to_str().unwrap()) && e.lines().count() == 1, "{e}");
 }
+
+/// Two Unix users on one machine: each user's rigs live under their own iceoryx2 root
+/// (`/tmp/eps-hil-<uid>/`), so root's runs never lock a second user out; a root the user
+/// cannot enter is a one-line error naming the directory and its owner (exit 2). The second
+/// user is created by the test (it needs root, as CI is; otherwise it says so and passes).
+#[test]
+fn a_second_user_runs_a_rig_beside_roots_and_is_told_whose_root_blocks_it() {
+    let id = |args: &[&str]| {
+        let o = Command::new("id").args(args).output().unwrap();
+        String::from_utf8_lossy(&o.stdout).trim().to_string()
+    };
+    if id(&["-u"]) != "0" {
+        eprintln!("skipped: creating a second Unix user needs root");
+        return;
+    }
+    let user = "ehil-second";
+    let exists = Command::new("id").arg(user).output().is_ok_and(|o| o.status.success());
+    if !exists {
+        let o = Command::new("useradd")
+            .args(["--no-create-home", "--shell", "/bin/false", user])
+            .output();
+        if !o.as_ref().is_ok_and(|o| o.status.success()) {
+            eprintln!("skipped: useradd {user} failed: {o:?}");
+            return;
+        }
+    }
+    let uid: u32 = id(&["-u", user]).parse().unwrap();
+    // A folder the second user may write; the repository's binaries and cert are readable.
+    let d = std::env::temp_dir().join(format!("ehil-second-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    use std::os::unix::fs::PermissionsExt as _;
+    std::fs::set_permissions(&d, std::fs::Permissions::from_mode(0o777)).unwrap();
+    let sc = scenario(&d, "second", "lockstep", 0.2, "sine:2:2", &pdc_controller());
+    std::fs::set_permissions(&sc, std::fs::Permissions::from_mode(0o644)).unwrap();
+    let run_as = |out: &str| {
+        Command::new("setpriv")
+            .args(["--reuid", &uid.to_string(), "--regid", &uid.to_string(), "--clear-groups"])
+            .arg(bin("monitor"))
+            .args(["run", "--scenario", sc.to_str().unwrap(), "--out"])
+            .arg(d.join(out))
+            .env_remove("EPS_HIL_ICEORYX2_CONFIG")
+            .output()
+            .unwrap()
+    };
+    // Root has run rigs (this suite does); the second user's run is not locked out.
+    let o = run_as("run");
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(summary(&d.join("run"))["samples"], 201);
+    let root_dir = std::path::PathBuf::from(format!("/tmp/eps-hil-{uid}"));
+    use std::os::unix::fs::MetadataExt as _;
+    assert_eq!(std::fs::metadata(&root_dir).unwrap().uid(), uid, "the user's own root");
+    // Their root taken over by root (mode 0700): a one-line error naming it and its owner.
+    let chown = |owner: u32, mode: u32| {
+        std::os::unix::fs::chown(&root_dir, Some(owner), None).unwrap();
+        std::fs::set_permissions(&root_dir, std::fs::Permissions::from_mode(mode)).unwrap();
+    };
+    let meta = std::fs::metadata(&root_dir).unwrap();
+    chown(0, 0o700);
+    let o = run_as("blocked");
+    chown(uid, meta.mode() & 0o7777);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let e = stderr(&o);
+    let want =
+        format!("iceoryx2 root /tmp/eps-hil-{uid}/ belongs to uid 0 and is closed to uid {uid}");
+    assert!(e.contains(&want) && e.lines().count() == 1, "{e}");
+    let _ = std::fs::remove_dir_all(&d);
+}

@@ -255,13 +255,10 @@ fn a_start_on_a_live_instance_is_refused_naming_its_processes() {
         .stderr(std::process::Stdio::null())
         .spawn()
         .unwrap();
-    // The plant is up once its control subscriber is: `monitor stop` then finds it (the
-    // stop is never read: the plant waits for subscribers before its first period).
-    let t0 = std::time::Instant::now();
-    while !run("monitor", &["stop", "--instance", &instance]).status.success() {
-        assert!(t0.elapsed().as_secs() < 30, "the plant never came up");
-        std::thread::sleep(std::time::Duration::from_millis(100));
-    }
+    // The plant is up once it has published the rig info (it then waits for a controller).
+    let probe = shm_schema::Rig::new(&instance, "probe").unwrap();
+    probe.wait_info(std::time::Duration::from_secs(30)).expect("the plant never came up");
+    drop(probe);
     let o = monitor(&sc, &d.join("run"));
     let _ = plant.kill();
     let _ = plant.wait();
