@@ -78,6 +78,9 @@ pub struct Scenario {
     /// The same, parsed by `load`.
     #[serde(skip)]
     pub checks: Vec<Check>,
+    /// Where it was read from, for messages (the file; a campaign cell: its spec and cell).
+    #[serde(skip)]
+    pub origin: String,
 }
 
 /// The most samples (and as many commands) a run keeps in memory for its files and verdict,
@@ -183,6 +186,7 @@ impl Scenario {
         let texts = s.check_texts.clone();
         s.add_checks(&texts)
             .map_err(|e| RigError::usage(format!("{origin}: field 'checks': {e}")))?;
+        s.origin = origin;
         Ok(s)
     }
 

@@ -179,6 +179,10 @@ struct RunArgs {
     /// Announce this schema version instead of the built-in one (to test peers' checks).
     #[arg(long, hide = true)]
     announce_schema: Option<u32>,
+    /// Check every flag as a run would, then exit 0 without joining the rig (the monitor
+    /// validates a scenario's plant_args so, before it starts anything).
+    #[arg(long)]
+    dry_run: bool,
 }
 
 fn main() -> ExitCode {
@@ -338,6 +342,10 @@ fn run_process(a: RunArgs) -> Result<(), RigError> {
     }
     if !(a.connect_timeout.is_finite() && a.connect_timeout > 0.0) {
         return Err(RigError::usage("--connect-timeout must be positive"));
+    }
+    shm_schema::services::check_instance(&a.instance)?;
+    if a.dry_run {
+        return Ok(());
     }
     a.os.apply("plant-proc");
     let cfg = ProcessConfig {

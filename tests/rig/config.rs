@@ -50,6 +50,10 @@ fn a_malformed_scenario_names_the_field() {
         ("ripple_from = nan", "ripple_from", "must lie inside"),
         ("delay_meas = \"const:0.2\"", "max_delay", "the measurement delay reaches 0.2 s"),
         ("timer = \"sleepy\"", "timer", "expected nanosleep"),
+        // What the monitor passes on to plant-proc is checked by plant-proc itself (--dry-run).
+        ("plant_args = [\"--watchdog\", \"x\"]", "plant_args", "invalid value 'x'"),
+        ("plant_args = [\"--fallback\", \"ramp:-3\"]", "plant_args", "expected hold, zero"),
+        ("plant_args = [\"--bogus\"]", "plant_args", "unexpected argument '--bogus'"),
         (
             "instance = \"i23456789012345678901234567890123456789012345678901234567890123456\"",
             "instance",

@@ -91,6 +91,7 @@ impl Cell {
             record_every: 1,
             check_texts: Vec::new(),
             checks: Vec::new(),
+            origin: format!("campaign {} cell {}", spec.name, self.id),
         }
     }
 }

@@ -94,6 +94,35 @@ fn join_when<T: std::fmt::Debug + iceoryx2::prelude::ZeroCopySend>(
     service.subscriber_builder().create().map_err(|e| RigError::run(format!("iceoryx2: {e:?}")))
 }
 
+/// Step 0: the plant checks its whole command line (`--dry-run`) before anything starts, so
+/// that a wrong `plant_args` entry is a usage error naming the scenario field, not a failed
+/// run naming a plant flag.
+fn check_plant_args(sc: &Scenario, plant_cmd: &[String]) -> Result<(), RigError> {
+    let o = std::process::Command::new(&plant_cmd[0])
+        .args(&plant_cmd[1..])
+        .arg("--dry-run")
+        .stdin(std::process::Stdio::null())
+        .output()
+        .map_err(|e| {
+            RigError::usage(format!("plant command '{}': cannot start: {e}", plant_cmd[0]))
+        })?;
+    if o.status.success() {
+        return Ok(());
+    }
+    let text = String::from_utf8_lossy(&o.stderr);
+    let why = text
+        .lines()
+        .map(str::trim)
+        .find(|l| !l.is_empty())
+        .unwrap_or("refused")
+        .trim_start_matches("plant-proc: error: ")
+        .trim_start_matches("error: ");
+    Err(RigError::usage(format!(
+        "{}: field 'plant_args' {:?} (or a field passed on to plant-proc): {why}",
+        sc.origin, sc.plant_args
+    )))
+}
+
 /// Whether the watch ends: the run is over (its final sample `GRACE` ago and both processes
 /// gone), the user interrupted it, or a process failed and nothing more arrives.
 pub fn watch_ends(
@@ -288,6 +317,7 @@ pub fn run_scenario(
     let ctrl_cmd = sc.controller_command(&bin, scenario_dir);
     let mut plant_cmd = vec![bin.join("plant-proc").display().to_string()];
     plant_cmd.extend(sc.plant_args(&instance));
+    check_plant_args(sc, &plant_cmd)?;
     // The monitor's own core (scenario monitor_cpu); what it starts keeps the set it had.
     let launch = Launch {
         instance: instance.clone(),
