@@ -122,3 +122,35 @@ fn a_live_graceful_swap_hands_over_to_another_controller() {
     assert_eq!(o.status.code(), Some(1));
     assert!(stderr(&o).contains("no monitor listens on rig 'nobody-here'"), "{}", stderr(&o));
 }
+
+/// `monitor run --allow-any-swap` lets a live swap start any command line; a successor that
+/// never answers (here `sleep`) leaves the rest of the run without a command, and its record
+/// says so: no first answer, every period from the last old answer on, on the fallback.
+#[test]
+fn a_successor_that_never_answers_is_recorded_as_such() {
+    let d = scratch("rig_swap_silent");
+    let sc = scenario(&d, "swapsilent", "realtime", 3.0, "sine:2:2", &pdc_controller());
+    let instance = instance_of(&sc);
+    let out = d.join("run");
+    let child = Command::new(bin("monitor"))
+        .args(["run", "--allow-any-swap", "--scenario", sc.to_str().unwrap()])
+        .args(["--out", out.to_str().unwrap()])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(1000));
+    let o = run("monitor", &["swap", "--instance", &instance, "--to", "sleep", "30"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = child.wait_with_output().unwrap();
+    // `sleep` outlives the run and is killed at the end: the run fails, and says why.
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let s = summary(&out);
+    let w = &s["swaps"][0];
+    assert_eq!(w["first_new_seq"], serde_json::Value::Null);
+    let (n, last_old) = (s["samples"].as_u64().unwrap(), w["last_old_seq"].as_u64().unwrap());
+    assert_eq!(w["gap_periods"].as_u64().unwrap(), n - 1 - last_old, "to the final sample");
+    assert!(w["fallback_periods"].as_u64().unwrap() + 20 >= n - 1 - last_old, "{w}");
+    let failures = s["failures"].to_string();
+    assert!(failures.contains("the controller did not end and was killed"), "{failures}");
+}

@@ -80,6 +80,10 @@ const JOIN_TIMEOUT: Duration = Duration::from_secs(30);
 /// How long the monitor keeps watching after the final sample for the processes to end.
 const GRACE: Duration = Duration::from_millis(200);
 
+/// How long after the final sample a process may run on before the watch ends anyway (the
+/// process is then reaped, and killed: a failed run).
+const LINGER: Duration = Duration::from_secs(2);
+
 /// A subscriber to `service`, made once `ready` holds (or a started process ended, or
 /// JOIN_TIMEOUT passed: the watch then reports what went wrong).
 fn join_when<T: std::fmt::Debug + iceoryx2::prelude::ZeroCopySend>(
@@ -124,7 +128,8 @@ fn check_plant_args(sc: &Scenario, plant_cmd: &[String]) -> Result<(), RigError>
 }
 
 /// Whether the watch ends: the run is over (its final sample `GRACE` ago and both processes
-/// gone), the user interrupted it, or a process failed and nothing more arrives.
+/// gone, or `LINGER` ago whatever runs on), the user interrupted it, or a process failed and
+/// nothing more arrives.
 pub fn watch_ends(
     since_final: Option<Duration>,
     plant_exit: Option<i32>,
@@ -137,6 +142,7 @@ pub fn watch_ends(
     let both_gone = plant_exit.is_some() && ctrl_exit.is_some();
     let failed = plant_exit.is_some_and(|c| c != 0) || ctrl_exit.is_some_and(|c| c != 0);
     grace && both_gone
+        || since_final.is_some_and(|t| t > LINGER)
         || interrupted
         || (failed && idle && running_for > Duration::from_millis(300))
 }
@@ -517,6 +523,7 @@ mod tests {
         let (ok, t) = (Some(0), ms(5_000));
         assert!(!watch_ends(Some(ms(100)), ok, ok, false, true, t), "within the grace");
         assert!(!watch_ends(Some(ms(300)), ok, None, false, true, t), "the controller runs on");
+        assert!(watch_ends(Some(ms(2_100)), ok, None, false, true, t), "but not for ever");
         assert!(watch_ends(Some(ms(300)), ok, ok, false, true, t));
         assert!(!watch_ends(None, ok, ok, false, true, t), "no final sample yet, both ended well");
     }
