@@ -1,7 +1,7 @@
 //! Controller design end to end: certificates, their checks, the laws.
 
 mod common;
-use common::{run, scratch, stderr};
+use common::{root, run, scratch, stderr};
 use ctrl_proc::law::{ControlLaw, Measurement, Pdc};
 use ctrl_proc::lmi::analysis::analyze;
 use ctrl_proc::sim::metrics::metrics;
@@ -83,6 +83,32 @@ fn the_papers_placement_is_infeasible_at_80_a_with_exit_code_3_and_no_file() {
     assert!(!path.exists(), "an infeasible design must not leave a certificate");
 }
 
+fn v_of(text: &str) -> Value {
+    serde_json::from_str(text).unwrap()
+}
+
+/// In the io placement the plant's memberships come from omega_c(t), the controller's from
+/// the delayed one: all four blocks N_ij are posed and recorded, and the certified ellipsoid
+/// stays inside the premise range; the shipped certificate passes the same check.
+#[test]
+fn an_io_certificate_poses_every_block_and_the_premise_range() {
+    let d = scratch("ctrl_blocks");
+    let (o, path) = synth(&d, "realistic", "io");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v = v_of(&std::fs::read_to_string(&path).unwrap());
+    let names: Vec<&str> =
+        v["lmis"].as_array().unwrap().iter().map(|l| l["name"].as_str().unwrap()).collect();
+    for n in ["N_11", "N_12", "N_21", "N_22", "premise range"] {
+        assert!(names.iter().any(|x| x.starts_with(n)), "{n} not in {names:?}");
+    }
+    // The shipped certificate is the one synth writes now.
+    let o = run(
+        "ctrl-proc",
+        &["check", "--cert", root().join("scenarios/cert_realistic_io.json").to_str().unwrap()],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
 #[test]
 fn a_tampered_certificate_is_refused_naming_the_field() {
     let d = scratch("ctrl_tamper");
@@ -105,6 +131,42 @@ fn a_tampered_certificate_is_refused_naming_the_field() {
     let o = run("ctrl-proc", &["check", "--cert", bad.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("does not hold"), "{}", stderr(&o));
+
+    // Every stated field is verified against the matrices or derived from them.
+    let x01 = v_of(&text)["X"][0][1].as_f64().unwrap();
+    for (field, edit, needle) in [
+        (
+            "eps",
+            Box::new(|v: &mut Value| v["eps"] = Value::from(10.0)) as Box<dyn Fn(&mut Value)>,
+            "field 'eps' = 10",
+        ),
+        (
+            "X",
+            Box::new(move |v: &mut Value| v["X"][0][1] = Value::from(x01 * 1.5 + 1e-9)),
+            "field 'X' is not symmetric",
+        ),
+        (
+            "lmis",
+            Box::new(|v: &mut Value| {
+                v["lmis"].as_array_mut().unwrap().remove(2);
+            }),
+            "field 'lmis' lists",
+        ),
+        ("A1", Box::new(|v: &mut Value| v["A1"][0][3][3] = Value::from(1.0)), "field 'A1'"),
+        (
+            "envelope",
+            Box::new(|v: &mut Value| v["envelope"][1] = Value::from(1.0)),
+            "field 'envelope'",
+        ),
+    ] {
+        let mut v = v_of(&text);
+        edit(&mut v);
+        let bad = d.join(format!("bad_{field}.json"));
+        std::fs::write(&bad, v.to_string()).unwrap();
+        let o = run("ctrl-proc", &["check", "--cert", bad.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(2), "{field}: {}", stderr(&o));
+        assert!(stderr(&o).contains(needle), "{field}: {}", stderr(&o));
+    }
 
     std::fs::write(&bad, "{\"schema\": 1").unwrap();
     let o = run("ctrl-proc", &["check", "--cert", bad.to_str().unwrap()]);

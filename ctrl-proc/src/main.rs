@@ -239,7 +239,7 @@ fn check(a: CheckArgs) -> Result<(), RigError> {
     let worst = r
         .checks
         .iter()
-        .filter(|l| l.name.starts_with('('))
+        .filter(|l| l.sense == eps_design::lmi::design::Sense::NegativeDefinite)
         .map(|l| l.max_eig)
         .fold(f64::NEG_INFINITY, f64::max);
     println!(

@@ -89,6 +89,19 @@ fn from_rows(
     Ok(DMatrix::from_fn(n_rows, n_cols, |i, j| r[i][j]))
 }
 
+/// A field of model matrices as stated, and as the design rebuilds them.
+type StatedMatrices<'a> = (&'static str, Vec<&'a Rows>, Vec<DMatrix<f64>>);
+
+/// A decision matrix must be symmetric: the inequalities are posed for symmetric X and Q,
+/// and an eigenvalue check of a non-symmetric one tests only its symmetric part.
+fn symmetric(m: DMatrix<f64>, what: &str, origin: &str) -> Result<DMatrix<f64>, RigError> {
+    let scale = m.amax().max(1e-300);
+    if (&m - m.transpose()).amax() > 1e-12 * scale {
+        return Err(RigError::usage(format!("{origin}: field '{what}' is not symmetric")));
+    }
+    Ok(m)
+}
+
 impl Certificate {
     /// The certificate of `design` solved to `decision`, whose inequalities recomputed give
     /// `checks`; `success` when the solver solved it and every check holds.
@@ -169,21 +182,24 @@ impl Certificate {
         }
         let p = c.parameters(&origin)?;
         let design = Design::new(&p, c.placement, c.imax, c.kb);
+        c.stated_fields_match(&design, &origin)?;
         let d = Decision {
-            x: from_rows(&c.X, "X", 8, 8, &origin)?,
-            q: from_rows(&c.Q, "Q", 8, 8, &origin)?,
+            x: symmetric(from_rows(&c.X, "X", 8, 8, &origin)?, "X", &origin)?,
+            q: symmetric(from_rows(&c.Q, "Q", 8, 8, &origin)?, "Q", &origin)?,
             y: [
                 from_rows(c.Y.first().unwrap_or(&vec![]), "Y[0]", 1, 8, &origin)?,
                 from_rows(c.Y.get(1).unwrap_or(&vec![]), "Y[1]", 1, 8, &origin)?,
             ],
             t: c.objective_a.powi(2) / design.s_u.powi(2) * (1.0 + 1e-9),
         };
-        if let Some(bad) = check(&design, &d).iter().find(|l| !l.satisfied) {
+        let recomputed = check(&design, &d);
+        if let Some(bad) = recomputed.iter().find(|l| !l.satisfied) {
             return Err(RigError::usage(format!(
                 "{origin}: inequality '{}' does not hold for the recorded X, Q, Y (eigenvalues {:.3e}..{:.3e})",
                 bad.name, bad.min_eig, bad.max_eig
             )));
         }
+        c.recorded_checks_match(&recomputed, &origin)?;
         let f = design
             .physical_gains(&d)
             .ok_or_else(|| RigError::usage(format!("{origin}: field 'X' is singular")))?;
@@ -203,6 +219,104 @@ impl Certificate {
             }
         }
         Ok(c)
+    }
+
+    /// Every field the certificate states besides its decision matrices must be what the
+    /// design rebuilt from its parameters says: the delay-rate bound, the envelope, the
+    /// scalings and every model matrix. (`solver` is a report of the run that made it, and
+    /// `F`, `lmis` and the decision matrices are checked against each other after this.)
+    fn stated_fields_match(&self, design: &Design, origin: &str) -> Result<(), RigError> {
+        let bad = |field: &str, why: String| {
+            Err(RigError::usage(format!("{origin}: field '{field}' {why}")))
+        };
+        if self.eps != design.eps {
+            return bad(
+                "eps",
+                format!(
+                    "= {} is not the design's delay-rate bound params.eps = {}",
+                    self.eps, design.eps
+                ),
+            );
+        }
+        if self.membership != Membership::Sector {
+            return bad(
+                "membership",
+                "must be \"sector\", the construction the design poses".into(),
+            );
+        }
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * a.abs().max(b.abs()).max(1e-12);
+        let vec_ok = |got: &[f64], want: &[f64]| {
+            got.len() == want.len() && got.iter().zip(want).all(|(a, b)| close(*a, *b))
+        };
+        if !vec_ok(&self.envelope, &ENVELOPE) {
+            return bad("envelope", format!("is not the design's envelope {ENVELOPE:?}"));
+        }
+        if !vec_ok(&self.scaling, design.scale.as_slice()) || !close(self.input_scale, design.s_u) {
+            return bad(
+                "scaling",
+                "or 'input_scale' is not the design's (rebuilt from params)".into(),
+            );
+        }
+        let b1 = DMatrix::from_column_slice(8, 1, design.b1.as_slice());
+        let mats: [StatedMatrices; 7] = [
+            (
+                "A1",
+                self.A1.iter().collect(),
+                design.a.iter().map(|m| DMatrix::from_column_slice(8, 8, m.as_slice())).collect(),
+            ),
+            (
+                "A2",
+                self.A2.iter().collect(),
+                vec![DMatrix::from_column_slice(8, 8, design.a_d.as_slice()); 2],
+            ),
+            ("B1", vec![&self.B1], vec![b1]),
+            ("C", vec![&self.C], vec![design.c.clone()]),
+            ("A1_scaled", self.A1_scaled.iter().collect(), design.a_s.to_vec()),
+            ("A2_scaled", self.A2_scaled.iter().collect(), vec![design.a_d_s.clone(); 2]),
+            ("B1_scaled", vec![&self.B1_scaled], vec![design.b_s.clone()]),
+        ];
+        for (field, got, want) in mats {
+            let same = got.len() == want.len()
+                && got.iter().zip(&want).all(|(g, w)| {
+                    g.len() == w.nrows()
+                        && g.iter().enumerate().all(|(i, row)| {
+                            row.len() == w.ncols()
+                                && row.iter().enumerate().all(|(j, v)| close(*v, w[(i, j)]))
+                        })
+                });
+            if !same {
+                return bad(field, "is not the design's matrix (rebuilt from params)".into());
+            }
+        }
+        Ok(())
+    }
+
+    /// The recorded inequalities are the ones the design poses, each as recomputed: a
+    /// certificate that lacks one, or records another value, is refused.
+    fn recorded_checks_match(&self, recomputed: &[LmiCheck], origin: &str) -> Result<(), RigError> {
+        let names = |l: &[LmiCheck]| l.iter().map(|c| c.name.clone()).collect::<Vec<_>>();
+        if names(&self.lmis) != names(recomputed) {
+            return Err(RigError::usage(format!(
+                "{origin}: field 'lmis' lists {:?}; the {:?} design poses {:?}",
+                names(&self.lmis),
+                self.placement,
+                names(recomputed)
+            )));
+        }
+        for (r, c) in self.lmis.iter().zip(recomputed) {
+            // Relative to the inequality's own scale: its largest |eigenvalue|.
+            let scale = [r.max_eig, r.min_eig, c.max_eig, c.min_eig]
+                .iter()
+                .fold(1e-9, |m: f64, v| m.max(v.abs()));
+            let near = |a: f64, b: f64| (a - b).abs() <= 1e-6 * scale;
+            if !(r.satisfied && near(r.max_eig, c.max_eig) && near(r.min_eig, c.min_eig)) {
+                return Err(RigError::usage(format!(
+                    "{origin}: field 'lmis' records '{}' as {:.6e}..{:.6e}; recomputed {:.6e}..{:.6e}",
+                    r.name, r.min_eig, r.max_eig, c.min_eig, c.max_eig
+                )));
+            }
+        }
+        Ok(())
     }
 
     /// The gains as fixed-size rows.

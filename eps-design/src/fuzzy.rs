@@ -155,7 +155,8 @@ mod tests {
                 assert!(h1 >= 0.0 && h2 >= 0.0 && (h1 + h2 - 1.0).abs() < 1e-15);
             }
             assert_eq!(m.membership(kind, 0.0), [1.0, 0.0]);
-            assert!((m.membership(kind, 6.0)[1] - 1.0).abs() < 1e-12);
+            let top = m.range.1;
+            assert!((m.membership(kind, top)[1] - 1.0).abs() < 1e-12, "at the range's end");
         }
     }
 

@@ -120,10 +120,13 @@ parameters! {
     tau: "s", AS, paper = 0.0, realistic = 0.0;
     /// Bound on the delay rate dtau/dt used by the LMI design (section 3.1 requires eps < 1).
     eps: "-", AS, paper = 0.5, realistic = 0.5;
-    /// Lower end of the fuzzy premise range of omega_c (section 3.1).
-    omega_c_min: "rad/s", AS, paper = -6.0, realistic = -6.0;
+    /// Lower end of the fuzzy premise range of omega_c (section 3.1; the paper gives no
+    /// value). The design requires the certified ellipsoid to stay inside it
+    /// (docs/controller.md, "Premise range"): the io designs' ellipsoids reach about 62 rad/s,
+    /// so the range is ±80 rad/s (with ±6 rad/s no io design is feasible).
+    omega_c_min: "rad/s", AS, paper = -80.0, realistic = -80.0;
     /// Upper end of the fuzzy premise range of omega_c (section 3.1).
-    omega_c_max: "rad/s", AS, paper = 6.0, realistic = 6.0;
+    omega_c_max: "rad/s", AS, paper = 80.0, realistic = 80.0;
     /// Standard deviation of the white noise on the measured T_sen (applied only when enabled).
     sigma_sen: "N·m", AS, paper = 0.05, realistic = 0.05;
     /// Standard deviation of the road disturbance force on the rack (applied only when enabled).

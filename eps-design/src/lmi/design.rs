@@ -127,6 +127,8 @@ pub struct Design {
     pub f_ref_s: DMatrix<f64>,
     /// The envelope ellipsoid's shape matrix E (x'E^-1x <= 1), scaled.
     pub envelope_s: DMatrix<f64>,
+    /// The premise range's bound on |omega_c| (rad/s): min(|omega_c_min|, omega_c_max).
+    pub premise_max: f64,
 }
 
 fn dm(m: &Mat8) -> DMatrix<f64> {
@@ -195,6 +197,7 @@ impl Design {
             b_s,
             f_ref_s,
             envelope_s,
+            premise_max: p.omega_c_min.abs().min(p.omega_c_max.abs()),
         }
     }
 
@@ -215,23 +218,51 @@ impl Design {
         block(&[&[&tl, &off], &[&off.transpose(), &neg_q]])
     }
 
-    /// The stability inequalities (25), (26) and Q > 0 at `d`; with the gains fixed
-    /// (Y_j = F_j X) they are Theorem 1's (24) after the congruence X = P^-1, Q = X S X.
+    /// The stability inequalities and Q > 0 at `d`; with the gains fixed (Y_j = F_j X) they
+    /// are Theorem 1's (24) after the congruence X = P^-1, Q = X S X.
+    ///
+    /// Which blocks must hold depends on whose memberships weigh the gains. In the paper's
+    /// placement the controller sees x(t) and shares the plant's memberships h_i h_j, so the
+    /// PDC relaxation applies: (25) for i = j and (26), the sum over the pair. In the io
+    /// placement the controller's memberships come from the delayed omega_c(t - tau), the
+    /// plant's from omega_c(t): the products h_i(t) h_j(t - tau) are unrelated, and every
+    /// block N_ij must be negative definite on its own (Tanaka & Wang, "Fuzzy Control Systems
+    /// Design and Analysis", 2001, ch. 2: the relaxed conditions need a common premise).
     pub fn stability_inequalities(&self, d: &Decision) -> Vec<Inequality> {
         let mut out = Vec::new();
-        for i in 0..2 {
-            out.push(Inequality {
-                name: format!("(25) rule {}", i + 1),
-                sense: Sense::NegativeDefinite,
-                m: self.m(d, i, i),
-            });
+        match self.placement {
+            DesignPlacement::Paper => {
+                for i in 0..2 {
+                    out.push(Inequality {
+                        name: format!("(25) rule {}", i + 1),
+                        sense: Sense::NegativeDefinite,
+                        m: self.m(d, i, i),
+                    });
+                }
+                // (26), with the cross term written for the pair: G_12 + G_21 (the print
+                // drops B_1 Y_i).
+                out.push(Inequality {
+                    name: "(26) rules 1,2".into(),
+                    sense: Sense::NegativeDefinite,
+                    m: self.m(d, 0, 1) + self.m(d, 1, 0),
+                });
+            }
+            DesignPlacement::Io => {
+                for (i, j) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
+                    out.push(Inequality {
+                        name: format!(
+                            "N_{}{} plant rule {}, gain rule {}",
+                            i + 1,
+                            j + 1,
+                            i + 1,
+                            j + 1
+                        ),
+                        sense: Sense::NegativeDefinite,
+                        m: self.m(d, i, j),
+                    });
+                }
+            }
         }
-        // (26), with the cross term written for the pair: G_12 + G_21 (the print drops B_1 Y_i).
-        out.push(Inequality {
-            name: "(26) rules 1,2".into(),
-            sense: Sense::NegativeDefinite,
-            m: self.m(d, 0, 1) + self.m(d, 1, 0),
-        });
         out.push(Inequality {
             name: "Q > 0".into(),
             sense: Sense::PositiveDefinite,
@@ -240,9 +271,26 @@ impl Design {
         out
     }
 
+    /// The premise bound: over the design ellipsoid x'X^-1x <= 1 the largest |omega_c| is
+    /// sqrt(X_cc) (physical X_cc = scale_c² X_cc scaled); it must stay inside the premise range
+    /// the memberships are defined on, or the fuzzy model would not hold where the
+    /// certificate claims stability.
+    fn premise_inequality(&self, d: &Decision) -> Inequality {
+        let w = self.premise_max / self.scale[OMEGA_C];
+        Inequality {
+            name: format!(
+                "premise range: |omega_c| <= {} rad/s over x'X^-1x <= 1",
+                self.premise_max
+            ),
+            sense: Sense::PositiveSemidefinite,
+            m: DMatrix::from_element(1, 1, w * w - d.x[(OMEGA_C, OMEGA_C)]),
+        }
+    }
+
     /// Every inequality of the design at `d`, in the sense the paper writes it.
     pub fn inequalities(&self, d: &Decision) -> Vec<Inequality> {
         let mut out = self.stability_inequalities(d);
+        out.push(self.premise_inequality(d));
         let one = DMatrix::from_element(1, 1, 1.0);
         out.push(Inequality {
             name: "envelope inside x'X^-1x <= 1 (X - E >= 0)".into(),
