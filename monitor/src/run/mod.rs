@@ -182,7 +182,11 @@ fn watch_until_done(
         match next {
             Some(Next::Swap(o)) => {
                 let request = o.request;
-                let started = sw.execute(o, kids, launch, rig);
+                let started = sw.execute(o, kids, launch, rig, || {
+                    w.drain(&subs.samples, &subs.commands, &subs.command_service, |_| {});
+                });
+                // The stopped controller's last commands are in: what it left goes.
+                rig.clean_stale();
                 if let Ok(pid) = started {
                     w.origins.hand_over(pid as i32);
                     let _ = subs.controls.send_copy(shm_schema::RigControl {

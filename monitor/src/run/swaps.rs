@@ -149,13 +149,17 @@ impl Swaps {
     }
 
     /// Stops the controller in charge and starts the order's successor in its place; returns
-    /// the successor's process, or why it could not start.
+    /// the successor's process, or why it could not start. `stopped` runs between the two
+    /// (the watch drains the stopped controller's last commands there). What the stopped
+    /// controller left in shared memory is the caller's to clean, after that drain (cleaning
+    /// removes what is still waiting).
     pub fn execute(
         &mut self,
         o: SwapOrder,
         kids: &mut Children,
         launch: &Launch,
         rig: &Rig,
+        stopped: impl FnOnce(),
     ) -> Result<u32, String> {
         if self.census_start.is_none() {
             self.census_start = Some(rig.census());
@@ -163,6 +167,9 @@ impl Swaps {
         let n = self.records.len() as u32 + 1;
         let mut w = swap::begin(n, o.kill, o.live, kids.ctrl.id(), &self.fallback);
         w.old_exit = swap::stop(&mut kids.ctrl, o.kill);
+        // Before the successor starts: its start cleans dead nodes, and with them what the
+        // stopped controller sent and nobody has taken yet.
+        stopped();
         w.t_spawn_ns = now_ns();
         let successor = match launch.spawn(&o.command, "swap", "controller.log") {
             Ok(c) => {
@@ -178,8 +185,6 @@ impl Swaps {
                 Err(e.msg)
             }
         };
-        // What the stopped controller left in shared memory goes now, not at the next start.
-        rig.clean_stale();
         self.records.push(w);
         self.census_due = Some(Instant::now() + Duration::from_millis(500));
         successor
