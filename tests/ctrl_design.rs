@@ -291,3 +291,55 @@ fn certified_pdc_is_bounded_under_a_long_io_delay() {
     let m = metrics(&p, &tr, 2.0, 2.0);
     assert!(m.bounded && m.ripple_rms < 0.5, "{m:?}");
 }
+
+/// docs/results.md's tables are paper-sim's own output: `paper-sim --doc` on a copy of the page
+/// rewrites nothing but the solve times (which no two runs share), so the page cannot drift
+/// from what the binary prints. When this fails, regenerate the page as its head says.
+#[test]
+fn the_results_page_holds_what_paper_sim_prints() {
+    let d = scratch("paper_sim_doc");
+    let page = root().join("docs/results.md");
+    let copy = d.join("results.md");
+    std::fs::copy(&page, &copy).unwrap();
+    let o = run(
+        "ctrl-proc",
+        &["paper-sim", "--out", d.join("out").to_str().unwrap(), "--doc", copy.to_str().unwrap()],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let (was, now) =
+        (std::fs::read_to_string(&page).unwrap(), std::fs::read_to_string(&copy).unwrap());
+    let (was, now) = (without_solve_times(&was), without_solve_times(&now));
+    let diff: Vec<(&str, &str)> =
+        was.lines().zip(now.lines()).filter(|(a, b)| a != b).take(5).collect();
+    assert!(
+        was == now,
+        "docs/results.md differs from paper-sim's output (first differing lines, page vs now): {diff:#?}"
+    );
+    // The figures it shows are written beside it.
+    assert!(d.join("figures/tsen_realistic_2Hz_delay5.png").is_file());
+}
+
+/// The page with the "time (s)" column of its tables blanked.
+fn without_solve_times(text: &str) -> String {
+    let mut col = None;
+    let mut out = String::new();
+    for line in text.lines() {
+        let cells: Vec<&str> = line.split('|').collect();
+        if line.starts_with('#') {
+            col = None;
+        } else if let Some(i) = cells.iter().position(|c| c.trim() == "time (s)") {
+            col = Some(i);
+        }
+        let line = match col {
+            Some(i) if line.starts_with('|') && cells.len() > i => {
+                let mut c: Vec<String> = cells.iter().map(|s| s.to_string()).collect();
+                c[i] = " - ".into();
+                c.join("|")
+            }
+            _ => line.to_string(),
+        };
+        out.push_str(&line);
+        out.push('\n');
+    }
+    out
+}

@@ -18,7 +18,7 @@ use plant_proc::Params;
 use rig_vocab::DelayProfile;
 use rig_vocab::RigError;
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 #[derive(Parser)]
@@ -159,6 +159,10 @@ struct RunArgs {
 struct PaperSimArgs {
     #[arg(long)]
     out: PathBuf,
+    /// Rewrite the generated tables of this page (docs/results.md) from the run, and put the
+    /// figures in figures/ beside it.
+    #[arg(long)]
+    doc: Option<PathBuf>,
     /// Override a parameter of both presets, NAME=VALUE (repeatable).
     #[arg(long = "set", value_name = "NAME=VALUE")]
     set: Vec<String>,
@@ -333,5 +337,28 @@ fn paper_sim(a: PaperSimArgs) -> Result<(), RigError> {
         r.rows.len(),
         a.out.display()
     );
+    if let Some(page) = &a.doc {
+        update_page(&a.out, page)?;
+        eprintln!("ctrl-proc: tables of {} rewritten, figures beside it", page.display());
+    }
+    Ok(())
+}
+
+/// `paper-sim --doc`: the page's generated tables and figures from the run in `out`.
+fn update_page(out: &Path, page: &Path) -> Result<(), RigError> {
+    let io = |p: &Path, e: std::io::Error| RigError::usage(format!("--doc {}: {e}", p.display()));
+    let results = std::fs::read_to_string(out.join("results.md")).map_err(|e| io(out, e))?;
+    let text = std::fs::read_to_string(page).map_err(|e| io(page, e))?;
+    let new = ctrl_proc::sim::doc::update(&text, &results)
+        .map_err(|e| RigError::usage(format!("--doc {}: {e}", page.display())))?;
+    std::fs::write(page, new).map_err(|e| io(page, e))?;
+    let figures = page.parent().unwrap_or(Path::new(".")).join("figures");
+    std::fs::create_dir_all(&figures).map_err(|e| io(&figures, e))?;
+    for entry in std::fs::read_dir(out).map_err(|e| io(out, e))?.flatten() {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        if name.starts_with("tsen_") && name.ends_with(".png") {
+            std::fs::copy(entry.path(), figures.join(&name)).map_err(|e| io(&figures, e))?;
+        }
+    }
     Ok(())
 }

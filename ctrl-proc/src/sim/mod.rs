@@ -2,6 +2,7 @@
 //! with a zero-order hold, and the metrics of section 4.
 
 pub mod closed_loop;
+pub mod doc;
 pub mod metrics;
 pub mod paper;
 

@@ -100,7 +100,9 @@ fn join_when<T: std::fmt::Debug + iceoryx2::prelude::ZeroCopySend>(
 
 /// Step 0: the plant checks its whole command line (`--dry-run`) before anything starts, so
 /// that a wrong `plant_args` entry is a usage error naming the scenario field, not a failed
-/// run naming a plant flag.
+/// run naming a plant flag. Only with plant_args: every other field the plant gets is checked
+/// by Scenario::load already, and the extra process costs a campaign cell about a third of a
+/// second on a loaded two-core machine.
 fn check_plant_args(sc: &Scenario, plant_cmd: &[String]) -> Result<(), RigError> {
     let o = std::process::Command::new(&plant_cmd[0])
         .args(&plant_cmd[1..])
@@ -327,7 +329,9 @@ pub fn run_scenario(
     let ctrl_cmd = sc.controller_command(&bin, scenario_dir);
     let mut plant_cmd = vec![bin.join("plant-proc").display().to_string()];
     plant_cmd.extend(sc.plant_args(&instance));
-    check_plant_args(sc, &plant_cmd)?;
+    if !sc.plant_args.is_empty() {
+        check_plant_args(sc, &plant_cmd)?;
+    }
     // The monitor's own core (scenario monitor_cpu); what it starts keeps the set it had.
     let launch = Launch {
         instance: instance.clone(),
