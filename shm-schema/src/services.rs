@@ -338,83 +338,73 @@ impl Rig {
     /// Sends one control message to the rig's plant and waits up to REPLY_TIMEOUT for its
     /// answer: Ok when applied, else the plant's reason (or that no plant answered).
     pub fn send_control(&self, c: RigControl) -> Result<ControlReply, SchemaError> {
-        use iceoryx2::prelude::PortFactory as _;
-        // Subscribed before sending, so that the answer cannot pass us by.
-        let replies: Subscriber<Ipc, ControlReply, ()> = self
-            .control_replies()?
-            .subscriber_builder()
-            .create()
-            .map_err(|e| err("subscribe rig/control-reply", e))?;
-        let svc = self.control()?;
-        let p = svc.publisher_builder().create().map_err(|e| err("publish rig/control", e))?;
-        if svc.dynamic_config().number_of_subscribers() == 0 {
-            return Err(SchemaError::NoListener { instance: self.instance.clone(), who: "plant" });
-        }
         let request = request_id();
-        p.send_copy(RigControl { request, ..c }).map_err(|e| err("send rig/control", e))?;
-        let reply = wait_for(REPLY_TIMEOUT, || {
-            while let Some(r) =
-                replies.receive().map_err(|e| err("receive rig/control-reply", e))?
-            {
-                if r.control.request == request {
-                    return Ok(Some(*r));
-                }
-            }
-            Ok(None)
-        })?;
-        match reply {
-            None => Err(SchemaError::NoReply { instance: self.instance.clone(), who: "plant" }),
-            Some(r) if r.accepted == 1 => Ok(r),
-            Some(r) => Err(SchemaError::Refused {
-                instance: self.instance.clone(),
-                who: "plant",
-                why: refusal::text(r.reason).into(),
-            }),
+        let msg = RigControl { request, ..c };
+        let r =
+            self.ask(self.control()?, self.control_replies()?, msg, REPLY_TIMEOUT, "plant", |r| {
+                r.control.request == request
+            })?;
+        match r.accepted {
+            1 => Ok(r),
+            _ => Err(self.refused("plant", refusal::text(r.reason).into())),
         }
     }
 
     /// Sends a swap request to the rig's running monitor and waits up to SWAP_TIMEOUT for its
     /// answer: the successor's process id, or why there is none.
     pub fn send_swap(&self, kill: bool, to: &[String]) -> Result<u32, SchemaError> {
-        use iceoryx2::prelude::PortFactory as _;
         let request = request_id();
-        let req = SwapRequest::new(kill, to, request).ok_or(SchemaError::TooLong {
+        let msg = SwapRequest::new(kill, to, request).ok_or(SchemaError::TooLong {
             what: "the command line after --to",
             max: crate::SWAP_ARGV,
         })?;
-        let replies: Subscriber<Ipc, SwapReply, ()> = self
-            .swap_replies()?
-            .subscriber_builder()
-            .create()
-            .map_err(|e| err("subscribe monitor/swap-reply", e))?;
-        let svc = self.swaps()?;
-        let p = svc.publisher_builder().create().map_err(|e| err("publish monitor/swap", e))?;
-        if svc.dynamic_config().number_of_subscribers() == 0 {
-            return Err(SchemaError::NoListener {
-                instance: self.instance.clone(),
-                who: "monitor",
-            });
+        let r =
+            self.ask(self.swaps()?, self.swap_replies()?, msg, SWAP_TIMEOUT, "monitor", |r| {
+                r.request == request
+            })?;
+        match r.accepted {
+            1 => Ok(r.pid),
+            _ => Err(self.refused("monitor", r.reason())),
         }
-        p.send_copy(req).map_err(|e| err("send monitor/swap", e))?;
-        let reply = wait_for(SWAP_TIMEOUT, || {
-            while let Some(r) =
-                replies.receive().map_err(|e| err("receive monitor/swap-reply", e))?
-            {
-                if r.request == request {
-                    return Ok(Some(*r));
+    }
+
+    fn refused(&self, who: &'static str, why: String) -> SchemaError {
+        SchemaError::Refused { instance: self.instance.clone(), who, why }
+    }
+
+    /// One request and its answer: subscribed to the answers before sending (so that the
+    /// answer cannot pass us by); an error when `who` does not listen or does not answer
+    /// within `timeout`.
+    fn ask<Q, A>(
+        &self,
+        requests: PortFactory<Ipc, Q, ()>,
+        answers: PortFactory<Ipc, A, ()>,
+        msg: Q,
+        timeout: Duration,
+        who: &'static str,
+        answers_it: impl Fn(&A) -> bool,
+    ) -> Result<A, SchemaError>
+    where
+        Q: std::fmt::Debug + ZeroCopySend + Copy + 'static,
+        A: std::fmt::Debug + ZeroCopySend + Copy + 'static,
+    {
+        use iceoryx2::prelude::PortFactory as _;
+        let sub: Subscriber<Ipc, A, ()> =
+            answers.subscriber_builder().create().map_err(|e| err("subscribe answers", e))?;
+        let p = requests.publisher_builder().create().map_err(|e| err("publish request", e))?;
+        if requests.dynamic_config().number_of_subscribers() == 0 {
+            return Err(SchemaError::NoListener { instance: self.instance.clone(), who });
+        }
+        p.send_copy(msg).map_err(|e| err("send request", e))?;
+        let answer = wait_for(timeout, || {
+            while let Some(a) = sub.receive().map_err(|e| err("receive answer", e))? {
+                if answers_it(&a) {
+                    return Ok(Some(*a));
                 }
             }
             Ok(None)
         })?;
-        match reply {
-            None => Err(SchemaError::NoReply { instance: self.instance.clone(), who: "monitor" }),
-            Some(r) if r.accepted == 1 => Ok(r.pid),
-            Some(r) => Err(SchemaError::Refused {
-                instance: self.instance.clone(),
-                who: "monitor",
-                why: r.reason(),
-            }),
-        }
+        answer.ok_or(SchemaError::NoReply { instance: self.instance.clone(), who })
     }
 
     /// Waits up to `timeout` for the plant's RigInfo and checks the schema version.
