@@ -1,14 +1,16 @@
 //! `monitor run`: start a rig, watch every sample and command, write the run folder.
 //!
-//! A run goes through five steps:
+//! A run goes through five steps, after [`open_rig`] (this process's node on a rig with no live
+//! loop, and its own ports):
 //!
-//! 1. **start** the plant and the controller ([`children`]);
-//! 2. **join** their two services after them: iceoryx2 delivers to subscribers in the order
-//!    they connected, so the loop's own ends get each message before the monitor does, and
-//!    nothing is lost (the plant publishes only once the monitor's sample subscriber is there,
-//!    and the first command answers a sample);
+//! 1. **start** the controller, then the plant, told both processes ([`children`]);
+//! 2. **join** the loop's two services after its ends ([`join`]): iceoryx2 delivers to
+//!    subscribers in the order they connected, so the loop's own ends get each message before
+//!    the monitor does; the plant publishes sample 0 only once the monitor is on both
+//!    (docs/protocol.md, "Handshake");
 //! 3. **watch** until the plant's final sample: drain both services ([`watch`]), carry out
-//!    due swaps ([`swaps`]), note exits, turn Ctrl-C into a STOP for the plant;
+//!    due swaps and answer swap requests ([`swaps`], [`carry_out`]), note the plant's answers
+//!    to live controls, note exits, turn Ctrl-C into a STOP for the plant;
 //! 4. **finish**: reap the children, measure the swaps, the verdict and every figure
 //!    ([`summary`]), judge the pass criteria;
 //! 5. **write** the run folder's data files ([`folder`]), then summary.json, then junit.xml,
@@ -149,16 +151,79 @@ pub fn watch_ends(
         || (failed && idle && running_for > Duration::from_millis(300))
 }
 
-/// The monitor's three subscribers, and its publisher of handovers to the plant.
+/// The monitor's ports: made before the run starts, except the two subscribers to the loop,
+/// which join after its ends ([`join`]).
 struct Subs {
     samples: watch::Subscriber<shm_schema::PlantSample>,
-    command_service: watch::Service<shm_schema::CurrentCommand>,
     commands: watch::Subscriber<shm_schema::CurrentCommand>,
+    own: Own,
+}
+
+/// The monitor's ports that do not wait for the loop.
+struct Own {
+    sample_service: watch::Service<shm_schema::PlantSample>,
+    command_service: watch::Service<shm_schema::CurrentCommand>,
     swaps: watch::Subscriber<shm_schema::SwapRequest>,
+    /// Handovers and the Ctrl-C stop to the plant.
     controls: Publisher<shm_schema::RigControl>,
     /// The plant's answers to live controls (whoever sent them), and ours to swap requests.
     control_replies: watch::Subscriber<shm_schema::ControlReply>,
     swap_replies: Publisher<SwapReply>,
+}
+
+fn ipc(what: &str, e: impl std::fmt::Debug) -> RigError {
+    RigError::run(format!("iceoryx2: {what}: {e:?}"))
+}
+
+/// Step 0: this process's node on a rig with no live loop, and its own ports.
+fn open_rig(instance: &str) -> Result<(Rig, Own), RigError> {
+    let rig = Rig::new(instance, "monitor")?;
+    rig.clean_stale();
+    let live = rig.live_nodes();
+    if !live.is_empty() {
+        return Err(RigError::usage(format!(
+            "rig '{instance}' is running already ({} alive): stop it, or give the scenario another instance",
+            live.join(", ")
+        )));
+    }
+    let own = Own {
+        sample_service: rig.samples()?,
+        command_service: rig.commands()?,
+        swaps: swap_requests(&rig)?,
+        controls: rig
+            .control()?
+            .publisher_builder()
+            .create()
+            .map_err(|e| ipc("publish rig/control", e))?,
+        control_replies: rig
+            .control_replies()?
+            .subscriber_builder()
+            .create()
+            .map_err(|e| ipc("subscribe rig/control-reply", e))?,
+        swap_replies: rig
+            .swap_replies()?
+            .publisher_builder()
+            .create()
+            .map_err(|e| ipc("publish monitor/swap-reply", e))?,
+    };
+    Ok((rig, own))
+}
+
+/// Step 2: the monitor's subscribers to the loop, each made after the loop's own end is on
+/// that service (docs/protocol.md, "Handshake"), and whose commands are the run's, looked up
+/// while the controller lives: the plant starts once the monitor is on both services, and a
+/// lockstep run can then end within milliseconds, its controller with it.
+fn join(own: Own, kids: &mut Children) -> Result<(Subs, Origins), RigError> {
+    let (plant, ctrl) = (kids.plant.id() as i32, kids.ctrl.id() as i32);
+    let commands = join_when(
+        &own.command_service,
+        |s| subscriber_pids(s).contains(&plant) && publisher_pids(s).contains(&ctrl),
+        kids,
+    )?;
+    let mut origins = Origins::new(Some(ctrl));
+    origins.learn(&own.command_service);
+    let samples = join_when(&own.sample_service, |s| subscriber_pids(s).contains(&ctrl), kids)?;
+    Ok((Subs { samples, commands, own }, origins))
 }
 
 type Publisher<T> = iceoryx2::port::publisher::Publisher<iceoryx2::prelude::ipc::Service, T, ()>;
@@ -176,40 +241,14 @@ fn watch_until_done(
     let started = Instant::now();
     let mut stop_sent = false;
     loop {
-        let drained = w.drain(&subs.samples, &subs.commands, &subs.command_service, |c| sw.saw(c));
+        let drained = subs.drain(w, |c| sw.saw(c));
         let mut idle = drained.idle();
         bar.set_position(w.tally.samples);
-        let next =
-            sw.next(w.first_cmd_at, w.done(), || subs.swaps.receive().ok().flatten().map(|r| *r));
-        match next {
-            Some(Next::Swap(o)) => {
-                let request = o.request;
-                let started = sw.execute(o, kids, launch, rig, || {
-                    w.drain(&subs.samples, &subs.commands, &subs.command_service, |_| {});
-                });
-                // The stopped controller's last commands are in: what it left goes.
-                rig.clean_stale();
-                if let Ok(pid) = started {
-                    w.origins.hand_over(pid as i32);
-                    let _ = subs.controls.send_copy(shm_schema::RigControl {
-                        a: f64::from(pid),
-                        ..shm_schema::RigControl::bare(shm_schema::control::HAND_OVER)
-                    });
-                }
-                if let Some(r) = request {
-                    let _ = subs.swap_replies.send_copy(SwapReply::new(
-                        r,
-                        started.as_ref().copied().map_err(String::as_str),
-                    ));
-                }
-                idle = false;
-            }
-            Some(Next::Refuse { request, why }) => {
-                let _ = subs.swap_replies.send_copy(SwapReply::new(request, Err(&why)));
-            }
-            None => {}
+        let request = || subs.own.swaps.receive().ok().flatten().map(|r| *r);
+        if let Some(next) = sw.next(w.first_cmd_at, w.done(), request) {
+            idle &= !carry_out(next, rig, subs, kids, launch, w, sw);
         }
-        while let Ok(Some(r)) = subs.control_replies.receive() {
+        while let Ok(Some(r)) = subs.own.control_replies.receive() {
             w.live_control(*r);
         }
         sw.census_if_due(rig, w.done());
@@ -218,8 +257,8 @@ fn watch_until_done(
             // Ask the plant to end the run; keep collecting until its final sample.
             stop_sent = true;
             // Sent without waiting: the plant's answer arrives with the others below.
-            let _ =
-                subs.controls.send_copy(shm_schema::RigControl::bare(shm_schema::control::STOP));
+            let stop = shm_schema::RigControl::bare(shm_schema::control::STOP);
+            let _ = subs.own.controls.send_copy(stop);
         }
         let since_final = w.done_at.map(|t| t.elapsed());
         let (p, c) = (kids.plant_exit, kids.ctrl_exit);
@@ -233,6 +272,56 @@ fn watch_until_done(
             std::thread::sleep(Duration::from_millis(1));
         }
     }
+}
+
+impl Subs {
+    fn drain(
+        &self,
+        w: &mut Watch,
+        on_command: impl FnMut(&shm_schema::CurrentCommand),
+    ) -> watch::Drained {
+        w.drain(&self.samples, &self.commands, &self.own.command_service, on_command)
+    }
+}
+
+/// A swap (the successor then gets the loop: the watch's and the plant's handover), or a
+/// refusal; the `monitor swap` request, if any, gets its answer. Returns whether a swap ran.
+fn carry_out(
+    next: Next,
+    rig: &Rig,
+    subs: &Subs,
+    kids: &mut Children,
+    launch: &Launch,
+    w: &mut Watch,
+    sw: &mut Swaps,
+) -> bool {
+    let own = &subs.own;
+    let o = match next {
+        Next::Swap(o) => o,
+        Next::Refuse { request, why } => {
+            let _ = own.swap_replies.send_copy(SwapReply::new(request, Err(&why)));
+            return false;
+        }
+    };
+    let request = o.request;
+    let started = sw.execute(o, kids, launch, rig, || {
+        subs.drain(w, |_| {});
+    });
+    // The stopped controller's last commands are in: what it left goes.
+    rig.clean_stale();
+    if let Ok(pid) = started {
+        w.origins.hand_over(pid as i32);
+        let to = f64::from(pid);
+        let _ = own.controls.send_copy(shm_schema::RigControl {
+            a: to,
+            ..shm_schema::RigControl::bare(shm_schema::control::HAND_OVER)
+        });
+    }
+    if let Some(r) = request {
+        let outcome = started.as_ref().copied().map_err(String::as_str);
+        let _ = own.swap_replies.send_copy(SwapReply::new(r, outcome));
+    }
+    true
 }
 
 /// `monitor swap` requests for this run: one subscriber per rig, so a second monitor fails.
@@ -301,28 +390,7 @@ pub fn run_scenario(
     let instance = sc.instance.clone().unwrap_or_else(|| format!("m{}", std::process::id()));
     std::fs::create_dir_all(out)
         .map_err(|e| RigError::usage(format!("--out {}: {e}", out.display())))?;
-    let rig = Rig::new(&instance, "monitor")?;
-    rig.clean_stale();
-    let live = rig.live_nodes();
-    if !live.is_empty() {
-        return Err(RigError::usage(format!(
-            "rig '{instance}' is running already ({} alive): stop it, or give the scenario another instance",
-            live.join(", ")
-        )));
-    }
-    let samples = rig.samples()?;
-    let commands = rig.commands()?;
-    let sub_swap = swap_requests(&rig)?;
-    let control_replies = rig
-        .control_replies()?
-        .subscriber_builder()
-        .create()
-        .map_err(|e| RigError::run(format!("iceoryx2: subscribe rig/control-reply: {e:?}")))?;
-    let swap_replies = rig
-        .swap_replies()?
-        .publisher_builder()
-        .create()
-        .map_err(|e| RigError::run(format!("iceoryx2: publish monitor/swap-reply: {e:?}")))?;
+    let (rig, own) = open_rig(&instance)?;
 
     // 1. start
     let bin = bin_dir();
@@ -342,18 +410,7 @@ pub fn run_scenario(
     let started = Instant::now();
     let (mut kids, plant_cmd) = Children::start(&launch, &plant_cmd, &ctrl_cmd)?;
     // 2. join
-    let (plant, ctrl) = (kids.plant.id() as i32, kids.ctrl.id() as i32);
-    let sub_c = join_when(
-        &commands,
-        |s| subscriber_pids(s).contains(&plant) && publisher_pids(s).contains(&ctrl),
-        &mut kids,
-    )?;
-    // Whose commands are the run's, looked up while the controller lives: the plant starts
-    // once the monitor is on both services, and a lockstep run can then end within
-    // milliseconds, its controller with it.
-    let mut origins = Origins::new(Some(ctrl));
-    origins.learn(&commands);
-    let sub_s = join_when(&samples, |s| subscriber_pids(s).contains(&ctrl), &mut kids)?;
+    let (subs, origins) = join(own, &mut kids)?;
     catch_signals();
 
     // 3. watch
@@ -370,20 +427,6 @@ pub fn run_scenario(
         fallback,
     );
     let bar = progress_bar(opts.progress && sc.mode == Mode::Realtime && sc.duration > 3.0, n);
-    let controls = rig
-        .control()?
-        .publisher_builder()
-        .create()
-        .map_err(|e| RigError::run(format!("iceoryx2: publish rig/control: {e:?}")))?;
-    let subs = Subs {
-        samples: sub_s,
-        command_service: commands,
-        commands: sub_c,
-        swaps: sub_swap,
-        controls,
-        control_replies,
-        swap_replies,
-    };
     watch_until_done(&rig, &subs, &mut kids, &launch, &mut w, &mut sw, &bar);
     bar.finish_and_clear();
 

@@ -1,15 +1,18 @@
 //! The plant process: the same [`Plant`] as offline, paced by a clock (real time) or by the
 //! controller's answers (lockstep), talking over the rig's iceoryx2 services.
 //!
-//! Sample k is out; period k runs in five phases over [`PlantLoop`]:
+//! Sample 0 goes out once the controller (and the monitor) have joined ([`handshake`]); then,
+//! sample k out, period k runs in five phases over [`PlantLoop`]:
 //!
-//! 1. **receive answers** and **accept or reject** each ([`answer::decide`]) until the answer
-//!    to sample k is in or its window closes (lockstep: until it arrives);
+//! 1. **receive answers** from the controller in charge (others are refused and counted:
+//!    `shm_schema::origin`) and **accept or reject** each ([`answer::decide`]) until the
+//!    answer to sample k is in or its window closes (lockstep: until it arrives);
 //! 2. **watchdog**: no fresh command for `watchdog_periods` periods engages the fallback
 //!    ([`watchdog::Applied::watch`]);
 //! 3. **pace** (real time): apply the overrun policy and sleep to the period's deadline
 //!    ([`pacing::Pacer`]);
-//! 4. **controls**: delay changes due by the schedule (simulated time), then live controls;
+//! 4. **controls**: delay changes due by the schedule (simulated time), then live controls,
+//!    each answered (applied from t_k, or refused with its reason);
 //! 5. **step and publish**: the command path, the plant over [t_k, t_k+1), sample k+1 out.
 //!
 //! In real time the plant thus computes each period one period ahead of the wall clock, and
