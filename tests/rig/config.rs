@@ -237,3 +237,20 @@ fn a_second_user_runs_a_rig_beside_roots_and_is_told_whose_root_blocks_it() {
     assert!(e.contains(&want) && e.lines().count() == 1, "{e}");
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// The run folder's CSVs are written with the csv crate: a controller named "pdc,v2" stays one
+/// field of commands.csv, which a CSV reader gets back whole.
+#[test]
+fn a_comma_in_a_controller_name_keeps_commands_csv_readable() {
+    let d = scratch("rig_csv_quoting");
+    let mut ctrl = pdc_controller();
+    ctrl.extend(["--name".to_string(), "pdc,v2".to_string()]);
+    let sc = scenario(&d, "csvq", "lockstep", 0.1, "sine:2:2", &ctrl);
+    let out = d.join("run");
+    let o = monitor(&sc, &out);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let mut r = csv::Reader::from_path(out.join("commands.csv")).unwrap();
+    let names: Vec<String> = r.records().map(|x| x.unwrap()[5].to_string()).collect();
+    assert_eq!(names.len(), 101);
+    assert!(names.iter().all(|n| n == "pdc,v2"), "{:?}", &names[..3]);
+}

@@ -6,11 +6,20 @@ use rig_analysis::plot::{panels, Panel};
 use rig_vocab::RigError;
 use shm_schema::columns::{sample_columns, sample_header};
 use shm_schema::{name_of, CurrentCommand, PlantSample};
-use std::io::Write;
 use std::path::Path;
 
 pub fn io(path: &Path, e: impl std::fmt::Display) -> RigError {
     RigError::run(format!("{}: {e}", path.display()))
+}
+
+/// One CSV file, written by `rows` and flushed; any error names the file.
+fn write_csv(
+    path: &Path,
+    rows: impl FnOnce(&mut csv::Writer<std::fs::File>) -> csv::Result<()>,
+) -> Result<(), RigError> {
+    let mut w = csv::Writer::from_path(path).map_err(|e| io(path, e))?;
+    rows(&mut w).map_err(|e| io(path, e))?;
+    w.flush().map_err(|e| io(path, e))
 }
 
 pub fn write_folder(
@@ -20,34 +29,35 @@ pub fn write_folder(
     cs: &[CurrentCommand],
     rtt: &Figure,
 ) -> Result<(), RigError> {
-    let p = out.join("samples.csv");
-    let mut w = std::io::BufWriter::new(std::fs::File::create(&p).map_err(|e| io(&p, e))?);
-    writeln!(w, "{}", sample_header()).map_err(|e| io(&p, e))?;
-    for x in ss {
-        for (i, c) in sample_columns().enumerate() {
-            let sep = if i == 0 { "" } else { "," };
-            write!(w, "{sep}{}", c.get(x)).map_err(|e| io(&p, e))?;
+    write_csv(&out.join("samples.csv"), |w| {
+        w.write_record(sample_header().split(','))?;
+        let mut field = String::new();
+        for x in ss {
+            for c in sample_columns() {
+                use std::fmt::Write as _;
+                field.clear();
+                let _ = write!(field, "{}", c.get(x));
+                w.write_field(&field)?;
+            }
+            w.write_record(None::<&[u8]>)?;
         }
-        writeln!(w).map_err(|e| io(&p, e))?;
-    }
-    w.flush().map_err(|e| io(&p, e))?;
-    let p = out.join("commands.csv");
-    let mut w = std::io::BufWriter::new(std::fs::File::create(&p).map_err(|e| io(&p, e))?);
-    writeln!(w, "answers_seq,i_m,t_recv_ns,t_pub_ns,exec_ns,controller").map_err(|e| io(&p, e))?;
-    for c in cs {
-        writeln!(
-            w,
-            "{},{},{},{},{},{}",
-            c.answers_seq,
-            c.i_m,
-            c.t_recv_ns,
-            c.t_pub_ns,
-            c.exec_ns,
-            name_of(&c.controller)
-        )
-        .map_err(|e| io(&p, e))?;
-    }
-    w.flush().map_err(|e| io(&p, e))?;
+        Ok(())
+    })?;
+    // The controller's name is the one free text: the csv crate quotes it ("pdc,v2").
+    write_csv(&out.join("commands.csv"), |w| {
+        w.write_record(["answers_seq", "i_m", "t_recv_ns", "t_pub_ns", "exec_ns", "controller"])?;
+        for c in cs {
+            w.write_record([
+                c.answers_seq.to_string(),
+                c.i_m.to_string(),
+                c.t_recv_ns.to_string(),
+                c.t_pub_ns.to_string(),
+                c.exec_ns.to_string(),
+                name_of(&c.controller),
+            ])?;
+        }
+        Ok(())
+    })?;
     crate::mcap_out::write(&out.join("run.mcap"), ss, cs)?;
     // Plots: T_sen and T_d, and the round-trip histogram.
     let t: Vec<f64> = ss.iter().map(|x| x.t).collect();
