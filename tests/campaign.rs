@@ -97,3 +97,23 @@ fn a_bad_campaign_spec_names_the_field() {
     );
     assert_eq!(e.lines().count(), 1, "{e}");
 }
+
+/// A spec whose hands-off time is too short for the verdict to see a settling loop settle
+/// (1 s: certified cells came out as limit cycles) is refused, naming the minimum it needs.
+#[test]
+fn a_spec_with_too_short_a_hands_off_time_is_refused_with_the_minimum() {
+    let d = scratch("campaign_hands_off");
+    let body = "[grid]\ntau = [0.001]\neps = [0.5]\nplacement = [\"measurement\"]\n";
+    let sp = spec(&d, body);
+    let text = std::fs::read_to_string(&sp)
+        .unwrap()
+        .replace("excitation_end = 2.0", "excitation_end = 3.0");
+    std::fs::write(&sp, text).unwrap();
+    let o =
+        run("monitor", &["campaign", "--spec", sp.to_str().unwrap(), "--out", d.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(e.contains("field 'excitation_end': leaves 1 s hands-off"), "{e}");
+    assert!(e.contains("needs at least 1.80 s"), "{e}");
+    assert_eq!(e.lines().count(), 1, "{e}");
+}

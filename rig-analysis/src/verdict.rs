@@ -21,6 +21,14 @@ pub const ENVELOPE_WINDOW: f64 = 0.02;
 /// The final speed is the RMS over this last part of the run (s).
 pub const FINAL_WINDOW: f64 = 0.5;
 
+/// The shortest hands-off time (s) in which a loop whose motion decays at `decay_rate` (1/s)
+/// is judged stable: its envelope must fall to SETTLE_FRACTION of the excitation's,
+/// ln(1/SETTLE_FRACTION)/decay_rate, before the final window starts. Shorter, and a settling
+/// loop is taken for a limit cycle.
+pub fn min_hands_off(decay_rate: f64) -> f64 {
+    (1.0 / SETTLE_FRACTION).ln() / decay_rate + FINAL_WINDOW
+}
+
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Class {
@@ -183,6 +191,20 @@ pub fn verdict(
         settle_time,
         decay_rate,
         ripple_rms,
+    }
+}
+
+#[cfg(test)]
+mod hands_off_tests {
+    use super::*;
+
+    /// The certified PDC decays at about 4.2 1/s (docs/stability.md): 1 s of hands-off is too
+    /// short to see it settle (a stable run was judged a limit cycle), 2 s is enough.
+    #[test]
+    fn one_second_is_too_short_for_the_pdc_and_two_are_enough() {
+        let need = min_hands_off(4.2);
+        assert!(need > 1.0 && need < 2.0, "{need}");
+        assert!((min_hands_off(3.0) - 1.804).abs() < 1e-3);
     }
 }
 

@@ -14,6 +14,10 @@ pub struct Spec {
     pub duration: f64,
     /// The driver lets go here (s); the verdict judges the rest of the run.
     pub excitation_end: f64,
+    /// The slowest decay (1/s) a stable cell's motion may have: the hands-off time must let
+    /// such a loop settle before the verdict's final window (rig_analysis::verdict::min_hands_off).
+    #[serde(default = "default_slowest_decay")]
+    pub slowest_decay: f64,
     /// Amplitude of the sinusoidal driver torque (N·m).
     #[serde(default = "default_amplitude")]
     pub amplitude: f64,
@@ -80,6 +84,12 @@ fn default_presets() -> Vec<String> {
     vec!["realistic".into()]
 }
 
+/// A stable cell's motion decays at least this fast (1/s): the certified PDC's is about 4.2
+/// (docs/stability.md), so 3 leaves it a margin and asks for 1.8 s of hands-off.
+fn default_slowest_decay() -> f64 {
+    3.0
+}
+
 impl Spec {
     pub fn load(path: &Path) -> Result<Self, RigError> {
         let (s, origin): (Self, String) = crate::scenario::load_toml(path)?;
@@ -90,11 +100,20 @@ impl Spec {
         if !(pos(s.duration) && pos(s.excitation_end) && s.excitation_end < s.duration) {
             return bad("excitation_end", "must lie inside (0, duration)");
         }
-        let hands_off = 2.0 * rig_analysis::verdict::FINAL_WINDOW;
-        if s.duration - s.excitation_end < hands_off {
+        if !pos(s.slowest_decay) {
+            return bad("slowest_decay", "must be a positive rate in 1/s");
+        }
+        let need = rig_analysis::verdict::min_hands_off(s.slowest_decay)
+            .max(2.0 * rig_analysis::verdict::FINAL_WINDOW);
+        let hands_off = s.duration - s.excitation_end;
+        if hands_off < need {
             return bad(
                 "excitation_end",
-                &format!("leave at least {hands_off} s hands-off for the verdict"),
+                &format!(
+                    "leaves {hands_off} s hands-off; the verdict needs at least {need:.2} s to tell \
+                     a loop decaying at {} 1/s (slowest_decay) from a limit cycle",
+                    s.slowest_decay
+                ),
             );
         }
         if !(pos(s.rate_hz) && s.rate_hz <= 50_000.0) {
