@@ -184,6 +184,10 @@ fn a_second_user_runs_a_rig_beside_roots_and_is_told_whose_root_blocks_it() {
         eprintln!("skipped: creating a second Unix user needs root");
         return;
     }
+    if Command::new("setpriv").arg("--version").output().is_err() {
+        eprintln!("skipped: no setpriv (util-linux) to run a process as the second user");
+        return;
+    }
     let user = "ehil-second";
     let exists = Command::new("id").arg(user).output().is_ok_and(|o| o.status.success());
     if !exists {
@@ -197,17 +201,36 @@ fn a_second_user_runs_a_rig_beside_roots_and_is_told_whose_root_blocks_it() {
     }
     let uid: u32 = id(&["-u", user]).parse().unwrap();
     // A folder the second user may write; the repository's binaries and cert are readable.
-    let d = std::env::temp_dir().join(format!("ehil-second-{}", std::process::id()));
+    // Under /tmp itself: every user may enter it, whatever TMPDIR says.
+    let d = std::path::PathBuf::from(format!("/tmp/ehil-second-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     use std::os::unix::fs::PermissionsExt as _;
     std::fs::set_permissions(&d, std::fs::Permissions::from_mode(0o777)).unwrap();
-    let sc = scenario(&d, "second", "lockstep", 0.2, "sine:2:2", &pdc_controller());
+    // The binaries and the certificate copied there too: the checkout may sit under a folder
+    // the second user cannot enter (root's home, say).
+    let b = d.join("bin");
+    std::fs::create_dir_all(&b).unwrap();
+    for f in ["monitor", "plant-proc", "ctrl-proc"] {
+        std::fs::copy(bin(f), b.join(f)).unwrap();
+    }
+    std::fs::copy(cert(), d.join("cert.json")).unwrap();
+    for p in [&d, &b] {
+        std::fs::set_permissions(p, std::fs::Permissions::from_mode(0o777)).unwrap();
+    }
+    std::fs::set_permissions(d.join("cert.json"), std::fs::Permissions::from_mode(0o644)).unwrap();
+    let ctrl = [
+        b.join("ctrl-proc").display().to_string(),
+        "run".into(),
+        "--cert".into(),
+        d.join("cert.json").display().to_string(),
+    ];
+    let sc = scenario(&d, "second", "lockstep", 0.2, "sine:2:2", &ctrl);
     std::fs::set_permissions(&sc, std::fs::Permissions::from_mode(0o644)).unwrap();
     let run_as = |out: &str| {
         Command::new("setpriv")
             .args(["--reuid", &uid.to_string(), "--regid", &uid.to_string(), "--clear-groups"])
-            .arg(bin("monitor"))
+            .arg(b.join("monitor"))
             .args(["run", "--scenario", sc.to_str().unwrap(), "--out"])
             .arg(d.join(out))
             .env_remove("EPS_HIL_ICEORYX2_CONFIG")
