@@ -293,8 +293,10 @@ fn certified_pdc_is_bounded_under_a_long_io_delay() {
 }
 
 /// docs/results.md's tables are paper-sim's own output: `paper-sim --doc` on a copy of the page
-/// rewrites nothing but the solve times (which no two runs share), so the page cannot drift
-/// from what the binary prints. When this fails, regenerate the page as its head says.
+/// rewrites its generated tables and figures, and the copy must match the page line for line:
+/// text exactly, each number to within one unit of its last printed digit (another machine's
+/// BLAS may round the last digit the other way; iteration counts within 2), solve times aside.
+/// When this fails, regenerate the page as its head says.
 #[test]
 fn the_results_page_holds_what_paper_sim_prints() {
     let d = scratch("paper_sim_doc");
@@ -306,40 +308,40 @@ fn the_results_page_holds_what_paper_sim_prints() {
         &["paper-sim", "--out", d.join("out").to_str().unwrap(), "--doc", copy.to_str().unwrap()],
     );
     assert!(o.status.success(), "{}", stderr(&o));
-    let (was, now) =
-        (std::fs::read_to_string(&page).unwrap(), std::fs::read_to_string(&copy).unwrap());
-    let (was, now) = (without_solve_times(&was), without_solve_times(&now));
-    let diff: Vec<(&str, &str)> =
-        was.lines().zip(now.lines()).filter(|(a, b)| a != b).take(5).collect();
-    assert!(
-        was == now,
-        "docs/results.md differs from paper-sim's output (first differing lines, page vs now): {diff:#?}"
-    );
+    let was = std::fs::read_to_string(&page).unwrap();
+    let now = std::fs::read_to_string(&copy).unwrap();
+    assert_eq!(was.lines().count(), now.lines().count(), "the page's length changed");
+    let mut time_col = None;
+    for (n, (a, b)) in was.lines().zip(now.lines()).enumerate() {
+        if a.starts_with('#') {
+            time_col = None;
+        }
+        let (ca, cb): (Vec<&str>, Vec<&str>) = (a.split('|').collect(), b.split('|').collect());
+        if let Some(i) = ca.iter().position(|c| c.trim() == "time (s)") {
+            time_col = Some(i);
+        }
+        assert_eq!(ca.len(), cb.len(), "line {}: {a} vs {b}", n + 1);
+        for (i, (x, y)) in ca.iter().zip(&cb).enumerate() {
+            let iterations = ca.len() > 6 && i == 5 && time_col.is_some();
+            if time_col == Some(i) || cells_agree(x.trim(), y.trim(), iterations) {
+                continue;
+            }
+            panic!("docs/results.md line {} differs from paper-sim: {a} vs {b}", n + 1);
+        }
+    }
     // The figures it shows are written beside it.
     assert!(d.join("figures/tsen_realistic_2Hz_delay5.png").is_file());
 }
 
-/// The page with the "time (s)" column of its tables blanked.
-fn without_solve_times(text: &str) -> String {
-    let mut col = None;
-    let mut out = String::new();
-    for line in text.lines() {
-        let cells: Vec<&str> = line.split('|').collect();
-        if line.starts_with('#') {
-            col = None;
-        } else if let Some(i) = cells.iter().position(|c| c.trim() == "time (s)") {
-            col = Some(i);
-        }
-        let line = match col {
-            Some(i) if line.starts_with('|') && cells.len() > i => {
-                let mut c: Vec<String> = cells.iter().map(|s| s.to_string()).collect();
-                c[i] = " - ".into();
-                c.join("|")
-            }
-            _ => line.to_string(),
-        };
-        out.push_str(&line);
-        out.push('\n');
+/// Two table cells agree: the same text, or numbers within one unit of the last printed digit
+/// (within 2 for solver iteration counts).
+fn cells_agree(a: &str, b: &str, iterations: bool) -> bool {
+    if a == b {
+        return true;
     }
-    out
+    let num = |s: &str| s.trim_end_matches(" %").parse::<f64>().ok();
+    let (Some(x), Some(y)) = (num(a), num(b)) else { return false };
+    let decimals = a.split('.').nth(1).map_or(0, |f| f.trim_end_matches(" %").len());
+    let unit = if iterations { 2.0 } else { 10f64.powi(-(decimals as i32)) };
+    (x - y).abs() <= unit * (1.0 + 1e-9)
 }
