@@ -36,6 +36,13 @@ enum Cmd {
         /// scenario names; docs/protocol.md, "Who may observe, control and swap").
         #[arg(long)]
         allow_any_swap: bool,
+        /// Override a scenario key, KEY=VALUE (a TOML value, else a string; dotted keys such as
+        /// controller.command); checked like the file's own (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Override the scenario's duration (s): the same as --set duration=S.
+        #[arg(long)]
+        duration: Option<f64>,
     },
     /// Sweep a grid of lockstep runs (delay bound, rate, placement, controller, ...) in
     /// parallel; write runs.csv, stability maps and a report.
@@ -157,8 +164,9 @@ fn us(ns: u64) -> f64 {
 /// error before or while running (its own exit code).
 fn main() -> ExitCode {
     let done = match Cli::parse().cmd {
-        Cmd::Run { scenario, out, checks, force, allow_any_swap } => {
-            run(&scenario, out, &checks, force, allow_any_swap)
+        Cmd::Run { scenario, out, checks, force, allow_any_swap, mut set, duration } => {
+            set.extend(duration.map(|d| format!("duration={d:?}")));
+            run(&scenario, out, &monitor::run::RunFlags { checks, force, allow_any_swap, set })
         }
         Cmd::Campaign { spec, out, doc, jobs } => campaign(spec, out, doc, jobs),
         Cmd::Pingpong { n, warmup, cpu_ping, cpu_pong, rate, timer, fifo, mlock } => {
@@ -203,13 +211,11 @@ fn main() -> ExitCode {
 fn run(
     scenario: &Path,
     out: Option<PathBuf>,
-    checks: &[String],
-    force: bool,
-    allow_any_swap: bool,
+    flags: &monitor::run::RunFlags,
 ) -> Result<ExitCode, RigError> {
     let name = scenario.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
     let out = out.unwrap_or_else(|| PathBuf::from("out/rig").join(name));
-    let s = monitor::run::run(scenario, &out, checks, force, allow_any_swap)?;
+    let s = monitor::run::run(scenario, &out, flags)?;
     print_summary(&s, &out);
     let checks = report_checks(&s.checks);
     if s.failures.is_empty() {

@@ -120,7 +120,36 @@ fn default_seed() -> u64 {
 
 impl Scenario {
     pub fn load(path: &Path) -> Result<Self, RigError> {
-        let (mut s, origin): (Self, String) = load_toml(path)?;
+        Self::load_with(path, &[])
+    }
+
+    /// The scenario file with `overrides` ("KEY=VALUE", a TOML value or else a string; KEY
+    /// may be dotted, as `controller.command`) applied before it is checked, so an override
+    /// is validated like the file's own value. Also returns the effective file.
+    pub fn load_with_text(path: &Path, overrides: &[String]) -> Result<(Self, String), RigError> {
+        if overrides.is_empty() {
+            // Straight from the text: a type error keeps its line and column.
+            let (s, origin): (Self, String) = load_toml(path)?;
+            let text = std::fs::read_to_string(path).unwrap_or_default();
+            return Ok((Self::check(Ok(s), origin)?, text));
+        }
+        let (mut table, origin): (toml::Table, String) = load_toml(path)?;
+        for o in overrides {
+            set_key(&mut table, o)?;
+        }
+        let text = toml::to_string(&table).unwrap_or_default();
+        let s = Self::check(table.try_into(), origin)?;
+        Ok((s, text))
+    }
+
+    pub fn load_with(path: &Path, overrides: &[String]) -> Result<Self, RigError> {
+        Self::load_with_text(path, overrides).map(|(s, _)| s)
+    }
+
+    /// Every field checked, `origin` naming the file in each error.
+    fn check(parsed: Result<Self, toml::de::Error>, origin: String) -> Result<Self, RigError> {
+        let mut s = parsed
+            .map_err(|e| RigError::usage(format!("{origin} (with --set): {}", e.message())))?;
         let bad = |field: &str, why: &str| {
             Err(RigError::usage(format!("{origin}: field '{field}': {why}")))
         };
@@ -403,6 +432,29 @@ pub fn load_toml<T: serde::de::DeserializeOwned>(path: &Path) -> Result<(T, Stri
         })
     })?;
     Ok((v, origin))
+}
+
+/// `--set KEY=VALUE` on a scenario's table: the value read as TOML (`7`, `true`, `[1, 2]`,
+/// `"x"`), else taken as a string (`sine:2:2`).
+fn set_key(table: &mut toml::Table, assignment: &str) -> Result<(), RigError> {
+    let bad = |why: &str| RigError::usage(format!("--set '{assignment}': {why}"));
+    let (key, value) = assignment.split_once('=').ok_or_else(|| bad("expected KEY=VALUE"))?;
+    let value = match toml::from_str::<toml::Table>(&format!("v = {value}")) {
+        Ok(mut t) => t.remove("v").unwrap_or(toml::Value::String(value.into())),
+        Err(_) => toml::Value::String(value.into()),
+    };
+    let mut path: Vec<&str> = key.trim().split('.').collect();
+    let last = path.pop().filter(|k| !k.is_empty()).ok_or_else(|| bad("empty key"))?;
+    let mut t = table;
+    for part in path {
+        t = t
+            .entry(part)
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()))
+            .as_table_mut()
+            .ok_or_else(|| bad(&format!("'{part}' is not a table")))?;
+    }
+    t.insert(last.into(), value);
+    Ok(())
 }
 
 /// "line L, column C (`the line`)" of byte `at` in `text`: where a TOML error is, with the

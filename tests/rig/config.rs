@@ -277,3 +277,43 @@ fn a_comma_in_a_controller_name_keeps_commands_csv_readable() {
     assert_eq!(names.len(), 101);
     assert!(names.iter().all(|n| n == "pdc,v2"), "{:?}", &names[..3]);
 }
+
+/// `monitor run --duration S` and `--set KEY=VALUE` override scenario keys, are checked like
+/// the file's own values, and the run folder's scenario.toml is the scenario as it ran.
+#[test]
+fn scenario_keys_can_be_overridden_on_the_command_line() {
+    let d = scratch("rig_overrides");
+    let sc = scenario(&d, "over", "lockstep", 5.0, "sine:2:2", &pdc_controller());
+    let out = d.join("run");
+    let o = crate::common::run(
+        "monitor",
+        &["run", "--scenario", sc.to_str().unwrap(), "--out", out.to_str().unwrap()]
+            .into_iter()
+            .chain(["--duration", "0.2", "--set", "td=sine:1:1", "--set", "seed=7"])
+            .collect::<Vec<_>>(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(summary(&out)["samples"], 201);
+    let ran = std::fs::read_to_string(out.join("scenario.toml")).unwrap();
+    assert!(ran.contains("duration = 0.2") && ran.contains("td = \"sine:1:1\""), "{ran}");
+    assert!(ran.contains("seed = 7"), "{ran}");
+    for (set, needle) in [
+        ("duration=-1", "field 'duration'"),
+        ("nope=1", "unknown field `nope`"),
+        ("rate_hz", "expected KEY=VALUE"),
+    ] {
+        let o = crate::common::run(
+            "monitor",
+            &["run", "--scenario", sc.to_str().unwrap(), "--out", out.to_str().unwrap()]
+                .into_iter()
+                .chain(["--force", "--set", set])
+                .collect::<Vec<_>>(),
+        );
+        assert_eq!(o.status.code(), Some(2), "{set}: {}", stderr(&o));
+        assert!(
+            stderr(&o).contains(needle) && stderr(&o).lines().count() == 1,
+            "{set}: {}",
+            stderr(&o)
+        );
+    }
+}

@@ -353,26 +353,35 @@ pub fn fresh_folder(out: &Path, force: bool) -> Result<(), RigError> {
 
 /// Runs the scenario file, with `checks` besides its own; the run folder goes to `out`, which
 /// must be fresh unless `force`.
-pub fn run(
-    scenario_path: &Path,
-    out: &Path,
-    checks: &[String],
-    force: bool,
-    allow_any_swap: bool,
-) -> Result<Summary, RigError> {
-    let mut sc = Scenario::load(scenario_path)?;
-    sc.add_checks(checks).map_err(|e| RigError::usage(format!("--check {e}")))?;
-    fresh_folder(out, force)?;
+/// `monitor run`'s choices besides the scenario and the folder.
+#[derive(Debug, Clone, Default)]
+pub struct RunFlags {
+    /// Pass criteria besides the scenario's.
+    pub checks: Vec<String>,
+    /// Replace a run folder that holds an earlier run.
+    pub force: bool,
+    /// Let `monitor swap --to` start any command line.
+    pub allow_any_swap: bool,
+    /// Scenario keys overridden, "KEY=VALUE" (`--set`, `--duration`).
+    pub set: Vec<String>,
+}
+
+/// Runs the scenario file with `flags`; the run folder goes to `out`, which must be fresh
+/// unless forced.
+pub fn run(scenario_path: &Path, out: &Path, flags: &RunFlags) -> Result<Summary, RigError> {
+    let (mut sc, effective) = Scenario::load_with_text(scenario_path, &flags.set)?;
+    sc.add_checks(&flags.checks).map_err(|e| RigError::usage(format!("--check {e}")))?;
+    fresh_folder(out, flags.force)?;
     let scenario_dir = crate::scenario::folder_of(scenario_path);
     let summary = run_scenario(
         &sc,
         &scenario_dir,
         out,
-        RunOptions { files: true, progress: true, allow_any_swap },
+        RunOptions { files: true, progress: true, allow_any_swap: flags.allow_any_swap },
     )?;
-    // The run folder describes its run: the scenario as it was read.
+    // The run folder describes its run: the scenario as it ran (with the --set overrides).
     let copy = out.join("scenario.toml");
-    std::fs::copy(scenario_path, &copy).map_err(|e| io(&copy, e))?;
+    std::fs::write(&copy, effective).map_err(|e| io(&copy, e))?;
     Ok(summary)
 }
 
