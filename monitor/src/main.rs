@@ -139,6 +139,8 @@ enum Cmd {
         #[arg(long)]
         junit: Option<PathBuf>,
     },
+    /// The rigs running on this machine (this user's): instance, mode, rate, processes, age.
+    List,
     /// End a running rig: the plant's next sample is its last.
     Stop {
         #[arg(long, env = "EPS_HIL_INSTANCE")]
@@ -169,6 +171,7 @@ fn main() -> ExitCode {
             run(&scenario, out, &monitor::run::RunFlags { checks, force, allow_any_swap, set })
         }
         Cmd::Campaign { spec, out, doc, jobs } => campaign(spec, out, doc, jobs),
+        Cmd::List => list(),
         Cmd::Pingpong { n, warmup, cpu_ping, cpu_pong, rate, timer, fifo, mlock } => {
             flag_value("timer", &timer).and_then(|timer| {
                 let cfg = monitor::pingpong::PingConfig {
@@ -285,6 +288,36 @@ fn campaign(
     if failed > 0 {
         eprintln!("monitor: error: {failed} runs failed (see the error column of runs.csv)");
         return Ok(ExitCode::from(1));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `monitor list`: a line per rig with a live node; mode and rate from its plant's rig info.
+fn list() -> Result<ExitCode, RigError> {
+    let rigs = shm_schema::services::running_rigs()?;
+    if rigs.is_empty() {
+        println!("monitor: no rig is running (under this user's iceoryx2 root)");
+        return Ok(ExitCode::SUCCESS);
+    }
+    println!("{:<24} {:<9} {:>9} {:>8}  processes", "instance", "mode", "rate", "age");
+    for r in rigs {
+        // Read as an observer: a node of our own, which no loop counts.
+        let info = shm_schema::Rig::new(&r.instance, &format!("list{}", std::process::id()))
+            .ok()
+            .and_then(|rig| rig.wait_info(std::time::Duration::from_millis(200)).ok());
+        let (mode, rate) = match info {
+            Some(i) if i.lockstep == 1 => ("lockstep".to_string(), format!("{} Hz", i.rate_hz)),
+            Some(i) => ("realtime".to_string(), format!("{} Hz", i.rate_hz)),
+            None => ("-".to_string(), "-".to_string()),
+        };
+        println!(
+            "{:<24} {:<9} {:>9} {:>7.1}s  {}",
+            r.instance,
+            mode,
+            rate,
+            r.age_s,
+            r.roles.join(", ")
+        );
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -117,6 +117,66 @@ pub fn check_instance(instance: &str) -> Result<(), SchemaError> {
     }
 }
 
+/// A rig running on this machine, as iceoryx2's node list shows it (`monitor list`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RigListing {
+    pub instance: String,
+    /// Roles of its live nodes: plant, monitor, ctrl-<pid>, and tools or observers.
+    pub roles: Vec<String>,
+    /// Since its oldest live node was made (s).
+    pub age_s: f64,
+}
+
+/// The instance and role in a rig node's name `eps-hil-<instance>-<role>`; roles are the
+/// loop's (`plant`, `monitor`, `ctrl-<pid>`) or else the name's last part.
+pub fn split_node_name(name: &str) -> Option<(&str, &str)> {
+    let rest = name.strip_prefix("eps-hil-")?;
+    for role in ["plant", "monitor"] {
+        if let Some(i) = rest.strip_suffix(role).and_then(|r| r.strip_suffix('-')) {
+            return Some((i, &rest[i.len() + 1..]));
+        }
+    }
+    if let Some(at) = rest.rfind("-ctrl-") {
+        if is_loop_role(&rest[at + 1..]) {
+            return Some((&rest[..at], &rest[at + 1..]));
+        }
+    }
+    let at = rest.rfind('-')?;
+    Some((&rest[..at], &rest[at + 1..]))
+}
+
+/// Every rig with a live node on this machine (under this user's iceoryx2 root), by instance.
+pub fn running_rigs() -> Result<Vec<RigListing>, SchemaError> {
+    let config = iceoryx2_config()?;
+    let mut rigs: Vec<RigListing> = Vec::new();
+    let _ = Node::<Ipc>::list(&config, |n| {
+        if let NodeState::Alive(v) = n {
+            let name = v.details().as_ref().map(|d| d.name().as_str().to_string());
+            if let Some((instance, role)) = name.as_deref().and_then(split_node_name) {
+                let age = v.id().creation_time::<Ipc>().ok().and_then(|t| t.elapsed().ok());
+                let age_s = age.map_or(0.0, |d| d.as_secs_f64());
+                match rigs.iter_mut().find(|r| r.instance == instance) {
+                    Some(r) => {
+                        r.roles.push(role.to_string());
+                        r.age_s = r.age_s.max(age_s);
+                    }
+                    None => rigs.push(RigListing {
+                        instance: instance.to_string(),
+                        roles: vec![role.to_string()],
+                        age_s,
+                    }),
+                }
+            }
+        }
+        CallbackProgression::Continue
+    });
+    for r in &mut rigs {
+        r.roles.sort();
+    }
+    rigs.sort_by(|a, b| a.instance.cmp(&b.instance));
+    Ok(rigs)
+}
+
 /// A node role of the loop itself (the role exactly, so that instance `a` never takes
 /// instance `a-b`'s `b-plant` for its own).
 fn is_loop_role(role: &str) -> bool {
@@ -483,6 +543,15 @@ mod tests {
         for r in ["b-plant", "ctrl-", "ctrl-x1", "swap42", "ctl42", "pong"] {
             assert!(!is_loop_role(r), "{r}");
         }
+    }
+
+    #[test]
+    fn node_names_split_into_instance_and_role() {
+        assert_eq!(split_node_name("eps-hil-a-b-plant"), Some(("a-b", "plant")));
+        assert_eq!(split_node_name("eps-hil-m42-monitor"), Some(("m42", "monitor")));
+        assert_eq!(split_node_name("eps-hil-t-x-ctrl-4711"), Some(("t-x", "ctrl-4711")));
+        assert_eq!(split_node_name("eps-hil-t1-observer"), Some(("t1", "observer")));
+        assert_eq!(split_node_name("other-node"), None);
     }
 
     #[test]

@@ -88,3 +88,33 @@ fn the_record_of_commands_is_complete_in_a_hundred_short_runs() {
         std::fs::remove_dir_all(&out).unwrap();
     }
 }
+
+/// `monitor list` shows a running rig with its mode, rate and processes, and watching it
+/// disturbs nothing (it reads the rig info as an observer).
+#[test]
+fn monitor_list_shows_a_running_rig() {
+    let d = scratch("rig_list");
+    let sc = scenario(&d, "listed", "realtime", 3.0, "sine:2:2", &pdc_controller());
+    let instance = instance_of(&sc);
+    let out = d.join("run");
+    let mut mon = spawn_monitor(&sc, &out);
+    let t0 = Instant::now();
+    let mut line = None;
+    while line.is_none() && t0.elapsed() < Duration::from_secs(30) {
+        let o = crate::common::run("monitor", &["list"]);
+        let text = String::from_utf8_lossy(&o.stdout).into_owned();
+        line = text
+            .lines()
+            .find(|l| l.starts_with(&instance) && l.contains("plant") && l.contains("ctrl-"))
+            .map(String::from);
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    let line = line.expect("the running rig never showed in monitor list");
+    assert!(
+        line.contains("realtime") && line.contains("1000 Hz") && line.contains("monitor"),
+        "{line}"
+    );
+    let status = mon.wait().unwrap();
+    assert!(status.success(), "{}", summary(&out)["failures"]);
+    assert_eq!(summary(&out)["sample_gaps"], 0);
+}

@@ -416,6 +416,13 @@ pub fn run_scenario(
         cpus: sc.monitor_cpu.and_then(|_| CpuSet::current()),
     };
     shm_schema::os::pin(sc.monitor_cpu, "monitor");
+    if opts.progress {
+        // The name `monitor set-delay`, `fault`, `stop` and `swap` take (--instance).
+        eprintln!(
+            "monitor: rig '{instance}': {} ({}, {} Hz, {} s)",
+            sc.name, sc.mode, sc.rate_hz, sc.duration
+        );
+    }
     let started = Instant::now();
     let (mut kids, plant_cmd) = Children::start(&launch, &plant_cmd, &ctrl_cmd)?;
     // 2. join
