@@ -345,3 +345,21 @@ fn cells_agree(a: &str, b: &str, iterations: bool) -> bool {
     let unit = if iterations { 2.0 } else { 10f64.powi(-(decimals as i32)) };
     (x - y).abs() <= unit * (1.0 + 1e-9)
 }
+
+/// `ctrl-proc simulate` prints its metrics on stdout as one JSON object, for a script to read.
+#[test]
+fn simulate_prints_its_metrics_as_json_on_stdout() {
+    let d = scratch("ctrl_simulate_stdout");
+    let cert = root().join("scenarios/cert_realistic_io.json");
+    let out = d.join("o.csv");
+    let o = run(
+        "ctrl-proc",
+        &["simulate", "--preset", "realistic", "--cert", cert.to_str().unwrap()]
+            .into_iter()
+            .chain(["--td", "sine:2:0.5", "--duration", "1", "--out", out.to_str().unwrap()])
+            .collect::<Vec<_>>(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let m: Value = serde_json::from_slice(&o.stdout).expect("stdout is one JSON object");
+    assert!(m["assist_ratio"].as_f64().unwrap() > 0.0 && m["bounded"] == true, "{m}");
+}

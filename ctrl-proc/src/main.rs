@@ -297,8 +297,9 @@ fn simulate(a: SimulateArgs) -> Result<(), RigError> {
     }
     w.flush().map_err(io)?;
     if let DriverTorque::Sine { freq, .. } = lc.td {
+        // On stdout, one JSON object: the run's result, for a script to read.
         let m = metrics(&p, &tr, freq, a.duration / 2.0);
-        eprintln!("ctrl-proc: {}", serde_json::to_string(&m).unwrap_or_default());
+        println!("{}", serde_json::to_string(&m).unwrap_or_default());
     }
     Ok(())
 }
