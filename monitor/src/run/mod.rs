@@ -9,7 +9,7 @@
 //!    the monitor does; the plant publishes sample 0 only once the monitor is on both
 //!    (docs/protocol.md, "Handshake");
 //! 3. **watch** until the plant's final sample: drain both services ([`watch`]), carry out
-//!    due swaps and answer swap requests ([`swaps`], [`carry_out`]), note the plant's answers
+//!    due swaps and answer swap requests ([`swaps`], `Watching::carry_out`), note the plant's answers
 //!    to live controls, note exits, turn Ctrl-C into a STOP for the plant;
 //! 4. **finish**: reap the children, measure the swaps, the verdict and every figure
 //!    ([`summary`]), judge the pass criteria;
@@ -228,49 +228,87 @@ fn join(own: Own, kids: &mut Children) -> Result<(Subs, Origins), RigError> {
 
 type Publisher<T> = iceoryx2::port::publisher::Publisher<iceoryx2::prelude::ipc::Service, T, ()>;
 
-/// Step 3: drain, swap, note exits, pass Ctrl-C on as a STOP, until [`watch_ends`].
-fn watch_until_done(
-    rig: &Rig,
-    subs: &Subs,
-    kids: &mut Children,
-    launch: &Launch,
-    w: &mut Watch,
-    sw: &mut Swaps,
-    bar: &indicatif::ProgressBar,
-) {
-    let started = Instant::now();
-    let mut stop_sent = false;
-    loop {
-        let drained = subs.drain(w, |c| sw.saw(c));
-        let mut idle = drained.idle();
-        bar.set_position(w.tally.samples);
-        let request = || subs.own.swaps.receive().ok().flatten().map(|r| *r);
-        if let Some(next) = sw.next(w.first_cmd_at, w.done(), request) {
-            idle &= !carry_out(next, rig, subs, kids, launch, w, sw);
+/// What the watch works on: the rig, its ports, its processes and the run's records.
+struct Watching<'a> {
+    rig: &'a Rig,
+    subs: &'a Subs,
+    kids: &'a mut Children,
+    launch: &'a Launch,
+    w: &'a mut Watch,
+    sw: &'a mut Swaps,
+}
+
+impl Watching<'_> {
+    /// Step 3: drain, swap, note exits, pass Ctrl-C on as a STOP, until [`watch_ends`].
+    fn until_done(&mut self, bar: &indicatif::ProgressBar) {
+        let started = Instant::now();
+        let mut stop_sent = false;
+        loop {
+            let drained = self.subs.drain(self.w, |c| self.sw.saw(c));
+            let mut idle = drained.idle();
+            bar.set_position(self.w.tally.samples);
+            let request = || self.subs.own.swaps.receive().ok().flatten().map(|r| *r);
+            if let Some(next) = self.sw.next(self.w.first_cmd_at, self.w.done(), request) {
+                idle &= !self.carry_out(next);
+            }
+            while let Ok(Some(r)) = self.subs.own.control_replies.receive() {
+                self.w.live_control(*r);
+            }
+            self.sw.census_if_due(self.rig, self.w.done());
+            self.kids.poll();
+            if interrupted() && !stop_sent {
+                // Ask the plant to end the run; keep collecting until its final sample. Sent
+                // without waiting: the plant's answer arrives with the others above.
+                stop_sent = true;
+                let stop = shm_schema::RigControl::bare(shm_schema::control::STOP);
+                let _ = self.subs.own.controls.send_copy(stop);
+            }
+            let since_final = self.w.done_at.map(|t| t.elapsed());
+            let (p, c) = (self.kids.plant_exit, self.kids.ctrl_exit);
+            if watch_ends(since_final, p, c, interrupted(), idle, started.elapsed()) {
+                return;
+            }
+            if drained.samples < shm_schema::services::MONITOR_BUFFER / 4 {
+                // Nap even while samples flow: a monitor that spins takes a core from the loop
+                // it watches (lockstep runs as fast as plant and controller can), and a
+                // quarter of the subscriber buffer is far more than a nap lets pile up.
+                std::thread::sleep(Duration::from_millis(1));
+            }
         }
-        while let Ok(Some(r)) = subs.own.control_replies.receive() {
-            w.live_control(*r);
+    }
+
+    /// A swap (the successor then gets the loop: the watch's and the plant's handover), or a
+    /// refusal; the `monitor swap` request, if any, gets its answer. Returns whether a swap
+    /// ran.
+    fn carry_out(&mut self, next: Next) -> bool {
+        let Watching { rig, subs, kids, launch, w, sw } = self;
+        let own = &subs.own;
+        let o = match next {
+            Next::Swap(o) => o,
+            Next::Refuse { request, why } => {
+                let _ = own.swap_replies.send_copy(SwapReply::new(request, Err(&why)));
+                return false;
+            }
+        };
+        let request = o.request;
+        let started = sw.execute(o, kids, launch, rig, || {
+            subs.drain(w, |_| {});
+        });
+        // The stopped controller's last commands are in: what it left goes.
+        rig.clean_stale();
+        if let Ok(pid) = started {
+            w.origins.hand_over(pid as i32);
+            let to = f64::from(pid);
+            let _ = own.controls.send_copy(shm_schema::RigControl {
+                a: to,
+                ..shm_schema::RigControl::bare(shm_schema::control::HAND_OVER)
+            });
         }
-        sw.census_if_due(rig, w.done());
-        kids.poll();
-        if interrupted() && !stop_sent {
-            // Ask the plant to end the run; keep collecting until its final sample.
-            stop_sent = true;
-            // Sent without waiting: the plant's answer arrives with the others below.
-            let stop = shm_schema::RigControl::bare(shm_schema::control::STOP);
-            let _ = subs.own.controls.send_copy(stop);
+        if let Some(r) = request {
+            let outcome = started.as_ref().copied().map_err(String::as_str);
+            let _ = own.swap_replies.send_copy(SwapReply::new(r, outcome));
         }
-        let since_final = w.done_at.map(|t| t.elapsed());
-        let (p, c) = (kids.plant_exit, kids.ctrl_exit);
-        if watch_ends(since_final, p, c, interrupted(), idle, started.elapsed()) {
-            return;
-        }
-        if drained.samples < shm_schema::services::MONITOR_BUFFER / 4 {
-            // Nap even while samples flow: a monitor that spins takes a core from the loop it
-            // watches (lockstep runs as fast as plant and controller can), and a quarter of
-            // the subscriber buffer is far more than a nap lets pile up.
-            std::thread::sleep(Duration::from_millis(1));
-        }
+        true
     }
 }
 
@@ -282,46 +320,6 @@ impl Subs {
     ) -> watch::Drained {
         w.drain(&self.samples, &self.commands, &self.own.command_service, on_command)
     }
-}
-
-/// A swap (the successor then gets the loop: the watch's and the plant's handover), or a
-/// refusal; the `monitor swap` request, if any, gets its answer. Returns whether a swap ran.
-fn carry_out(
-    next: Next,
-    rig: &Rig,
-    subs: &Subs,
-    kids: &mut Children,
-    launch: &Launch,
-    w: &mut Watch,
-    sw: &mut Swaps,
-) -> bool {
-    let own = &subs.own;
-    let o = match next {
-        Next::Swap(o) => o,
-        Next::Refuse { request, why } => {
-            let _ = own.swap_replies.send_copy(SwapReply::new(request, Err(&why)));
-            return false;
-        }
-    };
-    let request = o.request;
-    let started = sw.execute(o, kids, launch, rig, || {
-        subs.drain(w, |_| {});
-    });
-    // The stopped controller's last commands are in: what it left goes.
-    rig.clean_stale();
-    if let Ok(pid) = started {
-        w.origins.hand_over(pid as i32);
-        let to = f64::from(pid);
-        let _ = own.controls.send_copy(shm_schema::RigControl {
-            a: to,
-            ..shm_schema::RigControl::bare(shm_schema::control::HAND_OVER)
-        });
-    }
-    if let Some(r) = request {
-        let outcome = started.as_ref().copied().map_err(String::as_str);
-        let _ = own.swap_replies.send_copy(SwapReply::new(r, outcome));
-    }
-    true
 }
 
 /// `monitor swap` requests for this run: one subscriber per rig, so a second monitor fails.
@@ -443,7 +441,15 @@ pub fn run_scenario(
         fallback,
     );
     let bar = progress_bar(opts.progress && sc.mode == Mode::Realtime && sc.duration > 3.0, n);
-    watch_until_done(&rig, &subs, &mut kids, &launch, &mut w, &mut sw, &bar);
+    let mut watching = Watching {
+        rig: &rig,
+        subs: &subs,
+        kids: &mut kids,
+        launch: &launch,
+        w: &mut w,
+        sw: &mut sw,
+    };
+    watching.until_done(&bar);
     bar.finish_and_clear();
 
     // 4. finish
