@@ -48,10 +48,18 @@ impl Bits {
         self.0[w] |= 1 << b;
     }
 
-    /// How many bits are set here and not in `other`.
-    fn count_not_in(&self, other: &Bits) -> u64 {
+    /// The bits set here and not in `other`.
+    fn not_in(&self, other: &Bits) -> Vec<u64> {
         let o = |i: usize| other.0.get(i).copied().unwrap_or(0);
-        self.0.iter().enumerate().map(|(i, w)| u64::from((w & !o(i)).count_ones())).sum()
+        let mut out = Vec::new();
+        for (i, w) in self.0.iter().enumerate() {
+            let mut rest = w & !o(i);
+            while rest != 0 {
+                out.push(i as u64 * 64 + u64::from(rest.trailing_zeros()));
+                rest &= rest - 1;
+            }
+        }
+        out
     }
 }
 
@@ -131,10 +139,11 @@ impl Tally {
 }
 
 impl Tally {
-    /// Answers the plant applied that the monitor never saw: its record of commands is
-    /// incomplete (a lost message, or a subscriber that joined too late).
-    pub fn unrecorded_commands(&self) -> u64 {
-        self.applied.count_not_in(&self.seen)
+    /// The samples whose answer the plant applied and the monitor never saw: its record of
+    /// commands is incomplete (a lost message, a subscriber that joined too late, or a
+    /// controller SIGKILLed between delivering to the plant and to the monitor).
+    pub fn unrecorded(&self) -> Vec<u64> {
+        self.applied.not_in(&self.seen)
     }
 }
 
@@ -169,9 +178,9 @@ mod tests {
             t.sample(&s(k, k - 1));
         }
         (0..199).filter(|k| *k != 70 && *k != 130).for_each(|k| t.command(&c(k)));
-        assert_eq!(t.unrecorded_commands(), 2);
+        assert_eq!(t.unrecorded(), [70, 130]);
         t.command(&c(70));
         t.command(&c(130));
-        assert_eq!(t.unrecorded_commands(), 0);
+        assert!(t.unrecorded().is_empty());
     }
 }

@@ -81,8 +81,8 @@ fn slow_controller_run(name: &str, slow_us: u32, duration: f64) -> PathBuf {
 /// A controller too slow for the rate (3 ms per answer at 1 kHz). Its answers come too late
 /// to use and are counted; the watchdog engages and the fallback is applied; the plant runs on
 /// to the end. How many answers are late depends on how the machine schedules both processes,
-/// so the test asserts what holds whatever the timing: every command was either applied (it
-/// shows as a sample's u_seq) or counted late, and the fallback ran.
+/// so the test asserts what holds whatever the timing: late answers were counted, no more
+/// commands were judged than sent, and the watchdog and the fallback ran.
 #[test]
 fn a_controller_too_slow_for_the_rate_brings_the_fallback() {
     let out = slow_controller_run("slow", 3000, 2.0);
@@ -93,19 +93,10 @@ fn a_controller_too_slow_for_the_rate_brings_the_fallback() {
     let mut applied: Vec<i64> = rows.iter().map(|r| r[iu] as i64).filter(|k| *k >= 0).collect();
     applied.dedup();
     let (late, commands) = (s["late_commands"].as_u64().unwrap(), s["commands"].as_u64().unwrap());
-    // The plant judges commands until its last period's receive phase, which ends before its
-    // final sample goes out: those published from a period and a half before that may be
-    // judged or not; every earlier one was.
-    let it = h.iter().position(|x| x == "t_pub_ns").unwrap();
-    let t_final = rows.last().unwrap()[it];
-    let (hc, cs) = read_csv(&out.join("commands.csv"));
-    let ic = hc.iter().position(|x| x == "t_pub_ns").unwrap();
-    let tail = cs.iter().filter(|r| r[ic] >= t_final - 1.5e6).count() as u64;
+    // Each command the plant judged was applied (and then shows as a sample's u_seq, unless a
+    // second one replaced it within the same period: a stalled plant) or counted late.
     let judged = late + applied.len() as u64;
-    assert!(
-        judged <= commands && judged + tail >= commands,
-        "{judged} judged, {tail} at the end: {s}"
-    );
+    assert!(judged <= commands, "{judged} judged of {commands}: {s}");
     assert_eq!(
         (s["rejected_commands"].as_u64(), s["unrecorded_commands"].as_u64()),
         (Some(0), Some(0))

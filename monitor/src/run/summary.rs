@@ -42,8 +42,12 @@ pub struct Summary {
     pub foreign_commands: u64,
     pub foreign_pids: Vec<i32>,
     /// Commands the plant applied that the monitor never saw (a gap in its record; any
-    /// fails the run).
+    /// fails the run) ...
     pub unrecorded_commands: u64,
+    /// ... but for those of a controller SIGKILLed in a swap, which may die after delivering
+    /// its last command to the plant and before delivering it to the monitor (iceoryx2
+    /// delivers to one subscriber after the other): counted here, not a failure.
+    pub killed_in_flight: u64,
     pub fallback_periods: u64,
     /// Periods (after the first) not run on the answer to the sample before them: a command
     /// that came late or not at all was held, or the fallback ran. With none, a real-time run
@@ -182,6 +186,14 @@ pub fn run_failures(
     f
 }
 
+/// Whether the answer to sample `k` falls in a SIGKILL swap's handover, after the killed
+/// controller's last answer the monitor saw and before its successor's first.
+pub fn killed_in_flight(k: u64, swaps: &[SwapRecord]) -> bool {
+    swaps.iter().any(|w| {
+        w.kill && w.last_old_seq.is_some_and(|a| k > a) && w.first_new_seq.is_none_or(|b| k < b)
+    })
+}
+
 /// An incomplete record of commands fails the run: its figures would not be the loop's.
 pub fn record_failure(unrecorded: u64, recorded: u64) -> Option<String> {
     (unrecorded > 0).then(|| {
@@ -214,6 +226,8 @@ pub fn build(
 ) -> Summary {
     let ss = &w.samples;
     let tally = &w.tally;
+    let unrecorded = tally.unrecorded();
+    let in_flight = unrecorded.iter().filter(|k| killed_in_flight(**k, &sw.records)).count() as u64;
     let last = tally.last.as_ref();
     let t: Vec<f64> = ss.iter().map(|s| s.t).collect();
     let x: Vec<plant_proc::model::State> = ss.iter().map(|s| s.x_true.into()).collect();
@@ -249,7 +263,8 @@ pub fn build(
         late_commands: last.map_or(0, |s| s.late_commands),
         foreign_commands: last.map_or(0, |s| s.foreign_commands),
         foreign_pids: w.foreign_pids.clone(),
-        unrecorded_commands: tally.unrecorded_commands(),
+        unrecorded_commands: unrecorded.len() as u64 - in_flight,
+        killed_in_flight: in_flight,
         fallback_periods: tally.fallback_periods,
         held_periods: tally.held_periods,
         period_jitter_ns: tally.jitter.percentiles(),
@@ -282,7 +297,7 @@ pub fn build(
             w.done(),
         )
         .into_iter()
-        .chain(record_failure(tally.unrecorded_commands(), tally.commands))
+        .chain(record_failure(unrecorded.len() as u64 - in_flight, tally.commands))
         .collect(),
         checks: Vec::new(),
     }
@@ -290,7 +305,22 @@ pub fn build(
 
 #[cfg(test)]
 mod tests {
-    use super::run_failures;
+    use super::{killed_in_flight, run_failures};
+    use crate::swap::SwapRecord;
+
+    #[test]
+    fn only_a_killed_controllers_last_answer_may_be_missing() {
+        let w = |kill| SwapRecord {
+            kill,
+            last_old_seq: Some(10),
+            first_new_seq: Some(20),
+            ..Default::default()
+        };
+        assert!(killed_in_flight(11, &[w(true)]));
+        assert!(!killed_in_flight(11, &[w(false)]), "a graceful stop sends whole");
+        assert!(!killed_in_flight(10, &[w(true)]) && !killed_in_flight(20, &[w(true)]));
+        assert!(!killed_in_flight(11, &[]));
+    }
 
     #[test]
     fn a_whole_run_has_no_failures() {
