@@ -94,7 +94,7 @@ fn the_record_of_commands_is_complete_in_a_hundred_short_runs() {
 #[test]
 fn monitor_list_shows_a_running_rig() {
     let d = scratch("rig_list");
-    let sc = scenario(&d, "listed", "realtime", 3.0, "sine:2:2", &pdc_controller());
+    let sc = scenario(&d, "listed", "realtime", 6.0, "sine:2:2", &pdc_controller());
     let instance = instance_of(&sc);
     let out = d.join("run");
     let mut mon = spawn_monitor(&sc, &out);
