@@ -5,7 +5,7 @@ use clap::{Args, Parser, Subcommand};
 use ctrl_proc::law::load::load_law;
 use ctrl_proc::law::ControlLaw;
 use ctrl_proc::lmi::analysis::analyze;
-use ctrl_proc::lmi::synth::synthesize;
+use ctrl_proc::lmi::synth::{synthesize, synthesize_dd_search, LAMBDAS};
 use ctrl_proc::sim::metrics::metrics;
 use ctrl_proc::sim::paper::{run_all, PaperSim};
 use ctrl_proc::sim::{run, LoopConfig};
@@ -34,7 +34,8 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Cmd {
-    /// Solve Theorem 2's LMIs with clarabel and write a certificate (exit 3 if infeasible).
+    /// Solve the design LMIs with clarabel and write a certificate (exit 3 if infeasible):
+    /// Theorem 2 (delay-independent), or the delay-dependent route for delays up to --h.
     Synth(SynthArgs),
     /// Re-check a certificate and run Theorem 1's analysis test on its gains.
     Check(CheckArgs),
@@ -53,9 +54,27 @@ struct SynthArgs {
     /// Where the delay acts: paper (motor-rack coupling) or io (measurement and command).
     #[arg(long, default_value = "io")]
     placement: String,
+    /// delay-independent (Theorem 2) or delay-dependent (every delay in [0, --h]).
+    #[arg(long, default_value = "delay-independent")]
+    method: String,
     /// Delay-rate bound epsilon, 0 <= eps < 1 (overrides the parameter).
-    #[arg(long)]
+    #[arg(long, conflicts_with = "fast")]
     eps: Option<f64>,
+    /// Delay-dependent: the delay bound h (s); sampling period plus loop delay for a digital
+    /// controller.
+    #[arg(long)]
+    h: Option<f64>,
+    /// Delay-dependent: no bound on the delay's rate (fast-varying delays, sampled data).
+    #[arg(long)]
+    fast: bool,
+    /// Delay-dependent: the law's boost ratio, assist torque at the pinion per N·m of T_sen
+    /// (k_b = B / (G_g K_a)); the certificate covers the loop with the boost in it.
+    #[arg(long)]
+    boost: Option<f64>,
+    /// Delay-dependent: the descriptor scalar lambda (time unit h); default: the best of
+    /// 0.03, 0.06, 0.1, 0.2.
+    #[arg(long)]
+    lambda: Option<f64>,
     /// Motor-current limit over the operating envelope (A).
     #[arg(long, default_value_t = rig_vocab::defaults::CURRENT_LIMIT_A)]
     imax: f64,
@@ -204,9 +223,24 @@ fn synth(a: SynthArgs) -> Result<(), RigError> {
         return Err(RigError::usage("--kb must be a finite number"));
     }
     let placement: DesignPlacement = flag_value("placement", &a.placement)?;
-    let design = Design::new(&p, placement, (!a.no_current_limit).then_some(a.imax), a.kb);
-    let s = synthesize(&design);
-    let cert = s.certificate(&a.params.preset, &p, &design);
+    let imax = (!a.no_current_limit).then_some(a.imax);
+    let cert = match a.method.as_str() {
+        "delay-independent" => {
+            if a.h.is_some() || a.fast || a.boost.is_some() || a.lambda.is_some() {
+                return Err(RigError::usage(
+                    "--h, --fast, --boost and --lambda need --method delay-dependent",
+                ));
+            }
+            let design = Design::new(&p, placement, imax, a.kb);
+            synthesize(&design).certificate(&a.params.preset, &p, &design)
+        }
+        "delay-dependent" => synth_delay_dependent(&a, &p, placement, imax)?,
+        m => {
+            return Err(RigError::usage(format!(
+                "--method: expected delay-independent or delay-dependent, got '{m}'"
+            )))
+        }
+    };
     eprintln!(
         "ctrl-proc: clarabel {} after {} iterations in {:.3} s",
         cert.solver.status, cert.solver.iterations, cert.solver.solve_time_s
@@ -227,16 +261,58 @@ fn synth(a: SynthArgs) -> Result<(), RigError> {
     }
     write_json(&a.out, &cert)?;
     eprintln!(
-        "ctrl-proc: certificate written to {} (worst-case deviation {:.1} A)",
+        "ctrl-proc: certificate written to {} (worst-case {} {:.1} A)",
         a.out.display(),
+        if cert.law_boost() != 0.0 { "correction of the boost" } else { "deviation" },
         cert.objective_a
     );
     Ok(())
 }
 
+/// The delay-dependent route's certificate for the flags: --h and --boost required, the rate
+/// bound from --eps (or the parameter) unless --fast.
+fn synth_delay_dependent(
+    a: &SynthArgs,
+    p: &Params,
+    placement: DesignPlacement,
+    imax: Option<f64>,
+) -> Result<Certificate, RigError> {
+    let h = a.h.ok_or_else(|| RigError::usage("--method delay-dependent needs --h SECONDS"))?;
+    if !(h.is_finite() && h > 0.0 && h <= 1.0) {
+        return Err(RigError::usage(format!("--h must be a delay bound in (0, 1] s, got {h}")));
+    }
+    let boost =
+        a.boost.ok_or_else(|| RigError::usage("--method delay-dependent needs --boost RATIO"))?;
+    if !(boost.is_finite() && boost >= 0.0) {
+        return Err(RigError::usage(format!("--boost must be a ratio >= 0, got {boost}")));
+    }
+    let lambdas = match a.lambda {
+        Some(l) if l.is_finite() && l > 0.0 => vec![l],
+        Some(l) => return Err(RigError::usage(format!("--lambda must be positive, got {l}"))),
+        None => LAMBDAS.to_vec(),
+    };
+    let kb = boost / (p.G_g * p.K_a);
+    let base = Design::new(p, placement, imax, kb);
+    let eps = (!a.fast).then_some(p.eps);
+    let s = synthesize_dd_search(&base, h, eps, &lambdas);
+    Ok(s.certificate(&a.params.preset, p))
+}
+
 fn check(a: CheckArgs) -> Result<(), RigError> {
     let c = Certificate::load(&a.cert)?;
     let p = c.parameters(&a.cert.display().to_string())?;
+    if let Some(h) = c.max_delay() {
+        // Loading re-checked every inequality from the matrices; Theorem 1 (delay-independent)
+        // is not what this certificate claims.
+        let rate = c.eps.map_or("any rate".to_string(), |e| format!("rate <= {e}"));
+        println!(
+            "{}: inequalities hold: stable for every delay in [0, {:.3} ms] ({rate}), boost {:.3} A/(N·m)",
+            a.cert.display(),
+            h * 1e3,
+            c.kb
+        );
+        return Ok(());
+    }
     let design = Design::new(&p, c.placement, c.imax, c.kb);
     let f = [DMatrix::from_row_slice(1, 8, &c.F[0]), DMatrix::from_row_slice(1, 8, &c.F[1])];
     let r = analyze(&design, &f);

@@ -4,7 +4,8 @@
 //! is refused rather than run.
 
 use crate::fuzzy::Membership;
-use crate::lmi::check::{check, LmiCheck};
+use crate::lmi::check::{check, check_all, LmiCheck};
+use crate::lmi::delay_dependent::{DdDecision, DelayDependent};
 use crate::lmi::design::{Decision, Design, DesignPlacement, ENVELOPE};
 use nalgebra::DMatrix;
 use plant_proc::model::linear::rows;
@@ -26,20 +27,54 @@ pub struct SolverReport {
     pub solve_time_s: f64,
 }
 
+/// Which LMIs a certificate's matrices satisfy (docs/controller.md).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Method {
+    /// Theorem 2 of the paper, corrected: any delay whose rate stays below eps; the gains F
+    /// carry all of the law (u = -sum h_j F_j x).
+    #[default]
+    DelayIndependent,
+    /// (DD1)-(DD7): any delay in [0, h] (rate below eps, or any rate); the law is the boost
+    /// k_b T_sen plus the certified correction (u = k_b T_sen - sum h_j F_j x).
+    DelayDependent,
+}
+
+/// The decision matrices of the delay-dependent route besides X, Q and Y (scaled), and its
+/// parameters.
+#[allow(non_snake_case)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct DelayDependentPart {
+    /// Delay bound h (s): the certificate holds for every tau(t) in [0, h].
+    pub h_s: f64,
+    /// The descriptor's scalar (P_3 = lambda P_2, time unit h).
+    pub lambda: f64,
+    pub P: Rows,
+    pub S: Rows,
+    pub R: Rows,
+    /// The reciprocally convex slack S_12 (16 x 16).
+    pub S12: Rows,
+}
+
 #[allow(non_snake_case)]
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Certificate {
     pub schema: String,
     /// Solved, and every inequality holds when recomputed.
     pub success: bool,
+    #[serde(default)]
+    pub method: Method,
     pub preset: String,
     /// Every effective parameter (the PDC law rebuilds its memberships from them).
     pub params: BTreeMap<String, f64>,
     pub placement: DesignPlacement,
-    pub eps: f64,
+    /// Bound on the delay's rate tau'; null: no bound (a delay-dependent certificate for
+    /// fast-varying delays and sampled data).
+    pub eps: Option<f64>,
     /// Motor-current limit (A) over the envelope; null when the design had none.
     pub imax: Option<f64>,
-    /// Reference assist gain (A per N·m of T_sen) of the objective.
+    /// Delay-independent: the reference assist gain (A per N·m of T_sen) of the objective.
+    /// Delay-dependent: the law's boost gain k_b.
     pub kb: f64,
     pub membership: Membership,
     /// Objective: worst-case |(F_j - F_ref) x| over the design ellipsoid (A).
@@ -57,12 +92,16 @@ pub struct Certificate {
     pub A1_scaled: Vec<Rows>,
     pub A2_scaled: Vec<Rows>,
     pub B1_scaled: Rows,
-    /// Decision matrices, scaled.
+    /// Decision matrices, scaled (X symmetric in Theorem 2, full in the delay-dependent route,
+    /// whose Q is zero without a rate bound).
     pub X: Rows,
     pub Q: Rows,
     pub Y: Vec<Rows>,
     /// Gains per rule, physical units (A per unit of each state); u = -sum h_i F_i x.
     pub F: Vec<Vec<f64>>,
+    /// The delay-dependent route's other matrices; absent for Theorem 2.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub delay_dependent: Option<DelayDependentPart>,
     pub solver: SolverReport,
     pub lmis: Vec<LmiCheck>,
 }
@@ -121,10 +160,11 @@ impl Certificate {
         Self {
             schema: SCHEMA.into(),
             success,
+            method: Method::DelayIndependent,
             preset: preset.into(),
             params: p.table().into_iter().map(|r| (r.name.to_string(), r.value)).collect(),
             placement: design.placement,
-            eps: design.eps,
+            eps: Some(design.eps),
             imax: design.imax,
             kb: design.kb,
             membership: Membership::Sector,
@@ -143,9 +183,51 @@ impl Certificate {
             Q: drows(&decision.q),
             Y: decision.y.iter().map(drows).collect(),
             F: f.iter().map(|r| r.iter().copied().collect()).collect(),
+            delay_dependent: None,
             solver,
             lmis: checks.to_vec(),
         }
+    }
+
+    /// The certificate of the delay-dependent `route` solved to `d`, whose inequalities
+    /// recomputed give `checks`.
+    pub fn new_delay_dependent(
+        preset: &str,
+        p: &Params,
+        route: &DelayDependent,
+        d: &DdDecision,
+        checks: &[LmiCheck],
+        success: bool,
+        solver: SolverReport,
+    ) -> Self {
+        let base = &route.base;
+        let as_decision = Decision { x: d.x.clone(), q: d.q.clone(), y: d.y.clone(), t: d.t };
+        let mut c = Self::new(preset, p, base, &as_decision, checks, success, solver);
+        c.method = Method::DelayDependent;
+        c.eps = route.eps;
+        c.delay_dependent = Some(DelayDependentPart {
+            h_s: route.h,
+            lambda: route.lambda,
+            P: drows(&d.p),
+            S: drows(&d.s),
+            R: drows(&d.r),
+            S12: drows(&d.s12),
+        });
+        c
+    }
+
+    /// The gain of the law's boost on T_sen (A per N·m): k_b for a delay-dependent
+    /// certificate, zero for Theorem 2's, whose F carries the whole law.
+    pub fn law_boost(&self) -> f64 {
+        match self.method {
+            Method::DelayIndependent => 0.0,
+            Method::DelayDependent => self.kb,
+        }
+    }
+
+    /// The delay bound the certificate covers (s): `None` for any bound (Theorem 2).
+    pub fn max_delay(&self) -> Option<f64> {
+        self.delay_dependent.as_ref().map(|d| d.h_s)
     }
 
     /// The effective parameters recorded in the certificate.
@@ -183,25 +265,55 @@ impl Certificate {
         let p = c.parameters(&origin)?;
         let design = Design::new(&p, c.placement, c.imax, c.kb);
         c.stated_fields_match(&design, &origin)?;
-        let d = Decision {
-            x: symmetric(from_rows(&c.X, "X", 8, 8, &origin)?, "X", &origin)?,
-            q: symmetric(from_rows(&c.Q, "Q", 8, 8, &origin)?, "Q", &origin)?,
-            y: [
-                from_rows(c.Y.first().unwrap_or(&vec![]), "Y[0]", 1, 8, &origin)?,
-                from_rows(c.Y.get(1).unwrap_or(&vec![]), "Y[1]", 1, 8, &origin)?,
-            ],
-            t: c.objective_a.powi(2) / design.s_u.powi(2) * (1.0 + 1e-9),
+        let t = c.objective_a.powi(2) / design.s_u.powi(2) * (1.0 + 1e-9);
+        let y = [
+            from_rows(c.Y.first().unwrap_or(&vec![]), "Y[0]", 1, 8, &origin)?,
+            from_rows(c.Y.get(1).unwrap_or(&vec![]), "Y[1]", 1, 8, &origin)?,
+        ];
+        let x = from_rows(&c.X, "X", 8, 8, &origin)?;
+        let q = symmetric(from_rows(&c.Q, "Q", 8, 8, &origin)?, "Q", &origin)?;
+        let (recomputed, x) = match (c.method, &c.delay_dependent) {
+            (Method::DelayIndependent, None) => {
+                let d = Decision { x: symmetric(x, "X", &origin)?, q, y: y.clone(), t };
+                (check(&design, &d), d.x)
+            }
+            (Method::DelayDependent, Some(dd)) => {
+                let route = c.delay_dependent_route(design.clone(), dd, &origin)?;
+                let sym = |r: &Rows, what: &str| {
+                    symmetric(from_rows(r, what, 8, 8, &origin)?, what, &origin)
+                };
+                let d = DdDecision {
+                    x,
+                    p: sym(&dd.P, "delay_dependent.P")?,
+                    q,
+                    s: sym(&dd.S, "delay_dependent.S")?,
+                    r: sym(&dd.R, "delay_dependent.R")?,
+                    s12: from_rows(&dd.S12, "delay_dependent.S12", 16, 16, &origin)?,
+                    y: y.clone(),
+                    t,
+                };
+                if route.eps.is_none() && d.q.amax() != 0.0 {
+                    return Err(RigError::usage(format!(
+                        "{origin}: field 'Q' must be zero: a certificate without a rate bound has no Q term"
+                    )));
+                }
+                (check_all(&route.inequalities(&d)), d.x)
+            }
+            (m, _) => {
+                return Err(RigError::usage(format!(
+                    "{origin}: field 'delay_dependent' must be present exactly when 'method' is \"delay-dependent\" (method {m:?})"
+                )))
+            }
         };
-        let recomputed = check(&design, &d);
         if let Some(bad) = recomputed.iter().find(|l| !l.satisfied) {
             return Err(RigError::usage(format!(
-                "{origin}: inequality '{}' does not hold for the recorded X, Q, Y (eigenvalues {:.3e}..{:.3e})",
+                "{origin}: inequality '{}' does not hold for the recorded matrices (eigenvalues {:.3e}..{:.3e})",
                 bad.name, bad.min_eig, bad.max_eig
             )));
         }
         c.recorded_checks_match(&recomputed, &origin)?;
         let f = design
-            .physical_gains(&d)
+            .physical_gains_of(&x, &y)
             .ok_or_else(|| RigError::usage(format!("{origin}: field 'X' is singular")))?;
         if c.F.len() != 2 || c.F.iter().any(|r| r.len() != 8) {
             return Err(RigError::usage(format!(
@@ -229,11 +341,17 @@ impl Certificate {
         let bad = |field: &str, why: String| {
             Err(RigError::usage(format!("{origin}: field '{field}' {why}")))
         };
-        if self.eps != design.eps {
+        // Theorem 2's rate bound is params.eps; the delay-dependent route's is params.eps
+        // too, or none at all.
+        let eps_ok = match self.method {
+            Method::DelayIndependent => self.eps == Some(design.eps),
+            Method::DelayDependent => self.eps.is_none() || self.eps == Some(design.eps),
+        };
+        if !eps_ok {
             return bad(
                 "eps",
                 format!(
-                    "= {} is not the design's delay-rate bound params.eps = {}",
+                    "= {:?} is not the design's delay-rate bound params.eps = {}",
                     self.eps, design.eps
                 ),
             );
@@ -317,6 +435,26 @@ impl Certificate {
             }
         }
         Ok(())
+    }
+
+    /// The delay-dependent route a certificate's part states, its parameters checked.
+    fn delay_dependent_route(
+        &self,
+        base: Design,
+        dd: &DelayDependentPart,
+        origin: &str,
+    ) -> Result<DelayDependent, RigError> {
+        if !(dd.h_s.is_finite() && dd.h_s > 0.0) {
+            return Err(RigError::usage(format!(
+                "{origin}: field 'delay_dependent.h_s' must be a positive number of seconds"
+            )));
+        }
+        if !(dd.lambda.is_finite() && dd.lambda > 0.0) {
+            return Err(RigError::usage(format!(
+                "{origin}: field 'delay_dependent.lambda' must be positive"
+            )));
+        }
+        Ok(DelayDependent { base, h: dd.h_s, eps: self.eps, lambda: dd.lambda })
     }
 
     /// The gains as fixed-size rows.

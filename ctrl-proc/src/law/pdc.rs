@@ -1,5 +1,6 @@
 //! The PDC law (21): u = -sum_i h_i(omega_c) F_i x, with certified gains, saturated at the
-//! current limit.
+//! current limit; with a delay-dependent certificate the EPS's boost is added on the measured
+//! torque, u = k_b T_sen - sum_i h_i F_i x, the structure that certificate covers.
 
 use super::{saturate, ControlLaw, Measurement};
 use eps_design::cert::Certificate;
@@ -16,22 +17,22 @@ pub struct Pdc {
     fuzzy: FuzzyModel,
     membership: Membership,
     limit: f64,
+    /// k_b C: the boost's current per unit of state (k_b T_sen = boost x); zero for Theorem 2.
+    boost: Row8,
 }
 
 impl Pdc {
     pub fn new(gains: [Row8; 2], fuzzy: FuzzyModel, membership: Membership, limit: f64) -> Self {
-        Self { gains, fuzzy, membership, limit }
+        Self { gains, fuzzy, membership, limit, boost: Row8::zeros() }
     }
 
     /// The law of a loaded certificate, limited to its design current (or 80 A without one).
     pub fn from_certificate(c: &Certificate, origin: &str) -> Result<Self, RigError> {
         let p = c.parameters(origin)?;
-        Ok(Self::new(
-            c.gains(),
-            FuzzyModel::new(&p),
-            c.membership,
-            c.imax.unwrap_or(rig_vocab::defaults::CURRENT_LIMIT_A),
-        ))
+        let fuzzy = FuzzyModel::new(&p);
+        let boost = fuzzy.rules[0].c * c.law_boost();
+        let limit = c.imax.unwrap_or(rig_vocab::defaults::CURRENT_LIMIT_A);
+        Ok(Self { boost, ..Self::new(c.gains(), fuzzy, c.membership, limit) })
     }
 
     pub fn gains(&self) -> &[Row8; 2] {
@@ -49,7 +50,8 @@ impl ControlLaw for Pdc {
     #[inline]
     fn update(&mut self, m: &Measurement, _dt: f64) -> f64 {
         let [h1, h2] = self.fuzzy.membership(self.membership, m.x[OMEGA_C]);
-        let u = -(h1 * (self.gains[0] * m.x)[0] + h2 * (self.gains[1] * m.x)[0]);
+        let u =
+            (self.boost * m.x)[0] - (h1 * (self.gains[0] * m.x)[0] + h2 * (self.gains[1] * m.x)[0]);
         saturate(u, self.limit)
     }
 }

@@ -2,8 +2,9 @@
 
 use super::sdp::{Sdp, SdpResult};
 use eps_design::cert::{Certificate, SolverReport};
-use eps_design::lmi::check::{check, LmiCheck};
-use eps_design::lmi::design::{Decision, Design, N_VARS};
+use eps_design::lmi::check::{check, check_all, LmiCheck};
+use eps_design::lmi::delay_dependent::{DdDecision, DelayDependent};
+use eps_design::lmi::design::{to_psd, Decision, Design, N_VARS};
 use plant_proc::Params;
 
 /// The SDP's answer with the decision matrices and their check.
@@ -54,6 +55,87 @@ pub fn synthesize(design: &Design) -> Synthesis {
     Synthesis { result, decision, checks }
 }
 
+/// The delay-dependent route's answer for one lambda.
+pub struct DdSynthesis {
+    pub route: DelayDependent,
+    pub result: SdpResult,
+    pub decision: DdDecision,
+    pub checks: Vec<LmiCheck>,
+}
+
+impl DdSynthesis {
+    /// Every inequality holds when recomputed from the returned matrices. The solver's status
+    /// is reported, not required: in the time unit h these problems often end in clarabel's
+    /// NumericalError a few iterations short of its tolerances, at matrices that satisfy
+    /// every inequality strictly, and those matrices are what the certificate claims.
+    pub fn success(&self) -> bool {
+        self.result.v.iter().all(|v| v.is_finite()) && self.checks.iter().all(|c| c.satisfied)
+    }
+
+    pub fn report(&self) -> SolverReport {
+        SolverReport {
+            name: "clarabel 0.11".into(),
+            status: format!("{:?}", self.result.status),
+            iterations: self.result.iterations,
+            solve_time_s: self.result.solve_time,
+        }
+    }
+
+    /// The certificate of this synthesis for parameters `p` of `preset`.
+    pub fn certificate(&self, preset: &str, p: &Params) -> Certificate {
+        Certificate::new_delay_dependent(
+            preset,
+            p,
+            &self.route,
+            &self.decision,
+            &self.checks,
+            self.success(),
+            self.report(),
+        )
+    }
+}
+
+/// The descriptor scalars synthesis tries when none is given (time unit h): the range where
+/// the realistic preset's designs are feasible, found by a sweep (docs/controller.md).
+pub const LAMBDAS: [f64; 4] = [0.03, 0.06, 0.1, 0.2];
+
+/// Solves the route for each lambda and keeps the feasible answer with the smallest
+/// correction (or, when none is feasible, the last one tried, for its report).
+pub fn synthesize_dd_search(
+    base: &Design,
+    h: f64,
+    eps: Option<f64>,
+    lambdas: &[f64],
+) -> DdSynthesis {
+    let mut best: Option<DdSynthesis> = None;
+    for &lambda in lambdas {
+        let s = synthesize_dd(DelayDependent { base: base.clone(), h, eps, lambda });
+        let better = match &best {
+            None => true,
+            Some(b) => s.success() && (!b.success() || s.decision.t < b.decision.t),
+        };
+        if better {
+            best = Some(s);
+        }
+    }
+    best.expect("at least one lambda")
+}
+
+/// Solves the delay-dependent route at the route's lambda: minimises the worst-case
+/// correction |F_j x| over the ellipsoid, so the law stays as close to the boost as the
+/// certificate allows.
+pub fn synthesize_dd(route: DelayDependent) -> DdSynthesis {
+    let n = route.n_vars();
+    let result = {
+        let mut sdp = Sdp::new(n, |v| to_psd(route.inequalities(&route.decision(v))));
+        sdp.c[n - 1] = 1.0;
+        sdp.solve(300)
+    };
+    let decision = route.decision(&result.v);
+    let checks = check_all(&route.inequalities(&decision));
+    DdSynthesis { route, result, decision, checks }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -82,6 +164,35 @@ mod tests {
         let a = analyze(&d, &f);
         eprintln!("analysis {:?}", a);
         assert!(a.feasible);
+    }
+
+    /// The rig's own case: a 1 kHz loop with up to 1 ms of transport delay, any rate, the
+    /// boost of a production EPS (2.5 times T_sen at the pinion). Its certificate is re-checked
+    /// from the file alone.
+    #[test]
+    fn a_boosted_io_design_is_certified_for_2_ms_of_fast_varying_delay() {
+        let p = Params::preset(Preset::Realistic);
+        let base = Design::new(&p, DesignPlacement::Io, Some(80.0), 2.5 / (p.G_g * p.K_a));
+        let s = synthesize_dd(DelayDependent { base, h: 2e-3, eps: None, lambda: 0.1 });
+        assert!(s.success(), "{:?}", s.checks.iter().filter(|c| !c.satisfied).collect::<Vec<_>>());
+        let cert = s.certificate("realistic", &p);
+        let file = std::env::temp_dir().join(format!("dd_cert_{}.json", std::process::id()));
+        std::fs::write(&file, serde_json::to_string(&cert).unwrap()).unwrap();
+        let back = Certificate::load(&file);
+        std::fs::remove_file(&file).ok();
+        let back = back.unwrap();
+        assert_eq!(back.max_delay(), Some(2e-3));
+        assert_eq!(back.eps, None);
+        assert!(back.law_boost() > 3.0, "k_b = 2.5 / (G_g K_a) = 3.03 A/(N·m)");
+    }
+
+    /// A delay far beyond what the loop tolerates with that boost: no certificate.
+    #[test]
+    fn a_boosted_io_design_is_not_certified_for_200_ms() {
+        let p = Params::preset(Preset::Realistic);
+        let base = Design::new(&p, DesignPlacement::Io, Some(80.0), 2.5 / (p.G_g * p.K_a));
+        let s = synthesize_dd(DelayDependent { base, h: 0.2, eps: None, lambda: 0.1 });
+        assert!(!s.success());
     }
 
     #[test]

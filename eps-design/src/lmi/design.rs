@@ -349,9 +349,18 @@ pub fn to_psd(inequalities: Vec<Inequality>) -> Vec<DMatrix<f64>> {
 impl Design {
     /// Physical gains F_j = s_u Y_j X^-1 T^-1 from scaled decision matrices.
     pub fn physical_gains(&self, d: &Decision) -> Option<[DMatrix<f64>; 2]> {
-        let x_inv = d.x.clone().try_inverse()?;
+        self.physical_gains_of(&d.x, &d.y)
+    }
+
+    /// Physical gains F_j = s_u Y_j X^-1 T^-1 of scaled Y_j = F_j X (any route).
+    pub fn physical_gains_of(
+        &self,
+        x: &DMatrix<f64>,
+        y: &[DMatrix<f64>; 2],
+    ) -> Option<[DMatrix<f64>; 2]> {
+        let x_inv = x.clone().try_inverse()?;
         let t_inv = DMatrix::from_diagonal(&self.scale.map(|v| 1.0 / v));
         let f = |y: &DMatrix<f64>| y * &x_inv * &t_inv * self.s_u;
-        Some([f(&d.y[0]), f(&d.y[1])])
+        Some([f(&y[0]), f(&y[1])])
     }
 }

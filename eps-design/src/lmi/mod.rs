@@ -2,5 +2,6 @@
 //! check from the matrices alone. Solving them needs a solver and lives in ctrl-proc.
 
 pub mod check;
+pub mod delay_dependent;
 pub mod design;
 pub mod matrix;

@@ -13,31 +13,47 @@ pub fn placements(s: &str) -> Option<Vec<Placement>> {
     v.filter(|v| !v.is_empty())
 }
 
-/// The region a certificate covers: delays at these placements, any bound, total rise rate
-/// at most `eps` (Theorem 2 is delay-independent).
+/// The region a certificate covers: delays at these placements whose total rises at most
+/// `eps` (infinite: any rate), of any bound (Theorem 2 is delay-independent) or, for a
+/// delay-dependent certificate, at most `max_delay` with the zero-order hold's period in it.
 #[derive(Debug, Clone)]
 pub struct Coverage {
     pub placements: Vec<Placement>,
     pub eps: f64,
+    pub max_delay: Option<f64>,
+    /// The control period (s): a sampled io loop's delay is the path delays plus up to one
+    /// period of hold (the input-delay approach).
+    pub period: f64,
     pub file: String,
 }
 
 impl Coverage {
-    pub fn load(path: &Path) -> Result<Self, RigError> {
+    pub fn load(path: &Path, period: f64) -> Result<Self, RigError> {
         let c = Certificate::load(path)?;
         // Io: u = -F x(t - tau), a delay on either path, or the sum of both.
         let placements = c.placement.covers().to_vec();
-        Ok(Self { placements, eps: c.eps, file: path.display().to_string() })
+        Ok(Self {
+            placements,
+            eps: c.eps.unwrap_or(f64::INFINITY),
+            max_delay: c.max_delay(),
+            period,
+            file: path.display().to_string(),
+        })
     }
 
     /// Whether a cell with this profile on these placements lies in the certified region:
-    /// every delayed path is one the design modelled, and the loop's total delay rises no
-    /// faster than eps (two io paths with the same profile add their rates).
+    /// every delayed path is one the design modelled, the loop's total delay rises no faster
+    /// than eps (two io paths with the same profile add their rates), and, under a
+    /// delay-dependent certificate, it stays at most h with the hold's period added.
     pub fn covers(&self, at: &[Placement], profile: &DelayProfile) -> bool {
         let io = at.iter().filter(|p| **p != Placement::Plant).count();
         let all_modelled = at.iter().all(|p| self.placements.contains(p));
         let n = if self.placements.contains(&Placement::Plant) { at.len() } else { io };
-        all_modelled && profile.max_rate() * n as f64 <= self.eps + 1e-12
+        // The io design's delay is the controller's: the hold's period is part of it.
+        let hold =
+            if self.placements.contains(&Placement::Measurement) { self.period } else { 0.0 };
+        let within_h = self.max_delay.is_none_or(|h| profile.max() * n as f64 + hold <= h + 1e-12);
+        all_modelled && within_h && profile.max_rate() * n as f64 <= self.eps + 1e-12
     }
 }
 
@@ -154,6 +170,8 @@ mod tests {
         let c = Coverage {
             placements: vec![Placement::Measurement, Placement::Command],
             eps: 0.5,
+            max_delay: None,
+            period: 1e-3,
             file: String::new(),
         };
         let saw = |eps| DelayProfile::Saw { max: 0.01, eps };
@@ -166,5 +184,22 @@ mod tests {
         assert!(!c.covers(&[Placement::Command], &jump));
         assert_eq!(placements("measurement+command").map(|v| v.len()), Some(2));
         assert!(placements("plant+wheel").is_none());
+    }
+
+    #[test]
+    fn a_delay_dependent_coverage_bounds_the_delay_with_the_hold_in_it() {
+        let c = Coverage {
+            placements: vec![Placement::Measurement, Placement::Command],
+            eps: f64::INFINITY,
+            max_delay: Some(5e-3),
+            period: 1e-3,
+            file: String::new(),
+        };
+        let jump = |max| DelayProfile::Jump { max, period: 0.1 };
+        assert!(c.covers(&[Placement::Measurement], &jump(4e-3)), "4 ms + 1 ms of hold");
+        assert!(!c.covers(&[Placement::Measurement], &jump(4.5e-3)));
+        assert!(!c.covers(&[Placement::Measurement, Placement::Command], &jump(3e-3)));
+        assert!(c.covers(&[Placement::Measurement, Placement::Command], &jump(2e-3)));
+        assert!(!c.covers(&[Placement::Plant], &jump(1e-3)));
     }
 }

@@ -231,7 +231,11 @@ pub fn run(spec_path: &Path, opts: &Options) -> Result<Outcome, RigError> {
         .controller
         .iter()
         .map(|c| {
-            c.certificate.as_deref().map(|f| Coverage::load(Path::new(&expand(f)))).transpose()
+            let period = 1.0 / spec.rate_hz;
+            c.certificate
+                .as_deref()
+                .map(|f| Coverage::load(Path::new(&expand(f)), period))
+                .transpose()
         })
         .collect::<Result<_, _>>()?;
     let cells = grid::cells(&spec, &coverage);

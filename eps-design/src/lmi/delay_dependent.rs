@@ -1,0 +1,300 @@
+//! The delay-dependent route: stability of the T-S fuzzy closed loop for every delay
+//! tau(t) in [0, h], with a boost in the law, posed as LMIs (docs/controller.md, (DD1)-(DD8)).
+//!
+//! The closed loop of rule pair (i, j) is x' = A_ij x(t) + A_dj x(t - tau(t)):
+//! - io placement: A_ij = A_i, A_dj = -B K_j (the controller acts on the delayed state);
+//! - paper placement: A_ij = A_i - B K_j, A_dj = A_2 (the coupling is delayed).
+//!
+//! K_j = F_j + F_b is the whole gain of the law u = k_b T_sen - sum_j h_j F_j x: the boost
+//! F_b = -k_b C on the measured torque plus the certified correction F_j.
+//!
+//! The Lyapunov-Krasovskii functional is
+//! V = x'Px + int_{t-tau}^t x'Qx + int_{t-h}^t x'Sx + h int_{-h}^0 int_{t+s}^t x''R x'
+//! with the Q term only when the delay's rate is bounded (tau' <= eps < 1). Its derivative is
+//! bounded with the Wirtinger-based integral inequality (Seuret & Gouaisbaut, Automatica 49(9),
+//! 2013, Lemma 3) on each of the two pieces of the R integral and the reciprocally convex
+//! combination (Park, Ko & Jeong, Automatica 47(1), 2011, Lemma 1) for the time-varying split,
+//! with Fridman's descriptor slack 0 = 2 (x'P_2' + x''P_3')(A_ij x + A_dj x_tau - x')
+//! (Fridman & Shaked, IEEE TAC 47(11), 2002). With P_3 = lambda P_2, X = P_2^-1 and the
+//! congruence diag(X, ..., X), every inequality is affine in (X, P̄, Q̄, S̄, R̄, S̄_12, Y_j) for
+//! a fixed scalar lambda, which synthesis searches over.
+//!
+//! The LMIs are posed in the time unit h (t̂ = t / h: A_ij, A_dj times h, the delay bound 1,
+//! the functional's Q and S per unit of t̂): the same conditions, with every block of order
+//! one where the physical time unit put 1e-6 (h² R) beside 1e3 (the fastest modes) and the
+//! interior-point solver stalled. lambda is then dimensionless (P_3 = lambda P_2 in t̂).
+//!
+//! With no rate bound the functional has no Q term and the conditions hold for any tau(t) in
+//! [0, h], including the sawtooth t - t_k of a zero-order hold (the input-delay approach,
+//! Fridman, Seuret & Richard, Automatica 40(8), 2004): a certificate for h covers a sampled
+//! loop whose period plus transport delay stays below h.
+
+use super::design::{Design, DesignPlacement, Inequality, Sense};
+use super::matrix::{block, sym_from};
+use nalgebra::DMatrix;
+use plant_proc::model::eps::OMEGA_C;
+use plant_proc::model::N_STATES;
+
+const N: usize = N_STATES;
+const SYM: usize = N * (N + 1) / 2;
+
+/// The design of the delay-dependent route: the model and scalings of [`Design`] (its `kb`
+/// is the boost gain k_b), the delay bound h and the rate bound.
+#[derive(Debug, Clone)]
+pub struct DelayDependent {
+    pub base: Design,
+    /// Upper bound of the delay tau(t) (s).
+    pub h: f64,
+    /// Bound on tau'(t) (0 <= eps < 1); `None`: no bound (fast-varying, sampled data).
+    pub eps: Option<f64>,
+    /// The descriptor's scalar P_3 = lambda P_2, in the time unit h (dimensionless).
+    pub lambda: f64,
+}
+
+/// The decision matrices of the delay-dependent route, scaled (x = T z, u = s_u v).
+#[derive(Debug, Clone)]
+pub struct DdDecision {
+    /// X = P_2^-1, a full (non-symmetric) matrix.
+    pub x: DMatrix<f64>,
+    /// P̄ = X'PX, Q̄ = X'QX (zero without a rate bound), S̄ = X'SX, R̄ = X'RX.
+    pub p: DMatrix<f64>,
+    pub q: DMatrix<f64>,
+    pub s: DMatrix<f64>,
+    pub r: DMatrix<f64>,
+    /// The reciprocally convex slack S̄_12 (2n x 2n, full).
+    pub s12: DMatrix<f64>,
+    /// Y_j = F_j X (scaled corrections).
+    pub y: [DMatrix<f64>; 2],
+    /// Bound on the squared worst-case correction |F_j x| over the ellipsoid (objective).
+    pub t: f64,
+}
+
+impl DelayDependent {
+    /// Number of scalar decision variables.
+    pub fn n_vars(&self) -> usize {
+        let q = if self.eps.is_some() { SYM } else { 0 };
+        N * N + 3 * SYM + q + 4 * N * N + 2 * N + 1
+    }
+
+    /// The decision matrices from the solver's vector (the order [`Self::n_vars`] counts).
+    pub fn decision(&self, v: &[f64]) -> DdDecision {
+        let mut at = 0;
+        let mut take = |k: usize| {
+            let s = &v[at..at + k];
+            at += k;
+            s
+        };
+        let x = DMatrix::from_row_slice(N, N, take(N * N));
+        let p = sym_from(take(SYM), N);
+        let s = sym_from(take(SYM), N);
+        let r = sym_from(take(SYM), N);
+        let q = if self.eps.is_some() { sym_from(take(SYM), N) } else { DMatrix::zeros(N, N) };
+        let s12 = DMatrix::from_row_slice(2 * N, 2 * N, take(4 * N * N));
+        let y1 = DMatrix::from_row_slice(1, N, take(N));
+        let y2 = DMatrix::from_row_slice(1, N, take(N));
+        let t = take(1)[0];
+        DdDecision { x, p, q, s, r, s12, y: [y1, y2], t }
+    }
+
+    /// K_j X = Y_j + F_b X, the whole law's gain after the congruence (scaled).
+    fn kx(&self, d: &DdDecision, j: usize) -> DMatrix<f64> {
+        &d.y[j] + &self.base.f_ref_s * &d.x
+    }
+
+    /// h A_ij X and h A_dj X of the closed loop of rule pair (i, j), in the time unit h.
+    fn loop_matrices(&self, d: &DdDecision, i: usize, j: usize) -> (DMatrix<f64>, DMatrix<f64>) {
+        let b = &self.base;
+        let bkx = &b.b_s * self.kx(d, j);
+        let (m, nd) = match b.placement {
+            DesignPlacement::Io => (&b.a_s[i] * &d.x, -bkx),
+            DesignPlacement::Paper => (&b.a_s[i] * &d.x - bkx, &b.a_d_s * &d.x),
+        };
+        (m * self.h, nd * self.h)
+    }
+
+    /// (DD1): the derivative bound Phi_ij over xi = [x, x', x_tau, x_h, nu_1, nu_2], where
+    /// nu_1, nu_2 are the averages of x over [t - tau, t] and [t - h, t - tau]. Phi_ij < 0
+    /// gives V' < 0 for every tau(t) in [0, h] (and tau' <= eps when bounded).
+    pub fn phi(&self, d: &DdDecision, i: usize, j: usize) -> DMatrix<f64> {
+        let (m, nd) = self.loop_matrices(d, i, j);
+        let lam = self.lambda;
+        let one_minus_eps = 1.0 - self.eps.unwrap_or(1.0);
+        let mut phi = DMatrix::<f64>::zeros(6 * N, 6 * N);
+        let mut put = |r: usize, c: usize, blk: &DMatrix<f64>| {
+            let mut v = phi.view_mut((r * N, c * N), (N, N));
+            v += blk;
+        };
+        // Descriptor, P and the Q, S, R terms, upper blocks; symmetrised below.
+        put(0, 0, &(&m + m.transpose() + &d.q + &d.s));
+        put(0, 1, &(&d.p - &d.x + m.transpose() * lam));
+        put(1, 1, &((&d.x + d.x.transpose()) * (-lam) + &d.r));
+        put(0, 2, &nd);
+        put(1, 2, &(&nd * lam));
+        put(2, 2, &(&d.q * (-one_minus_eps)));
+        put(3, 3, &(-&d.s));
+        let upper = phi.upper_triangle();
+        let mut phi = &upper + upper.transpose();
+        for k in 0..6 * N {
+            phi[(k, k)] *= 0.5;
+        }
+        // Minus Gamma' Psi Gamma: the Wirtinger terms of both pieces, combined.
+        let g = gamma();
+        phi - g.transpose() * self.psi(d) * g
+    }
+
+    /// Psi = [R̃, S̄_12; S̄_12', R̃] with R̃ = diag(R̄, 3 R̄): (DD2) asks Psi >= 0.
+    fn psi(&self, d: &DdDecision) -> DMatrix<f64> {
+        let z = DMatrix::<f64>::zeros(N, N);
+        let r3 = &d.r * 3.0;
+        let rt = block(&[&[&d.r, &z], &[&z, &r3]]);
+        let s12t = d.s12.transpose();
+        block(&[&[&rt, &d.s12], &[&s12t, &rt]])
+    }
+
+    /// The ellipsoid the functional's level set V <= 1 keeps the state in contains the
+    /// envelope when X + X' - P̄_0 >= E with P̄_0 = P̄ + Q̄ + S̄ (time unit h): that is
+    /// (P + Q + S)^-1 = X P̄_0^-1 X' >= X + X' - P̄_0 (from (X - P̄_0) P̄_0^-1 (X - P̄_0)' >= 0),
+    /// so a constant initial history in the envelope starts with V <= 1.
+    fn p0(&self, d: &DdDecision) -> DMatrix<f64> {
+        &d.p + &d.q + &d.s
+    }
+
+    /// Every inequality of the route at `d`, in the sense the design writes it.
+    pub fn inequalities(&self, d: &DdDecision) -> Vec<Inequality> {
+        let mut out = Vec::new();
+        let pairs: &[(usize, usize)] = match self.base.placement {
+            // A_ij is affine in (i, j) and the premises differ (delayed or not): every pair.
+            DesignPlacement::Io => &[(0, 0), (0, 1), (1, 0), (1, 1)],
+            // A common premise: the PDC relaxation, each rule and the pair's sum.
+            DesignPlacement::Paper => &[(0, 0), (1, 1)],
+        };
+        for &(i, j) in pairs {
+            out.push(Inequality {
+                name: format!("(DD1) Phi_{}{} < 0", i + 1, j + 1),
+                sense: Sense::NegativeDefinite,
+                m: self.phi(d, i, j),
+            });
+        }
+        if self.base.placement == DesignPlacement::Paper {
+            out.push(Inequality {
+                name: "(DD1) Phi_12 + Phi_21 < 0".into(),
+                sense: Sense::NegativeDefinite,
+                m: self.phi(d, 0, 1) + self.phi(d, 1, 0),
+            });
+        }
+        let named = |name: &str, sense, m| Inequality { name: name.into(), sense, m };
+        out.push(named(
+            "(DD2) Psi >= 0 (reciprocally convex)",
+            Sense::PositiveSemidefinite,
+            self.psi(d),
+        ));
+        out.push(named("(DD3) P > 0", Sense::PositiveDefinite, d.p.clone()));
+        out.push(named("(DD3) R > 0", Sense::PositiveDefinite, d.r.clone()));
+        out.push(named("(DD3) S >= 0", Sense::PositiveSemidefinite, d.s.clone()));
+        if self.eps.is_some() {
+            out.push(named("(DD3) Q >= 0", Sense::PositiveSemidefinite, d.q.clone()));
+        }
+        let p0 = self.p0(d);
+        out.push(named(
+            "(DD4) envelope inside V <= 1 (X + X' - P0 - E >= 0)",
+            Sense::PositiveSemidefinite,
+            &d.x + d.x.transpose() - &p0 - &self.base.envelope_s,
+        ));
+        let w = self.base.premise_max / self.base.scale[OMEGA_C];
+        let xc = DMatrix::from_fn(N, 1, |k, _| d.x[(OMEGA_C, k)]);
+        let w2 = DMatrix::from_element(1, 1, w * w);
+        out.push(named(
+            &format!(
+                "(DD5) premise range: |omega_c| <= {} rad/s over V <= 1",
+                self.base.premise_max
+            ),
+            Sense::PositiveSemidefinite,
+            block(&[&[&d.p, &xc], &[&xc.transpose(), &w2]]),
+        ));
+        let one = DMatrix::from_element(1, 1, 1.0);
+        for j in 0..2 {
+            if self.base.imax.is_some() {
+                let kx = self.kx(d, j);
+                out.push(named(
+                    &format!("(DD6) current limit rule {}", j + 1),
+                    Sense::PositiveSemidefinite,
+                    block(&[&[&d.p, &kx.transpose()], &[&kx, &one]]),
+                ));
+            }
+            let t = DMatrix::from_element(1, 1, d.t);
+            out.push(named(
+                &format!("(DD7) objective bound rule {}", j + 1),
+                Sense::PositiveSemidefinite,
+                block(&[&[&d.p, &d.y[j].transpose()], &[&d.y[j], &t]]),
+            ));
+        }
+        out
+    }
+
+    /// Physical corrections F_j = s_u Y_j X^-1 T^-1.
+    pub fn physical_gains(&self, d: &DdDecision) -> Option<[DMatrix<f64>; 2]> {
+        self.base.physical_gains_of(&d.x, &d.y)
+    }
+}
+
+/// Gamma: the Wirtinger vectors [x - x_tau; x + x_tau - 2 nu_1; x_tau - x_h; x_tau + x_h - 2 nu_2]
+/// as rows of blocks over xi.
+fn gamma() -> DMatrix<f64> {
+    const ROWS: [[f64; 6]; 4] = [
+        [1.0, 0.0, -1.0, 0.0, 0.0, 0.0],
+        [1.0, 0.0, 1.0, 0.0, -2.0, 0.0],
+        [0.0, 0.0, 1.0, -1.0, 0.0, 0.0],
+        [0.0, 0.0, 1.0, 1.0, 0.0, -2.0],
+    ];
+    let coarse = DMatrix::from_fn(4, 6, |r, c| ROWS[r][c]);
+    coarse.kronecker(&DMatrix::identity(N, N))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use plant_proc::{Params, Preset};
+
+    fn route(eps: Option<f64>) -> DelayDependent {
+        let p = Params::preset(Preset::Realistic);
+        let base = Design::new(&p, DesignPlacement::Io, Some(80.0), 3.0);
+        DelayDependent { base, h: 2e-3, eps, lambda: 1e-3 }
+    }
+
+    #[test]
+    fn the_decision_vector_is_read_in_full() {
+        for eps in [None, Some(0.5)] {
+            let r = route(eps);
+            let v: Vec<f64> = (0..r.n_vars()).map(|k| k as f64).collect();
+            let d = r.decision(&v);
+            assert_eq!(d.t, (r.n_vars() - 1) as f64);
+            assert_eq!(d.x[(0, 1)], 1.0, "X is read row by row");
+        }
+    }
+
+    #[test]
+    fn gamma_maps_xi_to_the_wirtinger_vectors() {
+        let g = gamma();
+        // xi with x = 1, x' = 0, x_tau = 2, x_h = 3, nu_1 = 4, nu_2 = 5 in every component.
+        let xi = DMatrix::from_fn(6 * N, 1, |r, _| [1.0, 0.0, 2.0, 3.0, 4.0, 5.0][r / N]);
+        let eta = &g * xi;
+        for (k, want) in [-1.0, 1.0 + 2.0 - 8.0, -1.0, 2.0 + 3.0 - 10.0].iter().enumerate() {
+            assert_eq!(eta[k * N], *want);
+        }
+    }
+
+    #[test]
+    fn phi_is_symmetric_and_affine() {
+        let r = route(Some(0.5));
+        let v1: Vec<f64> = (0..r.n_vars()).map(|k| (k as f64 * 0.37).sin()).collect();
+        let v2: Vec<f64> = (0..r.n_vars()).map(|k| (k as f64 * 0.91).cos()).collect();
+        let mid: Vec<f64> = v1.iter().zip(&v2).map(|(a, b)| 0.5 * (a + b)).collect();
+        let (p1, p2, pm) = (
+            r.phi(&r.decision(&v1), 0, 1),
+            r.phi(&r.decision(&v2), 0, 1),
+            r.phi(&r.decision(&mid), 0, 1),
+        );
+        assert!((&p1 - p1.transpose()).amax() < 1e-12);
+        assert!((&pm - (&p1 + &p2) * 0.5).amax() < 1e-9 * p1.amax().max(1.0));
+    }
+}
