@@ -364,3 +364,150 @@ fn simulate_prints_its_metrics_as_json_on_stdout() {
     let m: Value = serde_json::from_slice(&o.stdout).expect("stdout is one JSON object");
     assert!(m["assist_ratio"].as_f64().unwrap() > 0.0 && m["bounded"] == true, "{m}");
 }
+
+/// The shipped delay-dependent certificate (`ctrl-proc synth --preset realistic --method
+/// delay-dependent --h 0.002 --fast --boost 2.5`): re-checked from its matrices, every
+/// stated parameter bound to them, and its law is the boost plus the correction.
+#[test]
+fn a_delay_dependent_certificate_is_checked_from_its_matrices() {
+    let shipped = root().join("scenarios/cert_realistic_io_dd_2ms.json");
+    let o = run("ctrl-proc", &["check", "--cert", shipped.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("[0, 2.000 ms] (any rate)"));
+    let text = std::fs::read_to_string(&shipped).unwrap();
+    let v = v_of(&text);
+    assert_eq!(v["method"], "delay-dependent");
+    let names: Vec<&str> =
+        v["lmis"].as_array().unwrap().iter().map(|l| l["name"].as_str().unwrap()).collect();
+    for n in [
+        "(DD1) Phi_11",
+        "(DD1) Phi_12",
+        "(DD1) Phi_21",
+        "(DD1) Phi_22",
+        "(DD2)",
+        "(DD4)",
+        "(DD5)",
+        "(DD6)",
+        "(DD7)",
+    ] {
+        assert!(names.iter().any(|x| x.starts_with(n)), "{n} not in {names:?}");
+    }
+    let d = scratch("ctrl_dd_tamper");
+    let s01 = v["delay_dependent"]["S12"][0][1].as_f64().unwrap();
+    for (field, edit, needle) in [
+        (
+            "h",
+            Box::new(|v: &mut Value| v["delay_dependent"]["h_s"] = Value::from(0.02))
+                as Box<dyn Fn(&mut Value)>,
+            "does not hold",
+        ),
+        ("boost", Box::new(|v: &mut Value| v["kb"] = Value::from(6.0)), "does not hold"),
+        (
+            "lambda",
+            Box::new(|v: &mut Value| v["delay_dependent"]["lambda"] = Value::from(-1.0)),
+            "field 'delay_dependent.lambda'",
+        ),
+        (
+            "S12",
+            Box::new(move |v: &mut Value| {
+                v["delay_dependent"]["S12"][0][1] = Value::from(s01 + 1e3)
+            }),
+            "does not hold",
+        ),
+        ("Q", Box::new(|v: &mut Value| v["Q"][0][0] = Value::from(1e-3)), "field 'Q' must be zero"),
+        (
+            "method",
+            Box::new(|v: &mut Value| v["method"] = Value::from("delay-independent")),
+            "field 'eps' = null",
+        ),
+        (
+            "part",
+            Box::new(|v: &mut Value| {
+                v.as_object_mut().unwrap().remove("delay_dependent");
+            }),
+            "field 'delay_dependent' must be present",
+        ),
+    ] {
+        let mut v = v_of(&text);
+        edit(&mut v);
+        let bad = d.join(format!("bad_{field}.json"));
+        std::fs::write(&bad, v.to_string()).unwrap();
+        let o = run("ctrl-proc", &["check", "--cert", bad.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(2), "{field}: {}", stderr(&o));
+        assert!(stderr(&o).contains(needle), "{field}: {}", stderr(&o));
+        assert_eq!(stderr(&o).lines().count(), 1, "{field}: {}", stderr(&o));
+    }
+
+    // u = k_b T_sen - sum h_j F_j x, T_sen = C x.
+    let cert = eps_design::cert::Certificate::load(&shipped).unwrap();
+    let mut pdc = Pdc::from_certificate(&cert, "shipped").unwrap();
+    let p = cert.parameters("shipped").unwrap();
+    let fm = FuzzyModel::new(&p);
+    let mut x = State::zeros();
+    x[0] = 0.01;
+    x[1] = 0.5;
+    let [h1, h2] = fm.membership(Membership::Sector, x[1]);
+    let f = cert.gains();
+    let want = cert.kb * (fm.rules[0].c * x)[0] - (h1 * (f[0] * x)[0] + h2 * (f[1] * x)[0]);
+    let m = Measurement { t: 0.0, x, t_sen: (fm.rules[0].c * x)[0], v: p.V };
+    assert!((pdc.update(&m, 1e-3) - want.clamp(-80.0, 80.0)).abs() < 1e-12);
+}
+
+/// The certified law with its boost carries several times Theorem 2's assist and stays
+/// calm under a sawtooth measurement delay that, with the 1 kHz hold, reaches its 2 ms bound.
+#[test]
+fn the_delay_dependent_law_assists_and_holds_its_delay_bound() {
+    let shipped = root().join("scenarios/cert_realistic_io_dd_2ms.json");
+    let cert = eps_design::cert::Certificate::load(&shipped).unwrap();
+    let p = cert.parameters("shipped").unwrap();
+    let mut pdc = Pdc::from_certificate(&cert, "shipped").unwrap();
+    let mut lc = LoopConfig::new(DriverTorque::Sine { amp: 2.0, freq: 0.5 }, 8.0);
+    lc.meas_delay = DelayProfile::Saw { max: 1e-3, eps: 0.9 };
+    let tr = run_loop(&p, &lc, &mut pdc).unwrap();
+    let m = metrics(&p, &tr, 0.5, 2.0);
+    assert!(m.bounded && m.ripple_rms < 0.1, "{m:?}");
+    assert!(m.assist_ratio > 0.8, "{m:?}");
+}
+
+#[test]
+fn delay_dependent_synthesis_flags_are_checked_and_infeasible_is_exit_3() {
+    let d = scratch("ctrl_dd_flags");
+    let out = d.join("c.json");
+    let o = |args: &[&str]| {
+        run(
+            "ctrl-proc",
+            &["synth", "--preset", "realistic", "--out", out.to_str().unwrap()]
+                .into_iter()
+                .chain(args.iter().copied())
+                .collect::<Vec<_>>(),
+        )
+    };
+    for (args, needle) in [
+        (&["--h", "0.002"][..], "--h, --fast, --boost and --lambda need --method delay-dependent"),
+        (&["--method", "delay-dependent", "--boost", "2.5"][..], "needs --h SECONDS"),
+        (&["--method", "delay-dependent", "--h", "0.002"][..], "needs --boost RATIO"),
+        (&["--method", "delay-dependent", "--h", "0", "--boost", "1"][..], "--h must be"),
+        (
+            &["--method", "delay-dependent", "--h", "0.002", "--boost", "1", "--lambda", "0"][..],
+            "--lambda must be positive",
+        ),
+        (&["--method", "sometimes"][..], "--method: expected"),
+    ] {
+        let r = o(args);
+        assert_eq!(r.status.code(), Some(2), "{args:?}: {}", stderr(&r));
+        assert!(stderr(&r).contains(needle), "{args:?}: {}", stderr(&r));
+    }
+    let r = o(&[
+        "--method",
+        "delay-dependent",
+        "--h",
+        "0.2",
+        "--fast",
+        "--boost",
+        "2.5",
+        "--lambda",
+        "0.1",
+    ]);
+    assert_eq!(r.status.code(), Some(3), "{}", stderr(&r));
+    assert!(!out.exists());
+}

@@ -299,9 +299,9 @@ impl Certificate {
                 }
                 (check_all(&route.inequalities(&d)), d.x)
             }
-            (m, _) => {
+            _ => {
                 return Err(RigError::usage(format!(
-                    "{origin}: field 'delay_dependent' must be present exactly when 'method' is \"delay-dependent\" (method {m:?})"
+                    "{origin}: field 'delay_dependent' must be present exactly when 'method' is \"delay-dependent\""
                 )))
             }
         };
@@ -348,11 +348,12 @@ impl Certificate {
             Method::DelayDependent => self.eps.is_none() || self.eps == Some(design.eps),
         };
         if !eps_ok {
+            let stated = self.eps.map_or("null".to_string(), |e| e.to_string());
             return bad(
                 "eps",
                 format!(
-                    "= {:?} is not the design's delay-rate bound params.eps = {}",
-                    self.eps, design.eps
+                    "= {stated} is not the design's delay-rate bound params.eps = {}",
+                    design.eps
                 ),
             );
         }
