@@ -511,3 +511,29 @@ fn delay_dependent_synthesis_flags_are_checked_and_infeasible_is_exit_3() {
     assert_eq!(r.status.code(), Some(3), "{}", stderr(&r));
     assert!(!out.exists());
 }
+
+/// docs/results.md's frontier is what `ctrl-proc frontier` prints: its row io, fast-varying,
+/// boost 2.5 is rerun here and must match the page cell by cell (numbers to one unit of their
+/// last printed digit).
+#[test]
+fn the_frontier_row_on_the_results_page_is_what_frontier_prints() {
+    let d = scratch("frontier_row");
+    let o = run("ctrl-proc", &["frontier", "--only", "io:fast:2.5", "--out", d.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let key = "| io | any (fast) | 2.5 |";
+    let row_of = |text: &str| text.lines().find(|l| l.starts_with(key)).map(str::to_string);
+    let now =
+        row_of(&std::fs::read_to_string(d.join("frontier.md")).unwrap()).expect("row printed");
+    let page = std::fs::read_to_string(root().join("docs/results.md")).unwrap();
+    let was = row_of(&page).expect("the page has the row");
+    let (a, b): (Vec<&str>, Vec<&str>) = (was.split('|').collect(), now.split('|').collect());
+    assert_eq!(a.len(), b.len(), "{was} vs {now}");
+    for (x, y) in a.iter().zip(&b) {
+        let agree =
+            x.trim().split(" / ").zip(y.trim().split(" / ")).all(|(p, q)| cells_agree(p, q));
+        assert!(agree, "docs/results.md frontier row {was} vs frontier's {now}");
+    }
+    let o = run("ctrl-proc", &["frontier", "--only", "io:fast:9", "--out", d.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--only io:fast:9: no such row"), "{}", stderr(&o));
+}

@@ -45,6 +45,24 @@ enum Cmd {
     Run(RunArgs),
     /// Section 4 of the paper: all runs, plots, CSVs and a results table into DIR.
     PaperSim(PaperSimArgs),
+    /// The delay-dependent route's frontier: largest certified h per placement, rate bound
+    /// and boost, the assist obtained and the delay the loop really tolerates.
+    Frontier(FrontierArgs),
+}
+
+#[derive(Args)]
+struct FrontierArgs {
+    /// Folder for frontier.md and frontier.json.
+    #[arg(long)]
+    out: PathBuf,
+    #[arg(long, default_value = "realistic")]
+    preset: String,
+    /// Only the rows matching PLACEMENT:RATE:BOOST (RATE a number or fast), e.g. io:fast:2.5.
+    #[arg(long)]
+    only: Option<String>,
+    /// Rewrite the page's frontier section (docs/results.md) from the run.
+    #[arg(long)]
+    doc: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -207,6 +225,7 @@ fn dispatch(cmd: Cmd) -> Result<(), RigError> {
         Cmd::Simulate(a) => simulate(a),
         Cmd::Run(a) => serve(a),
         Cmd::PaperSim(a) => paper_sim(a),
+        Cmd::Frontier(a) => frontier(a),
     }
 }
 
@@ -422,6 +441,46 @@ fn paper_sim(a: PaperSimArgs) -> Result<(), RigError> {
 }
 
 /// `paper-sim --doc`: the page's generated tables and figures from the run in `out`.
+fn frontier(a: FrontierArgs) -> Result<(), RigError> {
+    use ctrl_proc::sim::frontier::{grid, markdown, row};
+    let p = Params::resolve(&a.preset, None, &[])?;
+    let label = |pl: DesignPlacement, eps: Option<f64>, boost: f64| {
+        let pl = if pl == DesignPlacement::Io { "io" } else { "paper" };
+        format!("{pl}:{}:{boost}", eps.map_or("fast".to_string(), |e| e.to_string()))
+    };
+    let cells: Vec<_> = grid()
+        .into_iter()
+        .filter(|&(pl, e, b)| a.only.as_deref().is_none_or(|o| o == label(pl, e, b)))
+        .collect();
+    if cells.is_empty() {
+        return Err(RigError::usage(format!(
+            "--only {}: no such row (PLACEMENT:RATE:BOOST, e.g. io:fast:2.5)",
+            a.only.as_deref().unwrap_or("")
+        )));
+    }
+    let mut rows = Vec::new();
+    for (pl, eps, boost) in cells {
+        let r = row(&a.preset, &p, pl, eps, boost)?;
+        eprintln!("ctrl-proc: {} certified up to {:?} s", label(pl, eps, boost), r.h);
+        rows.push(r);
+    }
+    let io = |p: &Path, e: std::io::Error| RigError::usage(format!("--out {}: {e}", p.display()));
+    std::fs::create_dir_all(&a.out).map_err(|e| io(&a.out, e))?;
+    let md = markdown(&a.preset, &rows);
+    std::fs::write(a.out.join("frontier.md"), &md).map_err(|e| io(&a.out, e))?;
+    let json = serde_json::to_string_pretty(&rows).map_err(|e| RigError::run(e.to_string()))?;
+    std::fs::write(a.out.join("frontier.json"), json).map_err(|e| io(&a.out, e))?;
+    print!("{md}");
+    if let Some(page) = &a.doc {
+        let io = |e: std::io::Error| RigError::usage(format!("--doc {}: {e}", page.display()));
+        let text = std::fs::read_to_string(page).map_err(io)?;
+        let new = ctrl_proc::sim::doc::update_sections(&text, &md, &ctrl_proc::sim::doc::FRONTIER)
+            .map_err(|e| RigError::usage(format!("--doc {}: {e}", page.display())))?;
+        std::fs::write(page, new).map_err(io)?;
+    }
+    Ok(())
+}
+
 fn update_page(out: &Path, page: &Path) -> Result<(), RigError> {
     let io = |p: &Path, e: std::io::Error| RigError::usage(format!("--doc {}: {e}", p.display()));
     let results = std::fs::read_to_string(out.join("results.md")).map_err(|e| io(out, e))?;

@@ -19,11 +19,13 @@ pub struct Pdc {
     limit: f64,
     /// k_b C: the boost's current per unit of state (k_b T_sen = boost x); zero for Theorem 2.
     boost: Row8,
+    /// "pdc", or "pdc_dd" for the law of a delay-dependent certificate.
+    name: &'static str,
 }
 
 impl Pdc {
     pub fn new(gains: [Row8; 2], fuzzy: FuzzyModel, membership: Membership, limit: f64) -> Self {
-        Self { gains, fuzzy, membership, limit, boost: Row8::zeros() }
+        Self { gains, fuzzy, membership, limit, boost: Row8::zeros(), name: "pdc" }
     }
 
     /// The law of a loaded certificate, limited to its design current (or 80 A without one).
@@ -32,7 +34,8 @@ impl Pdc {
         let fuzzy = FuzzyModel::new(&p);
         let boost = fuzzy.rules[0].c * c.law_boost();
         let limit = c.imax.unwrap_or(rig_vocab::defaults::CURRENT_LIMIT_A);
-        Ok(Self { boost, ..Self::new(c.gains(), fuzzy, c.membership, limit) })
+        let name = if c.max_delay().is_some() { "pdc_dd" } else { "pdc" };
+        Ok(Self { boost, name, ..Self::new(c.gains(), fuzzy, c.membership, limit) })
     }
 
     pub fn gains(&self) -> &[Row8; 2] {
@@ -42,7 +45,7 @@ impl Pdc {
 
 impl ControlLaw for Pdc {
     fn name(&self) -> &'static str {
-        "pdc"
+        self.name
     }
 
     fn reset(&mut self) {}

@@ -1,5 +1,6 @@
-//! `paper-sim --doc`: the generated tables of docs/results.md come from paper-sim's own
-//! results.md, so that the page cannot drift from what the binary prints (a test holds it).
+//! `paper-sim --doc` and `frontier --doc`: the generated tables of docs/results.md come from
+//! the commands' own output, so that the page cannot drift from what the binary prints (tests
+//! hold it).
 
 /// The sections of the page, by heading, and the generated results.md section each one is.
 pub const SECTIONS: [(&str, &str); 3] = [
@@ -16,11 +17,25 @@ pub fn section<'a>(text: &'a str, heading: &str) -> Option<&'a str> {
     Some(rest[..end.unwrap_or(rest.len())].trim_matches('\n'))
 }
 
+/// The page's section the frontier writes, and its own heading in frontier.md.
+pub const FRONTIER: [(&str, &str); 1] =
+    [("### Delay-dependent frontier (from `ctrl-proc frontier`)", "## Frontier")];
+
 /// `doc` with each of [`SECTIONS`] replaced by the generated section of `results`; an error
 /// names a heading that one of the two lacks.
 pub fn update(doc: &str, results: &str) -> Result<String, String> {
+    update_sections(doc, results, &SECTIONS)
+}
+
+/// `doc` with each (page heading, generated heading) of `sections` replaced by the generated
+/// section of `results`.
+pub fn update_sections(
+    doc: &str,
+    results: &str,
+    sections: &[(&str, &str)],
+) -> Result<String, String> {
     let mut out = doc.to_string();
-    for (page, generated) in SECTIONS {
+    for &(page, generated) in sections {
         let body = section(results, generated)
             .ok_or_else(|| format!("paper-sim's results.md has no '{generated}'"))?;
         let old = section(&out, page).ok_or_else(|| format!("no section '{page}'"))?;

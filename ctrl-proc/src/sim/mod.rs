@@ -3,6 +3,7 @@
 
 pub mod closed_loop;
 pub mod doc;
+pub mod frontier;
 pub mod metrics;
 pub mod paper;
 

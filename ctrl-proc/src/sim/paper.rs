@@ -5,9 +5,11 @@
 use super::closed_loop::{run, LoopConfig, Trace};
 use super::metrics::{metrics, Metrics};
 use crate::law::{Boost, ControlLaw, Pdc, Pid, PidGains};
-use crate::lmi::synth::synthesize;
+use crate::lmi::synth::{synthesize, synthesize_dd};
+use crate::sim::frontier::LAMBDA;
 use eps_design::cert::Certificate;
 use eps_design::fuzzy::{FuzzyModel, Membership};
+use eps_design::lmi::delay_dependent::DelayDependent;
 use eps_design::lmi::design::{Design, DesignPlacement};
 use plant_proc::signals::{DisturbanceSwitch, DriverTorque};
 use plant_proc::Params;
@@ -37,6 +39,10 @@ pub struct PaperSim {
     /// Rates of the sampling study (Hz) and its continuous-time reference rate.
     pub study_rates: Vec<f64>,
     pub reference_rate: f64,
+    /// The delay-dependent design beside Theorem 2's: its delay bound (s, any rate) and boost
+    /// ratio.
+    pub dd_h: f64,
+    pub dd_boost: f64,
 }
 
 impl PaperSim {
@@ -55,6 +61,8 @@ impl PaperSim {
             imax: rig_vocab::defaults::CURRENT_LIMIT_A,
             study_rates: vec![500.0, 1000.0, 2000.0, 5000.0, 10000.0],
             reference_rate: 20000.0,
+            dd_h: 2e-3,
+            dd_boost: 2.5,
         }
     }
 }
@@ -189,11 +197,17 @@ struct Laws {
     pdc: Pdc,
     /// The PID at the reference assist.
     pid_ref: RefAssist,
+    /// The delay-dependent design's law (boost plus correction), when it is certified.
+    pdc_dd: Option<Pdc>,
 }
 
 impl Laws {
-    fn each(&mut self) -> [&mut dyn ControlLaw; 3] {
-        [&mut self.pid, &mut self.pdc, &mut self.pid_ref]
+    fn each(&mut self) -> Vec<&mut dyn ControlLaw> {
+        let mut v: Vec<&mut dyn ControlLaw> = vec![&mut self.pid, &mut self.pdc, &mut self.pid_ref];
+        if let Some(dd) = &mut self.pdc_dd {
+            v.push(dd);
+        }
+        v
     }
 }
 
@@ -221,12 +235,12 @@ pub fn run_all(cfg: &PaperSim) -> Result<PaperSimReport, RigError> {
     );
     for preset in &cfg.presets {
         let p = Params::resolve(preset, None, &cfg.sets)?;
-        let Some(pdc) = designs(cfg, preset, &p, &mut t.designs)? else {
+        let (Some(pdc), pdc_dd) = designs(cfg, preset, &p, &mut t.designs)? else {
             let _ =
                 writeln!(md, "\n**{preset}: the io design is infeasible; only the PID runs.**\n");
             continue;
         };
-        let mut laws = tune(cfg, preset, &p, pdc, &mut t.designs)?;
+        let mut laws = tune(cfg, preset, &p, pdc, pdc_dd, &mut t.designs)?;
         for &freq in &cfg.freqs {
             for &delay in &cfg.io_delays {
                 comparison(cfg, preset, &p, &mut laws, freq, delay, &mut t.rows)?;
@@ -245,18 +259,26 @@ pub fn run_all(cfg: &PaperSim) -> Result<PaperSimReport, RigError> {
     Ok(PaperSimReport { rows: t.rows, markdown: md })
 }
 
-/// Both placements' designs for one preset: their certificates written, a row each in the
-/// designs table; the io design's PDC when it is certified.
+/// Both placements' Theorem 2 designs and the io delay-dependent one for one preset: their
+/// certificates written, a row each in the designs table; the io designs' PDCs when certified.
 fn designs(
     cfg: &PaperSim,
     preset: &str,
     p: &Params,
     design_md: &mut String,
-) -> Result<Option<Pdc>, RigError> {
+) -> Result<(Option<Pdc>, Option<Pdc>), RigError> {
     let (paper_cert, _) = design_pdc(preset, p, DesignPlacement::Paper, cfg.kb, cfg.imax);
     let (cert, pdc) = design_pdc(preset, p, DesignPlacement::Io, cfg.kb, cfg.imax);
-    for (c, tag) in [(&paper_cert, "paper"), (&cert, "io")] {
-        let path = cfg.out.join(format!("cert_{preset}_{tag}.json"));
+    let kb = cfg.dd_boost / (p.G_g * p.K_a);
+    let base = Design::new(p, DesignPlacement::Io, Some(cfg.imax), kb);
+    let dd = synthesize_dd(DelayDependent { base, h: cfg.dd_h, eps: None, lambda: LAMBDA });
+    let dd_cert = dd.certificate(preset, p);
+    let pdc_dd =
+        if dd_cert.success { Some(Pdc::from_certificate(&dd_cert, "paper-sim")?) } else { None };
+    let dd_tag = format!("io, delay-dependent h = {} ms, boost {}", cfg.dd_h * 1e3, cfg.dd_boost);
+    for (c, tag) in [(&paper_cert, "paper"), (&cert, "io"), (&dd_cert, dd_tag.as_str())] {
+        let file = if c.max_delay().is_some() { "io_dd" } else { tag };
+        let path = cfg.out.join(format!("cert_{preset}_{file}.json"));
         let text = serde_json::to_string_pretty(c).map_err(|e| RigError::run(e.to_string()))?;
         std::fs::write(&path, text).map_err(|e| io(&path, e))?;
         let _ = writeln!(
@@ -269,7 +291,7 @@ fn designs(
             if c.success { format!("{:.1}", c.objective_a) } else { "-".into() },
         );
     }
-    Ok(pdc)
+    Ok((pdc, pdc_dd))
 }
 
 /// The PID tuned to the PDC's assist at 0.5 Hz, and the reference-assist PID beside them.
@@ -278,6 +300,7 @@ fn tune(
     preset: &str,
     p: &Params,
     mut pdc: Pdc,
+    pdc_dd: Option<Pdc>,
     design_md: &mut String,
 ) -> Result<Laws, RigError> {
     let pdc_assist = assist_at(p, cfg, &mut pdc, 0.5)?;
@@ -292,7 +315,7 @@ fn tune(
     // same PID terms, to show what the certified design gave up.
     let pid_ref =
         RefAssist(Pid::new(p, Boost::with_gain_at(cfg.kb, p.V), PidGains::default(), cfg.imax));
-    Ok(Laws { pid, pdc, pid_ref })
+    Ok(Laws { pid, pdc, pid_ref, pdc_dd })
 }
 
 /// The three laws at one frequency and measurement delay, with and without disturbances:
@@ -355,6 +378,7 @@ fn comparison(
                 "{} | {preset} | {freq} Hz | delay {} ms",
                 match n.as_str() {
                     "pdc" => "fuzzy PDC",
+                    "pdc_dd" => "delay-dependent PDC",
                     "pid" => "PID (matched assist)",
                     _ => "PID (reference assist)",
                 },

@@ -1,0 +1,221 @@
+//! The frontier of the delay-dependent route: for each placement, rate bound and boost, the
+//! largest delay bound h it certifies, the assist its law gives, and the delay at which the
+//! closed loop actually loses stability in simulation, so the certificate's conservatism is a
+//! number (docs/results.md, "Delay-dependent frontier").
+//!
+//! h is searched on a doubling ladder from [`H_START`] until the LMIs fail, then bisected
+//! [`BISECTIONS`] times: the reported h is certified, and the next step up was not.
+
+use super::closed_loop::{run, LoopConfig};
+use super::metrics::metrics;
+use crate::law::Pdc;
+use crate::lmi::synth::synthesize_dd;
+use eps_design::cert::Certificate;
+use eps_design::lmi::delay_dependent::DelayDependent;
+use eps_design::lmi::design::{Design, DesignPlacement};
+use plant_proc::signals::DriverTorque;
+use plant_proc::Params;
+use rig_vocab::{DelayProfile, RigError};
+use serde::Serialize;
+
+/// First delay bound tried (s).
+pub const H_START: f64 = 0.5e-3;
+/// Largest delay bound tried (s).
+pub const H_MAX: f64 = 64e-3;
+/// Bisection steps after the ladder brackets the frontier.
+pub const BISECTIONS: usize = 2;
+/// The descriptor scalar the frontier uses (the best of synth's search at 2 ms).
+pub const LAMBDA: f64 = 0.1;
+/// Frequencies (Hz) the assist ratio is measured at.
+pub const ASSIST_FREQS: [f64; 3] = [0.5, 2.0, 4.0];
+
+/// One row of the frontier.
+#[derive(Debug, Clone, Serialize)]
+pub struct FrontierRow {
+    pub placement: DesignPlacement,
+    /// Rate bound; `None`: fast-varying.
+    pub eps: Option<f64>,
+    /// Boost ratio (assist torque at the pinion per N·m of T_sen).
+    pub boost: f64,
+    /// Largest certified h (s); `None` when even [`H_START`] is not.
+    pub h: Option<f64>,
+    /// The smallest h tried that was not certified (s), when one was.
+    pub h_refused: Option<f64>,
+    /// Assist ratio of the law certified at h, at [`ASSIST_FREQS`].
+    pub assist: Vec<f64>,
+    /// Smallest delay (s) at which the simulated loop is no longer calm: constant, sawtooth.
+    pub loss_constant: Option<f64>,
+    pub loss_saw: Option<f64>,
+}
+
+/// The law certified for `h`, if the route is feasible there.
+fn certify(
+    preset: &str,
+    p: &Params,
+    placement: DesignPlacement,
+    eps: Option<f64>,
+    boost: f64,
+    h: f64,
+) -> Option<Certificate> {
+    let kb = boost / (p.G_g * p.K_a);
+    let base = Design::new(p, placement, Some(rig_vocab::defaults::CURRENT_LIMIT_A), kb);
+    let s = synthesize_dd(DelayDependent { base, h, eps, lambda: LAMBDA });
+    s.success().then(|| s.certificate(preset, p))
+}
+
+/// A 2 N·m sine at `freq` through `law`, with the delay on the placement's path.
+fn loop_with(
+    p: &Params,
+    law: &mut Pdc,
+    placement: DesignPlacement,
+    delay: DelayProfile,
+    freq: f64,
+) -> Result<super::metrics::Metrics, RigError> {
+    let mut lc = LoopConfig::new(DriverTorque::Sine { amp: 2.0, freq }, 8.0);
+    match placement {
+        DesignPlacement::Io => lc.meas_delay = delay,
+        DesignPlacement::Paper => lc.plant_delay = delay,
+    }
+    let tr = run(p, &lc, law)?;
+    Ok(metrics(p, &tr, freq, 2.0))
+}
+
+/// Calm: bounded and the ripple below 0.5 N·m at 2 Hz (docs/results.md's ripple scale).
+fn calm(p: &Params, law: &mut Pdc, placement: DesignPlacement, delay: DelayProfile) -> bool {
+    loop_with(p, law, placement, delay, 2.0).is_ok_and(|m| m.bounded && m.ripple_rms < 0.5)
+}
+
+/// The smallest delay (s, to 1 ms) at which `make(delay)` is no longer calm, up to 0.5 s.
+fn loss(
+    p: &Params,
+    law: &mut Pdc,
+    placement: DesignPlacement,
+    make: impl Fn(f64) -> DelayProfile,
+) -> Option<f64> {
+    let (mut lo, mut hi) = (0.0, 0.5);
+    if calm(p, law, placement, make(hi)) {
+        return None;
+    }
+    while hi - lo > 1e-3 {
+        let mid = 0.5 * (lo + hi);
+        if calm(p, law, placement, make(mid)) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    Some(hi)
+}
+
+/// One row: the ladder, the bisection, then the simulations of the law certified at h.
+pub fn row(
+    preset: &str,
+    p: &Params,
+    placement: DesignPlacement,
+    eps: Option<f64>,
+    boost: f64,
+) -> Result<FrontierRow, RigError> {
+    let try_h = |h: f64| certify(preset, p, placement, eps, boost, h);
+    let mut best: Option<(f64, Certificate)> = None;
+    let mut refused = None;
+    let mut h = H_START;
+    while h <= H_MAX {
+        match try_h(h) {
+            Some(c) => best = Some((h, c)),
+            None => {
+                refused = Some(h);
+                break;
+            }
+        }
+        h *= 2.0;
+    }
+    if let (Some(mut lo), Some(mut hi)) = (best.as_ref().map(|b| b.0), refused) {
+        for _ in 0..BISECTIONS {
+            let mid = 0.5 * (lo + hi);
+            match try_h(mid) {
+                Some(c) => {
+                    lo = mid;
+                    best = Some((mid, c));
+                }
+                None => hi = mid,
+            }
+        }
+        refused = Some(hi);
+    }
+    let mut out = FrontierRow {
+        placement,
+        eps,
+        boost,
+        h: best.as_ref().map(|b| b.0),
+        h_refused: refused,
+        assist: Vec::new(),
+        loss_constant: None,
+        loss_saw: None,
+    };
+    if let Some((_, cert)) = best {
+        let mut law = Pdc::from_certificate(&cert, "frontier")?;
+        for f in ASSIST_FREQS {
+            let m = loop_with(p, &mut law, placement, DelayProfile::Constant(0.0), f)?;
+            out.assist.push(m.assist_ratio);
+        }
+        out.loss_constant = loss(p, &mut law, placement, DelayProfile::Constant);
+        out.loss_saw = loss(p, &mut law, placement, |max| DelayProfile::Saw { max, eps: 0.9 });
+    }
+    Ok(out)
+}
+
+fn ms(v: Option<f64>) -> String {
+    v.map_or("-".into(), |s| format!("{:.2}", s * 1e3))
+}
+
+/// The frontier table in markdown.
+pub fn table(rows: &[FrontierRow]) -> String {
+    let mut md = String::from(
+        "| placement | rate bound | boost ratio | certified h (ms) | refused at (ms) | assist 0.5 / 2 / 4 Hz | loses stability, constant delay (ms) | sawtooth delay (ms) |\n|---|---|---|---|---|---|---|---|\n",
+    );
+    for r in rows {
+        let assist = if r.assist.is_empty() {
+            "-".to_string()
+        } else {
+            r.assist.iter().map(|a| format!("{a:.2}")).collect::<Vec<_>>().join(" / ")
+        };
+        let rate = r.eps.map_or("any (fast)".to_string(), |e| format!("{e}"));
+        let placement = match r.placement {
+            DesignPlacement::Io => "io",
+            DesignPlacement::Paper => "paper",
+        };
+        let never =
+            |v: Option<f64>| if r.h.is_some() && v.is_none() { "> 500".to_string() } else { ms(v) };
+        md.push_str(&format!(
+            "| {placement} | {rate} | {} | {} | {} | {assist} | {} | {} |\n",
+            r.boost,
+            ms(r.h),
+            ms(r.h_refused),
+            never(r.loss_constant),
+            never(r.loss_saw)
+        ));
+    }
+    md
+}
+
+/// The frontier's grid: placement, rate bound, boost ratio.
+pub fn grid() -> Vec<(DesignPlacement, Option<f64>, f64)> {
+    let mut out = Vec::new();
+    for placement in [DesignPlacement::Io, DesignPlacement::Paper] {
+        for eps in [Some(0.5), None] {
+            for boost in [0.3, 1.0, 2.5] {
+                out.push((placement, eps, boost));
+            }
+        }
+    }
+    out
+}
+
+/// frontier.md: the heading the page's section is generated from, and the table.
+pub fn markdown(preset: &str, rows: &[FrontierRow]) -> String {
+    format!(
+        "# Delay-dependent frontier\n\n## Frontier\n\nPreset {preset}, 80 A current limit, lambda = {LAMBDA}; h on a doubling ladder from {} ms, then {BISECTIONS} bisections. Assist and stability loss: 2 N·m sine, 8 s at 1 kHz, the delay on the placement's path (io: measurement), calm = bounded with ripple below 0.5 N·m at 2 Hz; sawtooth rate 0.9.\n\n{}",
+        H_START * 1e3,
+        table(rows)
+    )
+}
