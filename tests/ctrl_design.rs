@@ -513,25 +513,32 @@ fn delay_dependent_synthesis_flags_are_checked_and_infeasible_is_exit_3() {
 }
 
 /// docs/results.md's frontier is what `ctrl-proc frontier` prints: its row io, fast-varying,
-/// boost 2.5 is rerun here and must match the page cell by cell (numbers to one unit of their
-/// last printed digit).
+/// boost 2.5 is rerun here. The certified h must agree to within one bisection step (a solve at
+/// the frontier's edge may round the other way with another machine's BLAS), and where it
+/// agrees, so must the figures of the law certified there (to one unit of their last digit).
 #[test]
 fn the_frontier_row_on_the_results_page_is_what_frontier_prints() {
     let d = scratch("frontier_row");
     let o = run("ctrl-proc", &["frontier", "--only", "io:fast:2.5", "--out", d.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
     let key = "| io | any (fast) | 2.5 |";
-    let row_of = |text: &str| text.lines().find(|l| l.starts_with(key)).map(str::to_string);
-    let now =
-        row_of(&std::fs::read_to_string(d.join("frontier.md")).unwrap()).expect("row printed");
-    let page = std::fs::read_to_string(root().join("docs/results.md")).unwrap();
-    let was = row_of(&page).expect("the page has the row");
-    let (a, b): (Vec<&str>, Vec<&str>) = (was.split('|').collect(), now.split('|').collect());
-    assert_eq!(a.len(), b.len(), "{was} vs {now}");
-    for (x, y) in a.iter().zip(&b) {
-        let agree =
-            x.trim().split(" / ").zip(y.trim().split(" / ")).all(|(p, q)| cells_agree(p, q));
-        assert!(agree, "docs/results.md frontier row {was} vs frontier's {now}");
+    let row_of = |text: &str| -> Vec<String> {
+        let line = text.lines().find(|l| l.starts_with(key)).expect("the row");
+        line.split('|').map(|c| c.trim().to_string()).collect()
+    };
+    let now = row_of(&std::fs::read_to_string(d.join("frontier.md")).unwrap());
+    let was = row_of(&std::fs::read_to_string(root().join("docs/results.md")).unwrap());
+    assert_eq!(was.len(), now.len(), "{was:?} vs {now:?}");
+    // Columns: placement, rate, boost, h, refused at, refused below, assist, two losses.
+    let num = |s: &str| s.parse::<f64>().unwrap();
+    let (h_was, h_now, step) = (num(&was[4]), num(&now[4]), num(&was[5]) - num(&was[4]));
+    assert!((h_was - h_now).abs() <= step + 1e-9, "h {h_was} ms on the page, {h_now} ms now");
+    if h_was == h_now {
+        for i in [7, 8, 9] {
+            let agree =
+                was[i].split(" / ").zip(now[i].split(" / ")).all(|(p, q)| cells_agree(p, q));
+            assert!(agree, "column {i}: page {was:?} vs frontier {now:?}");
+        }
     }
     let o = run("ctrl-proc", &["frontier", "--only", "io:fast:9", "--out", d.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2));

@@ -3,8 +3,12 @@
 //! closed loop actually loses stability in simulation, so the certificate's conservatism is a
 //! number (docs/results.md, "Delay-dependent frontier").
 //!
-//! h is searched on a doubling ladder from [`H_START`] until the LMIs fail, then bisected
-//! [`BISECTIONS`] times: the reported h is certified, and the next step up was not.
+//! h is searched on a doubling ladder from [`H_START`] until the LMIs fail twice in a row,
+//! then bisected [`BISECTIONS`] times between the largest certified h and the first refusal
+//! above it: the reported h is certified, and the next step up was not. The solver does not
+//! always agree with monotonicity (with lambda fixed in the time unit h, the problems at two
+//! h are not nested, and clarabel can stop short at a small h that a larger one passes):
+//! refusals below the reported h are counted in the row, not hidden.
 
 use super::closed_loop::{run, LoopConfig};
 use super::metrics::metrics;
@@ -39,8 +43,10 @@ pub struct FrontierRow {
     pub boost: f64,
     /// Largest certified h (s); `None` when even [`H_START`] is not.
     pub h: Option<f64>,
-    /// The smallest h tried that was not certified (s), when one was.
+    /// The smallest h tried above the certified one that was not certified (s).
     pub h_refused: Option<f64>,
+    /// Ladder steps below the reported h that were refused.
+    pub refused_below: usize,
     /// Assist ratio of the law certified at h, at [`ASSIST_FREQS`].
     pub assist: Vec<f64>,
     /// Smallest delay (s) at which the simulated loop is no longer calm: constant, sawtooth.
@@ -117,14 +123,18 @@ pub fn row(
 ) -> Result<FrontierRow, RigError> {
     let try_h = |h: f64| certify(preset, p, placement, eps, boost, h);
     let mut best: Option<(f64, Certificate)> = None;
-    let mut refused = None;
+    let (mut refused, mut pending, mut refused_below) = (None, 0, 0);
     let mut h = H_START;
-    while h <= H_MAX {
+    while h <= H_MAX && pending < 2 {
         match try_h(h) {
-            Some(c) => best = Some((h, c)),
+            Some(c) => {
+                best = Some((h, c));
+                refused_below += pending;
+                (refused, pending) = (None, 0);
+            }
             None => {
-                refused = Some(h);
-                break;
+                refused = refused.or(Some(h));
+                pending += 1;
             }
         }
         h *= 2.0;
@@ -148,6 +158,7 @@ pub fn row(
         boost,
         h: best.as_ref().map(|b| b.0),
         h_refused: refused,
+        refused_below,
         assist: Vec::new(),
         loss_constant: None,
         loss_saw: None,
@@ -171,7 +182,7 @@ fn ms(v: Option<f64>) -> String {
 /// The frontier table in markdown.
 pub fn table(rows: &[FrontierRow]) -> String {
     let mut md = String::from(
-        "| placement | rate bound | boost ratio | certified h (ms) | refused at (ms) | assist 0.5 / 2 / 4 Hz | loses stability, constant delay (ms) | sawtooth delay (ms) |\n|---|---|---|---|---|---|---|---|\n",
+        "| placement | rate bound | boost ratio | certified h (ms) | refused at (ms) | refused below h | assist 0.5 / 2 / 4 Hz | loses stability, constant delay (ms) | sawtooth delay (ms) |\n|---|---|---|---|---|---|---|---|---|\n",
     );
     for r in rows {
         let assist = if r.assist.is_empty() {
@@ -187,10 +198,11 @@ pub fn table(rows: &[FrontierRow]) -> String {
         let never =
             |v: Option<f64>| if r.h.is_some() && v.is_none() { "> 500".to_string() } else { ms(v) };
         md.push_str(&format!(
-            "| {placement} | {rate} | {} | {} | {} | {assist} | {} | {} |\n",
+            "| {placement} | {rate} | {} | {} | {} | {} | {assist} | {} | {} |\n",
             r.boost,
             ms(r.h),
             ms(r.h_refused),
+            r.refused_below,
             never(r.loss_constant),
             never(r.loss_saw)
         ));
@@ -214,7 +226,7 @@ pub fn grid() -> Vec<(DesignPlacement, Option<f64>, f64)> {
 /// frontier.md: the heading the page's section is generated from, and the table.
 pub fn markdown(preset: &str, rows: &[FrontierRow]) -> String {
     format!(
-        "# Delay-dependent frontier\n\n## Frontier\n\nPreset {preset}, 80 A current limit, lambda = {LAMBDA}; h on a doubling ladder from {} ms, then {BISECTIONS} bisections. Assist and stability loss: 2 N·m sine, 8 s at 1 kHz, the delay on the placement's path (io: measurement), calm = bounded with ripple below 0.5 N·m at 2 Hz; sawtooth rate 0.9.\n\n{}",
+        "# Delay-dependent frontier\n\n## Frontier\n\nPreset {preset}, 80 A current limit, lambda = {LAMBDA}; h on a doubling ladder from {} ms, until two refusals in a row, then {BISECTIONS} bisections. Assist and stability loss: 2 N·m sine, 8 s at 1 kHz, the delay on the placement's path (io: measurement), calm = bounded with ripple below 0.5 N·m at 2 Hz; sawtooth rate 0.9.\n\n{}",
         H_START * 1e3,
         table(rows)
     )

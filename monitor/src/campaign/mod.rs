@@ -46,6 +46,8 @@ pub struct Row {
     pub overruns: u64,
     /// Periods on the watchdog's fallback (real time: answers that missed their window).
     pub fallback_periods: u64,
+    /// The round trip's p99.99 (µs): plant publish to command received, from summary.json.
+    pub round_trip_p9999_us: f64,
     pub wall_s: f64,
     pub error: String,
 }
@@ -74,6 +76,7 @@ impl Row {
             sample_gaps: 0,
             overruns: 0,
             fallback_periods: 0,
+            round_trip_p9999_us: f64::NAN,
             wall_s: wall,
             error: String::new(),
         };
@@ -91,6 +94,7 @@ impl Row {
                 row.sample_gaps = s.sample_gaps;
                 row.overruns = s.overruns;
                 row.fallback_periods = s.fallback_periods;
+                row.round_trip_p9999_us = s.round_trip_ns.p99_99 as f64 * 1e-3;
             }
             Ok(s) => row.error = s.failures.join("; "),
             Err(e) => row.error = e.msg.clone(),

@@ -8,6 +8,9 @@ use std::path::Path;
 #[serde(deny_unknown_fields)]
 pub struct Spec {
     pub name: String,
+    /// The report's title.
+    #[serde(default = "default_title")]
+    pub title: String,
     #[serde(default = "default_rate")]
     pub rate_hz: f64,
     /// Length of every run (s).
@@ -63,6 +66,10 @@ pub struct ControllerSpec {
     pub command: Vec<String>,
     /// The certificate whose region the maps outline (its placement and eps).
     pub certificate: Option<String>,
+}
+
+fn default_title() -> String {
+    "Delay independence on the running rig".into()
 }
 
 fn default_rate() -> f64 {
