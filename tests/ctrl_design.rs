@@ -109,6 +109,25 @@ fn an_io_certificate_poses_every_block_and_the_premise_range() {
     assert!(o.status.success(), "{}", stderr(&o));
 }
 
+/// The certificate `text` with `edit` applied is refused by `ctrl-proc check`: exit 2, one
+/// line containing `needle`.
+fn refused_after_edit(
+    d: &Path,
+    text: &str,
+    field: &str,
+    edit: Box<dyn Fn(&mut Value)>,
+    needle: &str,
+) {
+    let mut v = v_of(text);
+    edit(&mut v);
+    let bad = d.join(format!("bad_{field}.json"));
+    std::fs::write(&bad, v.to_string()).unwrap();
+    let o = run("ctrl-proc", &["check", "--cert", bad.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{field}: {}", stderr(&o));
+    assert!(stderr(&o).contains(needle), "{field}: {}", stderr(&o));
+    assert_eq!(stderr(&o).lines().count(), 1, "{field}: {}", stderr(&o));
+}
+
 #[test]
 fn a_tampered_certificate_is_refused_naming_the_field() {
     let d = scratch("ctrl_tamper");
@@ -159,15 +178,10 @@ fn a_tampered_certificate_is_refused_naming_the_field() {
             "field 'envelope'",
         ),
     ] {
-        let mut v = v_of(&text);
-        edit(&mut v);
-        let bad = d.join(format!("bad_{field}.json"));
-        std::fs::write(&bad, v.to_string()).unwrap();
-        let o = run("ctrl-proc", &["check", "--cert", bad.to_str().unwrap()]);
-        assert_eq!(o.status.code(), Some(2), "{field}: {}", stderr(&o));
-        assert!(stderr(&o).contains(needle), "{field}: {}", stderr(&o));
+        refused_after_edit(&d, &text, field, edit, needle);
     }
 
+    let bad = d.join("bad_q.json");
     std::fs::write(&bad, "{\"schema\": 1").unwrap();
     let o = run("ctrl-proc", &["check", "--cert", bad.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2));
@@ -428,14 +442,7 @@ fn a_delay_dependent_certificate_is_checked_from_its_matrices() {
             "field 'delay_dependent' must be present",
         ),
     ] {
-        let mut v = v_of(&text);
-        edit(&mut v);
-        let bad = d.join(format!("bad_{field}.json"));
-        std::fs::write(&bad, v.to_string()).unwrap();
-        let o = run("ctrl-proc", &["check", "--cert", bad.to_str().unwrap()]);
-        assert_eq!(o.status.code(), Some(2), "{field}: {}", stderr(&o));
-        assert!(stderr(&o).contains(needle), "{field}: {}", stderr(&o));
-        assert_eq!(stderr(&o).lines().count(), 1, "{field}: {}", stderr(&o));
+        refused_after_edit(&d, &text, field, edit, needle);
     }
 
     // u = k_b T_sen - sum h_j F_j x, T_sen = C x.

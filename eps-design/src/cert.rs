@@ -128,6 +128,9 @@ fn from_rows(
     Ok(DMatrix::from_fn(n_rows, n_cols, |i, j| r[i][j]))
 }
 
+/// Recomputed inequalities, X and the Y_j of a certificate.
+type Rechecked = (Vec<LmiCheck>, DMatrix<f64>, [DMatrix<f64>; 2]);
+
 /// A field of model matrices as stated, and as the design rebuilds them.
 type StatedMatrices<'a> = (&'static str, Vec<&'a Rows>, Vec<DMatrix<f64>>);
 
@@ -265,46 +268,7 @@ impl Certificate {
         let p = c.parameters(&origin)?;
         let design = Design::new(&p, c.placement, c.imax, c.kb);
         c.stated_fields_match(&design, &origin)?;
-        let t = c.objective_a.powi(2) / design.s_u.powi(2) * (1.0 + 1e-9);
-        let y = [
-            from_rows(c.Y.first().unwrap_or(&vec![]), "Y[0]", 1, 8, &origin)?,
-            from_rows(c.Y.get(1).unwrap_or(&vec![]), "Y[1]", 1, 8, &origin)?,
-        ];
-        let x = from_rows(&c.X, "X", 8, 8, &origin)?;
-        let q = symmetric(from_rows(&c.Q, "Q", 8, 8, &origin)?, "Q", &origin)?;
-        let (recomputed, x) = match (c.method, &c.delay_dependent) {
-            (Method::DelayIndependent, None) => {
-                let d = Decision { x: symmetric(x, "X", &origin)?, q, y: y.clone(), t };
-                (check(&design, &d), d.x)
-            }
-            (Method::DelayDependent, Some(dd)) => {
-                let route = c.delay_dependent_route(design.clone(), dd, &origin)?;
-                let sym = |r: &Rows, what: &str| {
-                    symmetric(from_rows(r, what, 8, 8, &origin)?, what, &origin)
-                };
-                let d = DdDecision {
-                    x,
-                    p: sym(&dd.P, "delay_dependent.P")?,
-                    q,
-                    s: sym(&dd.S, "delay_dependent.S")?,
-                    r: sym(&dd.R, "delay_dependent.R")?,
-                    s12: from_rows(&dd.S12, "delay_dependent.S12", 16, 16, &origin)?,
-                    y: y.clone(),
-                    t,
-                };
-                if route.eps.is_none() && d.q.amax() != 0.0 {
-                    return Err(RigError::usage(format!(
-                        "{origin}: field 'Q' must be zero: a certificate without a rate bound has no Q term"
-                    )));
-                }
-                (check_all(&route.inequalities(&d)), d.x)
-            }
-            _ => {
-                return Err(RigError::usage(format!(
-                    "{origin}: field 'delay_dependent' must be present exactly when 'method' is \"delay-dependent\""
-                )))
-            }
-        };
+        let (recomputed, x, y) = c.recheck(&design, &origin)?;
         if let Some(bad) = recomputed.iter().find(|l| !l.satisfied) {
             return Err(RigError::usage(format!(
                 "{origin}: inequality '{}' does not hold for the recorded matrices (eigenvalues {:.3e}..{:.3e})",
@@ -331,6 +295,52 @@ impl Certificate {
             }
         }
         Ok(c)
+    }
+
+    /// Every inequality of the certificate's method recomputed from its recorded matrices,
+    /// with X and Y for the gains' check.
+    fn recheck(&self, design: &Design, origin: &str) -> Result<Rechecked, RigError> {
+        let t = self.objective_a.powi(2) / design.s_u.powi(2) * (1.0 + 1e-9);
+        let y = [
+            from_rows(self.Y.first().unwrap_or(&vec![]), "Y[0]", 1, 8, origin)?,
+            from_rows(self.Y.get(1).unwrap_or(&vec![]), "Y[1]", 1, 8, origin)?,
+        ];
+        let x = from_rows(&self.X, "X", 8, 8, origin)?;
+        let q = symmetric(from_rows(&self.Q, "Q", 8, 8, origin)?, "Q", origin)?;
+        let (recomputed, x) = match (self.method, &self.delay_dependent) {
+            (Method::DelayIndependent, None) => {
+                let d = Decision { x: symmetric(x, "X", origin)?, q, y: y.clone(), t };
+                (check(design, &d), d.x)
+            }
+            (Method::DelayDependent, Some(dd)) => {
+                let route = self.delay_dependent_route(design.clone(), dd, origin)?;
+                let sym = |r: &Rows, what: &str| {
+                    symmetric(from_rows(r, what, 8, 8, origin)?, what, origin)
+                };
+                let d = DdDecision {
+                    x,
+                    p: sym(&dd.P, "delay_dependent.P")?,
+                    q,
+                    s: sym(&dd.S, "delay_dependent.S")?,
+                    r: sym(&dd.R, "delay_dependent.R")?,
+                    s12: from_rows(&dd.S12, "delay_dependent.S12", 16, 16, origin)?,
+                    y: y.clone(),
+                    t,
+                };
+                if route.eps.is_none() && d.q.amax() != 0.0 {
+                    return Err(RigError::usage(format!(
+                        "{origin}: field 'Q' must be zero: a certificate without a rate bound has no Q term"
+                    )));
+                }
+                (check_all(&route.inequalities(&d)), d.x)
+            }
+            _ => {
+                return Err(RigError::usage(format!(
+                    "{origin}: field 'delay_dependent' must be present exactly when 'method' is \"delay-dependent\""
+                )))
+            }
+        };
+        Ok((recomputed, x, y))
     }
 
     /// Every field the certificate states besides its decision matrices must be what the

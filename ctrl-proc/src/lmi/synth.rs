@@ -22,12 +22,7 @@ impl Synthesis {
 
     /// What the solver said, as the certificate records it.
     pub fn report(&self) -> SolverReport {
-        SolverReport {
-            name: "clarabel 0.11".into(),
-            status: format!("{:?}", self.result.status),
-            iterations: self.result.iterations,
-            solve_time_s: self.result.solve_time,
-        }
+        report_of(&self.result)
     }
 
     /// The certificate of this synthesis of `design` for parameters `p` of `preset`.
@@ -41,6 +36,16 @@ impl Synthesis {
             self.success(),
             self.report(),
         )
+    }
+}
+
+/// What clarabel said about a solve, as a certificate records it.
+fn report_of(r: &SdpResult) -> SolverReport {
+    SolverReport {
+        name: "clarabel 0.11".into(),
+        status: format!("{:?}", r.status),
+        iterations: r.iterations,
+        solve_time_s: r.solve_time,
     }
 }
 
@@ -73,12 +78,7 @@ impl DdSynthesis {
     }
 
     pub fn report(&self) -> SolverReport {
-        SolverReport {
-            name: "clarabel 0.11".into(),
-            status: format!("{:?}", self.result.status),
-            iterations: self.result.iterations,
-            solve_time_s: self.result.solve_time,
-        }
+        report_of(&self.result)
     }
 
     /// The certificate of this synthesis for parameters `p` of `preset`.
