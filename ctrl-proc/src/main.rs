@@ -60,9 +60,13 @@ struct FrontierArgs {
     /// Only the rows matching PLACEMENT:RATE:BOOST (RATE a number or fast), e.g. io:fast:2.5.
     #[arg(long)]
     only: Option<String>,
-    /// Rewrite the page's frontier section (docs/results.md) from the run.
+    /// Rewrite the page's frontier section (docs/results.md) and its figure from the run.
     #[arg(long)]
     doc: Option<PathBuf>,
+    /// Compute nothing: assemble the rows of earlier runs' folders (each with a
+    /// frontier.json, e.g. one --only row per batch job) in the grid's order.
+    #[arg(long, num_args = 1.., conflicts_with = "only")]
+    merge: Vec<PathBuf>,
 }
 
 #[derive(Args)]
@@ -442,7 +446,7 @@ fn paper_sim(a: PaperSimArgs) -> Result<(), RigError> {
 
 /// `paper-sim --doc`: the page's generated tables and figures from the run in `out`.
 fn frontier(a: FrontierArgs) -> Result<(), RigError> {
-    use ctrl_proc::sim::frontier::{grid, markdown, row};
+    use ctrl_proc::sim::frontier::{assemble, grid, markdown, plot, row, FrontierRow};
     let p = Params::resolve(&a.preset, None, &[])?;
     let label = |pl: DesignPlacement, eps: Option<f64>, boost: f64| {
         let pl = if pl == DesignPlacement::Io { "io" } else { "paper" };
@@ -459,17 +463,30 @@ fn frontier(a: FrontierArgs) -> Result<(), RigError> {
         )));
     }
     let mut rows = Vec::new();
-    for (pl, eps, boost) in cells {
-        let r = row(&a.preset, &p, pl, eps, boost)?;
-        eprintln!("ctrl-proc: {} certified up to {:?} s", label(pl, eps, boost), r.h);
-        rows.push(r);
+    if a.merge.is_empty() {
+        for (pl, eps, boost) in cells {
+            let r = row(&a.preset, &p, pl, eps, boost)?;
+            eprintln!("ctrl-proc: {} certified up to {:?} s", label(pl, eps, boost), r.h);
+            rows.push(r);
+        }
     }
+    for dir in &a.merge {
+        let file = dir.join("frontier.json");
+        let text = std::fs::read_to_string(&file)
+            .map_err(|e| RigError::usage(format!("--merge {}: {e}", file.display())))?;
+        let part: Vec<FrontierRow> = serde_json::from_str(&text).map_err(|e| {
+            RigError::usage(format!("--merge {}: not a frontier.json: {e}", file.display()))
+        })?;
+        rows.extend(part);
+    }
+    let rows = assemble(rows);
     let io = |p: &Path, e: std::io::Error| RigError::usage(format!("--out {}: {e}", p.display()));
     std::fs::create_dir_all(&a.out).map_err(|e| io(&a.out, e))?;
     let md = markdown(&a.preset, &rows);
     std::fs::write(a.out.join("frontier.md"), &md).map_err(|e| io(&a.out, e))?;
     let json = serde_json::to_string_pretty(&rows).map_err(|e| RigError::run(e.to_string()))?;
     std::fs::write(a.out.join("frontier.json"), json).map_err(|e| io(&a.out, e))?;
+    plot(&a.out.join("frontier.png"), &rows)?;
     print!("{md}");
     if let Some(page) = &a.doc {
         let io = |e: std::io::Error| RigError::usage(format!("--doc {}: {e}", page.display()));
@@ -477,6 +494,9 @@ fn frontier(a: FrontierArgs) -> Result<(), RigError> {
         let new = ctrl_proc::sim::doc::update_sections(&text, &md, &ctrl_proc::sim::doc::FRONTIER)
             .map_err(|e| RigError::usage(format!("--doc {}: {e}", page.display())))?;
         std::fs::write(page, new).map_err(io)?;
+        let figures = page.parent().unwrap_or(Path::new(".")).join("figures");
+        std::fs::create_dir_all(&figures).map_err(io)?;
+        std::fs::copy(a.out.join("frontier.png"), figures.join("frontier.png")).map_err(io)?;
     }
     Ok(())
 }

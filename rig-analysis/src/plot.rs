@@ -27,8 +27,18 @@ fn plot_err(path: &Path, e: impl std::fmt::Display) -> RigError {
     RigError::run(format!("{}: cannot draw: {e}", path.display()))
 }
 
-/// Draws panels side by side, each with its own y range, into a PNG.
+/// Draws panels side by side, each with its own y range, into a PNG; the x axis is time.
 pub fn panels(path: &Path, y_label: &str, panels: &[Panel]) -> Result<(), RigError> {
+    panels_xy(path, "t (s)", y_label, panels)
+}
+
+/// As [`panels`], with the x axis named `x_label`.
+pub fn panels_xy(
+    path: &Path,
+    x_label: &str,
+    y_label: &str,
+    panels: &[Panel],
+) -> Result<(), RigError> {
     ensure_font();
     let width = 640 * panels.len() as u32;
     let root = BitMapBackend::new(path, (width, 420)).into_drawing_area();
@@ -42,6 +52,10 @@ pub fn panels(path: &Path, y_label: &str, panels: &[Panel]) -> Result<(), RigErr
                 y_lo = y_lo.min(*v);
                 y_hi = y_hi.max(*v);
             }
+        }
+        if y_lo == y_hi {
+            // A constant curve: a range from zero to it, so that it is drawn inside the frame.
+            (y_lo, y_hi) = (y_lo.min(0.0), y_hi.max(0.0));
         }
         if y_lo.partial_cmp(&y_hi) != Some(std::cmp::Ordering::Less) {
             (y_lo, y_hi) = (-1.0, 1.0);
@@ -66,7 +80,7 @@ pub fn panels(path: &Path, y_label: &str, panels: &[Panel]) -> Result<(), RigErr
         chart
             .configure_mesh()
             .max_light_lines(2)
-            .x_desc("t (s)")
+            .x_desc(x_label)
             .y_desc(y_label)
             .label_style(("sans-serif", 14))
             .draw()

@@ -19,8 +19,10 @@ use eps_design::lmi::delay_dependent::DelayDependent;
 use eps_design::lmi::design::{Design, DesignPlacement};
 use plant_proc::signals::DriverTorque;
 use plant_proc::Params;
+use rig_analysis::plot::{panels_xy, Panel};
 use rig_vocab::{DelayProfile, RigError};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
 
 /// First delay bound tried (s).
 pub const H_START: f64 = 0.5e-3;
@@ -34,7 +36,7 @@ pub const LAMBDA: f64 = 0.1;
 pub const ASSIST_FREQS: [f64; 3] = [0.5, 2.0, 4.0];
 
 /// One row of the frontier.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct FrontierRow {
     pub placement: DesignPlacement,
     /// Rate bound; `None`: fast-varying.
@@ -214,8 +216,8 @@ pub fn table(rows: &[FrontierRow]) -> String {
 pub fn grid() -> Vec<(DesignPlacement, Option<f64>, f64)> {
     let mut out = Vec::new();
     for placement in [DesignPlacement::Io, DesignPlacement::Paper] {
-        for eps in [Some(0.5), None] {
-            for boost in [0.3, 1.0, 2.5] {
+        for eps in [Some(0.0), Some(0.5), None] {
+            for boost in [0.3, 1.0, 2.5, 3.0] {
                 out.push((placement, eps, boost));
             }
         }
@@ -230,4 +232,35 @@ pub fn markdown(preset: &str, rows: &[FrontierRow]) -> String {
         H_START * 1e3,
         table(rows)
     )
+}
+
+/// Rows computed apart (`--only`, one job each) in the grid's order, each cell once.
+pub fn assemble(mut rows: Vec<FrontierRow>) -> Vec<FrontierRow> {
+    let g = grid();
+    let at = |r: &FrontierRow| {
+        g.iter().position(|&(pl, e, b)| pl == r.placement && e == r.eps && b == r.boost)
+    };
+    rows.sort_by_key(|r| at(r).unwrap_or(usize::MAX));
+    rows.dedup_by(|a, b| at(a) == at(b));
+    rows
+}
+
+/// frontier.png: the certified h against the boost ratio, a curve per io rate bound (the
+/// paper placement certifies none).
+pub fn plot(path: &Path, rows: &[FrontierRow]) -> Result<(), RigError> {
+    let mut curves: Vec<(String, Vec<f64>, Vec<f64>)> = Vec::new();
+    for r in rows.iter().filter(|r| r.placement == DesignPlacement::Io) {
+        let name = format!("io, rate {}", r.eps.map_or("any".to_string(), |e| e.to_string()));
+        let h = r.h.map_or(0.0, |h| h * 1e3);
+        match curves.iter_mut().find(|c| c.0 == name) {
+            Some(c) => {
+                c.1.push(r.boost);
+                c.2.push(h);
+            }
+            None => curves.push((name, vec![r.boost], vec![h])),
+        }
+    }
+    let series = curves.iter().map(|(n, x, y)| (n.as_str(), x.as_slice(), y.as_slice())).collect();
+    let panel = Panel { title: "largest certified h (0: none)".into(), series };
+    panels_xy(path, "boost ratio", "h (ms)", &[panel])
 }
