@@ -383,6 +383,40 @@ pub fn run(scenario_path: &Path, out: &Path, flags: &RunFlags) -> Result<Summary
     Ok(summary)
 }
 
+/// The plant's and the controller's command lines; a scenario's own plant flags are
+/// validated by the plant binary first (exit 2 naming the scenario field).
+fn command_lines(
+    sc: &Scenario,
+    bin: &Path,
+    scenario_dir: &Path,
+    instance: &str,
+) -> Result<(Vec<String>, Vec<String>), RigError> {
+    let ctrl_cmd = sc.controller_command(bin, scenario_dir);
+    let mut plant_cmd = vec![bin.join("plant-proc").display().to_string()];
+    plant_cmd.extend(sc.plant_args(instance));
+    if !sc.plant_args.is_empty() {
+        check_plant_args(sc, &plant_cmd)?;
+    }
+    Ok((plant_cmd, ctrl_cmd))
+}
+
+/// The rig's name at start: the one `monitor set-delay`, `fault`, `stop` and `swap` take
+/// (--instance).
+fn announce(sc: &Scenario, instance: &str) {
+    eprintln!(
+        "monitor: rig '{instance}': {} ({}, {} Hz, {} s)",
+        sc.name, sc.mode, sc.rate_hz, sc.duration
+    );
+}
+
+/// The scenario's pass criteria judged against the summary's own figures.
+fn judge_checks(sc: &Scenario, summary: &mut Summary) {
+    if !sc.checks.is_empty() {
+        let figures = serde_json::to_value(&*summary).unwrap_or_default();
+        summary.checks = sc.checks.iter().map(|c| c.judge(&figures)).collect();
+    }
+}
+
 /// Runs a loaded scenario whose `{scenario}` folder is `scenario_dir`.
 pub fn run_scenario(
     sc: &Scenario,
@@ -401,12 +435,7 @@ pub fn run_scenario(
 
     // 1. start
     let bin = bin_dir();
-    let ctrl_cmd = sc.controller_command(&bin, scenario_dir);
-    let mut plant_cmd = vec![bin.join("plant-proc").display().to_string()];
-    plant_cmd.extend(sc.plant_args(&instance));
-    if !sc.plant_args.is_empty() {
-        check_plant_args(sc, &plant_cmd)?;
-    }
+    let (plant_cmd, ctrl_cmd) = command_lines(sc, &bin, scenario_dir, &instance)?;
     // The monitor's own core (scenario monitor_cpu); what it starts keeps the set it had.
     let launch = Launch {
         instance: instance.clone(),
@@ -415,11 +444,7 @@ pub fn run_scenario(
     };
     shm_schema::os::pin(sc.monitor_cpu, "monitor");
     if opts.progress {
-        // The name `monitor set-delay`, `fault`, `stop` and `swap` take (--instance).
-        eprintln!(
-            "monitor: rig '{instance}': {} ({}, {} Hz, {} s)",
-            sc.name, sc.mode, sc.rate_hz, sc.duration
-        );
+        announce(sc, &instance);
     }
     let started = Instant::now();
     let (mut kids, plant_cmd) = Children::start(&launch, &plant_cmd, &ctrl_cmd)?;
@@ -464,10 +489,7 @@ pub fn run_scenario(
         started,
     };
     let mut summary = summary::build(sc, &params, what, &w, sw, &kids, interrupted);
-    if !sc.checks.is_empty() {
-        let figures = serde_json::to_value(&summary).unwrap_or_default();
-        summary.checks = sc.checks.iter().map(|c| c.judge(&figures)).collect();
-    }
+    judge_checks(sc, &mut summary);
     // 5. write
     write_outputs(sc, out, opts, &mut summary, &w)?;
     Ok(summary)

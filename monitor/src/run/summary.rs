@@ -229,19 +229,18 @@ pub fn build(
     let unrecorded = tally.unrecorded();
     let in_flight = unrecorded.iter().filter(|k| killed_in_flight(**k, &sw.records)).count() as u64;
     let last = tally.last.as_ref();
-    let t: Vec<f64> = ss.iter().map(|s| s.t).collect();
-    let x: Vec<plant_proc::model::State> = ss.iter().map(|s| s.x_true.into()).collect();
-    let ts: Vec<f64> = ss.iter().map(|s| s.t_sen_true).collect();
-    let t_off = sc.excitation_end.unwrap_or(sc.duration);
-    let verdict = verdict(
-        params,
-        &t,
-        &x,
-        &ts,
-        sc.excitation_end,
-        sc.excitation_freq(),
-        sc.ripple_from.unwrap_or(t_off / 2.0),
-    );
+    let unrecorded_commands = unrecorded.len() as u64 - in_flight;
+    let failures = run_failures(
+        kids.plant_exit,
+        kids.ctrl_exit,
+        interrupted,
+        sw.error.as_deref(),
+        tally.samples,
+        w.done(),
+    )
+    .into_iter()
+    .chain(record_failure(unrecorded_commands, tally.commands))
+    .collect();
     Summary {
         scenario: sc.name.clone(),
         instance: what.instance,
@@ -263,7 +262,7 @@ pub fn build(
         late_commands: last.map_or(0, |s| s.late_commands),
         foreign_commands: last.map_or(0, |s| s.foreign_commands),
         foreign_pids: w.foreign_pids.clone(),
-        unrecorded_commands: unrecorded.len() as u64 - in_flight,
+        unrecorded_commands,
         killed_in_flight: in_flight,
         fallback_periods: tally.fallback_periods,
         held_periods: tally.held_periods,
@@ -278,7 +277,7 @@ pub fn build(
         dropout_periods: tally.dropout_periods,
         delay_check: check_delays(sc, params, &w.live_delays, ss),
         live_controls: w.live_controls.clone(),
-        verdict,
+        verdict: run_verdict(sc, params, ss),
         swaps: sw.records,
         census_start: sw.census_start,
         census_end: sw.census_end,
@@ -288,19 +287,26 @@ pub fn build(
         interrupted,
         completed: w.done(),
         wall_s: what.started.elapsed().as_secs_f64(),
-        failures: run_failures(
-            kids.plant_exit,
-            kids.ctrl_exit,
-            interrupted,
-            sw.error.as_deref(),
-            tally.samples,
-            w.done(),
-        )
-        .into_iter()
-        .chain(record_failure(unrecorded.len() as u64 - in_flight, tally.commands))
-        .collect(),
+        failures,
         checks: Vec::new(),
     }
+}
+
+/// The stability verdict (docs/stability.md) from the recorded samples' true states.
+fn run_verdict(sc: &Scenario, params: &plant_proc::Params, ss: &[PlantSample]) -> Verdict {
+    let t: Vec<f64> = ss.iter().map(|s| s.t).collect();
+    let x: Vec<plant_proc::model::State> = ss.iter().map(|s| s.x_true.into()).collect();
+    let ts: Vec<f64> = ss.iter().map(|s| s.t_sen_true).collect();
+    let t_off = sc.excitation_end.unwrap_or(sc.duration);
+    verdict(
+        params,
+        &t,
+        &x,
+        &ts,
+        sc.excitation_end,
+        sc.excitation_freq(),
+        sc.ripple_from.unwrap_or(t_off / 2.0),
+    )
 }
 
 #[cfg(test)]
