@@ -314,7 +314,7 @@ fn synth_delay_dependent(
         Some(l) => return Err(RigError::usage(format!("--lambda must be positive, got {l}"))),
         None => LAMBDAS.to_vec(),
     };
-    let kb = boost / (p.G_g * p.K_a);
+    let kb = ctrl_proc::law::Boost::gain_for_ratio(p, boost);
     let base = Design::new(p, placement, imax, kb);
     let eps = (!a.fast).then_some(p.eps);
     let s = synthesize_dd_search(&base, h, eps, &lambdas);

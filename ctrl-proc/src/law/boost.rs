@@ -19,6 +19,12 @@ impl Default for Boost {
 }
 
 impl Boost {
+    /// The gain k_b (A/(N·m)) whose assist torque at the pinion is `ratio` times T_sen:
+    /// G_g K_a k_b = ratio (`synth --boost`, the frontier's boost ratios).
+    pub fn gain_for_ratio(p: &plant_proc::Params, ratio: f64) -> f64 {
+        ratio / (p.G_g * p.K_a)
+    }
+
     /// The boost with gain `kb` (A/(N·m)) at speed `v`, keeping the default shape.
     pub fn with_gain_at(kb: f64, v: f64) -> Self {
         let v_0 = Self::default().v_0;

@@ -172,7 +172,12 @@ mod tests {
     #[test]
     fn a_boosted_io_design_is_certified_for_2_ms_of_fast_varying_delay() {
         let p = Params::preset(Preset::Realistic);
-        let base = Design::new(&p, DesignPlacement::Io, Some(80.0), 2.5 / (p.G_g * p.K_a));
+        let base = Design::new(
+            &p,
+            DesignPlacement::Io,
+            Some(80.0),
+            crate::law::Boost::gain_for_ratio(&p, 2.5),
+        );
         let s = synthesize_dd(DelayDependent { base, h: 2e-3, eps: None, lambda: 0.1 });
         assert!(s.success(), "{:?}", s.checks.iter().filter(|c| !c.satisfied).collect::<Vec<_>>());
         let cert = s.certificate("realistic", &p);
@@ -190,7 +195,12 @@ mod tests {
     #[test]
     fn a_boosted_io_design_is_not_certified_for_200_ms() {
         let p = Params::preset(Preset::Realistic);
-        let base = Design::new(&p, DesignPlacement::Io, Some(80.0), 2.5 / (p.G_g * p.K_a));
+        let base = Design::new(
+            &p,
+            DesignPlacement::Io,
+            Some(80.0),
+            crate::law::Boost::gain_for_ratio(&p, 2.5),
+        );
         let s = synthesize_dd(DelayDependent { base, h: 0.2, eps: None, lambda: 0.1 });
         assert!(!s.success());
     }

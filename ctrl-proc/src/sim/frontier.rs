@@ -65,7 +65,7 @@ fn certify(
     boost: f64,
     h: f64,
 ) -> Option<Certificate> {
-    let kb = boost / (p.G_g * p.K_a);
+    let kb = crate::law::Boost::gain_for_ratio(p, boost);
     let base = Design::new(p, placement, Some(rig_vocab::defaults::CURRENT_LIMIT_A), kb);
     let s = synthesize_dd(DelayDependent { base, h, eps, lambda: LAMBDA });
     s.success().then(|| s.certificate(preset, p))

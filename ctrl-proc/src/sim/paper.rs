@@ -269,7 +269,7 @@ fn designs(
 ) -> Result<(Option<Pdc>, Option<Pdc>), RigError> {
     let (paper_cert, _) = design_pdc(preset, p, DesignPlacement::Paper, cfg.kb, cfg.imax);
     let (cert, pdc) = design_pdc(preset, p, DesignPlacement::Io, cfg.kb, cfg.imax);
-    let kb = cfg.dd_boost / (p.G_g * p.K_a);
+    let kb = Boost::gain_for_ratio(p, cfg.dd_boost);
     let base = Design::new(p, DesignPlacement::Io, Some(cfg.imax), kb);
     let dd = synthesize_dd(DelayDependent { base, h: cfg.dd_h, eps: None, lambda: LAMBDA });
     let dd_cert = dd.certificate(preset, p);
