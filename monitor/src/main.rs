@@ -43,6 +43,10 @@ enum Cmd {
         /// Override the scenario's duration (s): the same as --set duration=S.
         #[arg(long)]
         duration: Option<f64>,
+        /// Serve the run live over the Foxglove WebSocket protocol while it goes on (default
+        /// address 127.0.0.1:8765; port 0 picks a free one, printed at start).
+        #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = "127.0.0.1:8765")]
+        live: Option<std::net::SocketAddr>,
     },
     /// Sweep a grid of lockstep runs (delay bound, rate, placement, controller, ...) in
     /// parallel; write runs.csv, stability maps and a report.
@@ -166,9 +170,10 @@ fn us(ns: u64) -> f64 {
 /// error before or while running (its own exit code).
 fn main() -> ExitCode {
     let done = match Cli::parse().cmd {
-        Cmd::Run { scenario, out, checks, force, allow_any_swap, mut set, duration } => {
+        Cmd::Run { scenario, out, checks, force, allow_any_swap, mut set, duration, live } => {
             set.extend(duration.map(|d| format!("duration={d:?}")));
-            run(&scenario, out, &monitor::run::RunFlags { checks, force, allow_any_swap, set })
+            let flags = monitor::run::RunFlags { checks, force, allow_any_swap, set, live };
+            run(&scenario, out, &flags)
         }
         Cmd::Campaign { spec, out, doc, jobs } => campaign(spec, out, doc, jobs),
         Cmd::List => list(),

@@ -42,11 +42,44 @@ impl Figure {
         }
     }
 
-    /// (value, count) per bucket of linear width `step` ns, for a histogram plot.
-    pub fn buckets(&self, step: u64) -> Vec<(u64, u64)> {
+    /// Every recorded value at the histogram's resolution (3 significant digits) and its
+    /// count: the histogram itself, which a later reader can merge or overlay.
+    pub fn recorded(&self) -> Vec<(u64, u64)> {
+        self.0.iter_recorded().map(|v| (v.value_iterated_to(), v.count_at_value())).collect()
+    }
+
+    /// (upper edge, count) per bucket, the buckets growing by `ratio` from 1 ns, for a plot
+    /// on a log axis; empty buckets left out.
+    pub fn log_buckets(&self, ratio: f64) -> Vec<(u64, u64)> {
+        if self.0.is_empty() {
+            return Vec::new();
+        }
         self.0
-            .iter_linear(step.max(1))
+            .iter_log(1, ratio)
             .map(|v| (v.value_iterated_to(), v.count_since_last_iteration()))
+            .filter(|(_, n)| *n > 0)
             .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_recorded_histogram_and_its_log_buckets_hold_every_value() {
+        let mut f = Figure::default();
+        for ns in [2_000, 2_001, 2_100, 1_000_000, 4_000_000] {
+            f.record(ns);
+        }
+        let r = f.recorded();
+        assert_eq!(r.iter().map(|(_, n)| n).sum::<u64>(), 5);
+        // Three significant digits: 2000 and 2001 share a bucket.
+        assert_eq!(r.len(), 4, "{r:?}");
+        assert_eq!(r[0], (2_001, 2), "{r:?}");
+        let b = f.log_buckets(1.25);
+        assert_eq!(b.iter().map(|(_, n)| n).sum::<u64>(), 5);
+        assert!(b.windows(2).all(|w| w[0].0 < w[1].0));
+        assert!(Figure::default().log_buckets(1.25).is_empty());
     }
 }

@@ -108,3 +108,63 @@ pub fn panels_xy(
     }
     root.present().map_err(|e| plot_err(path, e))
 }
+
+/// Latency histograms as cyclictest users read them: count on a log axis against the
+/// latency in µs on a log axis, one curve per figure of (µs, count) points.
+pub fn histograms(
+    path: &Path,
+    title: &str,
+    curves: &[(&str, Vec<(f64, f64)>)],
+) -> Result<(), RigError> {
+    use plotters::coord::combinators::IntoLogRange;
+    ensure_font();
+    let root = BitMapBackend::new(path, (900, 520)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| plot_err(path, e))?;
+    let points = || curves.iter().flat_map(|(_, c)| c.iter());
+    let x_lo = points().map(|p| p.0).fold(f64::INFINITY, f64::min);
+    let x_hi = points().map(|p| p.0).fold(f64::NEG_INFINITY, f64::max);
+    let y_hi = points().map(|p| p.1).fold(1.0, f64::max);
+    // An empty run still gets a frame: 1 µs to 1 ms.
+    let (x_lo, x_hi) = if x_lo < x_hi { (x_lo * 0.8, x_hi * 1.25) } else { (1e-3, 1e3) };
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 20))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(64)
+        .build_cartesian_2d((x_lo..x_hi).log_scale(), (0.5..y_hi * 2.0).log_scale())
+        .map_err(|e| plot_err(path, e))?;
+    chart
+        .configure_mesh()
+        .x_desc("latency (µs, log scale)")
+        .y_desc("count (log scale)")
+        .label_style(("sans-serif", 14))
+        .draw()
+        .map_err(|e| plot_err(path, e))?;
+    let colors = [
+        RGBColor(200, 30, 30),
+        RGBColor(20, 80, 200),
+        RGBColor(30, 150, 60),
+        RGBColor(220, 140, 0),
+        RGBColor(120, 40, 160),
+        RGBColor(90, 90, 90),
+    ];
+    for (k, (name, c)) in curves.iter().enumerate().filter(|(_, (_, c))| !c.is_empty()) {
+        let color = colors[k % colors.len()];
+        chart
+            .draw_series(LineSeries::new(c.iter().copied(), color.stroke_width(2)))
+            .map_err(|e| plot_err(path, e))?
+            .label(*name)
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
+            });
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 14))
+        .draw()
+        .map_err(|e| plot_err(path, e))?;
+    root.present().map_err(|e| plot_err(path, e))
+}

@@ -2,7 +2,7 @@
 //! schema and messages, and docs/run-folder.md's completeness test all read, so that a file
 //! never names a field differently from another.
 
-use crate::PlantSample;
+use crate::{name_of, CurrentCommand, PlantSample};
 use rig_vocab::{N_STATES, STATE_NAMES};
 use std::borrow::Cow;
 use std::fmt;
@@ -39,6 +39,8 @@ pub enum Value {
     Float(f64),
     Int(i64),
     UInt(u64),
+    /// A controller's name (NUL-padded ASCII).
+    Name([u8; 16]),
 }
 
 impl fmt::Display for Value {
@@ -47,6 +49,7 @@ impl fmt::Display for Value {
             Self::Float(v) => write!(f, "{v}"),
             Self::Int(v) => write!(f, "{v}"),
             Self::UInt(v) => write!(f, "{v}"),
+            Self::Name(n) => f.write_str(&name_of(n)),
         }
     }
 }
@@ -122,12 +125,47 @@ impl SampleColumn {
             XTrue(i) => Float(s.x_true[i]),
         }
     }
+}
 
-    /// Its JSON-schema type.
-    pub fn json_type(self) -> &'static str {
-        match self.get(&PlantSample::default()) {
-            Value::Float(_) => "number",
-            _ => "integer",
+/// One recorded field of a `CurrentCommand`: commands.csv's columns.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CommandColumn {
+    AnswersSeq,
+    IM,
+    TRecvNs,
+    TPubNs,
+    ExecNs,
+    Controller,
+}
+
+/// Every command column, in commands.csv's order.
+pub fn command_columns() -> impl Iterator<Item = CommandColumn> {
+    use CommandColumn::*;
+    [AnswersSeq, IM, TRecvNs, TPubNs, ExecNs, Controller].into_iter()
+}
+
+impl CommandColumn {
+    pub fn name(self) -> &'static str {
+        use CommandColumn::*;
+        match self {
+            AnswersSeq => "answers_seq",
+            IM => "i_m",
+            TRecvNs => "t_recv_ns",
+            TPubNs => "t_pub_ns",
+            ExecNs => "exec_ns",
+            Controller => "controller",
+        }
+    }
+
+    pub fn get(self, c: &CurrentCommand) -> Value {
+        use CommandColumn::*;
+        match self {
+            AnswersSeq => Value::UInt(c.answers_seq),
+            IM => Value::Float(c.i_m),
+            TRecvNs => Value::UInt(c.t_recv_ns),
+            TPubNs => Value::UInt(c.t_pub_ns),
+            ExecNs => Value::UInt(c.exec_ns),
+            Controller => Value::Name(c.controller),
         }
     }
 }
@@ -166,7 +204,5 @@ mod tests {
         assert_eq!(SampleColumn::USeq.get(&s), Value::Int(-1));
         assert_eq!(SampleColumn::U.get(&s).to_string(), "1.5");
         assert_eq!(SampleColumn::WakeLatencyNs.get(&s).to_string(), "-3");
-        assert_eq!(SampleColumn::U.json_type(), "number");
-        assert_eq!(SampleColumn::Flags.json_type(), "integer");
     }
 }

@@ -38,25 +38,6 @@ fn lockstep_run_equals_the_offline_simulation() {
     assert!(worst <= 1e-9, "lockstep differs from offline by {worst:e}");
     let moved = ra.iter().map(|r| r[col(&ha, "T_sen")].abs()).fold(0.0, f64::max);
     assert!(moved > 1.0, "the run must steer ({moved})");
-
-    // The MCAP file holds every sample and command, with schemas, readable back.
-    let bytes = std::fs::read(out.join("run.mcap")).unwrap();
-    let (mut n_s, mut n_c) = (0, 0);
-    for m in mcap::MessageStream::new(&bytes).unwrap() {
-        let m = m.unwrap();
-        let schema = m.channel.schema.as_ref().expect("every channel has a schema");
-        assert_eq!(schema.encoding, "jsonschema");
-        let v: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
-        match m.channel.topic.as_str() {
-            "/plant/sample" => {
-                assert_eq!(v["seq"], n_s);
-                n_s += 1;
-            }
-            "/ctrl/command" => n_c += 1,
-            t => panic!("unexpected topic {t}"),
-        }
-    }
-    assert_eq!((n_s, n_c), (3001, 3001));
 }
 
 /// `monitor compare`: a controller build against another on one lockstep scenario. The same

@@ -11,5 +11,6 @@ mod gating;
 mod handshake;
 mod live_control;
 mod realtime;
+mod recording;
 mod robustness;
 mod swaps;

@@ -163,7 +163,13 @@ fn run_cells(
                     &sc,
                     spec_dir,
                     &dir,
-                    RunOptions { files: false, progress: false, allow_any_swap: false },
+                    RunOptions {
+                        files: false,
+                        progress: false,
+                        allow_any_swap: false,
+                        live: None,
+                        scenario_text: "",
+                    },
                 );
                 let row = Row::new(cell, spec, mode, &r, t0.elapsed().as_secs_f64());
                 if let Ok(mut v) = rows.lock() {

@@ -2,10 +2,10 @@
 
 use super::summary::Summary;
 use crate::stats::Figure;
-use rig_analysis::plot::{panels, Panel};
+use crate::tally::Tally;
+use rig_analysis::plot::{histograms, panels, Panel};
 use rig_vocab::RigError;
-use shm_schema::columns::{sample_columns, sample_header};
-use shm_schema::{name_of, CurrentCommand, PlantSample};
+use shm_schema::PlantSample;
 use std::path::Path;
 
 pub fn io(path: &Path, e: impl std::fmt::Display) -> RigError {
@@ -22,43 +22,13 @@ fn write_csv(
     w.flush().map_err(|e| io(path, e))
 }
 
+/// The run folder's plots (its data files stream during the run: crate::record).
 pub fn write_folder(
     out: &Path,
     s: &Summary,
     ss: &[PlantSample],
-    cs: &[CurrentCommand],
-    rtt: &Figure,
+    tally: &Tally,
 ) -> Result<(), RigError> {
-    write_csv(&out.join("samples.csv"), |w| {
-        w.write_record(sample_header().split(','))?;
-        let mut field = String::new();
-        for x in ss {
-            for c in sample_columns() {
-                use std::fmt::Write as _;
-                field.clear();
-                let _ = write!(field, "{}", c.get(x));
-                w.write_field(&field)?;
-            }
-            w.write_record(None::<&[u8]>)?;
-        }
-        Ok(())
-    })?;
-    // The controller's name is the one free text: the csv crate quotes it ("pdc,v2").
-    write_csv(&out.join("commands.csv"), |w| {
-        w.write_record(["answers_seq", "i_m", "t_recv_ns", "t_pub_ns", "exec_ns", "controller"])?;
-        for c in cs {
-            w.write_record([
-                c.answers_seq.to_string(),
-                c.i_m.to_string(),
-                c.t_recv_ns.to_string(),
-                c.t_pub_ns.to_string(),
-                c.exec_ns.to_string(),
-                name_of(&c.controller),
-            ])?;
-        }
-        Ok(())
-    })?;
-    crate::mcap_out::write(&out.join("run.mcap"), ss, cs)?;
     // Plots: T_sen and T_d, and the round-trip histogram.
     let t: Vec<f64> = ss.iter().map(|x| x.t).collect();
     let td: Vec<f64> = ss.iter().map(|x| x.t_d).collect();
@@ -71,18 +41,47 @@ pub fn write_folder(
             series: vec![("T_d", &t, &td), ("T_sen", &t, &ts)],
         }],
     )?;
-    let b = rtt.buckets(250);
-    if !b.is_empty() {
-        let x: Vec<f64> = b.iter().map(|(v, _)| *v as f64 / 1000.0).collect();
-        let y: Vec<f64> = b.iter().map(|(_, c)| *c as f64).collect();
-        panels(
-            &out.join("round_trip_histogram.png"),
-            "periods",
-            &[Panel {
-                title: "sensor-to-actuator round trip (µs)".into(),
-                series: vec![("count", &x, &y)],
-            }],
-        )?;
-    }
+    latency_histograms(out, tally)?;
     Ok(())
+}
+
+/// The latency figures a run folder plots and exports, by their summary.json names.
+fn latency_figures(t: &Tally) -> [(&'static str, &Figure); 6] {
+    [
+        ("round_trip_ns", &t.rtt),
+        ("measurement_hop_ns", &t.hops.measurement),
+        ("controller_exec_ns", &t.exec),
+        ("command_hop_ns", &t.hops.command),
+        ("wake_latency_ns", &t.wake),
+        ("period_jitter_ns", &t.jitter),
+    ]
+}
+
+/// latency_histograms.csv (every recorded value at the histogram's resolution, per figure:
+/// what a plot or another tool overlays across runs) and latency_histograms.png (log count
+/// against log µs, a curve per figure).
+fn latency_histograms(out: &Path, tally: &Tally) -> Result<(), RigError> {
+    let figures = latency_figures(tally);
+    write_csv(&out.join("latency_histograms.csv"), |w| {
+        w.write_record(["figure", "value_ns", "count"])?;
+        for (name, f) in figures {
+            for (v, n) in f.recorded() {
+                w.write_record([name, &v.to_string(), &n.to_string()])?;
+            }
+        }
+        Ok(())
+    })?;
+    let curves: Vec<(&str, Vec<(f64, f64)>)> = figures
+        .iter()
+        .map(|(name, f)| {
+            let pts =
+                f.log_buckets(1.2).iter().map(|(v, n)| (*v as f64 / 1000.0, *n as f64)).collect();
+            (name.trim_end_matches("_ns"), pts)
+        })
+        .collect();
+    histograms(
+        &out.join("latency_histograms.png"),
+        "latency histograms (every sample of the run)",
+        &curves,
+    )
 }

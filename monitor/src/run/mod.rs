@@ -30,6 +30,8 @@ use swaps::Next;
 pub use swaps::SwapOrder;
 
 use crate::checks;
+use crate::record::events::{Event, Level};
+use crate::record::{Clock, Recorder};
 use crate::scenario::{bin_dir, Scenario};
 use crate::swap;
 use crate::tally::Tally;
@@ -66,10 +68,14 @@ fn catch_signals() {
 
 /// What `monitor run` writes besides summary.json.
 #[derive(Debug, Clone, Copy)]
-pub struct RunOptions {
+pub struct RunOptions<'a> {
     /// samples.csv, commands.csv, run.mcap and the plots; without them, the processes'
     /// stderr goes to plant.log and controller.log in the run folder (campaign cells).
     pub files: bool,
+    /// Serve the run live over the Foxglove WebSocket protocol here (with `files`).
+    pub live: Option<std::net::SocketAddr>,
+    /// The scenario as it runs (the file with its overrides), for the recording's metadata.
+    pub scenario_text: &'a str,
     /// Progress on the terminal.
     pub progress: bool,
     /// Let a live `monitor swap --to` start any command line, not only the scenario's.
@@ -255,6 +261,7 @@ impl Watching<'_> {
                 self.w.live_control(*r);
             }
             self.sw.census_if_due(self.rig, self.w.done());
+            self.w.publish_figures(false);
             self.kids.poll();
             if interrupted() && !stop_sent {
                 // Ask the plant to end the run; keep collecting until its final sample. Sent
@@ -286,6 +293,7 @@ impl Watching<'_> {
         let o = match next {
             Next::Swap(o) => o,
             Next::Refuse { request, why } => {
+                w.event(Event::new(w.t(), Level::Warning, "swap", format!("swap refused: {why}")));
                 let _ = own.swap_replies.send_copy(SwapReply::new(request, Err(&why)));
                 return false;
             }
@@ -293,6 +301,15 @@ impl Watching<'_> {
         let request = o.request;
         let started = sw.execute(o, kids, launch, rig, || {
             subs.drain(w, |_| {});
+        });
+        w.event(match &started {
+            Ok(pid) => Event::new(
+                w.t(),
+                Level::Info,
+                "swap",
+                format!("swap: controller pid {pid} takes the loop"),
+            ),
+            Err(why) => Event::new(w.t(), Level::Error, "swap", format!("swap failed: {why}")),
         });
         // The stopped controller's last commands are in: what it left goes.
         rig.clean_stale();
@@ -362,6 +379,8 @@ pub struct RunFlags {
     pub allow_any_swap: bool,
     /// Scenario keys overridden, "KEY=VALUE" (`--set`, `--duration`).
     pub set: Vec<String>,
+    /// Serve the run live (`--live`).
+    pub live: Option<std::net::SocketAddr>,
 }
 
 /// Runs the scenario file with `flags`; the run folder goes to `out`, which must be fresh
@@ -371,15 +390,17 @@ pub fn run(scenario_path: &Path, out: &Path, flags: &RunFlags) -> Result<Summary
     sc.add_checks(&flags.checks).map_err(|e| RigError::usage(format!("--check {e}")))?;
     fresh_folder(out, flags.force)?;
     let scenario_dir = crate::scenario::folder_of(scenario_path);
-    let summary = run_scenario(
-        &sc,
-        &scenario_dir,
-        out,
-        RunOptions { files: true, progress: true, allow_any_swap: flags.allow_any_swap },
-    )?;
+    let opts = RunOptions {
+        files: true,
+        progress: true,
+        allow_any_swap: flags.allow_any_swap,
+        live: flags.live,
+        scenario_text: &effective,
+    };
+    let summary = run_scenario(&sc, &scenario_dir, out, opts)?;
     // The run folder describes its run: the scenario as it ran (with the --set overrides).
     let copy = out.join("scenario.toml");
-    std::fs::write(&copy, effective).map_err(|e| io(&copy, e))?;
+    std::fs::write(&copy, &effective).map_err(|e| io(&copy, e))?;
     Ok(summary)
 }
 
@@ -446,8 +467,16 @@ pub fn run_scenario(
     if opts.progress {
         announce(sc, &instance);
     }
+    let clock = Clock { epoch_unix_ns: (started_unix_s * 1e9) as u64, period_s: 1.0 / sc.rate_hz };
+    let rec = opts.files.then(|| Recorder::start(out, clock, opts.live)).transpose()?;
+    if let Some(addr) = rec.as_ref().and_then(Recorder::live_addr) {
+        eprintln!("monitor: live on ws://{addr} (Foxglove: Open connection, Foxglove WebSocket)");
+    }
     let started = Instant::now();
     let (mut kids, plant_cmd) = Children::start(&launch, &plant_cmd, &ctrl_cmd)?;
+    if let Some(r) = &rec {
+        r.metadata("eps_hil.run", run_metadata(sc, &instance, &plant_cmd, &ctrl_cmd, clock, opts));
+    }
     // 2. join
     let (subs, origins) = join(own, &mut kids)?;
     catch_signals();
@@ -456,7 +485,8 @@ pub fn run_scenario(
     let n = (sc.duration * sc.rate_hz).round() as usize + 1;
     let period_ns = (1e9 / sc.rate_hz).round() as i64;
     let tally = Tally::new(period_ns, sc.mode);
-    let mut w = Watch::new(tally, n, sc.record_every.max(1) as u64, origins);
+    let scheduled = sc.schedule(&params).events;
+    let mut w = Watch::new(tally, n, sc.record_every.max(1) as u64, origins, rec, scheduled);
     let fallback = sc.plant_flag("--fallback").unwrap_or_else(|| defaults::FALLBACK.into());
     let mut sw = Swaps::new(
         sc.swap.clone(),
@@ -490,9 +520,75 @@ pub fn run_scenario(
     };
     let mut summary = summary::build(sc, &params, what, &w, sw, &kids, interrupted);
     judge_checks(sc, &mut summary);
+    if let Some(rec) = w.rec.take() {
+        close_recording(rec, &w, &mut summary);
+    }
     // 5. write
     write_outputs(sc, out, opts, &mut summary, &w)?;
     Ok(summary)
+}
+
+/// The recording's metadata record: what ran, and the time base of its log times.
+fn run_metadata(
+    sc: &Scenario,
+    instance: &str,
+    plant_cmd: &[String],
+    ctrl_cmd: &[String],
+    clock: Clock,
+    opts: RunOptions,
+) -> std::collections::BTreeMap<String, String> {
+    let json = |v: &[String]| serde_json::to_string(v).unwrap_or_default();
+    [
+        ("time_base", "log time = epoch_unix_ns + simulated time".to_string()),
+        ("epoch_unix_ns", clock.epoch_unix_ns.to_string()),
+        ("scenario", sc.name.clone()),
+        ("scenario_toml", opts.scenario_text.to_string()),
+        ("instance", instance.to_string()),
+        ("mode", sc.mode.name().to_string()),
+        ("rate_hz", sc.rate_hz.to_string()),
+        ("duration_s", sc.duration.to_string()),
+        ("recorded_every", sc.record_every.max(1).to_string()),
+        ("plant_command", json(plant_cmd)),
+        ("controller_command", json(ctrl_cmd)),
+        ("monitor_version", env!("CARGO_PKG_VERSION").to_string()),
+        ("schema_version", shm_schema::SCHEMA_VERSION.to_string()),
+    ]
+    .into_iter()
+    .map(|(k, v)| (k.to_string(), v))
+    .collect()
+}
+
+/// The recording's last words: each check and failure as an event, the final figures, the
+/// verdict as metadata; then its files are closed. A recording that could not be written
+/// fails the run.
+fn close_recording(mut rec: Recorder, w: &Watch, summary: &mut Summary) {
+    let t = w.t();
+    for c in &summary.checks {
+        let (level, word) = if c.pass { (Level::Info, "pass") } else { (Level::Error, "FAIL") };
+        rec.event(Event::new(
+            t,
+            level,
+            "check",
+            format!("{word}: {} (found {})", c.check, c.value),
+        ));
+    }
+    for f in &summary.failures {
+        rec.event(Event::new(t, Level::Error, "monitor", format!("run failed: {f}")));
+    }
+    rec.figures(t, &w.tally, true);
+    let verdict = serde_json::to_string(&summary.verdict).unwrap_or_default();
+    let failures = serde_json::to_string(&summary.failures).unwrap_or_default();
+    let end = [
+        ("completed", summary.completed.to_string()),
+        ("failures", failures),
+        ("verdict", verdict),
+        ("samples", summary.samples.to_string()),
+        ("commands", summary.commands.to_string()),
+    ];
+    rec.metadata("eps_hil.summary", end.into_iter().map(|(k, v)| (k.to_string(), v)).collect());
+    if let Err(e) = rec.finish() {
+        summary.failures.push(format!("recording: {e}"));
+    }
 }
 
 /// The run folder, crash-safe: the data files first, then summary.json, then junit.xml, each
@@ -507,7 +603,7 @@ fn write_outputs(
     w: &Watch,
 ) -> Result<(), RigError> {
     if opts.files {
-        if let Err(e) = folder::write_folder(out, summary, &w.samples, &w.commands, &w.tally.rtt) {
+        if let Err(e) = folder::write_folder(out, summary, &w.samples, &w.tally) {
             summary.failures.push(format!("run folder: {e}"));
         }
     }

@@ -1,6 +1,8 @@
 //! Watching the loop: every sample and command the rig publishes goes through the tally (so
 //! that counts and latency figures cover all of them); every Nth is kept for the run folder.
 
+use crate::record::events::{self, Event, Level};
+use crate::record::Recorder;
 use crate::tally::Tally;
 use rig_vocab::DelayEvent;
 use shm_schema::origin::{Origins, Pid};
@@ -32,6 +34,10 @@ pub struct Watch {
     /// that it applied (they join the schedule the delay check compares against).
     pub live_controls: Vec<LiveControl>,
     pub live_delays: Vec<DelayEvent>,
+    /// The recording the kept samples and commands, and the events, stream to (none for a
+    /// campaign cell).
+    pub rec: Option<Recorder>,
+    scheduled: events::Scheduled,
 }
 
 /// One live control as the plant answered it.
@@ -60,8 +66,16 @@ impl Drained {
 }
 
 impl Watch {
-    /// `expected` samples at most are kept, of which every `every`-th.
-    pub fn new(tally: Tally, expected: usize, every: u64, origins: Origins) -> Self {
+    /// `expected` samples at most are kept, of which every `every`-th; `scheduled` are the
+    /// scenario's delay changes, events once the samples reach them.
+    pub fn new(
+        tally: Tally,
+        expected: usize,
+        every: u64,
+        origins: Origins,
+        rec: Option<Recorder>,
+        scheduled: Vec<DelayEvent>,
+    ) -> Self {
         // Reserved up to a million: the rest grows as it comes (a run may stop early).
         let keep = (expected / every as usize + 2).min(1 << 20);
         Self {
@@ -76,6 +90,28 @@ impl Watch {
             foreign_pids: Vec::new(),
             live_controls: Vec::new(),
             live_delays: Vec::new(),
+            rec,
+            scheduled: events::Scheduled::new(scheduled),
+        }
+    }
+
+    /// An event for the recording, if there is one.
+    pub fn event(&self, e: Event) {
+        if let Some(r) = &self.rec {
+            r.event(e);
+        }
+    }
+
+    /// The simulated time of the last sample seen.
+    pub fn t(&self) -> f64 {
+        self.tally.last.as_ref().map_or(0.0, |s| s.t)
+    }
+
+    /// The running figures to the recording (throttled unless `now`).
+    pub fn publish_figures(&mut self, now: bool) {
+        let t = self.t();
+        if let Some(r) = &mut self.rec {
+            r.figures(t, &self.tally, now);
         }
     }
 
@@ -117,9 +153,16 @@ impl Watch {
         if last && self.done_at.is_none() {
             self.done_at = Some(Instant::now());
         }
+        if let Some(r) = &self.rec {
+            events::changes(self.tally.last.as_ref(), &s).into_iter().for_each(|e| r.event(e));
+            self.scheduled.reached(s.t).for_each(|e| r.event(e));
+        }
         self.tally.sample(&s);
         if s.seq.is_multiple_of(self.every) || last {
             self.samples.push(s);
+            if let Some(r) = &self.rec {
+                r.sample(&s);
+            }
         }
     }
 
@@ -127,6 +170,9 @@ impl Watch {
         self.tally.command(&c);
         if c.answers_seq.is_multiple_of(self.every) {
             self.commands.push(c);
+            if let Some(r) = &self.rec {
+                r.command(&c);
+            }
         }
         self.first_cmd_at.get_or_insert_with(Instant::now);
     }
@@ -149,11 +195,22 @@ impl Watch {
         if let (Some((placement, profile)), 1) = (delay, r.accepted) {
             self.live_delays.push(DelayEvent { t: r.t, placement, profile });
         }
+        let reason = if r.accepted == 1 { String::new() } else { refusal::text(r.reason).into() };
+        self.event(if r.accepted == 1 {
+            Event::new(r.t, Level::Info, "monitor", format!("live control: {what}"))
+        } else {
+            Event::new(
+                r.t,
+                Level::Warning,
+                "monitor",
+                format!("live control refused: {what}: {reason}"),
+            )
+        });
         self.live_controls.push(LiveControl {
             t: r.t,
             control: what,
             accepted: r.accepted == 1,
-            reason: if r.accepted == 1 { String::new() } else { refusal::text(r.reason).into() },
+            reason,
         });
     }
 

@@ -1,0 +1,412 @@
+//! The run's recording, written while the run goes on (docs/run-folder.md, "Recording").
+//!
+//! The watch hands every kept sample and command, and every event, to a writer thread; the
+//! writer streams `samples.csv`, `commands.csv` and `run.mcap` and flushes them every second,
+//! so a monitor killed mid-run leaves files readable up to their last flush, and the watch
+//! never waits on a disk. `run.mcap` is chunked and zstd-compressed, with its summary and
+//! index written at the end; the official readers recover its complete chunks without them.
+//!
+//! **Time.** A message's log time is its simulated time on the run's epoch: `epoch_unix_ns +
+//! t`, the epoch being the wall clock when the run started (metadata record `eps_hil.run`).
+//! Foxglove and PlotJuggler then show the run's date, and time since the start is simulated
+//! time, in lockstep as in real time. Wall-clock (CLOCK_MONOTONIC) stamps are fields.
+//!
+//! **Channels** (protobuf, schema in each channel): `/plant/sample` (samples.csv's columns),
+//! `/ctrl/command` (commands.csv's), `/monitor/figures` (running counts and latency
+//! percentiles, [`FIGURES`]) and `/rig/events` (`foxglove.Log`). `--live` serves the same
+//! channels over the Foxglove WebSocket protocol while the run goes on.
+
+pub mod events;
+pub mod proto;
+
+use crate::tally::Tally;
+use events::{Event, Level};
+use foxglove::messages::{Log, Timestamp};
+use foxglove::{Channel, Context, McapWriteOptions, PartialMetadata, RawChannel, Schema};
+use proto::Kind;
+use rig_vocab::RigError;
+use shm_schema::columns::{command_columns, sample_columns, Value};
+use shm_schema::{CurrentCommand, PlantSample};
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::BufWriter;
+use std::net::SocketAddr;
+use std::path::{Path, PathBuf};
+use std::sync::mpsc;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+pub const SAMPLES_TOPIC: &str = "/plant/sample";
+pub const COMMANDS_TOPIC: &str = "/ctrl/command";
+pub const FIGURES_TOPIC: &str = "/monitor/figures";
+pub const EVENTS_TOPIC: &str = "/rig/events";
+
+/// The running figures on `/monitor/figures`, as the summary names them (nanoseconds for
+/// latencies): counts so far and the percentiles of every sample so far.
+pub const FIGURES: [&str; 14] = [
+    "samples",
+    "commands",
+    "sample_gaps",
+    "overruns",
+    "watchdog_events",
+    "held_periods",
+    "round_trip_p50_ns",
+    "round_trip_p99_ns",
+    "round_trip_p99_9_ns",
+    "round_trip_max_ns",
+    "wake_latency_p99_ns",
+    "period_jitter_p99_ns",
+    "measurement_hop_p99_ns",
+    "command_hop_p99_ns",
+];
+
+/// How often the writer flushes its files, and the watch publishes running figures.
+const FLUSH_EVERY: Duration = Duration::from_secs(1);
+pub const FIGURES_EVERY: Duration = Duration::from_millis(200);
+
+/// What the watch hands the writer.
+enum Record {
+    Sample(PlantSample),
+    Command(CurrentCommand),
+    Event(Event),
+    Figures(f64, [u64; FIGURES.len()]),
+    Metadata(String, BTreeMap<String, String>),
+}
+
+/// The recording of one run: its writer thread and, with `--live`, its WebSocket server.
+pub struct Recorder {
+    tx: mpsc::Sender<Record>,
+    writer: std::thread::JoinHandle<Result<(), RigError>>,
+    live: Option<(foxglove::WebSocketServerHandle, SocketAddr)>,
+    epoch_unix_ns: u64,
+    figures_at: Instant,
+}
+
+/// When and how fast the run goes: what turns a sample number into simulated time and that
+/// into log time.
+#[derive(Debug, Clone, Copy)]
+pub struct Clock {
+    /// The run's epoch: the wall clock at its start (ns since the Unix epoch).
+    pub epoch_unix_ns: u64,
+    /// The control period (s).
+    pub period_s: f64,
+}
+
+/// A column's protobuf type, from the kind of value it holds.
+fn kind_of(v: Value) -> Kind {
+    match v {
+        Value::Float(_) => Kind::Double,
+        Value::Int(_) => Kind::Int64,
+        Value::UInt(_) => Kind::UInt64,
+        Value::Name(_) => Kind::Text,
+    }
+}
+
+fn put(w: &mut proto::Writer, v: Value) {
+    match v {
+        Value::Float(x) => w.double(x),
+        Value::Int(x) => w.int(x),
+        Value::UInt(x) => w.uint(x),
+        Value::Name(n) => w.text(&shm_schema::name_of(&n)),
+    };
+}
+
+fn sample_fields() -> Vec<(String, Kind)> {
+    let s = PlantSample::default();
+    sample_columns().map(|c| (c.name().into_owned(), kind_of(c.get(&s)))).collect()
+}
+
+fn command_fields() -> Vec<(String, Kind)> {
+    let c = CurrentCommand::default();
+    command_columns().map(|k| (k.name().to_string(), kind_of(k.get(&c)))).collect()
+}
+
+/// A protobuf channel of `message` with `fields`.
+fn channel(
+    ctx: &Arc<Context>,
+    topic: &str,
+    message: &str,
+    fields: &[(String, Kind)],
+) -> Result<Arc<RawChannel>, RigError> {
+    let schema = Schema::new(
+        format!("eps_hil.{message}"),
+        "protobuf",
+        proto::schema("eps_hil", message, fields),
+    );
+    ctx.channel_builder(topic)
+        .message_encoding("protobuf")
+        .schema(schema)
+        .build_raw()
+        .map_err(|e| RigError::run(format!("recording: channel {topic}: {e}")))
+}
+
+impl Recorder {
+    /// Opens the run folder's recording files in `out` (which must not hold them) and, with
+    /// `live`, binds the WebSocket server (a bind error is a usage error naming `--live`).
+    pub fn start(out: &Path, clock: Clock, live: Option<SocketAddr>) -> Result<Self, RigError> {
+        let ctx = Context::new();
+        let live = live
+            .map(|addr| {
+                ctx.websocket_server()
+                    .name("eps-hil monitor")
+                    .bind(addr.ip().to_string(), addr.port())
+                    .capabilities([foxglove::websocket::Capability::Time])
+                    .start_blocking()
+                    .map(|h| {
+                        let bound = SocketAddr::new(addr.ip(), h.port());
+                        (h, bound)
+                    })
+                    .map_err(|e| RigError::usage(format!("--live {addr}: {e}")))
+            })
+            .transpose()?;
+        let epoch_unix_ns = clock.epoch_unix_ns;
+        let files = Files::open(out, &ctx, clock)?;
+        let (tx, rx) = mpsc::channel();
+        let writer = std::thread::Builder::new()
+            .name("recording".into())
+            .spawn(move || files.write_all(rx))
+            .map_err(|e| RigError::run(format!("recording: cannot start its thread: {e}")))?;
+        Ok(Self { tx, writer, live, epoch_unix_ns, figures_at: Instant::now() })
+    }
+
+    /// Where the live view listens, if it does.
+    pub fn live_addr(&self) -> Option<SocketAddr> {
+        self.live.as_ref().map(|(_, a)| *a)
+    }
+
+    pub fn sample(&self, s: &PlantSample) {
+        let _ = self.tx.send(Record::Sample(*s));
+    }
+
+    pub fn command(&self, c: &CurrentCommand) {
+        let _ = self.tx.send(Record::Command(*c));
+    }
+
+    pub fn event(&self, e: Event) {
+        let _ = self.tx.send(Record::Event(e));
+    }
+
+    pub fn metadata(&self, name: &str, m: BTreeMap<String, String>) {
+        let _ = self.tx.send(Record::Metadata(name.into(), m));
+    }
+
+    /// The running figures at simulated time `t`, at most every [`FIGURES_EVERY`] of wall
+    /// time (a percentile walks the whole histogram) unless `now`; the live view's clock
+    /// follows.
+    pub fn figures(&mut self, t: f64, tally: &Tally, now: bool) {
+        if !now && self.figures_at.elapsed() < FIGURES_EVERY {
+            return;
+        }
+        self.figures_at = Instant::now();
+        let (rtt, last) = (tally.rtt.percentiles(), tally.last.as_ref());
+        let values = [
+            tally.samples,
+            tally.commands,
+            tally.sample_gaps,
+            last.map_or(0, |s| s.overruns),
+            last.map_or(0, |s| s.watchdog_events),
+            tally.held_periods,
+            rtt.p50,
+            rtt.p99,
+            rtt.p99_9,
+            rtt.max,
+            tally.wake.percentiles().p99,
+            tally.jitter.percentiles().p99,
+            tally.hops.measurement.percentiles().p99,
+            tally.hops.command.percentiles().p99,
+        ];
+        let _ = self.tx.send(Record::Figures(t, values));
+        if let Some((h, _)) = &self.live {
+            h.broadcast_time(log_time(self.epoch_unix_ns, t));
+        }
+    }
+
+    /// Writes what is queued, closes the files (run.mcap gets its summary and index) and
+    /// stops the live view. An error names the file.
+    pub fn finish(self) -> Result<(), RigError> {
+        drop(self.tx);
+        let written = self
+            .writer
+            .join()
+            .unwrap_or_else(|_| Err(RigError::run("recording: its writer thread panicked")));
+        if let Some((h, _)) = self.live {
+            h.stop().detach_all();
+        }
+        written
+    }
+}
+
+/// Simulated time `t` (s) on the run's epoch (ns since the Unix epoch).
+pub fn log_time(epoch_unix_ns: u64, t: f64) -> u64 {
+    epoch_unix_ns.saturating_add((t.max(0.0) * 1e9).round() as u64)
+}
+
+/// The writer thread's files and channels.
+struct Files {
+    /// Kept alive for the channels' sinks.
+    _ctx: Arc<Context>,
+    mcap: foxglove::McapWriterHandle<BufWriter<File>>,
+    mcap_path: PathBuf,
+    samples_csv: (csv::Writer<File>, PathBuf),
+    commands_csv: (csv::Writer<File>, PathBuf),
+    samples: Arc<RawChannel>,
+    commands: Arc<RawChannel>,
+    figures: Arc<RawChannel>,
+    events: Channel<Log>,
+    msg: proto::Writer,
+    field: String,
+    epoch_unix_ns: u64,
+    period_s: f64,
+}
+
+fn csv_file(
+    path: PathBuf,
+    header: impl IntoIterator<Item = String>,
+) -> Result<(csv::Writer<File>, PathBuf), RigError> {
+    let io = |e: &dyn std::fmt::Display| RigError::run(format!("{}: {e}", path.display()));
+    let mut w = csv::Writer::from_path(&path).map_err(|e| io(&e))?;
+    w.write_record(header).map_err(|e| io(&e))?;
+    Ok((w, path))
+}
+
+impl Files {
+    fn open(out: &Path, ctx: &Arc<Context>, clock: Clock) -> Result<Self, RigError> {
+        let mcap_path = out.join("run.mcap");
+        // Chunks of 256 KiB at most, and one per second at least (the flush): what a kill
+        // loses is the chunk being filled.
+        let options = McapWriteOptions::new()
+            .compression(Some(foxglove::McapCompression::Zstd))
+            .chunk_size(Some(256 * 1024));
+        let mcap = ctx
+            .mcap_writer_with_options(options)
+            .create_new_buffered_file(&mcap_path)
+            .map_err(|e| RigError::run(format!("{}: {e}", mcap_path.display())))?;
+        let figure_fields: Vec<(String, Kind)> =
+            FIGURES.iter().map(|n| (n.to_string(), Kind::UInt64)).collect();
+        Ok(Self {
+            samples: channel(ctx, SAMPLES_TOPIC, "PlantSample", &sample_fields())?,
+            commands: channel(ctx, COMMANDS_TOPIC, "CurrentCommand", &command_fields())?,
+            figures: channel(ctx, FIGURES_TOPIC, "RunningFigures", &figure_fields)?,
+            events: ctx.channel_builder(EVENTS_TOPIC).build::<Log>(),
+            _ctx: ctx.clone(),
+            mcap,
+            mcap_path,
+            samples_csv: csv_file(
+                out.join("samples.csv"),
+                sample_fields().into_iter().map(|f| f.0),
+            )?,
+            commands_csv: csv_file(
+                out.join("commands.csv"),
+                command_fields().into_iter().map(|f| f.0),
+            )?,
+            msg: proto::Writer::default(),
+            field: String::new(),
+            epoch_unix_ns: clock.epoch_unix_ns,
+            period_s: clock.period_s,
+        })
+    }
+
+    /// The writer thread: everything the watch hands over, until the watch is done.
+    fn write_all(mut self, rx: mpsc::Receiver<Record>) -> Result<(), RigError> {
+        let mut flushed = Instant::now();
+        loop {
+            match rx.recv_timeout(FLUSH_EVERY) {
+                Ok(r) => self.write(r)?,
+                Err(mpsc::RecvTimeoutError::Timeout) => {}
+                Err(mpsc::RecvTimeoutError::Disconnected) => break,
+            }
+            if flushed.elapsed() >= FLUSH_EVERY {
+                self.flush()?;
+                flushed = Instant::now();
+            }
+        }
+        self.flush()?;
+        let path = self.mcap_path.clone();
+        self.mcap.close().map(drop).map_err(|e| RigError::run(format!("{}: {e}", path.display())))
+    }
+
+    fn at(&self, t: f64) -> PartialMetadata {
+        PartialMetadata { log_time: Some(log_time(self.epoch_unix_ns, t)) }
+    }
+
+    fn write(&mut self, r: Record) -> Result<(), RigError> {
+        match r {
+            Record::Sample(s) => {
+                let w = self.msg.begin();
+                sample_columns().for_each(|c| put(w, c.get(&s)));
+                self.samples.log_with_meta(self.msg.bytes(), self.at(s.t));
+                let values = sample_columns().map(|c| c.get(&s));
+                row(&mut self.samples_csv, &mut self.field, values)
+            }
+            Record::Command(c) => {
+                let w = self.msg.begin();
+                command_columns().for_each(|k| put(w, k.get(&c)));
+                // A command's simulated time is its sample's: the plant's period number.
+                let t = self.sample_time(c.answers_seq);
+                self.commands.log_with_meta(self.msg.bytes(), self.at(t));
+                let values = command_columns().map(|k| k.get(&c));
+                row(&mut self.commands_csv, &mut self.field, values)
+            }
+            Record::Figures(t, values) => {
+                let w = self.msg.begin();
+                for v in values {
+                    w.uint(v);
+                }
+                self.figures.log_with_meta(self.msg.bytes(), self.at(t));
+                Ok(())
+            }
+            Record::Event(e) => {
+                let ns = log_time(self.epoch_unix_ns, e.t);
+                let log = Log {
+                    timestamp: Some(Timestamp::new(
+                        (ns / 1_000_000_000) as u32,
+                        (ns % 1_000_000_000) as u32,
+                    )),
+                    level: match e.level {
+                        Level::Info => foxglove::messages::log::Level::Info,
+                        Level::Warning => foxglove::messages::log::Level::Warning,
+                        Level::Error => foxglove::messages::log::Level::Error,
+                    } as i32,
+                    message: e.text,
+                    name: e.source.into(),
+                    file: String::new(),
+                    line: 0,
+                };
+                self.events.log_with_meta(&log, PartialMetadata { log_time: Some(ns) });
+                Ok(())
+            }
+            Record::Metadata(name, m) => self
+                .mcap
+                .write_metadata(&name, m)
+                .map_err(|e| RigError::run(format!("{}: {e}", self.mcap_path.display()))),
+        }
+    }
+
+    /// Sample `seq`'s simulated time, from the period the samples carry.
+    fn sample_time(&self, seq: u64) -> f64 {
+        seq as f64 * self.period_s
+    }
+
+    fn flush(&mut self) -> Result<(), RigError> {
+        for (w, path) in [&mut self.samples_csv, &mut self.commands_csv] {
+            w.flush().map_err(|e| RigError::run(format!("{}: {e}", path.display())))?;
+        }
+        self.mcap.flush().map_err(|e| RigError::run(format!("{}: {e}", self.mcap_path.display())))
+    }
+}
+
+/// One CSV row of `values` (f64 in full, as Rust prints it), its field buffer reused.
+fn row(
+    (w, path): &mut (csv::Writer<File>, PathBuf),
+    field: &mut String,
+    values: impl Iterator<Item = Value>,
+) -> Result<(), RigError> {
+    use std::fmt::Write as _;
+    let io = |e: csv::Error| RigError::run(format!("{}: {e}", path.display()));
+    for v in values {
+        field.clear();
+        let _ = write!(field, "{v}");
+        w.write_field(field.as_str()).map_err(io)?;
+    }
+    w.write_record(None::<&[u8]>).map_err(io)
+}

@@ -1,0 +1,148 @@
+//! The recording: run.mcap in simulated time with its events and metadata, read back with the
+//! official `mcap` reader; the CSVs' columns; a SIGKILLed monitor's files; the live view.
+
+use crate::common::rig::{monitor, pdc_controller, read_csv, scenario, with_lines};
+use crate::common::{bin, scratch, stderr};
+use mcap::records::Record;
+use monitor::record::proto::{decode, Decoded};
+use shm_schema::columns::sample_columns;
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// Every message of a run.mcap by topic: (log time, payload); `whole` says the file must end
+/// with its summary, else only its complete chunks are read.
+fn messages(path: &Path, whole: bool) -> BTreeMap<String, Vec<(u64, Vec<u8>)>> {
+    let bytes = std::fs::read(path).unwrap();
+    let opts = if whole { Default::default() } else { mcap::read::Options::IgnoreEndMagic.into() };
+    let mut out: BTreeMap<String, Vec<(u64, Vec<u8>)>> = BTreeMap::new();
+    for m in mcap::MessageStream::new_with_options(&bytes, opts).unwrap() {
+        let Ok(m) = m else {
+            assert!(!whole, "a finished run.mcap reads to its end");
+            break;
+        };
+        out.entry(m.channel.topic.clone()).or_default().push((m.log_time, m.data.to_vec()));
+    }
+    out
+}
+
+fn metadata(path: &Path) -> BTreeMap<String, BTreeMap<String, String>> {
+    let bytes = std::fs::read(path).unwrap();
+    mcap::read::LinearReader::new(&bytes)
+        .unwrap()
+        .filter_map(|r| match r.unwrap() {
+            Record::Metadata(m) => Some((m.name, m.metadata)),
+            _ => None,
+        })
+        .collect()
+}
+
+/// A sample message's field by samples.csv's column name.
+fn field(data: &[u8], name: &str) -> Decoded {
+    let k = sample_columns().position(|c| c.name() == name).unwrap() as u32 + 1;
+    decode(data).unwrap().into_iter().find(|(n, _)| *n == k).unwrap().1
+}
+
+/// A lockstep run's run.mcap: four channels, every sample and command, log time = the run's
+/// epoch + simulated time (3 s of samples span exactly 3 s of log time, though the run took
+/// a fraction of a second), the fields of samples.csv by name, NaN kept (a dropout), the
+/// events (the dropout, the scheduled delay change, the checks, the final sample) and the
+/// metadata records; the CSVs have the same columns.
+#[test]
+fn a_lockstep_recording_is_in_simulated_time_with_its_events() {
+    let d = scratch("rig_recording");
+    let sc = scenario(&d, "rec", "lockstep", 3.0, "sine:2:2", &pdc_controller());
+    with_lines(
+        &sc,
+        "faults = [\"dropout@1+0.01\"]\ndelay_events = [\"2=command:const:0.002\"]\nmax_delay = 0.01\nchecks = [\"sample_gaps == 0\"]",
+    );
+    let out = d.join("run");
+    let o = monitor(&sc, &out);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let path = out.join("run.mcap");
+    let summary = mcap::Summary::read(&std::fs::read(&path).unwrap()).unwrap().expect("a summary");
+    let topics: Vec<&str> = summary.channels.values().map(|c| c.topic.as_str()).collect();
+    for t in ["/plant/sample", "/ctrl/command", "/rig/events", "/monitor/figures"] {
+        assert!(topics.contains(&t), "{t} missing: {topics:?}");
+    }
+    for c in summary.channels.values() {
+        let s = c.schema.as_ref().expect("every channel has a schema");
+        assert_eq!((c.message_encoding.as_str(), s.encoding.as_str()), ("protobuf", "protobuf"));
+    }
+
+    let m = messages(&path, true);
+    let samples = &m["/plant/sample"];
+    assert_eq!(samples.len(), 3001);
+    // Every sample is answered, the final one included, but the 10 the dropout kept from
+    // the controller.
+    assert_eq!(m["/ctrl/command"].len(), 3001 - 10);
+    let meta = metadata(&path);
+    let run = &meta["eps_hil.run"];
+    let epoch: u64 = run["epoch_unix_ns"].parse().unwrap();
+    assert!(epoch > 1_700_000_000_000_000_000, "a wall-clock epoch: {epoch}");
+    assert_eq!(samples[0].0, epoch);
+    assert_eq!(samples[3000].0 - samples[0].0, 3_000_000_000, "log time is simulated time");
+    assert!(run["scenario_toml"].contains("dropout@1+0.01"));
+    assert!(run["plant_command"].contains("plant-proc"));
+    assert_eq!(meta["eps_hil.summary"]["completed"], "true");
+    for (k, (_, data)) in samples.iter().enumerate() {
+        assert_eq!(field(data, "seq"), Decoded::Varint(k as u64));
+        assert_eq!(decode(data).unwrap().len(), sample_columns().count());
+    }
+    let theta_c = |k: usize| field(&samples[k].1, "theta_c").as_f64().unwrap();
+    assert!(theta_c(1005).is_nan() && theta_c(900).is_finite(), "the dropout's NaN is kept");
+    assert_eq!(field(&samples[500].1, "u_seq"), Decoded::Varint(499));
+
+    let events: Vec<String> =
+        m["/rig/events"].iter().map(|(_, d)| String::from_utf8_lossy(d).into_owned()).collect();
+    let has = |s: &str| events.iter().any(|e| e.contains(s));
+    assert!(has("fault on: dropout") && has("fault over: dropout"), "{events:?}");
+    assert!(has("delay on the command path"), "{events:?}");
+    assert!(has("pass: sample_gaps == 0") && has("final sample"), "{events:?}");
+
+    let (head, rows) = read_csv(&out.join("samples.csv"));
+    let names: Vec<String> = sample_columns().map(|c| c.name().into_owned()).collect();
+    assert_eq!(head, names);
+    assert_eq!(rows.len(), 3001);
+    let (head, rows) = read_csv(&out.join("commands.csv"));
+    assert_eq!(head, ["answers_seq", "i_m", "t_recv_ns", "t_pub_ns", "exec_ns", "controller"]);
+    assert_eq!(rows.len(), 2991);
+    let (head, rows) = read_csv(&out.join("latency_histograms.csv"));
+    assert_eq!(head, ["figure", "value_ns", "count"]);
+    let counted: f64 = rows.iter().map(|r| r[2]).sum();
+    assert!(counted > 3000.0, "the histograms hold every sample's figures ({counted})");
+}
+
+/// A monitor SIGKILLed mid-run leaves a run.mcap whose complete chunks the `mcap` reader
+/// still yields, in order, and CSVs readable up to their last flush.
+#[test]
+fn a_killed_monitor_leaves_a_readable_recording() {
+    let d = scratch("rig_recording_kill");
+    let sc = scenario(&d, "reckill", "realtime", 20.0, "sine:2:2", &pdc_controller());
+    let out = d.join("run");
+    let mut m = std::process::Command::new(bin("monitor"))
+        .args(["run", "--scenario", sc.to_str().unwrap(), "--out", out.to_str().unwrap()])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    // Until a second flush has written samples (lines beyond the header), then a while on.
+    let lines =
+        || std::fs::read_to_string(out.join("samples.csv")).map_or(0, |t| t.lines().count());
+    let t0 = std::time::Instant::now();
+    while lines() < 2 && t0.elapsed().as_secs() < 60 {
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(2500));
+    m.kill().unwrap();
+    m.wait().unwrap();
+    let msgs = messages(&out.join("run.mcap"), false);
+    let samples = msgs.get("/plant/sample").map(Vec::as_slice).unwrap_or_default();
+    assert!(samples.len() > 100, "{} samples recovered", samples.len());
+    for (k, (_, data)) in samples.iter().enumerate() {
+        assert_eq!(field(data, "seq"), Decoded::Varint(k as u64), "in order, none missing");
+    }
+    let text = std::fs::read_to_string(out.join("samples.csv")).unwrap();
+    let whole = text.lines().filter(|l| l.split(',').count() == sample_columns().count()).count();
+    assert!(whole > 100, "{whole} whole rows in samples.csv");
+    assert!(!out.join("summary.json").exists(), "no verdict for a run that did not finish");
+}
