@@ -146,3 +146,106 @@ fn a_killed_monitor_leaves_a_readable_recording() {
     assert!(whole > 100, "{whole} whole rows in samples.csv");
     assert!(!out.join("summary.json").exists(), "no verdict for a run that did not finish");
 }
+
+/// `monitor run --live`: a Foxglove WebSocket client connects during a real-time run, finds
+/// the channels advertised with their schemas, subscribes, and receives samples it decodes,
+/// stamped in simulated time (1 ms apart per period); the run completes as usual.
+#[test]
+fn a_websocket_client_watches_a_running_rig() {
+    use std::io::BufRead as _;
+    use tungstenite::client::IntoClientRequest as _;
+    use tungstenite::Message;
+    let d = scratch("rig_live_view");
+    let sc = scenario(&d, "live", "realtime", 8.0, "sine:2:2", &pdc_controller());
+    let out = d.join("run");
+    let mut m = std::process::Command::new(bin("monitor"))
+        .args(["run", "--scenario", sc.to_str().unwrap(), "--out", out.to_str().unwrap()])
+        .args(["--live", "127.0.0.1:0"])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut err = std::io::BufReader::new(m.stderr.take().unwrap());
+    let mut line = String::new();
+    let addr = loop {
+        line.clear();
+        assert!(err.read_line(&mut line).unwrap() > 0, "the monitor ended before serving");
+        if let Some(rest) = line.split("live on ws://").nth(1) {
+            break rest.split_whitespace().next().unwrap().to_string();
+        }
+    };
+    // The rest of stderr drains in the background (a full pipe would stall the monitor).
+    let rest = std::thread::spawn(move || std::io::read_to_string(err).unwrap_or_default());
+
+    let mut req = format!("ws://{addr}").into_client_request().unwrap();
+    req.headers_mut().insert("Sec-WebSocket-Protocol", "foxglove.sdk.v1".parse().unwrap());
+    let (mut ws, _) = tungstenite::connect(req).expect("the live view accepts a client");
+    let mut channels: BTreeMap<String, u64> = BTreeMap::new();
+    while !channels.contains_key("/plant/sample") {
+        if let Message::Text(t) = ws.read().unwrap() {
+            let v: serde_json::Value = serde_json::from_str(&t).unwrap();
+            if v["op"] == "advertise" {
+                for c in v["channels"].as_array().unwrap() {
+                    assert_eq!(c["schemaEncoding"], "protobuf", "{c}");
+                    channels.insert(c["topic"].as_str().unwrap().into(), c["id"].as_u64().unwrap());
+                }
+            }
+        }
+    }
+    for t in ["/ctrl/command", "/rig/events", "/monitor/figures"] {
+        assert!(channels.contains_key(t), "{t} not advertised: {channels:?}");
+    }
+    let sub = serde_json::json!({"op": "subscribe", "subscriptions": [
+        {"id": 1, "channelId": channels["/plant/sample"]},
+        {"id": 2, "channelId": channels["/monitor/figures"]}]});
+    ws.send(Message::Text(sub.to_string().into())).unwrap();
+    let (mut got, mut figures, mut times) = (Vec::new(), 0, 0);
+    while got.len() < 200 || figures == 0 || times == 0 {
+        let Message::Binary(b) = ws.read().unwrap() else { continue };
+        // Opcode 2: the server's clock (simulated time), 1: a message on a subscription.
+        times += usize::from(b[0] == 2);
+        if b[0] != 1 {
+            continue;
+        }
+        let sub_id = u32::from_le_bytes(b[1..5].try_into().unwrap());
+        let stamp = u64::from_le_bytes(b[5..13].try_into().unwrap());
+        if sub_id == 2 {
+            figures += 1;
+            continue;
+        }
+        let Decoded::Varint(seq) = field(&b[13..], "seq") else { panic!("seq") };
+        got.push((seq, stamp));
+    }
+    let _ = ws.close(None);
+    for w in got.windows(2) {
+        assert!(w[1].0 > w[0].0, "samples in order");
+        assert_eq!(w[1].1 - w[0].1, (w[1].0 - w[0].0) * 1_000_000, "stamped in simulated time");
+    }
+    let status = m.wait().unwrap();
+    let text = rest.join().unwrap();
+    assert!(status.success(), "{text}");
+}
+
+/// A --live address that cannot be served is a usage error naming the flag, before anything
+/// starts.
+#[test]
+fn a_live_address_in_use_is_a_usage_error() {
+    let d = scratch("rig_live_in_use");
+    let sc = scenario(&d, "liveuse", "lockstep", 0.2, "sine:2:2", &pdc_controller());
+    let taken = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let addr = taken.local_addr().unwrap().to_string();
+    let o = crate::common::run(
+        "monitor",
+        &[
+            "run",
+            "--scenario",
+            sc.to_str().unwrap(),
+            "--out",
+            d.join("run").to_str().unwrap(),
+            "--live",
+            &addr,
+        ],
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains(&format!("--live {addr}")), "{}", stderr(&o));
+}
