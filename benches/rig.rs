@@ -39,14 +39,21 @@ fn scenario(dir: &Path, name: &str, mode: &str, rate: f64, duration: f64, bin: &
 }
 
 fn monitor_run(bin: &Path, sc: &Path, out: &Path) -> (serde_json::Value, f64) {
+    monitor_run_with(bin, sc, out, &[])
+}
+
+fn monitor_run_with(bin: &Path, sc: &Path, out: &Path, extra: &[&str]) -> (serde_json::Value, f64) {
     let t0 = Instant::now();
-    sh(Command::new(bin.join("monitor")).args([
-        "run",
-        "--scenario",
-        sc.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]));
+    sh(Command::new(bin.join("monitor"))
+        .args([
+            "run",
+            "--force",
+            "--scenario",
+            sc.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .args(extra));
     let wall = t0.elapsed().as_secs_f64();
     let s =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
@@ -121,6 +128,51 @@ fn pingpong(bin: &Path, args: &[&str]) -> serde_json::Value {
     serde_json::from_slice(&o.stdout).unwrap()
 }
 
+/// Where the live view is served in the bench, and a Foxglove WebSocket client that connects
+/// to it (retrying until the monitor serves), subscribes to every channel and reads until the
+/// run ends: the live view's whole cost, a viewer included. Returns the messages it received.
+const LIVE: &str = "127.0.0.1:18765";
+
+fn live_client() -> std::thread::JoinHandle<u64> {
+    use tungstenite::client::IntoClientRequest as _;
+    use tungstenite::Message;
+    std::thread::spawn(|| {
+        let t0 = Instant::now();
+        let mut ws = loop {
+            let mut req = format!("ws://{LIVE}").into_client_request().unwrap();
+            req.headers_mut().insert("Sec-WebSocket-Protocol", "foxglove.sdk.v1".parse().unwrap());
+            match tungstenite::connect(req) {
+                Ok((ws, _)) => break ws,
+                Err(_) if t0.elapsed().as_secs() < 60 => {
+                    std::thread::sleep(std::time::Duration::from_millis(5))
+                }
+                Err(e) => panic!("live view: {e}"),
+            }
+        };
+        let mut n = 0;
+        while let Ok(m) = ws.read() {
+            match m {
+                Message::Text(t) => {
+                    let v: serde_json::Value = serde_json::from_str(&t).unwrap_or_default();
+                    if v["op"] == "advertise" {
+                        let subs: Vec<serde_json::Value> = v["channels"]
+                            .as_array()
+                            .into_iter()
+                            .flatten()
+                            .map(|c| serde_json::json!({"id": c["id"], "channelId": c["id"]}))
+                            .collect();
+                        let sub = serde_json::json!({"op": "subscribe", "subscriptions": subs});
+                        let _ = ws.send(Message::Text(sub.to_string().into()));
+                    }
+                }
+                Message::Binary(_) => n += 1,
+                _ => {}
+            }
+        }
+        n
+    })
+}
+
 /// Rounds of each measurement; figures are medians over the rounds, taken in turn so that a
 /// noisy minute of this shared machine hits rig and baseline alike.
 const ROUNDS: usize = 3;
@@ -158,6 +210,10 @@ fn main() {
         let pp_paced10 = pingpong(&bin, &paced10);
         let out = dir.join(format!("rt1k-{i}"));
         let (rt, _) = monitor_run(&bin, &sc_rt, &out);
+        let viewer = live_client();
+        let (rt_live, _) =
+            monitor_run_with(&bin, &sc_rt, &dir.join(format!("rt1k-live-{i}")), &["--live", LIVE]);
+        let live_messages = viewer.join().unwrap_or(0);
         let (rt10, _) = monitor_run(&bin, &sc_rt10, &dir.join(format!("rt10k-{i}")));
         let out10 = dir.join(format!("ls10k-{i}"));
         let (ls10, _) = monitor_run(&bin, &sc_ls10, &out10);
@@ -169,6 +225,8 @@ fn main() {
             "pingpong_paced_1khz_ns": pp_paced,
             "pingpong_paced_10khz_ns": pp_paced10,
             "rig_1khz": rt,
+            "rig_1khz_live": rt_live,
+            "live_messages_received": live_messages,
             "rig_10khz": rt10,
             "lockstep_steps_per_s_dt_0_1ms": steps_per_s(&out10),
             "lockstep_steps_per_s_dt_1ms": steps_per_s(&out1),
@@ -222,6 +280,22 @@ fn main() {
         "",
     );
     line("ratio rig / back-to-back", &ratio10(free_k, "p50"), &ratio10(free_k, "p99_9"), "");
+    line(
+        "rig round trip, 1 kHz, --live",
+        &rtt("rig_1khz_live", "p50"),
+        &rtt("rig_1khz_live", "p99_9"),
+        " µs",
+    );
+    let live_ratio = |q: &'static str| -> Of {
+        Box::new(move |r| {
+            us(&r["rig_1khz_live"]["round_trip_ns"][q]) / us(&r["rig_1khz"]["round_trip_ns"][q])
+        })
+    };
+    line("ratio --live / without", &live_ratio("p50"), &live_ratio("p99_9"), "");
+    println!(
+        "  (the live viewer received {:.0} messages per run, median)",
+        med(&num("live_messages_received"))
+    );
     for (run, label) in [("rig_1khz", "1 kHz"), ("rig_10khz", "10 kHz")] {
         let part = |k: &'static str| med(&|r: &serde_json::Value| us(&r[run][k]["p50"]));
         println!(
@@ -265,6 +339,8 @@ fn main() {
             "ratio_p50_paced": med(&ratio(paced_k, "p50")),
             "ratio_p99_9_paced": med(&ratio(paced_k, "p99_9")),
             "ratio_p50_back_to_back": med(&ratio(free_k, "p50")),
+            "ratio_p50_live_over_without": med(&live_ratio("p50")),
+            "ratio_p99_9_live_over_without": med(&live_ratio("p99_9")),
             "ratio_p99_9_back_to_back": med(&ratio(free_k, "p99_9")),
             "ratio_p50_10khz_paced": med(&ratio10(paced10_k, "p50")),
             "ratio_p99_9_10khz_paced": med(&ratio10(paced10_k, "p99_9")),
