@@ -410,3 +410,38 @@ fn row(
     }
     w.write_record(None::<&[u8]>).map_err(io)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every path the shipped Foxglove layout plots names a channel and a field the recording
+    /// has: a renamed column fails here, not in a user's empty plot.
+    #[test]
+    fn the_shipped_layout_names_only_fields_the_recording_has() {
+        let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/foxglove/eps-hil-layout.json");
+        let layout: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&p).unwrap()).unwrap();
+        let fields = |topic: &str| -> Vec<String> {
+            match topic {
+                SAMPLES_TOPIC => sample_fields().into_iter().map(|f| f.0).collect(),
+                COMMANDS_TOPIC => command_fields().into_iter().map(|f| f.0).collect(),
+                FIGURES_TOPIC => FIGURES.iter().map(|s| s.to_string()).collect(),
+                t => panic!("the layout names topic {t}, which the recording does not have"),
+            }
+        };
+        let mut n = 0;
+        for (id, cfg) in layout["configById"].as_object().unwrap() {
+            for path in cfg["paths"].as_array().into_iter().flatten() {
+                let v = path["value"].as_str().unwrap();
+                let (topic, field) = v.split_once('.').unwrap();
+                assert!(fields(topic).iter().any(|f| f == field), "{id}: {v}");
+                n += 1;
+            }
+            if let Some(t) = cfg["topicPath"].as_str().or(cfg["topicToRender"].as_str()) {
+                assert!([FIGURES_TOPIC, EVENTS_TOPIC].contains(&t), "{id}: {t}");
+            }
+        }
+        assert!(n >= 8, "{n} plotted paths");
+    }
+}
