@@ -4,6 +4,7 @@ pub mod checks;
 pub mod compare;
 pub mod hops;
 pub mod live;
+pub mod log;
 pub mod pingpong;
 pub mod record;
 pub mod run;

@@ -12,6 +12,12 @@ use std::process::ExitCode;
 struct Cli {
     #[command(subcommand)]
     cmd: Cmd,
+    /// More detail on stderr: -v debug, -vv trace (default: info, or RUST_LOG's level).
+    #[arg(short, long, global = true, action = clap::ArgAction::Count)]
+    verbose: u8,
+    /// Only warnings and errors on stderr (results still go to stdout).
+    #[arg(short, long, global = true, conflicts_with = "verbose")]
+    quiet: bool,
 }
 
 #[derive(Subcommand)]
@@ -169,7 +175,10 @@ fn us(ns: u64) -> f64 {
 /// Each subcommand: Ok(exit code) when it ran (1 for a failed run or check), Err for an
 /// error before or while running (its own exit code).
 fn main() -> ExitCode {
-    let done = match Cli::parse().cmd {
+    let cli = Cli::parse();
+    let rust_log = std::env::var("RUST_LOG").ok();
+    monitor::log::init(monitor::log::level(cli.verbose, cli.quiet, rust_log.as_deref()));
+    let done = match cli.cmd {
         Cmd::Run { scenario, out, checks, force, allow_any_swap, mut set, duration, live } => {
             set.extend(duration.map(|d| format!("duration={d:?}")));
             let flags = monitor::run::RunFlags { checks, force, allow_any_swap, set, live };

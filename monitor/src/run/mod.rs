@@ -392,7 +392,8 @@ pub fn run(scenario_path: &Path, out: &Path, flags: &RunFlags) -> Result<Summary
     let scenario_dir = crate::scenario::folder_of(scenario_path);
     let opts = RunOptions {
         files: true,
-        progress: true,
+        // Quiet (-q): no progress bar either.
+        progress: tracing::enabled!(tracing::Level::INFO),
         allow_any_swap: flags.allow_any_swap,
         live: flags.live,
         scenario_text: &effective,
@@ -424,9 +425,12 @@ fn command_lines(
 /// The rig's name at start: the one `monitor set-delay`, `fault`, `stop` and `swap` take
 /// (--instance).
 fn announce(sc: &Scenario, instance: &str) {
-    eprintln!(
-        "monitor: rig '{instance}': {} ({}, {} Hz, {} s)",
-        sc.name, sc.mode, sc.rate_hz, sc.duration
+    tracing::info!(
+        "rig '{instance}': {} ({}, {} Hz, {} s)",
+        sc.name,
+        sc.mode,
+        sc.rate_hz,
+        sc.duration
     );
 }
 
@@ -470,15 +474,18 @@ pub fn run_scenario(
     let clock = Clock { epoch_unix_ns: (started_unix_s * 1e9) as u64, period_s: 1.0 / sc.rate_hz };
     let rec = opts.files.then(|| Recorder::start(out, clock, opts.live)).transpose()?;
     if let Some(addr) = rec.as_ref().and_then(Recorder::live_addr) {
-        eprintln!("monitor: live on ws://{addr} (Foxglove: Open connection, Foxglove WebSocket)");
+        tracing::info!("live on ws://{addr} (Foxglove: Open connection, Foxglove WebSocket)");
     }
     let started = Instant::now();
+    tracing::debug!("controller: {}", ctrl_cmd.join(" "));
     let (mut kids, plant_cmd) = Children::start(&launch, &plant_cmd, &ctrl_cmd)?;
+    tracing::debug!("plant: {}", plant_cmd.join(" "));
     if let Some(r) = &rec {
         r.metadata("eps_hil.run", run_metadata(sc, &instance, &plant_cmd, &ctrl_cmd, clock, opts));
     }
     // 2. join
     let (subs, origins) = join(own, &mut kids)?;
+    tracing::debug!("joined the loop {:.3} s after the start", started.elapsed().as_secs_f64());
     catch_signals();
 
     // 3. watch
@@ -506,6 +513,14 @@ pub fn run_scenario(
     };
     watching.until_done(&bar);
     bar.finish_and_clear();
+    tracing::debug!(
+        "watch ended after {:.3} s: {} samples, {} commands, plant exit {}, controller exit {}",
+        started.elapsed().as_secs_f64(),
+        w.tally.samples,
+        w.tally.commands,
+        exit_text(kids.plant_exit),
+        exit_text(kids.ctrl_exit)
+    );
 
     // 4. finish
     let interrupted = interrupted();
@@ -526,6 +541,10 @@ pub fn run_scenario(
     // 5. write
     write_outputs(sc, out, opts, &mut summary, &w)?;
     Ok(summary)
+}
+
+fn exit_text(code: Option<i32>) -> String {
+    code.map_or_else(|| "none yet".into(), |c| c.to_string())
 }
 
 /// The recording's metadata record: what ran, and the time base of its log times.
@@ -586,8 +605,9 @@ fn close_recording(mut rec: Recorder, w: &Watch, summary: &mut Summary) {
         ("commands", summary.commands.to_string()),
     ];
     rec.metadata("eps_hil.summary", end.into_iter().map(|(k, v)| (k.to_string(), v)).collect());
-    if let Err(e) = rec.finish() {
-        summary.failures.push(format!("recording: {e}"));
+    match rec.finish() {
+        Ok(()) => tracing::debug!("recording closed"),
+        Err(e) => summary.failures.push(format!("recording: {e}")),
     }
 }
 
