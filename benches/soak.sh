@@ -1,11 +1,19 @@
 #!/usr/bin/env bash
-# Soak: one long real-time run at 1 kHz (the certified PDC, 2 Hz steering), with the resident
-# memory of plant-proc, ctrl-proc and the monitor sampled every 10 s. Not a test: it takes
-# SOAK_SECONDS (default 1800: 30 minutes).
-#   bash benches/soak.sh            # writes out/soak/: summary.json, rss.csv, soak.txt
+# Soak: one long run at 1 kHz (the certified PDC, 2 Hz steering), with the resident memory of
+# plant-proc, ctrl-proc and the monitor sampled every SOAK_EVERY s (default 10). Not a test: a
+# real-time soak takes SOAK_SECONDS (default 1800: 30 minutes). SOAK_MODE=lockstep runs the same
+# simulated time as fast as the loop goes, recording every sample (SOAK_RECORD_EVERY, default 1
+# in lockstep, 100 in real time): the monitor's memory with the recording streaming and its
+# analysis copy at its cap.
+#   bash benches/soak.sh                                               # 30 min real time
+#   SOAK_MODE=lockstep SOAK_SECONDS=3000 SOAK_EVERY=2 bash benches/soak.sh   # 3 M samples
+# Writes out/soak/: summary.json, rss.csv, soak.txt
 set -euo pipefail
 cd "$(dirname "$0")/.."
 secs=${SOAK_SECONDS:-1800}
+mode=${SOAK_MODE:-realtime}
+every=${SOAK_EVERY:-10}
+if [ "$mode" = lockstep ]; then record=${SOAK_RECORD_EVERY:-1}; else record=${SOAK_RECORD_EVERY:-100}; fi
 out=out/soak
 bash .ci/setup
 cargo build --release -q -p monitor -p ctrl-proc -p plant-proc
@@ -14,12 +22,12 @@ mkdir -p "$out"
 cat > "$out/soak.toml" <<TOML
 name = "soak"
 preset = "realistic"
-mode = "realtime"
+mode = "$mode"
 rate_hz = 1000
 duration = $secs
 td = "sine:2:2"
-# The monitor keeps every 100th sample for its files; counts, gaps and latencies cover all.
-record_every = 100
+# Counts, gaps and latencies cover every sample; the files every record_every-th.
+record_every = $record
 
 [controller]
 command = ["{bin}/ctrl-proc", "run", "--cert", "$PWD/scenarios/cert_realistic_io.json"]
@@ -35,8 +43,8 @@ while kill -0 "$mon" 2>/dev/null; do
   if [ -n "$plant" ] && [ -n "$ctrl" ]; then
     echo "$t,$(rss "$plant"),$(rss "$ctrl"),$(rss "$mon")" >> "$out/rss.csv"
   fi
-  sleep 10
-  t=$((t + 10))
+  sleep "$every"
+  t=$((t + every))
 done
 wait "$mon" || true
 python3 - "$out" <<'PY'
@@ -46,7 +54,7 @@ s = json.load(open(f"{out}/run/summary.json"))
 rows = list(csv.DictReader(open(f"{out}/rss.csv")))
 lines = [f"soak: {s['samples']} samples in {s['samples'] / s['rate_hz']:.0f} s at {s['rate_hz']:.0f} Hz",
          f"soak: sample gaps {s['sample_gaps']}, command gaps {s['command_gaps']}, overruns {s['overruns']}, "
-         f"watchdog events {s['watchdog_events']}, late commands {s['late_commands']}",
+         f"watchdog events {s['watchdog_events']}, late commands {s['late_commands']}; analysed every {s['analysed_every']}",
          f"soak: round trip p50 {s['round_trip_ns']['p50']/1e3:.1f} us p99.9 {s['round_trip_ns']['p99_9']/1e3:.1f} us max {s['round_trip_ns']['max']/1e3:.0f} us; "
          f"period jitter p99 {s['period_jitter_ns']['p99']/1e3:.1f} us max {s['period_jitter_ns']['max']/1e3:.0f} us"]
 if len(rows) >= 2:

@@ -21,6 +21,26 @@ struct Cli {
 }
 
 #[derive(Subcommand)]
+enum CampaignCmd {
+    /// Join the folders of `--shard 1/N` ... `N/N` into the whole campaign's runs.csv,
+    /// realtime.csv, junit.xml, maps and report.
+    Merge {
+        /// The shard folders, each of 1..N once.
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// The spec (default: the one the first shard ran; its text must be the shards').
+        #[arg(long)]
+        spec: Option<PathBuf>,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+        /// Also write the report to this markdown file, its maps in figures/<name>/ beside it.
+        #[arg(long)]
+        doc: Option<PathBuf>,
+    },
+}
+
+#[derive(Subcommand)]
 enum Cmd {
     /// Start plant-proc and the scenario's controller, watch the run, write the run folder.
     Run {
@@ -56,10 +76,13 @@ enum Cmd {
     },
     /// Sweep a grid of lockstep runs (delay bound, rate, placement, controller, ...) in
     /// parallel; write runs.csv, stability maps and a report.
+    #[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
     Campaign {
+        #[command(subcommand)]
+        merge: Option<CampaignCmd>,
         /// Campaign spec (TOML).
-        #[arg(long)]
-        spec: PathBuf,
+        #[arg(long, required = true)]
+        spec: Option<PathBuf>,
         /// Output folder (default: out/campaign/<spec name>).
         #[arg(long)]
         out: Option<PathBuf>,
@@ -69,6 +92,10 @@ enum Cmd {
         /// Parallel runs (default: the spec's jobs, else the number of cores).
         #[arg(long)]
         jobs: Option<usize>,
+        /// Run only the K-th of N slices of the grid (every N-th cell from the K-th) and write
+        /// its rows and shard.json, for `monitor campaign merge` (docs/guide.md, "Campaigns").
+        #[arg(long, value_name = "K/N")]
+        shard: Option<monitor::campaign::Shard>,
     },
     /// Bare iceoryx2 ping-pong with the rig's payloads (the latency baseline); prints JSON.
     Pingpong {
@@ -184,7 +211,12 @@ fn main() -> ExitCode {
             let flags = monitor::run::RunFlags { checks, force, allow_any_swap, set, live };
             run(&scenario, out, &flags)
         }
-        Cmd::Campaign { spec, out, doc, jobs } => campaign(spec, out, doc, jobs),
+        Cmd::Campaign { merge: Some(CampaignCmd::Merge { dirs, spec, out, doc }), .. } => {
+            campaign_merge(&dirs, spec, out, doc)
+        }
+        Cmd::Campaign { merge: None, spec, out, doc, jobs, shard } => {
+            campaign(spec.unwrap_or_default(), out, doc, jobs, shard)
+        }
         Cmd::List => list(),
         Cmd::Pingpong { n, warmup, cpu_ping, cpu_pong, rate, timer, fifo, mlock } => {
             flag_value("timer", &timer).and_then(|timer| {
@@ -274,26 +306,70 @@ fn print_summary(s: &monitor::run::Summary, out: &Path) {
     }
 }
 
+fn campaign_out(spec: &Path, out: Option<PathBuf>) -> PathBuf {
+    let name = spec.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    out.unwrap_or_else(|| PathBuf::from("out/campaign").join(name))
+}
+
 fn campaign(
     spec: PathBuf,
     out: Option<PathBuf>,
     doc: Option<PathBuf>,
     jobs: Option<usize>,
+    shard: Option<monitor::campaign::Shard>,
 ) -> Result<ExitCode, RigError> {
     use monitor::campaign::{run, Options};
-    let name = spec.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
-    let out = out.unwrap_or_else(|| PathBuf::from("out/campaign").join(name));
+    let out = campaign_out(&spec, out);
     if jobs == Some(0) {
         return Err(RigError::usage("--jobs must be at least 1"));
+    }
+    if shard.is_some() && doc.is_some() {
+        return Err(RigError::usage(
+            "--doc with --shard: a shard writes no report; give --doc to `monitor campaign merge`",
+        ));
     }
     let mut command = format!("monitor campaign --spec {} --out {}", spec.display(), out.display());
     if let Some(d) = &doc {
         command += &format!(" --doc {}", d.display());
     }
-    let o = run(&spec, &Options { command, out: out.clone(), doc, jobs })?;
+    let o = run(&spec, &Options { command, out: out.clone(), doc, jobs, shard })?;
+    let what = match shard {
+        Some(s) => format!("shard {}/{}: rows and shard.json", s.k, s.n),
+        None => "report and maps".into(),
+    };
+    campaign_done(&o, &what, &out)
+}
+
+fn campaign_merge(
+    dirs: &[PathBuf],
+    spec: Option<PathBuf>,
+    out: PathBuf,
+    doc: Option<PathBuf>,
+) -> Result<ExitCode, RigError> {
+    use monitor::campaign::{merge, Options};
+    let shards: Vec<String> = dirs.iter().map(|d| d.display().to_string()).collect();
+    let mut command =
+        format!("monitor campaign merge --out {} {}", out.display(), shards.join(" "));
+    if let Some(d) = &doc {
+        command += &format!(" --doc {}", d.display());
+    }
+    let o = merge(
+        dirs,
+        spec.as_deref(),
+        &Options { command, out: out.clone(), doc, jobs: None, shard: None },
+    )?;
+    campaign_done(&o, "merged: report and maps", &out)
+}
+
+/// The campaign's one-line result; exit 1 when a run failed.
+fn campaign_done(
+    o: &monitor::campaign::Outcome,
+    what: &str,
+    out: &Path,
+) -> Result<ExitCode, RigError> {
     let failed = o.rows.iter().filter(|r| r.class == "error").count();
     println!(
-        "monitor: campaign of {} runs in {:.0} s ({} failed); report and maps in {}",
+        "monitor: campaign of {} runs in {:.0} s ({} failed); {what} in {}",
         o.rows.len(),
         o.wall_s,
         failed,

@@ -1,6 +1,11 @@
 //! `monitor campaign --spec FILE`: a grid of lockstep rig runs in parallel, a CSV of every
 //! run, stability maps, a real-time recheck of a sample of cells, and a report
 //! (docs/delay-independence.md is one).
+//!
+//! A campaign is a [`Plan`] (the spec, its certificates' coverage, the cells) that runs whole
+//! or as a [`Shard`] (`--shard K/N`: every N-th cell from the K-th, and the real-time rechecks
+//! among them), writing its rows and a `shard.json`; [`merge`] joins the N shard folders
+//! into what the whole run writes: runs.csv, realtime.csv, junit.xml, the maps and the report.
 
 pub mod grid;
 pub mod heatmap;
@@ -20,7 +25,7 @@ use std::sync::Mutex;
 use std::time::Instant;
 
 /// One row of runs.csv.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, serde::Deserialize)]
 pub struct Row {
     pub id: usize,
     pub controller: String,
@@ -129,6 +134,89 @@ pub struct Options {
     /// Also write the report here, with its figures beside it in figures/<spec name>/.
     pub doc: Option<PathBuf>,
     pub jobs: Option<usize>,
+    /// Run only this slice of the cells (its rows and shard.json; no report).
+    pub shard: Option<Shard>,
+}
+
+/// The K-th of N deterministic slices of a campaign (`--shard K/N`, 1 <= K <= N): the cells
+/// at positions K-1, K-1+N, K-1+2N, ... of the grid, so that every slice gets cells from
+/// the whole grid (the heavy ones are not all in one).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
+pub struct Shard {
+    pub k: usize,
+    pub n: usize,
+}
+
+impl std::str::FromStr for Shard {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, String> {
+        let bad = || format!("'{s}': expected K/N with 1 <= K <= N, e.g. 2/8");
+        let (k, n) = s.split_once('/').ok_or_else(bad)?;
+        let (k, n): (usize, usize) =
+            (k.trim().parse().map_err(|_| bad())?, n.trim().parse().map_err(|_| bad())?);
+        if k == 0 || k > n {
+            return Err(bad());
+        }
+        Ok(Self { k, n })
+    }
+}
+
+impl Shard {
+    /// Whether the cell at `position` in the grid is this slice's.
+    pub fn holds(self, position: usize) -> bool {
+        position % self.n == self.k - 1
+    }
+}
+
+/// What a shard folder records beside its rows, for `merge`: which slice, of which spec
+/// (its text, so that shards of an edited spec are never joined), of how many cells.
+#[derive(Debug, Clone, Serialize, serde::Deserialize)]
+pub struct ShardInfo {
+    pub shard: Shard,
+    pub spec_path: PathBuf,
+    pub spec_text: String,
+    pub cells: usize,
+    pub wall_s: f64,
+}
+
+/// A campaign before any run: its spec, its certificates' coverage and its cells.
+pub struct Plan {
+    pub spec: Spec,
+    pub spec_dir: PathBuf,
+    pub coverage: Vec<Option<Coverage>>,
+    pub cells: Vec<Cell>,
+}
+
+impl Plan {
+    pub fn load(spec_path: &Path) -> Result<Self, RigError> {
+        let spec = Spec::load(spec_path)?;
+        let spec_dir = crate::scenario::folder_of(spec_path);
+        let expand = |s: &str| s.replace("{scenario}", &spec_dir.display().to_string());
+        let coverage: Vec<Option<Coverage>> = spec
+            .controller
+            .iter()
+            .map(|c| {
+                let period = 1.0 / spec.rate_hz;
+                c.certificate
+                    .as_deref()
+                    .map(|f| Coverage::load(Path::new(&expand(f)), period))
+                    .transpose()
+            })
+            .collect::<Result<_, _>>()?;
+        let cells = grid::cells(&spec, &coverage);
+        Ok(Self { spec, spec_dir, coverage, cells })
+    }
+
+    /// The cells rerun in real time: evenly spread over the grid, each pick shifted
+    /// differently inside its stride, so that the sample covers other delays and rates than
+    /// one fixed column.
+    fn realtime_picks(&self) -> Vec<Cell> {
+        let cells = &self.cells;
+        let k = self.spec.realtime_sample.min(cells.len());
+        let stride = cells.len() / k.max(1);
+        (0..k).map(|i| cells[i * stride + (i * 13 + 5) % stride.max(1)].clone()).collect()
+    }
 }
 
 pub struct Outcome {
@@ -233,65 +321,165 @@ pub fn junit(name: &str, o: &Outcome) -> String {
     report.to_string().unwrap_or_default()
 }
 
+/// Runs the campaign of `spec_path`, whole or the slice `opts.shard`.
 pub fn run(spec_path: &Path, opts: &Options) -> Result<Outcome, RigError> {
-    let spec = Spec::load(spec_path)?;
-    let spec_dir = crate::scenario::folder_of(spec_path);
-    let expand = |s: &str| s.replace("{scenario}", &spec_dir.display().to_string());
-    let coverage: Vec<Option<Coverage>> = spec
-        .controller
-        .iter()
-        .map(|c| {
-            let period = 1.0 / spec.rate_hz;
-            c.certificate
-                .as_deref()
-                .map(|f| Coverage::load(Path::new(&expand(f)), period))
-                .transpose()
-        })
-        .collect::<Result<_, _>>()?;
-    let cells = grid::cells(&spec, &coverage);
+    let plan = Plan::load(spec_path)?;
     std::fs::create_dir_all(&opts.out)
         .map_err(|e| RigError::usage(format!("--out {}: {e}", opts.out.display())))?;
-    let jobs = opts
-        .jobs
-        .or(spec.jobs)
-        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    let bar = ProgressBar::new(cells.len() as u64).with_style(
+    let jobs = jobs(&plan.spec, opts);
+    let mine: Vec<Cell> = plan
+        .cells
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| opts.shard.is_none_or(|s| s.holds(*i)))
+        .map(|(_, c)| c.clone())
+        .collect();
+    let bar = ProgressBar::new(mine.len() as u64).with_style(
         ProgressStyle::with_template(
             "campaign {bar:40} {pos}/{len} runs, {elapsed} elapsed, eta {eta}",
         )
         .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     let t0 = Instant::now();
-    let rows = run_cells(&cells, &spec, &spec_dir, &opts.out, Mode::Lockstep, jobs, &bar);
+    let (spec, dir) = (&plan.spec, &plan.spec_dir);
+    let rows = run_cells(&mine, spec, dir, &opts.out, Mode::Lockstep, jobs, &bar);
     bar.finish();
     let wall_s = t0.elapsed().as_secs_f64();
-    write_csv(&opts.out.join("runs.csv"), &rows)?;
     // Real-time recheck, one run at a time so that the runs do not disturb each other.
-    let k = spec.realtime_sample.min(cells.len());
-    // Evenly spread over the grid, each pick shifted differently inside its stride, so that the
-    // sample covers other delays and rates than one fixed column.
-    let stride = cells.len() / k.max(1);
     let picked: Vec<Cell> =
-        (0..k).map(|i| cells[i * stride + (i * 13 + 5) % stride.max(1)].clone()).collect();
+        plan.realtime_picks().into_iter().filter(|c| mine.iter().any(|m| m.id == c.id)).collect();
     let rbar = ProgressBar::new(picked.len() as u64).with_style(
         ProgressStyle::with_template("real-time recheck {bar:40} {pos}/{len}")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
-    let rt = run_cells(&picked, &spec, &spec_dir, &opts.out, Mode::Realtime, 1, &rbar);
+    let rt = run_cells(&picked, spec, dir, &opts.out, Mode::Realtime, 1, &rbar);
     rbar.finish();
-    let realtime: Vec<(Row, Row)> = rt
-        .into_iter()
-        .filter_map(|r| rows.iter().find(|l| l.id == r.id).map(|l| (l.clone(), r)))
-        .collect();
-    let rt_rows: Vec<Row> = realtime.iter().map(|(_, r)| r.clone()).collect();
-    write_csv(&opts.out.join("realtime.csv"), &rt_rows)?;
     if crate::run::interrupted() {
         return Err(RigError::run("campaign interrupted"));
     }
-    let outcome = Outcome { rows, realtime, wall_s };
+    let outcome = Outcome { realtime: pair(&rows, rt), rows, wall_s };
+    match opts.shard {
+        Some(shard) => {
+            let info = ShardInfo {
+                shard,
+                spec_path: std::fs::canonicalize(spec_path).unwrap_or(spec_path.into()),
+                spec_text: std::fs::read_to_string(spec_path).unwrap_or_default(),
+                cells: plan.cells.len(),
+                wall_s,
+            };
+            write_rows(&opts.out, &outcome)?;
+            let p = opts.out.join("shard.json");
+            let text = serde_json::to_string_pretty(&info).unwrap_or_default();
+            crate::run::write_atomic(&p, text.as_bytes())
+                .map_err(|e| RigError::run(format!("{}: {e}", p.display())))?;
+        }
+        None => finish(&plan, &outcome, opts, jobs)?,
+    }
+    Ok(outcome)
+}
+
+fn jobs(spec: &Spec, opts: &Options) -> usize {
+    opts.jobs
+        .or(spec.jobs)
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+}
+
+/// Each real-time rerun beside its lockstep row.
+fn pair(rows: &[Row], rt: Vec<Row>) -> Vec<(Row, Row)> {
+    rt.into_iter()
+        .filter_map(|r| rows.iter().find(|l| l.id == r.id).map(|l| (l.clone(), r)))
+        .collect()
+}
+
+fn write_rows(out: &Path, o: &Outcome) -> Result<(), RigError> {
+    write_csv(&out.join("runs.csv"), &o.rows)?;
+    let rt_rows: Vec<Row> = o.realtime.iter().map(|(_, r)| r.clone()).collect();
+    write_csv(&out.join("realtime.csv"), &rt_rows)
+}
+
+/// What a whole campaign writes: runs.csv, realtime.csv, junit.xml, the maps and the report.
+fn finish(plan: &Plan, o: &Outcome, opts: &Options, jobs: usize) -> Result<(), RigError> {
+    write_rows(&opts.out, o)?;
     let p = opts.out.join("junit.xml");
-    crate::run::write_atomic(&p, junit(&spec.name, &outcome).as_bytes())
+    crate::run::write_atomic(&p, junit(&plan.spec.name, o).as_bytes())
         .map_err(|e| RigError::run(format!("{}: {e}", p.display())))?;
-    report::write(&spec, &coverage, &outcome, opts, jobs)?;
+    report::write(&plan.spec, &plan.coverage, o, opts, jobs)
+}
+
+fn read_csv(path: &Path) -> Result<Vec<Row>, RigError> {
+    let err = |e: &dyn std::fmt::Display| RigError::usage(format!("{}: {e}", path.display()));
+    let mut r = csv::Reader::from_path(path).map_err(|e| err(&e))?;
+    r.deserialize().map(|row| row.map_err(|e| err(&e))).collect()
+}
+
+/// `monitor campaign merge`: the shard folders `dirs` of one spec joined into what the whole
+/// campaign writes, in `opts.out`. Every slice 1..N must be there once, all of the same spec
+/// text (`spec`, else the one the first shard ran), and together hold every cell once.
+/// The campaign's wall time is the longest shard's (they ran side by side).
+pub fn merge(dirs: &[PathBuf], spec: Option<&Path>, opts: &Options) -> Result<Outcome, RigError> {
+    let infos: Vec<ShardInfo> = dirs
+        .iter()
+        .map(|d| {
+            let p = d.join("shard.json");
+            let text = std::fs::read_to_string(&p).map_err(|e| {
+                RigError::usage(format!("{}: {e} (not a shard folder?)", p.display()))
+            })?;
+            serde_json::from_str(&text)
+                .map_err(|e| RigError::usage(format!("{}: {e}", p.display())))
+        })
+        .collect::<Result<_, _>>()?;
+    let first = infos.first().ok_or_else(|| RigError::usage("merge: no shard folder given"))?;
+    let spec_path = spec.map_or(first.spec_path.clone(), Path::to_path_buf);
+    let text = std::fs::read_to_string(&spec_path)
+        .map_err(|e| RigError::usage(format!("{}: {e}", spec_path.display())))?;
+    let n = first.shard.n;
+    for (d, i) in dirs.iter().zip(&infos) {
+        if i.spec_text != text {
+            return Err(RigError::usage(format!(
+                "{}: ran another spec than {} (edited since?)",
+                d.display(),
+                spec_path.display()
+            )));
+        }
+        if i.shard.n != n {
+            return Err(RigError::usage(format!(
+                "{}: shard {}/{} of another split than /{n}",
+                d.display(),
+                i.shard.k,
+                i.shard.n
+            )));
+        }
+    }
+    for k in 1..=n {
+        let have = infos.iter().filter(|i| i.shard.k == k).count();
+        if have != 1 {
+            return Err(RigError::usage(format!(
+                "merge: shard {k}/{n} given {have} times (each of 1..{n} once)"
+            )));
+        }
+    }
+    let plan = Plan::load(&spec_path)?;
+    let mut rows = Vec::new();
+    let mut rt = Vec::new();
+    for d in dirs {
+        rows.extend(read_csv(&d.join("runs.csv"))?);
+        rt.extend(read_csv(&d.join("realtime.csv"))?);
+    }
+    rows.sort_by_key(|r| r.id);
+    rt.sort_by_key(|r| r.id);
+    let ids: Vec<usize> = rows.iter().map(|r| r.id).collect();
+    let expected: Vec<usize> = plan.cells.iter().map(|c| c.id).collect();
+    if ids != expected {
+        return Err(RigError::usage(format!(
+            "merge: the shards hold {} rows for the spec's {} cells (a shard that did not finish?)",
+            ids.len(),
+            expected.len()
+        )));
+    }
+    std::fs::create_dir_all(&opts.out)
+        .map_err(|e| RigError::usage(format!("--out {}: {e}", opts.out.display())))?;
+    let wall_s = infos.iter().map(|i| i.wall_s).fold(0.0, f64::max);
+    let outcome = Outcome { realtime: pair(&rows, rt), rows, wall_s };
+    finish(&plan, &outcome, opts, jobs(&plan.spec, opts))?;
     Ok(outcome)
 }

@@ -276,6 +276,9 @@ impl Files {
         // loses is the chunk being filled.
         let options = McapWriteOptions::new()
             .compression(Some(foxglove::McapCompression::Zstd))
+            // Level 1: the writer shares two cores with a lockstep loop; level 3 cost it
+            // a sixth more CPU for a few per cent of size.
+            .compression_level(1)
             .chunk_size(Some(256 * 1024));
         let mcap = ctx
             .mcap_writer_with_options(options)

@@ -31,6 +31,9 @@ pub struct Summary {
     /// The run folder's CSV, MCAP, plots and verdict hold every Nth sample and command; the
     /// counts and latency figures here cover all of them.
     pub recorded_every: u64,
+    /// The verdict, delay check and swap figures saw every Nth recorded sample: 1 unless the
+    /// run outgrew the monitor's analysis copy (run::watch::MAX_ANALYSED), then 2, 4, ...
+    pub analysed_every: u64,
     pub sample_gaps: u64,
     pub command_gaps: u64,
     pub overruns: u64,
@@ -254,6 +257,7 @@ pub fn build(
         samples: tally.samples,
         commands: tally.commands,
         recorded_every: sc.record_every.max(1) as u64,
+        analysed_every: w.thin,
         sample_gaps: tally.sample_gaps,
         command_gaps: tally.command_gaps,
         overruns: last.map_or(0, |s| s.overruns),

@@ -14,12 +14,20 @@ type Ipc = iceoryx2::prelude::ipc::Service;
 pub type Subscriber<T> = iceoryx2::port::subscriber::Subscriber<Ipc, T, ()>;
 pub type Service<T> = iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, T, ()>;
 
+/// The most samples the analysis copy holds: beyond, it is thinned (every other one dropped,
+/// and half as many kept from then on), so that the monitor's memory stays flat however long
+/// the run; 2^18 samples and their commands are about 90 MB.
+pub const MAX_ANALYSED: usize = 1 << 18;
+
 pub struct Watch {
     pub tally: Tally,
-    /// Every `every`-th sample (and the final one) and command.
+    /// The analysis copy (verdict, delay check, swap handovers, plots): every
+    /// `every * thin`-th sample (and the final one) and command.
     pub samples: Vec<PlantSample>,
     pub commands: Vec<CurrentCommand>,
     every: u64,
+    /// 1, then 2, 4, ... once the copy reached MAX_ANALYSED.
+    pub thin: u64,
     /// When the plant's final sample arrived.
     pub done_at: Option<Instant>,
     /// When the first command arrived (a swap plan's clock starts there).
@@ -83,6 +91,7 @@ impl Watch {
             samples: Vec::with_capacity(keep),
             commands: Vec::with_capacity(keep),
             every,
+            thin: 1,
             done_at: None,
             first_cmd_at: None,
             origins,
@@ -159,9 +168,14 @@ impl Watch {
         }
         self.tally.sample(&s);
         if s.seq.is_multiple_of(self.every) || last {
-            self.samples.push(s);
             if let Some(r) = &self.rec {
                 r.sample(&s);
+            }
+            if self.samples.len() >= MAX_ANALYSED {
+                self.thin_out();
+            }
+            if (s.seq / self.every).is_multiple_of(self.thin) || last {
+                self.samples.push(s);
             }
         }
     }
@@ -169,12 +183,22 @@ impl Watch {
     fn command(&mut self, c: CurrentCommand) {
         self.tally.command(&c);
         if c.answers_seq.is_multiple_of(self.every) {
-            self.commands.push(c);
             if let Some(r) = &self.rec {
                 r.command(&c);
             }
+            if (c.answers_seq / self.every).is_multiple_of(self.thin) {
+                self.commands.push(c);
+            }
         }
         self.first_cmd_at.get_or_insert_with(Instant::now);
+    }
+
+    /// Halves the analysis copy: what it keeps is every `2 * thin`-th recorded sample.
+    fn thin_out(&mut self) {
+        let (every, keep) = (self.every, 2 * self.thin);
+        self.samples.retain(|s| (s.seq / every).is_multiple_of(keep));
+        self.commands.retain(|c| (c.answers_seq / every).is_multiple_of(keep));
+        self.thin = keep;
     }
 
     /// Notes the plant's answer to a live control.
@@ -216,5 +240,35 @@ impl Watch {
 
     pub fn done(&self) -> bool {
         self.done_at.is_some()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rig_vocab::Mode;
+
+    #[test]
+    fn the_analysis_copy_is_thinned_at_its_cap_and_keeps_the_final_sample() {
+        let mut w = Watch::new(
+            Tally::new(1_000_000, Mode::Lockstep),
+            10,
+            1,
+            Origins::new(None),
+            None,
+            vec![],
+        );
+        let n = 3 * MAX_ANALYSED as u64;
+        for seq in 0..=n {
+            let flags = if seq == n { flags::FINAL } else { 0 };
+            w.sample(PlantSample { seq, t: seq as f64 * 1e-3, flags, ..Default::default() });
+        }
+        assert_eq!(w.thin, 4, "thinned twice");
+        assert!(w.samples.len() <= MAX_ANALYSED + 1, "{}", w.samples.len());
+        assert!(w.samples.iter().all(|s| s.seq % 4 == 0));
+        assert_eq!(w.samples.last().map(|s| s.seq), Some(n), "the final sample stays");
+        assert_eq!(w.tally.samples, n + 1, "the tally still sees every sample");
+        let gaps = w.samples.windows(2).filter(|p| p[1].seq - p[0].seq != 4).count();
+        assert_eq!(gaps, 0, "evenly spaced");
     }
 }
