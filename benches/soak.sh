@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Soak: one long run at 1 kHz (the certified PDC, 2 Hz steering), with the resident memory of
+# Soak: one long run at 1 kHz (SOAK_RATE) (the certified PDC, 2 Hz steering), with the resident memory of
 # plant-proc, ctrl-proc and the monitor sampled every SOAK_EVERY s (default 10). Not a test: a
 # real-time soak takes SOAK_SECONDS (default 1800: 30 minutes). SOAK_MODE=lockstep runs the same
 # simulated time as fast as the loop goes, recording every sample (SOAK_RECORD_EVERY, default 1
@@ -13,6 +13,7 @@ cd "$(dirname "$0")/.."
 secs=${SOAK_SECONDS:-1800}
 mode=${SOAK_MODE:-realtime}
 every=${SOAK_EVERY:-10}
+rate=${SOAK_RATE:-1000}
 if [ "$mode" = lockstep ]; then record=${SOAK_RECORD_EVERY:-1}; else record=${SOAK_RECORD_EVERY:-100}; fi
 out=out/soak
 bash .ci/setup
@@ -23,7 +24,7 @@ cat > "$out/soak.toml" <<TOML
 name = "soak"
 preset = "realistic"
 mode = "$mode"
-rate_hz = 1000
+rate_hz = $rate
 duration = $secs
 td = "sine:2:2"
 # Counts, gaps and latencies cover every sample; the files every record_every-th.
