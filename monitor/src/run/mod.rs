@@ -85,9 +85,6 @@ pub struct RunOptions<'a> {
 /// How long the monitor waits for the plant and the controller to connect.
 const JOIN_TIMEOUT: Duration = Duration::from_secs(30);
 
-/// How long the monitor keeps watching after the final sample for the processes to end.
-const GRACE: Duration = Duration::from_millis(200);
-
 /// How long after the final sample a process may run on before the watch ends anyway (the
 /// process is then reaped, and killed: a failed run).
 const LINGER: Duration = Duration::from_secs(2);
@@ -137,9 +134,10 @@ fn check_plant_args(sc: &Scenario, plant_cmd: &[String]) -> Result<(), RigError>
     )))
 }
 
-/// Whether the watch ends: the run is over (its final sample `GRACE` ago and both processes
-/// gone, or `LINGER` ago whatever runs on), the user interrupted it, or a process failed and
-/// nothing more arrives.
+/// Whether the watch ends: the run is over (its final sample in and both processes gone, or
+/// the final sample `LINGER` ago whatever runs on), the user interrupted it, or a process
+/// failed and nothing more arrives. What the processes published before they ended is
+/// drained once more after the watch ([`Watching::until_done`]), so the end need not wait.
 pub fn watch_ends(
     since_final: Option<Duration>,
     plant_exit: Option<i32>,
@@ -148,10 +146,9 @@ pub fn watch_ends(
     idle: bool,
     running_for: Duration,
 ) -> bool {
-    let grace = since_final.is_some_and(|t| t > GRACE);
     let both_gone = plant_exit.is_some() && ctrl_exit.is_some();
     let failed = plant_exit.is_some_and(|c| c != 0) || ctrl_exit.is_some_and(|c| c != 0);
-    grace && both_gone
+    since_final.is_some() && both_gone
         || since_final.is_some_and(|t| t > LINGER)
         || interrupted
         || (failed && idle && running_for > Duration::from_millis(300))
@@ -273,6 +270,11 @@ impl Watching<'_> {
             let since_final = self.w.done_at.map(|t| t.elapsed());
             let (p, c) = (self.kids.plant_exit, self.kids.ctrl_exit);
             if watch_ends(since_final, p, c, interrupted(), idle, started.elapsed()) {
+                // What arrived between the last drain and the exits that ended the watch.
+                self.subs.drain(self.w, |c| self.sw.saw(c));
+                while let Ok(Some(r)) = self.subs.own.control_replies.receive() {
+                    self.w.live_control(*r);
+                }
                 return;
             }
             if drained.samples < shm_schema::services::MONITOR_BUFFER / 4 {
@@ -450,9 +452,7 @@ pub fn run_scenario(
     opts: RunOptions,
 ) -> Result<Summary, RigError> {
     let params = sc.params()?;
-    let started_unix_s = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0.0, |d| d.as_secs_f64());
+    let started_unix_s = unix_now();
     let instance = sc.instance.clone().unwrap_or_else(|| format!("m{}", std::process::id()));
     std::fs::create_dir_all(out)
         .map_err(|e| RigError::usage(format!("--out {}: {e}", out.display())))?;
@@ -472,10 +472,7 @@ pub fn run_scenario(
         announce(sc, &instance);
     }
     let clock = Clock { epoch_unix_ns: (started_unix_s * 1e9) as u64, period_s: 1.0 / sc.rate_hz };
-    let rec = opts.files.then(|| Recorder::start(out, clock, opts.live)).transpose()?;
-    if let Some(addr) = rec.as_ref().and_then(Recorder::live_addr) {
-        tracing::info!("live on ws://{addr} (Foxglove: Open connection, Foxglove WebSocket)");
-    }
+    let rec = open_recording(out, clock, opts)?;
     let started = Instant::now();
     tracing::debug!("controller: {}", ctrl_cmd.join(" "));
     let (mut kids, plant_cmd) = Children::start(&launch, &plant_cmd, &ctrl_cmd)?;
@@ -490,18 +487,8 @@ pub fn run_scenario(
 
     // 3. watch
     let n = (sc.duration * sc.rate_hz).round() as usize + 1;
-    let period_ns = (1e9 / sc.rate_hz).round() as i64;
-    let tally = Tally::new(period_ns, sc.mode);
-    let scheduled = sc.schedule(&params).events;
-    let mut w = Watch::new(tally, n, sc.record_every.max(1) as u64, origins, rec, scheduled);
-    let fallback = sc.plant_flag("--fallback").unwrap_or_else(|| defaults::FALLBACK.into());
-    let mut sw = Swaps::new(
-        sc.swap.clone(),
-        sc.swap_command(&bin, scenario_dir),
-        sc.permitted_swaps(&bin, scenario_dir),
-        opts.allow_any_swap,
-        fallback,
-    );
+    let mut w = new_watch(sc, &params, n, origins, rec);
+    let mut sw = new_swaps(sc, &bin, scenario_dir, opts);
     let bar = progress_bar(opts.progress && sc.mode == Mode::Realtime && sc.duration > 3.0, n);
     let mut watching = Watching {
         rig: &rig,
@@ -514,22 +501,20 @@ pub fn run_scenario(
     watching.until_done(&bar);
     bar.finish_and_clear();
     tracing::debug!(
-        "watch ended after {:.3} s: {} samples, {} commands, plant exit {}, controller exit {}",
+        "watch ended after {:.3} s: {}",
         started.elapsed().as_secs_f64(),
-        w.tally.samples,
-        w.tally.commands,
-        exit_text(kids.plant_exit),
-        exit_text(kids.ctrl_exit)
+        ended(&w, &kids)
     );
 
     // 4. finish
     let interrupted = interrupted();
     kids.reap();
     swap::measure(&mut sw.records, &w.samples, &w.commands);
+    let (plant_command, controller_command) = (plant_cmd, ctrl_cmd);
     let what = summary::Provenance {
         instance,
-        plant_command: plant_cmd,
-        controller_command: ctrl_cmd,
+        plant_command,
+        controller_command,
         started_unix_s,
         started,
     };
@@ -543,8 +528,60 @@ pub fn run_scenario(
     Ok(summary)
 }
 
-fn exit_text(code: Option<i32>) -> String {
-    code.map_or_else(|| "none yet".into(), |c| c.to_string())
+/// The wall clock (s since the Unix epoch).
+fn unix_now() -> f64 {
+    let now = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH);
+    now.map_or(0.0, |d| d.as_secs_f64())
+}
+
+/// The recording of a run that writes files, and its live view if asked for.
+fn open_recording(
+    out: &Path,
+    clock: Clock,
+    opts: RunOptions,
+) -> Result<Option<Recorder>, RigError> {
+    let rec = opts.files.then(|| Recorder::start(out, clock, opts.live)).transpose()?;
+    if let Some(addr) = rec.as_ref().and_then(Recorder::live_addr) {
+        tracing::info!("live on ws://{addr} (Foxglove: Open connection, Foxglove WebSocket)");
+    }
+    Ok(rec)
+}
+
+/// The watch of `n` samples at most: its tally, the scenario's delay changes as events.
+fn new_watch(
+    sc: &Scenario,
+    params: &plant_proc::Params,
+    n: usize,
+    origins: Origins,
+    rec: Option<Recorder>,
+) -> Watch {
+    let tally = Tally::new((1e9 / sc.rate_hz).round() as i64, sc.mode);
+    let scheduled = sc.schedule(params).events;
+    Watch::new(tally, n, sc.record_every.max(1) as u64, origins, rec, scheduled)
+}
+
+/// The scenario's swap plan and the controllers a live swap may start.
+fn new_swaps(sc: &Scenario, bin: &Path, scenario_dir: &Path, opts: RunOptions) -> Swaps {
+    let fallback = sc.plant_flag("--fallback").unwrap_or_else(|| defaults::FALLBACK.into());
+    Swaps::new(
+        sc.swap.clone(),
+        sc.swap_command(bin, scenario_dir),
+        sc.permitted_swaps(bin, scenario_dir),
+        opts.allow_any_swap,
+        fallback,
+    )
+}
+
+/// How the watch ended, for -v.
+fn ended(w: &Watch, kids: &Children) -> String {
+    let exit = |code: Option<i32>| code.map_or_else(|| "none yet".into(), |c| c.to_string());
+    format!(
+        "{} samples, {} commands, plant exit {}, controller exit {}",
+        w.tally.samples,
+        w.tally.commands,
+        exit(kids.plant_exit),
+        exit(kids.ctrl_exit)
+    )
 }
 
 /// The recording's metadata record: what ran, and the time base of its log times.
@@ -732,10 +769,13 @@ mod tests {
     fn the_watch_ends_after_the_final_sample_once_both_processes_are_gone() {
         let ms = Duration::from_millis;
         let (ok, t) = (Some(0), ms(5_000));
-        assert!(!watch_ends(Some(ms(100)), ok, ok, false, true, t), "within the grace");
+        assert!(watch_ends(Some(ms(0)), ok, ok, false, true, t), "final sample in, both gone");
         assert!(!watch_ends(Some(ms(300)), ok, None, false, true, t), "the controller runs on");
         assert!(watch_ends(Some(ms(2_100)), ok, None, false, true, t), "but not for ever");
-        assert!(watch_ends(Some(ms(300)), ok, ok, false, true, t));
+        assert!(
+            watch_ends(Some(ms(300)), ok, ok, false, false, t),
+            "data still arriving is drained after"
+        );
         assert!(!watch_ends(None, ok, ok, false, true, t), "no final sample yet, both ended well");
     }
 
