@@ -3,6 +3,7 @@ pub mod campaign;
 pub mod checks;
 pub mod compare;
 pub mod hops;
+pub mod latency;
 pub mod live;
 pub mod log;
 pub mod pingpong;

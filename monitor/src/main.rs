@@ -163,6 +163,9 @@ enum Cmd {
         /// COLUMN=BOUND: the largest |a - b| allowed for that signal (repeatable).
         #[arg(long = "tol", value_name = "COLUMN=BOUND")]
         tols: Vec<String>,
+        /// With two run folders: also draw their latency histograms on one plot here (PNG).
+        #[arg(long, value_name = "FILE")]
+        plot: Option<PathBuf>,
     },
     /// Judge a finished run's summary.json against pass criteria ("PATH OP VALUE", as a
     /// scenario's checks), without running it again; exit 1 when one fails.
@@ -240,7 +243,7 @@ fn main() -> ExitCode {
         }
         Cmd::Fault { instance, spec } => live::fault(&spec).and_then(|m| control(&instance, m)),
         Cmd::Swap { instance, kill, to } => swap(&instance, kill, &to),
-        Cmd::Compare { a, b, tols } => compare(&a, &b, &tols),
+        Cmd::Compare { a, b, tols, plot } => compare(&a, &b, &tols, plot.as_deref()),
         Cmd::Check { run, checks, junit } => {
             monitor::checks::judge_folder(&run, &checks, junit.as_deref())
                 .map(|r| report_checks(&r))
@@ -429,7 +432,34 @@ fn control(instance: &str, m: shm_schema::RigControl) -> Result<ExitCode, RigErr
     Ok(ExitCode::SUCCESS)
 }
 
-fn compare(a: &Path, b: &Path, tols: &[String]) -> Result<ExitCode, RigError> {
+/// Two run folders' latency percentiles side by side, from their exported histograms, and
+/// their overlay plot when asked for.
+fn compare_latencies(a: &Path, b: &Path, plot: Option<&Path>) -> Result<(), RigError> {
+    use monitor::latency::{read, side_by_side, QUANTILES};
+    let (Some(ha), Some(hb)) = (read(a)?, read(b)?) else {
+        return match plot {
+            Some(_) => Err(RigError::usage(
+                "--plot: both A and B must be run folders with latency_histograms.csv",
+            )),
+            None => Ok(()),
+        };
+    };
+    println!("{:<20} {:>6} {:>12} {:>12} {:>7}", "latency (µs)", "", "A", "B", "B / A");
+    for s in side_by_side(&ha, &hb) {
+        for (k, (q, _)) in QUANTILES.iter().enumerate() {
+            let (x, y) = (s.a[k] as f64 / 1e3, s.b[k] as f64 / 1e3);
+            let name = if k == 0 { s.figure.trim_end_matches("_ns") } else { "" };
+            println!("{name:<20} {q:>6} {x:>12.2} {y:>12.2} {:>7.2}", y / x);
+        }
+    }
+    if let Some(p) = plot {
+        monitor::latency::plot(p, &ha, &hb)?;
+        println!("monitor compare: latency histograms of A and B in {}", p.display());
+    }
+    Ok(())
+}
+
+fn compare(a: &Path, b: &Path, tols: &[String], plot: Option<&Path>) -> Result<ExitCode, RigError> {
     use monitor::compare::{compare, parse_tol};
     let tols = tols.iter().map(|t| parse_tol(t)).collect::<Result<Vec<_>, _>>()?;
     let c = compare(a, b, &tols)?;
@@ -456,6 +486,7 @@ fn compare(a: &Path, b: &Path, tols: &[String]) -> Result<ExitCode, RigError> {
             d.column, d.max_abs, d.at_t, d.rms
         );
     }
+    compare_latencies(a, b, plot)?;
     let failed: Vec<String> = c
         .diffs
         .iter()

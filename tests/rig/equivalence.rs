@@ -70,6 +70,16 @@ fn compare_tells_a_controller_build_from_another() {
     let o = cmp(&dirs[0], &dirs[2], "u=1e-3");
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     assert!(stderr(&o).contains("beyond --tol: u by"), "{}", stderr(&o));
+    // Two run folders: their latency percentiles side by side, their histograms overlaid.
+    let png = d.join("latency.png");
+    let o = run("monitor", &["compare", &dirs[0], &dirs[1], "--plot", png.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        text.contains("round_trip") && text.contains("p99.9") && text.contains("B / A"),
+        "{text}"
+    );
+    assert!(std::fs::metadata(&png).is_ok_and(|m| m.len() > 1000), "no overlay plot");
     let offline = d.join("offline.csv");
     simulate_offline(&offline, "1", &[]);
     let mut args = vec!["compare".to_string(), dirs[0].clone(), offline.display().to_string()];
