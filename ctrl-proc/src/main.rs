@@ -176,9 +176,10 @@ struct RunArgs {
     /// Rig instance name (or the EPS_HIL_INSTANCE environment variable).
     #[arg(long, env = "EPS_HIL_INSTANCE")]
     instance: String,
-    /// busy (spin on the subscriber), yield (poll, yielding the CPU) or event (sleep in an
-    /// iceoryx2 WaitSet until the plant's sample-ready event).
-    #[arg(long, default_value = "busy")]
+    /// auto (busy in real time, yield in lockstep), busy (spin on the subscriber), yield
+    /// (poll, yielding the CPU) or event (sleep in an iceoryx2 WaitSet until the plant's
+    /// sample-ready event).
+    #[arg(long, default_value = "auto")]
     wait: String,
     /// Seconds of silence after which the plant is taken as gone.
     #[arg(long, default_value_t = 10.0)]

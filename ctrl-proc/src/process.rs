@@ -16,6 +16,11 @@ extern "C" fn on_term(_: libc::c_int) {
 /// How the controller waits for the next sample.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum WaitMode {
+    /// Busy in real time, Yield in lockstep (the default): a lockstep loop's two ends hand
+    /// each step to each other, and when more processes poll than there are cores (campaign
+    /// cells side by side) a spinning end keeps the core its partner needs for a whole time
+    /// slice.
+    Auto,
     /// Spin on the subscriber (lowest latency, one core busy).
     Busy,
     /// Poll, yielding the CPU between polls.
@@ -29,10 +34,26 @@ impl std::str::FromStr for WaitMode {
 
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         match s {
+            "auto" => Ok(Self::Auto),
             "busy" => Ok(Self::Busy),
             "yield" => Ok(Self::Yield),
             "event" => Ok(Self::Event),
-            _ => Err(rig_vocab::SpecError::new("wait mode", s, "expected busy, yield or event")),
+            _ => Err(rig_vocab::SpecError::new(
+                "wait mode",
+                s,
+                "expected auto, busy, yield or event",
+            )),
+        }
+    }
+}
+
+impl WaitMode {
+    /// The mode for a rig in lockstep or not: Auto decided.
+    pub fn resolve(self, lockstep: bool) -> Self {
+        match (self, lockstep) {
+            (Self::Auto, true) => Self::Yield,
+            (Self::Auto, false) => Self::Busy,
+            (m, _) => m,
         }
     }
 }
@@ -105,11 +126,12 @@ pub fn run(law: &mut dyn ControlLaw, cfg: &CtrlConfig) -> Result<CtrlStats, RigE
     rig.clean_stale();
     let info = rig.wait_info(cfg.idle_timeout)?;
     let dt = 1.0 / info.rate_hz;
+    let wait = cfg.wait.resolve(info.lockstep != 0);
     // Event wake-up: a listener in a WaitSet, with a timeout so that a silent plant is noticed.
     // Made before the subscriber: the plant looks for listeners when a subscriber joins.
     // Only in that mode: a listener makes the plant's notify a system call per sample, which
     // the polling modes would pay in round trip for nothing.
-    let listener = if cfg.wait == WaitMode::Event {
+    let listener = if wait == WaitMode::Event {
         let ready = rig.sample_ready()?;
         Some(
             ready
@@ -151,6 +173,7 @@ pub fn run(law: &mut dyn ControlLaw, cfg: &CtrlConfig) -> Result<CtrlStats, RigE
     }
     let idle = Idle {
         cfg,
+        wait,
         waitset: &waitset,
         listener: listener.as_ref(),
         nap: cfg.idle_timeout.min(Duration::from_millis(100)),
@@ -163,6 +186,8 @@ pub fn run(law: &mut dyn ControlLaw, cfg: &CtrlConfig) -> Result<CtrlStats, RigE
 /// Waiting between samples, as `--wait` asks, and noticing a plant gone silent.
 struct Idle<'a> {
     cfg: &'a CtrlConfig,
+    /// `cfg.wait` resolved for this rig's mode.
+    wait: WaitMode,
     waitset: &'a WaitSet<Ipc>,
     listener: Option<&'a iceoryx2::port::listener::Listener<Ipc>>,
     nap: Duration,
@@ -177,7 +202,7 @@ impl Idle<'_> {
         // The clock is read every few thousand polls only (a read costs as much as a poll).
         self.polls = self.polls.wrapping_add(1);
         let cfg = self.cfg;
-        if (cfg.wait != WaitMode::Busy || self.polls.is_multiple_of(4096))
+        if (self.wait != WaitMode::Busy || self.polls.is_multiple_of(4096))
             && now_ns().saturating_sub(last_ns) > self.idle_ns
         {
             return Err(RigError::run(format!(
@@ -186,8 +211,8 @@ impl Idle<'_> {
                 cfg.idle_timeout.as_secs_f64()
             )));
         }
-        match cfg.wait {
-            WaitMode::Busy => std::hint::spin_loop(),
+        match self.wait {
+            WaitMode::Auto | WaitMode::Busy => std::hint::spin_loop(),
             WaitMode::Yield => std::thread::yield_now(),
             WaitMode::Event => {
                 let _ = self.waitset.wait_and_process_once_with_timeout(

@@ -216,6 +216,18 @@ impl PlantLoop<'_> {
         self.cfg.mode.is_lockstep() || k == 0
     }
 
+    /// One poll with no answer: a spin in real time (the answer is noticed within
+    /// nanoseconds), a yield in lockstep (when the loop's ends share a core, or campaign cells
+    /// side by side outnumber the cores, a spin keeps the core from the controller for a
+    /// whole time slice per step).
+    fn idle(&self) {
+        if self.cfg.mode.is_lockstep() {
+            std::thread::yield_now();
+        } else {
+            std::hint::spin_loop();
+        }
+    }
+
     /// Phases 1 and 2: every command that arrived, judged, until the answer to sample k is
     /// in (none comes for a dropout) or the answer window closes.
     fn receive_answers(&mut self, k: u64, t_k: f64) -> Result<(), RigError> {
@@ -236,7 +248,7 @@ impl PlantLoop<'_> {
             // The clock is read every few polls only: each read delays noticing the answer.
             polls = polls.wrapping_add(1);
             if !polls.is_multiple_of(CLOCK_EVERY) {
-                std::hint::spin_loop();
+                self.idle();
                 continue;
             }
             let now = now_ns();
@@ -249,7 +261,7 @@ impl PlantLoop<'_> {
                     self.cfg.connect_timeout.as_secs_f64()
                 )));
             }
-            std::hint::spin_loop();
+            self.idle();
         }
     }
 
