@@ -173,6 +173,58 @@ fn live_client() -> std::thread::JoinHandle<u64> {
     })
 }
 
+/// The lockstep loop's own speed: a 50 s run at 1 kHz (a campaign cell's dt) unpinned, as
+/// campaign cells run, that records every 1000th sample only, so that no writer competes with
+/// the loop; steps per second between its first and last recorded publish stamps.
+fn loop_limit(bin: &Path, dir: &Path) -> f64 {
+    let sc = dir.join("loop_limit.toml");
+    let text = format!(
+        "name = \"loop_limit\"\npreset = \"realistic\"\nmode = \"lockstep\"\nrate_hz = 1000\nduration = 50\n\
+         td = \"sine:2:2\"\nrecord_every = 1000\n[controller]\ncommand = [\"{}\", \"run\", \"--cert\", \"{}\"]\n",
+        bin.join("ctrl-proc").display(),
+        root().join("scenarios/cert_realistic_io.json").display()
+    );
+    std::fs::write(&sc, text).unwrap();
+    let out = dir.join("loop_limit");
+    monitor_run(bin, &sc, &out);
+    let text = std::fs::read_to_string(out.join("samples.csv")).unwrap();
+    let mut lines = text.lines();
+    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let (iseq, it) = (
+        head.iter().position(|h| *h == "seq").unwrap(),
+        head.iter().position(|h| *h == "t_pub_ns").unwrap(),
+    );
+    let rows: Vec<(f64, f64)> = lines
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            (f[iseq].parse().unwrap(), f[it].parse().unwrap())
+        })
+        .collect();
+    let (a, b) = (rows[0], rows[rows.len() - 1]);
+    (b.0 - a.0) / ((b.1 - a.1) * 1e-9)
+}
+
+/// The shipped campaign's lockstep cells (320 of 5 s at 1 kHz; no real-time rechecks), timed
+/// whole: (cells per second, steps per second).
+fn campaign_speed(bin: &Path, dir: &Path) -> (f64, f64) {
+    let spec = std::fs::read_to_string(root().join("scenarios/campaign_delay_independence.toml"))
+        .unwrap()
+        .replace("realtime_sample = 6", "realtime_sample = 0")
+        .replace("{scenario}", &root().join("scenarios").display().to_string());
+    let sp = dir.join("campaign.toml");
+    std::fs::write(&sp, spec).unwrap();
+    let out = dir.join("campaign");
+    let t0 = Instant::now();
+    sh(Command::new(bin.join("monitor"))
+        .args(["-q", "campaign", "--spec"])
+        .arg(&sp)
+        .arg("--out")
+        .arg(&out));
+    let wall = t0.elapsed().as_secs_f64();
+    let cells = std::fs::read_to_string(out.join("runs.csv")).unwrap().lines().count() - 1;
+    (cells as f64 / wall, cells as f64 * 5.0 * 1000.0 / wall)
+}
+
 /// Rounds of each measurement; figures are medians over the rounds, taken in turn so that a
 /// noisy minute of this shared machine hits rig and baseline alike.
 const ROUNDS: usize = 3;
@@ -233,6 +285,18 @@ fn main() {
             "lockstep_gaps": ls10["sample_gaps"].as_u64().unwrap_or(u64::MAX)
                 + ls1["sample_gaps"].as_u64().unwrap_or(u64::MAX),
             "cyclictest_us": cyc,
+        }));
+    }
+    // Campaign throughput against the loop's own limit, each measured twice, in turn.
+    let mut speeds = Vec::new();
+    for _ in 0..2 {
+        let limit = loop_limit(&bin, &dir);
+        let (cells_per_s, steps_per_s) = campaign_speed(&bin, &dir);
+        speeds.push(serde_json::json!({
+            "loop_limit_steps_per_s": limit,
+            "campaign_cells_per_s": cells_per_s,
+            "campaign_steps_per_s": steps_per_s,
+            "ratio": steps_per_s / limit,
         }));
     }
     let med = |f: &dyn Fn(&serde_json::Value) -> f64| median(rounds.iter().map(f).collect());
@@ -333,7 +397,17 @@ fn main() {
         med(&num("lockstep_steps_per_s_dt_0_1ms")),
         med(&num("lockstep_steps_per_s_dt_1ms"))
     );
+    for (i, c) in speeds.iter().enumerate() {
+        println!(
+            "  campaign {i}: 320 lockstep cells at {:.1} cells/s = {:.0} steps/s; the loop alone {:.0} steps/s; ratio {:.2} (goal >= 0.33)",
+            c["campaign_cells_per_s"].as_f64().unwrap_or(f64::NAN),
+            c["campaign_steps_per_s"].as_f64().unwrap_or(f64::NAN),
+            c["loop_limit_steps_per_s"].as_f64().unwrap_or(f64::NAN),
+            c["ratio"].as_f64().unwrap_or(f64::NAN)
+        );
+    }
     let report = serde_json::json!({
+        "campaign": speeds,
         "rounds": rounds,
         "median": {
             "ratio_p50_paced": med(&ratio(paced_k, "p50")),
