@@ -16,10 +16,11 @@ extern "C" fn on_term(_: libc::c_int) {
 /// How the controller waits for the next sample.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum WaitMode {
-    /// Busy in real time, Yield in lockstep (the default): a lockstep loop's two ends hand
-    /// each step to each other, and when more processes poll than there are cores (campaign
-    /// cells side by side) a spinning end keeps the core its partner needs for a whole time
-    /// slice.
+    /// Busy in real time; in lockstep busy for the first LOCKSTEP_SPIN_POLLS empty polls, then
+    /// yielding (the default): a lockstep loop's two ends hand each step to each other, and
+    /// when more processes poll than there are cores (campaign cells side by side) a spinning
+    /// end keeps the core its partner needs for a whole time slice; the plant waits the same
+    /// way.
     Auto,
     /// Spin on the subscriber (lowest latency, one core busy).
     Busy,
@@ -48,10 +49,9 @@ impl std::str::FromStr for WaitMode {
 }
 
 impl WaitMode {
-    /// The mode for a rig in lockstep or not: Auto decided.
+    /// The mode for a rig in lockstep or not: Auto is Busy in real time.
     pub fn resolve(self, lockstep: bool) -> Self {
         match (self, lockstep) {
-            (Self::Auto, true) => Self::Yield,
             (Self::Auto, false) => Self::Busy,
             (m, _) => m,
         }
@@ -179,6 +179,7 @@ pub fn run(law: &mut dyn ControlLaw, cfg: &CtrlConfig) -> Result<CtrlStats, RigE
         nap: cfg.idle_timeout.min(Duration::from_millis(100)),
         idle_ns: cfg.idle_timeout.as_nanos() as u64,
         polls: 0,
+        empty: 0,
     };
     serve(law, cfg, dt, &sub, &publisher, idle)
 }
@@ -193,6 +194,8 @@ struct Idle<'a> {
     nap: Duration,
     idle_ns: u64,
     polls: u32,
+    /// Polls since the last sample (Auto spins, then yields).
+    empty: u32,
 }
 
 impl Idle<'_> {
@@ -201,8 +204,10 @@ impl Idle<'_> {
     fn wait(&mut self, last_ns: u64) -> Result<(), RigError> {
         // The clock is read every few thousand polls only (a read costs as much as a poll).
         self.polls = self.polls.wrapping_add(1);
+        self.empty = self.empty.saturating_add(1);
         let cfg = self.cfg;
-        if (self.wait != WaitMode::Busy || self.polls.is_multiple_of(4096))
+        let spinning = matches!(self.wait, WaitMode::Busy | WaitMode::Auto);
+        if (!spinning || self.polls.is_multiple_of(4096))
             && now_ns().saturating_sub(last_ns) > self.idle_ns
         {
             return Err(RigError::run(format!(
@@ -212,6 +217,9 @@ impl Idle<'_> {
             )));
         }
         match self.wait {
+            WaitMode::Auto if self.empty > rig_vocab::defaults::LOCKSTEP_SPIN_POLLS => {
+                std::thread::yield_now()
+            }
             WaitMode::Auto | WaitMode::Busy => std::hint::spin_loop(),
             WaitMode::Yield => std::thread::yield_now(),
             WaitMode::Event => {
@@ -296,6 +304,7 @@ fn serve(
             idle.wait(last_ns)?;
             continue;
         };
+        idle.empty = 0;
         let t_recv = now_ns();
         last_ns = t_recv;
         let (s, held) = newest(sub, sample, first, t_recv, stale_ns, &mut stats.skipped);

@@ -27,6 +27,50 @@ fn plot_err(path: &Path, e: impl std::fmt::Display) -> RigError {
     RigError::run(format!("{}: cannot draw: {e}", path.display()))
 }
 
+/// One named curve in `color`, with its legend entry.
+fn curve<'a, DB, X, Y>(
+    chart: &mut ChartContext<'a, DB, Cartesian2d<X, Y>>,
+    points: impl IntoIterator<Item = (X::ValueType, Y::ValueType)>,
+    color: RGBColor,
+    name: &str,
+    path: &Path,
+) -> Result<(), RigError>
+where
+    DB: DrawingBackend + 'a,
+    X: Ranged,
+    Y: Ranged,
+    X::ValueType: Clone + 'static,
+    Y::ValueType: Clone + 'static,
+{
+    chart
+        .draw_series(LineSeries::new(points, color.stroke_width(2)))
+        .map_err(|e| plot_err(path, e))?
+        .label(name)
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2)));
+    Ok(())
+}
+
+/// The curves' legend box at `position`.
+fn legend<'a, DB, X, Y>(
+    chart: &mut ChartContext<'a, DB, Cartesian2d<X, Y>>,
+    position: SeriesLabelPosition,
+    path: &Path,
+) -> Result<(), RigError>
+where
+    DB: DrawingBackend + 'a,
+    X: Ranged,
+    Y: Ranged,
+{
+    chart
+        .configure_series_labels()
+        .position(position)
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 14))
+        .draw()
+        .map_err(|e| plot_err(path, e))
+}
+
 /// Draws panels side by side, each with its own y range, into a PNG; the x axis is time.
 pub fn panels(path: &Path, y_label: &str, panels: &[Panel]) -> Result<(), RigError> {
     panels_xy(path, "t (s)", y_label, panels)
@@ -86,25 +130,10 @@ pub fn panels_xy(
             .draw()
             .map_err(|e| plot_err(path, e))?;
         for (k, (name, t, y)) in p.series.iter().enumerate() {
-            let c = colors[k % colors.len()];
-            chart
-                .draw_series(LineSeries::new(
-                    t.iter().copied().zip(y.iter().copied()),
-                    c.stroke_width(2),
-                ))
-                .map_err(|e| plot_err(path, e))?
-                .label(*name)
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
-                });
+            let pts = t.iter().copied().zip(y.iter().copied());
+            curve(&mut chart, pts, colors[k % colors.len()], name, path)?;
         }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 14))
-            .draw()
-            .map_err(|e| plot_err(path, e))?;
+        legend(&mut chart, SeriesLabelPosition::MiddleRight, path)?;
     }
     root.present().map_err(|e| plot_err(path, e))
 }
@@ -149,22 +178,8 @@ pub fn histograms(
         RGBColor(90, 90, 90),
     ];
     for (k, (name, c)) in curves.iter().enumerate().filter(|(_, (_, c))| !c.is_empty()) {
-        let color = colors[k % colors.len()];
-        chart
-            .draw_series(LineSeries::new(c.iter().copied(), color.stroke_width(2)))
-            .map_err(|e| plot_err(path, e))?
-            .label(*name)
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
-            });
+        curve(&mut chart, c.iter().copied(), colors[k % colors.len()], name, path)?;
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 14))
-        .draw()
-        .map_err(|e| plot_err(path, e))?;
+    legend(&mut chart, SeriesLabelPosition::UpperRight, path)?;
     root.present().map_err(|e| plot_err(path, e))
 }

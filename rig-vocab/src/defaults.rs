@@ -19,3 +19,9 @@ pub const MAX_DELAY_LIMIT_S: f64 = 10.0;
 
 /// Fraction of the period the real-time plant watches for the answer to its sample.
 pub const ANSWER_WINDOW: f64 = 0.5;
+
+/// Lockstep: how many empty polls a loop end (the plant waiting for its answer, ctrl-proc
+/// waiting for its sample) spins before it yields the CPU, about 50-100 µs. A running partner
+/// answers within microseconds; one that has not by then lacks a core (campaign cells side by
+/// side outnumber the cores), and a spin would keep it off for a whole time slice per step.
+pub const LOCKSTEP_SPIN_POLLS: u32 = 100;

@@ -216,12 +216,12 @@ impl PlantLoop<'_> {
         self.cfg.mode.is_lockstep() || k == 0
     }
 
-    /// One poll with no answer: a spin in real time (the answer is noticed within
-    /// nanoseconds), a yield in lockstep (when the loop's ends share a core, or campaign cells
-    /// side by side outnumber the cores, a spin keeps the core from the controller for a
-    /// whole time slice per step).
-    fn idle(&self) {
-        if self.cfg.mode.is_lockstep() {
+    /// The `polls`-th poll with no answer: a spin in real time (the answer is noticed within
+    /// nanoseconds); in lockstep a spin for the first `LOCKSTEP_SPIN_POLLS`, then a yield
+    /// (rig_vocab::defaults says why; a yield from the first poll would hand the core to any
+    /// other busy thread on it, the monitor's writer, for a time slice per step).
+    fn idle(&self, polls: u32) {
+        if self.cfg.mode.is_lockstep() && polls > rig_vocab::defaults::LOCKSTEP_SPIN_POLLS {
             std::thread::yield_now();
         } else {
             std::hint::spin_loop();
@@ -248,7 +248,7 @@ impl PlantLoop<'_> {
             // The clock is read every few polls only: each read delays noticing the answer.
             polls = polls.wrapping_add(1);
             if !polls.is_multiple_of(CLOCK_EVERY) {
-                self.idle();
+                self.idle(polls);
                 continue;
             }
             let now = now_ns();
@@ -261,7 +261,7 @@ impl PlantLoop<'_> {
                     self.cfg.connect_timeout.as_secs_f64()
                 )));
             }
-            self.idle();
+            self.idle(polls);
         }
     }
 
