@@ -84,8 +84,8 @@ impl Watch {
         rec: Option<Recorder>,
         scheduled: Vec<DelayEvent>,
     ) -> Self {
-        // Reserved up to a million: the rest grows as it comes (a run may stop early).
-        let keep = (expected / every as usize + 2).min(1 << 20);
+        // Reserved up to the cap: a run may stop early, and the copy never holds more.
+        let keep = (expected / every as usize + 2).min(MAX_ANALYSED + 1);
         Self {
             tally,
             samples: Vec::with_capacity(keep),
