@@ -276,8 +276,9 @@ impl Files {
         // loses is the chunk being filled.
         let options = McapWriteOptions::new()
             .compression(Some(foxglove::McapCompression::Zstd))
-            // Level 1: the writer shares two cores with a lockstep loop; level 3 cost it
-            // a sixth more CPU for a few per cent of size.
+            // Level 1: the writer shares two cores with a lockstep loop, and zstd at level
+            // 3 was 9 % of all CPU in one (perf); level 1 makes the demo's 8 s run 13 %
+            // larger (1.49 -> 1.68 MB).
             .compression_level(1)
             .chunk_size(Some(256 * 1024));
         let mcap = ctx
