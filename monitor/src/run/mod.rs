@@ -507,25 +507,38 @@ pub fn run_scenario(
     );
 
     // 4. finish
-    let interrupted = interrupted();
-    kids.reap();
-    swap::measure(&mut sw.records, &w.samples, &w.commands);
-    let (plant_command, controller_command) = (plant_cmd, ctrl_cmd);
     let what = summary::Provenance {
         instance,
-        plant_command,
-        controller_command,
+        plant_command: plant_cmd,
+        controller_command: ctrl_cmd,
         started_unix_s,
         started,
     };
-    let mut summary = summary::build(sc, &params, what, &w, sw, &kids, interrupted);
-    judge_checks(sc, &mut summary);
-    if let Some(rec) = w.rec.take() {
-        close_recording(rec, &w, &mut summary);
-    }
+    let mut summary = finish(sc, &params, what, &mut w, sw, &mut kids);
     // 5. write
     write_outputs(sc, out, opts, &mut summary, &w)?;
     Ok(summary)
+}
+
+/// Step 4: the children reaped, the swaps measured, the summary built and its checks judged,
+/// the recording closed (a recording that could not be written fails the run).
+fn finish(
+    sc: &Scenario,
+    params: &plant_proc::Params,
+    what: summary::Provenance,
+    w: &mut Watch,
+    mut sw: Swaps,
+    kids: &mut Children,
+) -> Summary {
+    let interrupted = interrupted();
+    kids.reap();
+    swap::measure(&mut sw.records, &w.samples, &w.commands);
+    let mut summary = summary::build(sc, params, what, w, sw, kids, interrupted);
+    judge_checks(sc, &mut summary);
+    if let Some(rec) = w.rec.take() {
+        close_recording(rec, w, &mut summary);
+    }
+    summary
 }
 
 /// The wall clock (s since the Unix epoch).
