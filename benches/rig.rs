@@ -60,14 +60,22 @@ fn monitor_run_with(bin: &Path, sc: &Path, out: &Path, extra: &[&str]) -> (serde
     (s, wall)
 }
 
-/// Steps per second between the first and the last sample's publish stamps.
+/// Steps per second between the first and the last recorded sample's publish stamps (the
+/// samples' numbers count the steps, whatever `record_every`).
 fn steps_per_s(out: &Path) -> f64 {
     let text = std::fs::read_to_string(out.join("samples.csv")).unwrap();
     let mut lines = text.lines();
     let head: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let i = head.iter().position(|h| *h == "t_pub_ns").unwrap();
-    let stamps: Vec<f64> = lines.map(|l| l.split(',').nth(i).unwrap().parse().unwrap()).collect();
-    (stamps.len() - 1) as f64 / ((stamps[stamps.len() - 1] - stamps[0]) * 1e-9)
+    let col = |n: &str| head.iter().position(|h| *h == n).unwrap();
+    let (iseq, it) = (col("seq"), col("t_pub_ns"));
+    let rows: Vec<(f64, f64)> = lines
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            (f[iseq].parse().unwrap(), f[it].parse().unwrap())
+        })
+        .collect();
+    let (a, b) = (rows[0], rows[rows.len() - 1]);
+    (b.0 - a.0) / ((b.1 - a.1) * 1e-9)
 }
 
 /// cyclictest at 1 kHz with the real-time plant's scheduling (SCHED_FIFO 80, CPU 0,
@@ -187,21 +195,7 @@ fn loop_limit(bin: &Path, dir: &Path) -> f64 {
     std::fs::write(&sc, text).unwrap();
     let out = dir.join("loop_limit");
     monitor_run(bin, &sc, &out);
-    let text = std::fs::read_to_string(out.join("samples.csv")).unwrap();
-    let mut lines = text.lines();
-    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let (iseq, it) = (
-        head.iter().position(|h| *h == "seq").unwrap(),
-        head.iter().position(|h| *h == "t_pub_ns").unwrap(),
-    );
-    let rows: Vec<(f64, f64)> = lines
-        .map(|l| {
-            let f: Vec<&str> = l.split(',').collect();
-            (f[iseq].parse().unwrap(), f[it].parse().unwrap())
-        })
-        .collect();
-    let (a, b) = (rows[0], rows[rows.len() - 1]);
-    (b.0 - a.0) / ((b.1 - a.1) * 1e-9)
+    steps_per_s(&out)
 }
 
 /// The shipped campaign's lockstep cells (320 of 5 s at 1 kHz; no real-time rechecks), timed

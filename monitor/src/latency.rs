@@ -3,6 +3,7 @@
 //! plot. The exported histogram is the run's own (every sample, three significant digits), so
 //! its percentiles are summary.json's.
 
+use crate::stats::Figure;
 use rig_vocab::RigError;
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -69,7 +70,7 @@ pub fn plot(path: &Path, a: &Histograms, b: &Histograms) -> Result<(), RigError>
     let mut curves: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
     for (run, h) in [("A", a), ("B", b)] {
         for f in figures {
-            let pts = h.get(f).map(|v| coarse(v)).unwrap_or_default();
+            let pts = h.get(f).map(|v| Figure::from_recorded(v).log_curve()).unwrap_or_default();
             curves.push((format!("{run}: {}", f.trim_end_matches("_ns")), pts));
         }
     }
@@ -78,26 +79,9 @@ pub fn plot(path: &Path, a: &Histograms, b: &Histograms) -> Result<(), RigError>
     rig_analysis::plot::histograms(path, "latency histograms: run A against run B", &named)
 }
 
-/// The histogram in buckets growing by 20 % (µs, count): a curve a log axis can show.
-fn coarse(h: &[(u64, u64)]) -> Vec<(f64, f64)> {
-    let mut out: Vec<(f64, f64)> = Vec::new();
-    let mut edge = 1.0f64;
-    for &(v, n) in h {
-        while v as f64 > edge {
-            edge *= 1.2;
-        }
-        match out.last_mut() {
-            Some(last) if last.0 == edge / 1000.0 => last.1 += n as f64,
-            _ => out.push((edge / 1000.0, n as f64)),
-        }
-    }
-    out
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::stats::Figure;
 
     /// The percentiles read back from the exported histogram are summary.json's.
     #[test]
@@ -124,6 +108,7 @@ mod tests {
         let s = side_by_side(&a, &b);
         assert_eq!(s.len(), 1);
         assert_eq!((s[0].a[0], s[0].b[0], s[0].a[3]), (2_000, 3_000, 9_000));
-        assert_eq!(coarse(&a["round_trip_ns"]).iter().map(|p| p.1).sum::<f64>(), 10.0);
+        let curve = Figure::from_recorded(&a["round_trip_ns"]).log_curve();
+        assert_eq!(curve.iter().map(|p| p.1).sum::<f64>(), 10.0);
     }
 }

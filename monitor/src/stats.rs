@@ -48,6 +48,21 @@ impl Figure {
         self.0.iter_recorded().map(|v| (v.value_iterated_to(), v.count_at_value())).collect()
     }
 
+    /// The histogram of exported (value, count) pairs ([`Figure::recorded`]), read back.
+    pub fn from_recorded(h: &[(u64, u64)]) -> Self {
+        let mut f = Self::default();
+        for &(v, n) in h {
+            let _ = f.0.record_n(v.clamp(1, 10_000_000_000), n);
+        }
+        f
+    }
+
+    /// The histogram as a curve for a log-log plot: (µs, count) per bucket, the buckets
+    /// growing by 20 %.
+    pub fn log_curve(&self) -> Vec<(f64, f64)> {
+        self.log_buckets(1.2).iter().map(|(v, n)| (*v as f64 / 1000.0, *n as f64)).collect()
+    }
+
     /// (upper edge, count) per bucket, the buckets growing by `ratio` from 1 ns, for a plot
     /// on a log axis; empty buckets left out.
     pub fn log_buckets(&self, ratio: f64) -> Vec<(u64, u64)> {

@@ -1,7 +1,7 @@
 //! The recording: run.mcap in simulated time with its events and metadata, read back with the
 //! official `mcap` reader; the CSVs' columns; a SIGKILLed monitor's files; the live view.
 
-use crate::common::rig::{monitor, pdc_controller, read_csv, scenario, with_lines};
+use crate::common::rig::{monitor, pdc_controller, read_csv, scenario, spawn_monitor, with_lines};
 use crate::common::{bin, scratch, stderr};
 use mcap::records::Record;
 use monitor::record::proto::{decode, Decoded};
@@ -119,12 +119,7 @@ fn a_killed_monitor_leaves_a_readable_recording() {
     let d = scratch("rig_recording_kill");
     let sc = scenario(&d, "reckill", "realtime", 20.0, "sine:2:2", &pdc_controller());
     let out = d.join("run");
-    let mut m = std::process::Command::new(bin("monitor"))
-        .args(["run", "--scenario", sc.to_str().unwrap(), "--out", out.to_str().unwrap()])
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .unwrap();
+    let mut m = spawn_monitor(&sc, &out);
     // Until a second flush has written samples (lines beyond the header), then a while on.
     let lines =
         || std::fs::read_to_string(out.join("samples.csv")).map_or(0, |t| t.lines().count());

@@ -57,22 +57,11 @@ pub fn changes(prev: Option<&PlantSample>, s: &PlantSample) -> Vec<Event> {
     rose(s.rejected_commands, p.rejected_commands, Level::Warning, "command rejected");
     rose(s.late_commands, p.late_commands, Level::Info, "command late");
     rose(s.foreign_commands, p.foreign_commands, Level::Error, "command from a foreign process");
-    let (began, ended) = (s.faults & !p.faults, p.faults & !s.faults);
-    if began != 0 {
-        out.push(Event::new(
-            s.t,
-            Level::Warning,
-            "plant",
-            format!("fault on: {}", fault_names(began)),
-        ));
-    }
-    if ended != 0 {
-        out.push(Event::new(
-            s.t,
-            Level::Info,
-            "plant",
-            format!("fault over: {}", fault_names(ended)),
-        ));
+    let faults =
+        [(s.faults & !p.faults, Level::Warning, "on"), (p.faults & !s.faults, Level::Info, "over")];
+    for (bits, level, what) in faults.into_iter().filter(|f| f.0 != 0) {
+        let text = format!("fault {what}: {}", fault_names(bits));
+        out.push(Event::new(s.t, level, "plant", text));
     }
     if s.flags & flags::FINAL != 0 {
         out.push(Event::new(s.t, Level::Info, "plant", "final sample"));

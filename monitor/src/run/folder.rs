@@ -71,14 +71,8 @@ fn latency_histograms(out: &Path, tally: &Tally) -> Result<(), RigError> {
         }
         Ok(())
     })?;
-    let curves: Vec<(&str, Vec<(f64, f64)>)> = figures
-        .iter()
-        .map(|(name, f)| {
-            let pts =
-                f.log_buckets(1.2).iter().map(|(v, n)| (*v as f64 / 1000.0, *n as f64)).collect();
-            (name.trim_end_matches("_ns"), pts)
-        })
-        .collect();
+    let curves: Vec<(&str, Vec<(f64, f64)>)> =
+        figures.iter().map(|(name, f)| (name.trim_end_matches("_ns"), f.log_curve())).collect();
     histograms(
         &out.join("latency_histograms.png"),
         "latency histograms (every sample of the run)",
