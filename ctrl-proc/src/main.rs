@@ -195,6 +195,11 @@ struct RunArgs {
     /// Spin this many microseconds per command (tests of a controller too slow for the rate).
     #[arg(long, hide = true, default_value_t = 0)]
     slow_us: u64,
+    /// Serve cells back to back (a campaign worker sets EPS_HIL_CELLS=1): stay after the
+    /// final sample, and begin anew, the law reset, at the next cell's sample 0
+    /// (docs/protocol.md, "Cells back to back"); SIGTERM ends the process.
+    #[arg(long, env = "EPS_HIL_CELLS", value_parser = clap::builder::BoolishValueParser::new(), default_value_t = false)]
+    cells: bool,
 }
 
 #[derive(Args)]
@@ -420,6 +425,7 @@ fn serve(a: RunArgs) -> Result<(), RigError> {
         name: a.name,
         rogue: a.rogue,
         slow_ns: a.slow_us.saturating_mul(1000),
+        cells: a.cells,
     };
     let st = run(law.as_mut(), &cfg)?;
     eprintln!(

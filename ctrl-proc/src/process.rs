@@ -70,6 +70,9 @@ pub struct CtrlConfig {
     pub rogue: bool,
     /// Test mode: spin this long per command, a controller too slow for the rate (ns).
     pub slow_ns: u64,
+    /// Cells back to back: the final sample does not end the process; the next sample 0
+    /// begins a new cell, with the law reset as at start.
+    pub cells: bool,
 }
 
 #[derive(Debug, Clone, Default)]
@@ -308,9 +311,15 @@ fn serve(
         let t_recv = now_ns();
         last_ns = t_recv;
         let (s, held) = newest(sub, sample, first, t_recv, stale_ns, &mut stats.skipped);
+        if !first && s.seq == 0 {
+            // The next cell (cells back to back): as fresh as a new process.
+            law.reset();
+            first = true;
+        }
+        let last = s.flags & flags::FINAL != 0 && !cfg.cells;
         if s.flags & flags::DROPOUT != 0 {
             // No measurement this period (docs/protocol.md): do not answer.
-            if s.flags & flags::FINAL != 0 {
+            if last {
                 return Ok(stats);
             }
             continue;
@@ -330,7 +339,7 @@ fn serve(
         drop(held);
         ahead = loan()?;
         stats.commands += 1;
-        if s.flags & flags::FINAL != 0 {
+        if last {
             return Ok(stats);
         }
     }

@@ -96,6 +96,10 @@ enum Cmd {
         /// its rows and shard.json, for `monitor campaign merge` (docs/guide.md, "Campaigns").
         #[arg(long, value_name = "K/N")]
         shard: Option<monitor::campaign::Shard>,
+        /// Start a rig of its own for every lockstep cell, as before campaign workers (about
+        /// 3x slower; the same rows).
+        #[arg(long)]
+        rig_per_cell: bool,
     },
     /// Bare iceoryx2 ping-pong with the rig's payloads (the latency baseline); prints JSON.
     Pingpong {
@@ -217,8 +221,8 @@ fn main() -> ExitCode {
         Cmd::Campaign { merge: Some(CampaignCmd::Merge { dirs, spec, out, doc }), .. } => {
             campaign_merge(&dirs, spec, out, doc)
         }
-        Cmd::Campaign { merge: None, spec, out, doc, jobs, shard } => {
-            campaign(spec.unwrap_or_default(), out, doc, jobs, shard)
+        Cmd::Campaign { merge: None, spec, out, doc, jobs, shard, rig_per_cell } => {
+            campaign(spec.unwrap_or_default(), out, doc, jobs, shard, rig_per_cell)
         }
         Cmd::List => list(),
         Cmd::Pingpong { n, warmup, cpu_ping, cpu_pong, rate, timer, fifo, mlock } => {
@@ -320,6 +324,7 @@ fn campaign(
     doc: Option<PathBuf>,
     jobs: Option<usize>,
     shard: Option<monitor::campaign::Shard>,
+    rig_per_cell: bool,
 ) -> Result<ExitCode, RigError> {
     use monitor::campaign::{run, Options};
     let out = campaign_out(&spec, out);
@@ -335,7 +340,10 @@ fn campaign(
     if let Some(d) = &doc {
         command += &format!(" --doc {}", d.display());
     }
-    let o = run(&spec, &Options { command, out: out.clone(), doc, jobs, shard })?;
+    if rig_per_cell {
+        command += " --rig-per-cell";
+    }
+    let o = run(&spec, &Options { command, out: out.clone(), doc, jobs, shard, rig_per_cell })?;
     let what = match shard {
         Some(s) => format!("shard {}/{}: rows and shard.json", s.k, s.n),
         None => "report and maps".into(),
@@ -359,7 +367,7 @@ fn campaign_merge(
     let o = merge(
         dirs,
         spec.as_deref(),
-        &Options { command, out: out.clone(), doc, jobs: None, shard: None },
+        &Options { command, out: out.clone(), doc, jobs: None, shard: None, rig_per_cell: false },
     )?;
     campaign_done(&o, "merged: report and maps", &out)
 }

@@ -183,6 +183,10 @@ struct RunArgs {
     /// validates a scenario's plant_args so, before it starts anything).
     #[arg(long)]
     dry_run: bool,
+    /// Serve cells back to back (a campaign worker): after the final sample, wait for the
+    /// monitor's next cell (docs/protocol.md, "Cells back to back") instead of exiting.
+    #[arg(long)]
+    cells: bool,
 }
 
 fn main() -> ExitCode {
@@ -312,9 +316,19 @@ fn injections(
     Ok((schedule, faults))
 }
 
-fn run_process(a: RunArgs) -> Result<(), RigError> {
+/// One run of the plant process, built from its flags: the model, the injector between it
+/// and the controller, and the process's configuration.
+struct Configured {
+    plant: Plant,
+    inj: plant_proc::inject::Injector,
+    v: f64,
+    cfg: plant_proc::process::ProcessConfig,
+}
+
+/// Every flag of a run checked and built into one, exactly as at start for a reset's cell.
+fn configure(a: &RunArgs) -> Result<Configured, RigError> {
     use plant_proc::inject::Injector;
-    use plant_proc::process::{run, ProcessConfig};
+    use plant_proc::process::ProcessConfig;
     if !(a.max_delay.is_finite() && (0.0..=defaults::MAX_DELAY_LIMIT_S).contains(&a.max_delay)) {
         return Err(RigError::usage(format!(
             "--max-delay {}: must lie in [0, {}] s (the delay lines are allocated for it)",
@@ -323,10 +337,10 @@ fn run_process(a: RunArgs) -> Result<(), RigError> {
         )));
     }
     let max_delay = a.max_delay;
-    let (p, mut plant, periods) = a.plant.build_with_max_delay(max_delay)?;
-    let (schedule, faults) = injections(&a, &p, max_delay)?;
+    let (p, plant, periods) = a.plant.build_with_max_delay(max_delay)?;
+    let (schedule, faults) = injections(a, &p, max_delay)?;
     let [_, meas, cmd] = schedule.initial;
-    let mut inj = Injector::new(a.plant.dt, max_delay, meas, cmd, &faults, a.plant.seed)?;
+    let inj = Injector::new(a.plant.dt, max_delay, meas, cmd, &faults, a.plant.seed)?;
     let mode = flag_value("mode", &a.mode)?;
     let timer = flag_value("timer", &a.timer)?;
     let overrun = flag_value("overrun", &a.overrun)?;
@@ -344,12 +358,8 @@ fn run_process(a: RunArgs) -> Result<(), RigError> {
         return Err(RigError::usage("--connect-timeout must be positive"));
     }
     shm_schema::services::check_instance(&a.instance)?;
-    if a.dry_run {
-        return Ok(());
-    }
-    a.os.apply("plant-proc");
     let cfg = ProcessConfig {
-        instance: a.instance,
+        instance: a.instance.clone(),
         mode,
         periods,
         timer,
@@ -364,7 +374,45 @@ fn run_process(a: RunArgs) -> Result<(), RigError> {
         schema_version: a.announce_schema.unwrap_or(shm_schema::SCHEMA_VERSION),
         schedule,
     };
-    let st = run(&mut plant, &mut inj, p.V, &cfg)?;
+    Ok(Configured { plant, inj, v: p.V, cfg })
+}
+
+/// A reset's flags as the run flags of the next cell (they parse as `plant-proc run` does).
+fn cell_args(flags: Vec<String>) -> Result<RunArgs, RigError> {
+    let argv = ["plant-proc".to_string(), "run".into()].into_iter().chain(flags);
+    match Cli::try_parse_from(argv) {
+        Ok(Cli { cmd: Cmd::Run(a) }) => Ok(*a),
+        Ok(_) => Err(RigError::usage("reset: not the flags of a run")),
+        Err(e) => {
+            let text = e.to_string();
+            let why = text.lines().next().unwrap_or("malformed").trim_start_matches("error: ");
+            Err(RigError::usage(format!("reset: {why}")))
+        }
+    }
+}
+
+fn run_process(a: RunArgs) -> Result<(), RigError> {
+    let mut run = configure(&a)?;
+    if a.dry_run {
+        return Ok(());
+    }
+    a.os.apply("plant-proc");
+    let mut session = plant_proc::process::Session::open(&run.cfg, run.plant.dt())?;
+    loop {
+        let st = session.run(&mut run.plant, &mut run.inj, run.v, &run.cfg)?;
+        report(&st);
+        if !a.cells {
+            return Ok(());
+        }
+        let Some(next) = session.next_cell(&run.cfg)? else {
+            return Ok(());
+        };
+        run = configure(&cell_args(next)?)?;
+    }
+}
+
+/// The run's counts, on stderr (the run's plant.log in a campaign).
+fn report(st: &plant_proc::process::RunStats) {
     eprintln!(
         "plant-proc: {} periods, {} overruns, {} watchdog events, {} rejected, {} late and {} \
          lost commands, {} commands refused from other processes, {} live controls, {} rejected \
@@ -379,5 +427,4 @@ fn run_process(a: RunArgs) -> Result<(), RigError> {
         st.live_controls,
         st.rejected_controls
     );
-    Ok(())
 }

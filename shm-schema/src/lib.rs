@@ -223,21 +223,63 @@ pub const SWAP_ARGV: usize = 2032;
 impl SwapRequest {
     /// None when the command line does not fit.
     pub fn new(kill: bool, argv: &[String], request: u32) -> Option<Self> {
-        let joined = argv.join("\0");
-        if joined.len() > SWAP_ARGV {
-            return None;
-        }
         let mut a = [0u8; SWAP_ARGV];
-        a[..joined.len()].copy_from_slice(joined.as_bytes());
-        Some(Self { kill: kill as u32, len: joined.len() as u32, request, _pad: 0, argv: a })
+        let len = pack_args(argv, &mut a)?;
+        Some(Self { kill: kill as u32, len, request, _pad: 0, argv: a })
     }
 
     pub fn args(&self) -> Vec<String> {
-        let n = (self.len as usize).min(self.argv.len());
-        if n == 0 {
-            return Vec::new();
-        }
-        String::from_utf8_lossy(&self.argv[..n]).split('\0').map(String::from).collect()
+        unpack_args(&self.argv, self.len)
+    }
+}
+
+/// A command line into a fixed field, arguments separated by NUL; None when it does not fit.
+fn pack_args(argv: &[String], field: &mut [u8]) -> Option<u32> {
+    let joined = argv.join("\0");
+    field.get_mut(..joined.len())?.copy_from_slice(joined.as_bytes());
+    Some(joined.len() as u32)
+}
+
+/// The command line in the first `len` bytes of a field (empty: none).
+fn unpack_args(field: &[u8], len: u32) -> Vec<String> {
+    let n = (len as usize).min(field.len());
+    if n == 0 {
+        return Vec::new();
+    }
+    String::from_utf8_lossy(&field[..n]).split('\0').map(String::from).collect()
+}
+
+/// The next campaign cell for a plant that serves cells back to back (`plant-proc run
+/// --cells`; monitor -> plant, docs/protocol.md "Cells back to back"): once its run's final
+/// sample is out, the plant waits for one of these, builds its model, delay lines and faults
+/// anew from `argv` exactly as from its own command line at start, and begins the cell with
+/// sample 0. Accepted from the run's monitor only; one that does not parse ends the plant
+/// (exit 2, the reason in its log).
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("eps_hil::CellReset")]
+#[repr(C)]
+pub struct CellReset {
+    /// Chosen by the sender.
+    pub request: u32,
+    /// Bytes used in `argv`.
+    pub len: u32,
+    /// The plant's `run` flags for the cell (without the program and `run`), separated by NUL.
+    pub argv: [u8; RESET_ARGV],
+}
+
+/// Bytes of a reset's command line.
+pub const RESET_ARGV: usize = 4088;
+
+impl CellReset {
+    /// None when the command line does not fit.
+    pub fn new(argv: &[String], request: u32) -> Option<Self> {
+        let mut a = [0u8; RESET_ARGV];
+        let len = pack_args(argv, &mut a)?;
+        Some(Self { request, len, argv: a })
+    }
+
+    pub fn args(&self) -> Vec<String> {
+        unpack_args(&self.argv, self.len)
     }
 }
 
@@ -333,6 +375,14 @@ mod tests {
         assert_eq!((size_of::<RigControl>(), align_of::<RigControl>()), (40, 8));
         assert_eq!((size_of::<ControlReply>(), align_of::<ControlReply>()), (56, 8));
         assert_eq!((size_of::<SwapReply>(), align_of::<SwapReply>()), (256, 4));
+        assert_eq!((size_of::<CellReset>(), align_of::<CellReset>()), (4096, 4));
+    }
+
+    #[test]
+    fn a_reset_carries_the_cells_flags() {
+        let argv = vec!["--delay".to_string(), "saw:0.01:0.5".into(), "--td".into()];
+        assert_eq!(CellReset::new(&argv, 9).map(|r| (r.args(), r.request)), Some((argv, 9)));
+        assert!(CellReset::new(&["x".repeat(RESET_ARGV + 1)], 1).is_none());
     }
 
     #[test]

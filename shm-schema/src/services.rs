@@ -2,8 +2,8 @@
 
 use crate::error::SchemaError;
 use crate::{
-    refusal, request_id, ControlReply, CurrentCommand, PlantSample, RigControl, RigInfo, SwapReply,
-    SwapRequest, SCHEMA_VERSION,
+    refusal, request_id, CellReset, ControlReply, CurrentCommand, PlantSample, RigControl, RigInfo,
+    SwapReply, SwapRequest, SCHEMA_VERSION,
 };
 use iceoryx2::node::NodeView as _;
 use iceoryx2::port::publisher::Publisher;
@@ -345,6 +345,22 @@ impl Rig {
             .enable_safe_overflow(true)
             .open_or_create()
             .map_err(|e| err("open monitor/swap", e))
+    }
+
+    /// `rig/reset`: the next cell for a plant that serves cells back to back. 1 publisher
+    /// (the monitor of a campaign worker), 1 subscriber (the plant), no history (a reset
+    /// must not reach a later plant), buffer 1.
+    pub fn resets(&self) -> Result<PortFactory<Ipc, CellReset, ()>, SchemaError> {
+        self.node
+            .service_builder(&self.name("rig/reset")?)
+            .publish_subscribe::<CellReset>()
+            .max_publishers(1)
+            .max_subscribers(1)
+            .history_size(0)
+            .subscriber_max_buffer_size(1)
+            .enable_safe_overflow(true)
+            .open_or_create()
+            .map_err(|e| err("open rig/reset", e))
     }
 
     /// The iceoryx2 resources of this rig instance: its nodes (alive and dead) and services.

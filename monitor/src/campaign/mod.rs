@@ -12,6 +12,7 @@ pub mod heatmap;
 pub mod report;
 pub mod spec;
 
+use crate::run::worker::Worker;
 use crate::run::{run_scenario, RunOptions, Summary};
 use grid::{Cell, Coverage};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -136,6 +137,9 @@ pub struct Options {
     pub jobs: Option<usize>,
     /// Run only this slice of the cells (its rows and shard.json; no report).
     pub shard: Option<Shard>,
+    /// Start a rig of its own for every lockstep cell instead of resetting a worker's
+    /// (slower; the same rows: `a_campaign_on_workers_equals_one_rig_per_cell`).
+    pub rig_per_cell: bool,
 }
 
 /// The K-th of N deterministic slices of a campaign (`--shard K/N`, 1 <= K <= N): the cells
@@ -225,51 +229,84 @@ pub struct Outcome {
     pub wall_s: f64,
 }
 
-fn run_cells(
-    cells: &[Cell],
-    spec: &Spec,
-    spec_dir: &Path,
-    out: &Path,
+/// How the cells of one mode run: on `jobs` campaign workers, each a rig reset from cell to
+/// cell ([`Worker`]), or on a rig of their own each (`run_scenario`), `jobs` side by side.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Rigs {
+    Workers,
+    PerCell,
+}
+
+/// What one mode's cells need besides the cells.
+struct Batch<'a> {
+    spec: &'a Spec,
+    spec_dir: &'a Path,
+    out: &'a Path,
     mode: Mode,
     jobs: usize,
-    bar: &ProgressBar,
-) -> Vec<Row> {
-    let next = AtomicUsize::new(0);
-    let rows: Mutex<Vec<Row>> = Mutex::new(Vec::with_capacity(cells.len()));
-    std::thread::scope(|s| {
-        for _ in 0..jobs.max(1) {
-            s.spawn(|| loop {
-                let i = next.fetch_add(1, Ordering::SeqCst);
-                let Some(cell) = cells.get(i) else { break };
-                if crate::run::interrupted() {
-                    break;
-                }
-                let sc = cell.scenario(spec, mode);
-                let dir = out.join(format!("{mode}_{:04}", cell.id));
-                let t0 = Instant::now();
-                let r = run_scenario(
-                    &sc,
-                    spec_dir,
-                    &dir,
-                    RunOptions {
-                        files: false,
-                        progress: false,
-                        allow_any_swap: false,
-                        live: None,
-                        scenario_text: "",
-                    },
-                );
-                let row = Row::new(cell, spec, mode, &r, t0.elapsed().as_secs_f64());
-                if let Ok(mut v) = rows.lock() {
-                    v.push(row);
-                }
-                bar.inc(1);
-            });
+    rigs: Rigs,
+}
+
+impl Batch<'_> {
+    /// Every cell, each a row; the rows sorted by cell.
+    fn run(&self, cells: &[Cell], bar: &ProgressBar) -> Vec<Row> {
+        let next = AtomicUsize::new(0);
+        let rows: Mutex<Vec<Row>> = Mutex::new(Vec::with_capacity(cells.len()));
+        std::thread::scope(|s| {
+            for j in 0..self.jobs.max(1) {
+                let (next, rows) = (&next, &rows);
+                s.spawn(move || {
+                    let mut worker = (self.rigs == Rigs::Workers).then(|| {
+                        let instance = format!("c{}-w{j}-{}", std::process::id(), self.mode);
+                        Worker::new(instance, self.out.join(format!("worker_{j}")))
+                    });
+                    loop {
+                        let i = next.fetch_add(1, Ordering::SeqCst);
+                        let Some(cell) = cells.get(i) else { break };
+                        if crate::run::interrupted() {
+                            break;
+                        }
+                        let t0 = Instant::now();
+                        let r = self.cell(cell, worker.as_mut());
+                        let row =
+                            Row::new(cell, self.spec, self.mode, &r, t0.elapsed().as_secs_f64());
+                        if let Ok(mut v) = rows.lock() {
+                            v.push(row);
+                        }
+                        bar.inc(1);
+                    }
+                });
+            }
+        });
+        let mut v = rows.into_inner().unwrap_or_default();
+        v.sort_by_key(|r| r.id);
+        v
+    }
+
+    /// One cell, on the worker when there is one.
+    fn cell(&self, cell: &Cell, worker: Option<&mut Worker>) -> Result<Summary, RigError> {
+        let sc = cell.scenario(self.spec, self.mode);
+        let dir = self.out.join(format!("{}_{:04}", self.mode, cell.id));
+        let folders = self.spec.cell_folders;
+        match worker {
+            Some(w) => {
+                let serves = self.spec.controller[cell.controller].serves_cells();
+                w.cell(&sc, self.spec_dir, serves, folders.then_some(dir.as_path()))
+            }
+            None => run_scenario(
+                &sc,
+                self.spec_dir,
+                &dir,
+                RunOptions {
+                    files: folders,
+                    progress: false,
+                    allow_any_swap: false,
+                    live: None,
+                    scenario_text: "",
+                },
+            ),
         }
-    });
-    let mut v = rows.into_inner().unwrap_or_default();
-    v.sort_by_key(|r| r.id);
-    v
+    }
 }
 
 fn write_csv(path: &Path, rows: &[Row]) -> Result<(), RigError> {
@@ -341,8 +378,16 @@ pub fn run(spec_path: &Path, opts: &Options) -> Result<Outcome, RigError> {
         .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     let t0 = Instant::now();
-    let (spec, dir) = (&plan.spec, &plan.spec_dir);
-    let rows = run_cells(&mine, spec, dir, &opts.out, Mode::Lockstep, jobs, &bar);
+    let rigs = if opts.rig_per_cell { Rigs::PerCell } else { Rigs::Workers };
+    let lockstep = Batch {
+        spec: &plan.spec,
+        spec_dir: &plan.spec_dir,
+        out: &opts.out,
+        mode: Mode::Lockstep,
+        jobs,
+        rigs,
+    };
+    let rows = lockstep.run(&mine, &bar);
     bar.finish();
     let wall_s = t0.elapsed().as_secs_f64();
     // Real-time recheck, one run at a time so that the runs do not disturb each other.
@@ -352,7 +397,9 @@ pub fn run(spec_path: &Path, opts: &Options) -> Result<Outcome, RigError> {
         ProgressStyle::with_template("real-time recheck {bar:40} {pos}/{len}")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
-    let rt = run_cells(&picked, spec, dir, &opts.out, Mode::Realtime, 1, &rbar);
+    // On a rig of their own each: a real-time recheck runs as `monitor run` would run it.
+    let realtime = Batch { mode: Mode::Realtime, jobs: 1, rigs: Rigs::PerCell, ..lockstep };
+    let rt = realtime.run(&picked, &rbar);
     rbar.finish();
     if crate::run::interrupted() {
         return Err(RigError::run("campaign interrupted"));

@@ -30,8 +30,12 @@ pub struct Spec {
     /// How many cells to rerun in real time, spread evenly over the grid.
     #[serde(default)]
     pub realtime_sample: usize,
-    /// Parallel lockstep runs (default: the number of cores).
+    /// Parallel lockstep runs, one campaign worker each (default: the number of cores).
     pub jobs: Option<usize>,
+    /// Write every lockstep cell's run folder (summary.json, junit.xml, samples.csv,
+    /// commands.csv, run.mcap, plots) under lockstep_NNNN/; off: runs.csv rows only.
+    #[serde(default)]
+    pub cell_folders: bool,
     pub grid: Grid,
     pub controller: Vec<ControllerSpec>,
 }
@@ -66,6 +70,22 @@ pub struct ControllerSpec {
     pub command: Vec<String>,
     /// The certificate whose region the maps outline (its placement and eps).
     pub certificate: Option<String>,
+    /// Whether the controller serves cells back to back: it stays after a cell's final
+    /// sample and resets its state at the next cell's sample 0 (docs/protocol.md, "Cells
+    /// back to back"). Default: true for the rig's ctrl-proc, false for any other program,
+    /// which a worker then starts anew for every cell.
+    pub resets: Option<bool>,
+}
+
+impl ControllerSpec {
+    /// Whether a worker may reset this controller between cells rather than restart it.
+    pub fn serves_cells(&self) -> bool {
+        self.resets.unwrap_or_else(|| {
+            self.command
+                .first()
+                .is_some_and(|p| Path::new(p).file_name() == Some("ctrl-proc".as_ref()))
+        })
+    }
 }
 
 fn default_title() -> String {

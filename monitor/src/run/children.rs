@@ -15,6 +15,9 @@ pub struct Launch {
     pub logs: Option<PathBuf>,
     /// The CPU set the monitor had before it pinned itself.
     pub cpus: Option<CpuSet>,
+    /// A campaign worker's controller that serves cells back to back: EPS_HIL_CELLS=1 in its
+    /// environment (ctrl-proc's --cells).
+    pub cells: bool,
 }
 
 impl Launch {
@@ -24,7 +27,8 @@ impl Launch {
 
     /// Starts one rig process (`what` names it in errors).
     pub fn spawn(&self, cmd: &[String], what: &str, log: &str) -> Result<Child, RigError> {
-        spawn(cmd, &self.instance, what, self.log(log).as_deref(), self.cpus)
+        let cells = self.cells && what == "controller";
+        spawn(cmd, &self.instance, what, self.log(log).as_deref(), self.cpus, cells)
     }
 }
 
@@ -34,6 +38,7 @@ fn spawn(
     what: &str,
     log: Option<&Path>,
     cpus: Option<CpuSet>,
+    cells: bool,
 ) -> Result<Child, RigError> {
     let stderr = match log {
         Some(p) => Stdio::from(
@@ -47,6 +52,11 @@ fn spawn(
     };
     let mut c = Command::new(&cmd[0]);
     c.args(&cmd[1..]).env("EPS_HIL_INSTANCE", instance).stdin(Stdio::null()).stderr(stderr);
+    if cells {
+        c.env("EPS_HIL_CELLS", "1");
+    } else {
+        c.env_remove("EPS_HIL_CELLS");
+    }
     // SAFETY: getpid is async-signal-safe; it is read here, before the fork.
     let monitor = unsafe { libc::getpid() };
     use std::os::unix::process::CommandExt as _;
@@ -135,24 +145,40 @@ impl Children {
         [&mut self.plant, &mut self.ctrl].into_iter().all(|c| matches!(c.try_wait(), Ok(None)))
     }
 
+    /// Asks the controller in charge to make way (SIGTERM: it finishes its answer and exits),
+    /// killing it after 2 s, and notes its exit.
+    pub fn terminate_ctrl(&mut self) {
+        if self.ctrl_exit.is_none() {
+            // SAFETY: kill(2) on our own child's pid; it is reaped below, so the pid is ours.
+            unsafe {
+                libc::kill(self.ctrl.id() as libc::pid_t, libc::SIGTERM);
+            }
+            self.ctrl_exit = Some(end_within(&mut self.ctrl, Duration::from_secs(2)).unwrap_or(-1));
+        }
+    }
+
     /// Gives each child still running 2 s to end on its own, then kills it.
     pub fn reap(&mut self) {
         for (c, e) in
             [(&mut self.plant, &mut self.plant_exit), (&mut self.ctrl, &mut self.ctrl_exit)]
         {
             if e.is_none() {
-                let deadline = Instant::now() + Duration::from_secs(2);
-                while Instant::now() < deadline {
-                    if let Ok(Some(st)) = c.try_wait() {
-                        *e = Some(st.code().unwrap_or(-1));
-                        break;
-                    }
-                    std::thread::sleep(Duration::from_millis(10));
-                }
-                if e.is_none() {
-                    kill(c);
-                }
+                *e = end_within(c, Duration::from_secs(2));
             }
         }
     }
+}
+
+/// The child's exit code once it ends within `grace` (-1: by a signal); None when it did not,
+/// and was killed.
+fn end_within(c: &mut Child, grace: Duration) -> Option<i32> {
+    let deadline = Instant::now() + grace;
+    while Instant::now() < deadline {
+        if let Ok(Some(st)) = c.try_wait() {
+            return Some(st.code().unwrap_or(-1));
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    kill(c);
+    None
 }

@@ -24,6 +24,7 @@ mod folder;
 mod summary;
 mod swaps;
 mod watch;
+pub mod worker;
 
 pub use summary::{DelayCheck, Summary};
 use swaps::Next;
@@ -231,6 +232,14 @@ fn join(own: Own, kids: &mut Children) -> Result<(Subs, Origins), RigError> {
 
 type Publisher<T> = iceoryx2::port::publisher::Publisher<iceoryx2::prelude::ipc::Service, T, ()>;
 
+/// What ends a watch: the processes' exits ([`watch_ends`], one run), or the final sample
+/// answered ([`worker::cell_ends`], a campaign worker's cell: the processes serve on).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Ending {
+    Exits,
+    Cell,
+}
+
 /// What the watch works on: the rig, its ports, its processes and the run's records.
 struct Watching<'a> {
     rig: &'a Rig,
@@ -239,6 +248,7 @@ struct Watching<'a> {
     launch: &'a Launch,
     w: &'a mut Watch,
     sw: &'a mut Swaps,
+    ending: Ending,
 }
 
 impl Watching<'_> {
@@ -269,7 +279,20 @@ impl Watching<'_> {
             }
             let since_final = self.w.done_at.map(|t| t.elapsed());
             let (p, c) = (self.kids.plant_exit, self.kids.ctrl_exit);
-            if watch_ends(since_final, p, c, interrupted(), idle, started.elapsed()) {
+            let ends = match self.ending {
+                Ending::Exits => {
+                    watch_ends(since_final, p, c, interrupted(), idle, started.elapsed())
+                }
+                Ending::Cell => worker::cell_ends(
+                    since_final,
+                    self.w.final_answered(),
+                    p,
+                    c,
+                    interrupted(),
+                    idle,
+                ),
+            };
+            if ends {
                 // What arrived between the last drain and the exits that ended the watch.
                 self.subs.drain(self.w, |c| self.sw.saw(c));
                 while let Ok(Some(r)) = self.subs.own.control_replies.receive() {
@@ -290,7 +313,7 @@ impl Watching<'_> {
     /// refusal; the `monitor swap` request, if any, gets its answer. Returns whether a swap
     /// ran.
     fn carry_out(&mut self, next: Next) -> bool {
-        let Watching { rig, subs, kids, launch, w, sw } = self;
+        let Watching { rig, subs, kids, launch, w, sw, .. } = self;
         let own = &subs.own;
         let o = match next {
             Next::Swap(o) => o,
@@ -466,6 +489,7 @@ pub fn run_scenario(
         instance: instance.clone(),
         logs: (!opts.files).then(|| out.to_path_buf()),
         cpus: sc.monitor_cpu.and_then(|_| CpuSet::current()),
+        cells: false,
     };
     shm_schema::os::pin(sc.monitor_cpu, "monitor");
     if opts.progress {
@@ -497,6 +521,7 @@ pub fn run_scenario(
         launch: &launch,
         w: &mut w,
         sw: &mut sw,
+        ending: Ending::Exits,
     };
     watching.until_done(&bar);
     bar.finish_and_clear();
@@ -533,7 +558,8 @@ fn finish(
     let interrupted = interrupted();
     kids.reap();
     swap::measure(&mut sw.records, &w.samples, &w.commands);
-    let mut summary = summary::build(sc, params, what, w, sw, kids, interrupted);
+    let exits = summary::Exits { plant: kids.plant_exit, controller: kids.ctrl_exit };
+    let mut summary = summary::build(sc, params, what, w, sw, exits, interrupted);
     judge_checks(sc, &mut summary);
     if let Some(rec) = w.rec.take() {
         close_recording(rec, w, &mut summary);

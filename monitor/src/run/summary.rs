@@ -1,6 +1,5 @@
 //! summary.json: every figure of a finished run (docs/run-folder.md lists them all).
 
-use super::children::Children;
 use super::swaps::Swaps;
 use super::watch::Watch;
 use crate::checks::CheckResult;
@@ -207,6 +206,15 @@ pub fn record_failure(unrecorded: u64, recorded: u64) -> Option<String> {
     })
 }
 
+/// How the plant and the controller in charge ended their part of the run: an exit code
+/// (-1: by a signal), or None when still running and killed. A campaign worker's process that
+/// serves on after a cell's final sample ended that cell well: 0.
+#[derive(Debug, Clone, Copy)]
+pub struct Exits {
+    pub plant: Option<i32>,
+    pub controller: Option<i32>,
+}
+
 /// What ran, known before the run starts.
 pub struct Provenance {
     pub instance: String,
@@ -224,7 +232,7 @@ pub fn build(
     what: Provenance,
     w: &Watch,
     sw: Swaps,
-    kids: &Children,
+    exits: Exits,
     interrupted: bool,
 ) -> Summary {
     let ss = &w.samples;
@@ -234,8 +242,8 @@ pub fn build(
     let last = tally.last.as_ref();
     let unrecorded_commands = unrecorded.len() as u64 - in_flight;
     let failures = run_failures(
-        kids.plant_exit,
-        kids.ctrl_exit,
+        exits.plant,
+        exits.controller,
         interrupted,
         sw.error.as_deref(),
         tally.samples,
@@ -286,8 +294,8 @@ pub fn build(
         census_start: sw.census_start,
         census_end: sw.census_end,
         swap_error: sw.error.clone(),
-        plant_exit: kids.plant_exit,
-        controller_exit: kids.ctrl_exit,
+        plant_exit: exits.plant,
+        controller_exit: exits.controller,
         interrupted,
         completed: w.done(),
         wall_s: what.started.elapsed().as_secs_f64(),

@@ -32,6 +32,10 @@ pub struct Watch {
     pub done_at: Option<Instant>,
     /// When the first command arrived (a swap plan's clock starts there).
     pub first_cmd_at: Option<Instant>,
+    /// The final sample's number, and the newest sample a run's command answered: once
+    /// they meet, nothing of the run is still on its way (a worker's next cell may start).
+    pub final_seq: Option<u64>,
+    pub newest_answered: Option<u64>,
     /// Whose commands are the run's: the controllers this monitor started, as the plant
     /// judges them (docs/protocol.md, "Handshake"). Others are counted, not recorded.
     pub origins: Origins,
@@ -94,6 +98,8 @@ impl Watch {
             thin: 1,
             done_at: None,
             first_cmd_at: None,
+            final_seq: None,
+            newest_answered: None,
             origins,
             foreign_commands: 0,
             foreign_pids: Vec::new(),
@@ -161,6 +167,7 @@ impl Watch {
         let last = s.flags & flags::FINAL != 0;
         if last && self.done_at.is_none() {
             self.done_at = Some(Instant::now());
+            self.final_seq = Some(s.seq);
         }
         if let Some(r) = &self.rec {
             events::changes(self.tally.last.as_ref(), &s).into_iter().for_each(|e| r.event(e));
@@ -182,6 +189,7 @@ impl Watch {
 
     fn command(&mut self, c: CurrentCommand) {
         self.tally.command(&c);
+        self.newest_answered = self.newest_answered.max(Some(c.answers_seq));
         if c.answers_seq.is_multiple_of(self.every) {
             if let Some(r) = &self.rec {
                 r.command(&c);
@@ -240,6 +248,11 @@ impl Watch {
 
     pub fn done(&self) -> bool {
         self.done_at.is_some()
+    }
+
+    /// Whether the final sample is in and its answer too.
+    pub fn final_answered(&self) -> bool {
+        self.final_seq.is_some_and(|f| self.newest_answered >= Some(f))
     }
 }
 

@@ -98,7 +98,7 @@ struct PlantLoop<'a> {
     cfg: &'a ProcessConfig,
     plant: &'a mut Plant,
     inj: &'a mut Injector,
-    ports: Ports,
+    ports: &'a mut Ports,
     /// Vehicle speed (m/s), published with every sample.
     v: f64,
     dt: f64,
@@ -119,22 +119,95 @@ struct PlantLoop<'a> {
     origins: Origins,
 }
 
-/// Runs the plant process to the end of the run; `inj` sits between the plant and the
-/// controller (measurement and command paths, faults).
+/// The plant's side of a rig: its ports, open for one run or for cells back to back
+/// (docs/protocol.md, "Cells back to back").
+pub struct Session {
+    ports: Ports,
+    info: RigInfo,
+}
+
+impl Session {
+    /// Joins the rig of `cfg` as its plant, announcing its mode and the rate of period `dt`.
+    pub fn open(cfg: &ProcessConfig, dt: f64) -> Result<Self, RigError> {
+        let info = RigInfo {
+            schema_version: cfg.schema_version,
+            lockstep: cfg.mode.code(),
+            rate_hz: 1.0 / dt,
+        };
+        Ok(Self { ports: Ports::open(&cfg.instance, info)?, info })
+    }
+
+    /// Runs the plant process to the end of the run; `inj` sits between the plant and the
+    /// controller (measurement and command paths, faults). The run's mode and rate are the
+    /// ones the session announced.
+    pub fn run(
+        &mut self,
+        plant: &mut Plant,
+        inj: &mut Injector,
+        v: f64,
+        cfg: &ProcessConfig,
+    ) -> Result<RunStats, RigError> {
+        let dt = plant.dt();
+        if cfg.mode.code() != self.info.lockstep || (1.0 / dt - self.info.rate_hz).abs() > 1e-9 {
+            return Err(RigError::usage(format!(
+                "a cell of rig '{}' runs in {} at {} Hz: a reset cannot change the mode or rate",
+                cfg.instance,
+                Mode::from_code(self.info.lockstep).name(),
+                self.info.rate_hz
+            )));
+        }
+        run_on(&mut self.ports, plant, inj, v, cfg)
+    }
+
+    /// After a run's final sample, waits for the monitor's next cell: its plant flags, or
+    /// None when the monitor sends STOP instead (or nothing within `cfg.connect_timeout`: the
+    /// worker is gone). Commands still waiting answer the finished run and are dropped, so
+    /// that none reaches the next.
+    pub fn next_cell(&mut self, cfg: &ProcessConfig) -> Result<Option<Vec<String>>, RigError> {
+        let start = std::time::Instant::now();
+        let ports = &mut self.ports;
+        loop {
+            while let Ok(Some(m)) = ports.controls.receive() {
+                if m.command == control::STOP {
+                    return Ok(None);
+                }
+            }
+            if let Ok(Some(r)) = ports.resets.receive() {
+                let sender = pid_of(&ports.reset_service, r.header().publisher_id());
+                if cfg.monitor_pid.is_some() && sender == cfg.monitor_pid {
+                    while let Ok(Some(_)) = ports.commands.receive() {}
+                    return Ok(Some(r.args()));
+                }
+            }
+            if start.elapsed() > cfg.connect_timeout {
+                return Ok(None);
+            }
+            // A controller started for the next cell needs the rig info before it can join.
+            ports.greet_late_joiners();
+            std::thread::sleep(Duration::from_micros(100));
+        }
+    }
+}
+
+/// Runs the plant process to the end of one run (a [`Session`] of its own).
 pub fn run(
     plant: &mut Plant,
     inj: &mut Injector,
     v: f64,
     cfg: &ProcessConfig,
 ) -> Result<RunStats, RigError> {
+    Session::open(cfg, plant.dt())?.run(plant, inj, v, cfg)
+}
+
+fn run_on(
+    ports: &mut Ports,
+    plant: &mut Plant,
+    inj: &mut Injector,
+    v: f64,
+    cfg: &ProcessConfig,
+) -> Result<RunStats, RigError> {
     let dt = plant.dt();
-    let info = RigInfo {
-        schema_version: cfg.schema_version,
-        lockstep: cfg.mode.code(),
-        rate_hz: 1.0 / dt,
-    };
-    let mut ports = Ports::open(&cfg.instance, info)?;
-    let controller = wait_for_controller(&mut ports, cfg)?;
+    let controller = wait_for_controller(ports, cfg)?;
     ports.greet_late_joiners();
     let period_ns = (dt * 1e9).round() as u64;
     let s0 = plant.sample();

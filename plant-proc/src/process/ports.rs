@@ -11,7 +11,8 @@ use iceoryx2::prelude::*;
 use rig_vocab::{Placement, RigError};
 use shm_schema::origin::{publisher_pids, subscriber_pids};
 use shm_schema::{
-    flags, now_ns, refusal, ControlReply, CurrentCommand, PlantSample, Rig, RigControl, RigInfo,
+    flags, now_ns, refusal, CellReset, ControlReply, CurrentCommand, PlantSample, Rig, RigControl,
+    RigInfo,
 };
 
 type Ipc = ipc::Service;
@@ -22,6 +23,8 @@ type CommandService =
 type ControlService =
     iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, RigControl, ()>;
 type EventService = iceoryx2::service::port_factory::event::PortFactory<Ipc>;
+type ResetService =
+    iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, CellReset, ()>;
 
 fn ipc_err(what: &str, e: impl std::fmt::Debug) -> RigError {
     RigError::run(format!("iceoryx2: {what}: {e:?}"))
@@ -39,6 +42,9 @@ pub struct Ports {
     pub control_service: ControlService,
     pub controls: iceoryx2::port::subscriber::Subscriber<Ipc, RigControl, ()>,
     replies: iceoryx2::port::publisher::Publisher<Ipc, ControlReply, ()>,
+    /// The next cell, for a plant that serves cells back to back.
+    pub reset_service: ResetService,
+    pub resets: iceoryx2::port::subscriber::Subscriber<Ipc, CellReset, ()>,
     ready_service: EventService,
     ready: iceoryx2::port::notifier::Notifier<Ipc>,
     /// Whether a controller sleeps in a WaitSet on `plant/sample-ready`.
@@ -68,6 +74,11 @@ impl Ports {
             .publisher_builder()
             .create()
             .map_err(|e| ipc_err("control reply publisher", e))?;
+        let reset_service = rig.resets()?;
+        let resets = reset_service
+            .subscriber_builder()
+            .create()
+            .map_err(|e| ipc_err("reset subscriber", e))?;
         // Wakes controllers that sleep in a WaitSet (ctrl-proc --wait event).
         let ready_service = rig.sample_ready()?;
         let ready =
@@ -83,6 +94,8 @@ impl Ports {
             control_service,
             controls,
             replies,
+            reset_service,
+            resets,
             ready_service,
             ready,
             listened: false,
