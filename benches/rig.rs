@@ -199,8 +199,8 @@ fn loop_limit(bin: &Path, dir: &Path) -> f64 {
 }
 
 /// The shipped campaign's lockstep cells (320 of 5 s at 1 kHz; no real-time rechecks), timed
-/// whole: (cells per second, steps per second).
-fn campaign_speed(bin: &Path, dir: &Path) -> (f64, f64) {
+/// whole, with `extra` flags (`--rig-per-cell`): (cells per second, steps per second, wall s).
+fn campaign_speed(bin: &Path, dir: &Path, extra: &[&str]) -> (f64, f64, f64) {
     let spec = std::fs::read_to_string(root().join("scenarios/campaign_delay_independence.toml"))
         .unwrap()
         .replace("realtime_sample = 6", "realtime_sample = 0")
@@ -209,14 +209,55 @@ fn campaign_speed(bin: &Path, dir: &Path) -> (f64, f64) {
     std::fs::write(&sp, spec).unwrap();
     let out = dir.join("campaign");
     let t0 = Instant::now();
+    let _ = std::fs::remove_dir_all(&out);
     sh(Command::new(bin.join("monitor"))
         .args(["-q", "campaign", "--spec"])
         .arg(&sp)
         .arg("--out")
-        .arg(&out));
+        .arg(&out)
+        .args(extra));
     let wall = t0.elapsed().as_secs_f64();
     let cells = std::fs::read_to_string(out.join("runs.csv")).unwrap().lines().count() - 1;
-    (cells as f64 / wall, cells as f64 * 5.0 * 1000.0 / wall)
+    (cells as f64 / wall, cells as f64 * 5.0 * 1000.0 / wall, wall)
+}
+
+/// Campaign throughput against the loop's own limit, measured `n` times in turn: the loop
+/// alone, the campaign on workers, the campaign with a rig per cell.
+fn campaign_speeds(bin: &Path, dir: &Path, n: usize) -> Vec<serde_json::Value> {
+    let mut speeds = Vec::new();
+    for _ in 0..n {
+        let limit = loop_limit(bin, dir);
+        let (cells_per_s, steps_per_s, wall) = campaign_speed(bin, dir, &[]);
+        let (per_cell_cells_per_s, _, per_cell_wall) =
+            campaign_speed(bin, dir, &["--rig-per-cell"]);
+        speeds.push(serde_json::json!({
+            "loop_limit_steps_per_s": limit,
+            "campaign_cells_per_s": cells_per_s,
+            "campaign_steps_per_s": steps_per_s,
+            "campaign_wall_s": wall,
+            "ratio": steps_per_s / limit,
+            "rig_per_cell_cells_per_s": per_cell_cells_per_s,
+            "rig_per_cell_wall_s": per_cell_wall,
+        }));
+    }
+    speeds
+}
+
+fn print_campaign(speeds: &[serde_json::Value]) {
+    let f = |c: &serde_json::Value, k: &str| c[k].as_f64().unwrap_or(f64::NAN);
+    for (i, c) in speeds.iter().enumerate() {
+        println!(
+            "  campaign {i}: 320 lockstep cells in {:.1} s on workers = {:.1} cells/s = {:.0} steps/s; the loop alone {:.0} steps/s; ratio {:.2} (goal >= 0.33, <= 20 s); a rig per cell {:.1} s ({:.1} cells/s), workers {:.2}x faster",
+            f(c, "campaign_wall_s"),
+            f(c, "campaign_cells_per_s"),
+            f(c, "campaign_steps_per_s"),
+            f(c, "loop_limit_steps_per_s"),
+            f(c, "ratio"),
+            f(c, "rig_per_cell_wall_s"),
+            f(c, "rig_per_cell_cells_per_s"),
+            f(c, "rig_per_cell_wall_s") / f(c, "campaign_wall_s"),
+        );
+    }
 }
 
 /// Rounds of each measurement; figures are medians over the rounds, taken in turn so that a
@@ -234,6 +275,14 @@ fn main() {
     let dir = root().join("target/bench-rig");
     let _ = std::fs::create_dir_all(&dir);
     let us = |v: &serde_json::Value| v.as_f64().unwrap_or(f64::NAN) / 1000.0;
+    if std::env::args().any(|a| a == "campaign") {
+        // `cargo bench --bench rig -- campaign`: the campaign figures alone.
+        let speeds = campaign_speeds(&bin, &dir, 3);
+        print_campaign(&speeds);
+        let text = serde_json::to_string_pretty(&serde_json::json!({ "campaign": speeds }));
+        std::fs::write(dir.join("campaign.json"), text.unwrap()).unwrap();
+        return;
+    }
 
     // Baselines: iceoryx2 ping-pong of the rig's payloads, back to back (as iceoryx2's own
     // benchmark), and paced at 1 kHz with the real-time plant's timer, core and priority.
@@ -281,18 +330,7 @@ fn main() {
             "cyclictest_us": cyc,
         }));
     }
-    // Campaign throughput against the loop's own limit, each measured twice, in turn.
-    let mut speeds = Vec::new();
-    for _ in 0..2 {
-        let limit = loop_limit(&bin, &dir);
-        let (cells_per_s, steps_per_s) = campaign_speed(&bin, &dir);
-        speeds.push(serde_json::json!({
-            "loop_limit_steps_per_s": limit,
-            "campaign_cells_per_s": cells_per_s,
-            "campaign_steps_per_s": steps_per_s,
-            "ratio": steps_per_s / limit,
-        }));
-    }
+    let speeds = campaign_speeds(&bin, &dir, 2);
     let med = |f: &dyn Fn(&serde_json::Value) -> f64| median(rounds.iter().map(f).collect());
     // Figures of one round: a rig run's round trip, a ping-pong's, and their ratio.
     type Of = Box<dyn Fn(&serde_json::Value) -> f64>;
@@ -391,15 +429,7 @@ fn main() {
         med(&num("lockstep_steps_per_s_dt_0_1ms")),
         med(&num("lockstep_steps_per_s_dt_1ms"))
     );
-    for (i, c) in speeds.iter().enumerate() {
-        println!(
-            "  campaign {i}: 320 lockstep cells at {:.1} cells/s = {:.0} steps/s; the loop alone {:.0} steps/s; ratio {:.2} (goal >= 0.33)",
-            c["campaign_cells_per_s"].as_f64().unwrap_or(f64::NAN),
-            c["campaign_steps_per_s"].as_f64().unwrap_or(f64::NAN),
-            c["loop_limit_steps_per_s"].as_f64().unwrap_or(f64::NAN),
-            c["ratio"].as_f64().unwrap_or(f64::NAN)
-        );
-    }
+    print_campaign(&speeds);
     let report = serde_json::json!({
         "campaign": speeds,
         "rounds": rounds,

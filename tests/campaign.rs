@@ -118,6 +118,65 @@ fn a_spec_with_too_short_a_hands_off_time_is_refused_with_the_minimum() {
     assert_eq!(e.lines().count(), 1, "{e}");
 }
 
+/// runs.csv without its timing columns (wall and round-trip times are the machine's).
+fn table(dir: &Path) -> Vec<Vec<String>> {
+    let mut r = csv::Reader::from_path(dir.join("runs.csv")).unwrap();
+    let h = r.headers().unwrap().clone();
+    let keep: Vec<usize> =
+        (0..h.len()).filter(|&i| !["wall_s", "round_trip_p9999_us"].contains(&&h[i])).collect();
+    let mut t = vec![keep.iter().map(|&i| h[i].to_string()).collect()];
+    t.extend(r.records().map(|x| {
+        let x = x.unwrap();
+        keep.iter().map(|&i| x[i].to_string()).collect()
+    }));
+    t
+}
+
+/// The mini grid on one campaign worker (one plant for all 8 cells, reset from cell to cell;
+/// the PDC reset too, the PID declared `resets = false` and so started anew for each of its
+/// cells) gives the same rows, digit for digit, as a rig of its own for every cell.
+#[test]
+fn a_campaign_on_workers_equals_one_rig_per_cell() {
+    let d = scratch("campaign_workers");
+    let sp = spec(
+        &d,
+        "[grid]\ntau = [0.001, 0.05]\neps = [0.5]\njump = true\nplacement = [\"measurement\"]\n",
+    );
+    let text =
+        std::fs::read_to_string(&sp).unwrap().replace("realtime_sample = 1", "realtime_sample = 0");
+    std::fs::write(&sp, text + "resets = false\n").unwrap();
+    let (spec_s, workers, per_cell) = (sp.to_str().unwrap(), d.join("workers"), d.join("per_cell"));
+    let o = run(
+        "monitor",
+        &["campaign", "--spec", spec_s, "--out", workers.to_str().unwrap(), "--jobs", "1"],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = run(
+        "monitor",
+        &["campaign", "--spec", spec_s, "--out", per_cell.to_str().unwrap(), "--rig-per-cell"],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let rows = table(&workers);
+    assert_eq!(rows.len(), 9);
+    assert_eq!(rows, table(&per_cell));
+    // One plant served every cell; one PDC process served its 4 cells (4 x 4001 answers, its
+    // line written when it was asked to make way); each PID cell had a controller of its own.
+    let log = |f: &str| std::fs::read_to_string(workers.join("worker_0").join(f)).unwrap();
+    let plant = log("plant.log");
+    let cells: Vec<&str> = plant.lines().filter(|l| l.contains(" periods,")).collect();
+    assert_eq!(cells.len(), 8, "{plant}");
+    assert!(
+        cells.iter().enumerate().all(|(i, l)| l.contains(&format!("cell {}: 4000 periods", i + 1))),
+        "{plant}"
+    );
+    let ctrl = log("controller.log");
+    let served: Vec<&str> = ctrl.lines().filter(|l| l.contains(" commands,")).collect();
+    assert_eq!(served.len(), 5, "{ctrl}");
+    assert!(served[0].contains("16004 commands"), "{ctrl}");
+    assert!(served[1..].iter().all(|l| l.contains("4001 commands")), "{ctrl}");
+    assert!(!workers.join("lockstep_0000").exists(), "no per-cell folder unless the spec asks");
+}
+
 /// `--shard K/N` and `campaign merge`: the mini grid run whole, and as 3 shards in separate
 /// processes at once, merged. runs.csv is the same row for row (but the wall and round-trip
 /// times, which are the machine's), and so are the maps, byte for byte, and the report (but
@@ -165,19 +224,6 @@ fn three_shards_merged_equal_the_whole_campaign() {
     let o = run("monitor", &args);
     assert!(o.status.success(), "{}", stderr(&o));
 
-    // Compare runs.csv without its timing columns.
-    let table = |dir: &Path| -> Vec<Vec<String>> {
-        let mut r = csv::Reader::from_path(dir.join("runs.csv")).unwrap();
-        let h = r.headers().unwrap().clone();
-        let keep: Vec<usize> =
-            (0..h.len()).filter(|&i| !["wall_s", "round_trip_p9999_us"].contains(&&h[i])).collect();
-        let mut t = vec![keep.iter().map(|&i| h[i].to_string()).collect()];
-        t.extend(r.records().map(|x| {
-            let x = x.unwrap();
-            keep.iter().map(|&i| x[i].to_string()).collect()
-        }));
-        t
-    };
     assert_eq!(table(&merged), table(&whole));
     for m in ["pdc_measurement_saw_2Hz_realistic.png", "pid_ref_measurement_saw_2Hz_realistic.png"]
     {

@@ -398,9 +398,9 @@ fn run_process(a: RunArgs) -> Result<(), RigError> {
     }
     a.os.apply("plant-proc");
     let mut session = plant_proc::process::Session::open(&run.cfg, run.plant.dt())?;
-    loop {
+    for cell in 1.. {
         let st = session.run(&mut run.plant, &mut run.inj, run.v, &run.cfg)?;
-        report(&st);
+        report(&st, a.cells.then_some(cell));
         if !a.cells {
             return Ok(());
         }
@@ -409,12 +409,15 @@ fn run_process(a: RunArgs) -> Result<(), RigError> {
         };
         run = configure(&cell_args(next)?)?;
     }
+    Ok(())
 }
 
-/// The run's counts, on stderr (the run's plant.log in a campaign).
-fn report(st: &plant_proc::process::RunStats) {
+/// The run's counts, on stderr (the run's plant.log in a campaign), numbered when the
+/// process serves cells.
+fn report(st: &plant_proc::process::RunStats, cell: Option<u64>) {
+    let cell = cell.map_or_else(String::new, |c| format!("cell {c}: "));
     eprintln!(
-        "plant-proc: {} periods, {} overruns, {} watchdog events, {} rejected, {} late and {} \
+        "plant-proc: {cell}{} periods, {} overruns, {} watchdog events, {} rejected, {} late and {} \
          lost commands, {} commands refused from other processes, {} live controls, {} rejected \
          controls",
         st.periods,
