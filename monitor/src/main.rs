@@ -89,7 +89,8 @@ enum Cmd {
         /// Also write the report to this markdown file, its maps in figures/<name>/ beside it.
         #[arg(long)]
         doc: Option<PathBuf>,
-        /// Parallel runs (default: the spec's jobs, else the number of cores).
+        /// Campaign workers side by side (default: the spec's jobs, else half the cores; with
+        /// --rig-per-cell, the cores).
         #[arg(long)]
         jobs: Option<usize>,
         /// Run only the K-th of N slices of the grid (every N-th cell from the K-th) and write

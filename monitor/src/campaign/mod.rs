@@ -425,10 +425,22 @@ pub fn run(spec_path: &Path, opts: &Options) -> Result<Outcome, RigError> {
     Ok(outcome)
 }
 
+/// Lockstep runs side by side: `--jobs`, else the spec's, else [`default_jobs`].
 fn jobs(spec: &Spec, opts: &Options) -> usize {
-    opts.jobs
-        .or(spec.jobs)
-        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    opts.jobs.or(spec.jobs).unwrap_or_else(|| default_jobs(cores, opts.rig_per_cell))
+}
+
+/// One campaign worker per two cores: a lockstep loop's two ends take turns, but each polls
+/// on a core of its own while the other works, so two loops on two cores ran no faster
+/// together than one alone (docs/performance.md, "Campaign throughput"). A rig per cell
+/// also waits on process starts, which overlap: one run per core.
+pub fn default_jobs(cores: usize, rig_per_cell: bool) -> usize {
+    if rig_per_cell {
+        cores.max(1)
+    } else {
+        (cores / 2).max(1)
+    }
 }
 
 /// Each real-time rerun beside its lockstep row.
@@ -529,4 +541,15 @@ pub fn merge(dirs: &[PathBuf], spec: Option<&Path>, opts: &Options) -> Result<Ou
     let outcome = Outcome { realtime: pair(&rows, rt), rows, wall_s };
     finish(&plan, &outcome, opts, jobs(&plan.spec, opts))?;
     Ok(outcome)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::default_jobs;
+
+    #[test]
+    fn a_worker_per_two_cores_and_a_rig_per_cell_per_core() {
+        assert_eq!([1, 2, 3, 8].map(|c| default_jobs(c, false)), [1, 1, 1, 4]);
+        assert_eq!([1, 2, 8].map(|c| default_jobs(c, true)), [1, 2, 8]);
+    }
 }

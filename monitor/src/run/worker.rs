@@ -135,7 +135,9 @@ impl Worker {
         let n = (sc.duration * sc.rate_hz).round() as usize + 1;
         let mut w = new_watch(sc, &params, n, live.origins.clone(), rec);
         let mut sw = new_swaps(sc, &bin, scenario_dir, files);
+        let ready_s = started.elapsed().as_secs_f64();
         live.watch(&mut w, &mut sw);
+        let watched_s = started.elapsed().as_secs_f64();
         // 3. judge
         live.kids.poll();
         let exits = live.exits();
@@ -154,6 +156,13 @@ impl Worker {
         if let Some(f) = folder {
             super::write_outputs(sc, f, files, &mut s, &w)?;
         }
+        tracing::debug!(
+            "cell {}: rig ready after {:.1} ms, watched to {:.1} ms, judged by {:.1} ms",
+            sc.name,
+            ready_s * 1e3,
+            watched_s * 1e3,
+            started.elapsed().as_secs_f64() * 1e3
+        );
         // 4. a failed cell leaves no rig behind for the next
         if !s.failures.is_empty() {
             self.tear_down();
