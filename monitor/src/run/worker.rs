@@ -231,6 +231,7 @@ impl Worker {
 impl Drop for Worker {
     fn drop(&mut self) {
         self.tear_down();
+        tracing::debug!("worker {}: {} rig starts", self.instance, self.starts);
     }
 }
 

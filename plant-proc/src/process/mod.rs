@@ -19,6 +19,9 @@
 //! a command that misses its window is applied one period late. The clock starts when
 //! sample 0 is answered: the first receive from a publisher maps its memory (with --mlock,
 //! faults all of it in), which must not cost a deadline.
+//!
+//! A [`Session`] holds the ports: one run, or, for a campaign worker (`--cells`), cell after
+//! cell, each waited for with [`Session::next_cell`] (docs/protocol.md, "Cells back to back").
 
 pub mod answer;
 pub mod handshake;
@@ -156,7 +159,50 @@ impl Session {
                 self.info.rate_hz
             )));
         }
-        run_on(&mut self.ports, plant, inj, v, cfg)
+        let ports = &mut self.ports;
+        let controller = wait_for_controller(ports, cfg)?;
+        ports.greet_late_joiners();
+        let period_ns = (dt * 1e9).round() as u64;
+        let s0 = plant.sample();
+        let obs = inj.observe(s0.k, s0.t, &s0.x, s0.t_sen);
+        let mut l = PlantLoop {
+            cfg,
+            plant,
+            inj,
+            ports,
+            v,
+            dt,
+            stats: RunStats::default(),
+            applied: Applied::default(),
+            last_answered: None,
+            stamps: Stamps::default(),
+            obs,
+            t_pub: 0,
+            pacer: Pacer::new(period_ns, cfg.timer, cfg.overrun),
+            next_event: 0,
+            stop_requested: false,
+            origins: Origins::new(Some(controller)),
+        };
+        l.origins.learn(&l.ports.command_service);
+        l.publish(&s0, l.mode_flag(), &l.applied.clone(), 0)?;
+        for k in 0..cfg.periods {
+            let t_k = l.plant.time();
+            l.receive_answers(k, t_k)?;
+            l.watchdog(k);
+            let wake = l.pace(k)?;
+            l.controls(t_k);
+            let last = l.step_and_publish(k, t_k, wake)?;
+            l.stats.periods += 1;
+            if last {
+                break;
+            }
+            if k % INFO_EVERY == INFO_EVERY - 1 {
+                // Late joiners (a monitor, a swapped-in controller) get the rig info too; a
+                // successor cannot answer before it has, so this bounds a hot swap's gap.
+                l.ports.greet_late_joiners();
+            }
+        }
+        Ok(l.stats)
     }
 
     /// After a run's final sample, waits for the monitor's next cell: its plant flags, or
@@ -197,59 +243,6 @@ pub fn run(
     cfg: &ProcessConfig,
 ) -> Result<RunStats, RigError> {
     Session::open(cfg, plant.dt())?.run(plant, inj, v, cfg)
-}
-
-fn run_on(
-    ports: &mut Ports,
-    plant: &mut Plant,
-    inj: &mut Injector,
-    v: f64,
-    cfg: &ProcessConfig,
-) -> Result<RunStats, RigError> {
-    let dt = plant.dt();
-    let controller = wait_for_controller(ports, cfg)?;
-    ports.greet_late_joiners();
-    let period_ns = (dt * 1e9).round() as u64;
-    let s0 = plant.sample();
-    let obs = inj.observe(s0.k, s0.t, &s0.x, s0.t_sen);
-    let mut l = PlantLoop {
-        cfg,
-        plant,
-        inj,
-        ports,
-        v,
-        dt,
-        stats: RunStats::default(),
-        applied: Applied::default(),
-        last_answered: None,
-        stamps: Stamps::default(),
-        obs,
-        t_pub: 0,
-        pacer: Pacer::new(period_ns, cfg.timer, cfg.overrun),
-        next_event: 0,
-        stop_requested: false,
-        origins: Origins::new(Some(controller)),
-    };
-    l.origins.learn(&l.ports.command_service);
-    l.publish(&s0, l.mode_flag(), &l.applied.clone(), 0)?;
-    for k in 0..cfg.periods {
-        let t_k = l.plant.time();
-        l.receive_answers(k, t_k)?;
-        l.watchdog(k);
-        let wake = l.pace(k)?;
-        l.controls(t_k);
-        let last = l.step_and_publish(k, t_k, wake)?;
-        l.stats.periods += 1;
-        if last {
-            break;
-        }
-        if k % INFO_EVERY == INFO_EVERY - 1 {
-            // Late joiners (a monitor, a swapped-in controller) get the rig info too; a
-            // successor cannot answer before it has, so this bounds a hot swap's gap.
-            l.ports.greet_late_joiners();
-        }
-    }
-    Ok(l.stats)
 }
 
 /// Holds sample 0 until the controller (and the monitor, when the run has one) has joined
