@@ -177,6 +177,64 @@ fn a_campaign_on_workers_equals_one_rig_per_cell() {
     assert!(!workers.join("lockstep_0000").exists(), "no per-cell folder unless the spec asks");
 }
 
+/// A controller that crashes fails its cells (a failed test case naming the exit), and the
+/// worker's next cells, on a fresh rig, are unharmed: the PDC's rows are those of the mini
+/// grid run on its own.
+#[test]
+fn a_crashing_controller_fails_its_cells_and_spares_the_next() {
+    let d = scratch("campaign_crash");
+    let grid = "[grid]\ntau = [0.001, 0.05]\neps = [0.5]\nplacement = [\"measurement\"]\n";
+    let sp = spec(&d, grid);
+    let text =
+        std::fs::read_to_string(&sp).unwrap().replace("realtime_sample = 1", "realtime_sample = 0");
+    // The crashing controller first, so that the PDC's cells follow its failures on the worker.
+    let crash = "[[controller]]\nname = \"crash\"\ncommand = [\"sh\", \"-c\", \"exit 3\"]\n\n";
+    let (head, tail) = text.split_once("[[controller]]").unwrap();
+    std::fs::write(&sp, format!("{head}{crash}[[controller]]{tail}")).unwrap();
+    let out = d.join("out");
+    let spec_s = sp.to_str().unwrap();
+    let o = run(
+        "monitor",
+        &["campaign", "--spec", spec_s, "--out", out.to_str().unwrap(), "--jobs", "1"],
+    );
+    assert_eq!(o.status.code(), Some(1), "a failed cell fails the campaign: {}", stderr(&o));
+    let mut r = csv::Reader::from_path(out.join("runs.csv")).unwrap();
+    let h = r.headers().unwrap().clone();
+    let col = |n: &str| h.iter().position(|x| x == n).unwrap();
+    let rows: Vec<csv::StringRecord> = r.records().map(|x| x.unwrap()).collect();
+    assert_eq!(rows.len(), 6);
+    for x in rows.iter().filter(|x| &x[col("controller")] == "crash") {
+        assert_eq!(&x[col("class")], "error");
+        assert!(x[col("error")].contains("the controller exited with 3"), "{:?}", x);
+    }
+    let junit = std::fs::read_to_string(out.join("junit.xml")).unwrap();
+    assert!(junit.contains("failures=\"2\""), "{junit}");
+    // The PDC's and the PID's rows equal those of a campaign without the crashing controller.
+    let alone = d.join("alone");
+    let sp2 = spec(&d, grid);
+    let text = std::fs::read_to_string(&sp2)
+        .unwrap()
+        .replace("realtime_sample = 1", "realtime_sample = 0");
+    std::fs::write(&sp2, text).unwrap();
+    let o = run(
+        "monitor",
+        &[
+            "campaign",
+            "--spec",
+            sp2.to_str().unwrap(),
+            "--out",
+            alone.to_str().unwrap(),
+            "--jobs",
+            "1",
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let without_id = |t: Vec<Vec<String>>| -> Vec<Vec<String>> {
+        t.into_iter().filter(|x| x[1] != "crash").map(|x| x[1..].to_vec()).collect()
+    };
+    assert_eq!(without_id(table(&out)), without_id(table(&alone)));
+}
+
 /// `--shard K/N` and `campaign merge`: the mini grid run whole, and as 3 shards in separate
 /// processes at once, merged. runs.csv is the same row for row (but the wall and round-trip
 /// times, which are the machine's), and so are the maps, byte for byte, and the report (but
