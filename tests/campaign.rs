@@ -190,6 +190,7 @@ fn a_crashing_controller_fails_its_cells_and_spares_the_next() {
     // The crashing controller first, so that the PDC's cells follow its failures on the worker.
     let crash = "[[controller]]\nname = \"crash\"\ncommand = [\"sh\", \"-c\", \"exit 3\"]\n\n";
     let (head, tail) = text.split_once("[[controller]]").unwrap();
+    let head = head.replace("realtime_sample = 0", "realtime_sample = 0\ncell_folders = true");
     std::fs::write(&sp, format!("{head}{crash}[[controller]]{tail}")).unwrap();
     let out = d.join("out");
     let spec_s = sp.to_str().unwrap();
@@ -209,6 +210,17 @@ fn a_crashing_controller_fails_its_cells_and_spares_the_next() {
     }
     let junit = std::fs::read_to_string(out.join("junit.xml")).unwrap();
     assert!(junit.contains("failures=\"2\""), "{junit}");
+    // cell_folders: every cell's run folder, a failed one's verdict saying so.
+    let summary = |id: usize| -> serde_json::Value {
+        let p = out.join(format!("lockstep_{id:04}")).join("summary.json");
+        serde_json::from_str(&std::fs::read_to_string(&p).unwrap()).unwrap()
+    };
+    assert_eq!(summary(0)["completed"], false);
+    assert_eq!(summary(2)["completed"], true);
+    assert_eq!(summary(2)["samples"], 4001);
+    for f in ["run.mcap", "samples.csv", "junit.xml", "tsen.png"] {
+        assert!(out.join("lockstep_0002").join(f).is_file(), "{f}");
+    }
     // The PDC's and the PID's rows equal those of a campaign without the crashing controller.
     let alone = d.join("alone");
     let sp2 = spec(&d, grid);

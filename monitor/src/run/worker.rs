@@ -131,6 +131,10 @@ impl Worker {
         };
         let clock =
             Clock { epoch_unix_ns: (started_unix_s * 1e9) as u64, period_s: 1.0 / sc.rate_hz };
+        if let Some(f) = folder {
+            std::fs::create_dir_all(f)
+                .map_err(|e| RigError::run(format!("{}: {e}", f.display())))?;
+        }
         let rec = folder.map(|f| open_recording(f, clock, files)).transpose()?.flatten();
         let n = (sc.duration * sc.rate_hz).round() as usize + 1;
         let mut w = new_watch(sc, &params, n, live.origins.clone(), rec);
