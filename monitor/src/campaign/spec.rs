@@ -30,7 +30,7 @@ pub struct Spec {
     /// How many cells to rerun in real time, spread evenly over the grid.
     #[serde(default)]
     pub realtime_sample: usize,
-    /// Parallel lockstep runs, one campaign worker each (default: the number of cores).
+    /// Parallel lockstep runs, one campaign worker each (default: campaign::default_jobs).
     pub jobs: Option<usize>,
     /// Write every lockstep cell's run folder (summary.json, junit.xml, samples.csv,
     /// commands.csv, run.mcap, plots) under lockstep_NNNN/; off: runs.csv rows only.
