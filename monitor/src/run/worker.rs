@@ -26,7 +26,7 @@ use super::{
     command_lines, interrupted, join, new_swaps, new_watch, open_recording, open_rig, Ending,
     Publisher, RunOptions, Subs, Summary, Watching, JOIN_TIMEOUT,
 };
-use crate::record::Clock;
+use crate::record::{Clock, Recorder};
 use crate::scenario::{bin_dir, Scenario};
 use rig_vocab::RigError;
 use shm_schema::origin::{publisher_pids, subscriber_pids, Origins};
@@ -106,6 +106,11 @@ impl Worker {
         let (plant_cmd, ctrl_cmd) = command_lines(sc, &bin, scenario_dir, &self.instance)?;
         let started = Instant::now();
         let started_unix_s = super::unix_now();
+        // The cell's folder and recording before the rig moves: an error past this point
+        // would leave a cell running that nobody watches, whose samples the next would see.
+        let clock =
+            Clock { epoch_unix_ns: (started_unix_s * 1e9) as u64, period_s: 1.0 / sc.rate_hz };
+        let (files, rec) = open_folder(folder, clock)?;
         // 1. ready the rig
         let plant_cmd = match self.live.as_mut() {
             Some(live) => live.next_cell(plant_cmd, &ctrl_cmd, serves_cells),
@@ -122,20 +127,6 @@ impl Worker {
             return Err(RigError::run("campaign worker: no rig"));
         };
         // 2. watch
-        let files = RunOptions {
-            files: folder.is_some(),
-            progress: false,
-            allow_any_swap: false,
-            live: None,
-            scenario_text: "",
-        };
-        let clock =
-            Clock { epoch_unix_ns: (started_unix_s * 1e9) as u64, period_s: 1.0 / sc.rate_hz };
-        if let Some(f) = folder {
-            std::fs::create_dir_all(f)
-                .map_err(|e| RigError::run(format!("{}: {e}", f.display())))?;
-        }
-        let rec = folder.map(|f| open_recording(f, clock, files)).transpose()?.flatten();
         let n = (sc.duration * sc.rate_hz).round() as usize + 1;
         let mut w = new_watch(sc, &params, n, live.origins.clone(), rec);
         let mut sw = new_swaps(sc, &bin, scenario_dir, files);
@@ -157,9 +148,6 @@ impl Worker {
         if let Some(rec) = w.rec.take() {
             super::close_recording(rec, &w, &mut s);
         }
-        if let Some(f) = folder {
-            super::write_outputs(sc, f, files, &mut s, &w)?;
-        }
         tracing::debug!(
             "cell {}: rig ready after {:.1} ms, watched to {:.1} ms, judged by {:.1} ms",
             sc.name,
@@ -170,6 +158,9 @@ impl Worker {
         // 4. a failed cell leaves no rig behind for the next
         if !s.failures.is_empty() {
             self.tear_down();
+        }
+        if let Some(f) = folder {
+            super::write_outputs(sc, f, files, &mut s, &w)?;
         }
         Ok(s)
     }
@@ -230,6 +221,23 @@ impl Worker {
             live.kids.reap();
         }
     }
+}
+
+/// What a cell writes: its run folder and recording when `folder` is given, else nothing.
+fn open_folder(
+    folder: Option<&Path>,
+    clock: Clock,
+) -> Result<(RunOptions<'static>, Option<Recorder>), RigError> {
+    let files = RunOptions {
+        files: folder.is_some(),
+        progress: false,
+        allow_any_swap: false,
+        live: None,
+        scenario_text: "",
+    };
+    let Some(f) = folder else { return Ok((files, None)) };
+    std::fs::create_dir_all(f).map_err(|e| RigError::run(format!("{}: {e}", f.display())))?;
+    Ok((files, open_recording(f, clock, files)?))
 }
 
 impl Drop for Worker {
