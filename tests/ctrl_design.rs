@@ -311,7 +311,10 @@ fn certified_pdc_is_bounded_under_a_long_io_delay() {
 /// text exactly, each number to within one unit of its last printed digit (another machine's
 /// BLAS may round the last digit the other way), solver iteration counts and solve times
 /// aside: they are the solver's report of one run and vary with the BLAS's rounding (a
-/// reduced-accuracy solve took 37 iterations on one machine, 40 on a fresh one).
+/// reduced-accuracy solve took 37 iterations on one machine, 40 on a fresh one), and so is
+/// the last column of the designs table, the worst-case deviation of a design's solution,
+/// which is compared to within 1 %: an AlmostSolved delay-dependent design gave 118.8 A on
+/// one machine and 119.0 A on another (33 iterations against 34).
 /// When this fails, regenerate the page as its head says.
 #[test]
 fn the_results_page_holds_what_paper_sim_prints() {
@@ -339,7 +342,11 @@ fn the_results_page_holds_what_paper_sim_prints() {
         assert_eq!(ca.len(), cb.len(), "line {}: {a} vs {b}", n + 1);
         for (i, (x, y)) in ca.iter().zip(&cb).enumerate() {
             let iterations = ca.len() > 6 && i == 5 && time_col.is_some();
+            let deviation = time_col.is_some_and(|t| i == t + 1);
             if time_col == Some(i) || iterations || cells_agree(x.trim(), y.trim()) {
+                continue;
+            }
+            if deviation && within_relative(x.trim(), y.trim(), 1e-2) {
                 continue;
             }
             panic!("docs/results.md line {} differs from paper-sim: {a} vs {b}", n + 1);
@@ -359,6 +366,14 @@ fn cells_agree(a: &str, b: &str) -> bool {
     let decimals = a.split('.').nth(1).map_or(0, |f| f.trim_end_matches(" %").len());
     let unit = 10f64.powi(-(decimals as i32));
     (x - y).abs() <= unit * (1.0 + 1e-9)
+}
+
+/// Two numbers within a relative tolerance of each other.
+fn within_relative(a: &str, b: &str, tol: f64) -> bool {
+    match (a.parse::<f64>(), b.parse::<f64>()) {
+        (Ok(x), Ok(y)) => (x - y).abs() <= tol * x.abs().max(y.abs()),
+        _ => false,
+    }
 }
 
 /// `ctrl-proc simulate` prints its metrics on stdout as one JSON object, for a script to read.
