@@ -310,7 +310,7 @@ fn serve(
         idle.empty = 0;
         let t_recv = now_ns();
         last_ns = t_recv;
-        let (s, held) = newest(sub, sample, first, t_recv, stale_ns, &mut stats.skipped);
+        let (s, held, t_recv) = newest(sub, sample, first, t_recv, stale_ns, &mut stats.skipped);
         if !first && s.seq == 0 {
             // The next cell (cells back to back): as fresh as a new process.
             law.reset();
@@ -345,8 +345,10 @@ fn serve(
     }
 }
 
-/// The sample to answer: this one, or, when it is stale (a slow law, a busy core: the
-/// controller is behind), the newest one waiting, the others counted in `skipped`.
+/// The sample to answer and when it was received: this one, or, when it is stale (a slow
+/// law, a busy core: the controller is behind), the newest one waiting, received now (the
+/// others counted in `skipped`), so that the command's receipt stamp and the controller's
+/// turn are those of the sample it answers.
 #[inline]
 fn newest(
     sub: &Subscriber,
@@ -355,17 +357,19 @@ fn newest(
     t_recv: u64,
     stale_ns: u64,
     skipped: &mut u64,
-) -> (Seen, Received) {
+) -> (Seen, Received, u64) {
     let mut s = Seen::of(&sample, first);
     let mut held = sample;
+    let mut t = t_recv;
     if t_recv.saturating_sub(s.t_pub_ns) > stale_ns {
         while let Ok(Some(newer)) = sub.receive() {
+            t = now_ns();
             s = Seen::of(&newer, first);
             held = newer;
             *skipped += 1;
         }
     }
-    (s, held)
+    (s, held, t)
 }
 
 /// The law's current for sample `s`; the first sample of a controller joining a running
