@@ -4,19 +4,30 @@ mod common;
 use common::{root, run, scratch, stderr};
 use std::path::Path;
 
-fn spec(dir: &Path, body: &str) -> std::path::PathBuf {
+/// The mini spec's text: the grid `body`, `realtime` real-time rechecks, the certified PDC
+/// and the reference PID.
+fn spec_text(body: &str, realtime: usize) -> String {
     let scen = root().join("scenarios");
-    let text = format!(
-        "name = \"mini\"\nduration = 4.0\nexcitation_end = 2.0\nrealtime_sample = 1\n{body}\n\
+    format!(
+        "name = \"mini\"\nduration = 4.0\nexcitation_end = 2.0\nrealtime_sample = {realtime}\n{body}\n\
          [[controller]]\nname = \"pdc\"\ncommand = [\"{{bin}}/ctrl-proc\", \"run\", \"--cert\", \"{c}\"]\n\
          certificate = \"{c}\"\n\n\
          [[controller]]\nname = \"pid_ref\"\ncommand = [\"{{bin}}/ctrl-proc\", \"run\", \"--gains\", \"{g}\"]\n",
         c = scen.join("cert_realistic_io.json").display(),
         g = scen.join("pid_ref.toml").display()
-    );
+    )
+}
+
+/// A spec file `mini.toml` in `dir` holding `text`.
+fn write_spec(dir: &Path, text: &str) -> std::path::PathBuf {
     let p = dir.join("mini.toml");
     std::fs::write(&p, text).unwrap();
     p
+}
+
+/// The mini spec with one real-time recheck.
+fn spec(dir: &Path, body: &str) -> std::path::PathBuf {
+    write_spec(dir, &spec_text(body, 1))
 }
 
 /// 2 controllers x 2 delay bounds x (1 rate + jumps) on the measurement path: a CSV row per
@@ -138,13 +149,9 @@ fn table(dir: &Path) -> Vec<Vec<String>> {
 #[test]
 fn a_campaign_on_workers_equals_one_rig_per_cell() {
     let d = scratch("campaign_workers");
-    let sp = spec(
-        &d,
-        "[grid]\ntau = [0.001, 0.05]\neps = [0.5]\njump = true\nplacement = [\"measurement\"]\n",
-    );
-    let text =
-        std::fs::read_to_string(&sp).unwrap().replace("realtime_sample = 1", "realtime_sample = 0");
-    std::fs::write(&sp, text + "resets = false\n").unwrap();
+    let grid =
+        "[grid]\ntau = [0.001, 0.05]\neps = [0.5]\njump = true\nplacement = [\"measurement\"]\n";
+    let sp = write_spec(&d, &(spec_text(grid, 0) + "resets = false\n"));
     let (spec_s, workers, per_cell) = (sp.to_str().unwrap(), d.join("workers"), d.join("per_cell"));
     let o = run(
         "monitor",
@@ -184,14 +191,12 @@ fn a_campaign_on_workers_equals_one_rig_per_cell() {
 fn a_crashing_controller_fails_its_cells_and_spares_the_next() {
     let d = scratch("campaign_crash");
     let grid = "[grid]\ntau = [0.001, 0.05]\neps = [0.5]\nplacement = [\"measurement\"]\n";
-    let sp = spec(&d, grid);
-    let text =
-        std::fs::read_to_string(&sp).unwrap().replace("realtime_sample = 1", "realtime_sample = 0");
+    let text = spec_text(grid, 0);
     // The crashing controller first, so that the PDC's cells follow its failures on the worker.
     let crash = "[[controller]]\nname = \"crash\"\ncommand = [\"sh\", \"-c\", \"exit 3\"]\n\n";
     let (head, tail) = text.split_once("[[controller]]").unwrap();
     let head = head.replace("realtime_sample = 0", "realtime_sample = 0\ncell_folders = true");
-    std::fs::write(&sp, format!("{head}{crash}[[controller]]{tail}")).unwrap();
+    let sp = write_spec(&d, &format!("{head}{crash}[[controller]]{tail}"));
     let out = d.join("out");
     let spec_s = sp.to_str().unwrap();
     let o = run(
@@ -223,11 +228,7 @@ fn a_crashing_controller_fails_its_cells_and_spares_the_next() {
     }
     // The PDC's and the PID's rows equal those of a campaign without the crashing controller.
     let alone = d.join("alone");
-    let sp2 = spec(&d, grid);
-    let text = std::fs::read_to_string(&sp2)
-        .unwrap()
-        .replace("realtime_sample = 1", "realtime_sample = 0");
-    std::fs::write(&sp2, text).unwrap();
+    let sp2 = write_spec(&d, &spec_text(grid, 0));
     let o = run(
         "monitor",
         &[
@@ -254,13 +255,9 @@ fn a_crashing_controller_fails_its_cells_and_spares_the_next() {
 #[test]
 fn three_shards_merged_equal_the_whole_campaign() {
     let d = scratch("campaign_shards");
-    let sp = spec(
-        &d,
-        "[grid]\ntau = [0.001, 0.05]\neps = [0.5]\njump = true\nplacement = [\"measurement\"]\n",
-    );
-    let text =
-        std::fs::read_to_string(&sp).unwrap().replace("realtime_sample = 1", "realtime_sample = 0");
-    std::fs::write(&sp, text).unwrap();
+    let grid =
+        "[grid]\ntau = [0.001, 0.05]\neps = [0.5]\njump = true\nplacement = [\"measurement\"]\n";
+    let sp = write_spec(&d, &spec_text(grid, 0));
     let (spec_s, whole) = (sp.to_str().unwrap(), d.join("whole"));
     let o = run(
         "monitor",
