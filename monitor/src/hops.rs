@@ -8,7 +8,7 @@
 //! order the monitor drains them: each part is kept by sequence number until all are there.
 
 use crate::stats::Figure;
-use shm_schema::{CurrentCommand, PlantSample};
+use shm_schema::{BridgeStamp, CurrentCommand, PlantSample};
 
 /// Sequence numbers tracked: twice the subscriber buffer, so that a monitor as far behind as
 /// it can be without losing samples still splits every answer.
@@ -87,6 +87,29 @@ impl Hops {
     }
 }
 
+/// The time a command spent beyond this host when its controller runs on another one, from
+/// the bridge's [`BridgeStamp`]s (docs/protocol.md, "A controller on another host"): the
+/// measurement and command hops above are then this host's, and the controller's turn as
+/// this host sees it (the bridge's residence) splits into the network and the remote host.
+#[derive(Default)]
+pub struct Beyond {
+    /// The bridge's residence minus the time on the controller's host: both ways over the
+    /// network, through Zenoh and both bridges (ns).
+    pub network: Figure,
+    /// On the controller's host, its two hops (the agent to the controller and back) (ns).
+    pub remote_hops: Figure,
+    /// The remote controller's own turn (ns).
+    pub remote_turn: Figure,
+}
+
+impl Beyond {
+    pub fn stamp(&mut self, b: &BridgeStamp) {
+        self.network.record(b.residence_ns.saturating_sub(b.remote_ns));
+        self.remote_hops.record(b.remote_ns.saturating_sub(b.turn_ns));
+        self.remote_turn.record(b.turn_ns);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -117,6 +140,14 @@ mod tests {
             assert_eq!((m.count, c.count), (1, 1), "command first: {command_first}");
             assert_eq!((m.p50, c.p50), (400, 900));
         }
+    }
+
+    #[test]
+    fn the_bridges_residence_splits_into_network_remote_hops_and_turn() {
+        let mut b = Beyond::default();
+        b.stamp(&BridgeStamp { answers_seq: 1, residence_ns: 300, remote_ns: 120, turn_ns: 20 });
+        let p = |f: &Figure| f.percentiles().p50;
+        assert_eq!((p(&b.network), p(&b.remote_hops), p(&b.remote_turn)), (180, 100, 20));
     }
 
     #[test]

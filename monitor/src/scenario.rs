@@ -106,6 +106,12 @@ pub struct Controller {
     /// folder of the rig's binaries, `{scenario}` the folder of this file. The rig instance is
     /// passed in the EPS_HIL_INSTANCE environment variable.
     pub command: Vec<String>,
+    /// Where the controller runs when not on this host: the endpoint (`HOST:PORT`) of a
+    /// `rig-bridge serve` agent there. The command then runs on that host, `{bin}` naming
+    /// its rig binaries; so do the swaps' successors (docs/protocol.md, "A controller on
+    /// another host").
+    #[serde(default)]
+    pub host: Option<String>,
 }
 
 fn default_preset() -> String {
@@ -161,6 +167,12 @@ impl Scenario {
         }
         if s.controller.command.is_empty() {
             return bad("controller.command", "must name an executable");
+        }
+        if let Some(h) = &s.controller.host {
+            match rig_vocab::endpoint::endpoint(h) {
+                Ok(e) => s.controller.host = Some(e),
+                Err(why) => return bad("controller.host", &why),
+            }
         }
         if s.record_every == 0 {
             return bad("record_every", "must be at least 1");
@@ -289,23 +301,36 @@ impl Scenario {
 
     /// The controller command with `{bin}` and `{scenario}` expanded.
     pub fn controller_command(&self, bin: &Path, scenario_dir: &Path) -> Vec<String> {
-        expand(&self.controller.command, bin, scenario_dir)
+        self.placed(&self.controller.command, bin, scenario_dir)
     }
 
     /// The command lines a live swap may start: every controller the scenario names.
     pub fn permitted_swaps(&self, bin: &Path, scenario_dir: &Path) -> Vec<Vec<String>> {
         let mut all =
             vec![self.controller_command(bin, scenario_dir), self.swap_command(bin, scenario_dir)];
-        all.extend(self.swap_to.iter().map(|c| expand(c, bin, scenario_dir)));
+        all.extend(self.swap_to.iter().map(|c| self.placed(c, bin, scenario_dir)));
         all
     }
 
     /// The successor's command of a swap, expanded likewise.
     pub fn swap_command(&self, bin: &Path, scenario_dir: &Path) -> Vec<String> {
         match self.swap.as_ref().and_then(|w| w.to.as_ref()) {
-            Some(to) => expand(to, bin, scenario_dir),
+            Some(to) => self.placed(to, bin, scenario_dir),
             None => self.controller_command(bin, scenario_dir),
         }
+    }
+
+    /// A controller's command line where the scenario runs its controllers: here, expanded;
+    /// or on `controller.host`, as this host's `rig-bridge local` with the command for the
+    /// agent, whose `{bin}` is the agent's to expand.
+    fn placed(&self, cmd: &[String], bin: &Path, scenario_dir: &Path) -> Vec<String> {
+        let Some(host) = &self.controller.host else { return expand(cmd, bin, scenario_dir) };
+        let dir = scenario_dir.display().to_string();
+        let bridge = bin.join("rig-bridge").display().to_string();
+        [bridge, "local".into(), "--connect".into(), host.clone(), "--".into()]
+            .into_iter()
+            .chain(cmd.iter().map(|a| a.replace("{scenario}", &dir)))
+            .collect()
     }
 }
 

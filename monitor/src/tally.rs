@@ -1,7 +1,7 @@
 //! Figures kept as samples and commands arrive, so that they cover every message even when the
 //! monitor records only every Nth one (`record_every`, long runs).
 
-use crate::hops::Hops;
+use crate::hops::{Beyond, Hops};
 use crate::stats::Figure;
 use rig_vocab::Mode;
 use shm_schema::{flags, name_of, CurrentCommand, PlantSample};
@@ -24,6 +24,7 @@ pub struct Tally {
     pub rtt: Figure,
     pub exec: Figure,
     pub hops: Hops,
+    pub beyond: Beyond,
     pub controllers: Vec<String>,
     pub last: Option<PlantSample>,
     last_cmd_seq: Option<u64>,
@@ -81,6 +82,7 @@ impl Tally {
             rtt: Figure::default(),
             exec: Figure::default(),
             hops: Hops::default(),
+            beyond: Beyond::default(),
             controllers: Vec::new(),
             last: None,
             last_cmd_seq: None,

@@ -6,6 +6,7 @@
 
 pub mod defaults;
 pub mod delay;
+pub mod endpoint;
 pub mod error;
 pub mod fault;
 pub mod mode;

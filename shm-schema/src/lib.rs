@@ -283,6 +283,26 @@ impl CellReset {
     }
 }
 
+/// How long one command spent beyond this host, from the bridge that carries a controller on
+/// another host (docs/protocol.md, "A controller on another host"; rig-bridge -> monitor).
+/// The bridge stamps the command it republishes with its own receipt of the sample and its
+/// publish, so that the measurement and command hops stay local; this splits the time in
+/// between. Durations only: the two hosts' clocks are never compared.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("eps_hil::BridgeStamp")]
+#[repr(C)]
+pub struct BridgeStamp {
+    /// `seq` of the sample the command answers.
+    pub answers_seq: u64,
+    /// On this host: the bridge's receipt of the sample to its publish of the command (ns).
+    pub residence_ns: u64,
+    /// On the controller's host: the sample's publish there to the command's receipt there
+    /// (ns): both of that host's hops and the controller's turn.
+    pub remote_ns: u64,
+    /// The controller's own turn, its `exec_ns` (ns).
+    pub turn_ns: u64,
+}
+
 /// The running monitor's answer to one [`SwapRequest`] (monitor -> `monitor swap`).
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[type_name("eps_hil::SwapReply")]

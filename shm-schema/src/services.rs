@@ -2,8 +2,8 @@
 
 use crate::error::SchemaError;
 use crate::{
-    refusal, request_id, CellReset, ControlReply, CurrentCommand, PlantSample, RigControl, RigInfo,
-    SwapReply, SwapRequest, SCHEMA_VERSION,
+    refusal, request_id, BridgeStamp, CellReset, ControlReply, CurrentCommand, PlantSample,
+    RigControl, RigInfo, SwapReply, SwapRequest, SCHEMA_VERSION,
 };
 use iceoryx2::node::NodeView as _;
 use iceoryx2::port::publisher::Publisher;
@@ -361,6 +361,22 @@ impl Rig {
             .enable_safe_overflow(true)
             .open_or_create()
             .map_err(|e| err("open rig/reset", e))
+    }
+
+    /// `rig/bridge`: the bridge's split of each command's time beyond this host. Up to 4
+    /// publishers (a bridge and its successor during a swap), up to 4 subscribers (the
+    /// monitor, observers), no history, buffer MONITOR_BUFFER, overflow overwrites the oldest.
+    pub fn bridge_stamps(&self) -> Result<PortFactory<Ipc, BridgeStamp, ()>, SchemaError> {
+        self.node
+            .service_builder(&self.name("rig/bridge")?)
+            .publish_subscribe::<BridgeStamp>()
+            .max_publishers(4)
+            .max_subscribers(4)
+            .history_size(0)
+            .subscriber_max_buffer_size(MONITOR_BUFFER)
+            .enable_safe_overflow(true)
+            .open_or_create()
+            .map_err(|e| err("open rig/bridge", e))
     }
 
     /// The iceoryx2 resources of this rig instance: its nodes (alive and dead) and services.

@@ -136,7 +136,17 @@ pub fn rig_processes(instance: &str) -> Vec<String> {
 /// `monitor run` of `scenario` into `out`, started in the background (stdout dropped, stderr
 /// kept for the test to read).
 pub fn spawn_monitor(scenario: &Path, out: &Path) -> std::process::Child {
-    std::process::Command::new(bin("monitor"))
+    spawn_monitor_with(std::process::Command::new(bin("monitor")), scenario, out)
+}
+
+/// `spawn_monitor` with `monitor`, the command that starts the monitor (in a network
+/// namespace, say).
+pub fn spawn_monitor_with(
+    mut monitor: std::process::Command,
+    scenario: &Path,
+    out: &Path,
+) -> std::process::Child {
+    monitor
         .args(["run", "--scenario", scenario.to_str().unwrap(), "--out", out.to_str().unwrap()])
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::piped())

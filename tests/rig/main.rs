@@ -4,6 +4,7 @@
 #[path = "../common/mod.rs"]
 mod common;
 
+mod bridge;
 mod config;
 mod delays_faults;
 mod equivalence;

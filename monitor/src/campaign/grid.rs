@@ -101,7 +101,10 @@ impl Cell {
             timer: None,
             monitor_cpu: None,
             plant_args: Vec::new(),
-            controller: Controller { command: spec.controller[self.controller].command.clone() },
+            controller: Controller {
+                command: spec.controller[self.controller].command.clone(),
+                host: None,
+            },
             swap: None,
             swap_to: Vec::new(),
             record_every: 1,

@@ -173,6 +173,8 @@ struct Own {
     /// The plant's answers to live controls (whoever sent them), and ours to swap requests.
     control_replies: watch::Subscriber<shm_schema::ControlReply>,
     swap_replies: Publisher<SwapReply>,
+    /// A bridged controller's split of its turn (hops::Beyond); silent for a local one.
+    bridge_stamps: watch::Subscriber<shm_schema::BridgeStamp>,
 }
 
 fn ipc(what: &str, e: impl std::fmt::Debug) -> RigError {
@@ -209,6 +211,11 @@ fn open_rig(instance: &str) -> Result<(Rig, Own), RigError> {
             .publisher_builder()
             .create()
             .map_err(|e| ipc("publish monitor/swap-reply", e))?,
+        bridge_stamps: rig
+            .bridge_stamps()?
+            .subscriber_builder()
+            .create()
+            .map_err(|e| ipc("subscribe rig/bridge", e))?,
     };
     Ok((rig, own))
 }
@@ -360,7 +367,7 @@ impl Subs {
         w: &mut Watch,
         on_command: impl FnMut(&shm_schema::CurrentCommand),
     ) -> watch::Drained {
-        w.drain(&self.samples, &self.commands, &self.own.command_service, on_command)
+        w.drain(&self.samples, &self.commands, &self.own, on_command)
     }
 }
 

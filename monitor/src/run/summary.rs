@@ -67,6 +67,10 @@ pub struct Summary {
     pub measurement_hop_ns: Percentiles,
     pub controller_exec_ns: Percentiles,
     pub command_hop_ns: Percentiles,
+    /// A controller on another host (scenario `controller.host`): the hops above are this
+    /// host's, up to and from the bridge, and the turn is the bridge's residence, which this
+    /// splits into the network and the controller's host (none for a local controller).
+    pub beyond_host: Option<BeyondHost>,
     pub controllers: Vec<String>,
     /// Samples with a fault active, and those of them that were dropouts.
     pub fault_periods: u64,
@@ -99,6 +103,28 @@ pub struct Summary {
     pub failures: Vec<String>,
     /// The scenario's pass criteria, judged on the figures above (crate::checks).
     pub checks: Vec<CheckResult>,
+}
+
+/// The round trip beyond this host (`hops::Beyond`), in ns.
+#[derive(Debug, Clone, Serialize)]
+pub struct BeyondHost {
+    /// Both ways over the network, through Zenoh and both bridges.
+    pub network_ns: Percentiles,
+    /// The controller host's two hops, its agent to the controller and back.
+    pub remote_hops_ns: Percentiles,
+    /// The remote controller's own turn.
+    pub remote_exec_ns: Percentiles,
+}
+
+impl BeyondHost {
+    fn of(b: &crate::hops::Beyond) -> Option<Self> {
+        let network_ns = b.network.percentiles();
+        (network_ns.count > 0).then(|| Self {
+            network_ns,
+            remote_hops_ns: b.remote_hops.percentiles(),
+            remote_exec_ns: b.remote_turn.percentiles(),
+        })
+    }
 }
 
 impl Summary {
@@ -284,6 +310,7 @@ pub fn build(
         measurement_hop_ns: tally.hops.measurement.percentiles(),
         controller_exec_ns: tally.exec.percentiles(),
         command_hop_ns: tally.hops.command.percentiles(),
+        beyond_host: BeyondHost::of(&tally.beyond),
         controllers: tally.controllers.clone(),
         fault_periods: tally.fault_periods,
         dropout_periods: tally.dropout_periods,

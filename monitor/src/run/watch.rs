@@ -136,9 +136,10 @@ impl Watch {
         &mut self,
         samples: &Subscriber<PlantSample>,
         commands: &Subscriber<CurrentCommand>,
-        command_service: &Service<CurrentCommand>,
+        own: &super::Own,
         mut on_command: impl FnMut(&CurrentCommand),
     ) -> Drained {
+        let command_service = &own.command_service;
         let mut d = Drained::default();
         while let Ok(Some(s)) = samples.receive() {
             d.samples += 1;
@@ -159,6 +160,9 @@ impl Watch {
             let c: CurrentCommand = *c;
             self.command(c);
             on_command(&c);
+        }
+        while let Ok(Some(b)) = own.bridge_stamps.receive() {
+            self.tally.beyond.stamp(&b);
         }
         d
     }

@@ -1,0 +1,208 @@
+//! A controller on another host: the rig's loop through `rig-bridge` between two network
+//! namespaces joined by a veth pair (the plant and the monitor in one, the agent and the
+//! unchanged ctrl-proc in the other). Needs root to make the namespaces; without it each
+//! test says so and passes nothing off as run.
+
+use crate::common::netns::NetPair;
+use crate::common::rig::{cert, read_csv, rig_processes, scenario, spawn_monitor_with, summary};
+use crate::common::{bin, scratch, stderr};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// The namespaces, or None after saying why they cannot be made here.
+fn net(test: &str) -> Option<NetPair> {
+    match NetPair::new() {
+        Ok(n) => Some(n),
+        Err(why) => {
+            eprintln!("{test}: SKIPPED, cannot make two network namespaces here: {why}");
+            None
+        }
+    }
+}
+
+/// `rig-bridge serve` in the controller's namespace, ended when dropped.
+struct Agent(Child);
+
+impl Agent {
+    fn start(net: &NetPair) -> Self {
+        let child = net
+            .command(&net.ctrl_ns, &bin("rig-bridge"))
+            .args(["serve", "--listen", &net.endpoint(7447)])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        Agent(child)
+    }
+}
+
+impl Drop for Agent {
+    fn drop(&mut self) {
+        // SIGTERM: the agent ends the controllers it started.
+        let _ = Command::new("kill").args(["-TERM", &self.0.id().to_string()]).status();
+        let _ = self.0.wait();
+    }
+}
+
+/// The PDC, as the agent starts it on its host (`{bin}`: the agent's rig binaries).
+fn remote_pdc() -> Vec<String> {
+    vec!["{bin}/ctrl-proc".into(), "run".into(), "--cert".into(), cert().display().to_string()]
+}
+
+/// A scenario whose controller runs at the agent of `net`.
+fn bridged(d: &Path, name: &str, mode: &str, duration: f64, net: &NetPair) -> PathBuf {
+    let sc = scenario(d, name, mode, duration, "sine:2:2", &remote_pdc());
+    let text = std::fs::read_to_string(&sc).unwrap();
+    std::fs::write(&sc, format!("{text}host = \"{}\"\n", net.endpoint(7447))).unwrap();
+    sc
+}
+
+/// `monitor run` in the plant's namespace.
+fn monitor_in(net: &NetPair) -> Command {
+    net.command(&net.plant_ns, &bin("monitor"))
+}
+
+fn run_in(net: &NetPair, sc: &Path, out: &Path) -> std::process::Output {
+    monitor_in(net)
+        .args(["run", "--scenario", sc.to_str().unwrap(), "--out", out.to_str().unwrap()])
+        .output()
+        .unwrap()
+}
+
+/// Columns that are times on a clock, not the loop's results.
+const CLOCKS: [&str; 6] =
+    ["t_pub_ns", "wake_latency_ns", "round_trip_ns", "t_recv_ns", "exec_ns", "overruns"];
+
+fn same_columns(a: &Path, b: &Path, file: &str) -> usize {
+    let ((ha, ra), (hb, rb)) = (read_csv(&a.join(file)), read_csv(&b.join(file)));
+    assert_eq!(ha, hb, "{file}");
+    assert_eq!(ra.len(), rb.len(), "{file}: rows");
+    let mut compared = 0;
+    for (i, name) in ha.iter().enumerate() {
+        if CLOCKS.iter().any(|c| name.contains(c)) || name.starts_with("t_pub") {
+            continue;
+        }
+        for (k, (x, y)) in ra.iter().zip(&rb).enumerate() {
+            let same = x[i].to_bits() == y[i].to_bits() || (x[i].is_nan() && y[i].is_nan());
+            assert!(same, "{file}: {name} row {k}: {} here, {} through the bridge", x[i], y[i]);
+        }
+        compared += 1;
+    }
+    compared
+}
+
+/// A lockstep run through the bridge equals the local lockstep run bit for bit, in every
+/// column that is not a clock; its summary splits the round trip beyond this host.
+#[test]
+fn a_lockstep_run_through_the_bridge_equals_the_local_run() {
+    let Some(net) = net("a_lockstep_run_through_the_bridge_equals_the_local_run") else { return };
+    let d = scratch("rig_bridge_lockstep");
+    let _agent = Agent::start(&net);
+    let here =
+        scenario(&d, "br_here", "lockstep", 1.0, "sine:2:2", &crate::common::rig::pdc_controller());
+    let far = bridged(&d, "br_far", "lockstep", 1.0, &net);
+    let (a, b) = (d.join("here"), d.join("far"));
+    let o = crate::common::rig::monitor(&here, &a);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = run_in(&net, &far, &b);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(same_columns(&a, &b, "samples.csv") > 20);
+    assert!(same_columns(&a, &b, "commands.csv") >= 2);
+    let s = summary(&b);
+    assert_eq!((s["samples"].as_u64(), s["sample_gaps"].as_u64()), (Some(1001), Some(0)), "{s}");
+    let beyond = &s["beyond_host"];
+    let answered = s["round_trip_ns"]["count"].as_u64().unwrap();
+    assert_eq!(beyond["network_ns"]["count"].as_u64(), Some(answered + 1), "{s}");
+    assert!(beyond["network_ns"]["p50"].as_u64().unwrap() > 0, "{s}");
+    assert!(summary(&a)["beyond_host"].is_null());
+    let log = std::fs::read_to_string(b.join("controller.log")).unwrap_or_default();
+    assert!(log.contains("runs on the controller host as pid"), "{log}");
+}
+
+/// A 1 kHz real-time run through the bridge completes with its figures: every sample, the
+/// round trip split into this host's hops and what lay beyond it.
+#[test]
+fn a_real_time_run_through_the_bridge_completes_with_its_figures() {
+    let Some(net) = net("a_real_time_run_through_the_bridge_completes_with_its_figures") else {
+        return;
+    };
+    let d = scratch("rig_bridge_realtime");
+    let _agent = Agent::start(&net);
+    let sc = bridged(&d, "br_rt", "realtime", 2.0, &net);
+    let out = d.join("run");
+    let o = run_in(&net, &sc, &out);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let s = summary(&out);
+    assert_eq!((s["samples"].as_u64(), s["sample_gaps"].as_u64()), (Some(2001), Some(0)), "{s}");
+    assert_eq!(s["completed"], true);
+    let answered = s["round_trip_ns"]["count"].as_u64().unwrap();
+    assert!(answered > 0, "{s}");
+    for part in ["network_ns", "remote_hops_ns", "remote_exec_ns"] {
+        let f = &s["beyond_host"][part];
+        assert!(f["count"].as_u64().unwrap() >= answered, "{part}: {s}");
+        assert!(f["p50"].as_u64().unwrap() > 0, "{part}: {s}");
+    }
+    // The controller's turn as this host sees it holds the network and the remote host.
+    let turn = s["controller_exec_ns"]["p50"].as_u64().unwrap();
+    assert!(turn >= s["beyond_host"]["remote_exec_ns"]["p50"].as_u64().unwrap(), "{s}");
+    for f in ["samples.csv", "commands.csv", "tsen.png", "run.mcap"] {
+        assert!(out.join(f).exists(), "{f}");
+    }
+}
+
+/// The bridge killed mid-run: the plant's watchdog takes over with its fallback, the monitor
+/// reports the controller ended by a signal and fails the run, and the agent ends the remote
+/// controller (no process of its rig is left).
+#[test]
+fn a_killed_bridge_trips_the_watchdog_and_fails_the_run() {
+    let Some(net) = net("a_killed_bridge_trips_the_watchdog_and_fails_the_run") else { return };
+    let d = scratch("rig_bridge_killed");
+    let _agent = Agent::start(&net);
+    let sc = bridged(&d, "br_kill", "realtime", 4.0, &net);
+    let out = d.join("run");
+    let instance = crate::common::rig::instance_of(&sc);
+    let mon = spawn_monitor_with(monitor_in(&net), &sc, &out);
+    // The local bridge, once the loop runs through it (its log says the controller is up).
+    let bridge = wait_for(Duration::from_secs(20), || {
+        let up = std::fs::read_to_string(out.join("controller.log")).unwrap_or_default();
+        let pid = rig_processes(&instance).into_iter().find(|p| {
+            let cmd = std::fs::read(format!("/proc/{p}/cmdline")).unwrap_or_default();
+            String::from_utf8_lossy(&cmd).contains("rig-bridge")
+        });
+        pid.filter(|_| up.contains("runs on the controller host"))
+    })
+    .expect("the bridge never came up");
+    std::thread::sleep(Duration::from_millis(500));
+    let remote = rig_processes(&remote_instance(&instance, &bridge));
+    assert!(!remote.is_empty(), "no process in the remote rig");
+    assert!(Command::new("kill").args(["-KILL", &bridge]).status().unwrap().success());
+    let o = mon.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let s = summary(&out);
+    assert!(s["watchdog_events"].as_u64().unwrap() >= 1, "{s}");
+    assert!(s["fallback_periods"].as_u64().unwrap() >= 1000, "{s}");
+    assert_eq!(s["controller_exit"], -1, "{s}");
+    let failures = s["verdict"].to_string();
+    assert!(failures.contains("the controller was ended by a signal"), "{failures}");
+    let left = wait_for(Duration::from_secs(10), || {
+        let r = rig_processes(&remote_instance(&instance, &bridge));
+        r.is_empty().then_some(())
+    });
+    assert!(left.is_some(), "the remote controller outlived its bridge");
+}
+
+fn remote_instance(instance: &str, bridge_pid: &str) -> String {
+    rig_bridge::remote::remote_instance(&format!("{instance}-{bridge_pid}"))
+}
+
+fn wait_for<T>(limit: Duration, mut f: impl FnMut() -> Option<T>) -> Option<T> {
+    let start = Instant::now();
+    while start.elapsed() < limit {
+        if let Some(v) = f() {
+            return Some(v);
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    None
+}
