@@ -9,6 +9,9 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
 
+#[path = "../tests/common/netns.rs"]
+mod netns;
+
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
@@ -275,6 +278,14 @@ fn main() {
     let dir = root().join("target/bench-rig");
     let _ = std::fs::create_dir_all(&dir);
     let us = |v: &serde_json::Value| v.as_f64().unwrap_or(f64::NAN) / 1000.0;
+    if std::env::args().any(|a| a == "bridge") {
+        // `cargo bench --bench rig -- bridge`: the bridge against a bare Zenoh round trip.
+        let rounds = bridge_rounds(&bin, &dir);
+        print_bridge(&rounds);
+        let text = serde_json::to_string_pretty(&serde_json::json!({ "bridge": rounds }));
+        std::fs::write(dir.join("bridge.json"), text.unwrap()).unwrap();
+        return;
+    }
     if std::env::args().any(|a| a == "campaign") {
         // `cargo bench --bench rig -- campaign`: the campaign figures alone.
         let speeds = campaign_speeds(&bin, &dir, 3);
@@ -456,4 +467,99 @@ fn main() {
     });
     std::fs::write(dir.join("report.json"), serde_json::to_string_pretty(&report).unwrap())
         .unwrap();
+}
+
+/// The bridge's round trip over a veth pair between two network namespaces against a bare
+/// Zenoh ping-pong of the same payloads over the same pair, round by round: a lockstep run
+/// through the bridge minus the same run with the controller on the plant's host is what the
+/// bridge adds. The controller host's agent and pong stay up across the rounds.
+fn bridge_rounds(bin: &Path, dir: &Path) -> Vec<serde_json::Value> {
+    let net = match netns::NetPair::new() {
+        Ok(n) => n,
+        Err(why) => {
+            eprintln!("bridge bench: SKIPPED, cannot make two network namespaces: {why}");
+            return Vec::new();
+        }
+    };
+    let spawn = |args: &[&str]| {
+        net.command(&net.ctrl_ns, &bin.join("rig-bridge"))
+            .args(args)
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap()
+    };
+    let (agent_at, pong_at) = (net.endpoint(7447), net.endpoint(7448));
+    let mut agent = spawn(&["serve", "--listen", &agent_at]);
+    let mut pong = spawn(&["pong", "--listen", &pong_at]);
+    let here = scenario(dir, "br_here", "lockstep", 1000.0, 10.0, bin);
+    let far = dir.join("br_far.toml");
+    let text = std::fs::read_to_string(&here)
+        .unwrap()
+        .replace(&format!("\"{}\"", bin.join("ctrl-proc").display()), "\"{bin}/ctrl-proc\"");
+    std::fs::write(&far, format!("{text}host = \"{agent_at}\"\n")).unwrap();
+    let mut rounds = Vec::new();
+    for i in 0..ROUNDS {
+        let o = sh(net.command(&net.plant_ns, &bin.join("rig-bridge")).args([
+            "ping",
+            "--connect",
+            &pong_at,
+            "--count",
+            "10000",
+            "--warmup",
+            "500",
+        ]));
+        let bare: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        let (local, _) = monitor_run(bin, &here, &dir.join(format!("br_here-{i}")));
+        let t0 = Instant::now();
+        sh(net.command(&net.plant_ns, &bin.join("monitor")).args([
+            "run",
+            "--force",
+            "--scenario",
+            far.to_str().unwrap(),
+            "--out",
+            dir.join(format!("br_far-{i}")).to_str().unwrap(),
+        ]));
+        let wall = t0.elapsed().as_secs_f64();
+        let summary = std::fs::read_to_string(dir.join(format!("br_far-{i}/summary.json")));
+        let bridged: serde_json::Value = serde_json::from_str(&summary.unwrap()).unwrap();
+        let p50 = |v: &serde_json::Value| v["round_trip_ns"]["p50"].as_f64().unwrap_or(f64::NAN);
+        let added = p50(&bridged) - p50(&local);
+        let bare_p50 = bare["p50_ns"].as_f64().unwrap_or(f64::NAN);
+        rounds.push(serde_json::json!({
+            "bare_zenoh_ns": bare,
+            "local_round_trip_ns": local["round_trip_ns"],
+            "bridged_round_trip_ns": bridged["round_trip_ns"],
+            "bridged_beyond_host": bridged["beyond_host"],
+            "bridged_samples": bridged["samples"],
+            "bridged_wall_s": wall,
+            "added_p50_ns": added,
+            "ratio_to_bare": added / bare_p50,
+        }));
+    }
+    let _ = Command::new("kill")
+        .args(["-TERM", &agent.id().to_string(), &pong.id().to_string()])
+        .status();
+    let _ = (agent.wait(), pong.wait());
+    rounds
+}
+
+fn print_bridge(rounds: &[serde_json::Value]) {
+    println!("| round | bare Zenoh p50 (µs) | local round trip p50 | bridged p50 | added p50 | ratio to bare | network p50 | remote hops p50 |");
+    println!("|---|---|---|---|---|---|---|---|");
+    let us = |v: &serde_json::Value| v.as_f64().unwrap_or(f64::NAN) / 1000.0;
+    for (i, r) in rounds.iter().enumerate() {
+        println!(
+            "| {i} | {:.1} | {:.1} | {:.1} | {:.1} | {:.2} | {:.1} | {:.1} |",
+            us(&r["bare_zenoh_ns"]["p50_ns"]),
+            us(&r["local_round_trip_ns"]["p50"]),
+            us(&r["bridged_round_trip_ns"]["p50"]),
+            us(&r["added_p50_ns"]),
+            r["ratio_to_bare"].as_f64().unwrap_or(f64::NAN),
+            us(&r["bridged_beyond_host"]["network_ns"]["p50"]),
+            us(&r["bridged_beyond_host"]["remote_hops_ns"]["p50"]),
+        );
+    }
+    let ratios: Vec<f64> =
+        rounds.iter().map(|r| r["ratio_to_bare"].as_f64().unwrap_or(f64::NAN)).collect();
+    println!("median ratio of the bridge's added round trip to a bare Zenoh round trip: {:.2} (goal <= 1.2)", median(ratios));
 }

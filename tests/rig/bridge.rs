@@ -116,8 +116,7 @@ fn a_lockstep_run_through_the_bridge_equals_the_local_run() {
     assert_eq!(beyond["network_ns"]["count"].as_u64(), Some(answered + 1), "{s}");
     assert!(beyond["network_ns"]["p50"].as_u64().unwrap() > 0, "{s}");
     assert!(summary(&a)["beyond_host"].is_null());
-    let log = std::fs::read_to_string(b.join("controller.log")).unwrap_or_default();
-    assert!(log.contains("runs on the controller host as pid"), "{log}");
+    assert!(stderr(&o).contains("runs on the controller host as pid"), "{}", stderr(&o));
 }
 
 /// A 1 kHz real-time run through the bridge completes with its figures: every sample, the
@@ -152,39 +151,45 @@ fn a_real_time_run_through_the_bridge_completes_with_its_figures() {
 }
 
 /// The bridge killed mid-run: the plant's watchdog takes over with its fallback, the monitor
-/// reports the controller ended by a signal and fails the run, and the agent ends the remote
-/// controller (no process of its rig is left).
+/// reports the controller ended by a signal and fails the run (ending it, as for any
+/// controller that dies), and the agent ends the remote controller (no process of its rig is
+/// left).
 #[test]
 fn a_killed_bridge_trips_the_watchdog_and_fails_the_run() {
     let Some(net) = net("a_killed_bridge_trips_the_watchdog_and_fails_the_run") else { return };
     let d = scratch("rig_bridge_killed");
     let _agent = Agent::start(&net);
-    let sc = bridged(&d, "br_kill", "realtime", 4.0, &net);
+    let sc = bridged(&d, "br_kill", "realtime", 6.0, &net);
     let out = d.join("run");
     let instance = crate::common::rig::instance_of(&sc);
     let mon = spawn_monitor_with(monitor_in(&net), &sc, &out);
-    // The local bridge, once the loop runs through it (its log says the controller is up).
+    // The local bridge, once its controller runs on the other side.
     let bridge = wait_for(Duration::from_secs(20), || {
-        let up = std::fs::read_to_string(out.join("controller.log")).unwrap_or_default();
         let pid = rig_processes(&instance).into_iter().find(|p| {
             let cmd = std::fs::read(format!("/proc/{p}/cmdline")).unwrap_or_default();
             String::from_utf8_lossy(&cmd).contains("rig-bridge")
-        });
-        pid.filter(|_| up.contains("runs on the controller host"))
+        })?;
+        (!rig_processes(&remote_instance(&instance, &pid)).is_empty()).then_some(pid)
     })
-    .expect("the bridge never came up");
-    std::thread::sleep(Duration::from_millis(500));
-    let remote = rig_processes(&remote_instance(&instance, &bridge));
-    assert!(!remote.is_empty(), "no process in the remote rig");
+    .expect("the bridge never started its controller");
+    std::thread::sleep(Duration::from_millis(1500));
     assert!(Command::new("kill").args(["-KILL", &bridge]).status().unwrap().success());
     let o = mon.wait_with_output().unwrap();
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     let s = summary(&out);
-    assert!(s["watchdog_events"].as_u64().unwrap() >= 1, "{s}");
-    assert!(s["fallback_periods"].as_u64().unwrap() >= 1000, "{s}");
     assert_eq!(s["controller_exit"], -1, "{s}");
-    let failures = s["verdict"].to_string();
+    let failures = s["failures"].to_string();
     assert!(failures.contains("the controller was ended by a signal"), "{failures}");
+    // From the kill on, every period ran on the watchdog's fallback (flag bit 0) until the
+    // monitor ended the failed run.
+    let (head, rows) = read_csv(&out.join("samples.csv"));
+    let flags = head.iter().position(|h| h == "flags").unwrap();
+    let tail = &rows[rows.len() - 50..];
+    assert!(
+        tail.iter().all(|r| r[flags] as u32 & 1 == 1),
+        "the last periods ran without the fallback"
+    );
+    assert!(s["watchdog_events"].as_u64().unwrap() >= 1, "{s}");
     let left = wait_for(Duration::from_secs(10), || {
         let r = rig_processes(&remote_instance(&instance, &bridge));
         r.is_empty().then_some(())
@@ -192,8 +197,10 @@ fn a_killed_bridge_trips_the_watchdog_and_fails_the_run() {
     assert!(left.is_some(), "the remote controller outlived its bridge");
 }
 
+/// The agent's rig for the session of bridge `bridge_pid` (`rig_bridge::remote::remote_instance`:
+/// short instances are kept whole).
 fn remote_instance(instance: &str, bridge_pid: &str) -> String {
-    rig_bridge::remote::remote_instance(&format!("{instance}-{bridge_pid}"))
+    format!("r-{instance}-{bridge_pid}")
 }
 
 fn wait_for<T>(limit: Duration, mut f: impl FnMut() -> Option<T>) -> Option<T> {
