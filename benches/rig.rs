@@ -493,9 +493,18 @@ fn bridge_rounds(bin: &Path, dir: &Path) -> Vec<serde_json::Value> {
     let mut pong = spawn(&["pong", "--listen", &pong_at]);
     let here = scenario(dir, "br_here", "lockstep", 1000.0, 10.0, bin);
     let far = dir.join("br_far.toml");
+    // The controller at the agent waits as ctrl-proc does by default (it spins a while, then
+    // yields), not spinning pinned to CPU 1 as the local run's: here both hosts share this
+    // machine's two cores with the bridges and Zenoh's threads, which a spinning controller
+    // would starve.
+    let local_ctrl = format!(
+        "\"{}\", \"run\", \"--wait\", \"busy\", \"--cpu\", \"1\"",
+        bin.join("ctrl-proc").display()
+    );
     let text = std::fs::read_to_string(&here)
         .unwrap()
-        .replace(&format!("\"{}\"", bin.join("ctrl-proc").display()), "\"{bin}/ctrl-proc\"");
+        .replace(&local_ctrl, "\"{bin}/ctrl-proc\", \"run\"");
+    assert!(text.contains("{bin}/ctrl-proc"), "the bench scenario's controller changed");
     std::fs::write(&far, format!("{text}host = \"{agent_at}\"\n")).unwrap();
     let mut rounds = Vec::new();
     for i in 0..ROUNDS {

@@ -115,6 +115,29 @@ pub fn permitted(program: &str, bin: &Path, allow: &[String]) -> bool {
     p.parent() == Some(bin) || allow.iter().any(|a| a == program || a == name)
 }
 
+/// The launch's command line as this host runs it (`{bin}` expanded), or why it may not.
+fn command_line(l: &Launch, cfg: &ServeConfig) -> Result<Vec<String>, String> {
+    let endian = |little: bool| if little { "little" } else { "big" };
+    let here = cfg!(target_endian = "little");
+    if l.schema_version != SCHEMA_VERSION || l.little_endian != here {
+        return Err(format!(
+            "schema {SCHEMA_VERSION} ({} endian) here, {} ({} endian) on the plant's host",
+            endian(here),
+            l.schema_version,
+            endian(l.little_endian)
+        ));
+    }
+    let bin = cfg.bin.display().to_string();
+    let argv: Vec<String> = l.argv.iter().map(|a| a.replace("{bin}", &bin)).collect();
+    match argv.first() {
+        None => Err("an empty command line".into()),
+        Some(p) if !permitted(p, &cfg.bin, &cfg.allow) => {
+            Err(format!("{p} is not permitted here (start the agent with --allow {p})"))
+        }
+        Some(_) => Ok(argv),
+    }
+}
+
 struct Session {
     instance: String,
     child: Child,
@@ -139,26 +162,7 @@ type Refusal = (String, Option<Exit>);
 impl Session {
     fn start(z: &zenoh::Session, l: &Launch, cfg: &ServeConfig) -> Result<Self, Refusal> {
         let refuse = |why: String| (why, None);
-        if l.schema_version != SCHEMA_VERSION || l.little_endian != cfg!(target_endian = "little") {
-            return Err(refuse(format!(
-                "schema {} ({} endian) here, {} ({} endian) on the plant's host",
-                SCHEMA_VERSION,
-                if cfg!(target_endian = "little") { "little" } else { "big" },
-                l.schema_version,
-                if l.little_endian { "little" } else { "big" }
-            )));
-        }
-        let bin = cfg.bin.display().to_string();
-        let argv: Vec<String> = l.argv.iter().map(|a| a.replace("{bin}", &bin)).collect();
-        match argv.first() {
-            None => return Err(refuse("an empty command line".into())),
-            Some(p) if !permitted(p, &cfg.bin, &cfg.allow) => {
-                return Err(refuse(format!(
-                    "{p} is not permitted here (start the agent with --allow {p})"
-                )))
-            }
-            _ => {}
-        }
+        let argv = command_line(l, cfg).map_err(refuse)?;
         let instance = remote_instance(&l.session);
         let bad = |e: RigError| refuse(e.to_string());
         let rig = Rig::new(&instance, "plant").map_err(|e| bad(e.into()))?;
@@ -411,6 +415,33 @@ mod tests {
             assert!(shm_schema::services::check_instance(&i).is_ok(), "{i}");
             assert!(i.ends_with(&s[s.len() - 5..]));
         }
+    }
+
+    #[test]
+    fn a_launch_from_another_schema_or_byte_order_is_refused() {
+        let cfg = ServeConfig {
+            listen: vec![],
+            connect: vec![],
+            allow: vec![],
+            bin: "/opt/rig/bin".into(),
+            ready_timeout: Duration::from_secs(1),
+        };
+        let ok = Launch {
+            schema_version: SCHEMA_VERSION,
+            little_endian: cfg!(target_endian = "little"),
+            session: "s-1".into(),
+            argv: vec!["{bin}/ctrl-proc".into(), "run".into()],
+            env: vec![],
+            lockstep: true,
+            rate_hz: 1000.0,
+        };
+        assert_eq!(command_line(&ok, &cfg).unwrap()[0], "/opt/rig/bin/ctrl-proc");
+        let old = Launch { schema_version: SCHEMA_VERSION - 1, ..ok.clone() };
+        assert!(command_line(&old, &cfg).unwrap_err().contains("schema"));
+        let flipped = Launch { little_endian: !ok.little_endian, ..ok.clone() };
+        assert!(command_line(&flipped, &cfg).unwrap_err().contains("endian"));
+        let sh = Launch { argv: vec!["/bin/sh".into()], ..ok };
+        assert!(command_line(&sh, &cfg).unwrap_err().contains("--allow /bin/sh"));
     }
 
     #[test]

@@ -396,6 +396,7 @@ mod tests {
         assert_eq!((size_of::<ControlReply>(), align_of::<ControlReply>()), (56, 8));
         assert_eq!((size_of::<SwapReply>(), align_of::<SwapReply>()), (256, 4));
         assert_eq!((size_of::<CellReset>(), align_of::<CellReset>()), (4096, 4));
+        assert_eq!((size_of::<BridgeStamp>(), align_of::<BridgeStamp>()), (32, 8));
     }
 
     #[test]

@@ -190,10 +190,8 @@ fn a_killed_bridge_trips_the_watchdog_and_fails_the_run() {
         "the last periods ran without the fallback"
     );
     assert!(s["watchdog_events"].as_u64().unwrap() >= 1, "{s}");
-    let left = wait_for(Duration::from_secs(10), || {
-        let r = rig_processes(&remote_instance(&instance, &bridge));
-        r.is_empty().then_some(())
-    });
+    let left =
+        wait_for(Duration::from_secs(10), || remote_rigs(&instance).is_empty().then_some(()));
     assert!(left.is_some(), "the remote controller outlived its bridge");
 }
 
@@ -212,4 +210,50 @@ fn wait_for<T>(limit: Duration, mut f: impl FnMut() -> Option<T>) -> Option<T> {
         std::thread::sleep(Duration::from_millis(20));
     }
     None
+}
+
+/// Swaps across the bridge: each successor gets a bridge and a controller of its own on the
+/// other host, takes over with its first answer, and its predecessor's remote controller is
+/// ended with it; the run completes without a lost sample.
+#[test]
+fn swaps_across_the_bridge_hand_over_and_leave_nothing_behind() {
+    let Some(net) = net("swaps_across_the_bridge_hand_over_and_leave_nothing_behind") else {
+        return;
+    };
+    let d = scratch("rig_bridge_swaps");
+    let _agent = Agent::start(&net);
+    let sc = bridged(&d, "br_swap", "realtime", 3.0, &net);
+    let text = std::fs::read_to_string(&sc).unwrap();
+    std::fs::write(&sc, text + "\n[swap]\nfirst = 0.8\nevery = 0.8\ncount = 2\nkill = true\n")
+        .unwrap();
+    let out = d.join("run");
+    let o = run_in(&net, &sc, &out);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let s = summary(&out);
+    assert_eq!((s["samples"].as_u64(), s["sample_gaps"].as_u64()), (Some(3001), Some(0)), "{s}");
+    let swaps = s["swaps"].as_array().unwrap();
+    assert_eq!(swaps.len(), 2, "{s}");
+    for w in swaps {
+        assert!(w["first_new_seq"].is_u64(), "a successor never answered: {w}");
+    }
+    assert_eq!(s["unrecorded_commands"], 0, "{s}");
+    let instance = crate::common::rig::instance_of(&sc);
+    let left =
+        wait_for(Duration::from_secs(10), || remote_rigs(&instance).is_empty().then_some(()));
+    assert!(left.is_some(), "remote controllers left: {:?}", remote_rigs(&instance));
+}
+
+/// Every process of any of the agent's rigs for `instance`'s sessions.
+fn remote_rigs(instance: &str) -> Vec<String> {
+    let prefix = format!("EPS_HIL_INSTANCE=r-{instance}-");
+    let mut pids = Vec::new();
+    for e in std::fs::read_dir("/proc").unwrap().flatten() {
+        let env = std::fs::read(e.path().join("environ")).unwrap_or_default();
+        let stat = std::fs::read_to_string(e.path().join("stat")).unwrap_or_default();
+        let zombie = stat.split(") ").nth(1).is_some_and(|r| r.starts_with('Z'));
+        if !zombie && env.split(|&c| c == 0).any(|v| v.starts_with(prefix.as_bytes())) {
+            pids.push(e.file_name().to_string_lossy().into_owned());
+        }
+    }
+    pids
 }

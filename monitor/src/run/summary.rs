@@ -106,7 +106,7 @@ pub struct Summary {
 }
 
 /// The round trip beyond this host (`hops::Beyond`), in ns.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Default, Serialize)]
 pub struct BeyondHost {
     /// Both ways over the network, through Zenoh and both bridges.
     pub network_ns: Percentiles,
@@ -136,6 +136,7 @@ impl Summary {
             census_end: Some(Census::default()),
             swaps: vec![SwapRecord::default()],
             live_controls: vec![Default::default()],
+            beyond_host: Some(BeyondHost::default()),
             ..Default::default()
         };
         serde_json::to_value(s).unwrap_or_default()
