@@ -150,10 +150,9 @@ fn a_real_time_run_through_the_bridge_completes_with_its_figures() {
     }
 }
 
-/// The bridge killed mid-run: the plant's watchdog takes over with its fallback, the monitor
-/// reports the controller ended by a signal and fails the run (ending it, as for any
-/// controller that dies), and the agent ends the remote controller (no process of its rig is
-/// left).
+/// The bridge killed mid-run: the plant's watchdog takes over with its fallback to the run's
+/// end, the monitor records it all, reports the controller ended by a signal and fails the
+/// run, and the agent ends the remote controller (no process of its rig is left).
 #[test]
 fn a_killed_bridge_trips_the_watchdog_and_fails_the_run() {
     let Some(net) = net("a_killed_bridge_trips_the_watchdog_and_fails_the_run") else { return };
@@ -180,11 +179,12 @@ fn a_killed_bridge_trips_the_watchdog_and_fails_the_run() {
     assert_eq!(s["controller_exit"], -1, "{s}");
     let failures = s["failures"].to_string();
     assert!(failures.contains("the controller was ended by a signal"), "{failures}");
-    // From the kill on, every period ran on the watchdog's fallback (flag bit 0) until the
-    // monitor ended the failed run.
+    // The plant ran on to its end on the watchdog's fallback (flag bit 0), and the monitor
+    // watched it to the final sample.
     let (head, rows) = read_csv(&out.join("samples.csv"));
+    assert_eq!(rows.len(), 6001, "{s}");
     let flags = head.iter().position(|h| h == "flags").unwrap();
-    let tail = &rows[rows.len() - 50..];
+    let tail = &rows[rows.len() - 1000..];
     assert!(
         tail.iter().all(|r| r[flags] as u32 & 1 == 1),
         "the last periods ran without the fallback"

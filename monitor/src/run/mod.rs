@@ -137,7 +137,7 @@ fn check_plant_args(sc: &Scenario, plant_cmd: &[String]) -> Result<(), RigError>
 
 /// Whether the watch ends: the run is over (its final sample in and both processes gone, or
 /// the final sample `LINGER` ago whatever runs on), the user interrupted it, or a process
-/// failed and nothing more arrives. What the processes published before they ended is
+/// failed and nothing more arrives (`idle`: nothing for [`SILENT`]). What the processes published before they ended is
 /// drained once more after the watch ([`Watching::until_done`]), so the end need not wait.
 pub fn watch_ends(
     since_final: Option<Duration>,
@@ -154,6 +154,10 @@ pub fn watch_ends(
         || interrupted
         || (failed && idle && running_for > Duration::from_millis(300))
 }
+
+/// How long nothing must arrive before a watch with a failed process ends ([`watch_ends`]):
+/// many periods at any rate, and short beside a run.
+const SILENT: Duration = Duration::from_millis(100);
 
 /// The monitor's ports: made before the run starts, except the two subscribers to the loop,
 /// which join after its ends ([`join`]).
@@ -263,9 +267,16 @@ impl Watching<'_> {
     fn until_done(&mut self, bar: &indicatif::ProgressBar) {
         let started = Instant::now();
         let mut stop_sent = false;
+        let mut last_arrival = Instant::now();
         loop {
             let drained = self.subs.drain(self.w, |c| self.sw.saw(c));
-            let mut idle = drained.idle();
+            if !drained.idle() {
+                last_arrival = Instant::now();
+            }
+            // Idle: nothing has arrived for SILENT. A real-time plant whose controller died
+            // runs on its watchdog's fallback, publishing every period: the watch goes on to
+            // its final sample, so that the run folder shows how the rig took the loss.
+            let mut idle = last_arrival.elapsed() >= SILENT;
             bar.set_position(self.w.tally.samples);
             let request = || self.subs.own.swaps.receive().ok().flatten().map(|r| *r);
             if let Some(next) = self.sw.next(self.w.first_cmd_at, self.w.done(), request) {
