@@ -153,7 +153,7 @@ struct Session {
     inbound: Option<std::thread::JoinHandle<Result<(), RigError>>>,
     busy_ns: u64,
     key_exit: String,
-    _rig: Rig,
+    rig: Rig,
     _info: iceoryx2::port::publisher::Publisher<Ipc, RigInfo, ()>,
 }
 
@@ -214,7 +214,7 @@ impl Session {
             inbound: Some(inbound),
             busy_ns: ((2.0 / l.rate_hz) * 1e9).max(1e6) as u64,
             key_exit: key(&l.session, "exit"),
-            _rig: rig,
+            rig,
             _info: info,
         };
         s.wait_ready(cfg.ready_timeout)?;
@@ -223,7 +223,7 @@ impl Session {
 
     /// Until the controller is on both of its services, as the plant's handshake would wait.
     fn wait_ready(&mut self, timeout: Duration) -> Result<(), Refusal> {
-        let rig = &self._rig;
+        let rig = &self.rig;
         let (samples, commands) = match (rig.samples(), rig.commands()) {
             (Ok(s), Ok(c)) => (s, c),
             (Err(e), _) | (_, Err(e)) => return Err((e.to_string(), None)),

@@ -110,6 +110,17 @@ pub fn instance_of(path: &Path) -> String {
 /// line, every process the monitor starts has it in its environment.
 pub fn rig_processes(instance: &str) -> Vec<String> {
     let env = format!("EPS_HIL_INSTANCE={instance}");
+    processes_where(|cmdline, environ| {
+        let hit = |b: &[u8]| {
+            b.split(|&c| c == 0).any(|a| a == instance.as_bytes() || a == env.as_bytes())
+        };
+        hit(cmdline) || hit(environ)
+    })
+}
+
+/// The running processes (by pid, zombies left out, this one too) whose command line and
+/// environment (NUL-separated, as /proc holds them) satisfy `keep`.
+pub fn processes_where(keep: impl Fn(&[u8], &[u8]) -> bool) -> Vec<String> {
     let mut pids = Vec::new();
     for entry in std::fs::read_dir("/proc").unwrap().flatten() {
         let pid = entry.file_name().to_string_lossy().into_owned();
@@ -117,16 +128,13 @@ pub fn rig_processes(instance: &str) -> Vec<String> {
             continue;
         }
         let read = |f: &str| std::fs::read(entry.path().join(f)).unwrap_or_default();
-        let hit = |b: Vec<u8>| {
-            b.split(|&c| c == 0).any(|a| a == instance.as_bytes() || a == env.as_bytes())
-        };
         // A zombie (ended, not yet reaped) is not running.
         let state =
             String::from_utf8_lossy(&read("stat")).split(") ").nth(1).unwrap_or("").to_string();
         if state.starts_with('Z') {
             continue;
         }
-        if hit(read("cmdline")) || hit(read("environ")) {
+        if keep(&read("cmdline"), &read("environ")) {
             pids.push(pid);
         }
     }

@@ -4,7 +4,9 @@
 //! test says so and passes nothing off as run.
 
 use crate::common::netns::NetPair;
-use crate::common::rig::{cert, read_csv, rig_processes, scenario, spawn_monitor_with, summary};
+use crate::common::rig::{
+    cert, processes_where, read_csv, rig_processes, scenario, spawn_monitor_with, summary,
+};
 use crate::common::{bin, scratch, stderr};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -80,7 +82,7 @@ fn same_columns(a: &Path, b: &Path, file: &str) -> usize {
     assert_eq!(ra.len(), rb.len(), "{file}: rows");
     let mut compared = 0;
     for (i, name) in ha.iter().enumerate() {
-        if CLOCKS.iter().any(|c| name.contains(c)) || name.starts_with("t_pub") {
+        if CLOCKS.iter().any(|c| name.contains(c)) {
             continue;
         }
         for (k, (x, y)) in ra.iter().zip(&rb).enumerate() {
@@ -246,14 +248,5 @@ fn swaps_across_the_bridge_hand_over_and_leave_nothing_behind() {
 /// Every process of any of the agent's rigs for `instance`'s sessions.
 fn remote_rigs(instance: &str) -> Vec<String> {
     let prefix = format!("EPS_HIL_INSTANCE=r-{instance}-");
-    let mut pids = Vec::new();
-    for e in std::fs::read_dir("/proc").unwrap().flatten() {
-        let env = std::fs::read(e.path().join("environ")).unwrap_or_default();
-        let stat = std::fs::read_to_string(e.path().join("stat")).unwrap_or_default();
-        let zombie = stat.split(") ").nth(1).is_some_and(|r| r.starts_with('Z'));
-        if !zombie && env.split(|&c| c == 0).any(|v| v.starts_with(prefix.as_bytes())) {
-            pids.push(e.file_name().to_string_lossy().into_owned());
-        }
-    }
-    pids
+    processes_where(|_, env| env.split(|&c| c == 0).any(|v| v.starts_with(prefix.as_bytes())))
 }
