@@ -319,3 +319,48 @@ fn three_shards_merged_equal_the_whole_campaign() {
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("--shard"), "{}", stderr(&o));
 }
+
+/// A mini grid (one delay bound, one rate and the jumps) with both controllers on another host (a `rig-bridge serve` agent in a
+/// second network namespace; each controller reached through a bridge that lasts from cell
+/// to cell, the controller reset between its cells as here) gives the rows of the same grid
+/// with the controllers here, digit for digit, and the report names the host.
+#[test]
+fn a_campaign_with_its_controller_on_another_host_equals_the_local_one() {
+    let test = "a_campaign_with_its_controller_on_another_host_equals_the_local_one";
+    let Some(net) = common::bridge::net(test) else { return };
+    let _agent = common::bridge::Agent::start(&net);
+    let d = scratch("campaign_bridged");
+    let grid = "[grid]\ntau = [0.05]\neps = [0.5]\njump = true\nplacement = [\"measurement\"]\n";
+    let text = spec_text(grid, 0);
+    let host = net.endpoint(7447);
+    let far_text = text.replace("command = [", &format!("host = \"{host}\"\ncommand = ["));
+    assert_eq!(far_text.matches("host = ").count(), 2);
+    let (here_dir, far_dir) = (d.join("here"), d.join("far"));
+    for dir in [&here_dir, &far_dir] {
+        std::fs::create_dir_all(dir).unwrap();
+    }
+    let (here_spec, far_spec) = (write_spec(&here_dir, &text), write_spec(&far_dir, &far_text));
+    let (here, far) = (here_dir.join("out"), far_dir.join("out"));
+    let args = |spec: &Path, out: &Path| {
+        let (spec, out) = (spec.to_str().unwrap(), out.to_str().unwrap());
+        ["campaign", "--spec", spec, "--out", out, "--jobs", "1"].map(String::from)
+    };
+    let o = common::run("monitor", &args(&here_spec, &here).each_ref().map(String::as_str));
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = net
+        .command(&net.plant_ns, &common::bin("monitor"))
+        .args(args(&far_spec, &far))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let rows = table(&far);
+    assert_eq!(rows.len(), 5);
+    assert_eq!(rows, table(&here));
+    let report = std::fs::read_to_string(far.join("report.md")).unwrap();
+    let ran = format!("**pdc** ran on another host, at the `rig-bridge serve` agent tcp/{host}");
+    assert!(report.contains(&ran), "{report}");
+    // Both controllers serve cells: one bridge and one remote controller each, for all the
+    // controller's cells.
+    let ctrl = std::fs::read_to_string(far.join("worker_0").join("controller.log")).unwrap();
+    assert_eq!(ctrl.matches("runs on the controller host as pid").count(), 2, "{ctrl}");
+}

@@ -403,6 +403,9 @@ fn a_delay_dependent_certificate_is_checked_from_its_matrices() {
     let o = run("ctrl-proc", &["check", "--cert", shipped.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(String::from_utf8_lossy(&o.stdout).contains("[0, 2.000 ms] (any rate)"));
+    let loaded = eps_design::cert::Certificate::load(&shipped).unwrap();
+    assert_eq!((loaded.max_delay(), loaded.eps), (Some(2e-3), None));
+    assert!(loaded.law_boost() > 3.0, "k_b = 2.5 / (G_g K_a) = 3.03 A/(N·m)");
     let text = std::fs::read_to_string(&shipped).unwrap();
     let v = v_of(&text);
     assert_eq!(v["method"], "delay-dependent");
@@ -534,34 +537,47 @@ fn delay_dependent_synthesis_flags_are_checked_and_infeasible_is_exit_3() {
     assert!(!out.exists());
 }
 
-/// docs/results.md's frontier is what `ctrl-proc frontier` prints: its row io, fast-varying,
-/// boost 2.5 is rerun here. The certified h must agree to within one bisection step (a solve at
-/// the frontier's edge may round the other way with another machine's BLAS), and where it
-/// agrees, so must the figures of the law certified there (to one unit of their last digit).
+/// docs/results.md's frontier is what `ctrl-proc frontier` finds, checked on its row io,
+/// fast-varying, boost 2.5 by what the row claims rather than by rerunning its whole ladder
+/// (seven solves): the route certifies the row's h and refuses its "refused at" h, and the law
+/// certified at h gives the row's assist and stability losses (to one unit of their last
+/// digit), rendered by the frontier's own table. `frontier --only` with a row the grid does
+/// not have is a usage error.
 #[test]
-fn the_frontier_row_on_the_results_page_is_what_frontier_prints() {
-    let d = scratch("frontier_row");
-    let o = run("ctrl-proc", &["frontier", "--only", "io:fast:2.5", "--out", d.to_str().unwrap()]);
-    assert!(o.status.success(), "{}", stderr(&o));
+fn the_frontier_row_on_the_results_page_holds() {
+    use ctrl_proc::sim::frontier::{certify, measure, table, FrontierRow};
     let key = "| io | any (fast) | 2.5 |";
     let row_of = |text: &str| -> Vec<String> {
         let line = text.lines().find(|l| l.starts_with(key)).expect("the row");
         line.split('|').map(|c| c.trim().to_string()).collect()
     };
-    let now = row_of(&std::fs::read_to_string(d.join("frontier.md")).unwrap());
     let was = row_of(&std::fs::read_to_string(root().join("docs/results.md")).unwrap());
-    assert_eq!(was.len(), now.len(), "{was:?} vs {now:?}");
     // Columns: placement, rate, boost, h, refused at, refused below, assist, two losses.
-    let num = |s: &str| s.parse::<f64>().unwrap();
-    let (h_was, h_now, step) = (num(&was[4]), num(&now[4]), num(&was[5]) - num(&was[4]));
-    assert!((h_was - h_now).abs() <= step + 1e-9, "h {h_was} ms on the page, {h_now} ms now");
-    if h_was == h_now {
-        for i in [7, 8, 9] {
-            let agree =
-                was[i].split(" / ").zip(now[i].split(" / ")).all(|(p, q)| cells_agree(p, q));
-            assert!(agree, "column {i}: page {was:?} vs frontier {now:?}");
-        }
+    let ms = |s: &str| s.parse::<f64>().unwrap() * 1e-3;
+    let (h, refused) = (ms(&was[4]), ms(&was[5]));
+    let p = Params::preset(Preset::Realistic);
+    let (io, boost) = (DesignPlacement::Io, 2.5);
+    let cert = certify("realistic", &p, io, None, boost, h).expect("the page's h is certified");
+    assert!(certify("realistic", &p, io, None, boost, refused).is_none(), "{refused} s passes");
+    let mut row = FrontierRow {
+        placement: io,
+        eps: None,
+        boost,
+        h: Some(h),
+        h_refused: Some(refused),
+        refused_below: was[6].parse().unwrap(),
+        assist: Vec::new(),
+        loss_constant: None,
+        loss_saw: None,
+    };
+    measure(&p, &cert, &mut row).unwrap();
+    let now = row_of(&table(&[row]));
+    assert_eq!(was.len(), now.len(), "{was:?} vs {now:?}");
+    for (i, (a, b)) in was.iter().zip(&now).enumerate() {
+        let agree = a.split(" / ").zip(b.split(" / ")).all(|(x, y)| cells_agree(x, y));
+        assert!(agree, "column {i}: page {was:?} vs now {now:?}");
     }
+    let d = scratch("frontier_row");
     let o = run("ctrl-proc", &["frontier", "--only", "io:fast:9", "--out", d.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("--only io:fast:9: no such row"), "{}", stderr(&o));

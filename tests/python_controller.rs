@@ -10,14 +10,19 @@ use plant_proc::model::State;
 /// Commands of the Python and the Rust PDC on the same samples agree within this (A).
 const TOLERANCE_A: f64 = 1e-9;
 
-#[test]
-fn the_python_pdc_runs_the_rig_and_agrees_with_ctrl_proc() {
+fn venv_python() -> std::path::PathBuf {
     let python = root().join("target/py-venv/bin/python");
     assert!(
         python.is_file(),
         "{} is missing: run `bash .ci/setup` (the README's test command does)",
         python.display()
     );
+    python
+}
+
+#[test]
+fn the_python_pdc_runs_the_rig_and_agrees_with_ctrl_proc() {
+    venv_python();
     let d = scratch("python_controller");
     let out = d.join("run");
     let sc = root().join("scenarios/python_pdc_lockstep.toml");
@@ -26,6 +31,43 @@ fn the_python_pdc_runs_the_rig_and_agrees_with_ctrl_proc() {
         &["run", "--scenario", sc.to_str().unwrap(), "--out", out.to_str().unwrap()],
     );
     assert!(o.status.success(), "{}", stderr(&o));
+    agrees_with_ctrl_proc(&out);
+}
+
+/// The same scenario with the Python controller on another host: an agent in a second
+/// network namespace, allowed to start the venv's python, runs it against this host's plant
+/// through the bridge, and its commands are still the Rust law's on the same samples.
+#[test]
+fn the_python_pdc_runs_on_another_host_through_the_bridge() {
+    let Some(net) = common::bridge::net("the_python_pdc_runs_on_another_host_through_the_bridge")
+    else {
+        return;
+    };
+    venv_python();
+    let d = scratch("python_controller_bridged");
+    let scenarios = root().join("scenarios");
+    let python = scenarios.join("../target/py-venv/bin/python");
+    let _agent = common::bridge::Agent::start_with(&net, &["--allow", python.to_str().unwrap()]);
+    let text = std::fs::read_to_string(scenarios.join("python_pdc_lockstep.toml")).unwrap();
+    let text = text.replace("{scenario}", scenarios.to_str().unwrap());
+    let sc = d.join("python_pdc_bridged.toml");
+    let instance = format!("t-pybridge-{}", std::process::id());
+    let host = net.endpoint(7447);
+    std::fs::write(&sc, format!("instance = \"{instance}\"\n{text}host = \"{host}\"\n")).unwrap();
+    let out = d.join("run");
+    let o = net
+        .command(&net.plant_ns, &common::bin("monitor"))
+        .args(["run", "--scenario", sc.to_str().unwrap(), "--out", out.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("runs on the controller host as pid"), "{}", stderr(&o));
+    agrees_with_ctrl_proc(&out);
+}
+
+/// The run in `out` went through with the Python PDC, whose every command equals the Rust
+/// PDC's on the same sample (to [`TOLERANCE_A`]).
+fn agrees_with_ctrl_proc(out: &std::path::Path) {
     let s: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(s["samples"], 3001);

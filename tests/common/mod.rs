@@ -1,6 +1,7 @@
 //! Helpers shared by the integration tests that run the rig's binaries.
 #![allow(dead_code)]
 
+pub mod bridge;
 pub mod netns;
 pub mod rig;
 

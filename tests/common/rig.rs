@@ -100,6 +100,19 @@ pub fn with_lines(path: &Path, extra: &str) {
     std::fs::write(path, format!("{head}\n{extra}\n[controller]{ctrl}")).unwrap();
 }
 
+/// `monitor ARGS` (a live control), retried for up to 10 s until it succeeds: the rig it
+/// names may still be starting.
+pub fn live(args: &[&str]) -> std::process::Output {
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(10);
+    loop {
+        let o = run("monitor", args);
+        if o.status.success() || std::time::Instant::now() > deadline {
+            return o;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    }
+}
+
 pub fn instance_of(path: &Path) -> String {
     let text = std::fs::read_to_string(path).unwrap();
     let line = text.lines().find(|l| l.starts_with("instance")).unwrap();

@@ -3,49 +3,16 @@
 //! unchanged ctrl-proc in the other). Needs root to make the namespaces; without it each
 //! test says so and passes nothing off as run.
 
+use crate::common::bridge::{net, Agent};
 use crate::common::netns::NetPair;
 use crate::common::rig::{
-    cert, processes_where, read_csv, rig_processes, scenario, spawn_monitor_with, summary,
+    cert, live, processes_where, read_csv, rig_processes, scenario, spawn_monitor_with, summary,
+    with_lines,
 };
 use crate::common::{bin, scratch, stderr};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::process::Command;
 use std::time::{Duration, Instant};
-
-/// The namespaces, or None after saying why they cannot be made here.
-fn net(test: &str) -> Option<NetPair> {
-    match NetPair::new() {
-        Ok(n) => Some(n),
-        Err(why) => {
-            eprintln!("{test}: SKIPPED, cannot make two network namespaces here: {why}");
-            None
-        }
-    }
-}
-
-/// `rig-bridge serve` in the controller's namespace, ended when dropped.
-struct Agent(Child);
-
-impl Agent {
-    fn start(net: &NetPair) -> Self {
-        let child = net
-            .command(&net.ctrl_ns, &bin("rig-bridge"))
-            .args(["serve", "--listen", &net.endpoint(7447)])
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .spawn()
-            .unwrap();
-        Agent(child)
-    }
-}
-
-impl Drop for Agent {
-    fn drop(&mut self) {
-        // SIGTERM: the agent ends the controllers it started.
-        let _ = Command::new("kill").args(["-TERM", &self.0.id().to_string()]).status();
-        let _ = self.0.wait();
-    }
-}
 
 /// The PDC, as the agent starts it on its host (`{bin}`: the agent's rig binaries).
 fn remote_pdc() -> Vec<String> {
@@ -150,6 +117,44 @@ fn a_real_time_run_through_the_bridge_completes_with_its_figures() {
     for f in ["samples.csv", "commands.csv", "tsen.png", "run.mcap"] {
         assert!(out.join(f).exists(), "{f}");
     }
+}
+
+/// Live control of a bridged run: it goes to the plant, which is on this host whatever
+/// runs the controller. A command-path delay change is accepted and shows in the samples, and
+/// a stop ends the 30 s run early and cleanly.
+#[test]
+fn live_control_reaches_the_plant_of_a_bridged_run() {
+    let Some(net) = net("live_control_reaches_the_plant_of_a_bridged_run") else { return };
+    let d = scratch("rig_bridge_live");
+    let _agent = Agent::start(&net);
+    let sc = bridged(&d, "br_live", "realtime", 30.0, &net);
+    with_lines(&sc, "max_delay = 0.001");
+    let instance = crate::common::rig::instance_of(&sc);
+    let out = d.join("run");
+    let mon = spawn_monitor_with(monitor_in(&net), &sc, &out);
+    let o =
+        live(&["set-delay", "--instance", &instance, "--at", "command", "--delay", "const:0.0005"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    // Half a second of the loop with the new delay, then the stop.
+    std::thread::sleep(Duration::from_millis(500));
+    let o = live(&["stop", "--instance", &instance]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = mon.wait_with_output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let s = summary(&out);
+    let n = s["samples"].as_u64().unwrap();
+    assert!(n > 100 && n < 30_000, "the stop must end the 30 s run early ({n} samples)");
+    assert_eq!(s["sample_gaps"], 0, "{s}");
+    let controls: Vec<&str> = s["live_controls"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|c| c["control"].as_str())
+        .collect();
+    assert_eq!(controls, ["set-delay command const:0.0005", "stop"], "{s}");
+    let (h, rows) = read_csv(&out.join("samples.csv"));
+    let icmd = h.iter().position(|x| x == "tau_cmd").unwrap();
+    assert_eq!(rows.last().unwrap()[icmd], 5e-4, "the command-path delay, live");
 }
 
 /// The bridge killed mid-run: the plant's watchdog takes over with its fallback to the run's

@@ -1,6 +1,8 @@
 //! Live control of a running plant: a delay change and a stop.
 
-use crate::common::rig::{instance_of, pdc_controller, read_csv, scenario, summary, with_lines};
+use crate::common::rig::{
+    instance_of, live, pdc_controller, read_csv, scenario, summary, with_lines,
+};
 use crate::common::{bin, run, scratch, stderr};
 use std::process::Command;
 
@@ -19,35 +21,25 @@ fn live_delay_change_and_stop_reach_a_running_plant() {
         .stdout(std::process::Stdio::null())
         .spawn()
         .unwrap();
-    let send = |args: &[&str]| {
-        let deadline = std::time::Instant::now() + std::time::Duration::from_secs(10);
-        loop {
-            let o = run("monitor", args);
-            if o.status.success() || std::time::Instant::now() > deadline {
-                return o;
-            }
-            std::thread::sleep(std::time::Duration::from_millis(100));
-        }
-    };
     std::thread::sleep(std::time::Duration::from_millis(1500));
-    let o = send(&["set-delay", "--instance", &instance, "--delay", "const:0.00001"]);
+    let o = live(&["set-delay", "--instance", &instance, "--delay", "const:0.00001"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let o =
-        send(&["set-delay", "--instance", &instance, "--at", "command", "--delay", "const:0.0005"]);
+        live(&["set-delay", "--instance", &instance, "--at", "command", "--delay", "const:0.0005"]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(String::from_utf8_lossy(&o.stdout).contains("accepted: applied from t = "));
     let o = run("monitor", &["set-delay", "--instance", &instance, "--delay", "const:0.5"]);
     assert_eq!(o.status.code(), Some(1), "beyond the 1 ms reach: {}", stderr(&o));
     assert!(stderr(&o).contains("refused the request: beyond the rig's reach"), "{}", stderr(&o));
     // A live offset of 2 N·m on the measured T_sen for 0.2 s.
-    let o = send(&["fault", "--instance", &instance, "--spec", "offset:T_sen:2+0.2"]);
+    let o = live(&["fault", "--instance", &instance, "--spec", "offset:T_sen:2+0.2"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let o = run("monitor", &["fault", "--instance", &instance, "--spec", "offset:T_sen:2@1"]);
     assert_eq!(o.status.code(), Some(2), "a live fault has no start time");
     // The fault lasts 0.2 s of simulated time; 1 s of wall time covers it on a loaded machine
     // (stalls of up to 1 s seen in CI).
     std::thread::sleep(std::time::Duration::from_millis(1000));
-    let o = send(&["stop", "--instance", &instance]);
+    let o = live(&["stop", "--instance", &instance]);
     assert!(o.status.success(), "{}", stderr(&o));
     let status = mon.wait().unwrap();
     assert!(status.success(), "monitor exit {status:?}");

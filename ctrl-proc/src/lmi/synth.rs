@@ -166,45 +166,6 @@ mod tests {
         assert!(a.feasible);
     }
 
-    /// The rig's own case: a 1 kHz loop with up to 1 ms of transport delay, any rate, the
-    /// boost of a production EPS (2.5 times T_sen at the pinion). Its certificate is re-checked
-    /// from the file alone.
-    #[test]
-    fn a_boosted_io_design_is_certified_for_2_ms_of_fast_varying_delay() {
-        let p = Params::preset(Preset::Realistic);
-        let base = Design::new(
-            &p,
-            DesignPlacement::Io,
-            Some(80.0),
-            crate::law::Boost::gain_for_ratio(&p, 2.5),
-        );
-        let s = synthesize_dd(DelayDependent { base, h: 2e-3, eps: None, lambda: 0.1 });
-        assert!(s.success(), "{:?}", s.checks.iter().filter(|c| !c.satisfied).collect::<Vec<_>>());
-        let cert = s.certificate("realistic", &p);
-        let file = std::env::temp_dir().join(format!("dd_cert_{}.json", std::process::id()));
-        std::fs::write(&file, serde_json::to_string(&cert).unwrap()).unwrap();
-        let back = Certificate::load(&file);
-        std::fs::remove_file(&file).ok();
-        let back = back.unwrap();
-        assert_eq!(back.max_delay(), Some(2e-3));
-        assert_eq!(back.eps, None);
-        assert!(back.law_boost() > 3.0, "k_b = 2.5 / (G_g K_a) = 3.03 A/(N·m)");
-    }
-
-    /// A delay far beyond what the loop tolerates with that boost: no certificate.
-    #[test]
-    fn a_boosted_io_design_is_not_certified_for_200_ms() {
-        let p = Params::preset(Preset::Realistic);
-        let base = Design::new(
-            &p,
-            DesignPlacement::Io,
-            Some(80.0),
-            crate::law::Boost::gain_for_ratio(&p, 2.5),
-        );
-        let s = synthesize_dd(DelayDependent { base, h: 0.2, eps: None, lambda: 0.1 });
-        assert!(!s.success());
-    }
-
     #[test]
     fn paper_design_is_infeasible_at_80_a() {
         let p = Params::preset(Preset::Realistic);

@@ -57,7 +57,7 @@ pub struct FrontierRow {
 }
 
 /// The law certified for `h`, if the route is feasible there.
-fn certify(
+pub fn certify(
     preset: &str,
     p: &Params,
     placement: DesignPlacement,
@@ -166,15 +166,23 @@ pub fn row(
         loss_saw: None,
     };
     if let Some((_, cert)) = best {
-        let mut law = Pdc::from_certificate(&cert, "frontier")?;
-        for f in ASSIST_FREQS {
-            let m = loop_with(p, &mut law, placement, DelayProfile::Constant(0.0), f)?;
-            out.assist.push(m.assist_ratio);
-        }
-        out.loss_constant = loss(p, &mut law, placement, DelayProfile::Constant);
-        out.loss_saw = loss(p, &mut law, placement, |max| DelayProfile::Saw { max, eps: 0.9 });
+        measure(p, &cert, &mut out)?;
     }
     Ok(out)
+}
+
+/// A row's simulated figures from the law certified at its h: the assist at
+/// [`ASSIST_FREQS`] and the delays at which the loop is no longer calm.
+pub fn measure(p: &Params, cert: &Certificate, row: &mut FrontierRow) -> Result<(), RigError> {
+    let mut law = Pdc::from_certificate(cert, "frontier")?;
+    row.assist.clear();
+    for f in ASSIST_FREQS {
+        let m = loop_with(p, &mut law, row.placement, DelayProfile::Constant(0.0), f)?;
+        row.assist.push(m.assist_ratio);
+    }
+    row.loss_constant = loss(p, &mut law, row.placement, DelayProfile::Constant);
+    row.loss_saw = loss(p, &mut law, row.placement, |max| DelayProfile::Saw { max, eps: 0.9 });
+    Ok(())
 }
 
 fn ms(v: Option<f64>) -> String {

@@ -103,7 +103,7 @@ impl Cell {
             plant_args: Vec::new(),
             controller: Controller {
                 command: spec.controller[self.controller].command.clone(),
-                host: None,
+                host: spec.controller[self.controller].host.clone(),
             },
             swap: None,
             swap_to: Vec::new(),

@@ -75,6 +75,10 @@ pub struct ControllerSpec {
     /// back to back"). Default: true for the rig's ctrl-proc, false for any other program,
     /// which a worker then starts anew for every cell.
     pub resets: Option<bool>,
+    /// Where the controller runs: `HOST:PORT` of a `rig-bridge serve` agent (as a scenario's
+    /// `[controller] host`); absent: on this host. Cells on a worker keep one bridge and one
+    /// remote controller, reset between cells like a local one.
+    pub host: Option<String>,
 }
 
 impl ControllerSpec {
@@ -119,7 +123,7 @@ fn default_slowest_decay() -> f64 {
 
 impl Spec {
     pub fn load(path: &Path) -> Result<Self, RigError> {
-        let (s, origin): (Self, String) = crate::scenario::load_toml(path)?;
+        let (mut s, origin): (Self, String) = crate::scenario::load_toml(path)?;
         let bad = |field: &str, why: &str| {
             Err(RigError::usage(format!("{origin}: field '{field}': {why}")))
         };
@@ -178,6 +182,14 @@ impl Spec {
         }
         if s.controller.is_empty() || s.controller.iter().any(|c| c.command.is_empty()) {
             return bad("controller", "needs at least one [[controller]] with a command");
+        }
+        for c in &mut s.controller {
+            if let Some(h) = &c.host {
+                match rig_vocab::endpoint::endpoint(h) {
+                    Ok(e) => c.host = Some(e),
+                    Err(why) => return bad("controller.host", &format!("{}: {why}", c.name)),
+                }
+            }
         }
         Ok(s)
     }
