@@ -107,6 +107,16 @@ fn a_bad_campaign_spec_names_the_field() {
         "{e}"
     );
     assert_eq!(e.lines().count(), 1, "{e}");
+    // A controller placed at an endpoint that is not HOST:PORT.
+    let grid = "[grid]\ntau = [0.001]\neps = [0.5]\nplacement = [\"measurement\"]\n";
+    let text = spec_text(grid, 0).replacen("command = [", "host = \"board\"\ncommand = [", 1);
+    let sp = write_spec(&d, &text);
+    let o =
+        run("monitor", &["campaign", "--spec", sp.to_str().unwrap(), "--out", d.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = stderr(&o);
+    assert!(e.contains("field 'controller.host': pdc: `board`"), "{e}");
+    assert_eq!(e.lines().count(), 1, "{e}");
 }
 
 /// A spec whose hands-off time is too short for the verdict to see a settling loop settle
