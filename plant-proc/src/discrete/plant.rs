@@ -182,9 +182,20 @@ impl Plant {
         let f_road = self.dist.road_force();
         let model = &self.model;
         let driver = &self.driver;
-        let f = |t: f64, x: &State, lag: &_| {
-            model.rhs(x, lag, &Inputs { i_m, t_d: driver.at(t), f_road })
+        // RK4's two middle stages share a time, and a sub-step's last stage is the next one's
+        // first: the driver's torque (a sine, a fifth of the step's cost) is evaluated once
+        // per distinct time, the same value as before, bit for bit.
+        let last_t_d = std::cell::Cell::new((f64::NAN, 0.0));
+        let t_d = |t: f64| match last_t_d.get() {
+            (at, v) if at == t => v,
+            _ => {
+                let v = driver.at(t);
+                last_t_d.set((t, v));
+                v
+            }
         };
+        let f =
+            |t: f64, x: &State, lag: &_| model.rhs(x, lag, &Inputs { i_m, t_d: t_d(t), f_road });
         let mut tau_start = self.delay.at(self.j as f64 * self.h);
         for _ in 0..self.n_sub {
             let t = self.j as f64 * self.h;
