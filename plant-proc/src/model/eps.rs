@@ -65,10 +65,20 @@ pub struct EpsModel {
     /// delta_f = k_theta theta_c + k_x x_r (parameter `delta_f_rack`).
     k_theta: f64,
     k_x: f64,
+    /// The single-track model's coefficients of (8)-(10), which depend on the speed V only.
+    l_f_over_v: f64,
+    /// -(C_f + C_r) and M V + (l_f C_f - l_r C_r) / V in (8).
+    beta_beta: f64,
+    beta_gamma: f64,
+    /// l_f C_f - l_r C_r, (l_f² C_f + l_r² C_r) / V and l_f C_f in (9).
+    cfr: f64,
+    gamma_gamma: f64,
+    gamma_delta: f64,
 }
 
 impl EpsModel {
     pub fn new(p: &Params) -> Self {
+        let cfr = p.l_f * p.C_f - p.l_r * p.C_r;
         Self {
             p: p.clone(),
             inv_j_c: 1.0 / p.J_c,
@@ -80,6 +90,12 @@ impl EpsModel {
             inv_i_z: 1.0 / p.I_z,
             k_theta: (1.0 - p.delta_f_rack) / p.G_sc,
             k_x: p.delta_f_rack / (p.r_p * p.G_sc),
+            l_f_over_v: p.l_f / p.V,
+            beta_beta: -(p.C_f + p.C_r),
+            beta_gamma: p.M * p.V + cfr / p.V,
+            cfr,
+            gamma_gamma: (p.l_f * p.l_f * p.C_f + p.l_r * p.l_r * p.C_r) / p.V,
+            gamma_delta: p.l_f * p.C_f,
         }
     }
 
@@ -117,7 +133,7 @@ impl EpsModel {
     pub fn rack_force(&self, x: &State) -> f64 {
         let p = &self.p;
         let delta_f = self.delta_f(x);
-        let alpha_f = delta_f - (x[BETA] + p.l_f / p.V * x[GAMMA]); // (10)
+        let alpha_f = delta_f - (x[BETA] + self.l_f_over_v * x[GAMMA]); // (10)
         let f_y = p.C_f * alpha_f; // (11)
         let t_align = p.T_p * f_y; // (12)
         t_align * self.inv_r_p // (13)
@@ -152,14 +168,10 @@ impl EpsModel {
             + inp.f_road)
             * self.inv_m_r;
         // (8), single-track slip angle, in its standard form (docs/model.md).
-        let cfr = p.l_f * p.C_f - p.l_r * p.C_r;
-        let beta_dot = (-(p.C_f + p.C_r) * beta - (p.M * p.V + cfr / p.V) * gamma
-            + p.C_f * delta_f)
-            * self.inv_m_v;
+        let beta_dot =
+            (self.beta_beta * beta - self.beta_gamma * gamma + p.C_f * delta_f) * self.inv_m_v;
         // (9), yaw rate.
-        let gamma_dot = (-cfr * beta
-            - (p.l_f * p.l_f * p.C_f + p.l_r * p.l_r * p.C_r) / p.V * gamma
-            + p.l_f * p.C_f * delta_f)
+        let gamma_dot = (-self.cfr * beta - self.gamma_gamma * gamma + self.gamma_delta * delta_f)
             * self.inv_i_z;
 
         State::from([
