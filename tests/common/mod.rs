@@ -15,16 +15,20 @@ pub fn root() -> &'static Path {
 }
 
 /// Path of a workspace binary, built once per test process with the same profile as the tests.
+/// The build is `cargo test --workspace --no-run`, the README's test command's own build: the
+/// binaries it makes for the tests have the dev-dependencies' features unified in, and a
+/// `cargo build --bins` (without them) would build every dependency whose features differ a
+/// second time, minutes of a fresh checkout's test run.
 pub fn bin(name: &str) -> PathBuf {
     static BUILT: OnceLock<PathBuf> = OnceLock::new();
     let dir = BUILT.get_or_init(|| {
         let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
         let status = Command::new(cargo)
-            .args(["build", "--workspace", "--bins", "--quiet"])
+            .args(["test", "--workspace", "--no-run", "--quiet"])
             .current_dir(root())
             .status()
-            .expect("cannot run cargo build");
-        assert!(status.success(), "cargo build --bins failed");
+            .expect("cannot run cargo test --no-run");
+        assert!(status.success(), "cargo test --workspace --no-run failed");
         let target = std::env::var_os("CARGO_TARGET_DIR")
             .map(PathBuf::from)
             .unwrap_or_else(|| root().join("target"));
