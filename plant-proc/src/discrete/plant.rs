@@ -183,8 +183,9 @@ impl Plant {
         let model = &self.model;
         let driver = &self.driver;
         // RK4's two middle stages share a time, and a sub-step's last stage is the next one's
-        // first: the driver's torque (a sine, a fifth of the step's cost) is evaluated once
-        // per distinct time, the same value as before, bit for bit.
+        // first: the driver's torque (a sine: about a fifth of the plant's CPU time in a perf
+        // profile of a lockstep run) is evaluated once per distinct time, the same value as
+        // before, bit for bit.
         let last_t_d = std::cell::Cell::new((f64::NAN, 0.0));
         let t_d = |t: f64| match last_t_d.get() {
             (at, v) if at == t => v,
