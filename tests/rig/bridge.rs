@@ -170,11 +170,14 @@ fn a_killed_bridge_trips_the_watchdog_and_fails_the_run() {
     let instance = crate::common::rig::instance_of(&sc);
     let mon = spawn_monitor_with(monitor_in(&net), &sc, &out);
     // The local bridge, once its controller runs on the other side.
+    let env = format!("EPS_HIL_INSTANCE={instance}");
     let bridge = wait_for(Duration::from_secs(20), || {
-        let pid = rig_processes(&instance).into_iter().find(|p| {
-            let cmd = std::fs::read(format!("/proc/{p}/cmdline")).unwrap_or_default();
-            String::from_utf8_lossy(&cmd).contains("rig-bridge")
-        })?;
+        let pid = processes_where(|cmd, environ| {
+            String::from_utf8_lossy(cmd).contains("rig-bridge")
+                && environ.split(|&c| c == 0).any(|v| v == env.as_bytes())
+        })
+        .into_iter()
+        .next()?;
         (!rig_processes(&remote_instance(&instance, &pid)).is_empty()).then_some(pid)
     })
     .expect("the bridge never started its controller");

@@ -270,14 +270,13 @@ fn intro(w: &mut String, spec: &Spec, o: &Outcome, opts: &Options, jobs: usize) 
             String::new()
         }
     );
-    for c in spec.controller.iter().filter(|c| c.host.is_some()) {
+    for (c, host) in spec.controller.iter().filter_map(|c| Some((c, c.host.as_ref()?))) {
         let _ = writeln!(
             w,
-            "**{}** ran on another host, at the `rig-bridge serve` agent {}, through a \
+            "**{}** ran on another host, at the `rig-bridge serve` agent {host}, through a \
              `rig-bridge local` in its place on this one (docs/protocol.md, \"A controller on \
              another host\").\n",
-            c.name,
-            c.host.as_deref().unwrap_or_default()
+            c.name
         );
     }
 }

@@ -137,8 +137,9 @@ fn check_plant_args(sc: &Scenario, plant_cmd: &[String]) -> Result<(), RigError>
 
 /// Whether the watch ends: the run is over (its final sample in and both processes gone, or
 /// the final sample `LINGER` ago whatever runs on), the user interrupted it, or a process
-/// failed and nothing more arrives (`idle`: nothing for [`SILENT`]). What the processes published before they ended is
-/// drained once more after the watch ([`Watching::until_done`]), so the end need not wait.
+/// failed and nothing more arrives (`idle`: nothing for [`SILENT`]). What the processes
+/// published before they ended is drained once more after the watch
+/// ([`Watching::until_done`]), so the end need not wait.
 pub fn watch_ends(
     since_final: Option<Duration>,
     plant_exit: Option<i32>,
