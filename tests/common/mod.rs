@@ -15,20 +15,22 @@ pub fn root() -> &'static Path {
 }
 
 /// Path of a workspace binary, built once per test process with the same profile as the tests.
-/// The build is `cargo test --workspace --no-run`, the README's test command's own build: the
-/// binaries it makes for the tests have the dev-dependencies' features unified in, and a
-/// `cargo build --bins` (without them) would build every dependency whose features differ a
-/// second time, minutes of a fresh checkout's test run.
+/// The build is `cargo build --workspace --bins --tests`: `--tests` puts the dev-dependencies'
+/// features into the resolve, as the README's `cargo test --workspace` has them, so every
+/// dependency is the one the test build already made and only the four binaries are linked
+/// (a plain `cargo build --bins` builds every dependency whose features differ a second time,
+/// minutes of a fresh checkout's test run). `cargo test --no-run` is not enough: it builds a
+/// package's binaries only for that package's own integration tests, and theirs have none.
 pub fn bin(name: &str) -> PathBuf {
     static BUILT: OnceLock<PathBuf> = OnceLock::new();
     let dir = BUILT.get_or_init(|| {
         let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
         let status = Command::new(cargo)
-            .args(["test", "--workspace", "--no-run", "--quiet"])
+            .args(["build", "--workspace", "--bins", "--tests", "--quiet"])
             .current_dir(root())
             .status()
-            .expect("cannot run cargo test --no-run");
-        assert!(status.success(), "cargo test --workspace --no-run failed");
+            .expect("cannot run cargo build");
+        assert!(status.success(), "cargo build --workspace --bins --tests failed");
         let target = std::env::var_os("CARGO_TARGET_DIR")
             .map(PathBuf::from)
             .unwrap_or_else(|| root().join("target"));
