@@ -19,8 +19,9 @@ pub enum WaitMode {
     /// Busy in real time; in lockstep busy for the first LOCKSTEP_SPIN_POLLS empty polls, then
     /// yielding (the default): a lockstep loop's two ends hand each step to each other, and
     /// when more processes poll than there are cores (campaign cells side by side) a spinning
-    /// end keeps the core its partner needs for a whole time slice; the plant waits the same
-    /// way.
+    /// end keeps the core its partner needs for a whole time slice; held to one CPU (a
+    /// campaign worker's rig) it yields from the first (`lockstep_spin_polls`). The plant
+    /// waits the same way.
     Auto,
     /// Spin on the subscriber (lowest latency, one core busy).
     Busy,
@@ -183,6 +184,7 @@ pub fn run(law: &mut dyn ControlLaw, cfg: &CtrlConfig) -> Result<CtrlStats, RigE
         idle_ns: cfg.idle_timeout.as_nanos() as u64,
         polls: 0,
         empty: 0,
+        spin_polls: rig_vocab::defaults::lockstep_spin_polls(shm_schema::os::own_cpus()),
     };
     serve(law, cfg, dt, &sub, &publisher, idle)
 }
@@ -199,6 +201,8 @@ struct Idle<'a> {
     polls: u32,
     /// Polls since the last sample (Auto spins, then yields).
     empty: u32,
+    /// Auto: empty polls before it yields.
+    spin_polls: u32,
 }
 
 impl Idle<'_> {
@@ -220,9 +224,7 @@ impl Idle<'_> {
             )));
         }
         match self.wait {
-            WaitMode::Auto if self.empty > rig_vocab::defaults::LOCKSTEP_SPIN_POLLS => {
-                std::thread::yield_now()
-            }
+            WaitMode::Auto if self.empty > self.spin_polls => std::thread::yield_now(),
             WaitMode::Auto | WaitMode::Busy => std::hint::spin_loop(),
             WaitMode::Yield => std::thread::yield_now(),
             WaitMode::Event => {

@@ -25,3 +25,27 @@ pub const ANSWER_WINDOW: f64 = 0.5;
 /// answers within microseconds; one that has not by then lacks a core (campaign cells side by
 /// side outnumber the cores), and a spin would keep it off for a whole time slice per step.
 pub const LOCKSTEP_SPIN_POLLS: u32 = 100;
+
+/// Lockstep: the empty polls a loop end spins before it yields, given how many CPUs it may
+/// run on. Held to one CPU (a campaign worker's rig shares one core, plant, controller and
+/// all), its partner runs only when it yields, so it yields from the first empty poll: a spin
+/// there only delays the step it waits for.
+pub fn lockstep_spin_polls(own_cpus: usize) -> u32 {
+    if own_cpus <= 1 {
+        0
+    } else {
+        LOCKSTEP_SPIN_POLLS
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_loop_end_held_to_one_cpu_yields_at_once_and_spins_first_otherwise() {
+        assert_eq!(lockstep_spin_polls(1), 0);
+        assert_eq!(lockstep_spin_polls(2), LOCKSTEP_SPIN_POLLS);
+        assert_eq!(lockstep_spin_polls(64), LOCKSTEP_SPIN_POLLS);
+    }
+}

@@ -27,6 +27,20 @@ impl CpuSet {
         }
     }
 
+    /// How many CPUs the set holds.
+    pub fn count(&self) -> usize {
+        // SAFETY: reads a set we own.
+        unsafe { libc::CPU_COUNT(&self.0) as usize }
+    }
+
+    /// The CPUs the set holds, in ascending order.
+    pub fn cpus(&self) -> Vec<usize> {
+        // SAFETY: reads a set we own, at indices below its capacity.
+        (0..libc::CPU_SETSIZE as usize)
+            .filter(|&c| unsafe { libc::CPU_ISSET(c, &self.0) })
+            .collect()
+    }
+
     /// Gives the calling thread this set: one system call, safe between fork and exec.
     pub fn apply(&self) -> std::io::Result<()> {
         // SAFETY: passes a set we own with its exact size.
@@ -36,6 +50,11 @@ impl CpuSet {
             _ => Err(std::io::Error::last_os_error()),
         }
     }
+}
+
+/// How many CPUs the calling thread may run on (`usize::MAX` where the set cannot be read).
+pub fn own_cpus() -> usize {
+    CpuSet::current().map_or(usize::MAX, |s| s.count())
 }
 
 /// Switches to SCHED_FIFO at `prio` and locks memory, as asked; warns and runs normally where

@@ -252,10 +252,16 @@ impl Batch<'_> {
     fn run(&self, cells: &[Cell], bar: &ProgressBar) -> Vec<Row> {
         let next = AtomicUsize::new(0);
         let rows: Mutex<Vec<Row>> = Mutex::new(Vec::with_capacity(cells.len()));
+        let cpus = match self.rigs == Rigs::Workers && self.spec.pins_workers() {
+            true => shm_schema::os::CpuSet::current().map(|s| s.cpus()).unwrap_or_default(),
+            false => Vec::new(),
+        };
         std::thread::scope(|s| {
             for j in 0..self.jobs.max(1) {
-                let (next, rows) = (&next, &rows);
+                let (next, rows, cpus) = (&next, &rows, &cpus);
                 s.spawn(move || {
+                    // The worker's plant and controller inherit its set.
+                    shm_schema::os::pin(worker_cpu(j, cpus), "campaign worker");
                     let mut worker = (self.rigs == Rigs::Workers).then(|| {
                         let instance = format!("c{}-w{j}-{}", std::process::id(), self.mode);
                         Worker::new(instance, self.out.join(format!("worker_{j}")))
@@ -428,19 +434,27 @@ pub fn run(spec_path: &Path, opts: &Options) -> Result<Outcome, RigError> {
 /// Lockstep runs side by side: `--jobs`, else the spec's, else [`default_jobs`].
 fn jobs(spec: &Spec, opts: &Options) -> usize {
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    opts.jobs.or(spec.jobs).unwrap_or_else(|| default_jobs(cores, opts.rig_per_cell))
+    let one_per_core = opts.rig_per_cell || spec.pins_workers();
+    opts.jobs.or(spec.jobs).unwrap_or_else(|| default_jobs(cores, one_per_core))
 }
 
-/// One campaign worker per two cores: a lockstep loop's two ends take turns, but each polls
-/// on a core of its own while the other works, so two loops on two cores ran no faster
-/// together than one alone (docs/performance.md, "Campaign throughput"). A rig per cell
-/// also waits on process starts, which overlap: one run per core.
-pub fn default_jobs(cores: usize, rig_per_cell: bool) -> usize {
-    if rig_per_cell {
+/// One run per core for a rig per cell (which also waits on process starts, which overlap)
+/// and for workers held to a core each, whose loop's two ends take turns on it. Unpinned
+/// workers, one per two cores: each end then polls on a core of its own while the other
+/// works, so two such loops on two cores ran no faster together than one alone
+/// (docs/performance.md, "Campaign throughput").
+pub fn default_jobs(cores: usize, one_per_core: bool) -> usize {
+    if one_per_core {
         cores.max(1)
     } else {
         (cores / 2).max(1)
     }
+}
+
+/// The CPU that campaign worker `j` holds its rig to: the j-th of the monitor's CPUs, round
+/// the set again when workers outnumber them; none when `cpus` is empty (not pinned).
+pub fn worker_cpu(j: usize, cpus: &[usize]) -> Option<usize> {
+    (!cpus.is_empty()).then(|| cpus[j % cpus.len()])
 }
 
 /// Each real-time rerun beside its lockstep row.
@@ -545,11 +559,18 @@ pub fn merge(dirs: &[PathBuf], spec: Option<&Path>, opts: &Options) -> Result<Ou
 
 #[cfg(test)]
 mod tests {
-    use super::default_jobs;
+    use super::{default_jobs, worker_cpu};
 
     #[test]
-    fn a_worker_per_two_cores_and_a_rig_per_cell_per_core() {
+    fn one_run_per_core_when_each_has_its_own_and_an_unpinned_worker_per_two() {
         assert_eq!([1, 2, 3, 8].map(|c| default_jobs(c, false)), [1, 1, 1, 4]);
         assert_eq!([1, 2, 8].map(|c| default_jobs(c, true)), [1, 2, 8]);
+    }
+
+    #[test]
+    fn workers_take_the_monitors_cpus_in_turn() {
+        let cpus = [2, 5, 7];
+        assert_eq!([0, 1, 2, 3, 4].map(|j| worker_cpu(j, &cpus)), [2, 5, 7, 2, 5].map(Some));
+        assert_eq!(worker_cpu(0, &[]), None);
     }
 }

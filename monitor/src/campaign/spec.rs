@@ -32,6 +32,12 @@ pub struct Spec {
     pub realtime_sample: usize,
     /// Parallel lockstep runs, one campaign worker each (default: campaign::default_jobs).
     pub jobs: Option<usize>,
+    /// Hold each campaign worker's rig (its monitor side, plant and controller) to one core
+    /// of its own, where the loop's two ends take turns. Default: true when every controller
+    /// is the rig's ctrl-proc on this host, which yields from its first empty poll when held
+    /// to one CPU; false otherwise, as a controller that spins while it waits would keep the
+    /// plant off their shared core for a time slice per step.
+    pub pin_workers: Option<bool>,
     /// Write every lockstep cell's run folder (summary.json, junit.xml, samples.csv,
     /// commands.csv, run.mcap, plots) under lockstep_NNNN/; off: runs.csv rows only.
     #[serde(default)]
@@ -84,11 +90,19 @@ pub struct ControllerSpec {
 impl ControllerSpec {
     /// Whether a worker may reset this controller between cells rather than restart it.
     pub fn serves_cells(&self) -> bool {
-        self.resets.unwrap_or_else(|| {
-            self.command
-                .first()
-                .is_some_and(|p| Path::new(p).file_name() == Some("ctrl-proc".as_ref()))
-        })
+        self.resets.unwrap_or_else(|| self.is_ctrl_proc())
+    }
+
+    fn is_ctrl_proc(&self) -> bool {
+        self.command.first().is_some_and(|p| Path::new(p).file_name() == Some("ctrl-proc".as_ref()))
+    }
+}
+
+impl Spec {
+    /// Whether each campaign worker's rig is held to one core (`pin_workers`).
+    pub fn pins_workers(&self) -> bool {
+        self.pin_workers
+            .unwrap_or_else(|| self.controller.iter().all(|c| c.is_ctrl_proc() && c.host.is_none()))
     }
 }
 
@@ -192,5 +206,33 @@ impl Spec {
             }
         }
         Ok(s)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Spec;
+
+    fn spec(extra: &str, controllers: &str) -> Spec {
+        let text = format!(
+            "name = \"t\"\nduration = 5\nexcitation_end = 2\n{extra}\n\
+             [grid]\ntau = [0.01]\neps = [0.5]\nplacement = [\"measurement\"]\n{controllers}"
+        );
+        toml::from_str(&text).unwrap()
+    }
+
+    const CTRL_PROC: &str =
+        "[[controller]]\nname = \"pdc\"\ncommand = [\"{bin}/ctrl-proc\", \"run\"]\n";
+    const PYTHON: &str = "[[controller]]\nname = \"py\"\ncommand = [\"python3\", \"c.py\"]\n";
+    const REMOTE: &str =
+        "[[controller]]\nname = \"far\"\ncommand = [\"ctrl-proc\", \"run\"]\nhost = \"10.0.0.2:7447\"\n";
+
+    #[test]
+    fn workers_are_pinned_by_default_only_when_every_controller_is_a_local_ctrl_proc() {
+        assert!(spec("", CTRL_PROC).pins_workers());
+        assert!(!spec("", &format!("{CTRL_PROC}{PYTHON}")).pins_workers());
+        assert!(!spec("", REMOTE).pins_workers());
+        assert!(spec("pin_workers = true", PYTHON).pins_workers());
+        assert!(!spec("pin_workers = false", CTRL_PROC).pins_workers());
     }
 }

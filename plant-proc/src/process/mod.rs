@@ -120,6 +120,8 @@ struct PlantLoop<'a> {
     stop_requested: bool,
     /// Whose commands count.
     origins: Origins,
+    /// Lockstep: empty polls before a yield (none when held to one CPU).
+    spin_polls: u32,
 }
 
 /// The plant's side of a rig: its ports, open for one run or for cells back to back
@@ -182,6 +184,7 @@ impl Session {
             next_event: 0,
             stop_requested: false,
             origins: Origins::new(Some(controller)),
+            spin_polls: rig_vocab::defaults::lockstep_spin_polls(shm_schema::os::own_cpus()),
         };
         l.origins.learn(&l.ports.command_service);
         l.publish(&s0, l.mode_flag(), &l.applied.clone(), 0)?;
@@ -283,11 +286,11 @@ impl PlantLoop<'_> {
     }
 
     /// The `polls`-th poll with no answer: a spin in real time (the answer is noticed within
-    /// nanoseconds); in lockstep a spin for the first `LOCKSTEP_SPIN_POLLS`, then a yield
+    /// nanoseconds); in lockstep a spin for the first `spin_polls`, then a yield
     /// (rig_vocab::defaults says why; a yield from the first poll would hand the core to any
     /// other busy thread on it, the monitor's writer, for a time slice per step).
     fn idle(&self, polls: u32) {
-        if self.cfg.mode.is_lockstep() && polls > rig_vocab::defaults::LOCKSTEP_SPIN_POLLS {
+        if self.cfg.mode.is_lockstep() && polls > self.spin_polls {
             std::thread::yield_now();
         } else {
             std::hint::spin_loop();
