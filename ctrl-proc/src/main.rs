@@ -200,6 +200,10 @@ struct RunArgs {
     /// (docs/protocol.md, "Cells back to back"); SIGTERM ends the process.
     #[arg(long, env = "EPS_HIL_CELLS", value_parser = clap::builder::BoolishValueParser::new(), default_value_t = false)]
     cells: bool,
+    /// The plant shares this process's core (a campaign worker that pins its rig sets
+    /// EPS_HIL_SHARED_CORE=1): in lockstep, `--wait auto` yields from the first empty poll.
+    #[arg(long, env = "EPS_HIL_SHARED_CORE", value_parser = clap::builder::BoolishValueParser::new(), default_value_t = false)]
+    shared_core: bool,
 }
 
 #[derive(Args)]
@@ -426,6 +430,7 @@ fn serve(a: RunArgs) -> Result<(), RigError> {
         rogue: a.rogue,
         slow_ns: a.slow_us.saturating_mul(1000),
         cells: a.cells,
+        shared_core: a.shared_core,
     };
     let st = run(law.as_mut(), &cfg)?;
     eprintln!(

@@ -19,9 +19,9 @@ pub enum WaitMode {
     /// Busy in real time; in lockstep busy for the first LOCKSTEP_SPIN_POLLS empty polls, then
     /// yielding (the default): a lockstep loop's two ends hand each step to each other, and
     /// when more processes poll than there are cores (campaign cells side by side) a spinning
-    /// end keeps the core its partner needs for a whole time slice; held to one CPU (a
-    /// campaign worker's rig) it yields from the first (`lockstep_spin_polls`). The plant
-    /// waits the same way.
+    /// end keeps the core its partner needs for a whole time slice; sharing a core with the
+    /// plant (`--shared-core`, a campaign worker's rig) it yields from the first
+    /// (`lockstep_spin_polls`). The plant waits the same way.
     Auto,
     /// Spin on the subscriber (lowest latency, one core busy).
     Busy,
@@ -74,6 +74,8 @@ pub struct CtrlConfig {
     /// Cells back to back: the final sample does not end the process; the next sample 0
     /// begins a new cell, with the law reset as at start.
     pub cells: bool,
+    /// The plant shares this process's core: in lockstep, Auto yields at once.
+    pub shared_core: bool,
 }
 
 #[derive(Debug, Clone, Default)]
@@ -184,7 +186,7 @@ pub fn run(law: &mut dyn ControlLaw, cfg: &CtrlConfig) -> Result<CtrlStats, RigE
         idle_ns: cfg.idle_timeout.as_nanos() as u64,
         polls: 0,
         empty: 0,
-        spin_polls: rig_vocab::defaults::lockstep_spin_polls(shm_schema::os::own_cpus()),
+        spin_polls: rig_vocab::defaults::lockstep_spin_polls(cfg.shared_core),
     };
     serve(law, cfg, dt, &sub, &publisher, idle)
 }

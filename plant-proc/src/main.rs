@@ -187,6 +187,10 @@ struct RunArgs {
     /// monitor's next cell (docs/protocol.md, "Cells back to back") instead of exiting.
     #[arg(long)]
     cells: bool,
+    /// The controller shares this process's core (a campaign worker that pins its rig sets
+    /// EPS_HIL_SHARED_CORE=1): in lockstep, yield from the first empty poll instead of spinning.
+    #[arg(long, env = "EPS_HIL_SHARED_CORE", value_parser = clap::builder::BoolishValueParser::new(), default_value_t = false)]
+    shared_core: bool,
 }
 
 fn main() -> ExitCode {
@@ -373,6 +377,7 @@ fn configure(a: &RunArgs) -> Result<Configured, RigError> {
         connect_timeout: std::time::Duration::from_secs_f64(a.connect_timeout),
         schema_version: a.announce_schema.unwrap_or(shm_schema::SCHEMA_VERSION),
         schedule,
+        shared_core: a.shared_core,
     };
     Ok(Configured { plant, inj, v: p.V, cfg })
 }

@@ -26,12 +26,13 @@ pub const ANSWER_WINDOW: f64 = 0.5;
 /// side outnumber the cores), and a spin would keep it off for a whole time slice per step.
 pub const LOCKSTEP_SPIN_POLLS: u32 = 100;
 
-/// Lockstep: the empty polls a loop end spins before it yields, given how many CPUs it may
-/// run on. Held to one CPU (a campaign worker's rig shares one core, plant, controller and
-/// all), its partner runs only when it yields, so it yields from the first empty poll: a spin
-/// there only delays the step it waits for.
-pub fn lockstep_spin_polls(own_cpus: usize) -> u32 {
-    if own_cpus <= 1 {
+/// Lockstep: the empty polls a loop end spins before it yields. When the loop's two ends
+/// share one core (a campaign worker's rig, EPS_HIL_SHARED_CORE=1), the partner runs only when
+/// this end yields, so it yields from the first empty poll: a spin there only delays the step
+/// it waits for. Not so for an end merely pinned alone: its core may hold other busy threads
+/// (the monitor's writer), to which a yield would hand a time slice per step.
+pub fn lockstep_spin_polls(shared_core: bool) -> u32 {
+    if shared_core {
         0
     } else {
         LOCKSTEP_SPIN_POLLS
@@ -43,9 +44,8 @@ mod tests {
     use super::*;
 
     #[test]
-    fn a_loop_end_held_to_one_cpu_yields_at_once_and_spins_first_otherwise() {
-        assert_eq!(lockstep_spin_polls(1), 0);
-        assert_eq!(lockstep_spin_polls(2), LOCKSTEP_SPIN_POLLS);
-        assert_eq!(lockstep_spin_polls(64), LOCKSTEP_SPIN_POLLS);
+    fn a_loop_end_sharing_its_core_with_its_partner_yields_at_once() {
+        assert_eq!(lockstep_spin_polls(true), 0);
+        assert_eq!(lockstep_spin_polls(false), LOCKSTEP_SPIN_POLLS);
     }
 }

@@ -1,13 +1,17 @@
 //! Operating-system knobs shared by the rig processes: CPU pinning, SCHED_FIFO, mlockall,
 //! and absolute-deadline sleeping. Each either works or prints one warning and carries on.
 
-/// Pins the calling thread to `cpu`; warns when that core does not exist.
-pub fn pin(cpu: Option<usize>, who: &str) {
-    let Some(cpu) = cpu else { return };
+/// Pins the calling thread to `cpu`; warns when that core does not exist. Returns whether
+/// the thread is pinned.
+pub fn pin(cpu: Option<usize>, who: &str) -> bool {
+    let Some(cpu) = cpu else { return false };
     let ids = core_affinity::get_core_ids().unwrap_or_default();
     match ids.into_iter().find(|c| c.id == cpu) {
-        Some(id) if core_affinity::set_for_current(id) => {}
-        _ => eprintln!("{who}: warning: cannot pin to CPU {cpu}; running unpinned"),
+        Some(id) if core_affinity::set_for_current(id) => true,
+        _ => {
+            eprintln!("{who}: warning: cannot pin to CPU {cpu}; running unpinned");
+            false
+        }
     }
 }
 
@@ -27,12 +31,6 @@ impl CpuSet {
         }
     }
 
-    /// How many CPUs the set holds.
-    pub fn count(&self) -> usize {
-        // SAFETY: reads a set we own.
-        unsafe { libc::CPU_COUNT(&self.0) as usize }
-    }
-
     /// The CPUs the set holds, in ascending order.
     pub fn cpus(&self) -> Vec<usize> {
         // SAFETY: reads a set we own, at indices below its capacity.
@@ -50,11 +48,6 @@ impl CpuSet {
             _ => Err(std::io::Error::last_os_error()),
         }
     }
-}
-
-/// How many CPUs the calling thread may run on (`usize::MAX` where the set cannot be read).
-pub fn own_cpus() -> usize {
-    CpuSet::current().map_or(usize::MAX, |s| s.count())
 }
 
 /// Switches to SCHED_FIFO at `prio` and locks memory, as asked; warns and runs normally where

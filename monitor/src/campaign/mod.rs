@@ -252,19 +252,18 @@ impl Batch<'_> {
     fn run(&self, cells: &[Cell], bar: &ProgressBar) -> Vec<Row> {
         let next = AtomicUsize::new(0);
         let rows: Mutex<Vec<Row>> = Mutex::new(Vec::with_capacity(cells.len()));
-        let cpus = match self.rigs == Rigs::Workers && self.spec.pins_workers() {
-            true => shm_schema::os::CpuSet::current().map(|s| s.cpus()).unwrap_or_default(),
-            false => Vec::new(),
-        };
+        let pin = self.rigs == Rigs::Workers && self.spec.pins_workers();
+        let set = shm_schema::os::CpuSet::current().map(|s| s.cpus()).unwrap_or_default();
+        let cpus = pinned_cpus(pin, self.jobs, set);
         std::thread::scope(|s| {
             for j in 0..self.jobs.max(1) {
                 let (next, rows, cpus) = (&next, &rows, &cpus);
                 s.spawn(move || {
                     // The worker's plant and controller inherit its set.
-                    shm_schema::os::pin(worker_cpu(j, cpus), "campaign worker");
+                    let pinned = shm_schema::os::pin(worker_cpu(j, cpus), "campaign worker");
                     let mut worker = (self.rigs == Rigs::Workers).then(|| {
                         let instance = format!("c{}-w{j}-{}", std::process::id(), self.mode);
-                        Worker::new(instance, self.out.join(format!("worker_{j}")))
+                        Worker::new(instance, self.out.join(format!("worker_{j}")), pinned)
                     });
                     loop {
                         let i = next.fetch_add(1, Ordering::SeqCst);
@@ -451,8 +450,20 @@ pub fn default_jobs(cores: usize, one_per_core: bool) -> usize {
     }
 }
 
-/// The CPU that campaign worker `j` holds its rig to: the j-th of the monitor's CPUs, round
-/// the set again when workers outnumber them; none when `cpus` is empty (not pinned).
+/// The CPUs campaign workers hold their rigs to: the monitor's whole set when the spec pins
+/// workers and they are enough to fill it; none otherwise. Fewer workers than CPUs stay
+/// unpinned, since they would all take the set's first CPUs, and so would every other
+/// campaign started alike beside them (GNU parallel's shards of `--jobs 1`, the tests).
+pub fn pinned_cpus(pin: bool, jobs: usize, set: Vec<usize>) -> Vec<usize> {
+    if pin && jobs >= set.len() {
+        set
+    } else {
+        Vec::new()
+    }
+}
+
+/// The CPU that campaign worker `j` holds its rig to: the j-th of `cpus`, round the set again
+/// when workers outnumber them; none when `cpus` is empty (not pinned).
 pub fn worker_cpu(j: usize, cpus: &[usize]) -> Option<usize> {
     (!cpus.is_empty()).then(|| cpus[j % cpus.len()])
 }
@@ -559,12 +570,21 @@ pub fn merge(dirs: &[PathBuf], spec: Option<&Path>, opts: &Options) -> Result<Ou
 
 #[cfg(test)]
 mod tests {
-    use super::{default_jobs, worker_cpu};
+    use super::{default_jobs, pinned_cpus, worker_cpu};
 
     #[test]
     fn one_run_per_core_when_each_has_its_own_and_an_unpinned_worker_per_two() {
         assert_eq!([1, 2, 3, 8].map(|c| default_jobs(c, false)), [1, 1, 1, 4]);
         assert_eq!([1, 2, 8].map(|c| default_jobs(c, true)), [1, 2, 8]);
+    }
+
+    #[test]
+    fn workers_are_pinned_only_when_asked_and_enough_to_fill_the_set() {
+        assert_eq!(pinned_cpus(true, 2, vec![0, 1]), [0, 1]);
+        assert_eq!(pinned_cpus(true, 3, vec![0, 1]), [0, 1]);
+        assert_eq!(pinned_cpus(true, 1, vec![4]), [4]);
+        assert!(pinned_cpus(true, 1, vec![0, 1]).is_empty());
+        assert!(pinned_cpus(false, 2, vec![0, 1]).is_empty());
     }
 
     #[test]

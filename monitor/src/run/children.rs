@@ -18,6 +18,9 @@ pub struct Launch {
     /// A campaign worker's controller that serves cells back to back: EPS_HIL_CELLS=1 in its
     /// environment (ctrl-proc's --cells).
     pub cells: bool,
+    /// A campaign worker's rig held to one core: EPS_HIL_SHARED_CORE=1 in the plant's and the
+    /// controller's environment, so that each yields to the other from its first empty poll.
+    pub shared_core: bool,
 }
 
 impl Launch {
@@ -28,8 +31,16 @@ impl Launch {
     /// Starts one rig process (`what` names it in errors).
     pub fn spawn(&self, cmd: &[String], what: &str, log: &str) -> Result<Child, RigError> {
         let cells = self.cells && what == "controller";
-        spawn(cmd, &self.instance, what, self.log(log).as_deref(), self.cpus, cells)
+        let env = Env { cells, shared_core: self.shared_core };
+        spawn(cmd, &self.instance, what, self.log(log).as_deref(), self.cpus, env)
     }
+}
+
+/// The rig's flags a child gets in its environment.
+#[derive(Clone, Copy)]
+struct Env {
+    cells: bool,
+    shared_core: bool,
 }
 
 fn spawn(
@@ -38,7 +49,7 @@ fn spawn(
     what: &str,
     log: Option<&Path>,
     cpus: Option<CpuSet>,
-    cells: bool,
+    env: Env,
 ) -> Result<Child, RigError> {
     let stderr = match log {
         Some(p) => Stdio::from(
@@ -52,10 +63,12 @@ fn spawn(
     };
     let mut c = Command::new(&cmd[0]);
     c.args(&cmd[1..]).env("EPS_HIL_INSTANCE", instance).stdin(Stdio::null()).stderr(stderr);
-    if cells {
-        c.env("EPS_HIL_CELLS", "1");
-    } else {
-        c.env_remove("EPS_HIL_CELLS");
+    for (name, on) in [("EPS_HIL_CELLS", env.cells), ("EPS_HIL_SHARED_CORE", env.shared_core)] {
+        if on {
+            c.env(name, "1");
+        } else {
+            c.env_remove(name);
+        }
     }
     // SAFETY: getpid is async-signal-safe; it is read here, before the fork.
     let monitor = unsafe { libc::getpid() };

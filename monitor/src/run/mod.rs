@@ -509,6 +509,7 @@ pub fn run_scenario(
         logs: (!opts.files).then(|| out.to_path_buf()),
         cpus: sc.monitor_cpu.and_then(|_| CpuSet::current()),
         cells: false,
+        shared_core: false,
     };
     shm_schema::os::pin(sc.monitor_cpu, "monitor");
     if opts.progress {

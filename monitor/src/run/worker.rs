@@ -84,11 +84,13 @@ pub struct Worker {
     live: Option<Live>,
     /// Rigs started (1 when every cell reused the first).
     pub starts: u64,
+    /// The worker's thread is pinned to one core, and the rigs it starts share it.
+    shared_core: bool,
 }
 
 impl Worker {
-    pub fn new(instance: String, logs: PathBuf) -> Self {
-        Self { instance, logs, live: None, starts: 0 }
+    pub fn new(instance: String, logs: PathBuf, shared_core: bool) -> Self {
+        Self { instance, logs, live: None, starts: 0, shared_core }
     }
 
     /// Runs one cell: the scenario `sc` (lockstep or real time, as it says), its controller
@@ -186,6 +188,7 @@ impl Worker {
             logs: Some(self.logs.clone()),
             cpus: None,
             cells: serves_cells,
+            shared_core: self.shared_core,
         };
         let mut plant_cmd = plant_cmd.to_vec();
         plant_cmd.push("--cells".into());

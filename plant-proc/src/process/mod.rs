@@ -70,6 +70,9 @@ pub struct ProcessConfig {
     pub schema_version: u32,
     /// Delay changes at given simulated times (s): deterministic in lockstep.
     pub schedule: DelaySchedule,
+    /// The controller shares this process's core (a campaign worker's rig): in lockstep, yield
+    /// from the first empty poll.
+    pub shared_core: bool,
 }
 
 /// Periods between deliveries of the rig info to late subscribers.
@@ -184,7 +187,7 @@ impl Session {
             next_event: 0,
             stop_requested: false,
             origins: Origins::new(Some(controller)),
-            spin_polls: rig_vocab::defaults::lockstep_spin_polls(shm_schema::os::own_cpus()),
+            spin_polls: rig_vocab::defaults::lockstep_spin_polls(cfg.shared_core),
         };
         l.origins.learn(&l.ports.command_service);
         l.publish(&s0, l.mode_flag(), &l.applied.clone(), 0)?;
