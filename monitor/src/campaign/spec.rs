@@ -33,10 +33,11 @@ pub struct Spec {
     /// Parallel lockstep runs, one campaign worker each (default: campaign::default_jobs).
     pub jobs: Option<usize>,
     /// Hold each campaign worker's rig (its monitor side, plant and controller) to one core
-    /// of its own, where the loop's two ends take turns. Default: true when every controller
-    /// is the rig's ctrl-proc on this host, which yields from its first empty poll when held
-    /// to one CPU; false otherwise, as a controller that spins while it waits would keep the
-    /// plant off their shared core for a time slice per step.
+    /// of its own, where the loop's two ends take turns (when the workers fill the monitor's
+    /// CPU set). Default: true when every controller is the rig's ctrl-proc on this host,
+    /// which yields from its first empty poll when told the core is shared; false otherwise,
+    /// as a controller that spins while it waits would keep the plant off their shared core
+    /// for a time slice per step.
     pub pin_workers: Option<bool>,
     /// Write every lockstep cell's run folder (summary.json, junit.xml, samples.csv,
     /// commands.csv, run.mcap, plots) under lockstep_NNNN/; off: runs.csv rows only.

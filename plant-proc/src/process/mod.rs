@@ -123,7 +123,7 @@ struct PlantLoop<'a> {
     stop_requested: bool,
     /// Whose commands count.
     origins: Origins,
-    /// Lockstep: empty polls before a yield (none when held to one CPU).
+    /// Lockstep: empty polls before a yield (none when the controller shares the core).
     spin_polls: u32,
 }
 
