@@ -89,8 +89,8 @@ enum Cmd {
         /// Also write the report to this markdown file, its maps in figures/<name>/ beside it.
         #[arg(long)]
         doc: Option<PathBuf>,
-        /// Campaign workers side by side (default: the spec's jobs, else half the cores; with
-        /// --rig-per-cell, the cores).
+        /// Campaign workers side by side (default: the spec's jobs, else one per core; half the
+        /// cores when the spec's workers are not pinned, `pin_workers`).
         #[arg(long)]
         jobs: Option<usize>,
         /// Run only the K-th of N slices of the grid (every N-th cell from the K-th) and write
