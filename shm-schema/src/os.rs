@@ -15,6 +15,11 @@ pub fn pin(cpu: Option<usize>, who: &str) -> bool {
     }
 }
 
+/// The CPUs the calling thread may run on, in ascending order (none where unreadable).
+pub fn own_cpus() -> Vec<usize> {
+    core_affinity::get_core_ids().unwrap_or_default().into_iter().map(|c| c.id).collect()
+}
+
 /// A thread's CPU set, kept before [`pin`] so that the processes it starts later get the
 /// set it had, not its pinned one (a child inherits the parent thread's set).
 #[derive(Clone, Copy)]
@@ -29,14 +34,6 @@ impl CpuSet {
             (libc::sched_getaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &mut set) == 0)
                 .then_some(Self(set))
         }
-    }
-
-    /// The CPUs the set holds, in ascending order.
-    pub fn cpus(&self) -> Vec<usize> {
-        // SAFETY: reads a set we own, at indices below its capacity.
-        (0..libc::CPU_SETSIZE as usize)
-            .filter(|&c| unsafe { libc::CPU_ISSET(c, &self.0) })
-            .collect()
     }
 
     /// Gives the calling thread this set: one system call, safe between fork and exec.

@@ -8,10 +8,10 @@ use std::process::Command;
 
 /// 100 kill-and-restart swaps in one real-time run. The rig stays up (no
 /// sample lost, the run ends normally), every swap is recorded with its successor's first
-/// answer, the watchdog takes over no sooner than its periods allow and stays on until the
-/// successor answers, the step at each handover stays within the run's largest current (the
-/// fallback ramps toward zero and the PDC is static, so the step is at most |u| of the new
-/// law), and no iceoryx2 node or service is left over.
+/// answer, the watchdog's fallback covers every gap and is still on when the successor first
+/// answers, the step at each handover stays within the run's largest current (the fallback
+/// ramps toward zero and the PDC is static, so the step is at most |u| of the new law), and no
+/// iceoryx2 node or service is left over.
 #[test]
 fn a_hundred_kill_and_restart_swaps_keep_the_rig_up_and_leak_nothing() {
     let d = scratch("rig_swap100");

@@ -253,8 +253,7 @@ impl Batch<'_> {
         let next = AtomicUsize::new(0);
         let rows: Mutex<Vec<Row>> = Mutex::new(Vec::with_capacity(cells.len()));
         let pin = self.rigs == Rigs::Workers && self.spec.pins_workers();
-        let set = shm_schema::os::CpuSet::current().map(|s| s.cpus()).unwrap_or_default();
-        let cpus = pinned_cpus(pin, self.jobs, set);
+        let cpus = pinned_cpus(pin, self.jobs, shm_schema::os::own_cpus());
         std::thread::scope(|s| {
             for j in 0..self.jobs.max(1) {
                 let (next, rows, cpus) = (&next, &rows, &cpus);
