@@ -186,7 +186,6 @@ pub fn run(law: &mut dyn ControlLaw, cfg: &CtrlConfig) -> Result<CtrlStats, RigE
         idle_ns: cfg.idle_timeout.as_nanos() as u64,
         polls: 0,
         empty: 0,
-        spin_polls: rig_vocab::defaults::lockstep_spin_polls(cfg.shared_core),
     };
     serve(law, cfg, dt, &sub, &publisher, idle)
 }
@@ -203,8 +202,6 @@ struct Idle<'a> {
     polls: u32,
     /// Polls since the last sample (Auto spins, then yields).
     empty: u32,
-    /// Auto: empty polls before it yields.
-    spin_polls: u32,
 }
 
 impl Idle<'_> {
@@ -226,7 +223,11 @@ impl Idle<'_> {
             )));
         }
         match self.wait {
-            WaitMode::Auto if self.empty > self.spin_polls => std::thread::yield_now(),
+            WaitMode::Auto
+                if self.empty > rig_vocab::defaults::lockstep_spin_polls(cfg.shared_core) =>
+            {
+                std::thread::yield_now()
+            }
             WaitMode::Auto | WaitMode::Busy => std::hint::spin_loop(),
             WaitMode::Yield => std::thread::yield_now(),
             WaitMode::Event => {

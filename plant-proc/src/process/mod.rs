@@ -123,8 +123,6 @@ struct PlantLoop<'a> {
     stop_requested: bool,
     /// Whose commands count.
     origins: Origins,
-    /// Lockstep: empty polls before a yield (none when the controller shares the core).
-    spin_polls: u32,
 }
 
 /// The plant's side of a rig: its ports, open for one run or for cells back to back
@@ -187,7 +185,6 @@ impl Session {
             next_event: 0,
             stop_requested: false,
             origins: Origins::new(Some(controller)),
-            spin_polls: rig_vocab::defaults::lockstep_spin_polls(cfg.shared_core),
         };
         l.origins.learn(&l.ports.command_service);
         l.publish(&s0, l.mode_flag(), &l.applied.clone(), 0)?;
@@ -289,11 +286,12 @@ impl PlantLoop<'_> {
     }
 
     /// The `polls`-th poll with no answer: a spin in real time (the answer is noticed within
-    /// nanoseconds); in lockstep a spin for the first `spin_polls`, then a yield
+    /// nanoseconds); in lockstep a spin for the first `lockstep_spin_polls`, then a yield
     /// (rig_vocab::defaults says why; a yield from the first poll would hand the core to any
     /// other busy thread on it, the monitor's writer, for a time slice per step).
     fn idle(&self, polls: u32) {
-        if self.cfg.mode.is_lockstep() && polls > self.spin_polls {
+        let spin = rig_vocab::defaults::lockstep_spin_polls(self.cfg.shared_core);
+        if self.cfg.mode.is_lockstep() && polls > spin {
             std::thread::yield_now();
         } else {
             std::hint::spin_loop();
