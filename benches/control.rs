@@ -10,7 +10,7 @@ use ctrl_proc::law::{Boost, ControlLaw, Measurement, Pdc, Pid, PidGains};
 use ctrl_proc::lmi::synth::{synthesize, synthesize_dd};
 use ctrl_proc::sim::frontier::LAMBDA;
 use eps_design::fuzzy::{FuzzyModel, Membership};
-use eps_design::lmi::delay_dependent::DelayDependent;
+use eps_design::lmi::delay_dependent::{DelayDependent, Saturation};
 use eps_design::lmi::design::{Design, DesignPlacement};
 use nalgebra::SMatrix;
 use plant_proc::model::State;
@@ -42,7 +42,13 @@ fn benches(c: &mut Criterion) {
     let realistic = Params::preset(Preset::Realistic);
     let kb = Boost::gain_for_ratio(&realistic, 1.0);
     let base = Design::new(&realistic, DesignPlacement::Io, Some(80.0), kb);
-    let route = DelayDependent { base, h: 2e-3, eps: None, lambda: LAMBDA };
+    let route = DelayDependent {
+        base,
+        h: 2e-3,
+        eps: None,
+        lambda: LAMBDA,
+        saturation: Saturation::Excluded,
+    };
     g.bench_function("dd_realistic_io_h2ms_fast_boost1", |b| {
         b.iter(|| black_box(synthesize_dd(route.clone()).success()))
     });

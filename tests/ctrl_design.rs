@@ -395,8 +395,9 @@ fn simulate_prints_its_metrics_as_json_on_stdout() {
 }
 
 /// The shipped delay-dependent certificate (`ctrl-proc synth --preset realistic --method
-/// delay-dependent --h 0.002 --fast --boost 2.5`): re-checked from its matrices, every
-/// stated parameter bound to them, and its law is the boost plus the correction.
+/// delay-dependent --h 0.002 --fast --boost 3 --saturation sector`): re-checked from its
+/// matrices, every stated parameter and multiplier bound to them, and its law is the boost
+/// plus the correction.
 #[test]
 fn a_delay_dependent_certificate_is_checked_from_its_matrices() {
     let shipped = root().join("scenarios/cert_realistic_io_dd_2ms.json");
@@ -405,7 +406,7 @@ fn a_delay_dependent_certificate_is_checked_from_its_matrices() {
     assert!(String::from_utf8_lossy(&o.stdout).contains("[0, 2.000 ms] (any rate)"));
     let loaded = eps_design::cert::Certificate::load(&shipped).unwrap();
     assert_eq!((loaded.max_delay(), loaded.eps), (Some(2e-3), None));
-    assert!(loaded.law_boost() > 3.0, "k_b = 2.5 / (G_g K_a) = 3.03 A/(N·m)");
+    assert!(loaded.law_boost() > 3.6, "k_b = 3 / (G_g K_a) = 3.64 A/(N·m)");
     let text = std::fs::read_to_string(&shipped).unwrap();
     let v = v_of(&text);
     assert_eq!(v["method"], "delay-dependent");
@@ -419,11 +420,15 @@ fn a_delay_dependent_certificate_is_checked_from_its_matrices() {
         "(DD2)",
         "(DD4)",
         "(DD5)",
-        "(DD6)",
         "(DD7)",
+        "(DD8) sector multiplier",
+        "(DD8) saturation region rule 1",
+        "(DD8) saturation region rule 2",
     ] {
         assert!(names.iter().any(|x| x.starts_with(n)), "{n} not in {names:?}");
     }
+    // The law may saturate: the linear current bound is not what this certificate claims.
+    assert!(!names.iter().any(|x| x.starts_with("(DD6)")), "{names:?}");
     let d = scratch("ctrl_dd_tamper");
     let s01 = v["delay_dependent"]["S12"][0][1].as_f64().unwrap();
     for (field, edit, needle) in [
@@ -447,6 +452,25 @@ fn a_delay_dependent_certificate_is_checked_from_its_matrices() {
             "does not hold",
         ),
         ("Q", Box::new(|v: &mut Value| v["Q"][0][0] = Value::from(1e-3)), "field 'Q' must be zero"),
+        (
+            "W",
+            Box::new(|v: &mut Value| v["delay_dependent"]["sector"]["W"] = Value::from(-1.0)),
+            "does not hold",
+        ),
+        (
+            "Z",
+            Box::new(|v: &mut Value| {
+                v["delay_dependent"]["sector"]["Z"][0][0][1] = Value::from(1e3)
+            }),
+            "does not hold",
+        ),
+        (
+            "sector",
+            Box::new(|v: &mut Value| {
+                v["delay_dependent"].as_object_mut().unwrap().remove("sector");
+            }),
+            "'(DD6) current limit rule 1' does not hold",
+        ),
         (
             "method",
             Box::new(|v: &mut Value| v["method"] = Value::from("delay-independent")),
@@ -478,8 +502,9 @@ fn a_delay_dependent_certificate_is_checked_from_its_matrices() {
     assert!((pdc.update(&m, 1e-3) - want.clamp(-80.0, 80.0)).abs() < 1e-12);
 }
 
-/// The certified law with its boost carries several times Theorem 2's assist and stays
-/// calm under a sawtooth measurement delay that, with the 1 kHz hold, reaches its 2 ms bound.
+/// The certified law with its boost carries a production assist (at least 2.5 times the
+/// driver's torque at 0.5 Hz, ten times Theorem 2's) and stays calm under a sawtooth
+/// measurement delay that, with the 1 kHz hold, reaches its 2 ms bound.
 #[test]
 fn the_delay_dependent_law_assists_and_holds_its_delay_bound() {
     let shipped = root().join("scenarios/cert_realistic_io_dd_2ms.json");
@@ -491,7 +516,7 @@ fn the_delay_dependent_law_assists_and_holds_its_delay_bound() {
     let tr = run_loop(&p, &lc, &mut pdc).unwrap();
     let m = metrics(&p, &tr, 0.5, 2.0);
     assert!(m.bounded && m.ripple_rms < 0.1, "{m:?}");
-    assert!(m.assist_ratio > 0.8, "{m:?}");
+    assert!(m.assist_ratio >= 2.5, "{m:?}");
 }
 
 #[test]
@@ -508,7 +533,26 @@ fn delay_dependent_synthesis_flags_are_checked_and_infeasible_is_exit_3() {
         )
     };
     for (args, needle) in [
-        (&["--h", "0.002"][..], "--h, --fast, --boost and --lambda need --method delay-dependent"),
+        (&["--h", "0.002"][..], "--h, --fast, --boost, --lambda and --saturation need --method"),
+        (&["--saturation", "sector"][..], "need --method delay-dependent"),
+        (
+            &["--method", "delay-dependent", "--h", "0.002", "--boost", "1", "--saturation", "x"][..],
+            "--saturation 'x': expected excluded or sector",
+        ),
+        (
+            &[
+                "--method",
+                "delay-dependent",
+                "--h",
+                "0.002",
+                "--boost",
+                "1",
+                "--saturation",
+                "sector",
+                "--no-current-limit",
+            ][..],
+            "--saturation sector needs a current limit",
+        ),
         (&["--method", "delay-dependent", "--boost", "2.5"][..], "needs --h SECONDS"),
         (&["--method", "delay-dependent", "--h", "0.002"][..], "needs --boost RATIO"),
         (&["--method", "delay-dependent", "--h", "0", "--boost", "1"][..], "--h must be"),

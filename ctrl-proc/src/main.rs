@@ -10,6 +10,7 @@ use ctrl_proc::sim::metrics::metrics;
 use ctrl_proc::sim::paper::{run_all, PaperSim};
 use ctrl_proc::sim::{run, LoopConfig};
 use eps_design::cert::Certificate;
+use eps_design::lmi::delay_dependent::Saturation;
 use eps_design::lmi::design::{Design, DesignPlacement};
 use nalgebra::DMatrix;
 use plant_proc::cli::{flag_error, flag_value, OsArgs, ParamArgs};
@@ -97,6 +98,11 @@ struct SynthArgs {
     /// 0.03, 0.06, 0.1, 0.2.
     #[arg(long)]
     lambda: Option<f64>,
+    /// Delay-dependent: how the current limit enters: excluded (never reached over the
+    /// certified region, the loop there linear) or sector (the law may saturate; the dead
+    /// zone's sector condition is part of the certificate). Default: excluded.
+    #[arg(long)]
+    saturation: Option<String>,
     /// Motor-current limit over the operating envelope (A).
     #[arg(long, default_value_t = rig_vocab::defaults::CURRENT_LIMIT_A)]
     imax: f64,
@@ -259,9 +265,14 @@ fn synth(a: SynthArgs) -> Result<(), RigError> {
     let imax = (!a.no_current_limit).then_some(a.imax);
     let cert = match a.method.as_str() {
         "delay-independent" => {
-            if a.h.is_some() || a.fast || a.boost.is_some() || a.lambda.is_some() {
+            if a.h.is_some()
+                || a.fast
+                || a.boost.is_some()
+                || a.lambda.is_some()
+                || a.saturation.is_some()
+            {
                 return Err(RigError::usage(
-                    "--h, --fast, --boost and --lambda need --method delay-dependent",
+                    "--h, --fast, --boost, --lambda and --saturation need --method delay-dependent",
                 ));
             }
             let design = Design::new(&p, placement, imax, a.kb);
@@ -327,7 +338,14 @@ fn synth_delay_dependent(
     let kb = ctrl_proc::law::Boost::gain_for_ratio(p, boost);
     let base = Design::new(p, placement, imax, kb);
     let eps = (!a.fast).then_some(p.eps);
-    let s = synthesize_dd_search(&base, h, eps, &lambdas);
+    let saturation: Saturation =
+        flag_value("saturation", a.saturation.as_deref().unwrap_or("excluded"))?;
+    if saturation == Saturation::Sector && imax.is_none() {
+        return Err(RigError::usage(
+            "--saturation sector needs a current limit (not --no-current-limit)",
+        ));
+    }
+    let s = synthesize_dd_search(&base, h, eps, &lambdas, saturation);
     Ok(s.certificate(&a.params.preset, p))
 }
 

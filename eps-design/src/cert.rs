@@ -5,7 +5,7 @@
 
 use crate::fuzzy::Membership;
 use crate::lmi::check::{check, check_all, LmiCheck};
-use crate::lmi::delay_dependent::{DdDecision, DelayDependent};
+use crate::lmi::delay_dependent::{DdDecision, DelayDependent, Saturation};
 use crate::lmi::design::{Decision, Design, DesignPlacement, ENVELOPE};
 use nalgebra::DMatrix;
 use plant_proc::model::linear::rows;
@@ -54,6 +54,20 @@ pub struct DelayDependentPart {
     pub R: Rows,
     /// The reciprocally convex slack S_12 (16 x 16).
     pub S12: Rows,
+    /// The sector condition's multipliers when the law may saturate (absent: the current
+    /// limit is excluded from the certified region).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sector: Option<SectorPart>,
+}
+
+/// The generalized sector condition of a saturating law (docs/controller.md, (DD8)).
+#[allow(non_snake_case)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct SectorPart {
+    /// W = T^-1, the inverse of the S-procedure's multiplier.
+    pub W: f64,
+    /// Z_j = G_j X per rule (scaled), G_j the sector's auxiliary gains.
+    pub Z: Vec<Rows>,
 }
 
 #[allow(non_snake_case)]
@@ -136,6 +150,13 @@ type StatedMatrices<'a> = (&'static str, Vec<&'a Rows>, Vec<DMatrix<f64>>);
 
 /// A decision matrix must be symmetric: the inequalities are posed for symmetric X and Q,
 /// and an eigenvalue check of a non-symmetric one tests only its symmetric part.
+/// One 1 x 8 row per rule (Y_j, Z_j).
+fn rule_rows(v: &[Rows], what: &str, origin: &str) -> Result<[DMatrix<f64>; 2], RigError> {
+    let row =
+        |j: usize| from_rows(v.get(j).unwrap_or(&vec![]), &format!("{what}[{j}]"), 1, 8, origin);
+    Ok([row(0)?, row(1)?])
+}
+
 fn symmetric(m: DMatrix<f64>, what: &str, origin: &str) -> Result<DMatrix<f64>, RigError> {
     let scale = m.amax().max(1e-300);
     if (&m - m.transpose()).amax() > 1e-12 * scale {
@@ -215,6 +236,8 @@ impl Certificate {
             S: drows(&d.s),
             R: drows(&d.r),
             S12: drows(&d.s12),
+            sector: (route.saturation == Saturation::Sector && base.imax.is_some())
+                .then(|| SectorPart { W: d.w, Z: d.z.iter().map(drows).collect() }),
         });
         c
     }
@@ -301,10 +324,7 @@ impl Certificate {
     /// with X and Y for the gains' check.
     fn recheck(&self, design: &Design, origin: &str) -> Result<Rechecked, RigError> {
         let t = self.objective_a.powi(2) / design.s_u.powi(2) * (1.0 + 1e-9);
-        let y = [
-            from_rows(self.Y.first().unwrap_or(&vec![]), "Y[0]", 1, 8, origin)?,
-            from_rows(self.Y.get(1).unwrap_or(&vec![]), "Y[1]", 1, 8, origin)?,
-        ];
+        let y = rule_rows(&self.Y, "Y", origin)?;
         let x = from_rows(&self.X, "X", 8, 8, origin)?;
         let q = symmetric(from_rows(&self.Q, "Q", 8, 8, origin)?, "Q", origin)?;
         let (recomputed, x) = match (self.method, &self.delay_dependent) {
@@ -325,6 +345,11 @@ impl Certificate {
                     r: sym(&dd.R, "delay_dependent.R")?,
                     s12: from_rows(&dd.S12, "delay_dependent.S12", 16, 16, origin)?,
                     y: y.clone(),
+                    w: dd.sector.as_ref().map_or(0.0, |s| s.W),
+                    z: match &dd.sector {
+                        Some(s) => rule_rows(&s.Z, "delay_dependent.sector.Z", origin)?,
+                        None => [DMatrix::zeros(1, 8), DMatrix::zeros(1, 8)],
+                    },
                     t,
                 };
                 if route.eps.is_none() && d.q.amax() != 0.0 {
@@ -465,7 +490,14 @@ impl Certificate {
                 "{origin}: field 'delay_dependent.lambda' must be positive"
             )));
         }
-        Ok(DelayDependent { base, h: dd.h_s, eps: self.eps, lambda: dd.lambda })
+        if dd.sector.is_some() && base.imax.is_none() {
+            return Err(RigError::usage(format!(
+                "{origin}: field 'delay_dependent.sector' needs a current limit ('imax')"
+            )));
+        }
+        let saturation =
+            if dd.sector.is_some() { Saturation::Sector } else { Saturation::Excluded };
+        Ok(DelayDependent { base, h: dd.h_s, eps: self.eps, lambda: dd.lambda, saturation })
     }
 
     /// The gains as fixed-size rows.

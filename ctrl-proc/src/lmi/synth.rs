@@ -3,7 +3,7 @@
 use super::sdp::{Sdp, SdpResult};
 use eps_design::cert::{Certificate, SolverReport};
 use eps_design::lmi::check::{check, check_all, LmiCheck};
-use eps_design::lmi::delay_dependent::{DdDecision, DelayDependent};
+use eps_design::lmi::delay_dependent::{DdDecision, DelayDependent, Saturation};
 use eps_design::lmi::design::{to_psd, Decision, Design, N_VARS};
 use plant_proc::Params;
 
@@ -106,10 +106,11 @@ pub fn synthesize_dd_search(
     h: f64,
     eps: Option<f64>,
     lambdas: &[f64],
+    saturation: Saturation,
 ) -> DdSynthesis {
     let mut best: Option<DdSynthesis> = None;
     for &lambda in lambdas {
-        let s = synthesize_dd(DelayDependent { base: base.clone(), h, eps, lambda });
+        let s = synthesize_dd(DelayDependent { base: base.clone(), h, eps, lambda, saturation });
         let better = match &best {
             None => true,
             Some(b) => s.success() && (!b.success() || s.decision.t < b.decision.t),

@@ -15,7 +15,7 @@ use super::metrics::metrics;
 use crate::law::Pdc;
 use crate::lmi::synth::synthesize_dd;
 use eps_design::cert::Certificate;
-use eps_design::lmi::delay_dependent::DelayDependent;
+use eps_design::lmi::delay_dependent::{DelayDependent, Saturation};
 use eps_design::lmi::design::{Design, DesignPlacement};
 use plant_proc::signals::DriverTorque;
 use plant_proc::Params;
@@ -67,7 +67,13 @@ pub fn certify(
 ) -> Option<Certificate> {
     let kb = crate::law::Boost::gain_for_ratio(p, boost);
     let base = Design::new(p, placement, Some(rig_vocab::defaults::CURRENT_LIMIT_A), kb);
-    let s = synthesize_dd(DelayDependent { base, h, eps, lambda: LAMBDA });
+    let s = synthesize_dd(DelayDependent {
+        base,
+        h,
+        eps,
+        lambda: LAMBDA,
+        saturation: Saturation::Excluded,
+    });
     s.success().then(|| s.certificate(preset, p))
 }
 

@@ -9,7 +9,7 @@ use crate::lmi::synth::{synthesize, synthesize_dd};
 use crate::sim::frontier::LAMBDA;
 use eps_design::cert::Certificate;
 use eps_design::fuzzy::{FuzzyModel, Membership};
-use eps_design::lmi::delay_dependent::DelayDependent;
+use eps_design::lmi::delay_dependent::{DelayDependent, Saturation};
 use eps_design::lmi::design::{Design, DesignPlacement};
 use plant_proc::signals::{DisturbanceSwitch, DriverTorque};
 use plant_proc::Params;
@@ -39,10 +39,11 @@ pub struct PaperSim {
     /// Rates of the sampling study (Hz) and its continuous-time reference rate.
     pub study_rates: Vec<f64>,
     pub reference_rate: f64,
-    /// The delay-dependent design beside Theorem 2's: its delay bound (s, any rate) and boost
-    /// ratio.
+    /// The delay-dependent design beside Theorem 2's: its delay bound (s, any rate), boost
+    /// ratio and treatment of the current limit.
     pub dd_h: f64,
     pub dd_boost: f64,
+    pub dd_saturation: Saturation,
 }
 
 impl PaperSim {
@@ -62,7 +63,9 @@ impl PaperSim {
             study_rates: vec![500.0, 1000.0, 2000.0, 5000.0, 10000.0],
             reference_rate: 20000.0,
             dd_h: 2e-3,
-            dd_boost: 2.5,
+            // A production boost, allowed to saturate (docs/controller.md, (DD8)).
+            dd_boost: 3.0,
+            dd_saturation: Saturation::Sector,
         }
     }
 }
@@ -271,11 +274,22 @@ fn designs(
     let (cert, pdc) = design_pdc(preset, p, DesignPlacement::Io, cfg.kb, cfg.imax);
     let kb = Boost::gain_for_ratio(p, cfg.dd_boost);
     let base = Design::new(p, DesignPlacement::Io, Some(cfg.imax), kb);
-    let dd = synthesize_dd(DelayDependent { base, h: cfg.dd_h, eps: None, lambda: LAMBDA });
+    let dd = synthesize_dd(DelayDependent {
+        base,
+        h: cfg.dd_h,
+        eps: None,
+        lambda: LAMBDA,
+        saturation: cfg.dd_saturation,
+    });
     let dd_cert = dd.certificate(preset, p);
     let pdc_dd =
         if dd_cert.success { Some(Pdc::from_certificate(&dd_cert, "paper-sim")?) } else { None };
-    let dd_tag = format!("io, delay-dependent h = {} ms, boost {}", cfg.dd_h * 1e3, cfg.dd_boost);
+    let saturating = if cfg.dd_saturation == Saturation::Sector { ", saturating" } else { "" };
+    let dd_tag = format!(
+        "io, delay-dependent h = {} ms, boost {}{saturating}",
+        cfg.dd_h * 1e3,
+        cfg.dd_boost
+    );
     for (c, tag) in [(&paper_cert, "paper"), (&cert, "io"), (&dd_cert, dd_tag.as_str())] {
         let file = if c.max_delay().is_some() { "io_dd" } else { tag };
         let path = cfg.out.join(format!("cert_{preset}_{file}.json"));

@@ -24,6 +24,18 @@
 //! one where the physical time unit put 1e-6 (h² R) beside 1e3 (the fastest modes) and the
 //! interior-point solver stalled. lambda is then dimensionless (P_3 = lambda P_2 in t̂).
 //!
+//! The current limit enters in one of two ways ([`Saturation`]). `Excluded` asks the whole law's
+//! current to stay under I_max over the ellipsoid V <= 1, so the loop there is linear; it is
+//! the limit that then binds (with it dropped, the boost alone is certified). `Sector` lets the
+//! law saturate, as the rig's does: with the dead zone psi(v) = v - sat(v) of the law's
+//! v = -K_j x_tau (io; x in the paper's placement), the generalized sector condition
+//! psi T (psi + G_j x_tau) <= 0 holds for any T > 0 wherever |(K_j - G_j) x_tau| <= I_max (Gomes da Silva Jr. & Tarbouriech, "Antiwindup
+//! design with guaranteed regions of stability: an LMI-based approach", IEEE TAC 50(1), 2005,
+//! Lemma 1; Tarbouriech, Garcia, Gomes da Silva Jr. & Queinnec, "Stability and Stabilization of
+//! Linear Systems with Saturating Actuators", Springer 2011, Lemma 1.6). It joins the
+//! derivative bound by the S-procedure, psi joins xi, and the region condition replaces the
+//! linear current bound; with W = T^-1 and Z_j = G_j X it stays affine.
+//!
 //! With no rate bound the functional has no Q term and the conditions hold for any tau(t) in
 //! [0, h], including the sawtooth t - t_k of a zero-order hold (the input-delay approach,
 //! Fridman, Seuret & Richard, Automatica 40(8), 2004): a certificate for h covers a sampled
@@ -34,9 +46,34 @@ use super::matrix::{block, sym_from};
 use nalgebra::DMatrix;
 use plant_proc::model::eps::OMEGA_C;
 use plant_proc::model::N_STATES;
+use rig_vocab::SpecError;
+use serde::{Deserialize, Serialize};
 
 const N: usize = N_STATES;
 const SYM: usize = N * (N + 1) / 2;
+
+/// How the certificate treats the motor-current limit (module doc).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Saturation {
+    /// The law never reaches I_max over the certified region (DD6): the loop there is linear.
+    #[default]
+    Excluded,
+    /// The law may saturate; the dead zone's sector condition is part of the bound (DD8).
+    Sector,
+}
+
+impl std::str::FromStr for Saturation {
+    type Err = SpecError;
+
+    fn from_str(s: &str) -> Result<Self, SpecError> {
+        match s {
+            "excluded" => Ok(Self::Excluded),
+            "sector" => Ok(Self::Sector),
+            _ => Err(SpecError::new("saturation", s, "expected excluded or sector")),
+        }
+    }
+}
 
 /// The design of the delay-dependent route: the model and scalings of [`Design`] (its `kb`
 /// is the boost gain k_b), the delay bound h and the rate bound.
@@ -49,6 +86,8 @@ pub struct DelayDependent {
     pub eps: Option<f64>,
     /// The descriptor's scalar P_3 = lambda P_2, in the time unit h (dimensionless).
     pub lambda: f64,
+    /// How the current limit is treated; `Sector` needs the base design's limit.
+    pub saturation: Saturation,
 }
 
 /// The decision matrices of the delay-dependent route, scaled (x = T z, u = s_u v).
@@ -65,15 +104,24 @@ pub struct DdDecision {
     pub s12: DMatrix<f64>,
     /// Y_j = F_j X (scaled corrections).
     pub y: [DMatrix<f64>; 2],
+    /// The sector condition's W = T^-1 and Z_j = G_j X (scaled); zero when the limit is
+    /// excluded.
+    pub w: f64,
+    pub z: [DMatrix<f64>; 2],
     /// Bound on the squared worst-case correction |F_j x| over the ellipsoid (objective).
     pub t: f64,
 }
 
 impl DelayDependent {
+    fn sector(&self) -> bool {
+        self.saturation == Saturation::Sector && self.base.imax.is_some()
+    }
+
     /// Number of scalar decision variables.
     pub fn n_vars(&self) -> usize {
         let q = if self.eps.is_some() { SYM } else { 0 };
-        N * N + 3 * SYM + q + 4 * N * N + 2 * N + 1
+        let sector = if self.sector() { 1 + 2 * N } else { 0 };
+        N * N + 3 * SYM + q + 4 * N * N + 2 * N + sector + 1
     }
 
     /// The decision matrices from the solver's vector (the order [`Self::n_vars`] counts).
@@ -92,8 +140,15 @@ impl DelayDependent {
         let s12 = DMatrix::from_row_slice(2 * N, 2 * N, take(4 * N * N));
         let y1 = DMatrix::from_row_slice(1, N, take(N));
         let y2 = DMatrix::from_row_slice(1, N, take(N));
+        let (w, z) = if self.sector() {
+            let w = take(1)[0];
+            let z1 = DMatrix::from_row_slice(1, N, take(N));
+            (w, [z1, DMatrix::from_row_slice(1, N, take(N))])
+        } else {
+            (0.0, [DMatrix::zeros(1, N), DMatrix::zeros(1, N)])
+        };
         let t = take(1)[0];
-        DdDecision { x, p, q, s, r, s12, y: [y1, y2], t }
+        DdDecision { x, p, q, s, r, s12, y: [y1, y2], w, z, t }
     }
 
     /// K_j X = Y_j + F_b X, the whole law's gain after the congruence (scaled).
@@ -112,16 +167,18 @@ impl DelayDependent {
         (m * self.h, nd * self.h)
     }
 
-    /// (DD1): the derivative bound Phi_ij over xi = [x, x', x_tau, x_h, nu_1, nu_2], where
-    /// nu_1, nu_2 are the averages of x over [t - tau, t] and [t - h, t - tau]. Phi_ij < 0
-    /// gives V' < 0 for every tau(t) in [0, h] (and tau' <= eps when bounded).
+    /// (DD1): the derivative bound Phi_ij over xi = [x, x', x_tau, x_h, nu_1, nu_2] (and the
+    /// dead zone psi with the sector condition), where nu_1, nu_2 are the averages of x over
+    /// [t - tau, t] and [t - h, t - tau]. Phi_ij < 0 gives V' < 0 for every tau(t) in [0, h]
+    /// (and tau' <= eps when bounded).
     pub fn phi(&self, d: &DdDecision, i: usize, j: usize) -> DMatrix<f64> {
         let (m, nd) = self.loop_matrices(d, i, j);
         let lam = self.lambda;
         let one_minus_eps = 1.0 - self.eps.unwrap_or(1.0);
-        let mut phi = DMatrix::<f64>::zeros(6 * N, 6 * N);
+        let dim = 6 * N + usize::from(self.sector());
+        let mut phi = DMatrix::<f64>::zeros(dim, dim);
         let mut put = |r: usize, c: usize, blk: &DMatrix<f64>| {
-            let mut v = phi.view_mut((r * N, c * N), (N, N));
+            let mut v = phi.view_mut((r * N, c * N), blk.shape());
             v += blk;
         };
         // Descriptor, P and the Q, S, R terms, upper blocks; symmetrised below.
@@ -132,13 +189,27 @@ impl DelayDependent {
         put(1, 2, &(&nd * lam));
         put(2, 2, &(&d.q * (-one_minus_eps)));
         put(3, 3, &(-&d.s));
+        if self.sector() {
+            // u = sat(v) = v - psi: the descriptor's -B psi (time unit h), and the sector
+            // condition's -2 psi T (psi + G_j x_c), both after the congruence by W, where x_c
+            // is what the law reads: x_tau in io, x in the paper's placement.
+            let bw = &self.base.b_s * (-d.w * self.h);
+            let read = match self.base.placement {
+                DesignPlacement::Io => 2,
+                DesignPlacement::Paper => 0,
+            };
+            put(0, 6, &bw);
+            put(1, 6, &(&bw * lam));
+            put(read, 6, &(-d.z[j].transpose()));
+            put(6, 6, &DMatrix::from_element(1, 1, -2.0 * d.w));
+        }
         let upper = phi.upper_triangle();
         let mut phi = &upper + upper.transpose();
-        for k in 0..6 * N {
+        for k in 0..dim {
             phi[(k, k)] *= 0.5;
         }
         // Minus Gamma' Psi Gamma: the Wirtinger terms of both pieces, combined.
-        let g = gamma();
+        let g = gamma(dim);
         phi - g.transpose() * self.psi(d) * g
     }
 
@@ -211,16 +282,12 @@ impl DelayDependent {
             Sense::PositiveSemidefinite,
             block(&[&[&d.p, &xc], &[&xc.transpose(), &w2]]),
         ));
-        let one = DMatrix::from_element(1, 1, 1.0);
+        if self.sector() {
+            let w = DMatrix::from_element(1, 1, d.w);
+            out.push(named("(DD8) sector multiplier W > 0", Sense::PositiveDefinite, w));
+        }
         for j in 0..2 {
-            if self.base.imax.is_some() {
-                let kx = self.kx(d, j);
-                out.push(named(
-                    &format!("(DD6) current limit rule {}", j + 1),
-                    Sense::PositiveSemidefinite,
-                    block(&[&[&d.p, &kx.transpose()], &[&kx, &one]]),
-                ));
-            }
+            out.extend(self.current_bound(d, j));
             let t = DMatrix::from_element(1, 1, d.t);
             out.push(named(
                 &format!("(DD7) objective bound rule {}", j + 1),
@@ -231,6 +298,24 @@ impl DelayDependent {
         out
     }
 
+    /// Rule j's bound on the current over V <= 1, scaled (I_max = s_u): (DD6) |K_j x| <= I_max
+    /// when the limit is excluded, (DD8) |(K_j - G_j) x| <= I_max, where the sector condition
+    /// holds, when the law may saturate; none without a limit.
+    fn current_bound(&self, d: &DdDecision, j: usize) -> Option<Inequality> {
+        self.base.imax?;
+        let (name, kx) = if self.sector() {
+            ("(DD8) saturation region", self.kx(d, j) - &d.z[j])
+        } else {
+            ("(DD6) current limit", self.kx(d, j))
+        };
+        let one = DMatrix::from_element(1, 1, 1.0);
+        Some(Inequality {
+            name: format!("{name} rule {}", j + 1),
+            sense: Sense::PositiveSemidefinite,
+            m: block(&[&[&d.p, &kx.transpose()], &[&kx, &one]]),
+        })
+    }
+
     /// Physical corrections F_j = s_u Y_j X^-1 T^-1.
     pub fn physical_gains(&self, d: &DdDecision) -> Option<[DMatrix<f64>; 2]> {
         self.base.physical_gains_of(&d.x, &d.y)
@@ -238,8 +323,8 @@ impl DelayDependent {
 }
 
 /// Gamma: the Wirtinger vectors [x - x_tau; x + x_tau - 2 nu_1; x_tau - x_h; x_tau + x_h - 2 nu_2]
-/// as rows of blocks over xi.
-fn gamma() -> DMatrix<f64> {
+/// as rows of blocks over xi (of dimension `dim`: psi, when there, does not enter).
+fn gamma(dim: usize) -> DMatrix<f64> {
     const ROWS: [[f64; 6]; 4] = [
         [1.0, 0.0, -1.0, 0.0, 0.0, 0.0],
         [1.0, 0.0, 1.0, 0.0, -2.0, 0.0],
@@ -247,7 +332,8 @@ fn gamma() -> DMatrix<f64> {
         [0.0, 0.0, 1.0, 1.0, 0.0, -2.0],
     ];
     let coarse = DMatrix::from_fn(4, 6, |r, c| ROWS[r][c]);
-    coarse.kronecker(&DMatrix::identity(N, N))
+    let g = coarse.kronecker(&DMatrix::identity(N, N));
+    g.resize_horizontally(dim, 0.0)
 }
 
 #[cfg(test)]
@@ -258,7 +344,64 @@ mod tests {
     fn route(eps: Option<f64>) -> DelayDependent {
         let p = Params::preset(Preset::Realistic);
         let base = Design::new(&p, DesignPlacement::Io, Some(80.0), 3.0);
-        DelayDependent { base, h: 2e-3, eps, lambda: 1e-3 }
+        DelayDependent { base, h: 2e-3, eps, lambda: 1e-3, saturation: Saturation::Excluded }
+    }
+
+    fn sector_route() -> DelayDependent {
+        DelayDependent { saturation: Saturation::Sector, ..route(None) }
+    }
+
+    fn wavy(n: usize) -> Vec<f64> {
+        (0..n).map(|k| (k as f64 * 0.37).sin()).collect()
+    }
+
+    #[test]
+    fn the_sector_route_reads_its_multipliers_before_the_objective() {
+        let r = sector_route();
+        assert_eq!(r.n_vars(), route(None).n_vars() + 1 + 2 * N);
+        let v: Vec<f64> = (0..r.n_vars()).map(|k| k as f64).collect();
+        let d = r.decision(&v);
+        let after_y = (r.n_vars() - 2 - 2 * N) as f64;
+        assert_eq!(
+            (d.w, d.z[0][0], d.z[1][N - 1]),
+            (after_y, after_y + 1.0, after_y + 2.0 * N as f64)
+        );
+        assert_eq!(d.t, (r.n_vars() - 1) as f64);
+        // Without a current limit there is nothing to saturate: the route is the linear one.
+        let mut unlimited = sector_route();
+        unlimited.base.imax = None;
+        assert_eq!(
+            unlimited.n_vars(),
+            DelayDependent { saturation: Saturation::Excluded, ..unlimited.clone() }.n_vars()
+        );
+    }
+
+    /// With no dead zone (W = 0, Z_j = 0) the sector bound is the linear one, bordered by
+    /// zeros; W and Z_j enter only psi's row, as -h B W, -lambda h B W, -Z_j' and -2W.
+    #[test]
+    fn the_sector_terms_border_the_linear_bound() {
+        let (lin, sec) = (route(None), sector_route());
+        let v_lin = wavy(lin.n_vars());
+        // The same decision with [W, Z_1, Z_2] = 0 put in before t.
+        let (head, t) = v_lin.split_at(lin.n_vars() - 1);
+        let v_sec: Vec<f64> = [head, &[0.0; 1 + 2 * N], t].concat();
+        let (p_lin, p_sec) =
+            (lin.phi(&lin.decision(&v_lin), 1, 0), sec.phi(&sec.decision(&v_sec), 1, 0));
+        assert_eq!(p_sec.shape(), (6 * N + 1, 6 * N + 1));
+        assert_eq!(p_sec.view((0, 0), (6 * N, 6 * N)), p_lin);
+        assert!(p_sec.row(6 * N).iter().all(|x| *x == 0.0));
+        let v = wavy(sec.n_vars());
+        let d = sec.decision(&v);
+        let p = sec.phi(&d, 1, 0);
+        let psi_col = p.column(6 * N);
+        let bw = &sec.base.b_s * (-d.w * sec.h);
+        for k in 0..N {
+            assert!((psi_col[k] - bw[k]).abs() < 1e-12);
+            assert!((psi_col[N + k] - bw[k] * sec.lambda).abs() < 1e-12);
+            assert!((psi_col[2 * N + k] + d.z[0][k]).abs() < 1e-12);
+        }
+        assert!((psi_col[6 * N] + 2.0 * d.w).abs() < 1e-12);
+        assert!(psi_col.rows(3 * N, 3 * N).iter().all(|x| *x == 0.0));
     }
 
     #[test]
@@ -274,7 +417,7 @@ mod tests {
 
     #[test]
     fn gamma_maps_xi_to_the_wirtinger_vectors() {
-        let g = gamma();
+        let g = gamma(6 * N);
         // xi with x = 1, x' = 0, x_tau = 2, x_h = 3, nu_1 = 4, nu_2 = 5 in every component.
         let xi = DMatrix::from_fn(6 * N, 1, |r, _| [1.0, 0.0, 2.0, 3.0, 4.0, 5.0][r / N]);
         let eta = &g * xi;

@@ -387,9 +387,8 @@ fn findings(w: &mut String, coverage: &[Option<Coverage>], o: &Outcome) {
     if coverage.iter().flatten().any(|c| c.max_delay.is_some()) {
         let _ = writeln!(
             w,
-            "\nA delay-dependent certificate covers a bounded delay only, and its law keeps more \
-             assist: the shipped one about a third of the reference PID's at 0.5 Hz \
-             (docs/results.md, claim 7)."
+            "\nA delay-dependent certificate covers a bounded delay only, and its law carries the \
+             boost it was certified with (the shipped one's assist: docs/results.md, claim 7)."
         );
     }
     let plant: Vec<&Row> = o.rows.iter().filter(|r| r.placement == "plant").collect();
