@@ -148,8 +148,6 @@ type Rechecked = (Vec<LmiCheck>, DMatrix<f64>, [DMatrix<f64>; 2]);
 /// A field of model matrices as stated, and as the design rebuilds them.
 type StatedMatrices<'a> = (&'static str, Vec<&'a Rows>, Vec<DMatrix<f64>>);
 
-/// A decision matrix must be symmetric: the inequalities are posed for symmetric X and Q,
-/// and an eigenvalue check of a non-symmetric one tests only its symmetric part.
 /// One 1 x 8 row per rule (Y_j, Z_j).
 fn rule_rows(v: &[Rows], what: &str, origin: &str) -> Result<[DMatrix<f64>; 2], RigError> {
     let row =
@@ -157,6 +155,8 @@ fn rule_rows(v: &[Rows], what: &str, origin: &str) -> Result<[DMatrix<f64>; 2], 
     Ok([row(0)?, row(1)?])
 }
 
+/// A decision matrix must be symmetric: the inequalities are posed for symmetric X and Q,
+/// and an eigenvalue check of a non-symmetric one tests only its symmetric part.
 fn symmetric(m: DMatrix<f64>, what: &str, origin: &str) -> Result<DMatrix<f64>, RigError> {
     let scale = m.amax().max(1e-300);
     if (&m - m.transpose()).amax() > 1e-12 * scale {
