@@ -503,8 +503,8 @@ fn a_delay_dependent_certificate_is_checked_from_its_matrices() {
 }
 
 /// The certified law with its boost carries a production assist (at least 2.5 times the
-/// driver's torque at 0.5 Hz, ten times Theorem 2's) and stays calm under a sawtooth
-/// measurement delay that, with the 1 kHz hold, reaches its 2 ms bound.
+/// driver's torque at 0.5 Hz, ten times Theorem 2's) and stays calm under a sawtooth and a
+/// random measurement delay that, with the 1 kHz hold, reach its 2 ms bound.
 #[test]
 fn the_delay_dependent_law_assists_and_holds_its_delay_bound() {
     let shipped = root().join("scenarios/cert_realistic_io_dd_2ms.json");
@@ -517,6 +517,10 @@ fn the_delay_dependent_law_assists_and_holds_its_delay_bound() {
     let m = metrics(&p, &tr, 0.5, 2.0);
     assert!(m.bounded && m.ripple_rms < 0.1, "{m:?}");
     assert!(m.assist_ratio >= 2.5, "{m:?}");
+    // A random delay within the same bound, as fast as the sawtooth's rise.
+    lc.meas_delay = DelayProfile::Random { max: 1e-3, eps: 0.9, seed: 7 };
+    let m = metrics(&p, &run_loop(&p, &lc, &mut pdc).unwrap(), 0.5, 2.0);
+    assert!(m.bounded && m.ripple_rms < 0.1 && m.assist_ratio >= 2.5, "{m:?}");
 }
 
 #[test]
