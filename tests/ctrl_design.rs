@@ -502,8 +502,8 @@ fn a_delay_dependent_certificate_is_checked_from_its_matrices() {
     assert!((pdc.update(&m, 1e-3) - want.clamp(-80.0, 80.0)).abs() < 1e-12);
 }
 
-/// The certified law with its boost carries a production assist (at least 2.5 times the
-/// driver's torque at 0.5 Hz, ten times Theorem 2's) and stays calm under a sawtooth and a
+/// The certified law with its boost carries a production assist (an assist ratio of at least
+/// 2.5 at 0.5 Hz, ten times Theorem 2's) and stays calm under a sawtooth and a
 /// random measurement delay that, with the 1 kHz hold, reach its 2 ms bound.
 #[test]
 fn the_delay_dependent_law_assists_and_holds_its_delay_bound() {
