@@ -35,7 +35,7 @@ pub enum Method {
     /// carry all of the law (u = -sum h_j F_j x).
     #[default]
     DelayIndependent,
-    /// (DD1)-(DD7): any delay in [0, h] (rate below eps, or any rate); the law is the boost
+    /// (DD1)-(DD8): any delay in [0, h] (rate below eps, or any rate); the law is the boost
     /// k_b T_sen plus the certified correction (u = k_b T_sen - sum h_j F_j x).
     DelayDependent,
 }
