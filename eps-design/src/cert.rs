@@ -236,7 +236,8 @@ impl Certificate {
             S: drows(&d.s),
             R: drows(&d.r),
             S12: drows(&d.s12),
-            sector: (route.saturation == Saturation::Sector && base.imax.is_some())
+            sector: route
+                .sector()
                 .then(|| SectorPart { W: d.w, Z: d.z.iter().map(drows).collect() }),
         });
         c

@@ -113,7 +113,8 @@ pub struct DdDecision {
 }
 
 impl DelayDependent {
-    fn sector(&self) -> bool {
+    /// The sector condition is posed: the law may saturate, and there is a limit to reach.
+    pub fn sector(&self) -> bool {
         self.saturation == Saturation::Sector && self.base.imax.is_some()
     }
 
