@@ -1,7 +1,8 @@
 //! Cost of the control laws per step and of the LMI synthesis.
 //! Baseline in the same run: one 1×8 by 8×1 product, the arithmetic core of a PDC rule; for
 //! the delay-dependent route's one design point (one lambda, the frontier's), Theorem 2's
-//! synthesis of the same preset and placement.
+//! synthesis of the same preset and placement, and the same point with the reciprocally
+//! convex slack.
 //!
 //! cargo bench --bench control
 
@@ -10,7 +11,7 @@ use ctrl_proc::law::{Boost, ControlLaw, Measurement, Pdc, Pid, PidGains};
 use ctrl_proc::lmi::synth::{synthesize, synthesize_dd};
 use ctrl_proc::sim::frontier::LAMBDA;
 use eps_design::fuzzy::{FuzzyModel, Membership};
-use eps_design::lmi::delay_dependent::{DelayDependent, Saturation};
+use eps_design::lmi::delay_dependent::{DelayDependent, Rcc, Saturation};
 use eps_design::lmi::design::{Design, DesignPlacement};
 use nalgebra::SMatrix;
 use plant_proc::model::State;
@@ -37,21 +38,25 @@ fn benches(c: &mut Criterion) {
         let design = Design::new(&Params::preset(preset), DesignPlacement::Io, Some(80.0), 3.0);
         g.bench_function(name, |b| b.iter(|| black_box(synthesize(&design).success())));
     }
-    // One design point of the delay-dependent route: four 48 x 48 blocks, the frontier's
-    // lambda, 2 ms fast-varying with boost 1 (feasible on the realistic preset).
+    // One design point of the delay-dependent route: the frontier's lambda, 2 ms fast-varying
+    // with boost 1 (feasible on the realistic preset), without the reciprocally convex slack
+    // (the default) and, as the baseline in the same run, with it.
     let realistic = Params::preset(Preset::Realistic);
     let kb = Boost::gain_for_ratio(&realistic, 1.0);
     let base = Design::new(&realistic, DesignPlacement::Io, Some(80.0), kb);
-    let route = DelayDependent {
-        base,
-        h: 2e-3,
-        eps: None,
-        lambda: LAMBDA,
-        saturation: Saturation::Excluded,
-    };
-    g.bench_function("dd_realistic_io_h2ms_fast_boost1", |b| {
-        b.iter(|| black_box(synthesize_dd(route.clone()).success()))
-    });
+    for (name, rcc) in
+        [("dd_realistic_io_h2ms_fast_boost1", Rcc::Zero), ("dd_same_full_rcc_slack", Rcc::Full)]
+    {
+        let route = DelayDependent {
+            base: base.clone(),
+            h: 2e-3,
+            eps: None,
+            lambda: LAMBDA,
+            saturation: Saturation::Excluded,
+            rcc,
+        };
+        g.bench_function(name, |b| b.iter(|| black_box(synthesize_dd(route.clone()).success())));
+    }
     g.finish();
 }
 

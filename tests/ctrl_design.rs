@@ -537,8 +537,16 @@ fn delay_dependent_synthesis_flags_are_checked_and_infeasible_is_exit_3() {
         )
     };
     for (args, needle) in [
-        (&["--h", "0.002"][..], "--h, --fast, --boost, --lambda and --saturation need --method"),
+        (
+            &["--h", "0.002"][..],
+            "--h, --fast, --boost, --lambda, --saturation and --rcc need --method",
+        ),
         (&["--saturation", "sector"][..], "need --method delay-dependent"),
+        (&["--rcc", "full"][..], "need --method delay-dependent"),
+        (
+            &["--method", "delay-dependent", "--h", "0.002", "--boost", "1", "--rcc", "some"][..],
+            "--rcc 'some': expected zero or full",
+        ),
         (
             &["--method", "delay-dependent", "--h", "0.002", "--boost", "1", "--saturation", "x"][..],
             "--saturation 'x': expected excluded or sector",

@@ -10,7 +10,7 @@ use ctrl_proc::sim::metrics::metrics;
 use ctrl_proc::sim::paper::{run_all, PaperSim};
 use ctrl_proc::sim::{run, LoopConfig};
 use eps_design::cert::Certificate;
-use eps_design::lmi::delay_dependent::Saturation;
+use eps_design::lmi::delay_dependent::{DelayDependent, Rcc, Saturation};
 use eps_design::lmi::design::{Design, DesignPlacement};
 use nalgebra::DMatrix;
 use plant_proc::cli::{flag_error, flag_value, OsArgs, ParamArgs};
@@ -103,6 +103,11 @@ struct SynthArgs {
     /// zone's sector condition is part of the certificate). Default: excluded.
     #[arg(long)]
     saturation: Option<String>,
+    /// Delay-dependent: the reciprocally convex combination's slack S_12: zero (each piece of
+    /// the integral bounded apart; five times faster, and on this plant the larger certified
+    /// h) or full (Park's free slack). Default: zero.
+    #[arg(long)]
+    rcc: Option<String>,
     /// Motor-current limit over the operating envelope (A).
     #[arg(long, default_value_t = rig_vocab::defaults::CURRENT_LIMIT_A)]
     imax: f64,
@@ -270,9 +275,10 @@ fn synth(a: SynthArgs) -> Result<(), RigError> {
                 || a.boost.is_some()
                 || a.lambda.is_some()
                 || a.saturation.is_some()
+                || a.rcc.is_some()
             {
                 return Err(RigError::usage(
-                    "--h, --fast, --boost, --lambda and --saturation need --method delay-dependent",
+                    "--h, --fast, --boost, --lambda, --saturation and --rcc need --method delay-dependent",
                 ));
             }
             let design = Design::new(&p, placement, imax, a.kb);
@@ -345,7 +351,9 @@ fn synth_delay_dependent(
             "--saturation sector needs a current limit (not --no-current-limit)",
         ));
     }
-    let s = synthesize_dd_search(&base, h, eps, &lambdas, saturation);
+    let rcc: Rcc = flag_value("rcc", a.rcc.as_deref().unwrap_or("zero"))?;
+    let route = DelayDependent { base, h, eps, lambda: lambdas[0], saturation, rcc };
+    let s = synthesize_dd_search(&route, &lambdas);
     Ok(s.certificate(&a.params.preset, p))
 }
 

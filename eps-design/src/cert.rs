@@ -5,7 +5,7 @@
 
 use crate::fuzzy::Membership;
 use crate::lmi::check::{check, check_all, LmiCheck};
-use crate::lmi::delay_dependent::{DdDecision, DelayDependent, Saturation};
+use crate::lmi::delay_dependent::{DdDecision, DelayDependent, Rcc, Saturation};
 use crate::lmi::design::{Decision, Design, DesignPlacement, ENVELOPE};
 use nalgebra::DMatrix;
 use plant_proc::model::linear::rows;
@@ -52,7 +52,8 @@ pub struct DelayDependentPart {
     pub P: Rows,
     pub S: Rows,
     pub R: Rows,
-    /// The reciprocally convex slack S_12 (16 x 16).
+    /// The reciprocally convex slack S_12 (16 x 16); all zero when synthesis left it out
+    /// (`--rcc zero`).
     pub S12: Rows,
     /// The sector condition's multipliers when the law may saturate (absent: the current
     /// limit is excluded from the certified region).
@@ -498,7 +499,9 @@ impl Certificate {
         }
         let saturation =
             if dd.sector.is_some() { Saturation::Sector } else { Saturation::Excluded };
-        Ok(DelayDependent { base, h: dd.h_s, eps: self.eps, lambda: dd.lambda, saturation })
+        // The slack's absence changes only how a solver's vector is read, not the inequalities.
+        let rcc = if dd.S12.iter().flatten().all(|v| *v == 0.0) { Rcc::Zero } else { Rcc::Full };
+        Ok(DelayDependent { base, h: dd.h_s, eps: self.eps, lambda: dd.lambda, saturation, rcc })
     }
 
     /// The gains as fixed-size rows.

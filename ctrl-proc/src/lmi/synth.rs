@@ -3,7 +3,7 @@
 use super::sdp::{Sdp, SdpResult};
 use eps_design::cert::{Certificate, SolverReport};
 use eps_design::lmi::check::{check, check_all, LmiCheck};
-use eps_design::lmi::delay_dependent::{DdDecision, DelayDependent, Saturation};
+use eps_design::lmi::delay_dependent::{DdDecision, DelayDependent};
 use eps_design::lmi::design::{to_psd, Decision, Design, N_VARS};
 use plant_proc::Params;
 
@@ -99,18 +99,13 @@ impl DdSynthesis {
 /// the realistic preset's designs are feasible, found by a sweep (docs/controller.md).
 pub const LAMBDAS: [f64; 4] = [0.03, 0.06, 0.1, 0.2];
 
-/// Solves the route for each lambda and keeps the feasible answer with the smallest
-/// correction (or, when none is feasible, the last one tried, for its report).
-pub fn synthesize_dd_search(
-    base: &Design,
-    h: f64,
-    eps: Option<f64>,
-    lambdas: &[f64],
-    saturation: Saturation,
-) -> DdSynthesis {
+/// Solves `route` at each lambda (its own lambda is not used) and keeps the feasible answer
+/// with the smallest correction (or, when none is feasible, the last one tried, for its
+/// report).
+pub fn synthesize_dd_search(route: &DelayDependent, lambdas: &[f64]) -> DdSynthesis {
     let mut best: Option<DdSynthesis> = None;
     for &lambda in lambdas {
-        let s = synthesize_dd(DelayDependent { base: base.clone(), h, eps, lambda, saturation });
+        let s = synthesize_dd(DelayDependent { lambda, ..route.clone() });
         let better = match &best {
             None => true,
             Some(b) => s.success() && (!b.success() || s.decision.t < b.decision.t),
@@ -141,7 +136,10 @@ pub fn synthesize_dd(route: DelayDependent) -> DdSynthesis {
 mod tests {
     use super::*;
     use crate::lmi::analysis::analyze;
-    use eps_design::lmi::design::DesignPlacement;
+    use eps_design::lmi::check::check_all;
+    use eps_design::lmi::delay_dependent::{Rcc, Saturation};
+    use eps_design::lmi::design::{to_psd, DesignPlacement};
+    use nalgebra::DMatrix;
     use plant_proc::Preset;
 
     #[test]
@@ -165,6 +163,67 @@ mod tests {
         let a = analyze(&d, &f);
         eprintln!("analysis {:?}", a);
         assert!(a.feasible);
+    }
+
+    /// The route applied to x' = -k x(t - tau(t)), a system whose delay margins are known:
+    /// k h < pi/2 for a constant delay (the Hayes bound), k h < 3/2 for any delay in [0, h]
+    /// (the 3/2 theorem: Myshkis; Yorke, J. Differential Equations 7, 1970). Placed as the
+    /// delayed coupling (A_i = 0, B = 0, A_d = -k).
+    fn delayed_integrator(k: f64, h: f64, eps: Option<f64>, rcc: Rcc) -> DelayDependent {
+        let mut base =
+            Design::new(&Params::preset(Preset::Realistic), DesignPlacement::Paper, None, 0.0);
+        let zero = DMatrix::zeros(1, 1);
+        base.a_s = [zero.clone(), zero.clone()];
+        base.a_d_s = DMatrix::from_element(1, 1, -k);
+        base.b_s = zero.clone();
+        base.f_ref_s = zero;
+        DelayDependent { base, h, eps, lambda: 1.0, saturation: Saturation::Excluded, rcc }
+    }
+
+    /// Whether (DD1)-(DD3) hold for `route` at some lambda of `lambdas`.
+    fn stable(route: &DelayDependent, lambdas: &[f64]) -> bool {
+        lambdas.iter().any(|&lambda| {
+            let r = DelayDependent { lambda, ..route.clone() };
+            let sdp = Sdp::new(r.n_vars(), |v| to_psd(r.stability_inequalities(&r.decision(v))));
+            let d = r.decision(&sdp.solve(200).v);
+            check_all(&r.stability_inequalities(&d)).iter().all(|c| c.satisfied)
+        })
+    }
+
+    /// The largest certified h of x' = -x(t - tau), by bisection on [lo, hi].
+    fn largest_h(eps: Option<f64>, rcc: Rcc, (mut lo, mut hi): (f64, f64)) -> f64 {
+        let lambdas = [0.25, 0.5, 1.0, 2.0, 4.0];
+        assert!(stable(&delayed_integrator(1.0, lo, eps, rcc), &lambdas), "certified at {lo}");
+        for _ in 0..12 {
+            let mid = 0.5 * (lo + hi);
+            if stable(&delayed_integrator(1.0, mid, eps, rcc), &lambdas) {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        lo
+    }
+
+    /// Measured: fast-varying k h = 1.22 without the slack and 1.33 with it (exact 1.5);
+    /// rate bound 0, 1.40 with either (a constant delay's exact margin is pi/2 = 1.571).
+    #[test]
+    fn the_route_certifies_below_the_exact_delay_margin_and_near_it() {
+        let mut fast = Vec::new();
+        for rcc in [Rcc::Zero, Rcc::Full] {
+            let any = largest_h(None, rcc, (0.1, 3.0));
+            let constant = largest_h(Some(0.0), rcc, (0.1, 3.0));
+            eprintln!("{rcc:?}: fast-varying k h = {any:.4}, rate bound 0: k h = {constant:.4}");
+            // Sound: below the exact margins. Useful: within a fifth of them.
+            assert!((1.2..1.5).contains(&any), "{rcc:?}: fast-varying {any}");
+            let half_pi = std::f64::consts::FRAC_PI_2;
+            assert!((0.8 * half_pi..half_pi).contains(&constant), "{rcc:?}: rate 0 {constant}");
+            // A rate bound only adds the Q term: it never certifies less.
+            assert!(constant >= any - 1e-3, "{rcc:?}: {constant} < {any}");
+            fast.push(any);
+        }
+        // The slack only adds freedom (exact arithmetic): on this small problem it shows.
+        assert!(fast[1] > fast[0] + 0.05, "{fast:?}");
     }
 
     #[test]

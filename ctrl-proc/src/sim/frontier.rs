@@ -15,7 +15,7 @@ use super::metrics::metrics;
 use crate::law::Pdc;
 use crate::lmi::synth::synthesize_dd;
 use eps_design::cert::Certificate;
-use eps_design::lmi::delay_dependent::{DelayDependent, Saturation};
+use eps_design::lmi::delay_dependent::{DelayDependent, Rcc, Saturation};
 use eps_design::lmi::design::{Design, DesignPlacement};
 use plant_proc::signals::DriverTorque;
 use plant_proc::Params;
@@ -73,6 +73,7 @@ pub fn certify(
         eps,
         lambda: LAMBDA,
         saturation: Saturation::Excluded,
+        rcc: Rcc::default(),
     });
     s.success().then(|| s.certificate(preset, p))
 }

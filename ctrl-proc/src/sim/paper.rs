@@ -9,7 +9,7 @@ use crate::lmi::synth::{synthesize, synthesize_dd};
 use crate::sim::frontier::LAMBDA;
 use eps_design::cert::Certificate;
 use eps_design::fuzzy::{FuzzyModel, Membership};
-use eps_design::lmi::delay_dependent::{DelayDependent, Saturation};
+use eps_design::lmi::delay_dependent::{DelayDependent, Rcc, Saturation};
 use eps_design::lmi::design::{Design, DesignPlacement};
 use plant_proc::signals::{DisturbanceSwitch, DriverTorque};
 use plant_proc::Params;
@@ -280,6 +280,7 @@ fn designs(
         eps: None,
         lambda: LAMBDA,
         saturation: cfg.dd_saturation,
+        rcc: Rcc::default(),
     });
     let dd_cert = dd.certificate(preset, p);
     let pdc_dd =

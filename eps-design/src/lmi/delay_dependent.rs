@@ -45,11 +45,12 @@ use super::design::{Design, DesignPlacement, Inequality, Sense};
 use super::matrix::{block, sym_from};
 use nalgebra::DMatrix;
 use plant_proc::model::eps::OMEGA_C;
-use plant_proc::model::N_STATES;
 use rig_vocab::SpecError;
 use serde::{Deserialize, Serialize};
 
-const N: usize = N_STATES;
+#[cfg(test)]
+const N: usize = plant_proc::model::N_STATES;
+#[cfg(test)]
 const SYM: usize = N * (N + 1) / 2;
 
 /// How the certificate treats the motor-current limit (module doc).
@@ -75,6 +76,34 @@ impl std::str::FromStr for Saturation {
     }
 }
 
+/// The reciprocally convex combination's slack S̄_12 in (DD2) (Park, Ko & Jeong 2011, Lemma 1).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Rcc {
+    /// S̄_12 = 0: each piece of the R integral keeps its own Wirtinger bound, weighted by 1
+    /// where the lemma gives 1/alpha >= 1. A special case of `Full`, so never less
+    /// conservative in exact arithmetic; but xi then splits into cliques of 24 where the slack
+    /// joins five blocks into one of 40, the solve is about five times faster, and on this
+    /// plant clarabel certifies with it where it stops short with the slack (docs/controller.md,
+    /// "The reciprocally convex slack").
+    #[default]
+    Zero,
+    /// Park's free slack S̄_12 (2n x 2n).
+    Full,
+}
+
+impl std::str::FromStr for Rcc {
+    type Err = SpecError;
+
+    fn from_str(s: &str) -> Result<Self, SpecError> {
+        match s {
+            "zero" => Ok(Self::Zero),
+            "full" => Ok(Self::Full),
+            _ => Err(SpecError::new("rcc", s, "expected zero or full")),
+        }
+    }
+}
+
 /// The design of the delay-dependent route: the model and scalings of [`Design`] (its `kb`
 /// is the boost gain k_b), the delay bound h and the rate bound.
 #[derive(Debug, Clone)]
@@ -88,6 +117,8 @@ pub struct DelayDependent {
     pub lambda: f64,
     /// How the current limit is treated; `Sector` needs the base design's limit.
     pub saturation: Saturation,
+    /// Whether the reciprocally convex slack S̄_12 is a decision variable.
+    pub rcc: Rcc,
 }
 
 /// The decision matrices of the delay-dependent route, scaled (x = T z, u = s_u v).
@@ -100,7 +131,7 @@ pub struct DdDecision {
     pub q: DMatrix<f64>,
     pub s: DMatrix<f64>,
     pub r: DMatrix<f64>,
-    /// The reciprocally convex slack S̄_12 (2n x 2n, full).
+    /// The reciprocally convex slack S̄_12 (2n x 2n, full; zero with [`Rcc::Zero`]).
     pub s12: DMatrix<f64>,
     /// Y_j = F_j X (scaled corrections).
     pub y: [DMatrix<f64>; 2],
@@ -118,35 +149,51 @@ impl DelayDependent {
         self.saturation == Saturation::Sector && self.base.imax.is_some()
     }
 
+    /// The state dimension n (eight for the EPS; the route's stability part holds for any).
+    pub fn n(&self) -> usize {
+        self.base.b_s.nrows()
+    }
+
     /// Number of scalar decision variables.
     pub fn n_vars(&self) -> usize {
-        let q = if self.eps.is_some() { SYM } else { 0 };
-        let sector = if self.sector() { 1 + 2 * N } else { 0 };
-        N * N + 3 * SYM + q + 4 * N * N + 2 * N + sector + 1
+        let n = self.n();
+        let sym = n * (n + 1) / 2;
+        let q = if self.eps.is_some() { sym } else { 0 };
+        let sector = if self.sector() { 1 + 2 * n } else { 0 };
+        let s12 = match self.rcc {
+            Rcc::Zero => 0,
+            Rcc::Full => 4 * n * n,
+        };
+        n * n + 3 * sym + q + s12 + 2 * n + sector + 1
     }
 
     /// The decision matrices from the solver's vector (the order [`Self::n_vars`] counts).
     pub fn decision(&self, v: &[f64]) -> DdDecision {
+        let n = self.n();
+        let sym = n * (n + 1) / 2;
         let mut at = 0;
         let mut take = |k: usize| {
             let s = &v[at..at + k];
             at += k;
             s
         };
-        let x = DMatrix::from_row_slice(N, N, take(N * N));
-        let p = sym_from(take(SYM), N);
-        let s = sym_from(take(SYM), N);
-        let r = sym_from(take(SYM), N);
-        let q = if self.eps.is_some() { sym_from(take(SYM), N) } else { DMatrix::zeros(N, N) };
-        let s12 = DMatrix::from_row_slice(2 * N, 2 * N, take(4 * N * N));
-        let y1 = DMatrix::from_row_slice(1, N, take(N));
-        let y2 = DMatrix::from_row_slice(1, N, take(N));
+        let x = DMatrix::from_row_slice(n, n, take(n * n));
+        let p = sym_from(take(sym), n);
+        let s = sym_from(take(sym), n);
+        let r = sym_from(take(sym), n);
+        let q = if self.eps.is_some() { sym_from(take(sym), n) } else { DMatrix::zeros(n, n) };
+        let s12 = match self.rcc {
+            Rcc::Zero => DMatrix::zeros(2 * n, 2 * n),
+            Rcc::Full => DMatrix::from_row_slice(2 * n, 2 * n, take(4 * n * n)),
+        };
+        let y1 = DMatrix::from_row_slice(1, n, take(n));
+        let y2 = DMatrix::from_row_slice(1, n, take(n));
         let (w, z) = if self.sector() {
             let w = take(1)[0];
-            let z1 = DMatrix::from_row_slice(1, N, take(N));
-            (w, [z1, DMatrix::from_row_slice(1, N, take(N))])
+            let z1 = DMatrix::from_row_slice(1, n, take(n));
+            (w, [z1, DMatrix::from_row_slice(1, n, take(n))])
         } else {
-            (0.0, [DMatrix::zeros(1, N), DMatrix::zeros(1, N)])
+            (0.0, [DMatrix::zeros(1, n), DMatrix::zeros(1, n)])
         };
         let t = take(1)[0];
         DdDecision { x, p, q, s, r, s12, y: [y1, y2], w, z, t }
@@ -176,10 +223,11 @@ impl DelayDependent {
         let (m, nd) = self.loop_matrices(d, i, j);
         let lam = self.lambda;
         let one_minus_eps = 1.0 - self.eps.unwrap_or(1.0);
-        let dim = 6 * N + usize::from(self.sector());
+        let n = self.n();
+        let dim = 6 * n + usize::from(self.sector());
         let mut phi = DMatrix::<f64>::zeros(dim, dim);
         let mut put = |r: usize, c: usize, blk: &DMatrix<f64>| {
-            let mut v = phi.view_mut((r * N, c * N), blk.shape());
+            let mut v = phi.view_mut((r * n, c * n), blk.shape());
             v += blk;
         };
         // Descriptor, P and the Q, S, R terms, upper blocks; symmetrised below.
@@ -210,13 +258,13 @@ impl DelayDependent {
             phi[(k, k)] *= 0.5;
         }
         // Minus Gamma' Psi Gamma: the Wirtinger terms of both pieces, combined.
-        let g = gamma(dim);
+        let g = gamma(n, dim);
         phi - g.transpose() * self.psi(d) * g
     }
 
     /// Psi = [R̃, S̄_12; S̄_12', R̃] with R̃ = diag(R̄, 3 R̄): (DD2) asks Psi >= 0.
     fn psi(&self, d: &DdDecision) -> DMatrix<f64> {
-        let z = DMatrix::<f64>::zeros(N, N);
+        let z = DMatrix::<f64>::zeros(self.n(), self.n());
         let r3 = &d.r * 3.0;
         let rt = block(&[&[&d.r, &z], &[&z, &r3]]);
         let s12t = d.s12.transpose();
@@ -231,8 +279,9 @@ impl DelayDependent {
         &d.p + &d.q + &d.s
     }
 
-    /// Every inequality of the route at `d`, in the sense the design writes it.
-    pub fn inequalities(&self, d: &DdDecision) -> Vec<Inequality> {
+    /// (DD1)-(DD3) at `d`: the closed loop is stable for every delay in [0, h], for whatever
+    /// system the base design holds (the EPS, or a test system whose delay margin is known).
+    pub fn stability_inequalities(&self, d: &DdDecision) -> Vec<Inequality> {
         let mut out = Vec::new();
         let pairs: &[(usize, usize)] = match self.base.placement {
             // A_ij is affine in (i, j) and the premises differ (delayed or not): every pair.
@@ -266,6 +315,14 @@ impl DelayDependent {
         if self.eps.is_some() {
             out.push(named("(DD3) Q >= 0", Sense::PositiveSemidefinite, d.q.clone()));
         }
+        out
+    }
+
+    /// Every inequality of the route at `d`, in the sense the design writes it: stability,
+    /// then the region it holds on, the current and the objective.
+    pub fn inequalities(&self, d: &DdDecision) -> Vec<Inequality> {
+        let named = |name: &str, sense, m| Inequality { name: name.into(), sense, m };
+        let mut out = self.stability_inequalities(d);
         let p0 = self.p0(d);
         out.push(named(
             "(DD4) envelope inside V <= 1 (X + X' - P0 - E >= 0)",
@@ -273,7 +330,7 @@ impl DelayDependent {
             &d.x + d.x.transpose() - &p0 - &self.base.envelope_s,
         ));
         let w = self.base.premise_max / self.base.scale[OMEGA_C];
-        let xc = DMatrix::from_fn(N, 1, |k, _| d.x[(OMEGA_C, k)]);
+        let xc = DMatrix::from_fn(self.n(), 1, |k, _| d.x[(OMEGA_C, k)]);
         let w2 = DMatrix::from_element(1, 1, w * w);
         out.push(named(
             &format!(
@@ -324,8 +381,9 @@ impl DelayDependent {
 }
 
 /// Gamma: the Wirtinger vectors [x - x_tau; x + x_tau - 2 nu_1; x_tau - x_h; x_tau + x_h - 2 nu_2]
-/// as rows of blocks over xi (of dimension `dim`: psi, when there, does not enter).
-fn gamma(dim: usize) -> DMatrix<f64> {
+/// as rows of blocks over xi (of dimension `dim`, for n states: psi, when there, does not
+/// enter).
+fn gamma(n: usize, dim: usize) -> DMatrix<f64> {
     const ROWS: [[f64; 6]; 4] = [
         [1.0, 0.0, -1.0, 0.0, 0.0, 0.0],
         [1.0, 0.0, 1.0, 0.0, -2.0, 0.0],
@@ -333,7 +391,7 @@ fn gamma(dim: usize) -> DMatrix<f64> {
         [0.0, 0.0, 1.0, 1.0, 0.0, -2.0],
     ];
     let coarse = DMatrix::from_fn(4, 6, |r, c| ROWS[r][c]);
-    let g = coarse.kronecker(&DMatrix::identity(N, N));
+    let g = coarse.kronecker(&DMatrix::identity(n, n));
     g.resize_horizontally(dim, 0.0)
 }
 
@@ -345,7 +403,14 @@ mod tests {
     fn route(eps: Option<f64>) -> DelayDependent {
         let p = Params::preset(Preset::Realistic);
         let base = Design::new(&p, DesignPlacement::Io, Some(80.0), 3.0);
-        DelayDependent { base, h: 2e-3, eps, lambda: 1e-3, saturation: Saturation::Excluded }
+        DelayDependent {
+            base,
+            h: 2e-3,
+            eps,
+            lambda: 1e-3,
+            saturation: Saturation::Excluded,
+            rcc: Rcc::Full,
+        }
     }
 
     fn sector_route() -> DelayDependent {
@@ -405,6 +470,24 @@ mod tests {
         assert!(psi_col.rows(3 * N, 3 * N).iter().all(|x| *x == 0.0));
     }
 
+    /// Without the slack the route is the full one at S̄_12 = 0, read from a shorter vector.
+    #[test]
+    fn the_zero_slack_is_the_full_route_at_s12_zero() {
+        let full = route(None);
+        let zero = DelayDependent { rcc: Rcc::Zero, ..full.clone() };
+        assert_eq!(zero.n_vars() + 4 * N * N, full.n_vars());
+        let v = wavy(zero.n_vars());
+        // X, P, S, R (no Q without a rate bound), then S̄_12.
+        let at = N * N + 3 * SYM;
+        let v_full: Vec<f64> = [&v[..at], &[0.0; 4 * N * N][..], &v[at..]].concat();
+        let (dz, df) = (zero.decision(&v), full.decision(&v_full));
+        assert!(dz.s12.iter().all(|x| *x == 0.0));
+        assert_eq!((dz.t, &dz.y), (df.t, &df.y));
+        for (i, j) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
+            assert_eq!(zero.phi(&dz, i, j), full.phi(&df, i, j));
+        }
+    }
+
     #[test]
     fn the_decision_vector_is_read_in_full() {
         for eps in [None, Some(0.5)] {
@@ -418,7 +501,7 @@ mod tests {
 
     #[test]
     fn gamma_maps_xi_to_the_wirtinger_vectors() {
-        let g = gamma(6 * N);
+        let g = gamma(N, 6 * N);
         // xi with x = 1, x' = 0, x_tau = 2, x_h = 3, nu_1 = 4, nu_2 = 5 in every component.
         let xi = DMatrix::from_fn(6 * N, 1, |r, _| [1.0, 0.0, 2.0, 3.0, 4.0, 5.0][r / N]);
         let eta = &g * xi;
