@@ -7,6 +7,7 @@ use ctrl_proc::lmi::analysis::analyze;
 use ctrl_proc::sim::metrics::metrics;
 use ctrl_proc::sim::{run as run_loop, LoopConfig};
 use eps_design::fuzzy::{FuzzyModel, Membership};
+use eps_design::lmi::delay_dependent::Saturation;
 use eps_design::lmi::design::{Design, DesignPlacement};
 use nalgebra::DMatrix;
 use plant_proc::model::State;
@@ -593,45 +594,53 @@ fn delay_dependent_synthesis_flags_are_checked_and_infeasible_is_exit_3() {
     assert!(!out.exists());
 }
 
-/// docs/results.md's frontier is what `ctrl-proc frontier` finds, checked on its row io,
-/// fast-varying, boost 2.5 by what the row claims rather than by rerunning its whole ladder
-/// (seven solves): the route certifies the row's h and refuses its "refused at" h, and the law
+/// docs/results.md's frontier tables are what `ctrl-proc frontier` finds, each checked on one
+/// row (io, fast-varying; boost 2.5 with the current limit excluded, boost 3 with the law
+/// saturating) by what the row claims rather than by rerunning its whole ladder (seven
+/// solves): the route certifies the row's h and refuses its "refused at" h, and the law
 /// certified at h gives the row's assist and stability losses (to one unit of their last
 /// digit), rendered by the frontier's own table. `frontier --only` with a row the grid does
 /// not have is a usage error.
 #[test]
-fn the_frontier_row_on_the_results_page_holds() {
+fn the_frontier_rows_on_the_results_page_hold() {
+    use ctrl_proc::sim::doc::{frontier_section, section};
     use ctrl_proc::sim::frontier::{certify, measure, table, FrontierRow};
-    let key = "| io | any (fast) | 2.5 |";
-    let row_of = |text: &str| -> Vec<String> {
-        let line = text.lines().find(|l| l.starts_with(key)).expect("the row");
-        line.split('|').map(|c| c.trim().to_string()).collect()
-    };
-    let was = row_of(&std::fs::read_to_string(root().join("docs/results.md")).unwrap());
-    // Columns: placement, rate, boost, h, refused at, refused below, assist, two losses.
-    let ms = |s: &str| s.parse::<f64>().unwrap() * 1e-3;
-    let (h, refused) = (ms(&was[4]), ms(&was[5]));
+    let page = std::fs::read_to_string(root().join("docs/results.md")).unwrap();
     let p = Params::preset(Preset::Realistic);
-    let (io, boost) = (DesignPlacement::Io, 2.5);
-    let cert = certify("realistic", &p, io, None, boost, h).expect("the page's h is certified");
-    assert!(certify("realistic", &p, io, None, boost, refused).is_none(), "{refused} s passes");
-    let mut row = FrontierRow {
-        placement: io,
-        eps: None,
-        boost,
-        h: Some(h),
-        h_refused: Some(refused),
-        refused_below: was[6].parse().unwrap(),
-        assist: Vec::new(),
-        loss_constant: None,
-        loss_saw: None,
-    };
-    measure(&p, &cert, &mut row).unwrap();
-    let now = row_of(&table(&[row]));
-    assert_eq!(was.len(), now.len(), "{was:?} vs {now:?}");
-    for (i, (a, b)) in was.iter().zip(&now).enumerate() {
-        let agree = a.split(" / ").zip(b.split(" / ")).all(|(x, y)| cells_agree(x, y));
-        assert!(agree, "column {i}: page {was:?} vs now {now:?}");
+    for (saturation, boost) in [(Saturation::Excluded, 2.5), (Saturation::Sector, 3.0)] {
+        let key = format!("| io | any (fast) | {boost} |");
+        let row_of = |text: &str| -> Vec<String> {
+            let line = text.lines().find(|l| l.starts_with(&key)).expect("the row");
+            line.split('|').map(|c| c.trim().to_string()).collect()
+        };
+        let heading = frontier_section(saturation)[0].0;
+        let was = row_of(section(&page, heading).expect("the frontier's section"));
+        // Columns: placement, rate, boost, h, refused at, refused below, assist, two losses.
+        let ms = |s: &str| s.parse::<f64>().unwrap() * 1e-3;
+        let (h, refused) = (ms(&was[4]), ms(&was[5]));
+        let cell = (DesignPlacement::Io, None, boost);
+        let cert = certify("realistic", &p, cell, saturation, h).expect("the page's h passes");
+        let again = certify("realistic", &p, cell, saturation, refused);
+        assert!(again.is_none(), "{saturation:?}: {refused} s passes");
+        let mut row = FrontierRow {
+            saturation,
+            placement: DesignPlacement::Io,
+            eps: None,
+            boost,
+            h: Some(h),
+            h_refused: Some(refused),
+            refused_below: was[6].parse().unwrap(),
+            assist: Vec::new(),
+            loss_constant: None,
+            loss_saw: None,
+        };
+        measure(&p, &cert, &mut row).unwrap();
+        let now = row_of(&table(&[row]));
+        assert_eq!(was.len(), now.len(), "{was:?} vs {now:?}");
+        for (i, (a, b)) in was.iter().zip(&now).enumerate() {
+            let agree = a.split(" / ").zip(b.split(" / ")).all(|(x, y)| cells_agree(x, y));
+            assert!(agree, "{saturation:?}, column {i}: page {was:?} vs now {now:?}");
+        }
     }
     let d = scratch("frontier_row");
     let o = run("ctrl-proc", &["frontier", "--only", "io:fast:9", "--out", d.to_str().unwrap()]);

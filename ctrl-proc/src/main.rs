@@ -61,6 +61,10 @@ struct FrontierArgs {
     /// Only the rows matching PLACEMENT:RATE:BOOST (RATE a number or fast), e.g. io:fast:2.5.
     #[arg(long)]
     only: Option<String>,
+    /// How the current limit enters the certificates, as synth's --saturation: excluded or
+    /// sector (a table of its own on the page).
+    #[arg(long, default_value = "excluded")]
+    saturation: String,
     /// Rewrite the page's frontier section (docs/results.md) and its figure from the run.
     #[arg(long)]
     doc: Option<PathBuf>,
@@ -486,6 +490,7 @@ fn paper_sim(a: PaperSimArgs) -> Result<(), RigError> {
 fn frontier(a: FrontierArgs) -> Result<(), RigError> {
     use ctrl_proc::sim::frontier::{assemble, grid, markdown, plot, row, FrontierRow};
     let p = Params::resolve(&a.preset, None, &[])?;
+    let saturation: Saturation = flag_value("saturation", &a.saturation)?;
     let label = |pl: DesignPlacement, eps: Option<f64>, boost: f64| {
         let pl = if pl == DesignPlacement::Io { "io" } else { "paper" };
         format!("{pl}:{}:{boost}", eps.map_or("fast".to_string(), |e| e.to_string()))
@@ -503,7 +508,7 @@ fn frontier(a: FrontierArgs) -> Result<(), RigError> {
     let mut rows = Vec::new();
     if a.merge.is_empty() {
         for (pl, eps, boost) in cells {
-            let r = row(&a.preset, &p, pl, eps, boost)?;
+            let r = row(&a.preset, &p, (pl, eps, boost), saturation)?;
             eprintln!("ctrl-proc: {} certified up to {:?} s", label(pl, eps, boost), r.h);
             rows.push(r);
         }
@@ -515,12 +520,19 @@ fn frontier(a: FrontierArgs) -> Result<(), RigError> {
         let part: Vec<FrontierRow> = serde_json::from_str(&text).map_err(|e| {
             RigError::usage(format!("--merge {}: not a frontier.json: {e}", file.display()))
         })?;
+        if part.iter().any(|r| r.saturation != saturation) {
+            return Err(RigError::usage(format!(
+                "--merge {}: rows of another --saturation than {}",
+                file.display(),
+                a.saturation
+            )));
+        }
         rows.extend(part);
     }
     let rows = assemble(rows);
     let io = |p: &Path, e: std::io::Error| RigError::usage(format!("--out {}: {e}", p.display()));
     std::fs::create_dir_all(&a.out).map_err(|e| io(&a.out, e))?;
-    let md = markdown(&a.preset, &rows);
+    let md = markdown(&a.preset, saturation, &rows);
     std::fs::write(a.out.join("frontier.md"), &md).map_err(|e| io(&a.out, e))?;
     let json = serde_json::to_string_pretty(&rows).map_err(|e| RigError::run(e.to_string()))?;
     std::fs::write(a.out.join("frontier.json"), json).map_err(|e| io(&a.out, e))?;
@@ -529,12 +541,17 @@ fn frontier(a: FrontierArgs) -> Result<(), RigError> {
     if let Some(page) = &a.doc {
         let io = |e: std::io::Error| RigError::usage(format!("--doc {}: {e}", page.display()));
         let text = std::fs::read_to_string(page).map_err(io)?;
-        let new = ctrl_proc::sim::doc::update_sections(&text, &md, &ctrl_proc::sim::doc::FRONTIER)
+        let section = ctrl_proc::sim::doc::frontier_section(saturation);
+        let new = ctrl_proc::sim::doc::update_sections(&text, &md, &section)
             .map_err(|e| RigError::usage(format!("--doc {}: {e}", page.display())))?;
         std::fs::write(page, new).map_err(io)?;
         let figures = page.parent().unwrap_or(Path::new(".")).join("figures");
         std::fs::create_dir_all(&figures).map_err(io)?;
-        std::fs::copy(a.out.join("frontier.png"), figures.join("frontier.png")).map_err(io)?;
+        let figure = match saturation {
+            Saturation::Excluded => "frontier.png",
+            Saturation::Sector => "frontier_sector.png",
+        };
+        std::fs::copy(a.out.join("frontier.png"), figures.join(figure)).map_err(io)?;
     }
     Ok(())
 }

@@ -2,6 +2,8 @@
 //! the commands' own output, so that the page cannot drift from what the binary prints (tests
 //! hold it).
 
+use eps_design::lmi::delay_dependent::Saturation;
+
 /// The sections of the page, by heading, and the generated results.md section each one is.
 pub const SECTIONS: [(&str, &str); 3] = [
     ("### Designs (from `paper-sim`)", "## Designs"),
@@ -17,9 +19,17 @@ pub fn section<'a>(text: &'a str, heading: &str) -> Option<&'a str> {
     Some(rest[..end.unwrap_or(rest.len())].trim_matches('\n'))
 }
 
-/// The page's section the frontier writes, and its own heading in frontier.md.
-pub const FRONTIER: [(&str, &str); 1] =
-    [("### Delay-dependent frontier (from `ctrl-proc frontier`)", "## Frontier")];
+/// The page's section the frontier writes for each way the current limit enters, and its own
+/// heading in frontier.md.
+pub fn frontier_section(saturation: Saturation) -> [(&'static str, &'static str); 1] {
+    let page = match saturation {
+        Saturation::Excluded => "### Delay-dependent frontier (from `ctrl-proc frontier`)",
+        Saturation::Sector => {
+            "### Delay-dependent frontier, saturating law (from `ctrl-proc frontier --saturation sector`)"
+        }
+    };
+    [(page, "## Frontier")]
+}
 
 /// `doc` with each of [`SECTIONS`] replaced by the generated section of `results`; an error
 /// names a heading that one of the two lacks.

@@ -38,6 +38,9 @@ pub const ASSIST_FREQS: [f64; 3] = [0.5, 2.0, 4.0];
 /// One row of the frontier.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct FrontierRow {
+    /// How the current limit enters the certificate (one table per choice).
+    #[serde(default)]
+    pub saturation: Saturation,
     pub placement: DesignPlacement,
     /// Rate bound; `None`: fast-varying.
     pub eps: Option<f64>,
@@ -60,9 +63,8 @@ pub struct FrontierRow {
 pub fn certify(
     preset: &str,
     p: &Params,
-    placement: DesignPlacement,
-    eps: Option<f64>,
-    boost: f64,
+    (placement, eps, boost): Cell,
+    saturation: Saturation,
     h: f64,
 ) -> Option<Certificate> {
     let kb = crate::law::Boost::gain_for_ratio(p, boost);
@@ -72,7 +74,7 @@ pub fn certify(
         h,
         eps,
         lambda: LAMBDA,
-        saturation: Saturation::Excluded,
+        saturation,
         rcc: Rcc::default(),
     });
     s.success().then(|| s.certificate(preset, p))
@@ -126,11 +128,11 @@ fn loss(
 pub fn row(
     preset: &str,
     p: &Params,
-    placement: DesignPlacement,
-    eps: Option<f64>,
-    boost: f64,
+    cell: Cell,
+    saturation: Saturation,
 ) -> Result<FrontierRow, RigError> {
-    let try_h = |h: f64| certify(preset, p, placement, eps, boost, h);
+    let (placement, eps, boost) = cell;
+    let try_h = |h: f64| certify(preset, p, cell, saturation, h);
     let mut best: Option<(f64, Certificate)> = None;
     let (mut refused, mut pending, mut refused_below) = (None, 0, 0);
     let mut h = H_START;
@@ -162,6 +164,7 @@ pub fn row(
         refused = Some(hi);
     }
     let mut out = FrontierRow {
+        saturation,
         placement,
         eps,
         boost,
@@ -227,8 +230,11 @@ pub fn table(rows: &[FrontierRow]) -> String {
     md
 }
 
-/// The frontier's grid: placement, rate bound, boost ratio.
-pub fn grid() -> Vec<(DesignPlacement, Option<f64>, f64)> {
+/// A cell of the grid: placement, rate bound (`None`: fast-varying), boost ratio.
+pub type Cell = (DesignPlacement, Option<f64>, f64);
+
+/// The frontier's grid.
+pub fn grid() -> Vec<Cell> {
     let mut out = Vec::new();
     for placement in [DesignPlacement::Io, DesignPlacement::Paper] {
         for eps in [Some(0.0), Some(0.5), None] {
@@ -240,10 +246,15 @@ pub fn grid() -> Vec<(DesignPlacement, Option<f64>, f64)> {
     out
 }
 
-/// frontier.md: the heading the page's section is generated from, and the table.
-pub fn markdown(preset: &str, rows: &[FrontierRow]) -> String {
+/// frontier.md: the heading the page's section is generated from, and the table of rows
+/// certified with `saturation`.
+pub fn markdown(preset: &str, saturation: Saturation, rows: &[FrontierRow]) -> String {
+    let limit = match saturation {
+        Saturation::Excluded => "80 A current limit",
+        Saturation::Sector => "80 A current limit, the law saturating there (sector condition)",
+    };
     format!(
-        "# Delay-dependent frontier\n\n## Frontier\n\nPreset {preset}, 80 A current limit, lambda = {LAMBDA}; h on a doubling ladder from {} ms, until two refusals in a row, then {BISECTIONS} bisections. Assist and stability loss: 2 N·m sine, 8 s at 1 kHz, the delay on the placement's path (io: measurement), calm = bounded with ripple below 0.5 N·m at 2 Hz; sawtooth rate 0.9.\n\n{}",
+        "# Delay-dependent frontier\n\n## Frontier\n\nPreset {preset}, {limit}, lambda = {LAMBDA}; h on a doubling ladder from {} ms, until two refusals in a row, then {BISECTIONS} bisections. Assist and stability loss: 2 N·m sine, 8 s at 1 kHz, the delay on the placement's path (io: measurement), calm = bounded with ripple below 0.5 N·m at 2 Hz; sawtooth rate 0.9.\n\n{}",
         H_START * 1e3,
         table(rows)
     )
