@@ -254,7 +254,7 @@ pub fn markdown(preset: &str, saturation: Saturation, rows: &[FrontierRow]) -> S
         Saturation::Sector => "80 A current limit, the law saturating there (sector condition)",
     };
     format!(
-        "# Delay-dependent frontier\n\n## Frontier\n\nPreset {preset}, {limit}, lambda = {LAMBDA}; h on a doubling ladder from {} ms, until two refusals in a row, then {BISECTIONS} bisections. Assist and stability loss: 2 N·m sine, 8 s at 1 kHz, the delay on the placement's path (io: measurement), calm = bounded with ripple below 0.5 N·m at 2 Hz; sawtooth rate 0.9.\n\n{}",
+        "# Delay-dependent frontier\n\n## Frontier\n\nPreset {preset}, {limit}, lambda = {LAMBDA}, no reciprocally convex slack (`--rcc zero`); h on a doubling ladder from {} ms, until two refusals in a row, then {BISECTIONS} bisections. Assist and stability loss: 2 N·m sine, 8 s at 1 kHz, the delay on the placement's path (io: measurement), calm = bounded with ripple below 0.5 N·m at 2 Hz; sawtooth rate 0.9.\n\n{}",
         H_START * 1e3,
         table(rows)
     )
