@@ -603,7 +603,7 @@ fn delay_dependent_synthesis_flags_are_checked_and_infeasible_is_exit_3() {
 /// not have is a usage error.
 #[test]
 fn the_frontier_rows_on_the_results_page_hold() {
-    use ctrl_proc::sim::doc::{frontier_section, section};
+    use ctrl_proc::sim::doc::{frontier_page, section};
     use ctrl_proc::sim::frontier::{certify, measure, table, FrontierRow};
     let page = std::fs::read_to_string(root().join("docs/results.md")).unwrap();
     let p = Params::preset(Preset::Realistic);
@@ -613,7 +613,7 @@ fn the_frontier_rows_on_the_results_page_hold() {
             let line = text.lines().find(|l| l.starts_with(&key)).expect("the row");
             line.split('|').map(|c| c.trim().to_string()).collect()
         };
-        let heading = frontier_section(saturation)[0].0;
+        let heading = frontier_page(saturation).section[0].0;
         let was = row_of(section(&page, heading).expect("the frontier's section"));
         // Columns: placement, rate, boost, h, refused at, refused below, assist, two losses.
         let ms = |s: &str| s.parse::<f64>().unwrap() * 1e-3;

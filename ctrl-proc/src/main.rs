@@ -541,17 +541,13 @@ fn frontier(a: FrontierArgs) -> Result<(), RigError> {
     if let Some(page) = &a.doc {
         let io = |e: std::io::Error| RigError::usage(format!("--doc {}: {e}", page.display()));
         let text = std::fs::read_to_string(page).map_err(io)?;
-        let section = ctrl_proc::sim::doc::frontier_section(saturation);
-        let new = ctrl_proc::sim::doc::update_sections(&text, &md, &section)
+        let place = ctrl_proc::sim::doc::frontier_page(saturation);
+        let new = ctrl_proc::sim::doc::update_sections(&text, &md, &place.section)
             .map_err(|e| RigError::usage(format!("--doc {}: {e}", page.display())))?;
         std::fs::write(page, new).map_err(io)?;
         let figures = page.parent().unwrap_or(Path::new(".")).join("figures");
         std::fs::create_dir_all(&figures).map_err(io)?;
-        let figure = match saturation {
-            Saturation::Excluded => "frontier.png",
-            Saturation::Sector => "frontier_sector.png",
-        };
-        std::fs::copy(a.out.join("frontier.png"), figures.join(figure)).map_err(io)?;
+        std::fs::copy(a.out.join("frontier.png"), figures.join(place.figure)).map_err(io)?;
     }
     Ok(())
 }

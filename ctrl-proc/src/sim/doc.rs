@@ -19,16 +19,25 @@ pub fn section<'a>(text: &'a str, heading: &str) -> Option<&'a str> {
     Some(rest[..end.unwrap_or(rest.len())].trim_matches('\n'))
 }
 
-/// The page's section the frontier writes for each way the current limit enters, and its own
-/// heading in frontier.md.
-pub fn frontier_section(saturation: Saturation) -> [(&'static str, &'static str); 1] {
-    let page = match saturation {
-        Saturation::Excluded => "### Delay-dependent frontier (from `ctrl-proc frontier`)",
-        Saturation::Sector => {
-            "### Delay-dependent frontier, saturating law (from `ctrl-proc frontier --saturation sector`)"
+/// Where on the page a frontier of one way the current limit enters goes: its section (the
+/// page's heading and frontier.md's) and its figure's file name in figures/.
+pub struct FrontierPage {
+    pub section: [(&'static str, &'static str); 1],
+    pub figure: &'static str,
+}
+
+/// The page's place for the frontier certified with `saturation`.
+pub fn frontier_page(saturation: Saturation) -> FrontierPage {
+    let (heading, figure) = match saturation {
+        Saturation::Excluded => {
+            ("### Delay-dependent frontier (from `ctrl-proc frontier`)", "frontier.png")
         }
+        Saturation::Sector => (
+            "### Delay-dependent frontier, saturating law (from `ctrl-proc frontier --saturation sector`)",
+            "frontier_sector.png",
+        ),
     };
-    [(page, "## Frontier")]
+    FrontierPage { section: [(heading, "## Frontier")], figure }
 }
 
 /// `doc` with each of [`SECTIONS`] replaced by the generated section of `results`; an error

@@ -48,11 +48,6 @@ use plant_proc::model::eps::OMEGA_C;
 use rig_vocab::SpecError;
 use serde::{Deserialize, Serialize};
 
-#[cfg(test)]
-const N: usize = plant_proc::model::N_STATES;
-#[cfg(test)]
-const SYM: usize = N * (N + 1) / 2;
-
 /// How the certificate treats the motor-current limit (module doc).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -399,6 +394,9 @@ fn gamma(n: usize, dim: usize) -> DMatrix<f64> {
 mod tests {
     use super::*;
     use plant_proc::{Params, Preset};
+
+    const N: usize = plant_proc::model::N_STATES;
+    const SYM: usize = N * (N + 1) / 2;
 
     fn route(eps: Option<f64>) -> DelayDependent {
         let p = Params::preset(Preset::Realistic);
