@@ -328,6 +328,110 @@ fn three_shards_merged_equal_the_whole_campaign() {
     let o = run("monitor", &["campaign", "--spec", spec_s, "--shard", "4/3"]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("--shard"), "{}", stderr(&o));
+
+    // A shard's files edited after it ran are refused: a verdict changed, a tau changed with
+    // the digest recomputed by hand, a real-time file cut to its header.
+    let merge_of = |dirs: &[String]| {
+        let to = d.join("tampered");
+        let mut args = vec!["campaign", "merge", "--out", to.to_str().unwrap()];
+        args.extend(dirs.iter().map(String::as_str));
+        let o = run("monitor", &args);
+        assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+        stderr(&o)
+    };
+    let copy_of = |k: usize, name: &str| {
+        let to = d.join(name);
+        std::fs::create_dir_all(&to).unwrap();
+        for f in ["runs.csv", "realtime.csv", "shard.json"] {
+            std::fs::copy(shard_dir(k).join(f), to.join(f)).unwrap();
+        }
+        let mut all = dirs.clone();
+        all.retain(|x| *x != shard_dir(k).display().to_string());
+        all.push(to.display().to_string());
+        (to, all)
+    };
+    let (edited, all) = copy_of(1, "edited");
+    let runs = std::fs::read_to_string(edited.join("runs.csv")).unwrap();
+    let flipped = runs.replacen("limit-cycle", "stable", 1);
+    std::fs::write(edited.join("runs.csv"), &flipped).unwrap();
+    let e = merge_of(&all);
+    assert!(e.contains("runs.csv: not the file the shard wrote"), "{e}");
+    let shifted = runs.replacen(",0.05,", ",0.04,", 1);
+    assert_ne!(shifted, runs);
+    std::fs::write(edited.join("runs.csv"), &shifted).unwrap();
+    let info = std::fs::read_to_string(edited.join("shard.json")).unwrap();
+    let mut info: serde_json::Value = serde_json::from_str(&info).unwrap();
+    let hex = sha256_hex(shifted.as_bytes());
+    info["digests"]["runs.csv"] = hex.into();
+    std::fs::write(edited.join("shard.json"), info.to_string()).unwrap();
+    let e = merge_of(&all);
+    assert!(e.contains("has a 'tau_s' that cell never had"), "{e}");
+}
+
+/// SHA-256 of `bytes`, hex, by the system's sha256sum: the test's digest is not the code's.
+fn sha256_hex(bytes: &[u8]) -> String {
+    use std::io::Write as _;
+    let mut c = std::process::Command::new("sha256sum")
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    c.stdin.take().unwrap().write_all(bytes).unwrap();
+    let o = c.wait_with_output().unwrap();
+    String::from_utf8(o.stdout).unwrap().split_whitespace().next().unwrap().to_string()
+}
+
+/// SIGTERM (how a batch scheduler ends a job at its time limit) in the middle of a campaign
+/// keeps the cells done: runs.csv, junit.xml and the report are written for them, marked
+/// interrupted, the cells running then are abandoned (no error row), and the exit code is 1.
+#[test]
+fn sigterm_keeps_the_cells_a_campaign_has_done() {
+    let d = scratch("campaign_sigterm");
+    let grid = "[grid]\ntau = [0.001, 0.002, 0.005, 0.01, 0.02, 0.05]\neps = [0.1, 0.5]\njump = true\nplacement = [\"measurement\"]\n";
+    let sp = write_spec(&d, &spec_text(grid, 1));
+    let out = d.join("out");
+    let mut c = std::process::Command::new(common::bin("monitor"))
+        .args(["campaign", "--spec", sp.to_str().unwrap(), "--jobs", "1", "--out"])
+        .arg(&out)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Some cells in (the worker's folder is made as it starts), and well before the end: the
+    // real-time recheck alone takes 4 s.
+    let t0 = std::time::Instant::now();
+    while !out.join("worker_0").exists() && t0.elapsed().as_secs() < 60 {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(1000));
+    let pid = c.id().to_string();
+    assert!(std::process::Command::new("kill").args(["-TERM", &pid]).status().unwrap().success());
+    let status = c.wait().unwrap();
+    let mut e = String::new();
+    std::io::Read::read_to_string(c.stderr.as_mut().unwrap(), &mut e).unwrap();
+    assert_eq!(status.code(), Some(1), "{e}");
+    let after = e.split("interrupted (Ctrl-C or SIGTERM) after ").nth(1).expect(&e);
+    let n: Vec<usize> = after.split(' ').take(3).filter_map(|w| w.parse().ok()).collect();
+    let (done, of) = (n[0], n[1]);
+    assert_eq!(of, 36 + 1, "36 lockstep cells and a real-time recheck: {e}");
+    assert!(done < of, "{e}");
+    let mut rows = Vec::new();
+    for f in ["runs.csv", "realtime.csv"] {
+        let mut r = csv::Reader::from_path(out.join(f)).unwrap();
+        // A file of no rows is empty, without even its header.
+        let Some(class) = r.headers().unwrap().iter().position(|x| x == "class") else {
+            continue;
+        };
+        for x in r.records() {
+            rows.push(x.unwrap()[class].to_string());
+        }
+    }
+    assert_eq!(rows.len(), done, "the rows kept are the cells the message counts");
+    assert!(rows.iter().all(|c| c != "error"), "an abandoned cell became an error row: {rows:?}");
+    let junit = std::fs::read_to_string(out.join("junit.xml")).unwrap();
+    assert!(junit.contains("name=\"campaign\"") && junit.contains("interrupted"), "{junit}");
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(report.contains(&format!("after {done} of {of} cells")), "{report}");
 }
 
 /// A mini grid (one delay bound, one rate and the jumps) with both controllers on another host (a `rig-bridge serve` agent in a

@@ -163,13 +163,34 @@ impl Check {
     }
 }
 
+/// A finished run judged again: why the run itself failed (from its summary.json) and each
+/// check's verdict. The run fails when either is not empty or not passed.
+#[derive(Debug, Clone)]
+pub struct FolderVerdict {
+    /// The run's own `failures`; a summary.json without them says nothing of how its run
+    /// ended, which is a failure too.
+    pub failures: Vec<String>,
+    pub results: Vec<CheckResult>,
+}
+
+/// The `failures` a summary.json records, or one failure when it records none (a summary
+/// from before they were recorded, or one written by hand, says nothing of its run's end).
+pub fn run_failures(summary: &Value) -> Vec<String> {
+    match summary.get("failures") {
+        Some(Value::Array(a)) => {
+            a.iter().map(|v| v.as_str().map_or_else(|| v.to_string(), str::to_string)).collect()
+        }
+        _ => vec!["summary.json does not say how the run ended (no 'failures')".into()],
+    }
+}
+
 /// Judges `checks` on a finished run (its folder or its summary.json); with `junit`, writes
 /// the verdicts there too. A check that names no figure is a usage error, as before a run.
 pub fn judge_folder(
     run: &std::path::Path,
     checks: &[String],
     junit_path: Option<&std::path::Path>,
-) -> Result<Vec<CheckResult>, rig_vocab::RigError> {
+) -> Result<FolderVerdict, rig_vocab::RigError> {
     use rig_vocab::RigError;
     let p = if run.is_dir() { run.join("summary.json") } else { run.to_path_buf() };
     let text = std::fs::read_to_string(&p)
@@ -182,20 +203,14 @@ pub fn judge_folder(
         let c = Check::parse(t, &shape).map_err(|e| RigError::usage(format!("--check {e}")))?;
         results.push(c.judge(&summary));
     }
+    let failures = run_failures(&summary);
     if let Some(j) = junit_path {
         let name = summary["scenario"].as_str().unwrap_or("run");
-        // A summary from before `failures` was recorded says nothing of its run's end.
-        let failures: Vec<String> = match summary.get("failures") {
-            Some(Value::Array(a)) => {
-                a.iter().map(|v| v.as_str().unwrap_or("?").to_string()).collect()
-            }
-            _ => vec!["summary.json does not say how the run ended (no 'failures')".into()],
-        };
         let wall_s = summary["wall_s"].as_f64().unwrap_or(0.0);
         crate::run::write_atomic(j, junit(name, &failures, &results, wall_s).as_bytes())
             .map_err(|e| RigError::run(format!("{}: {e}", j.display())))?;
     }
-    Ok(results)
+    Ok(FolderVerdict { failures, results })
 }
 
 /// The run as a JUnit report, which CI servers show as tests: a "run" case first, failing

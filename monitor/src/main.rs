@@ -55,7 +55,8 @@ enum Cmd {
         /// criteria").
         #[arg(long = "check", value_name = "CHECK")]
         checks: Vec<String>,
-        /// Replace the run folder when it holds an earlier run (default: refuse, exit 2).
+        /// Replace an earlier run in the run folder: only the files a run writes are removed,
+        /// and a folder that holds any other file is refused (default: refuse, exit 2).
         #[arg(long)]
         force: bool,
         /// Let `monitor swap --to` start any command line (default: only the controllers the
@@ -250,8 +251,14 @@ fn main() -> ExitCode {
         Cmd::Swap { instance, kill, to } => swap(&instance, kill, &to),
         Cmd::Compare { a, b, tols, plot } => compare(&a, &b, &tols, plot.as_deref()),
         Cmd::Check { run, checks, junit } => {
-            monitor::checks::judge_folder(&run, &checks, junit.as_deref())
-                .map(|r| report_checks(&r))
+            monitor::checks::judge_folder(&run, &checks, junit.as_deref()).map(|v| {
+                let checks = report_checks(&v.results);
+                if v.failures.is_empty() {
+                    return checks;
+                }
+                eprintln!("monitor: error: the run failed: {}", v.failures.join("; "));
+                ExitCode::from(1)
+            })
         }
         Cmd::Stop { instance } => {
             control(&instance, shm_schema::RigControl::bare(shm_schema::control::STOP))
@@ -380,6 +387,11 @@ fn campaign_done(
     out: &Path,
 ) -> Result<ExitCode, RigError> {
     let failed = o.rows.iter().filter(|r| r.class == "error").count();
+    if let Some(i) = o.interrupted {
+        println!("monitor: campaign: {} kept in {}", what, out.display());
+        eprintln!("monitor: error: the campaign was {}", monitor::campaign::interrupted_line(i));
+        return Ok(ExitCode::from(1));
+    }
     println!(
         "monitor: campaign of {} runs in {:.0} s ({} failed); {what} in {}",
         o.rows.len(),

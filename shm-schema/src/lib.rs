@@ -303,6 +303,21 @@ pub struct BridgeStamp {
     pub turn_ns: u64,
 }
 
+/// How much of the loop the monitor has read (monitor -> plant, `monitor/ack`): the samples
+/// and commands it has received since it joined the rig. A lockstep plant holds its next
+/// sample while the monitor is more than [`services::ACK_SLACK`] of either behind, so that
+/// the monitor's subscriber buffers never overflow however long it is descheduled: the record
+/// of a lockstep run is whole under any load (docs/protocol.md, "Back-pressure").
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend)]
+#[type_name("eps_hil::MonitorAck")]
+#[repr(C)]
+pub struct MonitorAck {
+    /// Samples received on `plant/sample`.
+    pub samples: u64,
+    /// Commands received on `ctrl/command` (from any publisher).
+    pub commands: u64,
+}
+
 /// The running monitor's answer to one [`SwapRequest`] (monitor -> `monitor swap`).
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[type_name("eps_hil::SwapReply")]
@@ -397,6 +412,7 @@ mod tests {
         assert_eq!((size_of::<SwapReply>(), align_of::<SwapReply>()), (256, 4));
         assert_eq!((size_of::<CellReset>(), align_of::<CellReset>()), (4096, 4));
         assert_eq!((size_of::<BridgeStamp>(), align_of::<BridgeStamp>()), (32, 8));
+        assert_eq!((size_of::<MonitorAck>(), align_of::<MonitorAck>()), (16, 8));
     }
 
     #[test]

@@ -26,6 +26,11 @@ pub struct Census {
 /// loses a sample at 10 kHz.
 pub const MONITOR_BUFFER: usize = 4096;
 
+/// How many samples or commands a lockstep plant lets the monitor fall behind before it holds
+/// its next sample ([`crate::MonitorAck`]): half the monitor's buffer, so that the buffer
+/// never overflows.
+pub const ACK_SLACK: u64 = MONITOR_BUFFER as u64 / 2;
+
 /// The environment variable that names another iceoryx2 config file for the rig.
 pub const CONFIG_ENV: &str = "EPS_HIL_ICEORYX2_CONFIG";
 
@@ -377,6 +382,22 @@ impl Rig {
             .enable_safe_overflow(true)
             .open_or_create()
             .map_err(|e| err("open rig/bridge", e))
+    }
+
+    /// `monitor/ack`: how far the monitor has read the loop ([`crate::MonitorAck`]). One
+    /// publisher (the monitor), up to 2 subscribers (the plant, a spare for an observer), a
+    /// history of 1 and a buffer of 1 with overflow: a reader sees the newest count only.
+    pub fn acks(&self) -> Result<PortFactory<Ipc, crate::MonitorAck, ()>, SchemaError> {
+        self.node
+            .service_builder(&self.name("monitor/ack")?)
+            .publish_subscribe::<crate::MonitorAck>()
+            .max_publishers(1)
+            .max_subscribers(2)
+            .history_size(1)
+            .subscriber_max_buffer_size(1)
+            .enable_safe_overflow(true)
+            .open_or_create()
+            .map_err(|e| err("open monitor/ack", e))
     }
 
     /// The iceoryx2 resources of this rig instance: its nodes (alive and dead) and services.

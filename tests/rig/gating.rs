@@ -54,6 +54,28 @@ fn pass_criteria_gate_the_run() {
     let o = run("monitor", &["check", "/nonexistent/run", "--check", "sample_gaps == 0"]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("/nonexistent/run: cannot read"), "{}", stderr(&o));
+
+    // A run that failed fails `monitor check` whatever its checks find: the exit code follows
+    // the run's `failures`, and a summary.json without them is a failure too.
+    let passing = summary(&out);
+    for (case, failures) in
+        [("failed", Some(serde_json::json!(["controller exited 1"]))), ("bare", None)]
+    {
+        let mut s = passing.clone();
+        match failures {
+            Some(f) => s["failures"] = f,
+            None => drop(s.as_object_mut().unwrap().remove("failures")),
+        }
+        let p = d.join(format!("{case}.json"));
+        std::fs::write(&p, serde_json::to_string(&s).unwrap()).unwrap();
+        let xml = d.join(format!("{case}.xml"));
+        let (p, x) = (p.to_str().unwrap(), xml.to_str().unwrap());
+        let o = run("monitor", &["check", p, "--check", "sample_gaps == 0", "--junit", x]);
+        assert_eq!(o.status.code(), Some(1), "{case}: {}", stderr(&o));
+        let e = stderr(&o);
+        assert!(e.contains("the run failed"), "{case}: {e}");
+        assert!(std::fs::read_to_string(&xml).unwrap().contains("failures=\"2\""), "{case}");
+    }
 }
 
 /// The shipped gate scenario (10 ms of measurement delay, lockstep) passes the certified PDC

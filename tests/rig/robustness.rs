@@ -202,6 +202,26 @@ fn a_run_folder_holding_an_earlier_run_is_refused_unless_forced() {
         "the earlier run's junit.xml survived --force: {junit}"
     );
     assert_eq!(summary(&out)["samples"], 201);
+
+    // --force removes only what a run writes: a folder that also holds the user's own file,
+    // or the scenario being run, is refused with both left in place.
+    let forced = |sc: &std::path::Path| {
+        let (sc, out) = (sc.to_str().unwrap(), out.to_str().unwrap());
+        run("monitor", &["run", "--scenario", sc, "--out", out, "--force"])
+    };
+    let mine = out.join("notes.txt");
+    std::fs::write(&mine, "mine").unwrap();
+    let o = forced(&sc);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("'notes.txt'"), "{}", stderr(&o));
+    assert_eq!(std::fs::read_to_string(&mine).unwrap(), "mine");
+    assert!(out.join("summary.json").exists(), "the earlier run was removed before the refusal");
+    std::fs::remove_file(&mine).unwrap();
+    let inside = out.join("scenario.toml");
+    std::fs::copy(&sc, &inside).unwrap();
+    let o = forced(&inside);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("'scenario.toml'") && inside.exists(), "{}", stderr(&o));
 }
 
 /// A run folder on a full disk (a 64 KiB tmpfs this test mounts, as root) fails the run (exit
@@ -265,4 +285,87 @@ fn a_start_on_a_live_instance_is_refused_naming_its_processes() {
     let e = stderr(&o);
     assert_eq!(o.status.code(), Some(2), "{e}");
     assert!(e.contains("is running already (plant alive)") && e.lines().count() == 1, "{e}");
+}
+
+/// A run that cannot start (here a squatter holds the one subscriber slot of monitor/swap)
+/// still leaves its verdict: summary.json says it did not complete and why, junit.xml's run
+/// case fails with it, and `monitor check` fails it whatever the checks find.
+#[test]
+fn a_failed_start_leaves_a_failing_verdict() {
+    let d = scratch("rig_failed_start");
+    let sc = scenario(&d, "failstart", "lockstep", 0.5, "sine:2:2", &pdc_controller());
+    let squatter = shm_schema::Rig::new(&instance_of(&sc), "squatter").unwrap();
+    let _held = squatter.swaps().unwrap().subscriber_builder().create().unwrap();
+    let out = d.join("run");
+    let o = monitor(&sc, &out);
+    assert_ne!(o.status.code(), Some(0), "{}", stderr(&o));
+    let s = summary(&out);
+    assert_eq!(s["completed"], false, "{s}");
+    let why = s["failures"][0].as_str().unwrap();
+    assert!(why.contains("did not start") && why.contains("monitor/swap"), "{why}");
+    let junit = std::fs::read_to_string(out.join("junit.xml")).unwrap();
+    assert!(junit.contains("failures=\"1\"") && junit.contains("did not start"), "{junit}");
+    let o = run("monitor", &["check", out.to_str().unwrap(), "--check", "sample_gaps == 0"]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+}
+
+/// Ctrl-C at a terminal (SIGINT to the monitor's whole process group) ends a real-time run
+/// with its final sample collected: the rig's processes are out of that group, the monitor
+/// asks the plant to stop, and the run folder holds a whole record of an interrupted run.
+#[test]
+fn ctrl_c_collects_the_final_sample() {
+    use std::os::unix::process::CommandExt as _;
+    let d = scratch("rig_ctrl_c");
+    let sc = scenario(&d, "ctrlc", "realtime", 30.0, "sine:2:2", &pdc_controller());
+    let instance = instance_of(&sc);
+    let out = d.join("run");
+    let mut group = Command::new(bin("monitor"));
+    group.process_group(0);
+    let mut mon = crate::common::rig::spawn_monitor_with(group, &sc, &out);
+    let t0 = std::time::Instant::now();
+    let rows = || std::fs::read_to_string(out.join("samples.csv")).map_or(0, |t| t.lines().count());
+    while (rig_processes(&instance).len() < 2 || rows() < 200) && t0.elapsed().as_secs() < 60 {
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    assert!(rows() >= 200, "the run never got going");
+    let pgid = format!("-{}", mon.id());
+    assert!(Command::new("kill").args(["-INT", "--", &pgid]).status().unwrap().success());
+    let status = mon.wait().unwrap();
+    assert_eq!(status.code(), Some(1));
+    let s = summary(&out);
+    assert_eq!((&s["interrupted"], &s["completed"]), (&true.into(), &true.into()), "{s}");
+    assert_eq!(s["failures"], serde_json::json!(["interrupted (Ctrl-C or SIGTERM)"]), "{s}");
+    assert_eq!((s["plant_exit"].as_i64(), s["controller_exit"].as_i64()), (Some(0), Some(0)));
+    assert_eq!(s["sample_gaps"], 0, "{s}");
+    let (_, samples) = read_csv(&out.join("samples.csv"));
+    assert_eq!(samples.len() as u64, s["samples"].as_u64().unwrap());
+}
+
+/// A lockstep monitor that is not scheduled for a while (here SIGSTOPped for half a second,
+/// hundreds of thousands of periods of an unheld loop) loses nothing: the plant holds its
+/// loop while the monitor is half its buffer behind, so every sample and command is recorded.
+#[test]
+fn a_stalled_monitor_loses_no_record_in_lockstep() {
+    let d = scratch("rig_stalled_monitor");
+    let sc = scenario(&d, "stalled", "lockstep", 120.0, "sine:2:2", &pdc_controller());
+    let out = d.join("run");
+    let mut mon = spawn_monitor(&sc, &out);
+    let t0 = std::time::Instant::now();
+    let rows = || std::fs::read_to_string(out.join("samples.csv")).map_or(0, |t| t.lines().count());
+    while rows() < 2000 && t0.elapsed().as_secs() < 60 {
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    let pid = mon.id().to_string();
+    for _ in 0..2 {
+        assert!(Command::new("kill").args(["-STOP", &pid]).status().unwrap().success());
+        std::thread::sleep(std::time::Duration::from_millis(500));
+        assert!(Command::new("kill").args(["-CONT", &pid]).status().unwrap().success());
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    }
+    let status = mon.wait().unwrap();
+    let s = summary(&out);
+    assert!(status.success(), "{s}");
+    assert_eq!(s["samples"], 120_001, "{s}");
+    let counts = (&s["sample_gaps"], &s["unrecorded_commands"], &s["command_gaps"]);
+    assert_eq!(counts, (&0.into(), &0.into(), &0.into()), "{s}");
 }

@@ -4,6 +4,7 @@
 use super::spec::Spec;
 use crate::scenario::{Controller, Scenario};
 use eps_design::cert::Certificate;
+use plant_proc::{Params, Preset};
 use rig_vocab::{DelayProfile, Mode, Placement, RigError};
 use std::path::Path;
 
@@ -13,11 +14,14 @@ pub fn placements(s: &str) -> Option<Vec<Placement>> {
     v.filter(|v| !v.is_empty())
 }
 
-/// The region a certificate covers: delays at these placements whose total rises at most
-/// `eps` (infinite: any rate), of any bound (Theorem 2 is delay-independent) or, for a
-/// delay-dependent certificate, at most `max_delay` with the zero-order hold's period in it.
+/// The region a certificate covers: the plant it was designed for (its parameters), delays at
+/// these placements whose total rises at most `eps` (infinite: any rate), of any bound
+/// (Theorem 2 is delay-independent) or, for a delay-dependent certificate, at most
+/// `max_delay` with the zero-order hold's period in it.
 #[derive(Debug, Clone)]
 pub struct Coverage {
+    /// The plant the certificate is about: a cell of any other plant is not certified.
+    pub plant: Params,
     pub placements: Vec<Placement>,
     pub eps: f64,
     pub max_delay: Option<f64>,
@@ -33,6 +37,7 @@ impl Coverage {
         // Io: u = -F x(t - tau), a delay on either path, or the sum of both.
         let placements = c.placement.covers().to_vec();
         Ok(Self {
+            plant: c.parameters(&path.display().to_string())?,
             placements,
             eps: c.eps.unwrap_or(f64::INFINITY),
             max_delay: c.max_delay(),
@@ -41,11 +46,15 @@ impl Coverage {
         })
     }
 
-    /// Whether a cell with this profile on these placements lies in the certified region:
-    /// every delayed path is one the design modelled, the loop's total delay rises no faster
-    /// than eps (two io paths with the same profile add their rates), and, under a
-    /// delay-dependent certificate, it stays at most h with the hold's period added.
-    pub fn covers(&self, at: &[Placement], profile: &DelayProfile) -> bool {
+    /// Whether a cell of this plant with this profile on these placements lies in the
+    /// certified region: the plant is the certificate's, parameter for parameter, every
+    /// delayed path is one the design modelled, the loop's total delay rises no faster than
+    /// eps (two io paths with the same profile add their rates), and, under a delay-dependent
+    /// certificate, it stays at most h with the hold's period added.
+    pub fn covers(&self, plant: &Params, at: &[Placement], profile: &DelayProfile) -> bool {
+        if *plant != self.plant {
+            return false;
+        }
         let io = at.iter().filter(|p| **p != Placement::Plant).count();
         let all_modelled = at.iter().all(|p| self.placements.contains(p));
         let n = if self.placements.contains(&Placement::Plant) { at.len() } else { io };
@@ -131,6 +140,8 @@ pub fn cells(spec: &Spec, coverage: &[Option<Coverage>]) -> Vec<Cell> {
         for placement in &g.placement {
             for &freq in &g.freq_hz {
                 for preset in &g.preset {
+                    // The spec's presets are checked when it is read.
+                    let plant = Preset::from_name(preset).ok().map(Params::preset);
                     for &tau in &g.tau {
                         for &(kind, eps) in &columns {
                             let id = out.len();
@@ -143,7 +154,9 @@ pub fn cells(spec: &Spec, coverage: &[Option<Coverage>]) -> Vec<Cell> {
                                 _ => DelayProfile::Saw { max: tau, eps },
                             };
                             let at = placements(placement).unwrap_or_default();
-                            let certified = coverage[ci].as_ref().map(|c| c.covers(&at, &profile));
+                            let certified = coverage[ci].as_ref().map(|c| {
+                                plant.as_ref().is_some_and(|p| c.covers(p, &at, &profile))
+                            });
                             out.push(Cell {
                                 id,
                                 controller: ci,
@@ -170,7 +183,9 @@ mod tests {
 
     #[test]
     fn io_coverage_adds_the_rates_of_both_paths_and_excludes_the_plant() {
+        let realistic = Params::preset(Preset::Realistic);
         let c = Coverage {
+            plant: realistic.clone(),
             placements: vec![Placement::Measurement, Placement::Command],
             eps: 0.5,
             max_delay: None,
@@ -178,20 +193,25 @@ mod tests {
             file: String::new(),
         };
         let saw = |eps| DelayProfile::Saw { max: 0.01, eps };
-        assert!(c.covers(&[Placement::Measurement], &saw(0.5)));
-        assert!(!c.covers(&[Placement::Measurement], &saw(0.9)));
-        assert!(!c.covers(&[Placement::Plant], &saw(0.1)));
-        assert!(!c.covers(&[Placement::Measurement, Placement::Command], &saw(0.5)));
-        assert!(c.covers(&[Placement::Measurement, Placement::Command], &saw(0.25)));
+        assert!(c.covers(&realistic, &[Placement::Measurement], &saw(0.5)));
+        assert!(!c.covers(&realistic, &[Placement::Measurement], &saw(0.9)));
+        assert!(!c.covers(&realistic, &[Placement::Plant], &saw(0.1)));
+        assert!(!c.covers(&realistic, &[Placement::Measurement, Placement::Command], &saw(0.5)));
+        assert!(c.covers(&realistic, &[Placement::Measurement, Placement::Command], &saw(0.25)));
         let jump = DelayProfile::Jump { max: 0.01, period: 0.1 };
-        assert!(!c.covers(&[Placement::Command], &jump));
+        assert!(!c.covers(&realistic, &[Placement::Command], &jump));
         assert_eq!(placements("measurement+command").map(|v| v.len()), Some(2));
+        // A cell of another plant is outside whatever its delays are.
+        let paper = Params::preset(Preset::Paper);
+        assert!(!c.covers(&paper, &[Placement::Measurement], &saw(0.5)));
         assert!(placements("plant+wheel").is_none());
     }
 
     #[test]
     fn a_delay_dependent_coverage_bounds_the_delay_with_the_hold_in_it() {
+        let realistic = Params::preset(Preset::Realistic);
         let c = Coverage {
+            plant: realistic.clone(),
             placements: vec![Placement::Measurement, Placement::Command],
             eps: f64::INFINITY,
             max_delay: Some(5e-3),
@@ -199,10 +219,13 @@ mod tests {
             file: String::new(),
         };
         let jump = |max| DelayProfile::Jump { max, period: 0.1 };
-        assert!(c.covers(&[Placement::Measurement], &jump(4e-3)), "4 ms + 1 ms of hold");
-        assert!(!c.covers(&[Placement::Measurement], &jump(4.5e-3)));
-        assert!(!c.covers(&[Placement::Measurement, Placement::Command], &jump(3e-3)));
-        assert!(c.covers(&[Placement::Measurement, Placement::Command], &jump(2e-3)));
-        assert!(!c.covers(&[Placement::Plant], &jump(1e-3)));
+        assert!(
+            c.covers(&realistic, &[Placement::Measurement], &jump(4e-3)),
+            "4 ms + 1 ms of hold"
+        );
+        assert!(!c.covers(&realistic, &[Placement::Measurement], &jump(4.5e-3)));
+        assert!(!c.covers(&realistic, &[Placement::Measurement, Placement::Command], &jump(3e-3)));
+        assert!(c.covers(&realistic, &[Placement::Measurement, Placement::Command], &jump(2e-3)));
+        assert!(!c.covers(&realistic, &[Placement::Plant], &jump(1e-3)));
     }
 }

@@ -182,6 +182,45 @@ pub struct ShardInfo {
     pub spec_text: String,
     pub cells: usize,
     pub wall_s: f64,
+    /// The SHA-256 of each file the shard wrote (runs.csv, realtime.csv), hex: a merge
+    /// refuses a file that is not what the shard wrote.
+    #[serde(default)]
+    pub digests: std::collections::BTreeMap<String, String>,
+    /// Set when the shard was interrupted: its rows are not its slice, and merge refuses it.
+    #[serde(default)]
+    pub interrupted: Option<Interrupted>,
+}
+
+/// The files of a shard that merge reads, each with its digest in shard.json.
+const SHARD_FILES: [&str; 2] = ["runs.csv", "realtime.csv"];
+
+/// SHA-256 of a file, hex.
+fn digest(path: &Path) -> Result<String, RigError> {
+    use sha2::Digest as _;
+    let bytes =
+        std::fs::read(path).map_err(|e| RigError::usage(format!("{}: {e}", path.display())))?;
+    Ok(sha2::Sha256::digest(&bytes).iter().map(|b| format!("{b:02x}")).collect())
+}
+
+/// The first field in which a row read back differs from what its cell would have written
+/// (the cell's identity: what ran, not what was found), or None.
+fn row_mismatch(row: &Row, cell: &Cell, spec: &Spec, mode: Mode) -> Option<&'static str> {
+    let e = Row::new(cell, spec, mode, &Err(RigError::run("")), 0.0);
+    let same = |a: f64, b: f64| a == b || (a.is_nan() && b.is_nan());
+    [
+        ("controller", row.controller == e.controller),
+        ("placement", row.placement == e.placement),
+        ("profile", row.profile == e.profile),
+        ("tau_s", same(row.tau_s, e.tau_s)),
+        ("eps", same(row.eps, e.eps)),
+        ("freq_hz", same(row.freq_hz, e.freq_hz)),
+        ("preset", row.preset == e.preset),
+        ("mode", row.mode == e.mode),
+        ("certified", row.certified == e.certified),
+    ]
+    .into_iter()
+    .find(|(_, ok)| !ok)
+    .map(|(f, _)| f)
 }
 
 /// A campaign before any run: its spec, its certificates' coverage and its cells.
@@ -227,6 +266,18 @@ pub struct Outcome {
     pub rows: Vec<Row>,
     pub realtime: Vec<(Row, Row)>,
     pub wall_s: f64,
+    /// Ctrl-C or SIGTERM ended the campaign: `rows` are the cells done before it (the cells
+    /// running then were abandoned), of `cells` in all.
+    pub interrupted: Option<Interrupted>,
+}
+
+/// How far an interrupted campaign got.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
+pub struct Interrupted {
+    /// Cells whose rows were kept.
+    pub done: usize,
+    /// Cells this run (or shard) was to run.
+    pub of: usize,
 }
 
 /// How the cells of one mode run: on `jobs` campaign workers, each a rig reset from cell to
@@ -272,6 +323,11 @@ impl Batch<'_> {
                         }
                         let t0 = Instant::now();
                         let r = self.cell(cell, worker.as_mut());
+                        if crate::run::interrupted() {
+                            // Abandoned: an interrupted cell's row would be a failure it
+                            // never had.
+                            break;
+                        }
                         let row =
                             Row::new(cell, self.spec, self.mode, &r, t0.elapsed().as_secs_f64());
                         if let Ok(mut v) = rows.lock() {
@@ -337,6 +393,13 @@ pub fn junit(name: &str, o: &Outcome) -> String {
     use quick_junit::{NonSuccessKind, Report, TestCase, TestCaseStatus, TestSuite};
     let mut suite = TestSuite::new(name);
     suite.set_time(std::time::Duration::from_secs_f64(o.wall_s.max(0.0)));
+    if let Some(i) = o.interrupted {
+        let mut st = TestCaseStatus::non_success(NonSuccessKind::Failure);
+        st.set_message(interrupted_line(i));
+        let mut case = TestCase::new("campaign", st);
+        case.set_classname(name);
+        suite.add_test_case(case);
+    }
     let rt = o.realtime.iter().map(|(_, r)| r);
     for r in o.rows.iter().chain(rt) {
         let status = match cell_failure(r) {
@@ -362,11 +425,23 @@ pub fn junit(name: &str, o: &Outcome) -> String {
     report.to_string().unwrap_or_default()
 }
 
+/// What an interrupted campaign says of itself (report, junit.xml, the command's error).
+pub fn interrupted_line(i: Interrupted) -> String {
+    format!(
+        "interrupted (Ctrl-C or SIGTERM) after {} of {} cells; the cells running then were \
+         abandoned, the rest never ran",
+        i.done, i.of
+    )
+}
+
 /// Runs the campaign of `spec_path`, whole or the slice `opts.shard`.
 pub fn run(spec_path: &Path, opts: &Options) -> Result<Outcome, RigError> {
     let plan = Plan::load(spec_path)?;
     std::fs::create_dir_all(&opts.out)
         .map_err(|e| RigError::usage(format!("--out {}: {e}", opts.out.display())))?;
+    // Before any worker starts: SIGTERM is how a batch scheduler ends a job at its limit, and
+    // the cells done by then are kept.
+    crate::run::catch_signals();
     let jobs = jobs(&plan.spec, opts);
     let mine: Vec<Cell> = plan
         .cells
@@ -403,22 +478,27 @@ pub fn run(spec_path: &Path, opts: &Options) -> Result<Outcome, RigError> {
     );
     // On a rig of their own each: a real-time recheck runs as `monitor run` would run it.
     let realtime = Batch { mode: Mode::Realtime, jobs: 1, rigs: Rigs::PerCell, ..lockstep };
-    let rt = realtime.run(&picked, &rbar);
+    let rt = if crate::run::interrupted() { Vec::new() } else { realtime.run(&picked, &rbar) };
     rbar.finish();
-    if crate::run::interrupted() {
-        return Err(RigError::run("campaign interrupted"));
-    }
-    let outcome = Outcome { realtime: pair(&rows, rt), rows, wall_s };
+    let interrupted = crate::run::interrupted()
+        .then_some(Interrupted { done: rows.len() + rt.len(), of: mine.len() + picked.len() });
+    let outcome = Outcome { realtime: pair(&rows, rt), rows, wall_s, interrupted };
     match opts.shard {
         Some(shard) => {
+            write_rows(&opts.out, &outcome)?;
+            let digests = SHARD_FILES
+                .iter()
+                .map(|f| Ok((f.to_string(), digest(&opts.out.join(f))?)))
+                .collect::<Result<_, RigError>>()?;
             let info = ShardInfo {
                 shard,
                 spec_path: std::fs::canonicalize(spec_path).unwrap_or(spec_path.into()),
                 spec_text: std::fs::read_to_string(spec_path).unwrap_or_default(),
                 cells: plan.cells.len(),
                 wall_s,
+                digests,
+                interrupted: outcome.interrupted,
             };
-            write_rows(&opts.out, &outcome)?;
             let p = opts.out.join("shard.json");
             let text = serde_json::to_string_pretty(&info).unwrap_or_default();
             crate::run::write_atomic(&p, text.as_bytes())
@@ -489,6 +569,57 @@ fn finish(plan: &Plan, o: &Outcome, opts: &Options, jobs: usize) -> Result<(), R
     report::write(&plan.spec, &plan.coverage, o, opts, jobs)
 }
 
+/// A shard's rows and real-time rows, each checked: the files are the ones the shard wrote
+/// (their digests), the shard was not interrupted, and every row is a cell of its slice as
+/// that cell would have written it.
+fn read_shard(d: &Path, info: &ShardInfo, plan: &Plan) -> Result<(Vec<Row>, Vec<Row>), RigError> {
+    if let Some(i) = info.interrupted {
+        return Err(RigError::usage(format!(
+            "{}: the shard was {}: run it again",
+            d.display(),
+            interrupted_line(i)
+        )));
+    }
+    for f in SHARD_FILES {
+        let p = d.join(f);
+        let want = info.digests.get(f).ok_or_else(|| {
+            RigError::usage(format!("{}: shard.json records no digest of {f}", d.display()))
+        })?;
+        if digest(&p)? != *want {
+            return Err(RigError::usage(format!(
+                "{}: not the file the shard wrote (its SHA-256 differs from shard.json's)",
+                p.display()
+            )));
+        }
+    }
+    let check = |f: &str, rows: Vec<Row>, mode: Mode| -> Result<Vec<Row>, RigError> {
+        for r in &rows {
+            let p = d.join(f);
+            let cell =
+                plan.cells.get(r.id).filter(|_| info.shard.holds(r.id)).ok_or_else(|| {
+                    RigError::usage(format!(
+                        "{}: row of cell {}, which is not in shard {}/{}",
+                        p.display(),
+                        r.id,
+                        info.shard.k,
+                        info.shard.n
+                    ))
+                })?;
+            if let Some(field) = row_mismatch(r, cell, &plan.spec, mode) {
+                return Err(RigError::usage(format!(
+                    "{}: the row of cell {} has a '{field}' that cell never had",
+                    p.display(),
+                    r.id
+                )));
+            }
+        }
+        Ok(rows)
+    };
+    let rows = check("runs.csv", read_csv(&d.join("runs.csv"))?, Mode::Lockstep)?;
+    let rt = check("realtime.csv", read_csv(&d.join("realtime.csv"))?, Mode::Realtime)?;
+    Ok((rows, rt))
+}
+
 fn read_csv(path: &Path) -> Result<Vec<Row>, RigError> {
     let err = |e: &dyn std::fmt::Display| RigError::usage(format!("{}: {e}", path.display()));
     let mut r = csv::Reader::from_path(path).map_err(|e| err(&e))?;
@@ -544,12 +675,20 @@ pub fn merge(dirs: &[PathBuf], spec: Option<&Path>, opts: &Options) -> Result<Ou
     let plan = Plan::load(&spec_path)?;
     let mut rows = Vec::new();
     let mut rt = Vec::new();
-    for d in dirs {
-        rows.extend(read_csv(&d.join("runs.csv"))?);
-        rt.extend(read_csv(&d.join("realtime.csv"))?);
+    for (d, info) in dirs.iter().zip(&infos) {
+        let (mine, theirs) = read_shard(d, info, &plan)?;
+        rows.extend(mine);
+        rt.extend(theirs);
     }
     rows.sort_by_key(|r| r.id);
     rt.sort_by_key(|r| r.id);
+    let picks: Vec<usize> = plan.realtime_picks().iter().map(|c| c.id).collect();
+    let rt_ids: Vec<usize> = rt.iter().map(|r| r.id).collect();
+    if rt_ids != picks {
+        return Err(RigError::usage(format!(
+            "merge: the shards' real-time rechecks are cells {rt_ids:?}, the spec picks {picks:?}"
+        )));
+    }
     let ids: Vec<usize> = rows.iter().map(|r| r.id).collect();
     let expected: Vec<usize> = plan.cells.iter().map(|c| c.id).collect();
     if ids != expected {
@@ -562,7 +701,7 @@ pub fn merge(dirs: &[PathBuf], spec: Option<&Path>, opts: &Options) -> Result<Ou
     std::fs::create_dir_all(&opts.out)
         .map_err(|e| RigError::usage(format!("--out {}: {e}", opts.out.display())))?;
     let wall_s = infos.iter().map(|i| i.wall_s).fold(0.0, f64::max);
-    let outcome = Outcome { realtime: pair(&rows, rt), rows, wall_s };
+    let outcome = Outcome { realtime: pair(&rows, rt), rows, wall_s, interrupted: None };
     finish(&plan, &outcome, opts, jobs(&plan.spec, opts))?;
     Ok(outcome)
 }

@@ -210,6 +210,14 @@ pub fn write(
         .map_err(|e| RigError::run(format!("{}: {e}", maps_dir.display())))?;
     let mut md = String::new();
     intro(&mut md, spec, o, opts, jobs);
+    if let Some(i) = o.interrupted {
+        let _ = writeln!(
+            md,
+            "**This campaign was {}.** The rows, maps and findings below are of the cells \
+             done; an empty square on a map is a cell that did not run.\n",
+            super::interrupted_line(i)
+        );
+    }
     promises(&mut md, spec, coverage);
     let maps = results(&mut md, spec, coverage, o, &maps_dir)?;
     findings(&mut md, coverage, o);

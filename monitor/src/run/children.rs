@@ -82,12 +82,19 @@ fn spawn(
 }
 
 /// In the child, before exec: it gets SIGKILL when the monitor ends, however the monitor
-/// ends (a crash, SIGKILL), so a run never leaves a plant or controller behind; and it runs
-/// on `cpus`. A monitor already gone by then (the fork raced its death) fails the start.
+/// ends (a crash, SIGKILL), so a run never leaves a plant or controller behind; it leaves
+/// the terminal's process group; and it runs on `cpus`. A monitor already gone by then (the
+/// fork raced its death) fails the start.
 fn die_with(monitor: libc::pid_t, cpus: Option<CpuSet>) -> std::io::Result<()> {
-    // SAFETY: prctl and getppid are async-signal-safe and touch no memory of ours.
+    // SAFETY: prctl, setpgid and getppid are async-signal-safe and touch no memory of ours.
     unsafe {
         if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL as libc::c_ulong) != 0 {
+            return Err(std::io::Error::last_os_error());
+        }
+        // A process group of its own: a terminal's Ctrl-C reaches the monitor alone, which
+        // asks the plant for its final sample and collects it, instead of killing the loop
+        // mid-period.
+        if libc::setpgid(0, 0) != 0 {
             return Err(std::io::Error::last_os_error());
         }
         if libc::getppid() != monitor {

@@ -59,7 +59,8 @@ extern "C" fn on_signal(_: libc::c_int) {
     STOP.store(true, Ordering::SeqCst);
 }
 
-fn catch_signals() {
+/// Ctrl-C and SIGTERM only set a flag ([`interrupted`]): the work in hand ends cleanly.
+pub(crate) fn catch_signals() {
     // SAFETY: installs an async-signal-safe handler that only stores to an atomic.
     unsafe {
         libc::signal(libc::SIGINT, on_signal as *const () as libc::sighandler_t);
@@ -136,15 +137,16 @@ fn check_plant_args(sc: &Scenario, plant_cmd: &[String]) -> Result<(), RigError>
 }
 
 /// Whether the watch ends: the run is over (its final sample in and both processes gone, or
-/// the final sample `LINGER` ago whatever runs on), the user interrupted it, or a process
-/// failed and nothing more arrives (`idle`: nothing for [`SILENT`]). What the processes
-/// published before they ended is drained once more after the watch
+/// the final sample `LINGER` ago whatever runs on), the user interrupted it (`interrupted`:
+/// how long ago) and the final sample the stop asked for is in, or did not come within
+/// `LINGER`, or a process failed and nothing more arrives (`idle`: nothing for [`SILENT`]).
+/// What the processes published before they ended is drained once more after the watch
 /// ([`Watching::until_done`]), so the end need not wait.
 pub fn watch_ends(
     since_final: Option<Duration>,
     plant_exit: Option<i32>,
     ctrl_exit: Option<i32>,
-    interrupted: bool,
+    interrupted: Option<Duration>,
     idle: bool,
     running_for: Duration,
 ) -> bool {
@@ -152,7 +154,7 @@ pub fn watch_ends(
     let failed = plant_exit.is_some_and(|c| c != 0) || ctrl_exit.is_some_and(|c| c != 0);
     since_final.is_some() && both_gone
         || since_final.is_some_and(|t| t > LINGER)
-        || interrupted
+        || interrupted.is_some_and(|t| since_final.is_some() || t > LINGER || (failed && idle))
         || (failed && idle && running_for > Duration::from_millis(300))
 }
 
@@ -180,6 +182,24 @@ struct Own {
     swap_replies: Publisher<SwapReply>,
     /// A bridged controller's split of its turn (hops::Beyond); silent for a local one.
     bridge_stamps: watch::Subscriber<shm_schema::BridgeStamp>,
+    /// How far this monitor has read the loop, for the lockstep plant's back-pressure
+    /// (`shm_schema::MonitorAck`), and the counts it sends.
+    acks: Publisher<shm_schema::MonitorAck>,
+    read: std::cell::Cell<shm_schema::MonitorAck>,
+}
+
+impl Own {
+    /// Tells the plant what this monitor has read so far, after a drain that read anything.
+    fn acknowledge(&self, d: watch::Drained) {
+        if d.idle() {
+            return;
+        }
+        let mut a = self.read.get();
+        a.samples += d.samples as u64;
+        a.commands += d.commands as u64;
+        self.read.set(a);
+        let _ = self.acks.send_copy(a);
+    }
 }
 
 fn ipc(what: &str, e: impl std::fmt::Debug) -> RigError {
@@ -221,6 +241,12 @@ fn open_rig(instance: &str) -> Result<(Rig, Own), RigError> {
             .subscriber_builder()
             .create()
             .map_err(|e| ipc("subscribe rig/bridge", e))?,
+        acks: rig
+            .acks()?
+            .publisher_builder()
+            .create()
+            .map_err(|e| ipc("publish monitor/ack", e))?,
+        read: std::cell::Cell::new(shm_schema::MonitorAck::default()),
     };
     Ok((rig, own))
 }
@@ -267,7 +293,7 @@ impl Watching<'_> {
     /// Step 3: drain, swap, note exits, pass Ctrl-C on as a STOP, until [`watch_ends`].
     fn until_done(&mut self, bar: &indicatif::ProgressBar) {
         let started = Instant::now();
-        let mut stop_sent = false;
+        let mut stop_sent: Option<Instant> = None;
         let mut last_arrival = Instant::now();
         loop {
             let drained = self.subs.drain(self.w, |c| self.sw.saw(c));
@@ -289,10 +315,10 @@ impl Watching<'_> {
             self.sw.census_if_due(self.rig, self.w.done());
             self.w.publish_figures(false);
             self.kids.poll();
-            if interrupted() && !stop_sent {
+            if interrupted() && stop_sent.is_none() {
                 // Ask the plant to end the run; keep collecting until its final sample. Sent
                 // without waiting: the plant's answer arrives with the others above.
-                stop_sent = true;
+                stop_sent = Some(Instant::now());
                 let stop = shm_schema::RigControl::bare(shm_schema::control::STOP);
                 let _ = self.subs.own.controls.send_copy(stop);
             }
@@ -300,7 +326,8 @@ impl Watching<'_> {
             let (p, c) = (self.kids.plant_exit, self.kids.ctrl_exit);
             let ends = match self.ending {
                 Ending::Exits => {
-                    watch_ends(since_final, p, c, interrupted(), idle, started.elapsed())
+                    let stopping = stop_sent.map(|t| t.elapsed());
+                    watch_ends(since_final, p, c, stopping, idle, started.elapsed())
                 }
                 Ending::Cell => worker::cell_ends(
                     since_final,
@@ -379,7 +406,9 @@ impl Subs {
         w: &mut Watch,
         on_command: impl FnMut(&shm_schema::CurrentCommand),
     ) -> watch::Drained {
-        w.drain(&self.samples, &self.commands, &self.own, on_command)
+        let d = w.drain(&self.samples, &self.commands, &self.own, on_command);
+        self.own.acknowledge(d);
+        d
     }
 }
 
@@ -394,20 +423,63 @@ fn swap_requests(rig: &Rig) -> Result<watch::Subscriber<shm_schema::SwapRequest>
 const RUN_FILES: [&str; 6] =
     ["summary.json", "junit.xml", "samples.csv", "commands.csv", "run.mcap", "scenario.toml"];
 
+/// Every file a run writes in its folder (docs/run-folder.md): what `--force` may remove.
+const WRITTEN_FILES: [&str; 11] = [
+    "summary.json",
+    "junit.xml",
+    "samples.csv",
+    "commands.csv",
+    "run.mcap",
+    "scenario.toml",
+    "tsen.png",
+    "latency_histograms.csv",
+    "latency_histograms.png",
+    "plant.log",
+    "controller.log",
+];
+
+/// Whether `name` is a file a run writes, or the temporary name of one (`write_atomic`).
+fn written_by_a_run(name: &str) -> bool {
+    let bare = name.strip_prefix('.').and_then(|n| n.strip_suffix(".tmp")).unwrap_or(name);
+    WRITTEN_FILES.contains(&bare)
+}
+
 /// A run folder is fresh: one that holds an earlier run is refused, so that no file of that
-/// run is taken for this one's, unless `force`, which clears it first.
-pub fn fresh_folder(out: &Path, force: bool) -> Result<(), RigError> {
+/// run is taken for this one's, unless `force`, which removes the files a run writes and
+/// nothing else. A folder that also holds anything else (the user's own files, the scenario
+/// being run) is refused even with `force`: no file of the user's is deleted.
+pub fn fresh_folder(out: &Path, force: bool, scenario: &Path) -> Result<(), RigError> {
     let Some(earlier) = RUN_FILES.iter().find(|f| out.join(f).exists()) else {
         return Ok(());
     };
     if !force {
         return Err(RigError::usage(format!(
-            "--out {}: holds an earlier run ({earlier}); give --force to replace it",
+            "--out {}: holds an earlier run ({earlier}); give --force to replace it, or another --out",
             out.display()
         )));
     }
-    std::fs::remove_dir_all(out)
-        .map_err(|e| RigError::usage(format!("--out {}: {e}", out.display())))
+    let entries = std::fs::read_dir(out)
+        .map_err(|e| RigError::usage(format!("--out {}: {e}", out.display())))?;
+    let names: Vec<String> =
+        entries.flatten().map(|e| e.file_name().to_string_lossy().into_owned()).collect();
+    let same = |a: &Path, b: &Path| match (a.canonicalize(), b.canonicalize()) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => false,
+    };
+    let foreign = names.iter().find(|n| !written_by_a_run(n) || same(&out.join(n), scenario));
+    if let Some(f) = foreign {
+        return Err(RigError::usage(format!(
+            "--out {}: --force replaces only a run's own files, and the folder also holds '{f}'; \
+             move it, or give another --out",
+            out.display()
+        )));
+    }
+    for n in &names {
+        let p = out.join(n);
+        std::fs::remove_file(&p)
+            .map_err(|e| RigError::usage(format!("--out {}: {e}", p.display())))?;
+    }
+    Ok(())
 }
 
 /// Runs the scenario file, with `checks` besides its own; the run folder goes to `out`, which
@@ -432,7 +504,7 @@ pub struct RunFlags {
 pub fn run(scenario_path: &Path, out: &Path, flags: &RunFlags) -> Result<Summary, RigError> {
     let (mut sc, effective) = Scenario::load_with_text(scenario_path, &flags.set)?;
     sc.add_checks(&flags.checks).map_err(|e| RigError::usage(format!("--check {e}")))?;
-    fresh_folder(out, flags.force)?;
+    fresh_folder(out, flags.force, scenario_path)?;
     let scenario_dir = crate::scenario::folder_of(scenario_path);
     let opts = RunOptions {
         files: true,
@@ -442,11 +514,41 @@ pub fn run(scenario_path: &Path, out: &Path, flags: &RunFlags) -> Result<Summary
         live: flags.live,
         scenario_text: &effective,
     };
-    let summary = run_scenario(&sc, &scenario_dir, out, opts)?;
-    // The run folder describes its run: the scenario as it ran (with the --set overrides).
-    let copy = out.join("scenario.toml");
-    std::fs::write(&copy, &effective).map_err(|e| io(&copy, e))?;
-    Ok(summary)
+    run_scenario(&sc, &scenario_dir, out, opts)
+}
+
+/// The verdict of a run that never started (a service that could not be opened, a process
+/// that never joined): summary.json with `completed: false` and the reason in `failures`,
+/// and a junit.xml whose run case fails with it.
+fn write_failed_start(out: &Path, scenario: &str, e: &RigError) -> Result<(), RigError> {
+    let failures = vec![format!("the run did not start: {}", e.msg)];
+    let summary = serde_json::json!({
+        "scenario": scenario,
+        "completed": false,
+        "samples": 0,
+        "commands": 0,
+        "failures": failures,
+    });
+    let text = serde_json::to_string_pretty(&summary).unwrap_or_default();
+    let report = checks::junit(scenario, &failures, &[], 0.0);
+    write_verdicts(out, &text, &report, write_atomic)
+}
+
+/// summary.json, then junit.xml, each whole or not at all; when junit.xml cannot be written,
+/// summary.json is removed again, so that no verdict stands without the other.
+fn write_verdicts(
+    out: &Path,
+    summary: &str,
+    junit: &str,
+    write: impl Fn(&Path, &[u8]) -> std::io::Result<()>,
+) -> Result<(), RigError> {
+    let p = out.join("summary.json");
+    write(&p, summary.as_bytes()).map_err(|e| io(&p, e))?;
+    let j = out.join("junit.xml");
+    write(&j, junit.as_bytes()).map_err(|e| {
+        let _ = std::fs::remove_file(&p);
+        io(&j, e)
+    })
 }
 
 /// The plant's and the controller's command lines; a scenario's own plant flags are
@@ -496,73 +598,111 @@ pub fn run_scenario(
     let params = sc.params()?;
     let started_unix_s = unix_now();
     let instance = sc.instance.clone().unwrap_or_else(|| format!("m{}", std::process::id()));
-    std::fs::create_dir_all(out)
-        .map_err(|e| RigError::usage(format!("--out {}: {e}", out.display())))?;
-    let (rig, own) = open_rig(&instance)?;
-
-    // 1. start
+    // Usage errors first: a wrong plant flag leaves no folder behind.
     let bin = bin_dir();
     let (plant_cmd, ctrl_cmd) = command_lines(sc, &bin, scenario_dir, &instance)?;
-    // The monitor's own core (scenario monitor_cpu); what it starts keeps the set it had.
-    let launch = Launch {
-        instance: instance.clone(),
-        logs: (!opts.files).then(|| out.to_path_buf()),
-        cpus: sc.monitor_cpu.and_then(|_| CpuSet::current()),
-        cells: false,
-        shared_core: false,
-    };
-    shm_schema::os::pin(sc.monitor_cpu, "monitor");
-    if opts.progress {
-        announce(sc, &instance);
-    }
-    let clock = Clock { epoch_unix_ns: (started_unix_s * 1e9) as u64, period_s: 1.0 / sc.rate_hz };
-    let rec = open_recording(out, clock, opts)?;
-    let started = Instant::now();
-    tracing::debug!("controller: {}", ctrl_cmd.join(" "));
-    let (mut kids, plant_cmd) = Children::start(&launch, &plant_cmd, &ctrl_cmd)?;
-    tracing::debug!("plant: {}", plant_cmd.join(" "));
-    if let Some(r) = &rec {
-        r.metadata("eps_hil.run", run_metadata(sc, &instance, &plant_cmd, &ctrl_cmd, clock, opts));
-    }
-    // 2. join
-    let (subs, origins) = join(own, &mut kids)?;
-    tracing::debug!("joined the loop {:.3} s after the start", started.elapsed().as_secs_f64());
-    catch_signals();
-
-    // 3. watch
-    let n = (sc.duration * sc.rate_hz).round() as usize + 1;
-    let mut w = new_watch(sc, &params, n, origins, rec);
-    let mut sw = new_swaps(sc, &bin, scenario_dir, opts);
-    let bar = progress_bar(opts.progress && sc.mode == Mode::Realtime && sc.duration > 3.0, n);
-    let mut watching = Watching {
-        rig: &rig,
-        subs: &subs,
-        kids: &mut kids,
-        launch: &launch,
-        w: &mut w,
-        sw: &mut sw,
-        ending: Ending::Exits,
-    };
-    watching.until_done(&bar);
-    bar.finish_and_clear();
-    tracing::debug!(
-        "watch ended after {:.3} s: {}",
-        started.elapsed().as_secs_f64(),
-        ended(&w, &kids)
-    );
-
-    // 4. finish
-    let what = summary::Provenance {
-        instance,
-        plant_command: plant_cmd,
-        controller_command: ctrl_cmd,
-        started_unix_s,
-        started,
-    };
-    let mut summary = finish(sc, &params, what, &mut w, sw, &mut kids);
+    std::fs::create_dir_all(out)
+        .map_err(|e| RigError::usage(format!("--out {}: {e}", out.display())))?;
+    let started = Started { params, started_unix_s, instance, bin, plant_cmd, ctrl_cmd };
+    let (mut summary, w) = started.run(sc, scenario_dir, out, opts).inspect_err(|e| {
+        // A run that could not start still leaves its verdict in its folder.
+        if opts.files {
+            if let Err(w) = write_failed_start(out, &sc.name, e) {
+                tracing::warn!("the failed start's verdict: {w}");
+            }
+        }
+    })?;
     // 5. write
     write_outputs(sc, out, opts, &mut summary, &w)?;
     Ok(summary)
+}
+
+/// What a run has once its usage is checked and its folder made.
+struct Started {
+    params: plant_proc::Params,
+    started_unix_s: f64,
+    instance: String,
+    bin: std::path::PathBuf,
+    plant_cmd: Vec<String>,
+    ctrl_cmd: Vec<String>,
+}
+
+impl Started {
+    /// Steps 1-4 of the run.
+    fn run(
+        self,
+        sc: &Scenario,
+        scenario_dir: &Path,
+        out: &Path,
+        opts: RunOptions,
+    ) -> Result<(Summary, Watch), RigError> {
+        let Started { params, started_unix_s, instance, bin, plant_cmd, ctrl_cmd } = self;
+        let (rig, own) = open_rig(&instance)?;
+
+        // 1. start
+        // The monitor's own core (scenario monitor_cpu); what it starts keeps the set it had.
+        let launch = Launch {
+            instance: instance.clone(),
+            logs: (!opts.files).then(|| out.to_path_buf()),
+            cpus: sc.monitor_cpu.and_then(|_| CpuSet::current()),
+            cells: false,
+            shared_core: false,
+        };
+        shm_schema::os::pin(sc.monitor_cpu, "monitor");
+        if opts.progress {
+            announce(sc, &instance);
+        }
+        let clock =
+            Clock { epoch_unix_ns: (started_unix_s * 1e9) as u64, period_s: 1.0 / sc.rate_hz };
+        let rec = open_recording(out, clock, opts)?;
+        let started = Instant::now();
+        tracing::debug!("controller: {}", ctrl_cmd.join(" "));
+        let (mut kids, plant_cmd) = Children::start(&launch, &plant_cmd, &ctrl_cmd)?;
+        tracing::debug!("plant: {}", plant_cmd.join(" "));
+        if let Some(r) = &rec {
+            r.metadata(
+                "eps_hil.run",
+                run_metadata(sc, &instance, &plant_cmd, &ctrl_cmd, clock, opts),
+            );
+        }
+        // 2. join
+        let (subs, origins) = join(own, &mut kids)?;
+        tracing::debug!("joined the loop {:.3} s after the start", started.elapsed().as_secs_f64());
+        catch_signals();
+
+        // 3. watch
+        let n = (sc.duration * sc.rate_hz).round() as usize + 1;
+        let mut w = new_watch(sc, &params, n, origins, rec);
+        let mut sw = new_swaps(sc, &bin, scenario_dir, opts);
+        let bar = progress_bar(opts.progress && sc.mode == Mode::Realtime && sc.duration > 3.0, n);
+        let mut watching = Watching {
+            rig: &rig,
+            subs: &subs,
+            kids: &mut kids,
+            launch: &launch,
+            w: &mut w,
+            sw: &mut sw,
+            ending: Ending::Exits,
+        };
+        watching.until_done(&bar);
+        bar.finish_and_clear();
+        tracing::debug!(
+            "watch ended after {:.3} s: {}",
+            started.elapsed().as_secs_f64(),
+            ended(&w, &kids)
+        );
+
+        // 4. finish
+        let what = summary::Provenance {
+            instance,
+            plant_command: plant_cmd,
+            controller_command: ctrl_cmd,
+            started_unix_s,
+            started,
+        };
+        let summary = finish(sc, &params, what, &mut w, sw, &mut kids);
+        Ok((summary, w))
+    }
 }
 
 /// Step 4: the children reaped, the swaps measured, the summary built and its checks judged,
@@ -722,13 +862,18 @@ fn write_outputs(
         if let Err(e) = folder::write_folder(out, summary, &w.samples, &w.tally) {
             summary.failures.push(format!("run folder: {e}"));
         }
+        // The run folder describes its run: the scenario as it ran (with the --set overrides).
+        if !opts.scenario_text.is_empty() {
+            let copy = out.join("scenario.toml");
+            if let Err(e) = write_atomic(&copy, opts.scenario_text.as_bytes()) {
+                summary.failures.push(format!("{}: {e}", copy.display()));
+            }
+        }
     }
     let p = out.join("summary.json");
     let text = serde_json::to_string_pretty(summary).map_err(|e| io(&p, e))?;
-    write_atomic(&p, text.as_bytes()).map_err(|e| io(&p, e))?;
-    let p = out.join("junit.xml");
     let report = checks::junit(&sc.name, &summary.failures, &summary.checks, summary.wall_s);
-    write_atomic(&p, report.as_bytes()).map_err(|e| io(&p, e))
+    write_verdicts(out, &text, &report, write_atomic)
 }
 
 /// Writes `path` whole or not at all: to a temporary name beside it, synced, then renamed.
@@ -815,6 +960,27 @@ mod tests {
         assert!(missing.is_empty(), "not in docs/run-folder.md: {missing:?}");
     }
 
+    /// `--force` removes exactly the files docs/run-folder.md's table lists, and a temporary
+    /// name of one; nothing else is taken for a run's own.
+    #[test]
+    fn force_removes_the_documented_files_only() {
+        let doc = run_folder_doc();
+        let table = doc.split("| file | what |").nth(1).unwrap().split("\n\n").next().unwrap();
+        let mut listed: Vec<String> = table
+            .lines()
+            .filter_map(|l| l.strip_prefix("| "))
+            .flat_map(|l| l.split(" | ").next().unwrap_or("").split(", "))
+            .filter_map(|c| c.strip_prefix('`')?.strip_suffix('`').map(str::to_string))
+            .collect();
+        listed.sort();
+        let mut written: Vec<String> = WRITTEN_FILES.iter().map(|f| f.to_string()).collect();
+        written.sort();
+        assert_eq!(listed, written);
+        assert!(written_by_a_run(".summary.json.tmp") && written_by_a_run("run.mcap"));
+        assert!(!written_by_a_run("notes.txt") && !written_by_a_run("cert.json"));
+        assert!(!written_by_a_run(".notes.txt.tmp") && !written_by_a_run("summary.json.bak"));
+    }
+
     #[test]
     fn every_samples_column_is_documented() {
         let doc = run_folder_doc();
@@ -828,22 +994,51 @@ mod tests {
     fn the_watch_ends_after_the_final_sample_once_both_processes_are_gone() {
         let ms = Duration::from_millis;
         let (ok, t) = (Some(0), ms(5_000));
-        assert!(watch_ends(Some(ms(0)), ok, ok, false, true, t), "final sample in, both gone");
-        assert!(!watch_ends(Some(ms(300)), ok, None, false, true, t), "the controller runs on");
-        assert!(watch_ends(Some(ms(2_100)), ok, None, false, true, t), "but not for ever");
+        assert!(watch_ends(Some(ms(0)), ok, ok, None, true, t), "final sample in, both gone");
+        assert!(!watch_ends(Some(ms(300)), ok, None, None, true, t), "the controller runs on");
+        assert!(watch_ends(Some(ms(2_100)), ok, None, None, true, t), "but not for ever");
         assert!(
-            watch_ends(Some(ms(300)), ok, ok, false, false, t),
+            watch_ends(Some(ms(300)), ok, ok, None, false, t),
             "data still arriving is drained after"
         );
-        assert!(!watch_ends(None, ok, ok, false, true, t), "no final sample yet, both ended well");
+        assert!(!watch_ends(None, ok, ok, None, true, t), "no final sample yet, both ended well");
+    }
+
+    /// No verdict stands without the other: a junit.xml that cannot be written takes the
+    /// summary.json written before it away; a summary.json that cannot be written leaves none.
+    #[test]
+    fn a_verdict_that_cannot_be_written_removes_the_other() {
+        let d = std::env::temp_dir().join(format!("verdicts{}", std::process::id()));
+        std::fs::create_dir_all(&d).unwrap();
+        let fail_on = |name: &'static str| {
+            move |p: &Path, b: &[u8]| {
+                if p.file_name().is_some_and(|n| n == name) {
+                    return Err(std::io::Error::other("no space left on device"));
+                }
+                write_atomic(p, b)
+            }
+        };
+        let e = write_verdicts(&d, "{}", "<x/>", fail_on("junit.xml")).unwrap_err();
+        assert!(e.msg.contains("junit.xml") && e.msg.contains("no space"), "{e}");
+        assert!(!d.join("summary.json").exists() && !d.join("junit.xml").exists());
+        let e = write_verdicts(&d, "{}", "<x/>", fail_on("summary.json")).unwrap_err();
+        assert!(e.msg.contains("summary.json"), "{e}");
+        assert!(!d.join("summary.json").exists() && !d.join("junit.xml").exists());
+        write_verdicts(&d, "{}", "<x/>", write_atomic).unwrap();
+        assert!(d.join("summary.json").exists() && d.join("junit.xml").exists());
+        std::fs::remove_dir_all(&d).unwrap();
     }
 
     #[test]
-    fn an_interrupt_or_a_failed_process_ends_the_watch() {
+    fn an_interrupt_waits_for_the_final_sample_and_a_failed_process_ends_the_watch() {
         let ms = Duration::from_millis;
-        assert!(watch_ends(None, None, None, true, false, ms(1)));
-        assert!(watch_ends(None, Some(1), None, false, true, ms(400)), "the plant failed");
-        assert!(!watch_ends(None, Some(1), None, false, false, ms(400)), "data still arrives");
-        assert!(!watch_ends(None, None, Some(-1), false, true, ms(200)), "too early to tell");
+        let stop = Some(ms(1));
+        assert!(!watch_ends(None, None, None, stop, false, ms(1)), "the final sample is due");
+        assert!(watch_ends(Some(ms(0)), None, None, stop, false, ms(1)), "and it came");
+        assert!(watch_ends(None, None, None, Some(ms(2_100)), false, ms(1)), "or never will");
+        assert!(watch_ends(None, Some(-1), None, stop, true, ms(1)), "the plant died too");
+        assert!(watch_ends(None, Some(1), None, None, true, ms(400)), "the plant failed");
+        assert!(!watch_ends(None, Some(1), None, None, false, ms(400)), "data still arrives");
+        assert!(!watch_ends(None, None, Some(-1), None, true, ms(200)), "too early to tell");
     }
 }

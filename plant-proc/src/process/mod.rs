@@ -97,7 +97,13 @@ pub struct RunStats {
     /// Live delay changes and faults applied.
     pub live_controls: u64,
     pub rejected_controls: u64,
+    /// Times a lockstep loop was held for the monitor to catch up (`Ports::hold_for_monitor`).
+    pub monitor_holds: u64,
 }
+
+/// How long a lockstep plant holds its loop for a monitor that acknowledges nothing before it
+/// goes on without it.
+const MONITOR_SILENT: Duration = Duration::from_secs(10);
 
 /// Everything one period reads and writes.
 struct PlantLoop<'a> {
@@ -224,7 +230,9 @@ impl Session {
             if let Ok(Some(r)) = ports.resets.receive() {
                 let sender = pid_of(&ports.reset_service, r.header().publisher_id());
                 if cfg.monitor_pid.is_some() && sender == cfg.monitor_pid {
-                    while let Ok(Some(_)) = ports.commands.receive() {}
+                    while let Ok(Some(_)) = ports.commands.receive() {
+                        ports.commands_received += 1;
+                    }
                     return Ok(Some(r.args()));
                 }
             }
@@ -346,6 +354,7 @@ impl PlantLoop<'_> {
             .map_err(|e| RigError::run(format!("iceoryx2: receive: {e:?}")))?
         {
             let arrival = now_ns();
+            self.ports.commands_received += 1;
             let from = c.header().publisher_id();
             if self.origins.judge(&self.ports.command_service, from).is_err() {
                 self.stats.foreign += 1;
@@ -499,6 +508,9 @@ impl PlantLoop<'_> {
         a: &Applied,
         wake_ns: i64,
     ) -> Result<(), RigError> {
+        if self.cfg.mode.is_lockstep() && self.cfg.monitor_pid.is_some() {
+            self.stats.monitor_holds += self.ports.hold_for_monitor(MONITOR_SILENT);
+        }
         self.t_pub =
             self.ports.publish(s, &self.obs, self.inj, self.v, fl, a, &self.stats, wake_ns)?;
         self.stamps.record(s.k, self.t_pub);

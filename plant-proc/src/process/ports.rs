@@ -11,8 +11,8 @@ use iceoryx2::prelude::*;
 use rig_vocab::{Placement, RigError};
 use shm_schema::origin::{publisher_pids, subscriber_pids};
 use shm_schema::{
-    flags, now_ns, refusal, CellReset, ControlReply, CurrentCommand, PlantSample, Rig, RigControl,
-    RigInfo,
+    flags, now_ns, refusal, CellReset, ControlReply, CurrentCommand, MonitorAck, PlantSample, Rig,
+    RigControl, RigInfo,
 };
 
 type Ipc = ipc::Service;
@@ -49,7 +49,17 @@ pub struct Ports {
     ready: iceoryx2::port::notifier::Notifier<Ipc>,
     /// Whether a controller sleeps in a WaitSet on `plant/sample-ready`.
     listened: bool,
+    /// How far the monitor has read the loop, and what there is to read: samples published
+    /// and commands received since the plant joined (`hold_for_monitor`).
+    ack_service: AckService,
+    acks: iceoryx2::port::subscriber::Subscriber<Ipc, MonitorAck, ()>,
+    acked: MonitorAck,
+    pub published: u64,
+    pub commands_received: u64,
 }
+
+type AckService =
+    iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, MonitorAck, ()>;
 
 impl Ports {
     /// Joins rig `instance` as its plant and, once every port is there, announces `info`
@@ -83,6 +93,9 @@ impl Ports {
         let ready_service = rig.sample_ready()?;
         let ready =
             ready_service.notifier_builder().create().map_err(|e| ipc_err("notifier", e))?;
+        let ack_service = rig.acks()?;
+        let acks =
+            ack_service.subscriber_builder().create().map_err(|e| ipc_err("ack subscriber", e))?;
         let info = rig.publish_info(info)?;
         Ok(Self {
             _rig: rig,
@@ -99,7 +112,45 @@ impl Ports {
             ready_service,
             ready,
             listened: false,
+            ack_service,
+            acks,
+            acked: MonitorAck::default(),
+            published: 0,
+            commands_received: 0,
         })
+    }
+
+    /// Lockstep with a monitor: holds the next sample while the monitor is more than
+    /// ACK_SLACK samples or commands behind, so that its buffers (MONITOR_BUFFER) never
+    /// overflow and its record stays whole however long it is descheduled. The newest ack is
+    /// read only when the last one known is that far behind: once every ACK_SLACK samples
+    /// when the monitor keeps up. A monitor that stops acknowledging for `limit` (or a rig
+    /// without one on monitor/ack) lets the loop go on; what it then misses it reports.
+    /// Returns how many times the loop was held.
+    pub fn hold_for_monitor(&mut self, limit: std::time::Duration) -> u64 {
+        use shm_schema::services::ACK_SLACK;
+        let behind = |p: &Self| {
+            p.published.saturating_sub(p.acked.samples) > ACK_SLACK
+                || p.commands_received.saturating_sub(p.acked.commands) > ACK_SLACK
+        };
+        if !behind(self) {
+            return 0;
+        }
+        if self.ack_service.dynamic_config().number_of_publishers() == 0 {
+            return 0;
+        }
+        let start = std::time::Instant::now();
+        let mut held = 0;
+        loop {
+            while let Ok(Some(a)) = self.acks.receive() {
+                self.acked = *a;
+            }
+            if !behind(self) || start.elapsed() > limit {
+                return held;
+            }
+            held = 1;
+            std::thread::sleep(std::time::Duration::from_micros(50));
+        }
     }
 
     /// Answers a control: applied from the period starting at `t`, or refused for `reason`.
@@ -129,7 +180,7 @@ impl Ports {
     /// the period that ended at it; returns its publish stamp.
     #[allow(clippy::too_many_arguments)]
     pub fn publish(
-        &self,
+        &mut self,
         s: &Sample,
         o: &Observed,
         inj: &Injector,
@@ -170,6 +221,7 @@ impl Ports {
         let t_pub = now_ns();
         let sample = sample.write_payload(PlantSample { t_pub_ns: t_pub, ..msg });
         sample.send().map_err(|e| ipc_err("send", e))?;
+        self.published += 1;
         if self.listened {
             let _ = self.ready.notify();
         }
