@@ -208,6 +208,7 @@ impl Rig {
             .map_err(|e| err("node name", e))?;
         let config = iceoryx2_config()?;
         check_root(&config)?;
+        crate::origin::remember_node_dir(&config);
         let node = NodeBuilder::new()
             .name(&name)
             .config(&config)

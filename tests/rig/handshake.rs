@@ -118,3 +118,64 @@ fn monitor_list_shows_a_running_rig() {
     assert!(status.success(), "{}", summary(&out)["failures"]);
     assert_eq!(summary(&out)["sample_gaps"], 0);
 }
+
+/// An impostor that has taken the controller's very pid, in a pid namespace of its own (which
+/// any user may make), is not the controller: the rig knows a command's process from the
+/// kernel (the holder of its node's liveness lock), not from the pid the node wrote of
+/// itself, so the impostor's commands are refused and counted, and none reaches the plant.
+#[test]
+fn an_impostor_with_the_controllers_pid_in_another_namespace_is_refused() {
+    let ns = ["--user", "--map-root-user", "--pid", "--fork", "--kill-child", "--mount-proc"];
+    let can = Command::new("unshare").args(ns).arg("true").status().is_ok_and(|s| s.success());
+    if !can {
+        eprintln!("an_impostor_with_the_controllers_pid: SKIPPED, no user and pid namespaces here");
+        return;
+    }
+    let d = scratch("rig_impostor");
+    let sc = scenario(&d, "impostor", "realtime", 3.0, "sine:2:2", &pdc_controller());
+    let instance = instance_of(&sc);
+    let observer = Rig::new(&instance, "observer").unwrap();
+    let early = observer.samples().unwrap().subscriber_builder().create().unwrap();
+    let out = d.join("run");
+    let mut mon = spawn_monitor(&sc, &out);
+    let t0 = Instant::now();
+    let mut first = None;
+    while first.is_none() && t0.elapsed() < Duration::from_secs(30) {
+        first = early.receive().unwrap().map(|s| s.seq);
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    assert_eq!(first, Some(0), "the run never started");
+    let cmdline = |pid: &str| std::fs::read(format!("/proc/{pid}/cmdline")).unwrap_or_default();
+    let ctrl = crate::common::rig::rig_processes(&instance)
+        .into_iter()
+        .find(|p| String::from_utf8_lossy(&cmdline(p)).contains("ctrl-proc"))
+        .expect("the controller");
+    let ctrl: i32 = ctrl.parse().unwrap();
+    let taken = d.join("impostor.pid");
+    let script = format!(
+        "echo {} > /proc/sys/kernel/ns_last_pid && {{ {} run --cert {} --instance {instance} \
+         --name impostor --rogue --wait yield & echo $! > {}; wait; }}",
+        ctrl - 1,
+        bin("ctrl-proc").display(),
+        crate::common::rig::cert().display(),
+        taken.display()
+    );
+    let mut impostor = Command::new("unshare")
+        .args(ns)
+        .args(["sh", "-c", &script])
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let status = mon.wait().unwrap();
+    let _ = impostor.kill();
+    let _ = impostor.wait();
+    let s = summary(&out);
+    let inside: i32 = std::fs::read_to_string(&taken).unwrap().trim().parse().unwrap();
+    assert_eq!(inside, ctrl, "the impostor did not get the controller's pid in its namespace");
+    assert!(status.success(), "monitor exit {status:?}: {}", s["failures"]);
+    assert!(s["foreign_commands"].as_u64().unwrap() > 100, "{}", s["foreign_commands"]);
+    assert_eq!(s["rejected_commands"], 0, "no impostor command reached the plant's rules");
+    let (h, rows) = read_csv(&out.join("samples.csv"));
+    let iu = h.iter().position(|x| x == "u").unwrap();
+    assert!(rows.iter().all(|r| r[iu].is_finite() && r[iu].abs() < 10.0));
+}
