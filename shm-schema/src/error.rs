@@ -27,6 +27,8 @@ pub enum SchemaError {
     Refused { instance: String, who: &'static str, why: String },
     /// The iceoryx2 root directory belongs to another user and is closed to this one.
     RootNotOurs { dir: String, owner: u32, uid: u32 },
+    /// The iceoryx2 root (or a folder in it) is one another user could have prepared.
+    RootUnsafe { dir: String, why: String },
     /// A field does not fit its message.
     TooLong { what: &'static str, max: usize },
 }
@@ -74,6 +76,12 @@ impl fmt::Display for SchemaError {
                  it, or name another root in a file given by {}",
                 crate::services::CONFIG_ENV
             ),
+            Self::RootUnsafe { dir, why } => write!(
+                f,
+                "iceoryx2 root {dir} {why}: another user could have prepared it; remove it \
+                 (the rig makes it anew, mode 0750), or name another root in a file given by {}",
+                crate::services::CONFIG_ENV
+            ),
         }
     }
 }
@@ -90,7 +98,8 @@ impl From<SchemaError> for RigError {
             | SchemaError::Node { .. }
             | SchemaError::VersionMismatch { .. }
             | SchemaError::TooLong { .. }
-            | SchemaError::RootNotOurs { .. } => RigError::usage(e.to_string()),
+            | SchemaError::RootNotOurs { .. }
+            | SchemaError::RootUnsafe { .. } => RigError::usage(e.to_string()),
             SchemaError::Ipc { .. }
             | SchemaError::NoPlant { .. }
             | SchemaError::NoListener { .. }

@@ -97,10 +97,35 @@ fn check_root(c: &iceoryx2::config::Config) -> Result<(), SchemaError> {
         let c_dir = std::ffi::CString::new(dir.clone()).unwrap_or_default();
         (libc::geteuid(), libc::access(c_dir.as_ptr(), libc::W_OK | libc::X_OK) == 0)
     };
-    if writable {
-        return Ok(());
+    if !writable {
+        return Err(SchemaError::RootNotOurs { dir, owner: meta.uid(), uid });
     }
-    Err(SchemaError::RootNotOurs { dir, owner: meta.uid(), uid })
+    let trimmed = dir.trim_end_matches('/').to_string();
+    for sub in ["", "nodes", "services"] {
+        let d = if sub.is_empty() { trimmed.clone() } else { format!("{trimmed}/{sub}") };
+        if let Err(why) = trustworthy(&d, uid) {
+            return Err(SchemaError::RootUnsafe { dir: d, why });
+        }
+    }
+    Ok(())
+}
+
+/// A folder of the iceoryx2 root that no other user can have prepared or can change: not a
+/// symbolic link, owned by `uid`, writable by nobody else. A folder not made yet is fine.
+fn trustworthy(dir: &str, uid: u32) -> Result<(), String> {
+    use std::os::unix::fs::{MetadataExt as _, PermissionsExt as _};
+    let Ok(meta) = std::fs::symlink_metadata(dir) else { return Ok(()) };
+    if meta.file_type().is_symlink() {
+        return Err("is a symbolic link".into());
+    }
+    if meta.uid() != uid {
+        return Err(format!("belongs to uid {}, not to uid {uid}", meta.uid()));
+    }
+    let mode = meta.permissions().mode();
+    if mode & 0o022 != 0 {
+        return Err(format!("is writable by group or others (mode {:o})", mode & 0o7777));
+    }
+    Ok(())
 }
 
 /// config/iceoryx2.toml.
@@ -153,6 +178,7 @@ pub fn split_node_name(name: &str) -> Option<(&str, &str)> {
 /// Every rig with a live node on this machine (under this user's iceoryx2 root), by instance.
 pub fn running_rigs() -> Result<Vec<RigListing>, SchemaError> {
     let config = iceoryx2_config()?;
+    check_root(&config)?;
     let mut rigs: Vec<RigListing> = Vec::new();
     let _ = Node::<Ipc>::list(&config, |n| {
         if let NodeState::Alive(v) = n {

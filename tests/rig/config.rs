@@ -170,6 +170,47 @@ fn another_iceoryx2_config_is_used_by_every_process_and_a_bad_one_is_refused() {
     assert!(e.contains(cfg.to_str().unwrap()) && e.lines().count() == 1, "{e}");
 }
 
+/// An iceoryx2 root that another user could have prepared is refused before anything starts
+/// (exit 2, one line naming it and why): one writable by others (mode 0777), one that is a
+/// symbolic link, and one whose `nodes` folder is writable by others.
+#[test]
+fn a_root_another_user_could_have_prepared_is_refused() {
+    use std::os::unix::fs::PermissionsExt as _;
+    let d = scratch("rig_unsafe_root");
+    let built_in = std::fs::read_to_string(root().join("config/iceoryx2.toml")).unwrap();
+    let with_root = |name: &str| {
+        let cfg = d.join(format!("{name}.toml"));
+        let own = built_in.replace(
+            "root-path = \"/tmp/iceoryx2/\"",
+            &format!("root-path = \"{}/\"", d.join(name).display()),
+        );
+        std::fs::write(&cfg, own).unwrap();
+        cfg
+    };
+    let open = d.join("open");
+    std::fs::create_dir_all(&open).unwrap();
+    std::fs::set_permissions(&open, std::fs::Permissions::from_mode(0o777)).unwrap();
+    std::os::unix::fs::symlink(&open, d.join("link")).unwrap();
+    let inner = d.join("inner");
+    std::fs::create_dir_all(inner.join("nodes")).unwrap();
+    std::fs::set_permissions(&inner, std::fs::Permissions::from_mode(0o750)).unwrap();
+    std::fs::set_permissions(inner.join("nodes"), std::fs::Permissions::from_mode(0o777)).unwrap();
+    for (name, why) in [
+        ("open", "writable by group or others"),
+        ("link", "is a symbolic link"),
+        ("inner", "writable by group or others"),
+    ] {
+        let o = Command::new(bin("monitor"))
+            .arg("list")
+            .env("EPS_HIL_ICEORYX2_CONFIG", with_root(name))
+            .output()
+            .unwrap();
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{name}: {e}");
+        assert!(e.contains(why) && e.contains(name) && e.lines().count() == 1, "{name}: {e}");
+    }
+}
+
 /// Two Unix users on one machine: each user's rigs live under their own iceoryx2 root
 /// (`/tmp/eps-hil-<uid>/`), so root's runs never lock a second user out; a root the user
 /// cannot enter is a one-line error naming the directory and its owner (exit 2). The second
