@@ -117,6 +117,33 @@ fn a_bad_campaign_spec_names_the_field() {
     let e = stderr(&o);
     assert!(e.contains("field 'controller.host': pdc: `board`"), "{e}");
     assert_eq!(e.lines().count(), 1, "{e}");
+    // Values that would hang, exhaust memory or fail late are refused before any run.
+    for (from, to, field) in [
+        ("duration = 4.0", "duration = 1e7", "duration"),
+        ("duration = 4.0", "duration = 4.0\namplitude = nan", "amplitude"),
+        ("duration = 4.0", "duration = 4.0\nrate_hz = 1e-6", "rate_hz"),
+        ("duration = 4.0", "duration = 4.0\njobs = 0", "jobs"),
+        ("tau = [0.001]", "tau = [1e6]", "grid.tau"),
+        ("name = \"pid_ref\"", "name = \"pdc\"", "controller.name"),
+        (
+            "\"{bin}/ctrl-proc\", \"run\", \"--gains\"",
+            "\"/no/such/ctrl\", \"--gains\"",
+            "controller.command",
+        ),
+    ] {
+        let text = spec_text(grid, 0).replacen(from, to, 1);
+        assert_ne!(text, spec_text(grid, 0), "{from}");
+        let sp = write_spec(&d, &text);
+        let out = d.join("never");
+        let o = run(
+            "monitor",
+            &["campaign", "--spec", sp.to_str().unwrap(), "--out", out.to_str().unwrap()],
+        );
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{to}: {e}");
+        assert!(e.contains(&format!("field '{field}'")) && e.lines().count() == 1, "{to}: {e}");
+        assert!(!out.exists(), "{to}: a folder was made before the refusal");
+    }
 }
 
 /// A spec whose hands-off time is too short for the verdict to see a settling loop settle

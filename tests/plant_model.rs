@@ -218,3 +218,24 @@ fn steer_angle_source_decides_flutter_of_the_light_column() {
         }
     }
 }
+
+/// The plant as a system, the controller design and the analysis know nothing of processes,
+/// flags or shared memory: neither iceoryx2 nor clap is in their dependency trees.
+#[test]
+fn the_model_design_and_analysis_crates_link_no_process_or_flag_crate() {
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    for krate in ["plant-model", "eps-design", "rig-analysis"] {
+        let o = std::process::Command::new(&cargo)
+            .args(["tree", "--offline", "-e", "normal", "--prefix", "none", "-p", krate])
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let tree = String::from_utf8_lossy(&o.stdout);
+        assert!(tree.contains("nalgebra"), "{krate}: {tree}");
+        for banned in ["iceoryx2", "clap", "plant-proc", "shm-schema"] {
+            let hit = tree.lines().find(|l| l.split_whitespace().next() == Some(banned));
+            assert!(hit.is_none(), "{krate} links {banned}: {hit:?}");
+        }
+    }
+}

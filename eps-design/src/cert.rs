@@ -8,8 +8,8 @@ use crate::lmi::check::{check, check_all, LmiCheck};
 use crate::lmi::delay_dependent::{DdDecision, DelayDependent, Rcc, Saturation};
 use crate::lmi::design::{Decision, Design, DesignPlacement, ENVELOPE};
 use nalgebra::DMatrix;
-use plant_proc::model::linear::rows;
-use plant_proc::Params;
+use plant_model::model::linear::rows;
+use plant_model::Params;
 use rig_vocab::RigError;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -261,7 +261,7 @@ impl Certificate {
     /// The effective parameters recorded in the certificate.
     pub fn parameters(&self, origin: &str) -> Result<Params, RigError> {
         let mut p = Params::preset(
-            plant_proc::Preset::from_name(&self.preset)
+            plant_model::Preset::from_name(&self.preset)
                 .map_err(|e| RigError::usage(format!("{origin}: field 'preset': {}", e.msg)))?,
         );
         for (k, v) in &self.params {

@@ -1,7 +1,7 @@
 //! The Takagi-Sugeno fuzzy model of section 3.1: two rules on the premise z = omega_c.
 //!
 //! The only nonlinearity of the model in (14) is Coulomb friction, d·s(w), with s the smoothed
-//! sign of the plant (`plant_proc::model::friction`). Written as an equivalent damping
+//! sign of the plant (`plant_model::model::friction`). Written as an equivalent damping
 //! g(w)·w with g(w) = d·s(w)/w (the sector-nonlinearity construction of Tanaka & Wang), g is
 //! bounded on the premise range; the two rules are the local models at its two bounds, and
 //! the memberships blend them so that the friction is reproduced. Section 3.1 assumes that
@@ -9,10 +9,10 @@
 //! chain, with the plant's consistent smoothing speeds, one membership reproduces all three
 //! frictions exactly. See docs/controller.md.
 
-use plant_proc::model::friction::smooth_sign;
-use plant_proc::model::linear::{linear_model, FrictionGains};
-use plant_proc::model::Linearization;
-use plant_proc::Params;
+use plant_model::model::friction::smooth_sign;
+use plant_model::model::linear::{linear_model, FrictionGains};
+use plant_model::model::Linearization;
+use plant_model::Params;
 
 /// How the memberships h_1, h_2 are computed from z.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -144,7 +144,7 @@ impl FuzzyModel {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use plant_proc::Preset;
+    use plant_model::Preset;
 
     #[test]
     fn memberships_are_a_partition_of_unity() {

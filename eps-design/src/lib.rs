@@ -7,3 +7,4 @@
 pub mod cert;
 pub mod fuzzy;
 pub mod lmi;
+pub mod margin;

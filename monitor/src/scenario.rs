@@ -165,6 +165,17 @@ impl Scenario {
         if !(s.duration.is_finite() && s.duration > 0.0) {
             return bad("duration", "must be a positive number of seconds");
         }
+        if s.duration * s.rate_hz < MIN_PERIODS as f64 {
+            return bad(
+                "duration",
+                &format!(
+                    "{} s at {} Hz is {:.1} control periods; a run needs at least {MIN_PERIODS}",
+                    s.duration,
+                    s.rate_hz,
+                    s.duration * s.rate_hz
+                ),
+            );
+        }
         if s.controller.command.is_empty() {
             return bad("controller.command", "must name an executable");
         }
@@ -233,6 +244,27 @@ impl Scenario {
 
     /// The values the plant would refuse, or memory could not hold: the field and why.
     fn check_values(&self) -> Result<(), (&'static str, String)> {
+        if let Ok(p) = self.params() {
+            // The plant's own check, made before any process starts: the sub-step it would
+            // take at this rate (its default bound) against RK4's stability limit.
+            let dt = 1.0 / self.rate_hz;
+            let max = self
+                .plant_flag("--substep")
+                .and_then(|v| v.parse().ok())
+                .unwrap_or(plant_proc::discrete::DEFAULT_MAX_SUBSTEP);
+            let h = dt / (dt / max - 1e-9).ceil().max(1.0);
+            let limit = plant_proc::discrete::stability::rk4_step_limit(&p);
+            if h > limit {
+                return Err((
+                    "set",
+                    format!(
+                        "these parameters need an integrator sub-step below {limit:.3e} s \
+                         (RK4's stability limit), and the plant's is {h:.3e} s at {} Hz",
+                        self.rate_hz
+                    ),
+                ));
+            }
+        }
         if let Some(r) = self.ripple_from {
             if !(r.is_finite() && r >= 0.0 && r < self.duration) {
                 return Err(("ripple_from", "must lie inside [0, duration)".into()));
@@ -495,6 +527,31 @@ fn where_in(text: &str, at: usize) -> String {
 }
 
 /// Folder of the running executable (where plant-proc and ctrl-proc are built beside it).
+/// The fewest control periods a run may have.
+pub const MIN_PERIODS: usize = 10;
+
+/// Whether `program` (a command line's first word, expanded) can be started: a path must name
+/// an executable file; a bare name must be one on PATH.
+pub fn executable(program: &str) -> Result<(), String> {
+    use std::os::unix::fs::PermissionsExt as _;
+    let runnable = |p: &Path| {
+        std::fs::metadata(p).is_ok_and(|m| m.is_file() && m.permissions().mode() & 0o111 != 0)
+    };
+    if program.contains('/') {
+        let p = Path::new(program);
+        return match std::fs::metadata(p) {
+            Err(e) => Err(format!("'{program}': {e}")),
+            Ok(_) if runnable(p) => Ok(()),
+            Ok(_) => Err(format!("'{program}' is not an executable file")),
+        };
+    }
+    let path = std::env::var_os("PATH").unwrap_or_default();
+    if std::env::split_paths(&path).any(|d| runnable(&d.join(program))) {
+        return Ok(());
+    }
+    Err(format!("'{program}' is not on PATH"))
+}
+
 pub fn bin_dir() -> PathBuf {
     std::env::current_exe()
         .ok()

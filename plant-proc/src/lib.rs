@@ -1,17 +1,8 @@
-//! The EPS plant of Li, Zhao & Chen (2009): parameters, the continuous model, its
-//! discretisation, the input signals, and the offline simulator. The binary `plant-proc`
-//! wraps these for the command line and, in the rig, as the plant process.
-//!
-//! Layout: [`model`] is the right-hand side and nothing else; [`discrete`] integrates it;
-//! [`signals`] makes its inputs; [`offline`] runs it without any process around it.
+//! The plant process: the EPS plant of `plant-model` behind the rig's iceoryx2 services, and
+//! the `plant-proc` command line. The model, its discretisation, signals, injection and
+//! offline run live in `plant-model` and are re-exported here under their old paths.
 
 pub mod cli;
-pub mod discrete;
-pub mod inject;
-pub mod model;
-pub mod offline;
-pub mod params;
 pub mod process;
-pub mod signals;
 
-pub use params::{Params, Preset};
+pub use plant_model::{discrete, inject, model, offline, params, signals, Params, Preset};

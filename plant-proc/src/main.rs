@@ -134,8 +134,8 @@ struct RunArgs {
     /// Overrun policy: skip, catchup or stop:N.
     #[arg(long, default_value = "skip")]
     overrun: String,
-    /// Periods without a fresh command before the fallback engages.
-    #[arg(long, default_value_t = defaults::WATCHDOG_PERIODS)]
+    /// Periods without a fresh command before the fallback engages (at least 1).
+    #[arg(long, default_value_t = defaults::WATCHDOG_PERIODS, value_parser = clap::value_parser!(u64).range(1..))]
     watchdog: u64,
     /// Fallback: hold, zero or ramp:AMPS_PER_S.
     #[arg(long, default_value = defaults::FALLBACK)]

@@ -3,9 +3,9 @@
 //! and settling time; and the paper's ripple metric during the excitation.
 
 use crate::fit::sine_fit;
-use plant_proc::model::eps::{OMEGA_C, OMEGA_M, THETA_C, V_R, X_R};
-use plant_proc::model::State;
-use plant_proc::Params;
+use plant_model::model::eps::{OMEGA_C, OMEGA_M, THETA_C, V_R, X_R};
+use plant_model::model::State;
+use plant_model::Params;
 use serde::Serialize;
 
 /// Column angle beyond which the run counts as diverged (two turns of the wheel, rad).
@@ -211,7 +211,7 @@ mod hands_off_tests {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use plant_proc::Preset;
+    use plant_model::Preset;
 
     fn run(speed_after: impl Fn(f64) -> f64) -> Verdict {
         let p = Params::preset(Preset::Realistic);

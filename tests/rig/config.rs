@@ -54,13 +54,16 @@ fn a_malformed_scenario_names_the_field() {
         ("plant_args = [\"--watchdog\", \"x\"]", "plant_args", "invalid value 'x'"),
         ("plant_args = [\"--fallback\", \"ramp:-3\"]", "plant_args", "expected hold, zero"),
         ("plant_args = [\"--bogus\"]", "plant_args", "unexpected argument '--bogus'"),
+        ("plant_args = [\"--watchdog\", \"0\"]", "plant_args", "invalid value '0'"),
+        ("rate_hz = 5", "duration", "a run needs at least 10"),
+        ("set = [\"J_m=1e-8\"]", "set", "RK4's stability limit"),
         (
             "instance = \"i23456789012345678901234567890123456789012345678901234567890123456\"",
             "instance",
             "1 to 64",
         ),
     ] {
-        std::fs::write(&p, format!("{base}{extra}\n[controller]\ncommand = [\"x\"]\n")).unwrap();
+        std::fs::write(&p, format!("{base}{extra}\n[controller]\ncommand = [\"true\"]\n")).unwrap();
         let o = monitor(&p, &d.join("run"));
         let e = stderr(&o);
         assert_eq!(o.status.code(), Some(2), "{extra}: {e}");
@@ -71,15 +74,28 @@ fn a_malformed_scenario_names_the_field() {
     for (body, field, needle) in [
         ("duration = 1e5\ntd = \"sine:1:1\"\n", "duration", "raise record_every"),
         ("duration = 1.0\ntd = \"sine:1\"\n", "td", "sine"),
+        (
+            "duration = 1.0\ntd = \"sine:1:1\"\n[controller]\ncommand = [\"/no/such/ctrl\"]\n",
+            "controller.command",
+            "/no/such/ctrl",
+        ),
+        (
+            "duration = 2.0\ntd = \"sine:1:1\"\n[swap]\nfirst = 0.5\nto = [\"/no/such/ctrl\"]\n",
+            "swap.to",
+            "/no/such/ctrl",
+        ),
     ] {
-        let text =
-            format!("name = \"x\"\nmode = \"lockstep\"\n{body}[controller]\ncommand = [\"x\"]\n");
+        let mode = if body.contains("[swap]") { "realtime" } else { "lockstep" };
+        let controller =
+            if body.contains("[controller]") { "" } else { "[controller]\ncommand = [\"true\"]\n" };
+        let text = format!("name = \"x\"\nmode = \"{mode}\"\n{body}{controller}");
         std::fs::write(&p, text).unwrap();
         let o = monitor(&p, &d.join("run"));
         let e = stderr(&o);
         assert_eq!(o.status.code(), Some(2), "{body}: {e}");
         assert!(e.contains(&format!("field '{field}'")) && e.contains(needle), "{body}: {e}");
         assert_eq!(e.lines().count(), 1, "{e}");
+        assert!(!d.join("run").exists(), "{body}: a folder was made before the refusal");
     }
 }
 

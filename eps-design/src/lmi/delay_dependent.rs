@@ -44,7 +44,7 @@
 use super::design::{Design, DesignPlacement, Inequality, Sense};
 use super::matrix::{block, sym_from};
 use nalgebra::DMatrix;
-use plant_proc::model::eps::OMEGA_C;
+use plant_model::model::eps::OMEGA_C;
 use rig_vocab::SpecError;
 use serde::{Deserialize, Serialize};
 
@@ -393,9 +393,9 @@ fn gamma(n: usize, dim: usize) -> DMatrix<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use plant_proc::{Params, Preset};
+    use plant_model::{Params, Preset};
 
-    const N: usize = plant_proc::model::N_STATES;
+    const N: usize = plant_model::model::N_STATES;
     const SYM: usize = N * (N + 1) / 2;
 
     fn route(eps: Option<f64>) -> DelayDependent {

@@ -6,10 +6,10 @@
 
 use crate::fuzzy::FuzzyModel;
 use nalgebra::{DMatrix, DVector};
-use plant_proc::model::eps::{OMEGA_C, OMEGA_M, THETA_C, THETA_M, V_R, X_R};
-use plant_proc::model::linear::Mat8;
-use plant_proc::model::N_STATES;
-use plant_proc::Params;
+use plant_model::model::eps::{OMEGA_C, OMEGA_M, THETA_C, THETA_M, V_R, X_R};
+use plant_model::model::linear::Mat8;
+use plant_model::model::N_STATES;
+use plant_model::Params;
 use serde::{Deserialize, Serialize};
 
 use super::matrix::block;

@@ -136,6 +136,11 @@ fn default_slowest_decay() -> f64 {
     3.0
 }
 
+/// The longest campaign cell (s): a cell of hours is a run, not a cell.
+pub const MAX_CELL_S: f64 = 3600.0;
+/// The largest driver torque amplitude a campaign may use (N·m): far beyond any hand.
+pub const MAX_AMPLITUDE: f64 = 100.0;
+
 impl Spec {
     pub fn load(path: &Path) -> Result<Self, RigError> {
         let (mut s, origin): (Self, String) = crate::scenario::load_toml(path)?;
@@ -165,11 +170,38 @@ impl Spec {
         if !(pos(s.rate_hz) && s.rate_hz <= 50_000.0) {
             return bad("rate_hz", "must lie in (0, 50000]");
         }
+        if s.duration * s.rate_hz < crate::scenario::MIN_PERIODS as f64 {
+            return bad(
+                "rate_hz",
+                &format!(
+                    "gives a cell fewer than {} control periods",
+                    crate::scenario::MIN_PERIODS
+                ),
+            );
+        }
+        if s.duration > MAX_CELL_S {
+            return bad("duration", &format!("must be at most {MAX_CELL_S} s a cell"));
+        }
+        if !(pos(s.amplitude) && s.amplitude <= MAX_AMPLITUDE) {
+            return bad("amplitude", &format!("must lie in (0, {MAX_AMPLITUDE}] N·m"));
+        }
+        if s.jobs == Some(0) {
+            return bad("jobs", "must be at least 1");
+        }
         if !pos(s.jump_period) {
             return bad("jump_period", "must be positive");
         }
         if s.grid.tau.is_empty() || s.grid.tau.iter().any(|t| !pos(*t)) {
             return bad("grid.tau", "must be a non-empty list of positive delays in s");
+        }
+        let reach = rig_vocab::defaults::MAX_DELAY_LIMIT_S;
+        if let Some(t) = s.grid.tau.iter().find(|t| **t > reach || **t >= s.duration) {
+            return bad(
+                "grid.tau",
+                &format!(
+                    "{t} s: a delay bound must be below the cell's duration and at most {reach} s"
+                ),
+            );
         }
         if s.grid.eps.iter().any(|e| !pos(*e)) || (s.grid.eps.is_empty() && !s.grid.jump) {
             return bad("grid.eps", "must list positive rates (or set jump = true)");
@@ -197,6 +229,19 @@ impl Spec {
         }
         if s.controller.is_empty() || s.controller.iter().any(|c| c.command.is_empty()) {
             return bad("controller", "needs at least one [[controller]] with a command");
+        }
+        for (i, c) in s.controller.iter().enumerate() {
+            if s.controller[..i].iter().any(|o| o.name == c.name) {
+                return bad("controller.name", &format!("'{}' names two controllers", c.name));
+            }
+            if c.host.is_none() {
+                let dir = crate::scenario::folder_of(path).display().to_string();
+                let bin = crate::scenario::bin_dir().display().to_string();
+                let program = c.command[0].replace("{bin}", &bin).replace("{scenario}", &dir);
+                if let Err(why) = crate::scenario::executable(&program) {
+                    return bad("controller.command", &format!("{}: {why}", c.name));
+                }
+            }
         }
         for c in &mut s.controller {
             if let Some(h) = &c.host {

@@ -560,6 +560,18 @@ fn command_lines(
     instance: &str,
 ) -> Result<(Vec<String>, Vec<String>), RigError> {
     let ctrl_cmd = sc.controller_command(bin, scenario_dir);
+    let runnable = |field: &str, cmd: &[String]| match cmd.first() {
+        Some(p) => crate::scenario::executable(p)
+            .map_err(|why| RigError::usage(format!("{}: field '{field}': {why}", sc.origin))),
+        None => Ok(()),
+    };
+    runnable("controller.command", &ctrl_cmd)?;
+    if sc.swap.as_ref().is_some_and(|w| w.to.is_some()) {
+        runnable("swap.to", &sc.swap_command(bin, scenario_dir))?;
+    }
+    for c in sc.permitted_swaps(bin, scenario_dir).iter().skip(2) {
+        runnable("swap_to", c)?;
+    }
     let mut plant_cmd = vec![bin.join("plant-proc").display().to_string()];
     plant_cmd.extend(sc.plant_args(instance));
     if !sc.plant_args.is_empty() {

@@ -3,6 +3,7 @@
 use crate::discrete::{Plant, Sample};
 use crate::model::STATE_NAMES;
 use crate::signals::CommandInput;
+use crate::system::Eps;
 use rig_vocab::RigError;
 use std::io::Write;
 
@@ -28,16 +29,23 @@ pub fn periods(duration: f64, dt: f64) -> Result<u64, RigError> {
 }
 
 /// Runs `n` periods, calling `each(sample, u)` for the initial sample and after every period;
-/// `u` is the command applied over the period that starts at the sample.
+/// `u` is the command applied over the period that starts at the sample. The run goes through
+/// the plant interface ([`crate::system::run`] over [`Eps`]), as any plant's would.
 pub fn run(plant: &mut Plant, u: &CommandInput, n: u64, mut each: impl FnMut(&Sample, f64)) {
-    for _ in 0..n {
-        let s = plant.sample();
-        let i_m = u.at(s.t);
-        each(&s, i_m);
-        plant.step(i_m);
-    }
-    let s = plant.sample();
-    each(&s, u.at(s.t));
+    let params = plant.model().params().clone();
+    let mut sys = Eps::new(plant.clone(), &params);
+    let mut k = plant.sample().k;
+    let result = crate::system::run(
+        &mut sys,
+        n,
+        |t, _, out| out[0] = u.at(t),
+        |t, y, inputs| {
+            each(&Eps::sample_of(t, k, y), inputs[0]);
+            k += 1;
+        },
+    );
+    debug_assert!(result.is_ok(), "the native EPS never fails a step");
+    *plant = sys.plant().clone();
 }
 
 /// Writes one CSV row in the order of [`csv_header`].
