@@ -828,8 +828,11 @@ fn run_metadata(
 /// The recording's last words: each check and failure as an event, the final figures, the
 /// verdict as metadata; then its files are closed. A recording that could not be written
 /// fails the run.
-fn close_recording(mut rec: Recorder, w: &Watch, summary: &mut Summary) {
+fn close_recording(mut rec: Recorder, w: &mut Watch, summary: &mut Summary) {
     let t = w.t();
+    for e in w.bursts.flush() {
+        rec.event(e);
+    }
     for c in &summary.checks {
         let (level, word) = if c.pass { (Level::Info, "pass") } else { (Level::Error, "FAIL") };
         rec.event(Event::new(

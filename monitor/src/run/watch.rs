@@ -50,6 +50,8 @@ pub struct Watch {
     /// campaign cell).
     pub rec: Option<Recorder>,
     scheduled: events::Scheduled,
+    /// The counters' rises, gathered into one event per burst.
+    pub bursts: events::Bursts,
 }
 
 /// One live control as the plant answered it.
@@ -107,6 +109,7 @@ impl Watch {
             live_delays: Vec::new(),
             rec,
             scheduled: events::Scheduled::new(scheduled),
+            bursts: events::Bursts::default(),
         }
     }
 
@@ -175,6 +178,7 @@ impl Watch {
         }
         if let Some(r) = &self.rec {
             events::changes(self.tally.last.as_ref(), &s).into_iter().for_each(|e| r.event(e));
+            self.bursts.feed(self.tally.last.as_ref(), &s).into_iter().for_each(|e| r.event(e));
             self.scheduled.reached(s.t).for_each(|e| r.event(e));
         }
         self.tally.sample(&s);

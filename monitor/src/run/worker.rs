@@ -148,7 +148,7 @@ impl Worker {
         let mut s = summary::build(sc, &params, what, &w, sw, exits, interrupted());
         super::judge_checks(sc, &mut s);
         if let Some(rec) = w.rec.take() {
-            super::close_recording(rec, &w, &mut s);
+            super::close_recording(rec, &mut w, &mut s);
         }
         tracing::debug!(
             "cell {}: rig ready after {:.1} ms, watched to {:.1} ms, judged by {:.1} ms",
