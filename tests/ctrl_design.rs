@@ -598,9 +598,12 @@ fn delay_dependent_synthesis_flags_are_checked_and_infeasible_is_exit_3() {
 /// row (io, fast-varying; boost 2.5 with the current limit excluded, boost 3 with the law
 /// saturating) by what the row claims rather than by rerunning its whole ladder (seven
 /// solves): the route certifies the row's h and refuses its "refused at" h, and the law
-/// certified at h gives the row's assist and stability losses (to one unit of their last
-/// digit), rendered by the frontier's own table. `frontier --only` with a row the grid does
-/// not have is a usage error.
+/// certified at h gives the row's assist, linear margin and stability losses (to one unit of
+/// their last digit), rendered by the frontier's own table. The linear margin is also held
+/// against an independent computation: the first delay of whole 0.1 ms steps at which the
+/// same frozen-rule loop, sampled at 10 kHz with a zero-order hold, has an eigenvalue outside
+/// the unit circle lies within a step and a half of it. `frontier --only` with a row the
+/// grid does not have is a usage error.
 #[test]
 fn the_frontier_rows_on_the_results_page_hold() {
     use ctrl_proc::sim::doc::{frontier_page, section};
@@ -615,7 +618,8 @@ fn the_frontier_rows_on_the_results_page_hold() {
         };
         let heading = frontier_page(saturation).section[0].0;
         let was = row_of(section(&page, heading).expect("the frontier's section"));
-        // Columns: placement, rate, boost, h, refused at, refused below, assist, two losses.
+        // Columns: placement, rate, boost, h, refused at, refused below, assist, linear
+        // margin, the two losses, the calm windows.
         let ms = |s: &str| s.parse::<f64>().unwrap() * 1e-3;
         let (h, refused) = (ms(&was[4]), ms(&was[5]));
         let cell = (DesignPlacement::Io, None, boost);
@@ -631,8 +635,9 @@ fn the_frontier_rows_on_the_results_page_hold() {
             h_refused: Some(refused),
             refused_below: was[6].parse().unwrap(),
             assist: Vec::new(),
-            loss_constant: None,
-            loss_saw: None,
+            linear_margin: None,
+            losses_constant: Vec::new(),
+            losses_saw: Vec::new(),
         };
         measure(&p, &cert, &mut row).unwrap();
         let now = row_of(&table(&[row]));
@@ -641,9 +646,69 @@ fn the_frontier_rows_on_the_results_page_hold() {
             let agree = a.split(" / ").zip(b.split(" / ")).all(|(x, y)| cells_agree(x, y));
             assert!(agree, "{saturation:?}, column {i}: page {was:?} vs now {now:?}");
         }
+        let margin = ms(&was[8]);
+        let step = 1e-4;
+        let sampled = sampled_delay_margin(&p, &cert, step, 400);
+        assert!(
+            (sampled - margin).abs() <= 1.5 * step,
+            "{saturation:?}: the page's linear margin {margin} s, the sampled loop's {sampled} s"
+        );
     }
     let d = scratch("frontier_row");
     let o = run("ctrl-proc", &["frontier", "--only", "io:fast:9", "--out", d.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("--only io:fast:9: no such row"), "{}", stderr(&o));
+}
+
+/// The first delay d·dt (d whole) at which the io loop of `cert`'s law, each rule frozen and
+/// sampled every `dt` with a zero-order hold, x_{k+1} = Φ x_k + Γ u_{k-d}, u_k = -K x_k
+/// (K = F_i - k_b C; a delay anywhere in a one-loop system gives it the same characteristic
+/// polynomial), has an eigenvalue on or outside the unit circle; the smaller over the two
+/// rules. The hold adds half a period of delay, so this is the continuous margin less about
+/// dt/2, rounded up to a whole step: a computation that shares nothing with the frequency
+/// sweep but the model.
+fn sampled_delay_margin(
+    p: &Params,
+    cert: &eps_design::cert::Certificate,
+    dt: f64,
+    most: usize,
+) -> f64 {
+    let fuzzy = FuzzyModel::new(p);
+    let gains = cert.gains();
+    let mut worst = f64::INFINITY;
+    for (r, f) in fuzzy.rules.iter().zip(gains) {
+        // exp([[A, B], [0, 0]] dt) = [[Φ, Γ], [0, 1]].
+        let mut m = DMatrix::<f64>::zeros(9, 9);
+        m.view_mut((0, 0), (8, 8)).copy_from(&((r.a1 + r.a2) * dt));
+        m.view_mut((0, 8), (8, 1)).copy_from(&(r.b1 * dt));
+        let e = m.exp();
+        let k = f - r.c * cert.law_boost();
+        for d in 0..most {
+            // The state [x_k, u_{k-1}, ..., u_{k-d}] (with d = 0: x_k alone).
+            let n = 8 + d;
+            let mut big = DMatrix::<f64>::zeros(n, n);
+            big.view_mut((0, 0), (8, 8)).copy_from(&e.view((0, 0), (8, 8)));
+            let gamma = e.view((0, 8), (8, 1)).into_owned();
+            if d == 0 {
+                let gk = &gamma * DMatrix::from_row_slice(1, 8, k.as_slice());
+                let closed = big.view((0, 0), (8, 8)).into_owned() - gk;
+                big.view_mut((0, 0), (8, 8)).copy_from(&closed);
+            } else {
+                big.view_mut((0, n - 1), (8, 1)).copy_from(&gamma);
+                // u_k = -K x_k enters the line, which shifts by one each step.
+                for c in 0..8 {
+                    big[(8, c)] = -k[c];
+                }
+                for j in 1..d {
+                    big[(8 + j, 8 + j - 1)] = 1.0;
+                }
+            }
+            let rho = big.complex_eigenvalues().iter().map(|l| l.norm()).fold(0.0, f64::max);
+            if rho >= 1.0 {
+                worst = worst.min(d as f64 * dt);
+                break;
+            }
+        }
+    }
+    worst
 }

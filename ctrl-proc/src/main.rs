@@ -130,6 +130,10 @@ struct SynthArgs {
 struct CheckArgs {
     #[arg(long)]
     cert: PathBuf,
+    /// A delay-dependent certificate: also scan its law's simulated loop for the delays at
+    /// which it stops being calm (docs/results.md, "Delay-dependent frontier"; about 20 s).
+    #[arg(long)]
+    losses: bool,
 }
 
 /// The law under test: a certificate of a PDC design, or a gains file.
@@ -361,6 +365,43 @@ fn synth_delay_dependent(
     Ok(s.certificate(&a.params.preset, p))
 }
 
+/// What a delay-dependent io law tolerates beyond its certificate: the exact delay margin of
+/// its linearised loop, and with `losses` where its simulated loop stops being calm.
+fn delay_dependent_margins(c: &Certificate, p: &plant_proc::Params, h: f64, losses: bool) {
+    use ctrl_proc::sim::frontier::{linear_margin, loss_scans, LOSS_AMPLITUDES, LOSS_MAX};
+    use eps_design::margin::DelayMargin;
+    match linear_margin(c, p) {
+        DelayMargin::Finite { tau, omega } => println!(
+            "linearised loop (each rule frozen, continuous time, hands-off): exact delay \
+             margin {:.2} ms (crossing at {:.1} Hz), {:.1} times the certified h",
+            tau * 1e3,
+            omega / std::f64::consts::TAU,
+            tau / h
+        ),
+        DelayMargin::Any => println!("linearised loop: stable for every constant delay"),
+        DelayMargin::UnstableAtZero => println!("linearised loop: unstable without delay"),
+    }
+    if !losses {
+        return;
+    }
+    let Ok(law) = ctrl_proc::law::Pdc::from_certificate(c, "--cert") else { return };
+    for (what, scans) in loss_scans(p, &law, DesignPlacement::Io) {
+        for (l, amp) in scans.iter().zip(LOSS_AMPLITUDES) {
+            let first = l.first.map_or(format!("calm to {:.0} ms", LOSS_MAX * 1e3), |f| {
+                format!("first not calm at {:.1} ms", f * 1e3)
+            });
+            let windows: Vec<String> =
+                l.windows.iter().map(|(a, b)| format!("{:.1}-{:.1}", a * 1e3, b * 1e3)).collect();
+            let again = if windows.is_empty() {
+                String::new()
+            } else {
+                format!(", calm again at {} ms", windows.join(", "))
+            };
+            println!("simulated, {what} measurement delay, 2 Hz sine of {amp} N·m: {first}{again}");
+        }
+    }
+}
+
 fn check(a: CheckArgs) -> Result<(), RigError> {
     let c = Certificate::load(&a.cert)?;
     let p = c.parameters(&a.cert.display().to_string())?;
@@ -369,11 +410,16 @@ fn check(a: CheckArgs) -> Result<(), RigError> {
         // is not what this certificate claims.
         let rate = c.eps.map_or("any rate".to_string(), |e| format!("rate <= {e}"));
         println!(
-            "{}: inequalities hold: stable for every delay in [0, {:.3} ms] ({rate}), boost {:.3} A/(N·m)",
+            "{}: inequalities hold: the hands-off loop (T_d = 0) of the two-rule T-S model \
+             (frictions on omega_c, docs/controller.md) is locally stable for every delay in \
+             [0, {:.3} ms] ({rate}); boost gain k_b = {:.3} A/(N·m) in the law",
             a.cert.display(),
             h * 1e3,
             c.kb
         );
+        if c.placement == DesignPlacement::Io {
+            delay_dependent_margins(&c, &p, h, a.losses);
+        }
         return Ok(());
     }
     let design = Design::new(&p, c.placement, c.imax, c.kb);
@@ -501,15 +547,31 @@ fn frontier(a: FrontierArgs) -> Result<(), RigError> {
         .collect();
     if cells.is_empty() {
         return Err(RigError::usage(format!(
-            "--only {}: no such row (PLACEMENT:RATE:BOOST, e.g. io:fast:2.5)",
-            a.only.as_deref().unwrap_or("")
+            "--only {}: no such row (PLACEMENT:RATE:BOOST; the rows are {})",
+            a.only.as_deref().unwrap_or(""),
+            ctrl_proc::sim::frontier::grid()
+                .into_iter()
+                .map(|(pl, e, b)| label(pl, e, b))
+                .collect::<Vec<_>>()
+                .join(", ")
         )));
     }
     let mut rows = Vec::new();
     if a.merge.is_empty() {
         for (pl, eps, boost) in cells {
             let r = row(&a.preset, &p, (pl, eps, boost), saturation)?;
-            eprintln!("ctrl-proc: {} certified up to {:?} s", label(pl, eps, boost), r.h);
+            match r.h {
+                Some(h) => eprintln!(
+                    "ctrl-proc: {}: certified up to h = {:.2} ms",
+                    label(pl, eps, boost),
+                    h * 1e3
+                ),
+                None => eprintln!(
+                    "ctrl-proc: {}: not certified even at h = {} ms",
+                    label(pl, eps, boost),
+                    ctrl_proc::sim::frontier::H_START * 1e3
+                ),
+            }
             rows.push(r);
         }
     }

@@ -1,7 +1,14 @@
 //! The frontier of the delay-dependent route: for each placement, rate bound and boost, the
-//! largest delay bound h it certifies, the assist its law gives, and the delay at which the
-//! closed loop actually loses stability in simulation, so the certificate's conservatism is a
-//! number (docs/results.md, "Delay-dependent frontier").
+//! largest delay bound h it certifies, the assist its law gives, the exact delay margin of its
+//! linearised loop, and the delays at which the simulated closed loop is not calm, so the
+//! certificate's conservatism is a number (docs/results.md, "Delay-dependent frontier").
+//!
+//! Calm need not be monotone in the delay (a loop in a limit cycle from 13 ms may be calm
+//! again near 230 ms), so the loss of stability is never bisected over the whole range: every
+//! delay of [`loss_grid`] is simulated, each change between two neighbours of the grid is
+//! refined to [`LOSS_TOL`], and the row reports the first delay that is not calm and every
+//! calm window above it ([`scan`]). Each is searched with every drive of
+//! [`LOSS_AMPLITUDES`]: a small one hides the instability behind stick friction.
 //!
 //! h is searched on a doubling ladder from [`H_START`] until the LMIs fail twice in a row,
 //! then bisected [`BISECTIONS`] times between the largest certified h and the first refusal
@@ -34,6 +41,73 @@ pub const BISECTIONS: usize = 2;
 pub const LAMBDA: f64 = 0.1;
 /// Frequencies (Hz) the assist ratio is measured at.
 pub const ASSIST_FREQS: [f64; 3] = [0.5, 2.0, 4.0];
+/// Driver torque amplitudes (N·m) of the 2 Hz sine the loss of stability is searched with.
+pub const LOSS_AMPLITUDES: [f64; 3] = [2.0, 5.0, 10.0];
+/// The loss scan's edges are refined to this (s).
+pub const LOSS_TOL: f64 = 0.1e-3;
+/// The largest delay the loss scan tries (s).
+pub const LOSS_MAX: f64 = 0.5;
+
+/// The delays the loss scan simulates (s): every 0.5 ms to 20 ms, every 2.5 ms to 100 ms,
+/// every 10 ms to [`LOSS_MAX`]. A calm window or an instability narrower than the step
+/// around it can be missed; the page says so.
+pub fn loss_grid() -> Vec<f64> {
+    let mut g: Vec<f64> = (0..40).map(|i| i as f64 * 0.5e-3).collect();
+    g.extend((0..32).map(|i| 20e-3 + i as f64 * 2.5e-3));
+    g.extend((0..=40).map(|i| 0.1 + i as f64 * 10e-3));
+    g
+}
+
+/// Where a loop stops being calm as its delay grows, on one grid.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Loss {
+    /// The smallest delay that is not calm (s), refined between the two grid points around
+    /// it; None: calm at every delay of the grid.
+    pub first: Option<f64>,
+    /// Calm again above `first`: each window [from, to] (s), its edges refined likewise (a
+    /// window that reaches the grid's end ends at its last point).
+    pub windows: Vec<(f64, f64)>,
+}
+
+/// Scans `grid` (ascending) with `calm`, then refines each change of verdict between two
+/// neighbours by bisection to `tol`: the first delay not calm and the calm windows above it.
+/// Pure in `calm`'s answers, so that it is tested on a known verdict.
+pub fn scan(grid: &[f64], tol: f64, mut calm: impl FnMut(f64) -> bool) -> Loss {
+    let verdicts: Vec<bool> = grid.iter().map(|&d| calm(d)).collect();
+    // Between grid[i] (verdict v) and grid[i + 1] (not v): the last delay with v and the first
+    // without, tol apart.
+    let mut edge = |i: usize| {
+        let (mut lo, mut hi) = (grid[i], grid[i + 1]);
+        while hi - lo > tol {
+            let mid = 0.5 * (lo + hi);
+            if calm(mid) == verdicts[i] {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        (lo, hi)
+    };
+    let Some(j) = verdicts.iter().position(|c| !c) else { return Loss::default() };
+    let first = if j == 0 { grid[0] } else { edge(j - 1).1 };
+    let mut windows = Vec::new();
+    let mut start = None;
+    for i in j + 1..grid.len() {
+        match (verdicts[i - 1], verdicts[i]) {
+            (false, true) => start = Some(edge(i - 1).1),
+            (true, false) => {
+                if let Some(from) = start.take() {
+                    windows.push((from, edge(i - 1).0));
+                }
+            }
+            _ => {}
+        }
+    }
+    if let Some(from) = start {
+        windows.push((from, grid[grid.len() - 1]));
+    }
+    Loss { first: Some(first), windows }
+}
 
 /// One row of the frontier.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -54,9 +128,16 @@ pub struct FrontierRow {
     pub refused_below: usize,
     /// Assist ratio of the law certified at h, at [`ASSIST_FREQS`].
     pub assist: Vec<f64>,
-    /// Smallest delay (s) at which the simulated loop is no longer calm: constant, sawtooth.
-    pub loss_constant: Option<f64>,
-    pub loss_saw: Option<f64>,
+    /// The exact delay margin of the law's loop linearised with each T-S rule frozen, the
+    /// smaller of the two (io: a measurement delay; not computed for the paper placement).
+    #[serde(default)]
+    pub linear_margin: Option<eps_design::margin::DelayMargin>,
+    /// Where the simulated loop stops being calm, per drive of [`LOSS_AMPLITUDES`]: a constant
+    /// delay, and a sawtooth rising at 0.9 to that bound.
+    #[serde(default)]
+    pub losses_constant: Vec<Loss>,
+    #[serde(default)]
+    pub losses_saw: Vec<Loss>,
 }
 
 /// The law certified for `h`, if the route is feasible there.
@@ -80,48 +161,86 @@ pub fn certify(
     s.success().then(|| s.certificate(preset, p))
 }
 
-/// A 2 N·m sine at `freq` through `law`, with the delay on the placement's path.
+/// An `amp` N·m sine at `freq` through `law`, with the delay on the placement's path.
 fn loop_with(
     p: &Params,
     law: &mut Pdc,
     placement: DesignPlacement,
     delay: DelayProfile,
-    freq: f64,
+    (amp, freq): (f64, f64),
 ) -> Result<super::metrics::Metrics, RigError> {
-    let mut lc = LoopConfig::new(DriverTorque::Sine { amp: 2.0, freq }, 8.0);
+    let mut lc = LoopConfig::new(DriverTorque::Sine { amp, freq }, 8.0);
     match placement {
         DesignPlacement::Io => lc.meas_delay = delay,
         DesignPlacement::Paper => lc.plant_delay = delay,
     }
     let tr = run(p, &lc, law)?;
+    // Judged from 2 s on, after the start's transient.
     Ok(metrics(p, &tr, freq, 2.0))
 }
 
-/// Calm: bounded and the ripple below 0.5 N·m at 2 Hz (docs/results.md's ripple scale).
-fn calm(p: &Params, law: &mut Pdc, placement: DesignPlacement, delay: DelayProfile) -> bool {
-    loop_with(p, law, placement, delay, 2.0).is_ok_and(|m| m.bounded && m.ripple_rms < 0.5)
-}
-
-/// The smallest delay (s, to 1 ms) at which `make(delay)` is no longer calm, up to 0.5 s.
-fn loss(
+/// Calm: bounded and the ripple below 0.5 N·m at 2 Hz (docs/results.md's ripple scale; the
+/// shipped laws' ripple without delay is 0.07-0.17 N·m from 2 to 10 N·m, a limit cycle's
+/// 13-75 N·m).
+fn calm(
     p: &Params,
     law: &mut Pdc,
     placement: DesignPlacement,
-    make: impl Fn(f64) -> DelayProfile,
-) -> Option<f64> {
-    let (mut lo, mut hi) = (0.0, 0.5);
-    if calm(p, law, placement, make(hi)) {
-        return None;
-    }
-    while hi - lo > 1e-3 {
-        let mid = 0.5 * (lo + hi);
-        if calm(p, law, placement, make(mid)) {
-            lo = mid;
-        } else {
-            hi = mid;
+    delay: DelayProfile,
+    amp: f64,
+) -> bool {
+    loop_with(p, law, placement, delay, (amp, 2.0)).is_ok_and(|m| m.bounded && m.ripple_rms < 0.5)
+}
+
+/// The loss scans of one law: for each drive of [`LOSS_AMPLITUDES`], `make(delay)` over
+/// [`loss_grid`]; the drives side by side on the machine's cores.
+fn losses(
+    p: &Params,
+    law: &Pdc,
+    placement: DesignPlacement,
+    make: impl Fn(f64) -> DelayProfile + Sync,
+) -> Vec<Loss> {
+    let grid = loss_grid();
+    std::thread::scope(|s| {
+        let jobs: Vec<_> = LOSS_AMPLITUDES
+            .iter()
+            .map(|&amp| {
+                let (grid, make) = (&grid, &make);
+                let mut law = law.clone();
+                s.spawn(move || {
+                    scan(grid, LOSS_TOL, |d| calm(p, &mut law, placement, make(d), amp))
+                })
+            })
+            .collect();
+        jobs.into_iter().map(|j| j.join().unwrap_or_default()).collect()
+    })
+}
+
+/// The exact delay margin of `cert`'s law on the io loop linearised with each rule frozen:
+/// x' = A_i x + B u, u = (k_b C - F_i) x(t - tau), A_i = A1_i + A2 (no plant delay); the
+/// smaller of the two rules' margins.
+pub fn linear_margin(cert: &Certificate, p: &Params) -> eps_design::margin::DelayMargin {
+    use eps_design::margin::{delay_margin, DelayMargin};
+    let fuzzy = eps_design::fuzzy::FuzzyModel::new(p);
+    let gains = cert.gains();
+    let margins = (0..2).map(|i| {
+        let r = &fuzzy.rules[i];
+        let k = gains[i] - r.c * cert.law_boost();
+        delay_margin(&(r.a1 + r.a2), &r.b1, &k)
+    });
+    margins.fold(DelayMargin::Any, |a, b| match (a, b) {
+        (DelayMargin::UnstableAtZero, _) | (_, DelayMargin::UnstableAtZero) => {
+            DelayMargin::UnstableAtZero
         }
-    }
-    Some(hi)
+        (DelayMargin::Any, m) | (m, DelayMargin::Any) => m,
+        (DelayMargin::Finite { tau: t1, .. }, DelayMargin::Finite { tau: t2, .. }) => {
+            if t1 <= t2 {
+                a
+            } else {
+                b
+            }
+        }
+    })
 }
 
 /// One row: the ladder, the bisection, then the simulations of the law certified at h.
@@ -172,8 +291,9 @@ pub fn row(
         h_refused: refused,
         refused_below,
         assist: Vec::new(),
-        loss_constant: None,
-        loss_saw: None,
+        linear_margin: None,
+        losses_constant: Vec::new(),
+        losses_saw: Vec::new(),
     };
     if let Some((_, cert)) = best {
         measure(p, &cert, &mut out)?;
@@ -181,50 +301,90 @@ pub fn row(
     Ok(out)
 }
 
-/// A row's simulated figures from the law certified at its h: the assist at
-/// [`ASSIST_FREQS`] and the delays at which the loop is no longer calm.
+/// A row's figures from the law certified at its h: the assist at [`ASSIST_FREQS`], the
+/// linear delay margin, and where the simulated loop is no longer calm.
 pub fn measure(p: &Params, cert: &Certificate, row: &mut FrontierRow) -> Result<(), RigError> {
     let mut law = Pdc::from_certificate(cert, "frontier")?;
     row.assist.clear();
     for f in ASSIST_FREQS {
-        let m = loop_with(p, &mut law, row.placement, DelayProfile::Constant(0.0), f)?;
+        let m = loop_with(p, &mut law, row.placement, DelayProfile::Constant(0.0), (2.0, f))?;
         row.assist.push(m.assist_ratio);
     }
-    row.loss_constant = loss(p, &mut law, row.placement, DelayProfile::Constant);
-    row.loss_saw = loss(p, &mut law, row.placement, |max| DelayProfile::Saw { max, eps: 0.9 });
+    row.linear_margin = (row.placement == DesignPlacement::Io).then(|| linear_margin(cert, p));
+    let [(_, constant), (_, saw)] = loss_scans(p, &law, row.placement);
+    (row.losses_constant, row.losses_saw) = (constant, saw);
     Ok(())
+}
+
+/// The loss scans of `law` with a constant delay and with a sawtooth rising at 0.9 to it,
+/// each per drive of [`LOSS_AMPLITUDES`].
+pub fn loss_scans(
+    p: &Params,
+    law: &Pdc,
+    placement: DesignPlacement,
+) -> [(&'static str, Vec<Loss>); 2] {
+    [
+        ("constant", losses(p, law, placement, DelayProfile::Constant)),
+        ("sawtooth", losses(p, law, placement, |max| DelayProfile::Saw { max, eps: 0.9 })),
+    ]
 }
 
 fn ms(v: Option<f64>) -> String {
     v.map_or("-".into(), |s| format!("{:.2}", s * 1e3))
 }
 
+/// A delay of the loss scans (ms, to its 0.1 ms refinement).
+fn loss_ms(l: &Loss) -> String {
+    l.first.map_or(format!("> {:.0}", LOSS_MAX * 1e3), |s| format!("{:.1}", s * 1e3))
+}
+
+/// The calm windows above the first loss, each named by its profile and drive.
+fn windows(r: &FrontierRow) -> String {
+    let mut out = Vec::new();
+    for (what, ls) in [("constant", &r.losses_constant), ("sawtooth", &r.losses_saw)] {
+        for (l, amp) in ls.iter().zip(LOSS_AMPLITUDES) {
+            for (a, b) in &l.windows {
+                out.push(format!("{what} {amp} N·m: {:.1}-{:.1}", a * 1e3, b * 1e3));
+            }
+        }
+    }
+    if out.is_empty() {
+        "none".into()
+    } else {
+        out.join("; ")
+    }
+}
+
 /// The frontier table in markdown.
 pub fn table(rows: &[FrontierRow]) -> String {
-    let mut md = String::from(
-        "| placement | rate bound | boost ratio | certified h (ms) | refused at (ms) | refused below h | assist 0.5 / 2 / 4 Hz | loses stability, constant delay (ms) | sawtooth delay (ms) |\n|---|---|---|---|---|---|---|---|---|\n",
+    use eps_design::margin::DelayMargin;
+    let amps = LOSS_AMPLITUDES.map(|a| a.to_string()).join(" / ");
+    let mut md = format!(
+        "| placement | rate bound | boost ratio | certified h (ms) | refused at (ms) | refused below h | assist 0.5 / 2 / 4 Hz | linear delay margin (ms) | first loss, constant delay, {amps} N·m (ms) | first loss, sawtooth, {amps} N·m (ms) | calm again above the first loss (ms) |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for r in rows {
-        let assist = if r.assist.is_empty() {
-            "-".to_string()
-        } else {
-            r.assist.iter().map(|a| format!("{a:.2}")).collect::<Vec<_>>().join(" / ")
-        };
+        let joined = |v: Vec<String>| if v.is_empty() { "-".to_string() } else { v.join(" / ") };
+        let assist = joined(r.assist.iter().map(|a| format!("{a:.2}")).collect());
         let rate = r.eps.map_or("any (fast)".to_string(), |e| format!("{e}"));
         let placement = match r.placement {
             DesignPlacement::Io => "io",
             DesignPlacement::Paper => "paper",
         };
-        let never =
-            |v: Option<f64>| if r.h.is_some() && v.is_none() { "> 500".to_string() } else { ms(v) };
+        let margin = match r.linear_margin {
+            None => "-".to_string(),
+            Some(DelayMargin::Any) => "any".to_string(),
+            Some(DelayMargin::UnstableAtZero) => "0 (unstable)".to_string(),
+            Some(DelayMargin::Finite { tau, .. }) => format!("{:.2}", tau * 1e3),
+        };
+        let constant = joined(r.losses_constant.iter().map(loss_ms).collect());
+        let saw = joined(r.losses_saw.iter().map(loss_ms).collect());
+        let calm_again = if r.losses_constant.is_empty() { "-".into() } else { windows(r) };
         md.push_str(&format!(
-            "| {placement} | {rate} | {} | {} | {} | {} | {assist} | {} | {} |\n",
+            "| {placement} | {rate} | {} | {} | {} | {} | {assist} | {margin} | {constant} | {saw} | {calm_again} |\n",
             r.boost,
             ms(r.h),
             ms(r.h_refused),
             r.refused_below,
-            never(r.loss_constant),
-            never(r.loss_saw)
         ));
     }
     md
@@ -254,8 +414,11 @@ pub fn markdown(preset: &str, saturation: Saturation, rows: &[FrontierRow]) -> S
         Saturation::Sector => "80 A current limit, the law saturating there (sector condition)",
     };
     format!(
-        "# Delay-dependent frontier\n\n## Frontier\n\nPreset {preset}, {limit}, lambda = {LAMBDA}, no reciprocally convex slack (`--rcc zero`); h on a doubling ladder from {} ms, until two refusals in a row, then {BISECTIONS} bisections. Assist and stability loss: 2 N·m sine, 8 s at 1 kHz, the delay on the placement's path (io: measurement), calm = bounded with ripple below 0.5 N·m at 2 Hz; sawtooth rate 0.9.\n\n{}",
+        "# Delay-dependent frontier\n\n## Frontier\n\nPreset {preset}, {limit}, lambda = {LAMBDA}, no reciprocally convex slack (`--rcc zero`); h on a doubling ladder from {} ms, until two refusals in a row, then {BISECTIONS} bisections. Assist: 2 N·m sine, 8 s at 1 kHz. Linear delay margin: exact, of the loop linearised with each T-S rule frozen, continuous time (no hold), the smaller of the two rules'. Stability loss: a 2 Hz sine of each drive, 8 s at 1 kHz, the delay on the placement's path (io: measurement), a constant delay and a sawtooth rising at 0.9 to it; calm = bounded with ripple below 0.5 N·m. Every delay of the grid 0-20 ms by 0.5 ms, 20-100 ms by 2.5 ms, 100-{} ms by 10 ms was simulated and each change of verdict between neighbours refined to {} ms: \"> {}\" means calm at every delay of that grid; a window narrower than the grid's step there can be missed.\n\n{}",
         H_START * 1e3,
+        LOSS_MAX * 1e3,
+        LOSS_TOL * 1e3,
+        LOSS_MAX * 1e3,
         table(rows)
     )
 }
@@ -289,4 +452,37 @@ pub fn plot(path: &Path, rows: &[FrontierRow]) -> Result<(), RigError> {
     let series = curves.iter().map(|(n, x, y)| (n.as_str(), x.as_slice(), y.as_slice())).collect();
     let panel = Panel { title: "largest certified h (0: none)".into(), series };
     panels_xy(path, "boost ratio", "h (ms)", &[panel])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The scan reports the first delay that is not calm and each calm window above it, its
+    /// edges refined between grid points, on a verdict that is not monotone.
+    #[test]
+    fn the_loss_scan_finds_the_first_loss_and_every_window_above_it() {
+        let grid: Vec<f64> = (0..=50).map(|i| i as f64 * 0.01).collect();
+        // Calm below 0.123, unstable to 0.2205, calm to 0.3333, unstable to 0.4, calm beyond.
+        let calm = |d: f64| d < 0.123 || (0.2205..0.3333).contains(&d) || d >= 0.4;
+        let l = scan(&grid, 1e-4, calm);
+        let near = |a: f64, b: f64| (a - b).abs() <= 1e-4;
+        assert!(near(l.first.unwrap(), 0.123), "{l:?}");
+        assert_eq!(l.windows.len(), 2, "{l:?}");
+        assert!(near(l.windows[0].0, 0.2205) && near(l.windows[0].1, 0.3333), "{l:?}");
+        assert!(near(l.windows[1].0, 0.4) && l.windows[1].1 == 0.5, "{l:?}");
+        assert_eq!(scan(&grid, 1e-4, |_| true), Loss::default(), "calm everywhere");
+        let l = scan(&grid, 1e-4, |d| d > 0.25);
+        assert_eq!(l.first, Some(0.0), "not calm at the first delay");
+        assert!(near(l.windows[0].0, 0.25) && l.windows.len() == 1, "{l:?}");
+    }
+
+    #[test]
+    fn the_loss_grid_rises_and_reaches_its_end() {
+        let g = loss_grid();
+        assert!(g.windows(2).all(|w| w[1] > w[0]), "ascending");
+        assert_eq!((g[0], g[1]), (0.0, 0.5e-3));
+        assert!((g[g.len() - 1] - LOSS_MAX).abs() < 1e-12);
+        assert!(g.windows(2).all(|w| w[1] - w[0] <= 10e-3 + 1e-12), "no gap wider than 10 ms");
+    }
 }
