@@ -202,8 +202,10 @@ fn loop_limit(bin: &Path, dir: &Path) -> f64 {
 }
 
 /// The shipped campaign's lockstep cells (320 of 5 s at 1 kHz; no real-time rechecks), timed
-/// whole, with `extra` flags (`--rig-per-cell`): (cells per second, steps per second, wall s).
-fn campaign_speed(bin: &Path, dir: &Path, extra: &[&str]) -> (f64, f64, f64) {
+/// whole, with `extra` flags (`--rig-per-cell`): (cells per second, steps per second, wall s,
+/// cells that failed). A failed cell (a loaded machine) does not end the bench: it is counted
+/// and reported beside the figures, which it disturbed.
+fn campaign_speed(bin: &Path, dir: &Path, extra: &[&str]) -> (f64, f64, f64, usize) {
     let spec = std::fs::read_to_string(root().join("scenarios/campaign_delay_independence.toml"))
         .unwrap()
         .replace("realtime_sample = 6", "realtime_sample = 0")
@@ -213,15 +215,30 @@ fn campaign_speed(bin: &Path, dir: &Path, extra: &[&str]) -> (f64, f64, f64) {
     let out = dir.join("campaign");
     let t0 = Instant::now();
     let _ = std::fs::remove_dir_all(&out);
-    sh(Command::new(bin.join("monitor"))
+    let o = Command::new(bin.join("monitor"))
         .args(["-q", "campaign", "--spec"])
         .arg(&sp)
         .arg("--out")
         .arg(&out)
-        .args(extra));
+        .args(extra)
+        .output()
+        .expect("cannot run the campaign");
     let wall = t0.elapsed().as_secs_f64();
-    let cells = std::fs::read_to_string(out.join("runs.csv")).unwrap().lines().count() - 1;
-    (cells as f64 / wall, cells as f64 * 5.0 * 1000.0 / wall, wall)
+    // Exit 1 is a campaign with failed cells, whose rows are still written; anything else is
+    // no campaign at all.
+    assert!(
+        matches!(o.status.code(), Some(0 | 1)),
+        "campaign {extra:?}: {:?} {}",
+        o.status,
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let runs = std::fs::read_to_string(out.join("runs.csv")).unwrap();
+    let cells = runs.lines().count() - 1;
+    let failed = runs.lines().filter(|l| l.contains(",error,")).count();
+    if failed > 0 {
+        eprintln!("campaign {extra:?}: {failed} of {cells} cells failed (the machine was loaded?)");
+    }
+    (cells as f64 / wall, cells as f64 * 5.0 * 1000.0 / wall, wall, failed)
 }
 
 /// Campaign throughput against the loop's own limit, measured `n` times in turn: the loop
@@ -230,8 +247,8 @@ fn campaign_speeds(bin: &Path, dir: &Path, n: usize) -> Vec<serde_json::Value> {
     let mut speeds = Vec::new();
     for _ in 0..n {
         let limit = loop_limit(bin, dir);
-        let (cells_per_s, steps_per_s, wall) = campaign_speed(bin, dir, &[]);
-        let (per_cell_cells_per_s, _, per_cell_wall) =
+        let (cells_per_s, steps_per_s, wall, failed) = campaign_speed(bin, dir, &[]);
+        let (per_cell_cells_per_s, _, per_cell_wall, per_cell_failed) =
             campaign_speed(bin, dir, &["--rig-per-cell"]);
         speeds.push(serde_json::json!({
             "loop_limit_steps_per_s": limit,
@@ -241,6 +258,8 @@ fn campaign_speeds(bin: &Path, dir: &Path, n: usize) -> Vec<serde_json::Value> {
             "ratio": steps_per_s / limit,
             "rig_per_cell_cells_per_s": per_cell_cells_per_s,
             "rig_per_cell_wall_s": per_cell_wall,
+            "failed_cells": failed,
+            "rig_per_cell_failed_cells": per_cell_failed,
         }));
     }
     speeds
@@ -260,6 +279,13 @@ fn print_campaign(speeds: &[serde_json::Value]) {
             f(c, "rig_per_cell_cells_per_s"),
             f(c, "rig_per_cell_wall_s") / f(c, "campaign_wall_s"),
         );
+        let failed = (f(c, "failed_cells"), f(c, "rig_per_cell_failed_cells"));
+        if failed.0 + failed.1 > 0.0 {
+            println!(
+                "  campaign {i}: DISTURBED, {} cells failed on workers and {} with a rig per cell",
+                failed.0, failed.1
+            );
+        }
     }
 }
 

@@ -169,3 +169,34 @@ fn bad_input_is_a_one_line_usage_error() {
         assert!(!e.contains("panicked"), "{args:?}: {e}");
     }
 }
+
+/// A command whose reader goes away (`monitor compare A B | head`, `plant-proc params | head`)
+/// ends quietly, as command-line tools do: no panic, no backtrace, not exit 101.
+#[test]
+fn a_closed_stdout_ends_a_printing_command_quietly() {
+    let d = common::scratch("closed_stdout");
+    let rows: String = (0..2000).map(|k| format!("{k},{},{}\n", k as f64 * 1e-3, k % 7)).collect();
+    let (a, b) = (d.join("a.csv"), d.join("b.csv"));
+    std::fs::write(&a, format!("seq,t,u\n{rows}")).unwrap();
+    std::fs::write(&b, format!("seq,t,u\n{rows}")).unwrap();
+    let cases: [(&str, Vec<&str>); 2] = [
+        ("monitor", vec!["compare", a.to_str().unwrap(), b.to_str().unwrap()]),
+        ("plant-proc", vec!["params"]),
+    ];
+    for (bin, args) in cases {
+        let mut c = std::process::Command::new(common::bin(bin))
+            .args(&args)
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        drop(c.stdout.take());
+        let o = c.wait_with_output().unwrap();
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            !e.contains("panicked") && o.status.code() != Some(101),
+            "{bin}: {:?} {e}",
+            o.status
+        );
+    }
+}

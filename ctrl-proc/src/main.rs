@@ -252,6 +252,9 @@ fn write_json(path: &PathBuf, v: &impl serde::Serialize) -> Result<(), RigError>
 }
 
 fn dispatch(cmd: Cmd) -> Result<(), RigError> {
+    if !matches!(cmd, Cmd::Run(_)) {
+        shm_schema::os::end_quietly_on_closed_stdout();
+    }
     match cmd {
         Cmd::Synth(a) => synth(a),
         Cmd::Check(a) => check(a),

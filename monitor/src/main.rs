@@ -47,7 +47,8 @@ enum Cmd {
         /// Scenario file (TOML).
         #[arg(long)]
         scenario: PathBuf,
-        /// Run folder (default: out/rig/<scenario name>).
+        /// Run folder (default: out/rig/<scenario file name>, or out/rig/<name>-2, -3, ...
+        /// when that holds an earlier run).
         #[arg(long)]
         out: Option<PathBuf>,
         /// A pass criterion besides the scenario's `checks`: "PATH OP VALUE" on a figure of
@@ -212,6 +213,10 @@ fn us(ns: u64) -> f64 {
 /// error before or while running (its own exit code).
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    if matches!(cli.cmd, Cmd::Compare { .. } | Cmd::Check { .. } | Cmd::List | Cmd::Pingpong { .. })
+    {
+        shm_schema::os::end_quietly_on_closed_stdout();
+    }
     let rust_log = std::env::var("RUST_LOG").ok();
     monitor::log::init(monitor::log::level(cli.verbose, cli.quiet, rust_log.as_deref()));
     let done = match cli.cmd {
@@ -278,7 +283,18 @@ fn run(
     flags: &monitor::run::RunFlags,
 ) -> Result<ExitCode, RigError> {
     let name = scenario.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
-    let out = out.unwrap_or_else(|| PathBuf::from("out/rig").join(name));
+    let out = out.unwrap_or_else(|| {
+        let base = PathBuf::from("out/rig").join(name);
+        let free = monitor::run::default_folder(&base, monitor::run::holds_a_run);
+        if free != base {
+            eprintln!(
+                "monitor: {} holds an earlier run; this one goes to {} (--out to choose)",
+                base.display(),
+                free.display()
+            );
+        }
+        free
+    });
     let s = monitor::run::run(scenario, &out, flags)?;
     print_summary(&s, &out);
     let checks = report_checks(&s.checks);

@@ -207,6 +207,9 @@ fn print_json(v: &serde_json::Value) -> Result<(), RigError> {
 }
 
 fn run(cmd: Cmd) -> Result<(), RigError> {
+    if !matches!(cmd, Cmd::Run(_)) {
+        shm_schema::os::end_quietly_on_closed_stdout();
+    }
     match cmd {
         Cmd::Params { params } => {
             let p = params.resolve()?;

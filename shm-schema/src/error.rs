@@ -62,7 +62,11 @@ impl fmt::Display for SchemaError {
                 "no plant on rig '{instance}' after {timeout_s:.1} s (is plant-proc running \
                  with --instance {instance}?)"
             ),
-            Self::NoListener { instance, who } => write!(f, "no {who} listens on rig '{instance}'"),
+            Self::NoListener { instance, who } => write!(
+                f,
+                "no {who} listens on rig '{instance}': is it running? (`monitor list` shows the \
+                 rigs that are)"
+            ),
             Self::NoReply { instance, who } => {
                 write!(f, "the {who} of rig '{instance}' did not answer the request")
             }
@@ -99,10 +103,10 @@ impl From<SchemaError> for RigError {
             | SchemaError::VersionMismatch { .. }
             | SchemaError::TooLong { .. }
             | SchemaError::RootNotOurs { .. }
-            | SchemaError::RootUnsafe { .. } => RigError::usage(e.to_string()),
+            | SchemaError::RootUnsafe { .. }
+            | SchemaError::NoListener { .. } => RigError::usage(e.to_string()),
             SchemaError::Ipc { .. }
             | SchemaError::NoPlant { .. }
-            | SchemaError::NoListener { .. }
             | SchemaError::NoReply { .. }
             | SchemaError::Refused { .. } => RigError::run(e.to_string()),
         }

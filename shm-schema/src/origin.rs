@@ -181,6 +181,46 @@ impl Identity {
     }
 }
 
+/// The parent of process `pid` (/proc/PID/stat field 4), read through a stack buffer.
+fn parent_of(pid: Pid) -> Option<Pid> {
+    let mut path = [0u8; 32];
+    let mut w = std::io::Cursor::new(&mut path[..]);
+    std::io::Write::write_fmt(&mut w, format_args!("/proc/{pid}/stat\0")).ok()?;
+    // SAFETY: a read-only open of a NUL-terminated path; closed below.
+    let fd = unsafe { libc::open(path.as_ptr().cast(), libc::O_RDONLY | libc::O_CLOEXEC) };
+    if fd < 0 {
+        return None;
+    }
+    let mut buf = [0u8; 1024];
+    // SAFETY: reads at most the buffer's length into it; fd is closed after.
+    let n = unsafe {
+        let n = libc::read(fd, buf.as_mut_ptr().cast(), buf.len());
+        libc::close(fd);
+        n
+    };
+    if n <= 0 {
+        return None;
+    }
+    let text = std::str::from_utf8(&buf[..n as usize]).ok()?;
+    text[text.rfind(')')? + 1..].split_ascii_whitespace().nth(1)?.parse().ok()
+}
+
+/// Whether process `pid` is `ancestor` or one of its descendants (a controller started by a
+/// wrapper that does not exec it: a shell script, `timeout`), at most 16 generations down.
+pub fn is_or_descends_from(pid: Pid, ancestor: Pid) -> bool {
+    let mut p = pid;
+    for _ in 0..16 {
+        if p == ancestor {
+            return true;
+        }
+        match parent_of(p) {
+            Some(q) if q > 1 && q != p => p = q,
+            _ => return false,
+        }
+    }
+    false
+}
+
 /// The process behind node `id`: the holder of its liveness lock (see the module's doc).
 fn node_pid(id: &iceoryx2::identifiers::UniqueNodeId) -> Option<Pid> {
     lock_holder(id.value())
@@ -368,6 +408,33 @@ mod tests {
 
     /// A pid with another start time is another process: what a dead controller's reused pid
     /// would be.
+    #[test]
+    fn a_child_of_a_wrapper_descends_from_it() {
+        let mut sh =
+            std::process::Command::new("sh").args(["-c", "sleep 30; true"]).spawn().unwrap();
+        let wrapper = sh.id() as Pid;
+        let me = std::process::id() as Pid;
+        let t0 = std::time::Instant::now();
+        let child = loop {
+            let kids: Vec<Pid> = std::fs::read_dir("/proc")
+                .unwrap()
+                .flatten()
+                .filter_map(|e| e.file_name().to_str()?.parse().ok())
+                .filter(|p| parent_of(*p) == Some(wrapper))
+                .collect();
+            if let Some(c) = kids.first() {
+                break *c;
+            }
+            assert!(t0.elapsed().as_secs() < 10, "sh never started its child");
+            std::thread::sleep(std::time::Duration::from_millis(10));
+        };
+        assert!(is_or_descends_from(child, wrapper) && is_or_descends_from(child, me));
+        assert!(is_or_descends_from(wrapper, wrapper));
+        assert!(!is_or_descends_from(me, wrapper), "a parent does not descend from its child");
+        let _ = sh.kill();
+        let _ = sh.wait();
+    }
+
     #[test]
     fn an_identity_is_the_pid_and_its_start_time() {
         let me = std::process::id() as Pid;

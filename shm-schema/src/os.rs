@@ -3,6 +3,16 @@
 
 /// Pins the calling thread to `cpu`; warns when that core does not exist. Returns whether
 /// the thread is pinned.
+/// A command that only prints ends quietly when its reader goes away (`| head`), as command
+/// line tools do, instead of panicking on the closed pipe: SIGPIPE back to its default. Not
+/// for the rig's own processes, which must write their verdict whatever their stdout does.
+pub fn end_quietly_on_closed_stdout() {
+    // SAFETY: restores the default disposition of one signal; no handler of ours runs.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
 pub fn pin(cpu: Option<usize>, who: &str) -> bool {
     let Some(cpu) = cpu else { return false };
     let ids = core_affinity::get_core_ids().unwrap_or_default();

@@ -20,7 +20,9 @@ fn a_wrong_controller_path_is_a_clear_error() {
     let o = monitor(&sc, &d.join("run"));
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     let e = stderr(&o);
-    assert!(e.contains("/nonexistent/controller") && e.contains("cannot start"), "{e}");
+    assert!(e.contains("/nonexistent/controller") && e.contains("controller.command"), "{e}");
+    assert!(e.contains("No such file") && e.lines().count() == 1, "{e}");
+    assert!(!d.join("run").exists(), "refused before the run folder is made");
 }
 
 /// A malformed scenario names the file and the field.

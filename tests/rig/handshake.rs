@@ -179,3 +179,20 @@ fn an_impostor_with_the_controllers_pid_in_another_namespace_is_refused() {
     let iu = h.iter().position(|x| x == "u").unwrap();
     assert!(rows.iter().all(|r| r[iu].is_finite() && r[iu].abs() < 10.0));
 }
+
+/// A controller behind a wrapper that does not exec it (a shell that goes on after it, as
+/// `timeout` or a script would) joins through its child: the run starts, its commands count,
+/// and the record is whole.
+#[test]
+fn a_controller_behind_a_wrapper_that_does_not_exec_joins() {
+    let d = scratch("rig_wrapper");
+    let inner = pdc_controller().iter().map(|a| format!("'{a}'")).collect::<Vec<_>>().join(" ");
+    let wrapper = vec!["sh".to_string(), "-c".into(), format!("{inner}; true")];
+    let sc = scenario(&d, "wrapper", "lockstep", 0.5, "sine:2:2", &wrapper);
+    let out = d.join("run");
+    let o = crate::common::rig::monitor(&sc, &out);
+    let s = summary(&out);
+    assert!(o.status.success(), "{}: {}", String::from_utf8_lossy(&o.stderr), s["failures"]);
+    assert_eq!((s["samples"].as_u64(), s["commands"].as_u64()), (Some(501), Some(501)), "{s}");
+    assert_eq!((&s["foreign_commands"], &s["unrecorded_commands"]), (&0.into(), &0.into()));
+}

@@ -127,10 +127,18 @@ fn a_live_graceful_swap_hands_over_to_another_controller() {
     let names: Vec<&str> =
         s["controllers"].as_array().unwrap().iter().map(|v| v.as_str().unwrap()).collect();
     assert_eq!(names, ["ctrl-proc", "pid-successor"]);
-    // Without a monitor on the instance, `monitor swap` says so.
+    // Without a monitor on the instance, `monitor swap` says so and points to `monitor list`
+    // (exit 2: nothing was run); so does `monitor stop` without a plant.
     let o = run("monitor", &["swap", "--instance", "nobody-here"]);
-    assert_eq!(o.status.code(), Some(1));
-    assert!(stderr(&o).contains("no monitor listens on rig 'nobody-here'"), "{}", stderr(&o));
+    assert_eq!(o.status.code(), Some(2));
+    let e = stderr(&o);
+    assert!(
+        e.contains("no monitor listens on rig 'nobody-here'") && e.contains("monitor list"),
+        "{e}"
+    );
+    let o = run("monitor", &["stop", "--instance", "nobody-here"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("no plant listens on rig 'nobody-here'"), "{}", stderr(&o));
 }
 
 /// `monitor run --allow-any-swap` lets a live swap start any command line; a successor that

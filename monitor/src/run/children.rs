@@ -107,7 +107,13 @@ fn die_with(monitor: libc::pid_t, cpus: Option<CpuSet>) -> std::io::Result<()> {
     }
 }
 
+/// SIGKILL to the child and its process group (its own, made before exec): a wrapper that did
+/// not exec its controller takes the controller with it.
 fn kill(c: &mut Child) {
+    // SAFETY: kill(2) on the process group our own child leads; it is reaped below.
+    unsafe {
+        libc::kill(-(c.id() as libc::pid_t), libc::SIGKILL);
+    }
     let _ = c.kill();
     let _ = c.wait();
 }

@@ -39,7 +39,7 @@ use crate::tally::Tally;
 use children::{Children, Launch};
 use folder::io;
 use rig_vocab::{defaults, Mode, RigError};
-use shm_schema::origin::{publisher_pids, subscriber_pids, Origins};
+use shm_schema::origin::{is_or_descends_from, publisher_pids, subscriber_pids, Origins};
 use shm_schema::os::CpuSet;
 use shm_schema::{Rig, SwapReply};
 use std::path::Path;
@@ -256,12 +256,15 @@ fn open_rig(instance: &str) -> Result<(Rig, Own), RigError> {
 /// while the controller lives: the plant starts once the monitor is on both services, and a
 /// lockstep run can then end within milliseconds, its controller with it.
 fn join(own: Own, kids: &mut Children) -> Result<(Subs, Origins), RigError> {
-    let (plant, ctrl) = (kids.plant.id() as i32, kids.ctrl.id() as i32);
+    let (plant, started) = (kids.plant.id() as i32, kids.ctrl.id() as i32);
+    // The controller is the process started, or one it started (a wrapper that does not exec).
+    let of_ours = |pids: Vec<i32>| pids.into_iter().find(|p| is_or_descends_from(*p, started));
     let commands = join_when(
         &own.command_service,
-        |s| subscriber_pids(s).contains(&plant) && publisher_pids(s).contains(&ctrl),
+        |s| subscriber_pids(s).contains(&plant) && of_ours(publisher_pids(s)).is_some(),
         kids,
     )?;
+    let ctrl = of_ours(publisher_pids(&own.command_service)).unwrap_or(started);
     let mut origins = Origins::new(Some(ctrl));
     origins.learn(&own.command_service);
     let samples = join_when(&own.sample_service, |s| subscriber_pids(s).contains(&ctrl), kids)?;
@@ -442,6 +445,25 @@ const WRITTEN_FILES: [&str; 11] = [
 fn written_by_a_run(name: &str) -> bool {
     let bare = name.strip_prefix('.').and_then(|n| n.strip_suffix(".tmp")).unwrap_or(name);
     WRITTEN_FILES.contains(&bare)
+}
+
+/// Whether `out` holds a run (one of the files that show it).
+pub fn holds_a_run(out: &Path) -> bool {
+    RUN_FILES.iter().any(|f| out.join(f).exists())
+}
+
+/// The folder a run without `--out` goes to: `base`, or when that holds an earlier run the
+/// first of `base-2`, `base-3`, ... that does not, so that a run after the demo (or any
+/// earlier run) never needs `--force` nor replaces what was there.
+pub fn default_folder(base: &Path, holds: impl Fn(&Path) -> bool) -> std::path::PathBuf {
+    if !holds(base) {
+        return base.to_path_buf();
+    }
+    let name = base.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    (2..)
+        .map(|k| base.with_file_name(format!("{name}-{k}")))
+        .find(|p| !holds(p))
+        .unwrap_or_else(|| base.to_path_buf())
 }
 
 /// A run folder is fresh: one that holds an earlier run is refused, so that no file of that
@@ -994,6 +1016,15 @@ mod tests {
         assert!(written_by_a_run(".summary.json.tmp") && written_by_a_run("run.mcap"));
         assert!(!written_by_a_run("notes.txt") && !written_by_a_run("cert.json"));
         assert!(!written_by_a_run(".notes.txt.tmp") && !written_by_a_run("summary.json.bak"));
+    }
+
+    #[test]
+    fn a_run_without_out_takes_the_next_free_numbered_folder() {
+        let base = Path::new("out/rig/paper");
+        assert_eq!(default_folder(base, |_| false), base);
+        let taken = ["out/rig/paper", "out/rig/paper-2"];
+        let next = default_folder(base, |p| taken.iter().any(|t| Path::new(t) == p));
+        assert_eq!(next, Path::new("out/rig/paper-3"));
     }
 
     #[test]

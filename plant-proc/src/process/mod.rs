@@ -263,7 +263,8 @@ fn wait_for_controller(ports: &mut Ports, cfg: &ProcessConfig) -> Result<Pid, Ri
     let start = std::time::Instant::now();
     loop {
         let on = ports.presence();
-        if let Some(c) = handshake::joined(cfg.controller_pid, cfg.monitor_pid, &on) {
+        let of = shm_schema::origin::is_or_descends_from;
+        if let Some(c) = handshake::joined(cfg.controller_pid, cfg.monitor_pid, &on, of) {
             return Ok(c);
         }
         if start.elapsed() > cfg.connect_timeout {
