@@ -415,6 +415,40 @@ mod tests {
         assert_eq!((size_of::<MonitorAck>(), align_of::<MonitorAck>()), (16, 8));
     }
 
+    /// docs/protocol.md gives each control and swap message's fields at their offsets, and
+    /// each service's subscriber buffer: read back here, so that the page cannot drift.
+    #[test]
+    fn the_protocol_document_gives_the_offsets_of_the_control_messages() {
+        use std::mem::offset_of;
+        let doc =
+            std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../docs/protocol.md"))
+                .unwrap()
+                .replace('\n', " ");
+        let fields = [
+            ("`command` u32 at", offset_of!(RigControl, command)),
+            ("`target` u32 at", offset_of!(RigControl, target)),
+            ("`kind` u32 at", offset_of!(RigControl, kind)),
+            ("`request` u32 at", offset_of!(RigControl, request)),
+            ("`len` u32 at", offset_of!(SwapRequest, len)),
+            ("`request` u32 at", offset_of!(SwapRequest, request)),
+            ("`argv` u8 × 2032 at", offset_of!(SwapRequest, argv)),
+            ("`accepted` u32 at", offset_of!(ControlReply, accepted)),
+            ("`reason` u32 at", offset_of!(ControlReply, reason)),
+            ("`t` f64 at", offset_of!(ControlReply, t)),
+            ("`pid` u32 at", offset_of!(SwapReply, pid)),
+            ("`reason` u8 × 240 at", offset_of!(SwapReply, reason)),
+        ];
+        for (field, at) in fields {
+            let said = format!("{field} {at}");
+            assert!(doc.contains(&said), "docs/protocol.md does not say {said}");
+        }
+        assert_eq!(SWAP_ARGV, 2032);
+        for (name, bytes) in [("ControlReply", 56), ("SwapReply", 256), ("SwapRequest", 2048)] {
+            let said = format!("**`eps_hil::{name}`** ({bytes} bytes)");
+            assert!(doc.contains(&said), "docs/protocol.md does not say {said}");
+        }
+    }
+
     #[test]
     fn a_reset_carries_the_cells_flags() {
         let argv = vec!["--delay".to_string(), "saw:0.01:0.5".into(), "--td".into()];
