@@ -31,7 +31,28 @@ fn the_python_pdc_runs_the_rig_and_agrees_with_ctrl_proc() {
         &["run", "--scenario", sc.to_str().unwrap(), "--out", out.to_str().unwrap()],
     );
     assert!(o.status.success(), "{}", stderr(&o));
-    agrees_with_ctrl_proc(&out);
+    agrees_with_ctrl_proc(&out, "cert_realistic_io.json");
+}
+
+/// With a delay-dependent certificate the Python PDC runs that certificate's law, boost
+/// included (u = k_b T_sen - F x): its commands equal the Rust law's on the same samples.
+#[test]
+fn the_python_pdc_runs_a_delay_dependent_law_with_its_boost() {
+    venv_python();
+    let d = scratch("python_controller_dd");
+    let scenarios = root().join("scenarios");
+    let text = std::fs::read_to_string(scenarios.join("python_pdc_lockstep.toml")).unwrap();
+    let dd = text.replace("cert_realistic_io.json", "cert_realistic_io_dd_2ms.json");
+    assert_ne!(dd, text);
+    let sc = d.join("python_pdc_dd.toml");
+    std::fs::write(&sc, dd.replace("{scenario}", scenarios.to_str().unwrap())).unwrap();
+    let out = d.join("run");
+    let o = run(
+        "monitor",
+        &["run", "--scenario", sc.to_str().unwrap(), "--out", out.to_str().unwrap()],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    agrees_with_ctrl_proc(&out, "cert_realistic_io_dd_2ms.json");
 }
 
 /// The same scenario with the Python controller on another host: an agent in a second
@@ -62,12 +83,12 @@ fn the_python_pdc_runs_on_another_host_through_the_bridge() {
         .unwrap();
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(stderr(&o).contains("runs on the controller host as pid"), "{}", stderr(&o));
-    agrees_with_ctrl_proc(&out);
+    agrees_with_ctrl_proc(&out, "cert_realistic_io.json");
 }
 
 /// The run in `out` went through with the Python PDC, whose every command equals the Rust
 /// PDC's on the same sample (to [`TOLERANCE_A`]).
-fn agrees_with_ctrl_proc(out: &std::path::Path) {
+fn agrees_with_ctrl_proc(out: &std::path::Path, cert: &str) {
     let s: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(s["samples"], 3001);
@@ -77,7 +98,7 @@ fn agrees_with_ctrl_proc(out: &std::path::Path) {
     assert_eq!(s["verdict"]["bounded"], true);
 
     // The Rust law on the very samples the Python one answered.
-    let cert_path = root().join("scenarios/cert_realistic_io.json");
+    let cert_path = root().join("scenarios").join(cert);
     let cert = Certificate::load(&cert_path).unwrap();
     let mut pdc = Pdc::from_certificate(&cert, "cert").unwrap();
     let mut samples = csv::Reader::from_path(out.join("samples.csv")).unwrap();

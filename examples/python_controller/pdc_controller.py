@@ -83,7 +83,8 @@ class RunError(Exception):
 
 
 class Pdc:
-    """The certificate's law: u = -sum_i h_i(omega_c) F_i x, |u| <= imax."""
+    """The certificate's law: u = k_b T_sen - sum_i h_i(omega_c) F_i x, |u| <= imax, with
+    T_sen = C x and the boost k_b of a delay-dependent certificate (0 for Theorem 2's)."""
 
     def __init__(self, path):
         try:
@@ -101,6 +102,20 @@ class Pdc:
         self.F = [list(map(float, row)) for row in c["F"]]
         if len(self.F) != 2 or any(len(r) != 8 for r in self.F):
             raise UsageError(f"{path}: field 'F': expected two rows of 8 gains")
+        method = c.get("method", "delay-independent")
+        if method == "delay-dependent":
+            try:
+                kb = float(c["kb"])
+                row = [float(v) for v in c["C"][0]]
+            except (KeyError, IndexError, TypeError, ValueError) as e:
+                raise UsageError(f"{path}: fields 'kb' and 'C' of a delay-dependent law: {e}") from e
+            if len(row) != 8:
+                raise UsageError(f"{path}: field 'C': expected a row of 8")
+            self.boost = [kb * v for v in row]
+        elif method == "delay-independent":
+            self.boost = [0.0] * 8
+        else:
+            raise UsageError(f"{path}: field 'method': '{method}' is not a law this example runs")
         p = c["params"]
         try:
             self.d_cc, self.w_s_c = float(p["d_cc"]), float(p["w_s_c"])
@@ -123,7 +138,8 @@ class Pdc:
         h2 = (self.g_hi - self.g_c(z)) / (self.g_hi - self.g_lo) if self.g_hi > self.g_lo else 0.0
         h2 = min(max(h2, 0.0), 1.0)
         h1 = 1.0 - h2
-        u = -sum((h1 * a + h2 * b) * xi for a, b, xi in zip(self.F[0], self.F[1], x))
+        u = sum(k * xi for k, xi in zip(self.boost, x))
+        u -= sum((h1 * a + h2 * b) * xi for a, b, xi in zip(self.F[0], self.F[1], x))
         if math.isnan(u):
             return 0.0
         return min(max(u, -self.imax), self.imax)
