@@ -2,8 +2,9 @@
 """A PDC controller for the EPS HIL rig in Python, written from docs/protocol.md alone.
 
 It reads the same certificate as `ctrl-proc run --cert`, joins a rig through the `iceoryx2`
-package from PyPI, and answers every plant sample with u = -(h1 F1 x + h2 F2 x), saturated at
-the certificate's current limit, the sector memberships h computed from omega_c as
+package from PyPI, and answers every plant sample with u = k_b C x - (h1 F1 x + h2 F2 x)
+(k_b the boost of a delay-dependent certificate, 0 for Theorem 2's), saturated at the
+certificate's current limit, the sector memberships h computed from omega_c as
 docs/controller.md defines them.
 
     python3 pdc_controller.py --cert CERT.json [--instance NAME]
