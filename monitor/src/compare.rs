@@ -37,6 +37,8 @@ pub struct Comparison {
     pub only_b: usize,
     /// A run was compared with a simulate CSV: the run's `u` was taken one period later.
     pub u_shifted: bool,
+    /// The files whose last row was cut short and left out.
+    pub cut: Vec<PathBuf>,
     pub diffs: Vec<Diff>,
 }
 
@@ -44,24 +46,50 @@ struct Table {
     path: PathBuf,
     head: Vec<String>,
     rows: Vec<Vec<f64>>,
+    /// Its last row was cut short (a run killed while writing) and is left out.
+    cut: bool,
 }
 
 /// A run folder's samples.csv, or a CSV file (`ctrl-proc simulate`, `plant-proc simulate`).
 fn read(path: &Path) -> Result<Table, RigError> {
     let path = if path.is_dir() { path.join("samples.csv") } else { path.to_path_buf() };
     let bad = |e: &dyn std::fmt::Display| RigError::usage(format!("{}: {e}", path.display()));
-    let mut r = csv::Reader::from_path(&path).map_err(|e| bad(&e))?;
+    let mut r = csv::ReaderBuilder::new().flexible(true).from_path(&path).map_err(|e| bad(&e))?;
     let head: Vec<String> = r.headers().map_err(|e| bad(&e))?.iter().map(String::from).collect();
     if !head.iter().any(|h| h == "t") {
         return Err(bad(&"no column 't' (a samples.csv or a simulate CSV is expected)"));
     }
+    let records: Vec<csv::StringRecord> =
+        r.records().collect::<Result<_, _>>().map_err(|e| bad(&e))?;
     let mut rows = Vec::new();
-    for (i, rec) in r.records().enumerate() {
-        let rec = rec.map_err(|e| bad(&e))?;
+    let mut cut = false;
+    for (i, rec) in records.iter().enumerate() {
         let row: Result<Vec<f64>, _> = rec.iter().map(|v| v.trim().parse::<f64>()).collect();
-        rows.push(row.map_err(|e| bad(&format!("row {}: {e}", i + 2)))?);
+        match row {
+            Ok(row) if row.len() == head.len() => rows.push(row),
+            // The last row of a run killed while writing: left out, and said so.
+            _ if i + 1 == records.len() => cut = true,
+            Ok(row) => {
+                let why =
+                    format!("row {}: {} fields, the header has {}", i + 2, row.len(), head.len());
+                return Err(bad(&why));
+            }
+            Err(e) => return Err(bad(&format!("row {}: {e}", i + 2))),
+        }
     }
-    Ok(Table { path, head, rows })
+    let it = head.iter().position(|h| h == "t").unwrap_or(0);
+    let mut seen: HashMap<i64, usize> = HashMap::new();
+    for (i, row) in rows.iter().enumerate() {
+        if let Some(first) = seen.insert(key(row[it]), i) {
+            return Err(bad(&format!(
+                "rows {} and {} have the same simulated time t = {} s: not one run's samples",
+                first + 2,
+                i + 2,
+                row[it]
+            )));
+        }
+    }
+    Ok(Table { path, head, rows, cut })
 }
 
 /// Nanoseconds of simulated time: the join key (both sides step the same dt from 0).
@@ -161,6 +189,7 @@ pub fn compare(a: &Path, b: &Path, tols: &[(String, f64)]) -> Result<Comparison,
         only_a: ta.rows.len() - pairs.len(),
         only_b: tb.rows.len() - pairs.len(),
         u_shifted,
+        cut: [&ta, &tb].iter().filter(|t| t.cut).map(|t| t.path.clone()).collect(),
         diffs,
     })
 }
@@ -178,6 +207,27 @@ pub fn parse_tol(s: &str) -> Result<(String, f64), RigError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A CSV whose simulated times repeat is refused naming the rows; a killed run's last row,
+    /// cut short, is left out and said so.
+    #[test]
+    fn repeated_times_are_refused_and_a_cut_last_row_is_left_out() {
+        let d = std::env::temp_dir().join(format!("compare_cut{}", std::process::id()));
+        std::fs::create_dir_all(&d).unwrap();
+        let good = d.join("good.csv");
+        std::fs::write(&good, "t,u\n0,1\n0.001,2\n0.002,3\n").unwrap();
+        let twice = d.join("twice.csv");
+        std::fs::write(&twice, "t,u\n0,1\n0.001,2\n0.001,3\n").unwrap();
+        let e = compare(&twice, &good, &[]).unwrap_err();
+        assert!(e.msg.contains("rows 3 and 4 have the same simulated time"), "{e}");
+        let cut = d.join("cut.csv");
+        std::fs::write(&cut, "t,u\n0,1\n0.001,2\n0.0").unwrap();
+        let c = compare(&cut, &good, &[]).unwrap();
+        assert_eq!((c.common_samples, c.only_b, c.cut.clone()), (2, 1, vec![cut.clone()]));
+        std::fs::write(&cut, "t,u\n0,1\n0.0\n0.002,3\n").unwrap();
+        assert!(compare(&cut, &good, &[]).unwrap_err().msg.contains("row 3"));
+        std::fs::remove_dir_all(&d).unwrap();
+    }
 
     fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
         let p = dir.join(name);

@@ -508,6 +508,12 @@ fn compare(a: &Path, b: &Path, tols: &[String], plot: Option<&Path>) -> Result<E
         c.only_b,
         b.display()
     );
+    for p in &c.cut {
+        println!(
+            "monitor compare: {}: its last row is cut short (a killed run?): left out",
+            p.display()
+        );
+    }
     if c.u_shifted {
         println!(
             "monitor compare: u of the run is the current applied up to t, of the CSV the command \
