@@ -59,13 +59,17 @@ pub fn order_of(
     any: bool,
 ) -> Next {
     let args = r.args();
-    if !args.is_empty() && !any && !permitted.contains(&args) {
+    let canonical = canonical_args(&args);
+    let named = permitted.iter().any(|p| canonical_args(p) == canonical);
+    if !args.is_empty() && !any && !named {
+        let list: Vec<String> = permitted.iter().map(|p| format!("'{}'", p.join(" "))).collect();
         return Next::Refuse {
             request: r.request,
             why: format!(
                 "'{}' is not a controller the scenario names (controller.command, [swap].to, \
-                 swap_to); start the monitor with --allow-any-swap to permit any",
-                args.join(" ")
+                 swap_to: {}); start the monitor with --allow-any-swap to permit any",
+                args.join(" "),
+                list.join(", ")
             ),
         };
     }
@@ -75,6 +79,15 @@ pub fn order_of(
         live: true,
         request: Some(r.request),
     })
+}
+
+/// A command line with every argument that names an existing file or folder made absolute
+/// and canonical: the same controller is the same however its path was typed (relative to
+/// where the monitor or the requester runs, through `..` or a link).
+fn canonical_args(args: &[String]) -> Vec<String> {
+    args.iter()
+        .map(|a| std::fs::canonicalize(a).map_or_else(|_| a.clone(), |p| p.display().to_string()))
+        .collect()
 }
 
 /// The swaps of one run so far.
@@ -248,7 +261,23 @@ mod tests {
             Next::Refuse { request, why } => {
                 assert_eq!(request, 9);
                 assert!(why.contains("'id' is not a controller the scenario names"), "{why}");
+                assert!(why.contains("'ctrl'"), "the refusal lists what is permitted: {why}");
             }
+            n => panic!("{n:?}"),
+        }
+    }
+
+    /// The controller the scenario names is the same however the request types its path.
+    #[test]
+    fn a_named_controller_is_permitted_however_its_path_is_typed() {
+        let here = std::env::current_dir().unwrap();
+        let bin = here.join("src").display().to_string();
+        let name = here.file_name().unwrap().to_str().unwrap();
+        let winding = format!("{}/../{name}/src", here.display());
+        let r = SwapRequest::new(false, &[winding.clone(), "--x".into()], 3).unwrap();
+        let named = vec![vec![bin, "--x".to_string()]];
+        match order_of(&r, &[], &named, false) {
+            Next::Swap(o) => assert_eq!(o.command[0], winding, "runs what was asked"),
             n => panic!("{n:?}"),
         }
     }
