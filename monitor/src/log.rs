@@ -40,13 +40,24 @@ where
         mut w: Writer<'_>,
         e: &Event<'_>,
     ) -> std::fmt::Result {
-        let level = *e.metadata().level();
+        let level = shown_level(e.metadata().target(), *e.metadata().level());
         write!(w, "monitor: ")?;
         if level != Level::INFO {
             write!(w, "{}: ", level.as_str().to_ascii_lowercase().replace("warn", "warning"))?;
         }
         ctx.field_format().format_fields(w.by_ref(), e)?;
         writeln!(w)
+    }
+}
+
+/// The level a message is shown at: the monitor's own as they are; a library's error (the
+/// Foxglove SDK's when a viewer disconnects) as a warning, since only the monitor decides
+/// what fails a run, and an "error:" beside a passing run misleads.
+pub fn shown_level(target: &str, level: Level) -> Level {
+    if target.starts_with("monitor") || level != Level::ERROR {
+        level
+    } else {
+        Level::WARN
     }
 }
 
@@ -66,6 +77,13 @@ pub fn init(level: Level) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_librarys_error_is_shown_as_a_warning_and_the_monitors_as_an_error() {
+        assert_eq!(shown_level("foxglove::websocket", Level::ERROR), Level::WARN);
+        assert_eq!(shown_level("monitor::run", Level::ERROR), Level::ERROR);
+        assert_eq!(shown_level("foxglove::websocket", Level::INFO), Level::INFO);
+    }
 
     #[test]
     fn flags_win_over_rust_log() {
