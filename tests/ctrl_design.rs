@@ -174,6 +174,14 @@ fn a_tampered_certificate_is_refused_naming_the_field() {
         ),
         ("A1", Box::new(|v: &mut Value| v["A1"][0][3][3] = Value::from(1.0)), "field 'A1'"),
         (
+            "Y",
+            Box::new(|v: &mut Value| {
+                let extra = v["Y"][0].clone();
+                v["Y"].as_array_mut().unwrap().push(extra);
+            }),
+            "field 'Y' holds 3 rules",
+        ),
+        (
             "envelope",
             Box::new(|v: &mut Value| v["envelope"][1] = Value::from(1.0)),
             "field 'envelope'",
@@ -711,4 +719,33 @@ fn sampled_delay_margin(
         }
     }
     worst
+}
+
+/// A gains file with a key given twice is refused naming the line and the key.
+#[test]
+fn a_gains_file_with_a_repeated_key_names_it() {
+    let d = scratch("gains_twice");
+    let text = std::fs::read_to_string(root().join("scenarios/pid_ref.toml")).unwrap();
+    let g = d.join("twice.toml");
+    std::fs::write(&g, format!("{text}kp = 9.0\n")).unwrap();
+    let o = run(
+        "ctrl-proc",
+        &[
+            "simulate",
+            "--gains",
+            g.to_str().unwrap(),
+            "--td",
+            "sine:2:2",
+            "--duration",
+            "1",
+            "--out",
+            d.join("never.csv").to_str().unwrap(),
+        ],
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(
+        e.contains("twice.toml") && e.contains("`kp = 9.0`") && e.contains("duplicate key"),
+        "{e}"
+    );
 }

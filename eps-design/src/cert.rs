@@ -151,6 +151,12 @@ type StatedMatrices<'a> = (&'static str, Vec<&'a Rows>, Vec<DMatrix<f64>>);
 
 /// One 1 x 8 row per rule (Y_j, Z_j).
 fn rule_rows(v: &[Rows], what: &str, origin: &str) -> Result<[DMatrix<f64>; 2], RigError> {
+    if v.len() != 2 {
+        return Err(RigError::usage(format!(
+            "{origin}: field '{what}' holds {} rules; the design has 2",
+            v.len()
+        )));
+    }
     let row =
         |j: usize| from_rows(v.get(j).unwrap_or(&vec![]), &format!("{what}[{j}]"), 1, 8, origin);
     Ok([row(0)?, row(1)?])

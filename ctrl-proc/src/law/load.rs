@@ -37,12 +37,21 @@ pub fn load_law(
     }
 }
 
+/// Where in `text` a TOML error is: " at line L (`the line`)", or nothing without a span.
+fn place(text: &str, e: &toml::de::Error) -> String {
+    let Some(span) = e.span() else { return String::new() };
+    let start = span.start.min(text.len());
+    let line = text[..start].matches('\n').count() + 1;
+    let content = text.lines().nth(line - 1).unwrap_or("").trim();
+    format!(" at line {line} (`{content}`)")
+}
+
 fn gains_file(path: &Path, p: &Params) -> Result<Box<dyn ControlLaw + Send>, RigError> {
     let origin = path.display().to_string();
     let text = std::fs::read_to_string(path)
         .map_err(|e| RigError::usage(format!("{origin}: cannot read: {e}")))?;
     let table: toml::Table = text.parse().map_err(|e: toml::de::Error| {
-        RigError::usage(format!("{origin}: malformed TOML: {}", e.message()))
+        RigError::usage(format!("{origin}: malformed TOML{}: {}", place(&text, &e), e.message()))
     })?;
     let num = |key: &str, default: Option<f64>| -> Result<f64, RigError> {
         match table.get(key) {
