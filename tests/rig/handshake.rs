@@ -196,3 +196,26 @@ fn a_controller_behind_a_wrapper_that_does_not_exec_joins() {
     assert_eq!((s["samples"].as_u64(), s["commands"].as_u64()), (Some(501), Some(501)), "{s}");
     assert_eq!((&s["foreign_commands"], &s["unrecorded_commands"]), (&0.into(), &0.into()));
 }
+
+/// Observers that took every subscriber slot of plant/sample but the loop's own leave the
+/// run nothing: it is refused before anything starts (exit 2), naming the service, its slots
+/// and the processes that hold them.
+#[test]
+fn observers_that_fill_a_service_are_named_before_the_start() {
+    let d = scratch("rig_full_service");
+    let sc = scenario(&d, "fullsvc", "lockstep", 0.2, "sine:2:2", &pdc_controller());
+    let instance = instance_of(&sc);
+    let observer = Rig::new(&instance, "observer").unwrap();
+    let samples = observer.samples().unwrap();
+    let held: Vec<_> = (0..7).map(|_| samples.subscriber_builder().create().unwrap()).collect();
+    let o = crate::common::rig::monitor(&sc, &d.join("run"));
+    let e = String::from_utf8_lossy(&o.stderr).to_string();
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    let me = std::process::id();
+    assert!(
+        e.contains("plant/sample: 7 of its 8 subscriber slots") && e.contains(&me.to_string()),
+        "{e}"
+    );
+    assert!(crate::common::rig::rig_processes(&instance).is_empty(), "a process was started");
+    drop(held);
+}

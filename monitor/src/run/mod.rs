@@ -102,7 +102,10 @@ fn join_when<T: std::fmt::Debug + iceoryx2::prelude::ZeroCopySend>(
     while !ready(service) && t0.elapsed() < JOIN_TIMEOUT && kids.all_running() {
         std::thread::sleep(Duration::from_micros(500));
     }
-    service.subscriber_builder().create().map_err(|e| RigError::run(format!("iceoryx2: {e:?}")))
+    service.subscriber_builder().create().map_err(|e| {
+        let name = iceoryx2::prelude::PortFactory::name(service).to_string();
+        full(&format!("subscribe {name}"), e, subscriber_pids(service))
+    })
 }
 
 /// Step 0: the plant checks its whole command line (`--dry-run`) before anything starts, so
@@ -203,7 +206,52 @@ impl Own {
 }
 
 fn ipc(what: &str, e: impl std::fmt::Debug) -> RigError {
-    RigError::run(format!("iceoryx2: {what}: {e:?}"))
+    let text = format!("{e:?}");
+    // A service whose ports are all taken is not a failure of the run but of its start: say
+    // which service and that its slots are full (exit 2, nothing started yet).
+    if text.contains("ExceedsMaxSupportedSubscribers")
+        || text.contains("ExceedsMaxSupportedPublishers")
+    {
+        return RigError::usage(format!(
+            "{what}: every slot of the service is taken (docs/protocol.md lists each service's \
+             publishers and subscribers); close the observers or tools on this rig, or give the \
+             scenario another instance ({text})"
+        ));
+    }
+    RigError::run(format!("iceoryx2: {what}: {text}"))
+}
+
+/// Whether `service` has room for `subscribers` more subscribers and `publishers` more
+/// publishers; else a usage error naming it, its limits and who holds its ports.
+fn room<T: std::fmt::Debug + iceoryx2::prelude::ZeroCopySend>(
+    service: &watch::Service<T>,
+    name: &str,
+    subscribers: usize,
+    publishers: usize,
+) -> Result<(), RigError> {
+    use iceoryx2::prelude::PortFactory as _;
+    let (st, dy) = (service.static_config(), service.dynamic_config());
+    let (max_s, max_p) = (st.max_subscribers(), st.max_publishers());
+    let (s, p) = (dy.number_of_subscribers(), dy.number_of_publishers());
+    if s + subscribers <= max_s && p + publishers <= max_p {
+        return Ok(());
+    }
+    Err(RigError::usage(format!(
+        "{name}: {s} of its {max_s} subscriber slots (pids {:?}) and {p} of its {max_p} publisher \
+         slots (pids {:?}) are taken; the run needs {subscribers} and {publishers} of them: close \
+         the observers or tools on this rig, or give the scenario another instance",
+        subscriber_pids(service),
+        publisher_pids(service)
+    )))
+}
+
+/// `what` failed because the service's ports are full: name the processes on it.
+fn full(what: &str, e: impl std::fmt::Debug, pids: Vec<i32>) -> RigError {
+    let mut err = ipc(what, e);
+    if err.kind == rig_vocab::ErrorKind::Usage {
+        err.msg = format!("{} (held by pids {pids:?})", err.msg);
+    }
+    err
 }
 
 /// Step 0: this process's node on a rig with no live loop, and its own ports.
@@ -217,9 +265,15 @@ fn open_rig(instance: &str) -> Result<(Rig, Own), RigError> {
             live.join(", ")
         )));
     }
+    let (sample_service, command_service) = (rig.samples()?, rig.commands()?);
+    // The loop's own ports, checked free before anything starts: the plant's publisher and
+    // the controller's and the monitor's subscribers on plant/sample, the plant's and the
+    // monitor's subscribers and the controller's publisher on ctrl/command. Observers that took them are named, exit 2.
+    room(&sample_service, "plant/sample", 2, 1)?;
+    room(&command_service, "ctrl/command", 2, 1)?;
     let own = Own {
-        sample_service: rig.samples()?,
-        command_service: rig.commands()?,
+        sample_service,
+        command_service,
         swaps: swap_requests(&rig)?,
         controls: rig
             .control()?
@@ -417,8 +471,13 @@ impl Subs {
 
 /// `monitor swap` requests for this run: one subscriber per rig, so a second monitor fails.
 fn swap_requests(rig: &Rig) -> Result<watch::Subscriber<shm_schema::SwapRequest>, RigError> {
-    rig.swaps()?.subscriber_builder().create().map_err(|e| {
-        RigError::run(format!("iceoryx2: monitor/swap (another monitor on this rig?): {e:?}"))
+    let service = rig.swaps()?;
+    service.subscriber_builder().create().map_err(|e| {
+        full(
+            "subscribe monitor/swap (one subscriber: the rig's monitor)",
+            e,
+            subscriber_pids(&service),
+        )
     })
 }
 
