@@ -11,7 +11,7 @@ use std::path::Path;
 
 /// Where a parameter value comes from, printed by `plant-proc params` and in docs/model.md.
 const T1: &str = "Table 1";
-const PH: &str = "Parmar & Hung 2004 (public range, paper-notes.md)";
+const PH: &str = "Parmar & Hung 2004 (a public range)";
 const AS: &str = "assumed (no public figure; see docs/model.md)";
 
 macro_rules! parameters {
