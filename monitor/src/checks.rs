@@ -114,7 +114,9 @@ impl Check {
                 };
                 let prefix = path[..i].join(".");
                 let place = if prefix.is_empty() { "summary.json".into() } else { prefix };
-                format!("'{text}': {place} has no '{key}' (known: {})", known.join(", "))
+                let hint = rig_vocab::suggest::nearest(key, known.iter().copied())
+                    .map_or(String::new(), |k| format!("did you mean '{k}'? "));
+                format!("'{text}': {place} has no '{key}' ({hint}known: {})", known.join(", "))
             })?;
         }
         match node {

@@ -483,12 +483,25 @@ pub fn load_toml<T: serde::de::DeserializeOwned>(path: &Path) -> Result<(T, Stri
         .map_err(|e| RigError::usage(format!("{origin}: cannot read: {e}")))?;
     let v = toml::from_str(&text).map_err(|e| {
         let why = e.message().replace('\n', " ");
+        let why = match did_you_mean(&why) {
+            Some(k) => format!("{why} (did you mean `{k}`?)"),
+            None => why,
+        };
         RigError::usage(match e.span() {
             Some(span) => format!("{origin}: {}: {why}", where_in(&text, span.start)),
             None => format!("{origin}: {why}"),
         })
     })?;
     Ok((v, origin))
+}
+
+/// For serde's "unknown field `X`, expected one of `a`, `b`, ...": the expected name nearest
+/// to X, when X looks like a slip of it.
+fn did_you_mean(message: &str) -> Option<String> {
+    let rest = message.strip_prefix("unknown field `")?;
+    let (word, rest) = rest.split_once('`')?;
+    let known: Vec<&str> = rest.split('`').skip(1).step_by(2).collect();
+    rig_vocab::suggest::nearest(word, known).map(str::to_string)
 }
 
 /// `--set KEY=VALUE` on a scenario's table: the value read as TOML (`7`, `true`, `[1, 2]`,

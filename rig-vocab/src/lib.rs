@@ -12,6 +12,7 @@ pub mod fault;
 pub mod mode;
 pub mod placement;
 pub mod state;
+pub mod suggest;
 
 pub use delay::DelayProfile;
 pub use error::{ErrorKind, RigError, SpecError};

@@ -179,7 +179,7 @@ pub mod refusal {
         match code {
             NONE => "accepted",
             MALFORMED => "malformed: no such command, delay profile or fault",
-            BEYOND_REACH => "beyond the rig's reach (a delay over --max-delay, or a fault the plant cannot inject)",
+            BEYOND_REACH => "beyond the rig's reach: a delay over the run's max_delay (the scenario key max_delay, plant-proc --max-delay; 0.05 s when not set), or a fault the plant cannot inject",
             NOT_PERMITTED => "not permitted: only the run's monitor hands the loop over",
             _ => "refused",
         }

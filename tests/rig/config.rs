@@ -38,6 +38,7 @@ fn a_malformed_scenario_names_the_field() {
     let o = monitor(&p, &d.join("run"));
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("bad.toml") && stderr(&o).contains("duraton"), "{}", stderr(&o));
+    assert!(stderr(&o).contains("did you mean `duration`?"), "{}", stderr(&o));
     // Injection and swap fields are checked before anything starts, naming file and field.
     let base = "name = \"x\"\nmode = \"lockstep\"\nduration = 1.0\ntd = \"sine:1:1\"\n";
     for (extra, field, needle) in [

@@ -38,6 +38,8 @@ fn pass_criteria_gate_the_run() {
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     let e = stderr(&o);
     assert!(e.contains("--check") && e.contains("round_trip_ns has no 'p42'"), "{e}");
+    let o = args("round_trip_ns.p99_99x < 1");
+    assert!(stderr(&o).contains("did you mean 'p99_99'?"), "{}", stderr(&o));
     assert_eq!(e.lines().count(), 1, "{e}");
 
     // `monitor check` judges the finished run again, without running it.
