@@ -139,9 +139,10 @@ fn lock_line_holder(line: &[u8], ino: u64, major: u32, minor: u32) -> Option<Pid
     same.then(|| pid.parse().ok()).flatten()
 }
 
-/// When process `pid` started (clock ticks since boot, /proc/PID/stat field 22), read through
-/// a stack buffer; None when it is gone.
-pub fn start_time(pid: Pid) -> Option<u64> {
+/// The fields of /proc/PID/stat after the command name (field 3 on), read into `buf`: the
+/// name, field 2, is in parentheses and may hold spaces, so fields are counted after it.
+/// None when the process is gone. Allocates nothing.
+fn stat_fields(pid: Pid, buf: &mut [u8; 1024]) -> Option<&str> {
     let mut path = [0u8; 32];
     let mut w = std::io::Cursor::new(&mut path[..]);
     std::io::Write::write_fmt(&mut w, format_args!("/proc/{pid}/stat\0")).ok()?;
@@ -150,7 +151,6 @@ pub fn start_time(pid: Pid) -> Option<u64> {
     if fd < 0 {
         return None;
     }
-    let mut buf = [0u8; 1024];
     // SAFETY: reads at most the buffer's length into it; fd is closed after.
     let n = unsafe {
         let n = libc::read(fd, buf.as_mut_ptr().cast(), buf.len());
@@ -161,9 +161,14 @@ pub fn start_time(pid: Pid) -> Option<u64> {
         return None;
     }
     let text = std::str::from_utf8(&buf[..n as usize]).ok()?;
-    // The command name, field 2, is in parentheses and may hold spaces: count after it.
-    let rest = &text[text.rfind(')')? + 1..];
-    rest.split_ascii_whitespace().nth(19)?.parse().ok()
+    Some(&text[text.rfind(')')? + 1..])
+}
+
+/// When process `pid` started (clock ticks since boot, /proc/PID/stat field 22); None when it
+/// is gone.
+pub fn start_time(pid: Pid) -> Option<u64> {
+    let mut buf = [0u8; 1024];
+    stat_fields(pid, &mut buf)?.split_ascii_whitespace().nth(19)?.parse().ok()
 }
 
 /// A process as the kernel knows it: its pid in this namespace and when it started, so that
@@ -181,28 +186,10 @@ impl Identity {
     }
 }
 
-/// The parent of process `pid` (/proc/PID/stat field 4), read through a stack buffer.
+/// The parent of process `pid` (/proc/PID/stat field 4).
 fn parent_of(pid: Pid) -> Option<Pid> {
-    let mut path = [0u8; 32];
-    let mut w = std::io::Cursor::new(&mut path[..]);
-    std::io::Write::write_fmt(&mut w, format_args!("/proc/{pid}/stat\0")).ok()?;
-    // SAFETY: a read-only open of a NUL-terminated path; closed below.
-    let fd = unsafe { libc::open(path.as_ptr().cast(), libc::O_RDONLY | libc::O_CLOEXEC) };
-    if fd < 0 {
-        return None;
-    }
     let mut buf = [0u8; 1024];
-    // SAFETY: reads at most the buffer's length into it; fd is closed after.
-    let n = unsafe {
-        let n = libc::read(fd, buf.as_mut_ptr().cast(), buf.len());
-        libc::close(fd);
-        n
-    };
-    if n <= 0 {
-        return None;
-    }
-    let text = std::str::from_utf8(&buf[..n as usize]).ok()?;
-    text[text.rfind(')')? + 1..].split_ascii_whitespace().nth(1)?.parse().ok()
+    stat_fields(pid, &mut buf)?.split_ascii_whitespace().nth(1)?.parse().ok()
 }
 
 /// Whether process `pid` is `ancestor` or one of its descendants (a controller started by a
