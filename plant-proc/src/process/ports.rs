@@ -145,7 +145,14 @@ impl Ports {
             while let Ok(Some(a)) = self.acks.receive() {
                 self.acked = *a;
             }
-            if !behind(self) || start.elapsed() > limit {
+            if !behind(self) {
+                return held;
+            }
+            if start.elapsed() > limit {
+                // A monitor that stopped acknowledging: go on, and count from here, so that
+                // the loop is not held again until it is ACK_SLACK further on.
+                self.acked =
+                    MonitorAck { samples: self.published, commands: self.commands_received };
                 return held;
             }
             held = 1;
