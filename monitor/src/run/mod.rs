@@ -268,7 +268,8 @@ fn open_rig(instance: &str) -> Result<(Rig, Own), RigError> {
     let (sample_service, command_service) = (rig.samples()?, rig.commands()?);
     // The loop's own ports, checked free before anything starts: the plant's publisher and
     // the controller's and the monitor's subscribers on plant/sample, the plant's and the
-    // monitor's subscribers and the controller's publisher on ctrl/command. Observers that took them are named, exit 2.
+    // monitor's subscribers and the controller's publisher on ctrl/command. Observers that
+    // took them are named, exit 2.
     room(&sample_service, "plant/sample", 2, 1)?;
     room(&command_service, "ctrl/command", 2, 1)?;
     let own = Own {
