@@ -304,14 +304,15 @@ impl Rig {
             .map_err(|e| err("open plant/sample-ready", e))
     }
 
-    /// `rig/info`: one publisher (the plant), history 1 so that a process that connects later
-    /// still receives it, buffer 1.
+    /// `rig/info`: one publisher (the plant), up to 64 subscribers (every process and
+    /// observer reads it first: dashboards, loggers, tools), history 1 so that a process that
+    /// connects later still receives it, buffer 1.
     pub fn info(&self) -> Result<PortFactory<Ipc, RigInfo, ()>, SchemaError> {
         self.node
             .service_builder(&self.name("rig/info")?)
             .publish_subscribe::<RigInfo>()
             .max_publishers(1)
-            .max_subscribers(16)
+            .max_subscribers(64)
             .history_size(1)
             .subscriber_max_buffer_size(1)
             .enable_safe_overflow(true)
@@ -319,13 +320,13 @@ impl Rig {
             .map_err(|e| err("open rig/info", e))
     }
 
-    /// `rig/control`: up to 4 publishers (monitor, tools), up to 4 subscribers (the plant, a
+    /// `rig/control`: up to 16 publishers (monitor, tools), up to 4 subscribers (the plant, a
     /// spare), no history (an old command must not reach the next run), buffer 64.
     pub fn control(&self) -> Result<PortFactory<Ipc, RigControl, ()>, SchemaError> {
         self.node
             .service_builder(&self.name("rig/control")?)
             .publish_subscribe::<RigControl>()
-            .max_publishers(4)
+            .max_publishers(16)
             .max_subscribers(4)
             .history_size(0)
             .subscriber_max_buffer_size(64)
@@ -334,14 +335,14 @@ impl Rig {
             .map_err(|e| err("open rig/control", e))
     }
 
-    /// `rig/control-reply`: 1 publisher (the plant), up to 8 subscribers (the senders, the
+    /// `rig/control-reply`: 1 publisher (the plant), up to 16 subscribers (the senders, the
     /// monitor), no history (a sender subscribes before it sends), buffer 64.
     pub fn control_replies(&self) -> Result<PortFactory<Ipc, ControlReply, ()>, SchemaError> {
         self.node
             .service_builder(&self.name("rig/control-reply")?)
             .publish_subscribe::<ControlReply>()
             .max_publishers(1)
-            .max_subscribers(8)
+            .max_subscribers(16)
             .history_size(0)
             .subscriber_max_buffer_size(64)
             .enable_safe_overflow(true)
@@ -349,14 +350,14 @@ impl Rig {
             .map_err(|e| err("open rig/control-reply", e))
     }
 
-    /// `monitor/swap-reply`: 1 publisher (the running monitor), up to 4 subscribers
+    /// `monitor/swap-reply`: 1 publisher (the running monitor), up to 16 subscribers
     /// (`monitor swap` tools), no history, buffer 4.
     pub fn swap_replies(&self) -> Result<PortFactory<Ipc, SwapReply, ()>, SchemaError> {
         self.node
             .service_builder(&self.name("monitor/swap-reply")?)
             .publish_subscribe::<SwapReply>()
             .max_publishers(1)
-            .max_subscribers(4)
+            .max_subscribers(16)
             .history_size(0)
             .subscriber_max_buffer_size(4)
             .enable_safe_overflow(true)
@@ -364,13 +365,13 @@ impl Rig {
             .map_err(|e| err("open monitor/swap-reply", e))
     }
 
-    /// `monitor/swap`: up to 4 publishers (`monitor swap` tools), 1 subscriber (the running
+    /// `monitor/swap`: up to 16 publishers (`monitor swap` tools), 1 subscriber (the running
     /// monitor), no history (a request must not reach a later run), buffer 4.
     pub fn swaps(&self) -> Result<PortFactory<Ipc, SwapRequest, ()>, SchemaError> {
         self.node
             .service_builder(&self.name("monitor/swap")?)
             .publish_subscribe::<SwapRequest>()
-            .max_publishers(4)
+            .max_publishers(16)
             .max_subscribers(1)
             .history_size(0)
             .subscriber_max_buffer_size(4)

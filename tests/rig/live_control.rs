@@ -39,8 +39,14 @@ fn live_delay_change_and_stop_reach_a_running_plant() {
     // The fault lasts 0.2 s of simulated time; 1 s of wall time covers it on a loaded machine
     // (stalls of up to 1 s seen in CI).
     std::thread::sleep(std::time::Duration::from_millis(1000));
+    // Tools holding publishers on rig/control (three took every spare slot before) leave
+    // room for `monitor stop`.
+    let tools = shm_schema::Rig::new(&instance, "tools").unwrap();
+    let control = tools.control().unwrap();
+    let held: Vec<_> = (0..3).map(|_| control.publisher_builder().create().unwrap()).collect();
     let o = live(&["stop", "--instance", &instance]);
     assert!(o.status.success(), "{}", stderr(&o));
+    drop(held);
     let status = mon.wait().unwrap();
     assert!(status.success(), "monitor exit {status:?}");
     let s = summary(&out);
