@@ -141,18 +141,33 @@ pub const MAX_CELL_S: f64 = 3600.0;
 /// The largest driver torque amplitude a campaign may use (N·m): far beyond any hand.
 pub const MAX_AMPLITUDE: f64 = 100.0;
 
+/// A field of a spec that is wrong, and why.
+type Bad = (&'static str, String);
+
+fn positive(v: f64) -> bool {
+    v.is_finite() && v > 0.0
+}
+
 impl Spec {
+    /// Reads the spec at `path` and checks every field, each error naming the file and field.
     pub fn load(path: &Path) -> Result<Self, RigError> {
         let (mut s, origin): (Self, String) = crate::scenario::load_toml(path)?;
-        let bad = |field: &str, why: &str| {
-            Err(RigError::usage(format!("{origin}: field '{field}': {why}")))
-        };
-        let pos = |v: f64| v.is_finite() && v > 0.0;
-        if !(pos(s.duration) && pos(s.excitation_end) && s.excitation_end < s.duration) {
-            return bad("excitation_end", "must lie inside (0, duration)");
+        let checked = s.check_cells().and_then(|()| s.check_grid());
+        let checked = checked.and_then(|()| s.check_controllers(path));
+        checked
+            .map_err(|(field, why)| RigError::usage(format!("{origin}: field '{field}': {why}")))?;
+        Ok(s)
+    }
+
+    /// A cell's run: its times, rate, drive and how many run at once.
+    fn check_cells(&self) -> Result<(), Bad> {
+        let s = self;
+        let bad = |field: &'static str, why: String| Err((field, why));
+        if !(positive(s.duration) && positive(s.excitation_end) && s.excitation_end < s.duration) {
+            return bad("excitation_end", "must lie inside (0, duration)".into());
         }
-        if !pos(s.slowest_decay) {
-            return bad("slowest_decay", "must be a positive rate in 1/s");
+        if !positive(s.slowest_decay) {
+            return bad("slowest_decay", "must be a positive rate in 1/s".into());
         }
         let need = rig_analysis::verdict::min_hands_off(s.slowest_decay)
             .max(2.0 * rig_analysis::verdict::FINAL_WINDOW);
@@ -160,98 +175,107 @@ impl Spec {
         if hands_off < need {
             return bad(
                 "excitation_end",
-                &format!(
+                format!(
                     "leaves {hands_off} s hands-off; the verdict needs at least {need:.2} s to tell \
                      a loop decaying at {} 1/s (slowest_decay) from a limit cycle",
                     s.slowest_decay
                 ),
             );
         }
-        if !(pos(s.rate_hz) && s.rate_hz <= 50_000.0) {
-            return bad("rate_hz", "must lie in (0, 50000]");
+        if !(positive(s.rate_hz) && s.rate_hz <= 50_000.0) {
+            return bad("rate_hz", "must lie in (0, 50000]".into());
         }
-        if s.duration * s.rate_hz < crate::scenario::MIN_PERIODS as f64 {
-            return bad(
-                "rate_hz",
-                &format!(
-                    "gives a cell fewer than {} control periods",
-                    crate::scenario::MIN_PERIODS
-                ),
-            );
+        let min = crate::scenario::MIN_PERIODS;
+        if s.duration * s.rate_hz < min as f64 {
+            return bad("rate_hz", format!("gives a cell fewer than {min} control periods"));
         }
         if s.duration > MAX_CELL_S {
-            return bad("duration", &format!("must be at most {MAX_CELL_S} s a cell"));
+            return bad("duration", format!("must be at most {MAX_CELL_S} s a cell"));
         }
-        if !(pos(s.amplitude) && s.amplitude <= MAX_AMPLITUDE) {
-            return bad("amplitude", &format!("must lie in (0, {MAX_AMPLITUDE}] N·m"));
+        if !(positive(s.amplitude) && s.amplitude <= MAX_AMPLITUDE) {
+            return bad("amplitude", format!("must lie in (0, {MAX_AMPLITUDE}] N·m"));
         }
         if s.jobs == Some(0) {
-            return bad("jobs", "must be at least 1");
+            return bad("jobs", "must be at least 1".into());
         }
-        if !pos(s.jump_period) {
-            return bad("jump_period", "must be positive");
+        if !positive(s.jump_period) {
+            return bad("jump_period", "must be positive".into());
         }
-        if s.grid.tau.is_empty() || s.grid.tau.iter().any(|t| !pos(*t)) {
-            return bad("grid.tau", "must be a non-empty list of positive delays in s");
+        Ok(())
+    }
+
+    /// The grid: delay bounds, rates, profiles, placements, frequencies and presets.
+    fn check_grid(&self) -> Result<(), Bad> {
+        let g = &self.grid;
+        let bad = |field: &'static str, why: String| Err((field, why));
+        if g.tau.is_empty() || g.tau.iter().any(|t| !positive(*t)) {
+            return bad("grid.tau", "must be a non-empty list of positive delays in s".into());
         }
         let reach = rig_vocab::defaults::MAX_DELAY_LIMIT_S;
-        if let Some(t) = s.grid.tau.iter().find(|t| **t > reach || **t >= s.duration) {
+        if let Some(t) = g.tau.iter().find(|t| **t > reach || **t >= self.duration) {
             return bad(
                 "grid.tau",
-                &format!(
+                format!(
                     "{t} s: a delay bound must be below the cell's duration and at most {reach} s"
                 ),
             );
         }
-        if s.grid.eps.iter().any(|e| !pos(*e)) || (s.grid.eps.is_empty() && !s.grid.jump) {
-            return bad("grid.eps", "must list positive rates (or set jump = true)");
+        if g.eps.iter().any(|e| !positive(*e)) || (g.eps.is_empty() && !g.jump) {
+            return bad("grid.eps", "must list positive rates (or set jump = true)".into());
         }
-        if s.grid.profile.is_empty()
-            || s.grid.profile.iter().any(|p| !["saw", "ramp", "random"].contains(&p.as_str()))
+        if g.profile.is_empty()
+            || g.profile.iter().any(|p| !["saw", "ramp", "random"].contains(&p.as_str()))
         {
-            return bad("grid.profile", "expected a list of \"saw\", \"ramp\" and \"random\"");
+            return bad(
+                "grid.profile",
+                "expected a list of \"saw\", \"ramp\" and \"random\"".into(),
+            );
         }
-        for p in &s.grid.placement {
-            if super::grid::placements(p).is_none() {
-                return bad(
-                    "grid.placement",
-                    &format!("'{p}': expected plant, measurement, command or a '+' join"),
-                );
-            }
+        if let Some(p) = g.placement.iter().find(|p| super::grid::placements(p).is_none()) {
+            return bad(
+                "grid.placement",
+                format!("'{p}': expected plant, measurement, command or a '+' join"),
+            );
         }
-        if s.grid.placement.is_empty() || s.grid.freq_hz.iter().any(|f| !pos(*f)) {
-            return bad("grid", "needs placements and positive frequencies");
+        if g.placement.is_empty() || g.freq_hz.iter().any(|f| !positive(*f)) {
+            return bad("grid", "needs placements and positive frequencies".into());
         }
-        for p in &s.grid.preset {
-            if plant_proc::Preset::from_name(p).is_err() {
-                return bad("grid.preset", &format!("unknown preset '{p}'"));
-            }
+        if let Some(p) = g.preset.iter().find(|p| plant_proc::Preset::from_name(p).is_err()) {
+            return bad("grid.preset", format!("unknown preset '{p}'"));
         }
-        if s.controller.is_empty() || s.controller.iter().any(|c| c.command.is_empty()) {
-            return bad("controller", "needs at least one [[controller]] with a command");
+        Ok(())
+    }
+
+    /// The controllers: each named once, with a command that can start here (or a host it
+    /// runs on, made a HOST:PORT endpoint).
+    fn check_controllers(&mut self, path: &Path) -> Result<(), Bad> {
+        let bad = |field: &'static str, why: String| Err((field, why));
+        let all = &self.controller;
+        if all.is_empty() || all.iter().any(|c| c.command.is_empty()) {
+            return bad("controller", "needs at least one [[controller]] with a command".into());
         }
-        for (i, c) in s.controller.iter().enumerate() {
-            if s.controller[..i].iter().any(|o| o.name == c.name) {
-                return bad("controller.name", &format!("'{}' names two controllers", c.name));
+        for (i, c) in all.iter().enumerate() {
+            if all[..i].iter().any(|o| o.name == c.name) {
+                return bad("controller.name", format!("'{}' names two controllers", c.name));
             }
             if c.host.is_none() {
                 let dir = crate::scenario::folder_of(path).display().to_string();
                 let bin = crate::scenario::bin_dir().display().to_string();
                 let program = c.command[0].replace("{bin}", &bin).replace("{scenario}", &dir);
                 if let Err(why) = crate::scenario::executable(&program) {
-                    return bad("controller.command", &format!("{}: {why}", c.name));
+                    return bad("controller.command", format!("{}: {why}", c.name));
                 }
             }
         }
-        for c in &mut s.controller {
+        for c in &mut self.controller {
             if let Some(h) = &c.host {
                 match rig_vocab::endpoint::endpoint(h) {
                     Ok(e) => c.host = Some(e),
-                    Err(why) => return bad("controller.host", &format!("{}: {why}", c.name)),
+                    Err(why) => return bad("controller.host", format!("{}: {why}", c.name)),
                 }
             }
         }
-        Ok(s)
+        Ok(())
     }
 }
 
