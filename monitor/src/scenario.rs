@@ -165,17 +165,6 @@ impl Scenario {
         if !(s.duration.is_finite() && s.duration > 0.0) {
             return bad("duration", "must be a positive number of seconds");
         }
-        if s.duration * s.rate_hz < MIN_PERIODS as f64 {
-            return bad(
-                "duration",
-                &format!(
-                    "{} s at {} Hz is {:.1} control periods; a run needs at least {MIN_PERIODS}",
-                    s.duration,
-                    s.rate_hz,
-                    s.duration * s.rate_hz
-                ),
-            );
-        }
         if s.controller.command.is_empty() {
             return bad("controller.command", "must name an executable");
         }
@@ -244,6 +233,17 @@ impl Scenario {
 
     /// The values the plant would refuse, or memory could not hold: the field and why.
     fn check_values(&self) -> Result<(), (&'static str, String)> {
+        let periods = self.duration * self.rate_hz;
+        if periods < MIN_PERIODS as f64 {
+            return Err((
+                "duration",
+                format!(
+                    "{} s at {} Hz is {periods:.1} control periods; a run needs at least \
+                     {MIN_PERIODS}",
+                    self.duration, self.rate_hz
+                ),
+            ));
+        }
         if let Ok(p) = self.params() {
             // The plant's own check, made before any process starts: the sub-step it would
             // take at this rate (its default bound) against RK4's stability limit.
