@@ -207,6 +207,8 @@ fn gains_files_are_checked_field_by_field() {
         ("law = \"lqr\"\n", "law"),
         ("law = \"pid\"\nkq = 1.0\n", "kq"),
         ("law = \"pid\"\nimax = -3\n", "imax"),
+        // A key given twice is named with its line.
+        ("law = \"pid\"\nkp = 0.5\nkp = 9.0\n", "line 3 (`kp = 9.0`): duplicate key"),
     ];
     for (text, needle) in cases {
         let g = d.join("g.toml");
@@ -719,33 +721,4 @@ fn sampled_delay_margin(
         }
     }
     worst
-}
-
-/// A gains file with a key given twice is refused naming the line and the key.
-#[test]
-fn a_gains_file_with_a_repeated_key_names_it() {
-    let d = scratch("gains_twice");
-    let text = std::fs::read_to_string(root().join("scenarios/pid_ref.toml")).unwrap();
-    let g = d.join("twice.toml");
-    std::fs::write(&g, format!("{text}kp = 9.0\n")).unwrap();
-    let o = run(
-        "ctrl-proc",
-        &[
-            "simulate",
-            "--gains",
-            g.to_str().unwrap(),
-            "--td",
-            "sine:2:2",
-            "--duration",
-            "1",
-            "--out",
-            d.join("never.csv").to_str().unwrap(),
-        ],
-    );
-    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
-    let e = stderr(&o);
-    assert!(
-        e.contains("twice.toml") && e.contains("`kp = 9.0`") && e.contains("duplicate key"),
-        "{e}"
-    );
 }

@@ -414,8 +414,9 @@ fn check(a: CheckArgs) -> Result<(), RigError> {
         let rate = c.eps.map_or("any rate".to_string(), |e| format!("rate <= {e}"));
         println!(
             "{}: inequalities hold: the hands-off loop (T_d = 0) of the two-rule T-S model \
-             (frictions on omega_c, docs/controller.md) is locally stable for every delay in \
-             [0, {:.3} ms] ({rate}); boost gain k_b = {:.3} A/(N·m) in the law",
+             (frictions on omega_c, docs/controller.md) is locally stable for every loop delay \
+             (path delays plus the hold) in [0, {:.3} ms] ({rate}); boost gain k_b = {:.3} \
+             A/(N·m) in the law",
             a.cert.display(),
             h * 1e3,
             c.kb
