@@ -21,6 +21,17 @@ for b in A B; do
   done
   for rate in 1000 10000; do
     timer=$((500000 / rate))
+    # The plant's options: the typed [plant] table, or the plant_args list of builds before it
+    # (whose plant-proc has no run-config).
+    if "$dir/plant-proc" run-config --help >/dev/null 2>&1; then
+      plant="timer = \"hybrid:$timer\"
+[plant]
+cpu = 0
+fifo = 80
+mlock = true"
+    else
+      plant="plant_args = [\"--timer\", \"hybrid:$timer\", \"--cpu\", \"0\", \"--fifo\", \"80\", \"--mlock\"]"
+    fi
     cat > "$out/$b-$rate.toml" <<TOML
 name = "ab_${b}_${rate}"
 preset = "realistic"
@@ -29,7 +40,7 @@ rate_hz = $rate
 duration = 5.0
 td = "sine:2:2"
 monitor_cpu = 0
-plant_args = ["--timer", "hybrid:$timer", "--cpu", "0", "--fifo", "80", "--mlock"]
+$plant
 [controller]
 command = ["$(cd "$dir" && pwd)/ctrl-proc", "run", "--wait", "busy", "--cpu", "1", "--cert", "$cert"]
 TOML

@@ -12,7 +12,9 @@ rates=${RATES:-"250 500 1000 2000 5000 10000"}
 layout=${LAYOUT:-pinned}
 case "$layout" in
   pinned) monitor_cpu="monitor_cpu = 0"
-          plant_os='"--cpu", "0", "--fifo", "80", "--mlock"'
+          plant_os='cpu = 0
+fifo = 80
+mlock = true'
           ctrl_cpu='"--cpu", "1", ' ;;
   free)   monitor_cpu=""; plant_os=""; ctrl_cpu="" ;;
   *) echo "max_rate.sh: LAYOUT '$layout': expected pinned or free" >&2; exit 2 ;;
@@ -28,9 +30,12 @@ for wait in busy event; do
     # Pinned: the plant spins the last half of each period (waking from idle is what costs a
     # virtual machine most); free: the default hybrid timer (50 us).
     if [ "$layout" = pinned ]; then
-      plant_args="plant_args = [\"--timer\", \"hybrid:$((500000 / rate))\", $plant_os]"
+      timer="timer = \"hybrid:$((500000 / rate))\""
+      plant_table="[plant]
+$plant_os"
     else
-      plant_args=""
+      timer=""
+      plant_table=""
     fi
     cat > "$out/${wait}_${rate}.toml" <<TOML
 name = "max_rate_${wait}_${rate}"
@@ -41,7 +46,9 @@ duration = $secs
 td = "sine:2:2"
 record_every = $(( rate >= 200 ? rate / 100 : 1 ))
 $monitor_cpu
-$plant_args
+$timer
+
+$plant_table
 
 [controller]
 command = ["{bin}/ctrl-proc", "run", "--wait", "$wait", ${ctrl_cpu}"--cert", "$PWD/scenarios/cert_realistic_io.json"]

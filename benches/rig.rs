@@ -26,12 +26,12 @@ fn sh(cmd: &mut Command) -> std::process::Output {
 /// CPU 0; the real-time plant at SCHED_FIFO 80 with mlockall, spinning the last half period (the lockstep plant spins and
 /// would starve the monitor on its core at FIFO, so it stays SCHED_OTHER).
 fn scenario(dir: &Path, name: &str, mode: &str, rate: f64, duration: f64, bin: &Path) -> PathBuf {
-    let fifo = if mode == "realtime" { ", \"--fifo\", \"80\", \"--mlock\"" } else { "" };
+    let fifo = if mode == "realtime" { "fifo = 80\nmlock = true\n" } else { "" };
     // Spin half of each period: on a virtual machine, waking from idle is what costs most.
     let timer = format!("hybrid:{}", (500_000.0 / rate) as u64);
     let text = format!(
         "name = \"{name}\"\npreset = \"realistic\"\nmode = \"{mode}\"\nrate_hz = {rate}\nduration = {duration}\ntd = \"sine:2:2\"\n\
-         monitor_cpu = 0\nplant_args = [\"--timer\", \"{timer}\", \"--cpu\", \"0\"{fifo}]\n\
+         monitor_cpu = 0\ntimer = \"{timer}\"\n[plant]\ncpu = 0\n{fifo}\
          [controller]\ncommand = [\"{}\", \"run\", \"--wait\", \"busy\", \"--cpu\", \"1\", \"--cert\", \"{}\"]\n",
         bin.join("ctrl-proc").display(),
         root().join("scenarios/cert_realistic_io.json").display()

@@ -39,7 +39,7 @@ rss() { awk '/VmRSS/ {print $2}' "/proc/$1/status" 2>/dev/null || echo 0; }
 echo "t_s,plant_kb,ctrl_kb,monitor_kb" > "$out/rss.csv"
 t=0
 while kill -0 "$mon" 2>/dev/null; do
-  plant=$(pgrep -n -f "plant-proc run --instance m$mon" || true)
+  plant=$(pgrep -n -P "$mon" -f "plant-proc run-config" || true)
   ctrl=$(pgrep -n -f "ctrl-proc run --cert $PWD/scenarios/cert_realistic_io.json" || true)
   if [ -n "$plant" ] && [ -n "$ctrl" ]; then
     echo "$t,$(rss "$plant"),$(rss "$ctrl"),$(rss "$mon")" >> "$out/rss.csv"

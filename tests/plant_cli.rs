@@ -107,7 +107,29 @@ fn bad_input_is_a_one_line_usage_error() {
     std::fs::write(&bad_toml, "J_c = [1,\n").unwrap();
     let unknown_toml = d.join("unknown.toml");
     std::fs::write(&unknown_toml, "J_z = 1.0\n").unwrap();
+    let not_config = d.join("plant.json");
+    std::fs::write(&not_config, "{\"model\": {}}").unwrap();
     let cases: Vec<(Vec<&str>, &str)> = vec![
+        (
+            vec!["run-config", not_config.to_str().unwrap()],
+            "plant.json: not a plant run configuration",
+        ),
+        (vec!["run-config", "/nonexistent/plant.json"], "/nonexistent/plant.json"),
+        (
+            vec![
+                "run",
+                "--instance",
+                "x",
+                "--td",
+                "sine:2:2",
+                "--duration",
+                "1",
+                "--fault",
+                "wobble@1",
+            ],
+            "--fault",
+        ),
+        (vec!["run", "--td", "sine:2:2"], "--duration"),
         (vec!["params", "--preset", "nope"], "nope"),
         (vec!["params", "--set", "Q_x=1"], "Q_x"),
         (vec!["params", "--set", "J_c=NaN"], "J_c"),

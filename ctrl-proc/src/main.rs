@@ -239,7 +239,7 @@ struct PaperSimArgs {
 }
 
 fn main() -> ExitCode {
-    match dispatch(Cli::parse().cmd) {
+    match dispatch(plant_proc::cli::parse_flags::<Cli>("ctrl-proc").cmd) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => e.report("ctrl-proc"),
     }

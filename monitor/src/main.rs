@@ -212,7 +212,7 @@ fn us(ns: u64) -> f64 {
 /// Each subcommand: Ok(exit code) when it ran (1 for a failed run or check), Err for an
 /// error before or while running (its own exit code).
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli: Cli = plant_proc::cli::parse_flags("monitor");
     if matches!(cli.cmd, Cmd::Compare { .. } | Cmd::Check { .. } | Cmd::List | Cmd::Pingpong { .. })
     {
         shm_schema::os::end_quietly_on_closed_stdout();

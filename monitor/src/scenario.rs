@@ -2,10 +2,13 @@
 
 use crate::checks::Check;
 use crate::swap::SwapPlan;
+use plant_proc::cli::ParamArgs;
+use plant_proc::config::{Injections, LoopPolicy, ModelConfig, RunConfig};
 use plant_proc::inject::DelaySchedule;
 use plant_proc::Params;
 use rig_vocab::{defaults, DelayEvent, DelayProfile, Fault, Mode, Placement, RigError};
 use serde::Deserialize;
+use shm_schema::os::Timer;
 use std::path::{Path, PathBuf};
 
 #[derive(Debug, Clone, Deserialize)]
@@ -27,14 +30,14 @@ pub struct Scenario {
     /// Driver torque, as plant-proc --td.
     pub td: String,
     /// Delay of the plant's motor-rack coupling (the paper's placement), as plant-proc --delay.
-    pub delay: Option<String>,
+    pub delay: Option<DelayProfile>,
     /// Delay of the measurement path (plant to controller), same syntax.
-    pub delay_meas: Option<String>,
+    pub delay_meas: Option<DelayProfile>,
     /// Delay of the command path (controller to plant), same syntax.
-    pub delay_cmd: Option<String>,
+    pub delay_cmd: Option<DelayProfile>,
     /// Scheduled faults, KIND[:CHANNEL][:VALUE]@START[+DURATION] (docs/protocol.md).
     #[serde(default)]
-    pub faults: Vec<String>,
+    pub faults: Vec<Fault>,
     /// The driver lets go at this simulated time (T_d = 0 after): the hands-off part that the
     /// stability verdict judges (docs/stability.md).
     pub excitation_end: Option<f64>,
@@ -48,19 +51,26 @@ pub struct Scenario {
     pub seed: u64,
     /// Delay changes in simulated time, "T=[PLACEMENT:]SPEC" (deterministic, also in lockstep).
     #[serde(default)]
-    pub delay_events: Vec<String>,
+    pub delay_events: Vec<DelayEvent>,
     /// The largest delay the run may switch to (s).
     pub max_delay: Option<f64>,
     /// Real-time deadline sleeping, as plant-proc --timer: "nanosleep", "hybrid", "hybrid:US"
     /// or "spin".
-    pub timer: Option<String>,
-    /// Pin the monitor to this CPU (the plant's and controller's are their own --cpu flags,
-    /// in plant_args and the controller command). On two cores: the controller alone on one,
-    /// plant and monitor on the other (docs/performance.md, "Timing").
+    pub timer: Option<Timer>,
+    /// The plant's integrator sub-step bound (s), as plant-proc --substep.
+    pub substep: Option<f64>,
+    /// Pin the monitor to this CPU (the plant's is `plant.cpu`, the controller's its own
+    /// --cpu flag). On two cores: the controller alone on one, plant and monitor on the
+    /// other (docs/performance.md, "Timing").
     pub monitor_cpu: Option<usize>,
-    /// Extra plant-proc arguments (watchdog, fallback, limit, cpu, fifo, ...).
+    /// How the plant treats its controller's answers and paces itself (watchdog, fallback,
+    /// limit, overrun, answer window, CPU, SCHED_FIFO, mlockall): typed, with plant-proc
+    /// run's defaults.
     #[serde(default)]
-    pub plant_args: Vec<String>,
+    pub plant: LoopPolicy,
+    /// The untyped plant flags of earlier versions, refused with what replaced them.
+    #[serde(default)]
+    pub plant_args: Option<toml::Value>,
     pub controller: Controller,
     /// Hot swaps of the controller during a real-time run.
     pub swap: Option<SwapPlan>,
@@ -206,22 +216,16 @@ impl Scenario {
         if let Err((field, why)) = s.check_values() {
             return bad(field, &why);
         }
-        // Parse what the plant will parse, so that a bad entry names this file and field.
-        let check = |field: &str, r: Result<(), rig_vocab::SpecError>| {
-            r.map_err(|e| RigError::usage(format!("{origin}: field '{field}': {e}")))
-        };
-        for (field, d) in
-            [("delay", &s.delay), ("delay_meas", &s.delay_meas), ("delay_cmd", &s.delay_cmd)]
-        {
-            if let Some(d) = d {
-                check(field, DelayProfile::parse(d).map(drop))?;
-            }
+        if s.plant_args.is_some() {
+            return bad(
+                "plant_args",
+                "the plant's options are typed keys of the [plant] table now: watchdog, \
+                 fallback, limit, overrun, answer_window, connect_timeout, cpu, fifo, mlock \
+                 (docs/scenario.md); substep and timer are top-level keys",
+            );
         }
-        for e in &s.delay_events {
-            check("delay_events", DelayEvent::parse(e).map(drop))?;
-        }
-        for f in &s.faults {
-            check("faults", Fault::parse(f).map(drop))?;
+        if let Err((key, why)) = s.plant.check() {
+            return bad(&format!("plant.{key}"), &why);
         }
         s.check_reach(&origin)?;
         let texts = s.check_texts.clone();
@@ -248,10 +252,10 @@ impl Scenario {
             // The plant's own check, made before any process starts: the sub-step it would
             // take at this rate (its default bound) against RK4's stability limit.
             let dt = 1.0 / self.rate_hz;
-            let max = self
-                .plant_flag("--substep")
-                .and_then(|v| v.parse().ok())
-                .unwrap_or(plant_proc::discrete::DEFAULT_MAX_SUBSTEP);
+            let max = self.substep.unwrap_or(plant_proc::discrete::DEFAULT_MAX_SUBSTEP);
+            if !(max.is_finite() && max > 0.0) {
+                return Err(("substep", "must be a positive number of seconds".into()));
+            }
             let h = dt / (dt / max - 1e-9).ceil().max(1.0);
             let limit = plant_proc::discrete::stability::rk4_step_limit(&p);
             if h > limit {
@@ -293,11 +297,6 @@ impl Scenario {
         }
         if let Err(e) = plant_proc::signals::DriverTorque::parse(&self.td, self.duration) {
             return Err(("td", e.msg));
-        }
-        if let Some(t) = &self.timer {
-            if let Err(e) = shm_schema::os::Timer::parse(t) {
-                return Err(("timer", e.to_string()));
-            }
         }
         Ok(())
     }
@@ -377,67 +376,41 @@ fn expand(cmd: &[String], bin: &Path, scenario_dir: &Path) -> Vec<String> {
 }
 
 impl Scenario {
-    /// plant-proc arguments for this scenario.
-    pub fn plant_args(&self, instance: &str) -> Vec<String> {
-        let mut a: Vec<String> = vec![
-            "run".into(),
-            "--instance".into(),
-            instance.into(),
-            "--preset".into(),
-            self.preset.clone(),
-            "--mode".into(),
-            self.mode.name().into(),
-            "--td".into(),
-            self.td.clone(),
-            "--duration".into(),
-            self.duration.to_string(),
-            "--dt".into(),
-            (1.0 / self.rate_hz).to_string(),
-            "--seed".into(),
-            self.seed.to_string(),
-        ];
-        for s in &self.set {
-            a.push("--set".into());
-            a.push(s.clone());
+    /// The plant's run configuration for this scenario on rig `instance` (the pids of its
+    /// controller and monitor are the starter's to add).
+    pub fn run_config(&self, instance: &str) -> RunConfig {
+        let model = ModelConfig {
+            params: ParamArgs { preset: self.preset.clone(), config: None, set: self.set.clone() },
+            td: self.td.clone(),
+            td_until: self.excitation_end,
+            duration: self.duration,
+            dt: 1.0 / self.rate_hz,
+            substep: self.substep.unwrap_or(plant_proc::discrete::DEFAULT_MAX_SUBSTEP),
+            delay: self.delay,
+            noise: self.noise,
+            road: self.road,
+            seed: self.seed,
+        };
+        let none = DelayProfile::Constant(0.0);
+        RunConfig {
+            model,
+            instance: instance.into(),
+            mode: self.mode,
+            timer: self.timer.unwrap_or_default(),
+            policy: self.plant.clone(),
+            inject: Injections {
+                delay_meas: self.delay_meas.unwrap_or(none),
+                delay_cmd: self.delay_cmd.unwrap_or(none),
+                delay_events: self.delay_events.clone(),
+                faults: self.faults.clone(),
+                max_delay: self.max_delay.unwrap_or(defaults::MAX_DELAY_S),
+            },
+            controller_pid: None,
+            monitor_pid: None,
+            announce_schema: None,
+            cells: false,
+            shared_core: false,
         }
-        for (flag, d) in [
-            ("--delay", &self.delay),
-            ("--delay-meas", &self.delay_meas),
-            ("--delay-cmd", &self.delay_cmd),
-        ] {
-            if let Some(d) = d {
-                a.push(flag.into());
-                a.push(d.clone());
-            }
-        }
-        for f in &self.faults {
-            a.push("--fault".into());
-            a.push(f.clone());
-        }
-        if let Some(t) = self.excitation_end {
-            a.push("--td-until".into());
-            a.push(t.to_string());
-        }
-        for e in &self.delay_events {
-            a.push("--delay-event".into());
-            a.push(e.clone());
-        }
-        if let Some(m) = self.max_delay {
-            a.push("--max-delay".into());
-            a.push(m.to_string());
-        }
-        if let Some(t) = &self.timer {
-            a.push("--timer".into());
-            a.push(t.clone());
-        }
-        if self.noise {
-            a.push("--noise".into());
-        }
-        if self.road {
-            a.push("--road".into());
-        }
-        a.extend(self.plant_args.iter().cloned());
-        a
     }
 }
 
@@ -447,23 +420,17 @@ impl Scenario {
         Params::resolve(&self.preset, None, &self.set)
     }
 
-    /// The delays the scenario declares, as the plant applies them (its checks passed in load).
+    /// The delays the scenario declares, as the plant applies them.
     pub fn schedule(&self, p: &Params) -> DelaySchedule {
-        let prof = |d: &Option<String>, default: f64| {
-            d.as_deref()
-                .and_then(|d| DelayProfile::parse(d).ok())
-                .unwrap_or(DelayProfile::Constant(default))
-        };
+        let none = DelayProfile::Constant(0.0);
         DelaySchedule::new(
-            [prof(&self.delay, p.tau), prof(&self.delay_meas, 0.0), prof(&self.delay_cmd, 0.0)],
-            self.delay_events.iter().filter_map(|e| DelayEvent::parse(e).ok()).collect(),
+            [
+                self.delay.unwrap_or(DelayProfile::Constant(p.tau)),
+                self.delay_meas.unwrap_or(none),
+                self.delay_cmd.unwrap_or(none),
+            ],
+            self.delay_events.clone(),
         )
-    }
-
-    /// The value of a plant-proc flag given in `plant_args`, if any.
-    pub fn plant_flag(&self, flag: &str) -> Option<String> {
-        let i = self.plant_args.iter().position(|a| a == flag)?;
-        self.plant_args.get(i + 1).cloned()
     }
 
     /// The frequency of a sine excitation (for the ripple metric).

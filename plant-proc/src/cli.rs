@@ -21,7 +21,8 @@ pub fn flag_value<T: std::str::FromStr<Err = SpecError>>(
 }
 
 /// The parameter set: a preset, then a TOML file, then each --set, in that order.
-#[derive(Args, Debug, Clone)]
+#[derive(Args, Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct ParamArgs {
     /// Parameter preset: paper (Table 1 as printed) or realistic (J_c = 0.04 kg·m²).
     #[arg(long, default_value = "paper")]
@@ -59,5 +60,51 @@ impl OsArgs {
     pub fn apply(&self, who: &str) {
         shm_schema::os::pin(self.cpu, who);
         shm_schema::os::realtime(self.fifo, self.mlock, who);
+    }
+}
+
+/// The flags of `T`, or the process ends: help and version as clap prints them (exit 0); a
+/// usage error on one line, `PROGRAM: error: ...` naming the flag and its value, with exit 2,
+/// as every other bad input of the rig's tools is reported.
+pub fn parse_flags<T: clap::Parser>(program: &str) -> T {
+    T::try_parse().unwrap_or_else(|e| {
+        use clap::error::ErrorKind::{DisplayHelp, DisplayVersion};
+        if matches!(e.kind(), DisplayHelp | DisplayVersion) || !e.use_stderr() {
+            e.exit()
+        }
+        eprintln!("{program}: error: {}", one_line(&e.to_string()));
+        std::process::exit(2)
+    })
+}
+
+/// A clap error's text on one line: its lines up to the usage, joined.
+fn one_line(text: &str) -> String {
+    text.lines()
+        .map(str::trim)
+        .take_while(|l| !l.starts_with("Usage:") && !l.starts_with("For more information"))
+        .filter(|l| !l.is_empty())
+        .collect::<Vec<_>>()
+        .join(" ")
+        .trim_start_matches("error: ")
+        .to_string()
+}
+
+#[cfg(test)]
+mod tests {
+    /// A clap error of several lines keeps what names the flag on its one line.
+    #[test]
+    fn a_usage_error_is_one_line() {
+        let text = "error: the following required arguments were not provided:\n  --td <TD>\n\n\
+                    Usage: plant-proc run --td <TD>\n\nFor more information, try '--help'.\n";
+        assert_eq!(
+            super::one_line(text),
+            "the following required arguments were not provided: --td <TD>"
+        );
+        let text = "error: unexpected argument '--bogus' found\n\n  tip: a similar argument \
+                    exists: '--road'\n\nUsage: x\n";
+        assert_eq!(
+            super::one_line(text),
+            "unexpected argument '--bogus' found tip: a similar argument exists: '--road'"
+        );
     }
 }

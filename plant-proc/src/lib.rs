@@ -3,6 +3,7 @@
 //! offline run live in `plant-model` and are re-exported here under their old paths.
 
 pub mod cli;
+pub mod config;
 pub mod process;
 
 pub use plant_model::{discrete, inject, model, offline, params, signals, Params, Preset};

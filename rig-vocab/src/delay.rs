@@ -159,6 +159,14 @@ impl DelayProfile {
     }
 }
 
+impl std::str::FromStr for DelayProfile {
+    type Err = SpecError;
+
+    fn from_str(spec: &str) -> Result<Self, SpecError> {
+        Self::parse(spec)
+    }
+}
+
 /// The spec syntax that [`DelayProfile::parse`] reads.
 impl std::fmt::Display for DelayProfile {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {

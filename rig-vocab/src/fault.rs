@@ -170,6 +170,34 @@ impl Fault {
     }
 }
 
+impl std::str::FromStr for Fault {
+    type Err = SpecError;
+
+    fn from_str(spec: &str) -> Result<Self, SpecError> {
+        Self::parse(spec)
+    }
+}
+
+/// The spec syntax that [`Fault::parse`] reads: the channel where the kind takes one and it
+/// is not every channel, the value where it takes one, the duration unless infinite.
+impl std::fmt::Display for Fault {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let (takes_ch, takes_val) = self.kind.takes();
+        f.write_str(self.kind.name())?;
+        if takes_ch && (self.channel != Channel::ALL || takes_val) {
+            write!(f, ":{}", self.channel.name())?;
+        }
+        if takes_val {
+            write!(f, ":{}", self.value)?;
+        }
+        write!(f, "@{}", self.start)?;
+        if self.duration.is_finite() {
+            write!(f, "+{}", self.duration)?;
+        }
+        Ok(())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

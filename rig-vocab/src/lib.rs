@@ -13,6 +13,7 @@ pub mod mode;
 pub mod placement;
 pub mod state;
 pub mod suggest;
+pub mod text;
 
 pub use delay::DelayProfile;
 pub use error::{ErrorKind, RigError, SpecError};

@@ -64,6 +64,21 @@ impl DelayEvent {
     }
 }
 
+impl std::str::FromStr for DelayEvent {
+    type Err = SpecError;
+
+    fn from_str(s: &str) -> Result<Self, SpecError> {
+        Self::parse(s)
+    }
+}
+
+/// `T=PLACEMENT:SPEC`, as [`DelayEvent::parse`] reads it.
+impl std::fmt::Display for DelayEvent {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}={}:{}", self.t, self.placement.name(), self.profile)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

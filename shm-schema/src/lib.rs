@@ -252,34 +252,40 @@ fn unpack_args(field: &[u8], len: u32) -> Vec<String> {
 /// The next campaign cell for a plant that serves cells back to back (`plant-proc run
 /// --cells`; monitor -> plant, docs/protocol.md "Cells back to back"): once its run's final
 /// sample is out, the plant waits for one of these, builds its model, delay lines and faults
-/// anew from `argv` exactly as from its own command line at start, and begins the cell with
-/// sample 0. Accepted from the run's monitor only; one that does not parse ends the plant
-/// (exit 2, the reason in its log).
+/// anew from `config` (the cell's run configuration, `plant_proc::config::RunConfig` as JSON)
+/// exactly as at start, and begins the cell with sample 0. Accepted from the run's monitor
+/// only; one that does not parse ends the plant (exit 2, the reason in its log).
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[type_name("eps_hil::CellReset")]
 #[repr(C)]
 pub struct CellReset {
     /// Chosen by the sender.
     pub request: u32,
-    /// Bytes used in `argv`.
+    /// Bytes used in `config`.
     pub len: u32,
-    /// The plant's `run` flags for the cell (without the program and `run`), separated by NUL.
-    pub argv: [u8; RESET_ARGV],
+    /// The cell's run configuration, UTF-8 JSON.
+    pub config: [u8; RESET_CONFIG],
 }
 
-/// Bytes of a reset's command line.
-pub const RESET_ARGV: usize = 4088;
+/// Bytes of a reset's run configuration.
+pub const RESET_CONFIG: usize = 4088;
 
 impl CellReset {
-    /// None when the command line does not fit.
-    pub fn new(argv: &[String], request: u32) -> Option<Self> {
-        let mut a = [0u8; RESET_ARGV];
-        let len = pack_args(argv, &mut a)?;
-        Some(Self { request, len, argv: a })
+    /// None when the configuration does not fit.
+    pub fn new(config: &str, request: u32) -> Option<Self> {
+        let bytes = config.as_bytes();
+        if bytes.len() > RESET_CONFIG {
+            return None;
+        }
+        let mut c = [0u8; RESET_CONFIG];
+        c[..bytes.len()].copy_from_slice(bytes);
+        Some(Self { request, len: bytes.len() as u32, config: c })
     }
 
-    pub fn args(&self) -> Vec<String> {
-        unpack_args(&self.argv, self.len)
+    /// The configuration's text (what is not UTF-8 is replaced, and then refused as JSON).
+    pub fn config(&self) -> String {
+        let n = (self.len as usize).min(RESET_CONFIG);
+        String::from_utf8_lossy(&self.config[..n]).into_owned()
     }
 }
 
@@ -450,10 +456,12 @@ mod tests {
     }
 
     #[test]
-    fn a_reset_carries_the_cells_flags() {
-        let argv = vec!["--delay".to_string(), "saw:0.01:0.5".into(), "--td".into()];
-        assert_eq!(CellReset::new(&argv, 9).map(|r| (r.args(), r.request)), Some((argv, 9)));
-        assert!(CellReset::new(&["x".repeat(RESET_ARGV + 1)], 1).is_none());
+    fn a_reset_carries_the_cells_configuration() {
+        let json = r#"{"model":{"td":"sine:2:2"},"instance":"c1"}"#;
+        let r = CellReset::new(json, 9).unwrap();
+        assert_eq!((r.config(), r.request), (json.to_string(), 9));
+        assert!(CellReset::new(&"x".repeat(RESET_CONFIG), 1).is_some());
+        assert!(CellReset::new(&"x".repeat(RESET_CONFIG + 1), 1).is_none());
     }
 
     #[test]

@@ -106,7 +106,7 @@ impl std::str::FromStr for Timer {
         let bad = || SpecError::new("timer", spec, "expected nanosleep, hybrid, hybrid:US or spin");
         match spec {
             "nanosleep" => Ok(Self::Nanosleep),
-            "hybrid" => Ok(Self::Hybrid { spin_ns: 50_000 }),
+            "hybrid" => Ok(Self::default()),
             "spin" => Ok(Self::Hybrid { spin_ns: u64::MAX }),
             _ => match spec.strip_prefix("hybrid:").map(str::parse::<u64>) {
                 Some(Ok(us)) if us > 0 => Ok(Self::Hybrid { spin_ns: us.saturating_mul(1000) }),
@@ -115,6 +115,26 @@ impl std::str::FromStr for Timer {
         }
     }
 }
+
+/// `hybrid`: sleep, then spin the last 50 µs.
+impl Default for Timer {
+    fn default() -> Self {
+        Self::Hybrid { spin_ns: 50_000 }
+    }
+}
+
+/// The syntax `parse` reads.
+impl std::fmt::Display for Timer {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match *self {
+            Self::Nanosleep => f.write_str("nanosleep"),
+            Self::Hybrid { spin_ns: u64::MAX } => f.write_str("spin"),
+            Self::Hybrid { spin_ns } => write!(f, "hybrid:{}", spin_ns / 1000),
+        }
+    }
+}
+
+rig_vocab::serde_as_text!(Timer);
 
 /// Sleeps until CLOCK_MONOTONIC reaches `deadline_ns`.
 #[inline]

@@ -53,11 +53,13 @@ fn a_malformed_scenario_names_the_field() {
         ("ripple_from = nan", "ripple_from", "must lie inside"),
         ("delay_meas = \"const:0.2\"", "max_delay", "the measurement delay reaches 0.2 s"),
         ("timer = \"sleepy\"", "timer", "expected nanosleep"),
-        // What the monitor passes on to plant-proc is checked by plant-proc itself (--dry-run).
-        ("plant_args = [\"--watchdog\", \"x\"]", "plant_args", "invalid value 'x'"),
-        ("plant_args = [\"--fallback\", \"ramp:-3\"]", "plant_args", "expected hold, zero"),
-        ("plant_args = [\"--bogus\"]", "plant_args", "unexpected argument '--bogus'"),
-        ("plant_args = [\"--watchdog\", \"0\"]", "plant_args", "invalid value '0'"),
+        // The plant's own options, typed in the [plant] table.
+        ("[plant]\nwatchdog = \"x\"", "watchdog", "invalid type"),
+        ("[plant]\nfallback = \"ramp:-3\"", "fallback", "expected hold, zero"),
+        ("[plant]\nbogus = 1", "bogus", "unknown field"),
+        ("[plant]\nwatchdog = 0", "plant.watchdog", "at least 1"),
+        ("[plant]\nlimit = -1", "plant.limit", "must be positive"),
+        ("plant_args = [\"--watchdog\", \"3\"]", "plant_args", "the [plant] table"),
         ("rate_hz = 5", "duration", "a run needs at least 10"),
         ("set = [\"J_m=1e-8\"]", "set", "RK4's stability limit"),
         (
@@ -141,7 +143,7 @@ fn a_malformed_certificate_fails_the_run_naming_the_file() {
         bad.display().to_string(),
     ];
     let sc = scenario(&d, "badcert", "lockstep", 1.0, "sine:2:2", &ctrl);
-    with_lines(&sc, "plant_args = [\"--connect-timeout\", \"2\"]");
+    with_lines(&sc, "[plant]\nconnect_timeout = 2");
     let out = d.join("run");
     let o = monitor(&sc, &out);
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));

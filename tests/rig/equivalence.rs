@@ -24,8 +24,40 @@ fn lockstep_run_equals_the_offline_simulation() {
     assert_eq!(std::fs::read(out.join("scenario.toml")).unwrap(), std::fs::read(&sc).unwrap());
     assert_eq!(s["controller_command"], serde_json::json!(pdc_controller()));
     let plant = s["plant_command"].as_array().unwrap();
-    assert!(plant[0].as_str().unwrap().ends_with("plant-proc") && plant.len() > 4, "{plant:?}");
+    assert!(plant[0].as_str().unwrap().ends_with("plant-proc"), "{plant:?}");
+    assert_eq!(plant[1..], ["run-config", "-"]);
     assert_eq!(s["schema_version"], shm_schema::SCHEMA_VERSION);
+    // The plant was handed a typed configuration, and it is the one `plant-proc run`'s flags
+    // make of the same run: one definition for both.
+    let handed = &s["plant_config"];
+    let pid = |k: &str| handed[k].as_i64().unwrap().to_string();
+    let instance = s["instance"].as_str().unwrap();
+    let flags = [
+        "run",
+        "--dry-run",
+        "--instance",
+        instance,
+        "--preset",
+        "realistic",
+        "--mode",
+        "lockstep",
+        "--td",
+        "sine:2:2",
+        "--duration",
+        "3",
+        "--dt",
+        "0.001",
+    ];
+    let mut flags: Vec<String> = flags.iter().map(|f| f.to_string()).collect();
+    flags.extend(["--controller-pid".into(), pid("controller_pid")]);
+    flags.extend(["--monitor-pid".into(), pid("monitor_pid")]);
+    let flags: Vec<&str> = flags.iter().map(String::as_str).collect();
+    let o = run("plant-proc", &flags);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let made: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(&made, handed);
+    assert_eq!(handed["model"]["td"], "sine:2:2");
+    assert_eq!(handed["inject"]["delay_meas"], "const:0");
 
     let offline = d.join("offline.csv");
     let ((ha, ra), (hb, rb), mut worst) = against_offline(&out, &offline, &[], "");

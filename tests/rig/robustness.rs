@@ -98,9 +98,9 @@ fn a_killed_plant_fails_the_run_but_the_monitor_keeps_its_data() {
     let out = d.join("run");
     let mon = spawn_monitor(&sc, &out);
     std::thread::sleep(std::time::Duration::from_millis(1500));
-    let instance = instance_of(&sc);
+    // The monitor's own plant: its child that runs plant-proc.
     let st = Command::new("pkill")
-        .args(["-KILL", "-f", &format!("plant-proc run --instance {instance}")])
+        .args(["-KILL", "-P", &mon.id().to_string(), "-f", "plant-proc run-config"])
         .status()
         .unwrap();
     assert!(st.success(), "pkill found no plant");

@@ -83,9 +83,9 @@ pub struct Cell {
 impl Cell {
     /// The scenario of this cell in the given mode.
     pub fn scenario(&self, spec: &Spec, mode: Mode) -> Scenario {
-        let d = Some(self.profile.to_string());
+        let d = Some(self.profile);
         let at = placements(&self.placement).unwrap_or_default();
-        let on = |p: Placement| if at.contains(&p) { d.clone() } else { None };
+        let on = |p: Placement| if at.contains(&p) { d } else { None };
         Scenario {
             name: format!("{}_{}", spec.name, self.id),
             // One process runs many cells at once: each needs a rig of its own.
@@ -108,8 +108,10 @@ impl Cell {
             delay_events: Vec::new(),
             max_delay: Some(self.tau),
             timer: None,
+            substep: None,
             monitor_cpu: None,
-            plant_args: Vec::new(),
+            plant: Default::default(),
+            plant_args: None,
             controller: Controller {
                 command: spec.controller[self.controller].command.clone(),
                 host: spec.controller[self.controller].host.clone(),

@@ -1,6 +1,7 @@
 //! The run's child processes: the plant and the controller (and its successors), started with
 //! the rig instance in their environment, watched for their exit, and reaped at the end.
 
+use plant_proc::config::RunConfig;
 use rig_vocab::RigError;
 use shm_schema::os::CpuSet;
 use std::path::{Path, PathBuf};
@@ -30,9 +31,30 @@ impl Launch {
 
     /// Starts one rig process (`what` names it in errors).
     pub fn spawn(&self, cmd: &[String], what: &str, log: &str) -> Result<Child, RigError> {
+        self.spawn_with(cmd, what, log, None)
+    }
+
+    /// As `spawn`, writing `input` to the child's standard input (then closed) when given.
+    fn spawn_with(
+        &self,
+        cmd: &[String],
+        what: &str,
+        log: &str,
+        input: Option<&str>,
+    ) -> Result<Child, RigError> {
         let cells = self.cells && what == "controller";
         let env = Env { cells, shared_core: self.shared_core };
-        spawn(cmd, &self.instance, what, self.log(log).as_deref(), self.cpus, env)
+        let mut child =
+            spawn(cmd, &self.instance, what, self.log(log).as_deref(), self.cpus, env, input)?;
+        if let (Some(text), Some(mut stdin)) = (input, child.stdin.take()) {
+            use std::io::Write as _;
+            // A few kilobytes: the pipe holds them whole, so this never waits on the child.
+            if let Err(e) = stdin.write_all(text.as_bytes()) {
+                kill(&mut child);
+                return Err(RigError::run(format!("{what}: its standard input: {e}")));
+            }
+        }
+        Ok(child)
     }
 }
 
@@ -50,6 +72,7 @@ fn spawn(
     log: Option<&Path>,
     cpus: Option<CpuSet>,
     env: Env,
+    input: Option<&str>,
 ) -> Result<Child, RigError> {
     let stderr = match log {
         Some(p) => Stdio::from(
@@ -62,7 +85,8 @@ fn spawn(
         None => Stdio::inherit(),
     };
     let mut c = Command::new(&cmd[0]);
-    c.args(&cmd[1..]).env("EPS_HIL_INSTANCE", instance).stdin(Stdio::null()).stderr(stderr);
+    let stdin = if input.is_some() { Stdio::piped() } else { Stdio::null() };
+    c.args(&cmd[1..]).env("EPS_HIL_INSTANCE", instance).stdin(stdin).stderr(stderr);
     for (name, on) in [("EPS_HIL_CELLS", env.cells), ("EPS_HIL_SHARED_CORE", env.shared_core)] {
         if on {
             c.env(name, "1");
@@ -118,6 +142,13 @@ fn kill(c: &mut Child) {
     let _ = c.wait();
 }
 
+/// The plant as it was started: its command line and the run configuration it was handed.
+#[derive(Debug, Clone)]
+pub struct PlantStart {
+    pub command: Vec<String>,
+    pub config: RunConfig,
+}
+
 /// The plant and the controller in charge, with their exit codes once they ended (-1: by a
 /// signal, or a successor that could not start).
 pub struct Children {
@@ -128,30 +159,34 @@ pub struct Children {
 }
 
 impl Children {
-    /// Starts the controller, then the plant, told which process its controller is and
+    /// Starts the controller, then the plant (`bin`'s plant-proc) with its run
+    /// configuration `plant` on its standard input, told which process its controller is and
     /// that this monitor watches (docs/protocol.md, "Handshake"); a plant that cannot start
-    /// takes the controller down with it. Returns the plant's full command line too.
+    /// takes the controller down with it. Returns the plant's command line and configuration
+    /// as started.
     pub fn start(
         l: &Launch,
-        plant_cmd: &[String],
+        bin: &Path,
+        plant: &RunConfig,
         ctrl_cmd: &[String],
-    ) -> Result<(Self, Vec<String>), RigError> {
+    ) -> Result<(Self, PlantStart), RigError> {
         let mut ctrl = l.spawn(ctrl_cmd, "controller", "controller.log")?;
-        let mut plant_cmd = plant_cmd.to_vec();
-        let monitor = std::process::id();
-        plant_cmd.extend(
-            ["--controller-pid".into(), ctrl.id().to_string()]
-                .into_iter()
-                .chain(["--monitor-pid".into(), monitor.to_string()]),
-        );
-        let plant = match l.spawn(&plant_cmd, "plant", "plant.log") {
+        let mut config = plant.clone();
+        config.controller_pid = Some(ctrl.id() as i32);
+        config.monitor_pid = Some(std::process::id() as i32);
+        config.shared_core = l.shared_core;
+        let command =
+            vec![bin.join("plant-proc").display().to_string(), "run-config".into(), "-".into()];
+        let json = config.to_json();
+        let plant = match l.spawn_with(&command, "plant", "plant.log", Some(&json)) {
             Ok(p) => p,
             Err(e) => {
                 kill(&mut ctrl);
                 return Err(e);
             }
         };
-        Ok((Self { plant, ctrl, plant_exit: None, ctrl_exit: None }, plant_cmd))
+        let started = PlantStart { command, config };
+        Ok((Self { plant, ctrl, plant_exit: None, ctrl_exit: None }, started))
     }
 
     /// Notes the exit of a child that has ended since the last look.

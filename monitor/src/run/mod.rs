@@ -36,9 +36,10 @@ use crate::record::{Clock, Recorder};
 use crate::scenario::{bin_dir, Scenario};
 use crate::swap;
 use crate::tally::Tally;
-use children::{Children, Launch};
+use children::{Children, Launch, PlantStart};
 use folder::io;
-use rig_vocab::{defaults, Mode, RigError};
+use plant_proc::config::RunConfig;
+use rig_vocab::{Mode, RigError};
 use shm_schema::origin::{is_or_descends_from, publisher_pids, subscriber_pids, Origins};
 use shm_schema::os::CpuSet;
 use shm_schema::{Rig, SwapReply};
@@ -106,37 +107,6 @@ fn join_when<T: std::fmt::Debug + iceoryx2::prelude::ZeroCopySend>(
         let name = iceoryx2::prelude::PortFactory::name(service).to_string();
         full(&format!("subscribe {name}"), e, subscriber_pids(service))
     })
-}
-
-/// Step 0: the plant checks its whole command line (`--dry-run`) before anything starts, so
-/// that a wrong `plant_args` entry is a usage error naming the scenario field, not a failed
-/// run naming a plant flag. Only with plant_args: every other field the plant gets is checked
-/// by Scenario::load already, and the extra process costs a campaign cell about a third of a
-/// second on a loaded two-core machine.
-fn check_plant_args(sc: &Scenario, plant_cmd: &[String]) -> Result<(), RigError> {
-    let o = std::process::Command::new(&plant_cmd[0])
-        .args(&plant_cmd[1..])
-        .arg("--dry-run")
-        .stdin(std::process::Stdio::null())
-        .output()
-        .map_err(|e| {
-            RigError::usage(format!("plant command '{}': cannot start: {e}", plant_cmd[0]))
-        })?;
-    if o.status.success() {
-        return Ok(());
-    }
-    let text = String::from_utf8_lossy(&o.stderr);
-    let why = text
-        .lines()
-        .map(str::trim)
-        .find(|l| !l.is_empty())
-        .unwrap_or("refused")
-        .trim_start_matches("plant-proc: error: ")
-        .trim_start_matches("error: ");
-    Err(RigError::usage(format!(
-        "{}: field 'plant_args' {:?} (or a field passed on to plant-proc): {why}",
-        sc.origin, sc.plant_args
-    )))
 }
 
 /// Whether the watch ends: the run is over (its final sample in and both processes gone, or
@@ -633,14 +603,15 @@ fn write_verdicts(
     })
 }
 
-/// The plant's and the controller's command lines; a scenario's own plant flags are
-/// validated by the plant binary first (exit 2 naming the scenario field).
+/// The plant's run configuration and the controller's command line, each checked: the
+/// configuration is built here as the plant will build it, so that whatever it refuses is
+/// a usage error before anything starts.
 fn command_lines(
     sc: &Scenario,
     bin: &Path,
     scenario_dir: &Path,
     instance: &str,
-) -> Result<(Vec<String>, Vec<String>), RigError> {
+) -> Result<(RunConfig, Vec<String>), RigError> {
     let ctrl_cmd = sc.controller_command(bin, scenario_dir);
     let runnable = |field: &str, cmd: &[String]| match cmd.first() {
         Some(p) => crate::scenario::executable(p)
@@ -654,12 +625,11 @@ fn command_lines(
     for c in sc.permitted_swaps(bin, scenario_dir).iter().skip(2) {
         runnable("swap_to", c)?;
     }
-    let mut plant_cmd = vec![bin.join("plant-proc").display().to_string()];
-    plant_cmd.extend(sc.plant_args(instance));
-    if !sc.plant_args.is_empty() {
-        check_plant_args(sc, &plant_cmd)?;
-    }
-    Ok((plant_cmd, ctrl_cmd))
+    let plant = sc.run_config(instance);
+    plant.build().map_err(|e| {
+        RigError::usage(format!("{}: the plant refuses this scenario: {}", sc.origin, e.msg))
+    })?;
+    Ok((plant, ctrl_cmd))
 }
 
 /// The rig's name at start: the one `monitor set-delay`, `fault`, `stop` and `swap` take
@@ -694,10 +664,10 @@ pub fn run_scenario(
     let instance = sc.instance.clone().unwrap_or_else(|| format!("m{}", std::process::id()));
     // Usage errors first: a wrong plant flag leaves no folder behind.
     let bin = bin_dir();
-    let (plant_cmd, ctrl_cmd) = command_lines(sc, &bin, scenario_dir, &instance)?;
+    let (plant, ctrl_cmd) = command_lines(sc, &bin, scenario_dir, &instance)?;
     std::fs::create_dir_all(out)
         .map_err(|e| RigError::usage(format!("--out {}: {e}", out.display())))?;
-    let started = Started { params, started_unix_s, instance, bin, plant_cmd, ctrl_cmd };
+    let started = Started { params, started_unix_s, instance, bin, plant, ctrl_cmd };
     let (mut summary, w) = started.run(sc, scenario_dir, out, opts).inspect_err(|e| {
         // A run that could not start still leaves its verdict in its folder.
         if opts.files {
@@ -717,7 +687,7 @@ struct Started {
     started_unix_s: f64,
     instance: String,
     bin: std::path::PathBuf,
-    plant_cmd: Vec<String>,
+    plant: RunConfig,
     ctrl_cmd: Vec<String>,
 }
 
@@ -730,7 +700,7 @@ impl Started {
         out: &Path,
         opts: RunOptions,
     ) -> Result<(Summary, Watch), RigError> {
-        let Started { params, started_unix_s, instance, bin, plant_cmd, ctrl_cmd } = self;
+        let Started { params, started_unix_s, instance, bin, plant, ctrl_cmd } = self;
         let (rig, own) = open_rig(&instance)?;
 
         // 1. start
@@ -751,13 +721,10 @@ impl Started {
         let rec = open_recording(out, clock, opts)?;
         let started = Instant::now();
         tracing::debug!("controller: {}", ctrl_cmd.join(" "));
-        let (mut kids, plant_cmd) = Children::start(&launch, &plant_cmd, &ctrl_cmd)?;
-        tracing::debug!("plant: {}", plant_cmd.join(" "));
+        let (mut kids, plant) = Children::start(&launch, &bin, &plant, &ctrl_cmd)?;
+        tracing::debug!("plant: {}", plant.config.to_json());
         if let Some(r) = &rec {
-            r.metadata(
-                "eps_hil.run",
-                run_metadata(sc, &instance, &plant_cmd, &ctrl_cmd, clock, opts),
-            );
+            r.metadata("eps_hil.run", run_metadata(sc, &instance, &plant, &ctrl_cmd, clock, opts));
         }
         // 2. join
         let (subs, origins) = join(own, &mut kids)?;
@@ -789,7 +756,7 @@ impl Started {
         // 4. finish
         let what = summary::Provenance {
             instance,
-            plant_command: plant_cmd,
+            plant,
             controller_command: ctrl_cmd,
             started_unix_s,
             started,
@@ -855,7 +822,7 @@ fn new_watch(
 
 /// The scenario's swap plan and the controllers a live swap may start.
 fn new_swaps(sc: &Scenario, bin: &Path, scenario_dir: &Path, opts: RunOptions) -> Swaps {
-    let fallback = sc.plant_flag("--fallback").unwrap_or_else(|| defaults::FALLBACK.into());
+    let fallback = sc.plant.fallback.to_string();
     Swaps::new(
         sc.swap.clone(),
         sc.swap_command(bin, scenario_dir),
@@ -881,7 +848,7 @@ fn ended(w: &Watch, kids: &Children) -> String {
 fn run_metadata(
     sc: &Scenario,
     instance: &str,
-    plant_cmd: &[String],
+    plant: &PlantStart,
     ctrl_cmd: &[String],
     clock: Clock,
     opts: RunOptions,
@@ -897,7 +864,8 @@ fn run_metadata(
         ("rate_hz", sc.rate_hz.to_string()),
         ("duration_s", sc.duration.to_string()),
         ("recorded_every", sc.record_every.max(1).to_string()),
-        ("plant_command", json(plant_cmd)),
+        ("plant_command", json(&plant.command)),
+        ("plant_config", plant.config.to_json()),
         ("controller_command", json(ctrl_cmd)),
         ("monitor_version", env!("CARGO_PKG_VERSION").to_string()),
         ("schema_version", shm_schema::SCHEMA_VERSION.to_string()),

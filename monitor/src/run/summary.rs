@@ -16,9 +16,11 @@ use shm_schema::PlantSample;
 pub struct Summary {
     pub scenario: String,
     pub instance: String,
-    /// What ran: the plant's and the first controller's command lines, the wire schema
-    /// version, the monitor's version, and the wall-clock start (s since 1970, UTC).
+    /// What ran: the plant's command line and the run configuration it was handed, the first
+    /// controller's command line, the wire schema version, the monitor's version, and the
+    /// wall-clock start (s since 1970, UTC).
     pub plant_command: Vec<String>,
+    pub plant_config: Option<plant_proc::config::RunConfig>,
     pub controller_command: Vec<String>,
     pub schema_version: u32,
     pub monitor_version: String,
@@ -245,7 +247,7 @@ pub struct Exits {
 /// What ran, known before the run starts.
 pub struct Provenance {
     pub instance: String,
-    pub plant_command: Vec<String>,
+    pub plant: super::children::PlantStart,
     pub controller_command: Vec<String>,
     pub started_unix_s: f64,
     /// When the processes were started.
@@ -282,7 +284,8 @@ pub fn build(
     Summary {
         scenario: sc.name.clone(),
         instance: what.instance,
-        plant_command: what.plant_command,
+        plant_command: what.plant.command,
+        plant_config: Some(what.plant.config),
         controller_command: what.controller_command,
         schema_version: shm_schema::SCHEMA_VERSION,
         monitor_version: env!("CARGO_PKG_VERSION").to_string(),

@@ -18,7 +18,7 @@
 //! cell's flags by the code that builds it at start, the controller's law is reset as at
 //! start, and the watch, tally and verdict are new.
 
-use super::children::{Children, Launch};
+use super::children::{Children, Launch, PlantStart};
 use super::summary::{self, Exits};
 use super::swaps::Swaps;
 use super::watch::Watch;
@@ -28,6 +28,7 @@ use super::{
 };
 use crate::record::{Clock, Recorder};
 use crate::scenario::{bin_dir, Scenario};
+use plant_proc::config::RunConfig;
 use rig_vocab::RigError;
 use shm_schema::origin::{publisher_pids, subscriber_pids, Origins};
 use shm_schema::{CellReset, Rig};
@@ -74,6 +75,8 @@ struct Live {
     ctrl_cmd: Vec<String>,
     serves_cells: bool,
     origins: Origins,
+    /// The plant's command line at the rig's start: every cell runs in that process.
+    plant_command: Vec<String>,
 }
 
 /// One worker of a campaign: cells one after another on one rig.
@@ -105,7 +108,7 @@ impl Worker {
     ) -> Result<Summary, RigError> {
         let params = sc.params()?;
         let bin = bin_dir();
-        let (plant_cmd, ctrl_cmd) = command_lines(sc, &bin, scenario_dir, &self.instance)?;
+        let (plant, ctrl_cmd) = command_lines(sc, &bin, scenario_dir, &self.instance)?;
         let started = Instant::now();
         let started_unix_s = super::unix_now();
         // The cell's folder and recording before the rig moves: an error past this point
@@ -114,11 +117,11 @@ impl Worker {
             Clock { epoch_unix_ns: (started_unix_s * 1e9) as u64, period_s: 1.0 / sc.rate_hz };
         let (files, rec) = open_folder(folder, clock)?;
         // 1. ready the rig
-        let plant_cmd = match self.live.as_mut() {
-            Some(live) => live.next_cell(plant_cmd, &ctrl_cmd, serves_cells),
-            None => self.start(&plant_cmd, &ctrl_cmd, serves_cells),
+        let plant = match self.live.as_mut() {
+            Some(live) => live.next_cell(plant, &ctrl_cmd, serves_cells),
+            None => self.start(&bin, plant, &ctrl_cmd, serves_cells),
         };
-        let plant_cmd = match plant_cmd {
+        let plant = match plant {
             Ok(c) => c,
             Err(e) => {
                 self.tear_down();
@@ -140,7 +143,7 @@ impl Worker {
         let exits = live.exits();
         let what = summary::Provenance {
             instance: self.instance.clone(),
-            plant_command: plant_cmd,
+            plant,
             controller_command: live.ctrl_cmd.clone(),
             started_unix_s,
             started,
@@ -168,13 +171,14 @@ impl Worker {
     }
 
     /// Step 1 of a first cell: the rig opened, plant (serving cells) and controller started
-    /// and joined. Returns the plant's command line.
+    /// and joined. Returns the plant as started.
     fn start(
         &mut self,
-        plant_cmd: &[String],
+        bin: &Path,
+        mut plant: RunConfig,
         ctrl_cmd: &[String],
         serves_cells: bool,
-    ) -> Result<Vec<String>, RigError> {
+    ) -> Result<PlantStart, RigError> {
         let (rig, own) = open_rig(&self.instance)?;
         let resets = rig
             .resets()?
@@ -190,9 +194,8 @@ impl Worker {
             cells: serves_cells,
             shared_core: self.shared_core,
         };
-        let mut plant_cmd = plant_cmd.to_vec();
-        plant_cmd.push("--cells".into());
-        let (mut kids, plant_cmd) = Children::start(&launch, &plant_cmd, ctrl_cmd)?;
+        plant.cells = true;
+        let (mut kids, started) = Children::start(&launch, bin, &plant, ctrl_cmd)?;
         self.starts += 1;
         let (subs, origins) = match join(own, &mut kids) {
             Ok(j) => j,
@@ -210,8 +213,9 @@ impl Worker {
             ctrl_cmd: ctrl_cmd.to_vec(),
             serves_cells,
             origins,
+            plant_command: started.command.clone(),
         });
-        Ok(plant_cmd)
+        Ok(started)
     }
 
     /// Ends the rig: the plant is told to stop waiting for cells, the controller to make way;
@@ -252,34 +256,30 @@ impl Drop for Worker {
 
 impl Live {
     /// Step 1 of a later cell: a new controller when [`restart_needed`], then the plant reset
-    /// with the cell's flags. Returns the plant's command line for the cell.
+    /// with the cell's run configuration. Returns the plant as it runs the cell.
     fn next_cell(
         &mut self,
-        mut plant_cmd: Vec<String>,
+        mut plant: RunConfig,
         ctrl_cmd: &[String],
         serves_cells: bool,
-    ) -> Result<Vec<String>, RigError> {
+    ) -> Result<PlantStart, RigError> {
         let running = self.kids.ctrl_exit.is_none() && self.kids.all_running();
         if restart_needed(self.serves_cells, running, self.ctrl_cmd == ctrl_cmd) {
             self.restart_controller(ctrl_cmd, serves_cells)?;
         }
-        let ctrl = self.kids.ctrl.id();
-        plant_cmd.extend([
-            "--controller-pid".into(),
-            ctrl.to_string(),
-            "--monitor-pid".into(),
-            std::process::id().to_string(),
-            "--cells".into(),
-        ]);
-        // The flags after the program and `run`, as the plant's own command line has them.
-        let reset = CellReset::new(&plant_cmd[2..], shm_schema::request_id()).ok_or_else(|| {
-            RigError::usage(format!(
-                "the cell's plant flags exceed the reset's {} bytes",
-                shm_schema::RESET_ARGV
-            ))
-        })?;
+        plant.controller_pid = Some(self.kids.ctrl.id() as i32);
+        plant.monitor_pid = Some(std::process::id() as i32);
+        plant.cells = true;
+        plant.shared_core = self.launch.shared_core;
+        let reset =
+            CellReset::new(&plant.to_json(), shm_schema::request_id()).ok_or_else(|| {
+                RigError::usage(format!(
+                    "the cell's run configuration exceeds the reset's {} bytes",
+                    shm_schema::RESET_CONFIG
+                ))
+            })?;
         self.resets.send_copy(reset).map_err(|e| super::ipc("send rig/reset", e))?;
-        Ok(plant_cmd)
+        Ok(PlantStart { command: self.plant_command.clone(), config: plant })
     }
 
     /// The controller in charge ended (asked to make way, killed if it does not) and a new

@@ -214,11 +214,12 @@ impl Session {
         Ok(l.stats)
     }
 
-    /// After a run's final sample, waits for the monitor's next cell: its plant flags, or
+    /// After a run's final sample, waits for the monitor's next cell: its run configuration
+    /// (JSON, `crate::config::RunConfig`), or
     /// None when the monitor sends STOP instead (or nothing within `cfg.connect_timeout`: the
     /// worker is gone). Commands still waiting answer the finished run and are dropped, so
     /// that none reaches the next.
-    pub fn next_cell(&mut self, cfg: &ProcessConfig) -> Result<Option<Vec<String>>, RigError> {
+    pub fn next_cell(&mut self, cfg: &ProcessConfig) -> Result<Option<String>, RigError> {
         let start = std::time::Instant::now();
         let ports = &mut self.ports;
         loop {
@@ -233,7 +234,7 @@ impl Session {
                     while let Ok(Some(_)) = ports.commands.receive() {
                         ports.commands_received += 1;
                     }
-                    return Ok(Some(r.args()));
+                    return Ok(Some(r.config()));
                 }
             }
             if start.elapsed() > cfg.connect_timeout {

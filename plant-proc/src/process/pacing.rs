@@ -33,6 +33,19 @@ impl std::str::FromStr for OverrunPolicy {
     }
 }
 
+/// The syntax `from_str` reads.
+impl std::fmt::Display for OverrunPolicy {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Skip => f.write_str("skip"),
+            Self::CatchUp => f.write_str("catchup"),
+            Self::StopAfter(n) => write!(f, "stop:{n}"),
+        }
+    }
+}
+
+rig_vocab::serde_as_text!(OverrunPolicy);
+
 /// The deadline after the `overruns`-th overrun, found at `now` past `deadline`; None when
 /// the policy ends the run.
 pub fn after_overrun(

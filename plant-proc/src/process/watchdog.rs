@@ -49,6 +49,19 @@ impl std::str::FromStr for Fallback {
     }
 }
 
+/// The syntax `from_str` reads.
+impl std::fmt::Display for Fallback {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Hold => f.write_str("hold"),
+            Self::Zero => f.write_str("zero"),
+            Self::Ramp(rate) => write!(f, "ramp:{rate}"),
+        }
+    }
+}
+
+rig_vocab::serde_as_text!(Fallback);
+
 /// The command in force: the current, which sample it answers, its round trip.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Applied {

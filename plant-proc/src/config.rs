@@ -1,0 +1,413 @@
+//! One run of the plant process as one typed value, defined once for both of its front ends:
+//! `plant-proc run`'s flags parse into it (clap), and the monitor builds it from a scenario
+//! and hands it over whole as JSON (serde: `plant-proc run-config`, and a campaign's cell
+//! reset). Every spec string becomes its type where it enters (a flag, a scenario key); what
+//! is still text here (the driver torque, the parameter assignments) is what only the model
+//! can check, and [`RunConfig::build`] checks it before any port opens.
+//!
+//! The monitor checks a scenario by building its configuration here, in its own process, so
+//! that a bad value is refused, naming the scenario's field, before anything starts.
+
+use crate::cli::{OsArgs, ParamArgs};
+use crate::discrete::{Plant, PlantConfig, DEFAULT_MAX_SUBSTEP};
+use crate::inject::{DelaySchedule, Injector};
+use crate::process::{Fallback, OverrunPolicy, ProcessConfig};
+use crate::signals::{DisturbanceSwitch, DriverTorque};
+use crate::{offline, Params};
+use clap::Args;
+use rig_vocab::{defaults, DelayEvent, DelayProfile, Fault, Mode, Placement, RigError};
+use serde::{Deserialize, Serialize};
+use shm_schema::os::Timer;
+
+/// The model and its excitation: what `plant-proc simulate` runs offline and `run` in a rig.
+#[derive(Args, Serialize, Deserialize, Debug, Clone, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ModelConfig {
+    #[command(flatten)]
+    pub params: ParamArgs,
+    /// Driver torque: sine:AMP:FREQ | step:AMP[:T0] | chirp:AMP:F0:F1[:T_END] | csv:FILE.
+    #[arg(long)]
+    pub td: String,
+    /// End the driver torque at this simulated time (s): hands off, T_d = 0 after.
+    #[arg(long)]
+    pub td_until: Option<f64>,
+    /// Simulated time (s).
+    #[arg(long, allow_negative_numbers = true)]
+    pub duration: f64,
+    /// Control period (s), 0.1 ms to 1 ms is the documented range.
+    #[arg(long, default_value_t = 1e-3, allow_negative_numbers = true)]
+    pub dt: f64,
+    /// Upper bound on the integrator sub-step (s).
+    #[arg(long, default_value_t = DEFAULT_MAX_SUBSTEP, allow_negative_numbers = true)]
+    pub substep: f64,
+    /// Delay of the motor-rack coupling (the paper's placement): const:S | ramp:MAX:EPS |
+    /// saw:MAX:EPS | sine:MAX:FREQ | random:MAX:EPS[:SEED] | jump:MAX:PERIOD (default const:tau).
+    #[arg(long)]
+    pub delay: Option<DelayProfile>,
+    /// Add white noise of std sigma_sen to the measured T_sen.
+    #[arg(long)]
+    pub noise: bool,
+    /// Add the road disturbance force (std sigma_road, corner f_road) to the rack.
+    #[arg(long)]
+    pub road: bool,
+    /// Seed of the noise generator.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+}
+
+impl ModelConfig {
+    /// The parameters, the discrete plant (its delay line sized for delays up to `max_delay`,
+    /// s) and the number of periods of the run.
+    pub fn build(&self, max_delay: f64) -> Result<(Params, Plant, u64), RigError> {
+        let p = self.params.resolve()?;
+        let mut driver = DriverTorque::parse(&self.td, self.duration)?;
+        if let Some(t) = self.td_until {
+            driver = driver.until(t)?;
+        }
+        let mut cfg = PlantConfig::new(&p);
+        cfg.dt = self.dt;
+        cfg.max_substep = self.substep;
+        if let Some(d) = self.delay {
+            cfg.delay = d;
+        }
+        cfg.disturbances = DisturbanceSwitch { noise: self.noise, road: self.road };
+        cfg.seed = self.seed;
+        cfg.max_delay = max_delay;
+        let plant = Plant::new(&p, &cfg, driver)?;
+        let n = offline::periods(self.duration, self.dt)?;
+        Ok((p, plant, n))
+    }
+}
+
+/// How the plant treats its controller's answers and paces itself: the knobs a scenario sets
+/// in its `[plant]` table (docs/scenario.md), with the same defaults as the flags.
+#[derive(Args, Serialize, Deserialize, Debug, Clone, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct LoopPolicy {
+    /// Overrun policy: skip, catchup or stop:N.
+    #[arg(long, default_value = "skip")]
+    pub overrun: OverrunPolicy,
+    /// Periods without a fresh command before the fallback engages (at least 1).
+    #[arg(long, default_value_t = defaults::WATCHDOG_PERIODS, value_parser = clap::value_parser!(u64).range(1..))]
+    pub watchdog: u64,
+    /// Fallback: hold, zero or ramp:AMPS_PER_S.
+    #[arg(long, default_value = defaults::FALLBACK)]
+    pub fallback: Fallback,
+    /// Plant-side current limit (A): larger commands are clamped and counted.
+    #[arg(long, default_value_t = defaults::CURRENT_LIMIT_A, allow_negative_numbers = true)]
+    pub limit: f64,
+    /// Fraction of the period to watch for the answer in real time.
+    #[arg(long, default_value_t = defaults::ANSWER_WINDOW)]
+    pub answer_window: f64,
+    /// Seconds to wait for subscribers and, in lockstep, for each answer.
+    #[arg(long, default_value_t = 10.0)]
+    pub connect_timeout: f64,
+    /// Pin the plant to this CPU.
+    #[arg(long)]
+    pub cpu: Option<usize>,
+    /// SCHED_FIFO priority (warns and runs normally where not permitted).
+    #[arg(long)]
+    pub fifo: Option<i32>,
+    /// mlockall (warns where not permitted).
+    #[arg(long)]
+    pub mlock: bool,
+}
+
+impl Default for LoopPolicy {
+    fn default() -> Self {
+        Self {
+            overrun: OverrunPolicy::Skip,
+            watchdog: defaults::WATCHDOG_PERIODS,
+            fallback: defaults::FALLBACK.parse().unwrap_or(Fallback::Zero),
+            limit: defaults::CURRENT_LIMIT_A,
+            answer_window: defaults::ANSWER_WINDOW,
+            connect_timeout: 10.0,
+            cpu: None,
+            fifo: None,
+            mlock: false,
+        }
+    }
+}
+
+impl LoopPolicy {
+    /// The operating-system options among them.
+    pub fn os(&self) -> OsArgs {
+        OsArgs { cpu: self.cpu, fifo: self.fifo, mlock: self.mlock }
+    }
+
+    /// The values no run can have: the key (as the flag and the `[plant]` table spell it)
+    /// and why.
+    pub fn check(&self) -> Result<(), (&'static str, String)> {
+        if self.watchdog == 0 {
+            return Err(("watchdog", "must be at least 1 period".into()));
+        }
+        if !(self.limit.is_finite() && self.limit > 0.0) {
+            return Err(("limit", format!("must be positive, got {}", self.limit)));
+        }
+        if !(self.answer_window > 0.0 && self.answer_window < 1.0) {
+            return Err((
+                "answer_window",
+                format!("must lie in (0, 1), got {}", self.answer_window),
+            ));
+        }
+        if !(self.connect_timeout.is_finite() && self.connect_timeout > 0.0) {
+            return Err((
+                "connect_timeout",
+                format!("must be positive, got {}", self.connect_timeout),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// The delays and faults between the plant and its controller.
+#[derive(Args, Serialize, Deserialize, Debug, Clone, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Injections {
+    /// Delay on the measurement path, plant to controller (same syntax as --delay).
+    #[arg(long, default_value = "const:0")]
+    pub delay_meas: DelayProfile,
+    /// Delay on the command path, controller to plant (same syntax as --delay).
+    #[arg(long, default_value = "const:0")]
+    pub delay_cmd: DelayProfile,
+    /// At simulated time T (s), switch the delay of PLACEMENT (plant, measurement or command;
+    /// plant when omitted) to SPEC; repeatable.
+    #[arg(long = "delay-event", value_name = "T=[PLACEMENT:]SPEC")]
+    pub delay_events: Vec<DelayEvent>,
+    /// A scheduled fault, KIND[:CHANNEL][:VALUE]@START[+DURATION] (docs/protocol.md);
+    /// repeatable.
+    #[arg(long = "fault", value_name = "SPEC")]
+    pub faults: Vec<Fault>,
+    /// The largest delay the run may switch to (s), by event or live control.
+    #[arg(long, default_value_t = defaults::MAX_DELAY_S, allow_negative_numbers = true)]
+    pub max_delay: f64,
+}
+
+impl Injections {
+    /// The delay schedule (plant, measurement, command) over the plant's initial delay
+    /// `plant_delay`, every delay within the delay lines' reach.
+    pub fn schedule(&self, plant_delay: DelayProfile) -> Result<DelaySchedule, RigError> {
+        let schedule = DelaySchedule::new(
+            [plant_delay, self.delay_meas, self.delay_cmd],
+            self.delay_events.clone(),
+        );
+        for pl in Placement::ALL {
+            if schedule.max(pl) > self.max_delay.max(plant_delay.max()) + 1e-12 {
+                return Err(RigError::usage(format!(
+                    "the {} delay reaches {} s, beyond --max-delay {}",
+                    pl.name(),
+                    schedule.max(pl),
+                    self.max_delay
+                )));
+            }
+        }
+        Ok(schedule)
+    }
+}
+
+/// Everything one run of the plant process is.
+#[derive(Args, Serialize, Deserialize, Debug, Clone, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct RunConfig {
+    #[command(flatten)]
+    pub model: ModelConfig,
+    /// Rig instance name: every service lives under eps-hil/<instance>/.
+    #[arg(long, env = "EPS_HIL_INSTANCE")]
+    pub instance: String,
+    /// lockstep (advance only when the answer arrives) or realtime (paced by the clock).
+    #[arg(long, default_value_t = Mode::default())]
+    pub mode: Mode,
+    /// Deadline sleeping in real time: nanosleep, hybrid (sleep, then spin the last 50 µs),
+    /// hybrid:US (spin the last US µs) or spin (never sleep).
+    #[arg(long, default_value_t = Timer::default())]
+    pub timer: Timer,
+    #[command(flatten)]
+    pub policy: LoopPolicy,
+    #[command(flatten)]
+    pub inject: Injections,
+    /// The controller's process: only its commands count (default: the first process that
+    /// both subscribes to plant/sample and publishes on ctrl/command).
+    #[arg(long)]
+    pub controller_pid: Option<i32>,
+    /// The monitor's process: sample 0 waits for its subscribers on plant/sample and
+    /// ctrl/command, and only it may hand the loop to a successor controller.
+    #[arg(long)]
+    pub monitor_pid: Option<i32>,
+    /// Announce this schema version instead of the built-in one (to test peers' checks).
+    #[arg(long, hide = true)]
+    pub announce_schema: Option<u32>,
+    /// Serve cells back to back (a campaign worker): after the final sample, wait for the
+    /// monitor's next cell (docs/protocol.md, "Cells back to back") instead of exiting.
+    #[arg(long)]
+    pub cells: bool,
+    /// The controller shares this process's core (a campaign worker that pins its rig sets
+    /// EPS_HIL_SHARED_CORE=1): in lockstep, yield from the first empty poll instead of spinning.
+    #[arg(long, env = "EPS_HIL_SHARED_CORE", value_parser = clap::builder::BoolishValueParser::new(), default_value_t = false)]
+    pub shared_core: bool,
+}
+
+/// One run of the plant process, built: the model, the injector between it and the
+/// controller, and the process's configuration.
+pub struct Built {
+    pub plant: Plant,
+    pub inj: Injector,
+    /// Vehicle speed (m/s), published with every sample.
+    pub v: f64,
+    pub process: ProcessConfig,
+}
+
+impl RunConfig {
+    /// The configuration as the JSON the monitor hands the plant.
+    pub fn to_json(&self) -> String {
+        serde_json::to_string(self).unwrap_or_default()
+    }
+
+    /// Reads the JSON of [`RunConfig::to_json`]; `origin` names where it came from in errors.
+    pub fn from_json(text: &str, origin: &str) -> Result<Self, RigError> {
+        serde_json::from_str(text)
+            .map_err(|e| RigError::usage(format!("{origin}: not a plant run configuration: {e}")))
+    }
+
+    /// Every value checked and built into a run, exactly as at start for a reset's cell.
+    pub fn build(&self) -> Result<Built, RigError> {
+        let inj = &self.inject;
+        let max_delay = inj.max_delay;
+        if !(max_delay.is_finite() && (0.0..=defaults::MAX_DELAY_LIMIT_S).contains(&max_delay)) {
+            return Err(RigError::usage(format!(
+                "--max-delay {max_delay}: must lie in [0, {}] s (the delay lines are allocated \
+                 for it)",
+                defaults::MAX_DELAY_LIMIT_S
+            )));
+        }
+        if let Err((key, why)) = self.policy.check() {
+            return Err(RigError::usage(format!("--{} {why}", key.replace('_', "-"))));
+        }
+        shm_schema::services::check_instance(&self.instance)?;
+        let (p, plant, periods) = self.model.build(max_delay)?;
+        let plant_delay = self.model.delay.unwrap_or(DelayProfile::Constant(p.tau));
+        let schedule = inj.schedule(plant_delay)?;
+        let [_, meas, cmd] = schedule.initial;
+        let injector =
+            Injector::new(self.model.dt, max_delay, meas, cmd, &inj.faults, self.model.seed)?;
+        let pol = &self.policy;
+        let process = ProcessConfig {
+            instance: self.instance.clone(),
+            mode: self.mode,
+            periods,
+            timer: self.timer,
+            overrun: pol.overrun,
+            watchdog_periods: pol.watchdog,
+            fallback: pol.fallback,
+            limit: pol.limit,
+            answer_window: pol.answer_window,
+            controller_pid: self.controller_pid,
+            monitor_pid: self.monitor_pid,
+            connect_timeout: std::time::Duration::from_secs_f64(pol.connect_timeout),
+            schema_version: self.announce_schema.unwrap_or(shm_schema::SCHEMA_VERSION),
+            schedule,
+            shared_core: self.shared_core,
+        };
+        Ok(Built { plant, inj: injector, v: p.V, process })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Flags {
+        #[command(flatten)]
+        cfg: RunConfig,
+    }
+
+    fn flags(extra: &[&str]) -> Result<RunConfig, clap::Error> {
+        let base = ["plant-proc", "--instance", "t1", "--td", "sine:2:2", "--duration", "1"];
+        Flags::try_parse_from(base.iter().chain(extra)).map(|f| f.cfg)
+    }
+
+    /// The flags' defaults are the `[plant]` table's: a scenario that sets nothing runs the
+    /// plant `plant-proc run` would.
+    #[test]
+    fn the_flags_and_the_scenario_table_default_alike() {
+        assert_eq!(flags(&[]).unwrap().policy, LoopPolicy::default());
+        let table: LoopPolicy = toml::from_str("").unwrap();
+        assert_eq!(table, LoopPolicy::default());
+    }
+
+    /// A configuration the flags make survives its JSON whole, every spec type included, and
+    /// builds the same run.
+    #[test]
+    fn a_configuration_round_trips_through_its_json() {
+        let c = flags(&[
+            "--mode",
+            "lockstep",
+            "--timer",
+            "hybrid:120",
+            "--overrun",
+            "stop:4",
+            "--fallback",
+            "ramp:150",
+            "--delay",
+            "saw:0.002:0.5",
+            "--delay-meas",
+            "sine:0.001:3",
+            "--delay-event",
+            "0.5=command:const:0.001",
+            "--fault",
+            "offset:T_sen:1.5@0.2+0.1",
+            "--fault",
+            "cmd-drop@0.3",
+            "--set",
+            "K_t=0.05",
+            "--cpu",
+            "1",
+            "--mlock",
+        ])
+        .unwrap();
+        let back = RunConfig::from_json(&c.to_json(), "test").unwrap();
+        assert_eq!(back, c);
+        let (a, b) = (c.build().unwrap(), back.build().unwrap());
+        assert_eq!(a.plant.sample(), b.plant.sample());
+        assert_eq!(a.process.periods, 1000);
+        assert_eq!(a.process.schedule.events.len(), 1);
+        for t in ["nanosleep", "hybrid", "hybrid:7", "spin"] {
+            let timer: Timer = t.parse().unwrap();
+            assert_eq!(timer.to_string().parse::<Timer>().unwrap(), timer, "{t}");
+        }
+        for o in ["skip", "catchup", "stop:3"] {
+            let p: OverrunPolicy = o.parse().unwrap();
+            assert_eq!(p.to_string(), o);
+        }
+        for f in ["hold", "zero", "ramp:200", "ramp:0.5"] {
+            let fb: Fallback = f.parse().unwrap();
+            assert_eq!(fb.to_string(), f);
+        }
+    }
+
+    /// A bad value is refused where it enters, naming the flag (or the JSON's field).
+    #[test]
+    fn bad_values_name_their_flag_or_field() {
+        let e = flags(&["--delay-meas", "saw:1"]).unwrap_err().to_string();
+        assert!(e.contains("--delay-meas") && e.contains("expected const"), "{e}");
+        let e = flags(&["--fault", "wobble@1"]).unwrap_err().to_string();
+        assert!(e.contains("--fault") && e.contains("unknown kind 'wobble'"), "{e}");
+        let e = flags(&["--limit", "-3"]).unwrap().build().err().unwrap().msg;
+        assert!(e.contains("--limit must be positive"), "{e}");
+        let e = flags(&["--answer-window", "1.5"]).unwrap().build().err().unwrap().msg;
+        assert!(e.contains("--answer-window must lie in (0, 1)"), "{e}");
+        let mut j: serde_json::Value =
+            serde_json::from_str(&flags(&[]).unwrap().to_json()).unwrap();
+        j["policy"]["fallback"] = "ramp:-1".into();
+        let e = RunConfig::from_json(&j.to_string(), "cfg.json").unwrap_err().msg;
+        assert!(
+            e.starts_with("cfg.json: not a plant run configuration") && e.contains("fallback"),
+            "{e}"
+        );
+        j["policy"]["fallback"] = "hold".into();
+        j["policy"]["bogus"] = 1.into();
+        let e = RunConfig::from_json(&j.to_string(), "cfg.json").unwrap_err().msg;
+        assert!(e.contains("unknown field `bogus`"), "{e}");
+    }
+}
