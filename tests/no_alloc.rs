@@ -1,8 +1,9 @@
 //! The real-time paths allocate nothing: a counting global allocator watches 1000 plant
-//! periods (delay, noise and road disturbance on) and 1000 updates of each control law.
+//! periods (delay, noise and road disturbance on; the model and the plant interface over it) and 1000 updates of each control law.
 
 use plant_proc::discrete::{Plant, PlantConfig};
 use plant_proc::signals::{DisturbanceSwitch, DriverTorque};
+use plant_proc::system::{Eps, PlantSystem, SampleLayout};
 use plant_proc::{Params, Preset};
 use rig_vocab::DelayProfile;
 use std::alloc::{GlobalAlloc, Layout, System};
@@ -51,11 +52,20 @@ fn plant_step_allocates_nothing() {
         Plant::new(&p, &cfg, DriverTorque::Chirp { amp: 2.0, f0: 0.5, f1: 4.0, t_end: 1.0 })
             .unwrap();
     plant.step(1.0);
+    // The process's period drives the plant through the plant interface and reads its
+    // outputs into the sample's layout: the same, with the buffers it makes before the loop.
+    let mut sys = Eps::new(plant.clone(), &p);
+    let layout = SampleLayout::resolve(sys.outputs()).unwrap();
+    let mut y = vec![0.0; sys.outputs().len()];
     let before = allocs();
     let mut acc = 0.0;
     for k in 0..1000 {
-        plant.step(if k % 2 == 0 { 3.0 } else { -3.0 });
+        let u = if k % 2 == 0 { 3.0 } else { -3.0 };
+        plant.step(u);
         acc += plant.sample().t_sen;
+        sys.step(&[u]).unwrap();
+        sys.read(&mut y);
+        acc += layout.sample(sys.time(), k, &y).t_sen;
     }
     let after = allocs();
     assert!(acc.is_finite());

@@ -14,6 +14,7 @@
 use crate::discrete::{Plant, Sample};
 use crate::model::{N_STATES, STATE_NAMES, STATE_UNITS};
 use crate::params::Params;
+use rig_vocab::DelayProfile;
 
 /// A named quantity of a plant: its name as every file and flag spells it, its unit (SI, as
 /// written in CSV headers and the recording), and what it is.
@@ -63,6 +64,57 @@ pub trait PlantSystem {
     fn step(&mut self, u: &[f64]) -> Result<(), StepError>;
     /// Back to the state and time it was built with.
     fn reset(&mut self);
+    /// Switches the delay of the plant's own delay line from the period that starts now (the
+    /// EPS's motor-rack coupling, `Placement::Plant`); a plant without one refuses.
+    fn set_delay(&mut self, delay: DelayProfile) -> Result<(), StepError> {
+        Err(StepError { why: format!("this plant has no delay line of its own for {delay}") })
+    }
+}
+
+/// Where the rig's sample of the EPS layout (docs/protocol.md, `PlantSample`) finds its
+/// fields among a plant's outputs: the eight states of (14), T_sen, T_d and tau, by name.
+/// Resolved once, before the loop, so that each period copies by index.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SampleLayout {
+    x: [usize; N_STATES],
+    t_sen: usize,
+    t_d: usize,
+    tau: usize,
+}
+
+impl SampleLayout {
+    /// The layout of a plant whose outputs are `outputs`, or the names it lacks.
+    pub fn resolve(outputs: &[Signal]) -> Result<Self, String> {
+        let mut missing = Vec::new();
+        let mut at = |name: &str| {
+            outputs.iter().position(|s| s.name == name).unwrap_or_else(|| {
+                missing.push(name.to_string());
+                0
+            })
+        };
+        let x = STATE_NAMES.map(&mut at);
+        let (t_sen, t_d, tau) = (at("T_sen"), at("T_d"), at("tau"));
+        if !missing.is_empty() {
+            return Err(format!(
+                "the plant has no output {}: the rig's sample carries the EPS layout",
+                missing.join(", ")
+            ));
+        }
+        Ok(Self { x, t_sen, t_d, tau })
+    }
+
+    /// The sample that outputs `y` are, at time `t`, period `k`.
+    #[inline]
+    pub fn sample(&self, t: f64, k: u64, y: &[f64]) -> Sample {
+        Sample {
+            t,
+            k,
+            x: crate::model::State::from_fn(|i, _| y[self.x[i]]),
+            t_sen: y[self.t_sen],
+            t_d: y[self.t_d],
+            tau: y[self.tau],
+        }
+    }
 }
 
 /// The paper's EPS plant, (1)-(13) integrated by `discrete::Plant` (its delay line, driver
@@ -173,6 +225,10 @@ impl PlantSystem for Eps {
     fn reset(&mut self) {
         self.plant = self.initial.clone();
     }
+
+    fn set_delay(&mut self, delay: DelayProfile) -> Result<(), StepError> {
+        self.plant.set_delay(delay).map_err(|e| StepError { why: e.msg })
+    }
 }
 
 /// Runs `n` periods of `sys`, calling `each(t, outputs, inputs)` for the first period and
@@ -238,5 +294,17 @@ mod tests {
         sys.reset();
         assert_eq!(sys.time(), 0.0);
         assert_eq!(sys.sample(), eps().0.sample());
+        // The rig's layout finds the EPS's own order, and names what another plant lacks.
+        let layout = SampleLayout::resolve(sys.outputs()).unwrap();
+        sys.step(&[1.5]).unwrap();
+        sys.read(&mut y);
+        assert_eq!(layout.sample(sys.time(), 1, &y), Eps::sample_of(sys.time(), 1, &y));
+        let other = [Signal::new("omega", "rad/s", ""), Signal::new("T_sen", "N·m", "")];
+        let e = SampleLayout::resolve(&other).unwrap_err();
+        assert!(e.contains("theta_c") && e.contains("gamma") && e.contains("T_d, tau"), "{e}");
+        assert!(!e.contains("T_sen"), "{e}");
+        // Its delay line switches through the interface, within its reach only.
+        assert!(sys.set_delay(rig_vocab::DelayProfile::Constant(1e-3)).is_ok());
+        assert!(sys.set_delay(rig_vocab::DelayProfile::Constant(1.0)).is_err());
     }
 }

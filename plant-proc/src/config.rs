@@ -15,6 +15,7 @@ use crate::process::{Fallback, OverrunPolicy, ProcessConfig};
 use crate::signals::{DisturbanceSwitch, DriverTorque};
 use crate::{offline, Params};
 use clap::Args;
+use plant_model::system::Eps;
 use rig_vocab::{defaults, DelayEvent, DelayProfile, Fault, Mode, Placement, RigError};
 use serde::{Deserialize, Serialize};
 use shm_schema::os::Timer;
@@ -249,7 +250,8 @@ pub struct RunConfig {
 /// One run of the plant process, built: the model, the injector between it and the
 /// controller, and the process's configuration.
 pub struct Built {
-    pub plant: Plant,
+    /// The native EPS, as the plant interface the process drives.
+    pub plant: Eps,
     pub inj: Injector,
     /// Vehicle speed (m/s), published with every sample.
     pub v: f64,
@@ -307,7 +309,7 @@ impl RunConfig {
             schedule,
             shared_core: self.shared_core,
         };
-        Ok(Built { plant, inj: injector, v: p.V, process })
+        Ok(Built { plant: Eps::new(plant, &p), inj: injector, v: p.V, process })
     }
 }
 

@@ -6,4 +6,4 @@ pub mod cli;
 pub mod config;
 pub mod process;
 
-pub use plant_model::{discrete, inject, model, offline, params, signals, Params, Preset};
+pub use plant_model::{discrete, inject, model, offline, params, signals, system, Params, Preset};

@@ -2,7 +2,6 @@
 
 use super::paths::{CommandPath, Meas, MeasurementPath};
 use super::schedule::DelaySchedule;
-use crate::discrete::Plant;
 use crate::model::State;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -222,7 +221,7 @@ pub fn apply_due(
     sched: &DelaySchedule,
     next: &mut usize,
     t: f64,
-    plant: &mut Plant,
+    plant: &mut dyn crate::system::PlantSystem,
     inj: &mut Injector,
 ) -> u64 {
     let mut refused = 0;

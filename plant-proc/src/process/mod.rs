@@ -1,5 +1,7 @@
-//! The plant process: the same [`Plant`] as offline, paced by a clock (real time) or by the
-//! controller's answers (lockstep), talking over the rig's iceoryx2 services.
+//! The plant process: any [`PlantSystem`] (the native EPS is the first), the same as offline,
+//! paced by a clock (real time) or by the controller's answers (lockstep), talking over the
+//! rig's iceoryx2 services. The sample it publishes is the EPS layout ([`SampleLayout`]: the
+//! plant's outputs by name, resolved once before the loop).
 //!
 //! Sample 0 goes out once the controller (and the monitor) have joined ([`handshake`]); then,
 //! sample k out, period k runs in five phases over [`PlantLoop`]:
@@ -32,12 +34,13 @@ pub mod watchdog;
 pub use pacing::OverrunPolicy;
 pub use watchdog::Fallback;
 
-use crate::discrete::Plant;
+use crate::discrete::Sample;
 use crate::inject::injector::apply_due;
 use crate::inject::{DelaySchedule, Injector, Observed};
 use answer::{Decision, Stamps};
 use iceoryx2::identifiers::UniquePublisherId;
 use pacing::{Pacer, Wake};
+use plant_model::system::{PlantSystem, SampleLayout};
 use ports::Ports;
 use rig_vocab::{Mode, Placement, RigError};
 use shm_schema::origin::{pid_of, Origins, Pid};
@@ -108,7 +111,11 @@ const MONITOR_SILENT: Duration = Duration::from_secs(10);
 /// Everything one period reads and writes.
 struct PlantLoop<'a> {
     cfg: &'a ProcessConfig,
-    plant: &'a mut Plant,
+    plant: &'a mut dyn PlantSystem,
+    /// The plant's outputs (made once: the loop allocates nothing), and where the sample's
+    /// fields are among them.
+    y: Vec<f64>,
+    layout: SampleLayout,
     inj: &'a mut Injector,
     ports: &'a mut Ports,
     /// Vehicle speed (m/s), published with every sample.
@@ -154,12 +161,13 @@ impl Session {
     /// ones the session announced.
     pub fn run(
         &mut self,
-        plant: &mut Plant,
+        plant: &mut dyn PlantSystem,
         inj: &mut Injector,
         v: f64,
         cfg: &ProcessConfig,
     ) -> Result<RunStats, RigError> {
-        let dt = plant.dt();
+        let layout = SampleLayout::resolve(plant.outputs()).map_err(RigError::usage)?;
+        let dt = plant.period();
         if cfg.mode.code() != self.info.lockstep || (1.0 / dt - self.info.rate_hz).abs() > 1e-9 {
             return Err(RigError::usage(format!(
                 "a cell of rig '{}' runs in {} at {} Hz: a reset cannot change the mode or rate",
@@ -172,11 +180,15 @@ impl Session {
         let controller = wait_for_controller(ports, cfg)?;
         ports.greet_late_joiners();
         let period_ns = (dt * 1e9).round() as u64;
-        let s0 = plant.sample();
+        let mut y = vec![0.0; plant.outputs().len()];
+        plant.read(&mut y);
+        let s0 = layout.sample(plant.time(), 0, &y);
         let obs = inj.observe(s0.k, s0.t, &s0.x, s0.t_sen);
         let mut l = PlantLoop {
             cfg,
             plant,
+            y,
+            layout,
             inj,
             ports,
             v,
@@ -249,12 +261,12 @@ impl Session {
 
 /// Runs the plant process to the end of one run (a [`Session`] of its own).
 pub fn run(
-    plant: &mut Plant,
+    plant: &mut dyn PlantSystem,
     inj: &mut Injector,
     v: f64,
     cfg: &ProcessConfig,
 ) -> Result<RunStats, RigError> {
-    Session::open(cfg, plant.dt())?.run(plant, inj, v, cfg)
+    Session::open(cfg, plant.period())?.run(plant, inj, v, cfg)
 }
 
 /// Holds sample 0 until the controller (and the monitor, when the run has one) has joined
@@ -485,7 +497,9 @@ impl PlantLoop<'_> {
     /// out. Returns whether it was the run's final sample.
     fn step_and_publish(&mut self, k: u64, t_k: f64, wake: Wake) -> Result<bool, RigError> {
         let u = self.inj.command_path(k, t_k, self.applied.u);
-        self.plant.step(u);
+        self.plant
+            .step(&[u])
+            .map_err(|e| RigError::run(format!("the plant's step at t = {t_k} s: {e}")))?;
         let mut fl = self.mode_flag();
         if self.applied.fallback {
             fl |= flags::FALLBACK;
@@ -497,19 +511,14 @@ impl PlantLoop<'_> {
         if last {
             fl |= flags::FINAL;
         }
-        let s = self.plant.sample();
+        self.plant.read(&mut self.y);
+        let s = self.layout.sample(self.plant.time(), k + 1, &self.y);
         self.obs = self.inj.observe(s.k, s.t, &s.x, s.t_sen);
         self.publish(&s, fl, &Applied { u, ..self.applied }, wake.latency_ns)?;
         Ok(last)
     }
 
-    fn publish(
-        &mut self,
-        s: &crate::discrete::Sample,
-        fl: u32,
-        a: &Applied,
-        wake_ns: i64,
-    ) -> Result<(), RigError> {
+    fn publish(&mut self, s: &Sample, fl: u32, a: &Applied, wake_ns: i64) -> Result<(), RigError> {
         if self.cfg.mode.is_lockstep() && self.cfg.monitor_pid.is_some() {
             self.stats.monitor_holds += self.ports.hold_for_monitor(MONITOR_SILENT);
         }
