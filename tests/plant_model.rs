@@ -224,7 +224,7 @@ fn steer_angle_source_decides_flutter_of_the_light_column() {
 #[test]
 fn the_model_design_and_analysis_crates_link_no_process_or_flag_crate() {
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    for krate in ["plant-model", "eps-design", "rig-analysis"] {
+    for krate in ["plant-model", "plant-fmu", "eps-design", "rig-analysis"] {
         let o = std::process::Command::new(&cargo)
             .args(["tree", "--offline", "-e", "normal", "--prefix", "none", "-p", krate])
             .current_dir(env!("CARGO_MANIFEST_DIR"))

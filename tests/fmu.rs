@@ -1,0 +1,218 @@
+//! FMUs as plants, with FMUs the project did not write: a DC motor driving a spring-damper
+//! load, built in the test by pythonfmu (PyPI) from tests/fmu/dc_motor.py, stepped through the
+//! plant interface by plant-fmu and by FMPy (PyPI, an independent FMI master) under the same
+//! input sequence; and the refusals of a bad FMU or mapping.
+//!
+//! A pythonfmu FMU calls the Python C API of its host process: a Rust host must have
+//! libpython loaded with global symbols before the FMU (../shared notes, and docs/plants.md).
+//! The test therefore runs its FMU part in a child of itself started with LD_PRELOAD.
+
+mod common;
+
+use common::{root, scratch};
+use plant_fmu::{FmuError, FmuMapping, FmuPlant};
+use plant_model::system::PlantSystem;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn venv_python() -> PathBuf {
+    let python = root().join("target/py-venv/bin/python");
+    assert!(python.exists(), "run `bash .ci/setup` first: {} is missing", python.display());
+    python
+}
+
+/// The libpython of the venv's interpreter, which the FMU's Python runs on.
+fn libpython(python: &Path) -> String {
+    let code = "import sysconfig as s; print(s.get_config_var('LIBDIR') + '/' + s.get_config_var('LDLIBRARY'))";
+    let o = Command::new(python).args(["-c", code]).output().unwrap();
+    String::from_utf8_lossy(&o.stdout).trim().to_string()
+}
+
+/// The DC motor FMU, built by pythonfmu into `dir`.
+fn dc_motor(dir: &Path, python: &Path) -> PathBuf {
+    let src = root().join("tests/fmu/dc_motor.py");
+    let o = Command::new(python)
+        .args([
+            "-m",
+            "pythonfmu",
+            "build",
+            "-f",
+            src.to_str().unwrap(),
+            "-d",
+            dir.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "pythonfmu build: {}", String::from_utf8_lossy(&o.stderr));
+    dir.join("DCMotor.fmu")
+}
+
+/// The input of period k: a 2 Hz sine of 12 V with a 3 V kick every 7th period (as
+/// tests/fmu/fmpy_reference.py's).
+fn input_at(k: u64, dt: f64) -> f64 {
+    12.0 * (2.0 * std::f64::consts::PI * 2.0 * k as f64 * dt).sin()
+        + if k.is_multiple_of(7) { 3.0 } else { 0.0 }
+}
+
+const DT: f64 = 1e-3;
+const PERIODS: u64 = 500;
+
+/// Runs `name` in a child of this test binary with libpython preloaded, the FMU's path in
+/// EPS_HIL_TEST_FMU; returns whether it passed, with its output.
+fn in_child(name: &str, fmu: &Path, python: &Path) -> (bool, String) {
+    let o = Command::new(std::env::current_exe().unwrap())
+        .args(["--exact", name, "--nocapture", "--include-ignored"])
+        .env("LD_PRELOAD", libpython(python))
+        .env("EPS_HIL_TEST_FMU", fmu)
+        .output()
+        .unwrap();
+    let text =
+        format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    (o.status.success() && text.contains("1 passed"), text)
+}
+
+/// The DC motor through the plant interface equals FMPy's run of the same FMU under the same
+/// inputs, every output at every period, to the last digit; its parameters and the mapping's
+/// start value are what the interface reports; reset goes back to t = 0.
+#[test]
+fn a_third_party_fmu_through_the_plant_interface_equals_fmpy() {
+    let d = scratch("fmu_dc_motor");
+    let python = venv_python();
+    let fmu = dc_motor(&d, &python);
+    let o = Command::new(&python)
+        .arg(root().join("tests/fmu/fmpy_reference.py"))
+        .args([
+            fmu.to_str().unwrap(),
+            &DT.to_string(),
+            &PERIODS.to_string(),
+            "V",
+            "i,omega,theta",
+            "k=0.4",
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "fmpy: {}", String::from_utf8_lossy(&o.stderr));
+    std::fs::write(d.join("fmpy.csv"), &o.stdout).unwrap();
+    let (ok, text) = in_child("fmu_child_steps_the_dc_motor", &fmu, &python);
+    assert!(ok, "{text}");
+}
+
+/// The child of the test above: steps the FMU and compares with FMPy's rows.
+#[test]
+#[ignore = "run by a_third_party_fmu_through_the_plant_interface_equals_fmpy, with libpython preloaded"]
+fn fmu_child_steps_the_dc_motor() {
+    let fmu = PathBuf::from(std::env::var_os("EPS_HIL_TEST_FMU").expect("started by its parent"));
+    let reference = std::fs::read_to_string(fmu.parent().unwrap().join("fmpy.csv")).unwrap();
+    let rows: Vec<Vec<f64>> =
+        reference.lines().map(|l| l.split(',').map(|v| v.parse().unwrap()).collect()).collect();
+    assert_eq!(rows.len() as u64, PERIODS + 1);
+    let mapping = FmuMapping {
+        inputs: vec!["V".into()],
+        outputs: vec!["i".into(), "omega".into(), "theta".into()],
+        set: vec![("k".into(), 0.4)],
+    };
+    let mut sys = FmuPlant::load(&fmu, &mapping, DT).unwrap();
+    assert_eq!(sys.inputs()[0].name, "V");
+    assert_eq!(
+        sys.outputs().iter().map(|s| s.name.as_str()).collect::<Vec<_>>(),
+        ["i", "omega", "theta"]
+    );
+    assert!(sys.parameters().iter().any(|(s, v)| s.name == "k" && *v == 0.4));
+    assert!(sys.parameters().iter().any(|(s, v)| s.name == "R" && *v == 1.0));
+    let mut runs = Vec::new();
+    for pass in 0..2 {
+        let mut y = vec![0.0; 3];
+        let mut worst: f64 = 0.0;
+        let mut kmax = 0.0f64;
+        sys.read(&mut y);
+        for (k, row) in rows.iter().enumerate() {
+            if k > 0 {
+                sys.step(&[input_at(k as u64 - 1, DT)]).unwrap();
+                sys.read(&mut y);
+            }
+            for (a, b) in y.iter().zip(row) {
+                worst = worst.max((a - b).abs());
+                kmax = kmax.max(b.abs());
+            }
+        }
+        assert!(kmax > 0.1, "the motor must move ({kmax})");
+        assert_eq!(sys.time(), PERIODS as f64 * DT);
+        runs.push(worst);
+        if pass == 0 {
+            sys.reset();
+            assert_eq!(sys.time(), 0.0);
+        }
+    }
+    // Two masters, one FMU, the same calls: the same numbers (reset included).
+    assert_eq!(runs, [0.0, 0.0], "largest difference from FMPy per pass");
+}
+
+/// Bad FMUs and mappings are refused at load, each naming the file and what is wrong.
+#[test]
+fn bad_fmus_and_mappings_are_refused_naming_the_file() {
+    let d = scratch("fmu_bad");
+    let not_zip = d.join("motor.fmu");
+    std::fs::write(&not_zip, "not a zip").unwrap();
+    let m = FmuMapping::default();
+    let e = FmuPlant::load(&not_zip, &m, DT).err().unwrap();
+    assert!(matches!(e, FmuError::Archive { .. }), "{e}");
+    assert!(
+        e.to_string().starts_with(&format!("{}: not an FMU archive", not_zip.display())),
+        "{e}"
+    );
+    let e = FmuPlant::load(&d.join("missing.fmu"), &m, DT).err().unwrap();
+    assert!(e.to_string().contains("missing.fmu: not an FMU archive"), "{e}");
+
+    // A real FMU: a Windows-only copy has no binary here; wrong names and causalities.
+    let python = venv_python();
+    let fmu = dc_motor(&d, &python);
+    let win = d.join("win_only.fmu");
+    let z = Command::new("sh")
+        .arg("-c")
+        .arg(format!(
+            "cp {} {} && zip -q -d {} 'binaries/linux64/*'",
+            fmu.display(),
+            win.display(),
+            win.display()
+        ))
+        .status();
+    if z.is_ok_and(|s| s.success()) {
+        let e = FmuPlant::load(&win, &m, DT).err().unwrap();
+        assert!(
+            e.to_string().contains("no binary for this platform (binaries/linux64/DCMotor.so"),
+            "{e}"
+        );
+    }
+    let (ok, text) = in_child("fmu_child_refuses_bad_mappings", &fmu, &python);
+    assert!(ok, "{text}");
+}
+
+#[test]
+#[ignore = "run by bad_fmus_and_mappings_are_refused_naming_the_file, with libpython preloaded"]
+fn fmu_child_refuses_bad_mappings() {
+    let fmu = PathBuf::from(std::env::var_os("EPS_HIL_TEST_FMU").expect("started by its parent"));
+    let map = |inputs: &[&str], outputs: &[&str], set: &[(&str, f64)]| FmuMapping {
+        inputs: inputs.iter().map(|s| s.to_string()).collect(),
+        outputs: outputs.iter().map(|s| s.to_string()).collect(),
+        set: set.iter().map(|(n, v)| (n.to_string(), *v)).collect(),
+    };
+    for (m, needle) in [
+        (map(&["U"], &[], &[]), "the input 'U' is not a variable of the FMU (its inputs: V)"),
+        (
+            map(&["i"], &[], &[]),
+            "'i' cannot be mapped as an input: it is a Real of causality output",
+        ),
+        (
+            map(&[], &["V"], &[]),
+            "'V' cannot be mapped as an output: it is a Real of causality input",
+        ),
+        (
+            map(&[], &["torque"], &[]),
+            "the output 'torque' is not a variable of the FMU (its outputs: i, omega, theta)",
+        ),
+        (map(&[], &[], &[("omega", 1.0)]), "'omega' cannot be mapped as a parameter"),
+    ] {
+        let e = FmuPlant::load(&fmu, &m, DT).err().unwrap().to_string();
+        assert!(e.starts_with(&fmu.display().to_string()) && e.contains(needle), "{e}");
+    }
+}

@@ -1,0 +1,43 @@
+"""FMPy, an FMI master the rig did not write, steps an FMU through the same input sequence
+as the rig's test (tests/fmu.rs) and prints its outputs after each step, one CSV row each
+(repr: every digit), so that the test compares the two masters' results.
+
+    python fmpy_reference.py FMU DT N INPUT OUTPUTS PARAM=VALUE...
+"""
+import math
+import sys
+
+from fmpy import read_model_description, extract
+from fmpy.fmi2 import FMU2Slave
+
+
+def input_at(k, dt):
+    # The test's excitation: a 2 Hz sine of 12 V with a 3 V kick every 7th period.
+    return 12.0 * math.sin(2.0 * math.pi * 2.0 * k * dt) + (3.0 if k % 7 == 0 else 0.0)
+
+
+def main():
+    fmu, dt, n, inp, outs = sys.argv[1], float(sys.argv[2]), int(sys.argv[3]), sys.argv[4], sys.argv[5].split(",")
+    sets = [a.split("=") for a in sys.argv[6:]]
+    md = read_model_description(fmu)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    unzipped = extract(fmu)
+    s = FMU2Slave(guid=md.guid, unzipDirectory=unzipped,
+                  modelIdentifier=md.coSimulation.modelIdentifier, instanceName="reference")
+    s.instantiate()
+    s.setupExperiment(startTime=0.0)
+    s.enterInitializationMode()
+    for name, value in sets:
+        s.setReal([vr[name]], [float(value)])
+    s.exitInitializationMode()
+    out_vr = [vr[o] for o in outs]
+    print(",".join(repr(v) for v in s.getReal(out_vr)))
+    for k in range(n):
+        s.setReal([vr[inp]], [input_at(k, dt)])
+        s.doStep(currentCommunicationPoint=k * dt, communicationStepSize=dt)
+        print(",".join(repr(v) for v in s.getReal(out_vr)))
+    s.terminate()
+    s.freeInstance()
+
+
+main()
