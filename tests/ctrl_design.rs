@@ -186,9 +186,31 @@ fn a_tampered_certificate_is_refused_naming_the_field() {
             Box::new(|v: &mut Value| v["envelope"][1] = Value::from(1.0)),
             "field 'envelope'",
         ),
+        // The preset label must be what the parameters are, but for the recorded overrides.
+        (
+            "preset",
+            Box::new(|v: &mut Value| v["preset"] = Value::from("paper")),
+            "contradicts the preset 'paper'",
+        ),
+        (
+            "overrides",
+            Box::new(|v: &mut Value| v["overrides"] = serde_json::json!({"J_z": 1.0})),
+            "field 'overrides': J_z is not among the certificate's params",
+        ),
     ] {
         refused_after_edit(&d, &text, field, edit, needle);
     }
+    // A design of a parameter set that is not its preset's records what differs, and checks.
+    let out = d.join("cert_set.json");
+    let args =
+        ["synth", "--preset", "realistic", "--set", "B_c=0.4", "--out", out.to_str().unwrap()];
+    let o = run("ctrl-proc", &args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let set = v_of(&std::fs::read_to_string(&out).unwrap());
+    assert_eq!(set["overrides"], serde_json::json!({"B_c": 0.4}));
+    let o = run("ctrl-proc", &["check", "--cert", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(v_of(&text).get("overrides").is_none(), "a preset's own design records none");
 
     let bad = d.join("bad_q.json");
     std::fs::write(&bad, "{\"schema\": 1").unwrap();

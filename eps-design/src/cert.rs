@@ -82,6 +82,11 @@ pub struct Certificate {
     pub preset: String,
     /// Every effective parameter (the PDC law rebuilds its memberships from them).
     pub params: BTreeMap<String, f64>,
+    /// The parameters that differ from the preset's (the design's `--set` and `--config`):
+    /// every other one must be the preset's, so that the `preset` label cannot contradict
+    /// `params`. Absent: none differ.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub overrides: BTreeMap<String, f64>,
     pub placement: DesignPlacement,
     /// Bound on the delay's rate tau'; null: no bound (a delay-dependent certificate for
     /// fast-varying delays and sampled data).
@@ -172,6 +177,19 @@ fn symmetric(m: DMatrix<f64>, what: &str, origin: &str) -> Result<DMatrix<f64>, 
     Ok(m)
 }
 
+/// The parameters of `p` that differ from the preset `preset`'s (none for an unknown preset,
+/// which the certificate's reader refuses by name).
+fn overrides_of(preset: &str, p: &Params) -> BTreeMap<String, f64> {
+    let Ok(base) = plant_model::Preset::from_name(preset).map(Params::preset) else {
+        return BTreeMap::new();
+    };
+    p.table()
+        .into_iter()
+        .filter(|r| base.get(r.name) != Some(r.value))
+        .map(|r| (r.name.to_string(), r.value))
+        .collect()
+}
+
 impl Certificate {
     /// The certificate of `design` solved to `decision`, whose inequalities recomputed give
     /// `checks`; `success` when the solver solved it and every check holds.
@@ -194,6 +212,7 @@ impl Certificate {
             method: Method::DelayIndependent,
             preset: preset.into(),
             params: p.table().into_iter().map(|r| (r.name.to_string(), r.value)).collect(),
+            overrides: overrides_of(preset, p),
             placement: design.placement,
             eps: Some(design.eps),
             imax: design.imax,
@@ -264,14 +283,31 @@ impl Certificate {
         self.delay_dependent.as_ref().map(|d| d.h_s)
     }
 
-    /// The effective parameters recorded in the certificate.
+    /// The effective parameters recorded in the certificate, each the preset's or one of the
+    /// recorded overrides.
     pub fn parameters(&self, origin: &str) -> Result<Params, RigError> {
-        let mut p = Params::preset(
+        let base = Params::preset(
             plant_model::Preset::from_name(&self.preset)
                 .map_err(|e| RigError::usage(format!("{origin}: field 'preset': {}", e.msg)))?,
         );
+        let mut p = base.clone();
         for (k, v) in &self.params {
             p.set(k, *v, &format!("{origin}: field 'params'"))?;
+            let expected = self.overrides.get(k).copied().or_else(|| base.get(k));
+            if expected != Some(*v) {
+                return Err(RigError::usage(format!(
+                    "{origin}: field 'params': {k} = {v} contradicts the preset '{}' ({k} = {}) \
+                     and the certificate's overrides ({})",
+                    self.preset,
+                    base.get(k).map_or("none".into(), |x| x.to_string()),
+                    self.overrides.get(k).map_or("none".into(), |x| x.to_string()),
+                )));
+            }
+        }
+        if let Some(k) = self.overrides.keys().find(|k| !self.params.contains_key(*k)) {
+            return Err(RigError::usage(format!(
+                "{origin}: field 'overrides': {k} is not among the certificate's params"
+            )));
         }
         p.validate().map_err(|e| RigError::usage(format!("{origin}: {}", e.msg)))?;
         Ok(p)

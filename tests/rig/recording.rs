@@ -2,7 +2,7 @@
 //! official `mcap` reader; the CSVs' columns; a SIGKILLed monitor's files; the live view.
 
 use crate::common::rig::{monitor, pdc_controller, read_csv, scenario, spawn_monitor, with_lines};
-use crate::common::{bin, scratch, stderr};
+use crate::common::{bin, root, scratch, stderr};
 use mcap::records::Record;
 use monitor::record::proto::{decode, Decoded};
 use shm_schema::columns::sample_columns;
@@ -216,6 +216,74 @@ fn a_websocket_client_watches_a_running_rig() {
         assert!(w[1].0 > w[0].0, "samples in order");
         assert_eq!(w[1].1 - w[0].1, (w[1].0 - w[0].0) * 1_000_000, "stamped in simulated time");
     }
+    let status = m.wait().unwrap();
+    let text = rest.join().unwrap();
+    assert!(status.success(), "{text}");
+}
+
+/// The live view with a client nobody here wrote: npm's @foxglove/ws-protocol, which offers
+/// only the older subprotocol name `foxglove.websocket.v1` (as Lichtblick and PlotJuggler
+/// do), connects during a real-time run, is answered in its own subprotocol, sees the server,
+/// the channels and the clock, and receives 300 samples stamped in simulated time; the run
+/// completes as usual.
+#[test]
+fn a_third_party_foxglove_client_with_the_older_subprotocol_watches_a_running_rig() {
+    use std::io::BufRead as _;
+    let node_modules = root().join("target/node/node_modules");
+    assert!(
+        node_modules.join("@foxglove/ws-protocol").exists(),
+        "run `bash .ci/setup` first: {} lacks @foxglove/ws-protocol",
+        node_modules.display()
+    );
+    let d = scratch("rig_live_view_ws_protocol");
+    let sc = scenario(&d, "live_ws", "realtime", 6.0, "sine:2:2", &pdc_controller());
+    let out = d.join("run");
+    let mut m = std::process::Command::new(bin("monitor"))
+        .args(["run", "--scenario", sc.to_str().unwrap(), "--out", out.to_str().unwrap()])
+        .args(["--live", "127.0.0.1:0"])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut err = std::io::BufReader::new(m.stderr.take().unwrap());
+    let mut line = String::new();
+    let addr = loop {
+        line.clear();
+        assert!(err.read_line(&mut line).unwrap() > 0, "the monitor ended before serving");
+        if let Some(rest) = line.split("live on ws://").nth(1) {
+            break rest.split_whitespace().next().unwrap().to_string();
+        }
+    };
+    let rest = std::thread::spawn(move || std::io::read_to_string(err).unwrap_or_default());
+    let o = std::process::Command::new("node")
+        .arg(root().join("tests/live/ws_protocol_client.js"))
+        .args([&addr, "300"])
+        .env("NODE_PATH", &node_modules)
+        .output()
+        .expect("node");
+    let seen: serde_json::Value = serde_json::from_slice(&o.stdout)
+        .unwrap_or_else(|_| panic!("{}", String::from_utf8_lossy(&o.stderr)));
+    assert!(o.status.success(), "{seen} {}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(seen["subprotocol"], "foxglove.websocket.v1", "{seen}");
+    assert_eq!(seen["server"], "eps-hil monitor", "{seen}");
+    let topics: Vec<&str> =
+        seen["topics"].as_array().unwrap().iter().map(|t| t.as_str().unwrap()).collect();
+    for t in ["/plant/sample", "/ctrl/command", "/rig/events", "/monitor/figures"] {
+        assert!(topics.contains(&t), "{t} not advertised: {seen}");
+    }
+    assert_eq!(seen["messages"], 300, "{seen}");
+    assert!(seen["times"].as_u64().unwrap() > 0, "{seen}");
+    let stamps: Vec<u64> = seen["stamps"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s.as_str().unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(
+        stamps[1] - stamps[0],
+        1_000_000,
+        "consecutive samples 1 ms apart in simulated time"
+    );
     let status = m.wait().unwrap();
     let text = rest.join().unwrap();
     assert!(status.success(), "{text}");

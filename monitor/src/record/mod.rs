@@ -14,9 +14,11 @@
 //! **Channels** (protobuf, schema in each channel): `/plant/sample` (samples.csv's columns),
 //! `/ctrl/command` (commands.csv's), `/monitor/figures` (running counts and latency
 //! percentiles, [`FIGURES`]) and `/rig/events` (`foxglove.Log`). `--live` serves the same
-//! channels over the Foxglove WebSocket protocol while the run goes on.
+//! channels over the Foxglove WebSocket protocol while the run goes on, to clients that name
+//! it `foxglove.sdk.v1` as the SDK does or `foxglove.websocket.v1` as older ones do ([`front`]).
 
 pub mod events;
+pub mod front;
 pub mod proto;
 
 use crate::tally::Tally;
@@ -77,7 +79,9 @@ enum Record {
 pub struct Recorder {
     tx: mpsc::Sender<Record>,
     writer: std::thread::JoinHandle<Result<(), RigError>>,
-    live: Option<(foxglove::WebSocketServerHandle, SocketAddr)>,
+    /// The SDK's server (on the loopback, at a port of its own) and the front at the
+    /// address the user gave.
+    live: Option<(foxglove::WebSocketServerHandle, front::Front)>,
     epoch_unix_ns: u64,
     figures_at: Instant,
 }
@@ -147,16 +151,20 @@ impl Recorder {
         let ctx = Context::new();
         let live = live
             .map(|addr| {
-                ctx.websocket_server()
+                let usage =
+                    |e: &dyn std::fmt::Display| RigError::usage(format!("--live {addr}: {e}"));
+                // The user's address first: a bind error there is the one to name.
+                let listener = std::net::TcpListener::bind(addr).map_err(|e| usage(&e))?;
+                let h = ctx
+                    .websocket_server()
                     .name("eps-hil monitor")
-                    .bind(addr.ip().to_string(), addr.port())
+                    .bind("127.0.0.1", 0)
                     .capabilities([foxglove::websocket::Capability::Time])
                     .start_blocking()
-                    .map(|h| {
-                        let bound = SocketAddr::new(addr.ip(), h.port());
-                        (h, bound)
-                    })
-                    .map_err(|e| RigError::usage(format!("--live {addr}: {e}")))
+                    .map_err(|e| usage(&e))?;
+                let backend = SocketAddr::from(([127, 0, 0, 1], h.port()));
+                let front = front::Front::serve(listener, backend).map_err(|e| usage(&e))?;
+                Ok::<_, RigError>((h, front))
             })
             .transpose()?;
         let epoch_unix_ns = clock.epoch_unix_ns;
@@ -171,7 +179,7 @@ impl Recorder {
 
     /// Where the live view listens, if it does.
     pub fn live_addr(&self) -> Option<SocketAddr> {
-        self.live.as_ref().map(|(_, a)| *a)
+        self.live.as_ref().map(|(_, f)| f.addr())
     }
 
     pub fn sample(&self, s: &PlantSample) {
