@@ -1,7 +1,8 @@
 //! FMUs as plants, with FMUs the project did not write: a DC motor driving a spring-damper
-//! load, built in the test by pythonfmu (PyPI) from tests/fmu/dc_motor.py, stepped through the
-//! plant interface by plant-fmu and by FMPy (PyPI, an independent FMI master) under the same
-//! input sequence; and the refusals of a bad FMU or mapping.
+//! load (tests/fmu/dc_motor_model.py), built in the test as an FMI 2.0 FMU by pythonfmu and as
+//! an FMI 3.0 FMU by pythonfmu3 (both PyPI), stepped through the plant interface by plant-fmu
+//! and by FMPy (PyPI, an independent FMI master) under the same input sequence; and the
+//! refusals of a bad FMU or mapping.
 //!
 //! A pythonfmu FMU calls the Python C API of its host process: a Rust host must have
 //! libpython loaded with global symbols before the FMU (../shared notes, and docs/plants.md).
@@ -28,23 +29,23 @@ fn libpython(python: &Path) -> String {
     String::from_utf8_lossy(&o.stdout).trim().to_string()
 }
 
-/// The DC motor FMU, built by pythonfmu into `dir`.
-fn dc_motor(dir: &Path, python: &Path) -> PathBuf {
-    let src = root().join("tests/fmu/dc_motor.py");
+/// The FMI versions the test FMUs are built in: the builder (a PyPI package), its script, and
+/// the FMU it makes.
+const VERSIONS: [(&str, &str, &str); 2] =
+    [("pythonfmu", "dc_motor.py", "DCMotor.fmu"), ("pythonfmu3", "dc_motor3.py", "DCMotor3.fmu")];
+
+/// The DC motor FMU of FMI version `v` (0: 2.0, 1: 3.0), built into `dir`.
+fn dc_motor(dir: &Path, python: &Path, v: usize) -> PathBuf {
+    let (builder, script, fmu) = VERSIONS[v];
+    let src = root().join("tests/fmu").join(script);
+    let model = root().join("tests/fmu/dc_motor_model.py");
     let o = Command::new(python)
-        .args([
-            "-m",
-            "pythonfmu",
-            "build",
-            "-f",
-            src.to_str().unwrap(),
-            "-d",
-            dir.to_str().unwrap(),
-        ])
+        .args(["-m", builder, "build", "-f", src.to_str().unwrap(), model.to_str().unwrap()])
+        .args(["-d", dir.to_str().unwrap()])
         .output()
         .unwrap();
-    assert!(o.status.success(), "pythonfmu build: {}", String::from_utf8_lossy(&o.stderr));
-    dir.join("DCMotor.fmu")
+    assert!(o.status.success(), "{builder} build: {}", String::from_utf8_lossy(&o.stderr));
+    dir.join(fmu)
 }
 
 /// The input of period k: a 2 Hz sine of 12 V with a 3 V kick every 7th period (as
@@ -72,29 +73,26 @@ fn in_child(name: &str, fmu: &Path, python: &Path) -> (bool, String) {
 }
 
 /// The DC motor through the plant interface equals FMPy's run of the same FMU under the same
-/// inputs, every output at every period, to the last digit; its parameters and the mapping's
-/// start value are what the interface reports; reset goes back to t = 0.
+/// inputs, every output at every period, to the last digit, as an FMI 2.0 and as an FMI 3.0
+/// FMU; its parameters and the mapping's start value are what the interface reports; reset
+/// goes back to t = 0.
 #[test]
 fn a_third_party_fmu_through_the_plant_interface_equals_fmpy() {
-    let d = scratch("fmu_dc_motor");
     let python = venv_python();
-    let fmu = dc_motor(&d, &python);
-    let o = Command::new(&python)
-        .arg(root().join("tests/fmu/fmpy_reference.py"))
-        .args([
-            fmu.to_str().unwrap(),
-            &DT.to_string(),
-            &PERIODS.to_string(),
-            "V",
-            "i,omega,theta",
-            "k=0.4",
-        ])
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "fmpy: {}", String::from_utf8_lossy(&o.stderr));
-    std::fs::write(d.join("fmpy.csv"), &o.stdout).unwrap();
-    let (ok, text) = in_child("fmu_child_steps_the_dc_motor", &fmu, &python);
-    assert!(ok, "{text}");
+    for (v, (_, _, name)) in VERSIONS.iter().enumerate() {
+        let d = scratch(&format!("fmu_dc_motor_{v}"));
+        let fmu = dc_motor(&d, &python, v);
+        let o = Command::new(&python)
+            .arg(root().join("tests/fmu/fmpy_reference.py"))
+            .args([fmu.to_str().unwrap(), &DT.to_string(), &PERIODS.to_string()])
+            .args(["V", "i,omega,theta", "k=0.4"])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "fmpy: {}", String::from_utf8_lossy(&o.stderr));
+        std::fs::write(d.join("fmpy.csv"), &o.stdout).unwrap();
+        let (ok, text) = in_child("fmu_child_steps_the_dc_motor", &fmu, &python);
+        assert!(ok, "{name}: {text}");
+    }
 }
 
 /// The child of the test above: steps the FMU and compares with FMPy's rows.
@@ -112,6 +110,8 @@ fn fmu_child_steps_the_dc_motor() {
         set: vec![("k".into(), 0.4)],
     };
     let mut sys = FmuPlant::load(&fmu, &mapping, DT).unwrap();
+    let three = fmu.file_name().unwrap() == "DCMotor3.fmu";
+    assert_eq!(sys.fmi_version().starts_with("3."), three, "{}", sys.fmi_version());
     assert_eq!(sys.inputs()[0].name, "V");
     assert_eq!(
         sys.outputs().iter().map(|s| s.name.as_str()).collect::<Vec<_>>(),
@@ -165,7 +165,7 @@ fn bad_fmus_and_mappings_are_refused_naming_the_file() {
 
     // A real FMU: a Windows-only copy has no binary here; wrong names and causalities.
     let python = venv_python();
-    let fmu = dc_motor(&d, &python);
+    let fmu = dc_motor(&d, &python, 0);
     let win = d.join("win_only.fmu");
     let z = Command::new("sh")
         .arg("-c")
@@ -183,8 +183,10 @@ fn bad_fmus_and_mappings_are_refused_naming_the_file() {
             "{e}"
         );
     }
-    let (ok, text) = in_child("fmu_child_refuses_bad_mappings", &fmu, &python);
-    assert!(ok, "{text}");
+    for fmu in [fmu, dc_motor(&d, &python, 1)] {
+        let (ok, text) = in_child("fmu_child_refuses_bad_mappings", &fmu, &python);
+        assert!(ok, "{}: {text}", fmu.display());
+    }
 }
 
 #[test]
@@ -200,11 +202,11 @@ fn fmu_child_refuses_bad_mappings() {
         (map(&["U"], &[], &[]), "the input 'U' is not a variable of the FMU (its inputs: V)"),
         (
             map(&["i"], &[], &[]),
-            "'i' cannot be mapped as an input: it is a Real of causality output",
+            "'i' cannot be mapped as an input: it is a {ty} of causality output",
         ),
         (
             map(&[], &["V"], &[]),
-            "'V' cannot be mapped as an output: it is a Real of causality input",
+            "'V' cannot be mapped as an output: it is a {ty} of causality input",
         ),
         (
             map(&[], &["torque"], &[]),
@@ -212,7 +214,10 @@ fn fmu_child_refuses_bad_mappings() {
         ),
         (map(&[], &[], &[("omega", 1.0)]), "'omega' cannot be mapped as a parameter"),
     ] {
+        // A real variable is a Real in FMI 2.0, a Float64 in FMI 3.0.
+        let ty = if fmu.file_name().unwrap() == "DCMotor3.fmu" { "Float64" } else { "Real" };
+        let needle = needle.replace("{ty}", ty);
         let e = FmuPlant::load(&fmu, &m, DT).err().unwrap().to_string();
-        assert!(e.starts_with(&fmu.display().to_string()) && e.contains(needle), "{e}");
+        assert!(e.starts_with(&fmu.display().to_string()) && e.contains(&needle), "{e}");
     }
 }

@@ -208,8 +208,8 @@ def serve(law, instance, name, idle_timeout):
             f"schema version mismatch: the plant of rig '{instance}' speaks version "
             f"{rig.schema_version}, this process version {SCHEMA_VERSION}"
         )
-    samples = service(node, instance, "plant/sample", PlantSample, 1, 8, 0, BUFFER)
-    commands = service(node, instance, "ctrl/command", CurrentCommand, 8, 8, 0, BUFFER)
+    samples = service(node, instance, "plant/sample", PlantSample, 1, 16, 0, BUFFER)
+    commands = service(node, instance, "ctrl/command", CurrentCommand, 8, 16, 0, BUFFER)
     sub = samples.subscriber_builder().create()
     pub = commands.publisher_builder().create()
     label = (ctypes.c_uint8 * 16)(*name.encode("ascii", "replace")[:16])

@@ -1,7 +1,8 @@
-//! A plant given as an FMU: an FMI 2.0 Co-Simulation FMU behind the rig's plant interface
-//! ([`PlantSystem`]), its inputs, outputs and parameters mapped by name.
+//! A plant given as an FMU: an FMI 2.0 or FMI 3.0 Co-Simulation FMU behind the rig's plant
+//! interface ([`PlantSystem`]), its inputs, outputs and parameters mapped by name.
 //!
-//! The FMU steps once per control period (`fmi2DoStep` over [t_k, t_k + dt) with its inputs
+//! The FMU steps once per control period (`fmi2DoStep` or `fmi3DoStep` over [t_k, t_k + dt),
+//! its inputs
 //! held, the zero-order hold of the plant interface); the rig's sub-steps are the FMU's own
 //! business in Co-Simulation. Everything that can be wrong with the FMU or the mapping is
 //! found in [`FmuPlant::load`], before any process starts: an archive that is not a zip, a
@@ -9,8 +10,9 @@
 //! for this platform, a mapped name that does not exist or has the wrong causality or type.
 
 use fmi::fmi2::import::Fmi2Import;
-use fmi::fmi2::instance::{CoSimulation, Common, InstanceCS};
-use fmi::schema::fmi2::{Causality, ScalarVariable, ScalarVariableElement};
+use fmi::fmi3::import::Fmi3Import;
+use fmi::schema::fmi2::ScalarVariableElement;
+use fmi::schema::fmi3::{InitializableVariableTrait, Variable};
 use fmi::traits::FmiImport;
 use plant_model::system::{PlantSystem, Signal, StepError};
 use std::path::{Path, PathBuf};
@@ -33,7 +35,7 @@ pub enum FmuError {
     Archive { file: PathBuf, why: String },
     /// modelDescription.xml is missing or does not parse.
     ModelDescription { file: PathBuf, why: String },
-    /// The FMU is of another FMI version than this importer takes.
+    /// The FMU is of an FMI version this importer does not take (1.0).
     Version { file: PathBuf, found: String },
     /// The FMU has no Co-Simulation interface.
     NoCoSimulation { file: PathBuf },
@@ -58,7 +60,7 @@ impl std::fmt::Display for FmuError {
             }
             Self::Version { file, found } => write!(
                 f,
-                "{}: FMI version {found}; this importer takes FMI 2.0 Co-Simulation",
+                "{}: FMI version {found}; this importer takes FMI 2.0 and 3.0 Co-Simulation",
                 file.display()
             ),
             Self::NoCoSimulation { file } => {
@@ -86,12 +88,183 @@ impl std::fmt::Display for FmuError {
 
 impl std::error::Error for FmuError {}
 
+/// A variable of either version's modelDescription.xml, as the mapping sees it.
+struct Var {
+    name: String,
+    vr: u32,
+    /// FMI's word: input, output, parameter, local, ...
+    causality: String,
+    /// Its type: "Real" (FMI 2.0) or "Float64" (FMI 3.0) are what the rig maps.
+    ty: &'static str,
+    description: String,
+    start: Option<f64>,
+}
+
+impl Var {
+    fn is_real(&self) -> bool {
+        matches!(self.ty, "Real" | "Float64")
+    }
+
+    fn signal(&self) -> Signal {
+        Signal::new(&self.name, "", &self.description)
+    }
+}
+
+fn vars2(md: &fmi::schema::fmi2::Fmi2ModelDescription) -> Vec<Var> {
+    md.get_model_variables()
+        .map(|v| {
+            let (ty, start) = match &v.elem {
+                ScalarVariableElement::Real(r) => ("Real", r.start),
+                ScalarVariableElement::Integer(_) => ("Integer", None),
+                ScalarVariableElement::Boolean(_) => ("Boolean", None),
+                ScalarVariableElement::String => ("String", None),
+                ScalarVariableElement::Enumeration => ("Enumeration", None),
+            };
+            Var {
+                name: v.name.clone(),
+                vr: v.value_reference,
+                causality: v.causality.to_string(),
+                ty,
+                description: v.description.clone().unwrap_or_default(),
+                start,
+            }
+        })
+        .collect()
+}
+
+fn vars3(md: &fmi::schema::fmi3::Fmi3ModelDescription) -> Vec<Var> {
+    let all = &md.model_variables;
+    all.variables
+        .iter()
+        .zip(all.iter_abstract())
+        .map(|(v, a)| {
+            let (ty, start) = match v {
+                Variable::Float64(f) => ("Float64", f.start().and_then(|s| s.first().copied())),
+                Variable::Float32(_) => ("Float32", None),
+                Variable::Boolean(_) => ("Boolean", None),
+                Variable::String(_) => ("String", None),
+                Variable::Binary(_) => ("Binary", None),
+                Variable::Clock(_) => ("Clock", None),
+                _ => ("integer", None),
+            };
+            Var {
+                name: a.name().to_string(),
+                vr: a.value_reference(),
+                causality: a.causality().to_string(),
+                ty,
+                description: a.description().unwrap_or_default().to_string(),
+                start,
+            }
+        })
+        .collect()
+}
+
+/// The instance of either version, with the unpacked FMU (its binary and resources) it runs
+/// from, held for as long as the instance lives. One per plant, made once: the sizes of the two
+/// are of no account.
+#[allow(clippy::large_enum_variant)]
+enum Instance {
+    V2 { inst: fmi::fmi2::instance::InstanceCS, _import: Fmi2Import },
+    V3 { inst: fmi::fmi3::instance::InstanceCS, _import: Fmi3Import },
+}
+
+impl Instance {
+    /// Initialisation at t = 0 with the start values `set`.
+    fn initialise(&mut self, set: &[(u32, f64)]) -> Result<(), (&'static str, String)> {
+        let (vr, v): (Vec<u32>, Vec<f64>) = set.iter().copied().unzip();
+        match self {
+            Self::V2 { inst, .. } => {
+                use fmi::fmi2::instance::Common as _;
+                let e = |call| move |e: fmi::fmi2::Fmi2Error| (call, e.to_string());
+                inst.setup_experiment(None, 0.0, None).map_err(e("fmi2SetupExperiment"))?;
+                inst.enter_initialization_mode().map_err(e("fmi2EnterInitializationMode"))?;
+                if !vr.is_empty() {
+                    inst.set_real(&vr, &v).map_err(e("fmi2SetReal"))?;
+                }
+                inst.exit_initialization_mode().map_err(e("fmi2ExitInitializationMode"))?;
+            }
+            Self::V3 { inst, .. } => {
+                use fmi::fmi3::{Common as _, GetSet as _};
+                let e = |call| move |e: fmi::fmi3::Fmi3Error| (call, e.to_string());
+                inst.enter_initialization_mode(None, 0.0, None)
+                    .map_err(e("fmi3EnterInitializationMode"))?;
+                if !vr.is_empty() {
+                    inst.set_float64(&vr, &v).map_err(e("fmi3SetFloat64"))?;
+                }
+                inst.exit_initialization_mode().map_err(e("fmi3ExitInitializationMode"))?;
+            }
+        }
+        Ok(())
+    }
+
+    fn set(&mut self, vr: &[u32], v: &[f64]) -> Result<(), String> {
+        match self {
+            Self::V2 { inst, .. } => {
+                use fmi::fmi2::instance::Common as _;
+                inst.set_real(vr, v).map(drop).map_err(|e| format!("fmi2SetReal: {e}"))
+            }
+            Self::V3 { inst, .. } => {
+                use fmi::fmi3::GetSet as _;
+                inst.set_float64(vr, v).map(drop).map_err(|e| format!("fmi3SetFloat64: {e}"))
+            }
+        }
+    }
+
+    fn get(&mut self, vr: &[u32], out: &mut [f64]) -> Result<(), String> {
+        match self {
+            Self::V2 { inst, .. } => {
+                use fmi::fmi2::instance::Common as _;
+                inst.get_real(vr, out).map(drop).map_err(|e| format!("fmi2GetReal: {e}"))
+            }
+            Self::V3 { inst, .. } => {
+                use fmi::fmi3::GetSet as _;
+                inst.get_float64(vr, out).map(drop).map_err(|e| format!("fmi3GetFloat64: {e}"))
+            }
+        }
+    }
+
+    fn step(&mut self, t: f64, dt: f64) -> Result<(), String> {
+        match self {
+            Self::V2 { inst, .. } => {
+                use fmi::fmi2::instance::CoSimulation as _;
+                inst.do_step(t, dt, true).map(drop).map_err(|e| format!("fmi2DoStep: {e}"))
+            }
+            Self::V3 { inst, .. } => {
+                use fmi::fmi3::CoSimulation as _;
+                let (mut event, mut terminate, mut early, mut last) = (false, false, false, t);
+                inst.do_step(t, dt, true, &mut event, &mut terminate, &mut early, &mut last)
+                    .map_err(|e| format!("fmi3DoStep: {e}"))?;
+                if terminate {
+                    return Err("fmi3DoStep: the FMU asks to terminate the simulation".into());
+                }
+                if early {
+                    return Err(format!("fmi3DoStep: the step ended early, at t = {last} s"));
+                }
+                Ok(())
+            }
+        }
+    }
+
+    fn reset(&mut self) -> bool {
+        match self {
+            Self::V2 { inst, .. } => {
+                use fmi::fmi2::instance::Common as _;
+                inst.reset().is_ok()
+            }
+            Self::V3 { inst, .. } => {
+                use fmi::fmi3::Common as _;
+                inst.reset().is_ok()
+            }
+        }
+    }
+}
+
 /// A Co-Simulation FMU as a plant.
 pub struct FmuPlant {
     file: PathBuf,
-    inst: InstanceCS,
-    /// Holds the unpacked FMU (its binary and resources) for as long as the instance lives.
-    _import: Fmi2Import,
+    inst: Instance,
+    /// The FMI version of the FMU's modelDescription.xml.
+    version: String,
     inputs: Vec<Signal>,
     outputs: Vec<Signal>,
     in_vr: Vec<u32>,
@@ -105,20 +278,11 @@ pub struct FmuPlant {
     y: Vec<f64>,
 }
 
-/// A variable's causality and type in words, for errors.
-fn kind_of(v: &ScalarVariable) -> String {
-    let ty = match v.elem {
-        ScalarVariableElement::Real(_) => "Real",
-        ScalarVariableElement::Integer(_) => "Integer",
-        ScalarVariableElement::Boolean(_) => "Boolean",
-        ScalarVariableElement::String => "String",
-        ScalarVariableElement::Enumeration => "Enumeration",
-    };
-    format!("a {ty} of causality {}", v.causality)
-}
-
-fn is_real(v: &ScalarVariable) -> bool {
-    matches!(v.elem, ScalarVariableElement::Real(_))
+/// The unpacked FMU of either version.
+#[allow(clippy::large_enum_variant)]
+enum Import {
+    V2(Fmi2Import),
+    V3(Fmi3Import),
 }
 
 impl FmuPlant {
@@ -127,27 +291,39 @@ impl FmuPlant {
     pub fn load(file: &Path, mapping: &FmuMapping, dt: f64) -> Result<Self, FmuError> {
         let path = file.to_path_buf();
         let archive = |why: String| FmuError::Archive { file: path.clone(), why };
-        let head = fmi::import::peek_descr_path(file).map_err(|e| match e {
+        let unpack = |e: fmi::Error| match e {
             fmi::Error::Io(e) => archive(e.to_string()),
             fmi::Error::Zip(e) => archive(e.to_string()),
             e => FmuError::ModelDescription { file: path.clone(), why: e.to_string() },
-        })?;
-        if !head.fmi_version.starts_with("2.") {
-            return Err(FmuError::Version { file: path, found: head.fmi_version });
-        }
-        let import: Fmi2Import = fmi::import::from_path(file).map_err(|e| match e {
-            fmi::Error::Io(e) => archive(e.to_string()),
-            fmi::Error::Zip(e) => archive(e.to_string()),
-            e => FmuError::ModelDescription { file: path.clone(), why: e.to_string() },
-        })?;
-        let md = import.model_description();
-        let Some(cs) = md.co_simulation.as_ref() else {
-            return Err(FmuError::NoCoSimulation { file: path });
         };
-        let lib = import
-            .shared_lib_path(&cs.model_identifier)
+        let head = fmi::import::peek_descr_path(file).map_err(unpack)?;
+        let version = head.fmi_version.clone();
+        let import = if version.starts_with("2.") {
+            Import::V2(fmi::import::from_path(file).map_err(unpack)?)
+        } else if version.starts_with("3.") {
+            Import::V3(fmi::import::from_path(file).map_err(unpack)?)
+        } else {
+            return Err(FmuError::Version { file: path, found: version });
+        };
+        let (vars, id, lib, dir) = match &import {
+            Import::V2(i) => {
+                let md = i.model_description();
+                let id = md.co_simulation.as_ref().map(|c| c.model_identifier.clone());
+                (vars2(md), id.clone(), id.map(|id| i.shared_lib_path(&id)), i.archive_path())
+            }
+            Import::V3(i) => {
+                let md = i.model_description();
+                let id = md.co_simulation.as_ref().map(|c| c.model_identifier.clone());
+                (vars3(md), id.clone(), id.map(|id| i.shared_lib_path(&id)), i.archive_path())
+            }
+        };
+        if id.is_none() {
+            return Err(FmuError::NoCoSimulation { file: path });
+        }
+        let lib = lib
+            .unwrap_or_else(|| Ok(PathBuf::new()))
             .map_err(|e| FmuError::Binary { file: path.clone(), why: e.to_string() })?;
-        if !import.archive_path().join(&lib).is_file() {
+        if !dir.join(&lib).is_file() {
             return Err(FmuError::Binary {
                 file: path,
                 why: format!(
@@ -156,72 +332,77 @@ impl FmuPlant {
                 ),
             });
         }
-        let find = |name: &str, role: &'static str, want: &[Causality]| {
-            let known = |c: &[Causality]| {
-                md.get_model_variables()
-                    .filter(|v| c.contains(&v.causality) && is_real(v))
-                    .map(|v| v.name.clone())
-                    .collect::<Vec<_>>()
-            };
-            let v = md.get_model_variables().find(|v| v.name == name).ok_or_else(|| {
-                FmuError::UnknownVariable {
+        let find = |name: &str, role: &'static str, want: &[&str]| {
+            let v =
+                vars.iter().find(|v| v.name == name).ok_or_else(|| FmuError::UnknownVariable {
                     file: path.clone(),
                     name: name.into(),
                     role,
-                    known: known(want),
-                }
-            })?;
-            if !is_real(v) || !want.contains(&v.causality) {
+                    known: vars
+                        .iter()
+                        .filter(|v| v.is_real() && want.contains(&v.causality.as_str()))
+                        .map(|v| v.name.clone())
+                        .collect(),
+                })?;
+            if !v.is_real() || !want.contains(&v.causality.as_str()) {
                 return Err(FmuError::WrongVariable {
                     file: path.clone(),
                     name: name.into(),
                     role,
-                    found: kind_of(v),
+                    found: format!("a {} of causality {}", v.ty, v.causality),
                 });
             }
             Ok(v)
         };
-        let signal =
-            |v: &ScalarVariable| Signal::new(&v.name, "", v.description.as_deref().unwrap_or(""));
-        let mut inputs = Vec::new();
-        let mut in_vr = Vec::new();
+        let (mut inputs, mut in_vr) = (Vec::new(), Vec::new());
         for n in &mapping.inputs {
-            let v = find(n, "input", &[Causality::Input])?;
-            inputs.push(signal(v));
-            in_vr.push(v.value_reference);
+            let v = find(n, "input", &["input"])?;
+            inputs.push(v.signal());
+            in_vr.push(v.vr);
         }
-        let mut outputs = Vec::new();
-        let mut out_vr = Vec::new();
+        let (mut outputs, mut out_vr) = (Vec::new(), Vec::new());
         for n in &mapping.outputs {
-            let v = find(n, "output", &[Causality::Output])?;
-            outputs.push(signal(v));
-            out_vr.push(v.value_reference);
+            let v = find(n, "output", &["output"])?;
+            outputs.push(v.signal());
+            out_vr.push(v.vr);
         }
         let mut set = Vec::new();
         for (n, value) in &mapping.set {
-            let v = find(n, "parameter", &[Causality::Parameter, Causality::Input])?;
-            set.push((v.value_reference, *value));
+            let v = find(n, "parameter", &["parameter", "input"])?;
+            set.push((v.vr, *value));
         }
-        let params = md
-            .get_model_variables()
-            .filter(|v| v.causality == Causality::Parameter)
-            .filter_map(|v| match &v.elem {
-                ScalarVariableElement::Real(r) => {
-                    let given = mapping.set.iter().find(|(n, _)| *n == v.name).map(|(_, x)| *x);
-                    given.or(r.start).map(|x| (signal(v), x))
-                }
-                _ => None,
+        let params = vars
+            .iter()
+            .filter(|v| v.is_real() && v.causality == "parameter")
+            .filter_map(|v| {
+                let given = mapping.set.iter().find(|(n, _)| *n == v.name).map(|(_, x)| *x);
+                given.or(v.start).map(|x| (v.signal(), x))
             })
             .collect();
-        let inst = import.instantiate_cs("plant", false, true).map_err(|e| FmuError::Binary {
+        let not_instantiated = |e: fmi::Error| FmuError::Binary {
             file: path.clone(),
             why: format!("the FMU does not instantiate: {e}"),
-        })?;
+        };
+        let inst = match import {
+            Import::V2(i) => Instance::V2 {
+                inst: i.instantiate_cs("plant", false, true).map_err(not_instantiated)?,
+                _import: i,
+            },
+            Import::V3(i) => {
+                use fmi::fmi3::Fmi3Model as _;
+                Instance::V3 {
+                    inst: i
+                        .instantiate_cs("plant", false, true, false, false, &[])
+                        .map_err(not_instantiated)?,
+                    _import: i,
+                }
+            }
+        };
         let n_out = outputs.len();
         let mut plant = Self {
             file: path,
             inst,
-            _import: import,
+            version,
             inputs,
             outputs,
             in_vr,
@@ -236,42 +417,37 @@ impl FmuPlant {
         Ok(plant)
     }
 
-    /// The FMU's name for errors.
+    /// The FMU's file.
     pub fn file(&self) -> &Path {
         &self.file
     }
 
-    fn call(&self, call: &'static str, e: impl std::fmt::Display) -> FmuError {
-        FmuError::Call { file: self.file.clone(), call, why: e.to_string() }
+    /// The FMI version its modelDescription.xml states ("2.0", "3.0").
+    pub fn fmi_version(&self) -> &str {
+        &self.version
     }
 
     /// Start values, initialisation at t = 0, and the outputs there.
     fn initialise(&mut self) -> Result<(), FmuError> {
-        self.inst
-            .setup_experiment(None, 0.0, None)
-            .map_err(|e| self.call("fmi2SetupExperiment", e))?;
-        self.inst
-            .enter_initialization_mode()
-            .map_err(|e| self.call("fmi2EnterInitializationMode", e))?;
-        let (vr, v): (Vec<u32>, Vec<f64>) = self.set.iter().copied().unzip();
-        if !vr.is_empty() {
-            self.inst.set_real(&vr, &v).map_err(|e| self.call("fmi2SetReal", e))?;
-        }
-        self.inst
-            .exit_initialization_mode()
-            .map_err(|e| self.call("fmi2ExitInitializationMode", e))?;
+        let call = |(call, why): (&'static str, String)| FmuError::Call {
+            file: self.file.clone(),
+            call,
+            why,
+        };
+        self.inst.initialise(&self.set).map_err(call)?;
         self.k = 0;
-        self.fetch().map_err(|e| self.call("fmi2GetReal", e.why))
+        self.fetch().map_err(|e| FmuError::Call {
+            file: self.file.clone(),
+            call: "reading the outputs",
+            why: e.why,
+        })
     }
 
     fn fetch(&mut self) -> Result<(), StepError> {
         if self.out_vr.is_empty() {
             return Ok(());
         }
-        self.inst
-            .get_real(&self.out_vr, &mut self.y)
-            .map(drop)
-            .map_err(|e| StepError { why: format!("fmi2GetReal: {e}") })
+        self.inst.get(&self.out_vr, &mut self.y).map_err(|why| StepError { why })
     }
 }
 
@@ -307,22 +483,19 @@ impl PlantSystem for FmuPlant {
 
     fn step(&mut self, u: &[f64]) -> Result<(), StepError> {
         let t = self.time();
+        let at = |why: String| StepError { why: format!("{why} (at t = {t} s)") };
         if !self.in_vr.is_empty() {
-            self.inst
-                .set_real(&self.in_vr, u)
-                .map_err(|e| StepError { why: format!("fmi2SetReal at t = {t} s: {e}") })?;
+            self.inst.set(&self.in_vr, u).map_err(at)?;
         }
-        self.inst
-            .do_step(t, self.dt, true)
-            .map_err(|e| StepError { why: format!("fmi2DoStep at t = {t} s: {e}") })?;
+        self.inst.step(t, self.dt).map_err(at)?;
         self.k += 1;
         self.fetch()
     }
 
     fn reset(&mut self) {
-        // fmi2Reset then the same initialisation; an FMU that refuses stays where it is, and
-        // its next step says so.
-        if self.inst.reset().is_ok() {
+        // The FMU's reset, then the same initialisation; an FMU that refuses stays where it
+        // is, and its next step says so.
+        if self.inst.reset() {
             let _ = self.initialise();
         }
     }

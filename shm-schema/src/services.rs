@@ -254,8 +254,9 @@ impl Rig {
         let _ = self.node.try_cleanup_dead_nodes();
     }
 
-    /// `plant/sample`: one publisher (the plant), up to 8 subscribers (controller, monitor,
-    /// spares for a hot swap), no history, a subscriber buffer of MONITOR_BUFFER, overflow
+    /// `plant/sample`: one publisher (the plant), up to 16 subscribers (controller, monitor,
+    /// a hot swap's successor, a bridge, and room for loggers and dashboards: each slot costs
+    /// the plant's data segment MONITOR_BUFFER samples, 1.4 MB), no history, a subscriber buffer of MONITOR_BUFFER, overflow
     /// overwrites the oldest sample (a stalled subscriber never blocks the plant); a
     /// subscriber holds up to 2 samples (ctrl-proc keeps one until its answer is out and may
     /// take a newer one meanwhile).
@@ -264,7 +265,7 @@ impl Rig {
             .service_builder(&self.name("plant/sample")?)
             .publish_subscribe::<PlantSample>()
             .max_publishers(1)
-            .max_subscribers(8)
+            .max_subscribers(16)
             .history_size(0)
             .subscriber_max_buffer_size(MONITOR_BUFFER)
             .subscriber_max_borrowed_samples(2)
@@ -274,14 +275,14 @@ impl Rig {
     }
 
     /// `ctrl/command`: up to 8 publishers (the controller, its successor during a swap, and
-    /// room for others, whose commands the plant refuses: crate::origin), up to 8 subscribers
-    /// (plant, monitor), no history, buffer MONITOR_BUFFER, overflow overwrites the oldest.
+    /// room for others, whose commands the plant refuses: crate::origin), up to 16
+    /// subscribers (plant, monitor, a bridge, loggers and dashboards), no history, buffer MONITOR_BUFFER, overflow overwrites the oldest.
     pub fn commands(&self) -> Result<PortFactory<Ipc, CurrentCommand, ()>, SchemaError> {
         self.node
             .service_builder(&self.name("ctrl/command")?)
             .publish_subscribe::<CurrentCommand>()
             .max_publishers(8)
-            .max_subscribers(8)
+            .max_subscribers(16)
             .history_size(0)
             .subscriber_max_buffer_size(MONITOR_BUFFER)
             .enable_safe_overflow(true)

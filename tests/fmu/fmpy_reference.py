@@ -1,4 +1,4 @@
-"""FMPy, an FMI master the rig did not write, steps an FMU through the same input sequence
+"""FMPy, an FMI master the rig did not write, steps an FMU (FMI 2.0 or 3.0 Co-Simulation) through the same input sequence
 as the rig's test (tests/fmu.rs) and prints its outputs after each step, one CSV row each
 (repr: every digit), so that the test compares the two masters' results.
 
@@ -9,6 +9,7 @@ import sys
 
 from fmpy import read_model_description, extract
 from fmpy.fmi2 import FMU2Slave
+from fmpy.fmi3 import FMU3Slave
 
 
 def input_at(k, dt):
@@ -22,20 +23,28 @@ def main():
     md = read_model_description(fmu)
     vr = {v.name: v.valueReference for v in md.modelVariables}
     unzipped = extract(fmu)
-    s = FMU2Slave(guid=md.guid, unzipDirectory=unzipped,
-                  modelIdentifier=md.coSimulation.modelIdentifier, instanceName="reference")
-    s.instantiate()
-    s.setupExperiment(startTime=0.0)
-    s.enterInitializationMode()
-    for name, value in sets:
-        s.setReal([vr[name]], [float(value)])
-    s.exitInitializationMode()
     out_vr = [vr[o] for o in outs]
-    print(",".join(repr(v) for v in s.getReal(out_vr)))
+    if md.fmiVersion.startswith("3."):
+        s = FMU3Slave(guid=md.guid, unzipDirectory=unzipped,
+                      modelIdentifier=md.coSimulation.modelIdentifier, instanceName="reference")
+        s.instantiate()
+        s.enterInitializationMode(startTime=0.0)
+        set_, get = s.setFloat64, s.getFloat64
+    else:
+        s = FMU2Slave(guid=md.guid, unzipDirectory=unzipped,
+                      modelIdentifier=md.coSimulation.modelIdentifier, instanceName="reference")
+        s.instantiate()
+        s.setupExperiment(startTime=0.0)
+        s.enterInitializationMode()
+        set_, get = s.setReal, s.getReal
+    for name, value in sets:
+        set_([vr[name]], [float(value)])
+    s.exitInitializationMode()
+    print(",".join(repr(v) for v in get(out_vr)))
     for k in range(n):
-        s.setReal([vr[inp]], [input_at(k, dt)])
+        set_([vr[inp]], [input_at(k, dt)])
         s.doStep(currentCommunicationPoint=k * dt, communicationStepSize=dt)
-        print(",".join(repr(v) for v in s.getReal(out_vr)))
+        print(",".join(repr(v) for v in get(out_vr)))
     s.terminate()
     s.freeInstance()
 

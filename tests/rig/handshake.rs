@@ -207,13 +207,13 @@ fn observers_that_fill_a_service_are_named_before_the_start() {
     let instance = instance_of(&sc);
     let observer = Rig::new(&instance, "observer").unwrap();
     let samples = observer.samples().unwrap();
-    let held: Vec<_> = (0..7).map(|_| samples.subscriber_builder().create().unwrap()).collect();
+    let held: Vec<_> = (0..15).map(|_| samples.subscriber_builder().create().unwrap()).collect();
     let o = crate::common::rig::monitor(&sc, &d.join("run"));
     let e = String::from_utf8_lossy(&o.stderr).to_string();
     assert_eq!(o.status.code(), Some(2), "{e}");
     let me = std::process::id();
     assert!(
-        e.contains("plant/sample: 7 of its 8 subscriber slots") && e.contains(&me.to_string()),
+        e.contains("plant/sample: 15 of its 16 subscriber slots") && e.contains(&me.to_string()),
         "{e}"
     );
     assert!(crate::common::rig::rig_processes(&instance).is_empty(), "a process was started");
