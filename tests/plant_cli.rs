@@ -222,3 +222,48 @@ fn a_closed_stdout_ends_a_printing_command_quietly() {
         );
     }
 }
+
+/// Every binary prints its shell completions and its man page, made from its clap definition:
+/// a bash script that bash reads and that completes the binary's subcommands, and a roff page
+/// that names them.
+#[test]
+fn every_binary_prints_its_completions_and_man_page() {
+    let d = scratch("completions");
+    for (bin, subcommands) in [
+        ("monitor", ["run", "campaign", "compare"]),
+        ("plant-proc", ["simulate", "run", "run-config"]),
+        ("ctrl-proc", ["synth", "check", "simulate"]),
+        ("rig-bridge", ["local", "serve", "ping"]),
+    ] {
+        let o = run(bin, &["completions", "bash"]);
+        assert!(o.status.success(), "{bin}: {}", stderr(&o));
+        let script = String::from_utf8_lossy(&o.stdout).to_string();
+        let fname = format!("_{}", bin.replace('-', "__"));
+        assert!(script.contains(&format!("complete -F {fname}")), "{bin}: {script:.200}");
+        for s in subcommands {
+            assert!(script.contains(s), "{bin}: completions lack {s}");
+        }
+        let path = d.join(format!("{bin}.bash"));
+        std::fs::write(&path, &script).unwrap();
+        let syntax = std::process::Command::new("bash").arg("-n").arg(&path).output().unwrap();
+        assert!(syntax.status.success(), "{bin}: {}", String::from_utf8_lossy(&syntax.stderr));
+        for shell in ["zsh", "fish"] {
+            let o = run(bin, &["completions", shell]);
+            assert!(o.status.success() && o.stdout.len() > 200, "{bin} {shell}");
+        }
+        let o = run(bin, &["man"]);
+        assert!(o.status.success(), "{bin}: {}", stderr(&o));
+        let page = String::from_utf8_lossy(&o.stdout);
+        assert!(
+            page.starts_with(".ie") && page.contains(&format!(".TH {bin} 1")),
+            "{bin}: {page:.200}"
+        );
+        for s in subcommands {
+            // roff writes a hyphen as \-.
+            assert!(page.contains(&s.replace('-', "\\-")), "{bin}: the man page lacks {s}");
+        }
+        let o = run(bin, &["completions", "tcsh"]);
+        assert_eq!(o.status.code(), Some(2), "{bin}: an unknown shell is a usage error");
+        assert!(stderr(&o).contains("tcsh") && stderr(&o).lines().count() == 1, "{}", stderr(&o));
+    }
+}

@@ -49,6 +49,8 @@ enum Cmd {
     /// The delay-dependent route's frontier: largest certified h per placement, rate bound
     /// and boost, the assist obtained and the delay the loop really tolerates.
     Frontier(FrontierArgs),
+    #[command(flatten)]
+    Doc(rig_cli::DocCmd),
 }
 
 #[derive(Args)]
@@ -239,7 +241,7 @@ struct PaperSimArgs {
 }
 
 fn main() -> ExitCode {
-    match dispatch(plant_proc::cli::parse_flags::<Cli>("ctrl-proc").cmd) {
+    match dispatch(rig_cli::parse_flags::<Cli>("ctrl-proc").cmd) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => e.report("ctrl-proc"),
     }
@@ -256,6 +258,7 @@ fn dispatch(cmd: Cmd) -> Result<(), RigError> {
         shm_schema::os::end_quietly_on_closed_stdout();
     }
     match cmd {
+        Cmd::Doc(d) => d.print::<Cli>(),
         Cmd::Synth(a) => synth(a),
         Cmd::Check(a) => check(a),
         Cmd::Simulate(a) => simulate(a),

@@ -203,6 +203,8 @@ enum Cmd {
         #[arg(long)]
         cpu: Option<usize>,
     },
+    #[command(flatten)]
+    Doc(rig_cli::DocCmd),
 }
 
 fn us(ns: u64) -> f64 {
@@ -212,14 +214,17 @@ fn us(ns: u64) -> f64 {
 /// Each subcommand: Ok(exit code) when it ran (1 for a failed run or check), Err for an
 /// error before or while running (its own exit code).
 fn main() -> ExitCode {
-    let cli: Cli = plant_proc::cli::parse_flags("monitor");
-    if matches!(cli.cmd, Cmd::Compare { .. } | Cmd::Check { .. } | Cmd::List | Cmd::Pingpong { .. })
-    {
+    let cli: Cli = rig_cli::parse_flags("monitor");
+    if matches!(
+        cli.cmd,
+        Cmd::Compare { .. } | Cmd::Check { .. } | Cmd::List | Cmd::Pingpong { .. } | Cmd::Doc(_)
+    ) {
         shm_schema::os::end_quietly_on_closed_stdout();
     }
     let rust_log = std::env::var("RUST_LOG").ok();
     monitor::log::init(monitor::log::level(cli.verbose, cli.quiet, rust_log.as_deref()));
     let done = match cli.cmd {
+        Cmd::Doc(d) => d.print::<Cli>().map(|_| ExitCode::SUCCESS),
         Cmd::Run { scenario, out, checks, force, allow_any_swap, mut set, duration, live } => {
             set.extend(duration.map(|d| format!("duration={d:?}")));
             let flags = monitor::run::RunFlags { checks, force, allow_any_swap, set, live };

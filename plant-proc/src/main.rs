@@ -47,6 +47,8 @@ enum Cmd {
         /// The configuration file, or `-`.
         file: PathBuf,
     },
+    #[command(flatten)]
+    Doc(rig_cli::DocCmd),
 }
 
 #[derive(Args)]
@@ -73,7 +75,7 @@ struct RunArgs {
 }
 
 fn main() -> ExitCode {
-    let cli: Cli = plant_proc::cli::parse_flags("plant-proc");
+    let cli: Cli = rig_cli::parse_flags("plant-proc");
     match run(cli.cmd) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => e.report("plant-proc"),
@@ -121,6 +123,7 @@ fn run(cmd: Cmd) -> Result<(), RigError> {
         }
         Cmd::Run(a) => run_process(a.cfg),
         Cmd::RunConfig { file } => run_process(read_config(&file)?),
+        Cmd::Doc(d) => d.print::<Cli>(),
     }
 }
 

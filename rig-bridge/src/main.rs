@@ -30,6 +30,8 @@ enum Cmd {
     Ping(PingArgs),
     /// Answers `ping`.
     Pong(PongArgs),
+    #[command(flatten)]
+    Doc(rig_cli::DocCmd),
 }
 
 #[derive(Args)]
@@ -84,7 +86,7 @@ fn seconds(s: &str) -> Result<f64, String> {
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli: Cli = rig_cli::parse_flags("rig-bridge");
     match run(cli.cmd) {
         Ok(code) => ExitCode::from(code),
         Err(e) => e.report("rig-bridge"),
@@ -94,6 +96,10 @@ fn main() -> ExitCode {
 fn run(cmd: Cmd) -> Result<u8, RigError> {
     const CONNECT: Duration = Duration::from_secs(10);
     match cmd {
+        Cmd::Doc(d) => {
+            shm_schema::os::end_quietly_on_closed_stdout();
+            d.print::<Cli>().map(|_| 0)
+        }
         Cmd::Local(a) => {
             shm_schema::services::check_instance(&a.instance)
                 .map_err(|e| RigError::usage(e.to_string()))?;
