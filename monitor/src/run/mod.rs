@@ -603,6 +603,20 @@ fn write_verdicts(
     })
 }
 
+/// For a missing program that is one of the rig's own binaries (`rig-bridge` for a controller
+/// on another host, say): how to build it.
+fn build_hint(program: &str, bin: &Path) -> String {
+    let p = Path::new(program);
+    let ours = p.parent() == Some(bin) && !p.exists();
+    match p.file_name().and_then(|n| n.to_str()) {
+        Some(name) if ours => {
+            let release = if bin.ends_with("release") { " --release" } else { "" };
+            format!(" (build it: cargo build{release} -p {name})")
+        }
+        _ => String::new(),
+    }
+}
+
 /// The plant's run configuration and the controller's command line, each checked: the
 /// configuration is built here as the plant will build it, so that whatever it refuses is
 /// a usage error before anything starts.
@@ -614,8 +628,9 @@ fn command_lines(
 ) -> Result<(RunConfig, Vec<String>), RigError> {
     let ctrl_cmd = sc.controller_command(bin, scenario_dir);
     let runnable = |field: &str, cmd: &[String]| match cmd.first() {
-        Some(p) => crate::scenario::executable(p)
-            .map_err(|why| RigError::usage(format!("{}: field '{field}': {why}", sc.origin))),
+        Some(p) => crate::scenario::executable(p).map_err(|why| {
+            RigError::usage(format!("{}: field '{field}': {why}{}", sc.origin, build_hint(p, bin)))
+        }),
         None => Ok(()),
     };
     runnable("controller.command", &ctrl_cmd)?;
@@ -973,6 +988,24 @@ fn progress_bar(show: bool, n: usize) -> indicatif::ProgressBar {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A missing program of the rig's own folder comes with the command that builds it; any
+    /// other missing program with nothing more.
+    #[test]
+    fn a_missing_rig_binary_is_named_with_its_build_command() {
+        let bin = Path::new("/nonexistent/target/release");
+        assert_eq!(
+            build_hint("/nonexistent/target/release/rig-bridge", bin),
+            " (build it: cargo build --release -p rig-bridge)"
+        );
+        let debug = Path::new("/nonexistent/target/debug");
+        assert_eq!(
+            build_hint("/nonexistent/target/debug/ctrl-proc", debug),
+            " (build it: cargo build -p ctrl-proc)"
+        );
+        assert_eq!(build_hint("/nonexistent/elsewhere/ctrl", bin), "");
+        assert_eq!(build_hint("python3", bin), "");
+    }
     use crate::checks::CheckResult;
     use shm_schema::columns::sample_header as samples_header;
 
