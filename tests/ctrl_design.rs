@@ -36,6 +36,13 @@ fn synth_writes_a_complete_certificate_whose_gains_follow_from_y_and_x() {
     let d = scratch("ctrl_synth");
     let (o, path) = synth(&d, "realistic", "io");
     assert!(o.status.success(), "{}", stderr(&o));
+    // What it prints says whether the result can be trusted, and what its figure is.
+    let said = stderr(&o);
+    assert!(said.contains("every inequality holds when recomputed"), "{said}");
+    assert!(
+        said.contains("not a current a run draws; the law clamps its command to ±80 A"),
+        "{said}"
+    );
     let v: Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
     for key in
         ["A1", "A2", "B1", "A1_scaled", "A2_scaled", "B1_scaled", "X", "Q", "Y", "F", "scaling"]
@@ -437,6 +444,13 @@ fn a_delay_dependent_certificate_is_checked_from_its_matrices() {
     let o = run("ctrl-proc", &["check", "--cert", shipped.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(String::from_utf8_lossy(&o.stdout).contains("[0, 2.000 ms] (any rate)"));
+    // The boost as it was asked for (synth --boost 3), and the gain it is.
+    let said = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        said.contains("ratio 3.000 (assist torque at the pinion")
+            && said.contains("k_b = 3.636 A per N·m"),
+        "{said}"
+    );
     let loaded = eps_design::cert::Certificate::load(&shipped).unwrap();
     assert_eq!((loaded.max_delay(), loaded.eps), (Some(2e-3), None));
     assert!(loaded.law_boost() > 3.6, "k_b = 3 / (G_g K_a) = 3.64 A/(N·m)");

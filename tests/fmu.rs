@@ -221,3 +221,91 @@ fn fmu_child_refuses_bad_mappings() {
         assert!(e.starts_with(&fmu.display().to_string()) && e.contains(&needle), "{e}");
     }
 }
+
+/// `plant-proc fmu-info` and `fmu-simulate` on the FMI 3.0 DC motor: the info names its real
+/// inputs, outputs and parameters with their start values; the simulation, driven by a CSV of
+/// the test's input sequence, writes FMPy's outputs to the last digit, row for row; a wrong
+/// output name is a one-line exit 2 naming the file. (plant-proc is its own process: it gets
+/// libpython preloaded directly.)
+#[test]
+fn plant_proc_describes_and_simulates_an_fmu_as_fmpy_does() {
+    let python = venv_python();
+    let d = scratch("fmu_plant_proc");
+    let fmu = dc_motor(&d, &python, 1);
+    let plant_proc = |args: &[&str]| {
+        Command::new(common::bin("plant-proc"))
+            .args(args)
+            .env("LD_PRELOAD", libpython(&python))
+            .output()
+            .unwrap()
+    };
+    let o = plant_proc(&["fmu-info", fmu.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let info: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(info["fmi_version"].as_str().unwrap().starts_with("3."), "{info}");
+    assert_eq!(info["inputs"][0]["name"], "V", "{info}");
+    let outs: Vec<&str> =
+        info["outputs"].as_array().unwrap().iter().map(|o| o["name"].as_str().unwrap()).collect();
+    assert_eq!(outs, ["i", "omega", "theta"]);
+    let k = info["parameters"].as_array().unwrap().iter().find(|p| p["name"] == "k").unwrap();
+    assert_eq!(k["start"], 0.5, "{info}");
+
+    let input = d.join("V.csv");
+    let rows: String =
+        (0..PERIODS).map(|k| format!("{},{}\n", k as f64 * DT, input_at(k, DT))).collect();
+    std::fs::write(&input, format!("t,V\n{rows}")).unwrap();
+    let reference = Command::new(&python)
+        .arg(root().join("tests/fmu/fmpy_reference.py"))
+        .args([fmu.to_str().unwrap(), &DT.to_string(), &PERIODS.to_string()])
+        .args(["V", "i,omega,theta", "k=0.4"])
+        .output()
+        .unwrap();
+    assert!(reference.status.success(), "{}", String::from_utf8_lossy(&reference.stderr));
+    let out = d.join("motor.csv");
+    let duration = (PERIODS as f64 * DT).to_string();
+    let u = format!("V=csv:{}", input.display());
+    let o = plant_proc(&[
+        "fmu-simulate",
+        fmu.to_str().unwrap(),
+        "--u",
+        &u,
+        "--set",
+        "k=0.4",
+        "--duration",
+        &duration,
+        "--dt",
+        &DT.to_string(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let csv = std::fs::read_to_string(&out).unwrap();
+    let mut lines = csv.lines();
+    assert_eq!(lines.next(), Some("t,i,omega,theta,V"));
+    let fmpy: Vec<&str> = std::str::from_utf8(&reference.stdout).unwrap().lines().collect();
+    let ours: Vec<&str> = lines.collect();
+    assert_eq!(ours.len(), fmpy.len());
+    for (k, (a, b)) in ours.iter().zip(&fmpy).enumerate() {
+        let a: Vec<f64> = a.split(',').map(|v| v.parse().unwrap()).collect();
+        let b: Vec<f64> = b.split(',').map(|v| v.parse().unwrap()).collect();
+        assert_eq!(a[1..4], b[..], "period {k}");
+    }
+    let o = plant_proc(&[
+        "fmu-simulate",
+        fmu.to_str().unwrap(),
+        "--output",
+        "torque",
+        "--duration",
+        "0.1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(
+        e.contains(fmu.to_str().unwrap())
+            && e.contains("'torque' is not a variable")
+            && e.lines().count() == 1,
+        "{e}"
+    );
+}

@@ -306,8 +306,10 @@ fn synth(a: SynthArgs) -> Result<(), RigError> {
         }
     };
     eprintln!(
-        "ctrl-proc: clarabel {} after {} iterations in {:.3} s",
-        cert.solver.status, cert.solver.iterations, cert.solver.solve_time_s
+        "ctrl-proc: clarabel: {} after {} iterations in {:.3} s",
+        solver_status_words(&cert.solver.status),
+        cert.solver.iterations,
+        cert.solver.solve_time_s
     );
     if !cert.success {
         let why = cert
@@ -324,13 +326,41 @@ fn synth(a: SynthArgs) -> Result<(), RigError> {
         )));
     }
     write_json(&a.out, &cert)?;
+    let worst = cert
+        .lmis
+        .iter()
+        .map(|l| l.min_eig.abs().min(l.max_eig.abs()))
+        .fold(f64::INFINITY, f64::min);
     eprintln!(
-        "ctrl-proc: certificate written to {} (worst-case {} {:.1} A)",
+        "ctrl-proc: every inequality holds when recomputed from the recorded matrices ({} of \
+         them; the nearest to failing is {worst:.1e} from zero)",
+        cert.lmis.len()
+    );
+    let what = if cert.law_boost() != 0.0 {
+        "the feedback's correction of the boost"
+    } else {
+        "the law's departure from the reference assist"
+    };
+    let limit = imax.map_or(String::new(), |i| format!("; the law clamps its command to ±{i} A"));
+    eprintln!(
+        "ctrl-proc: certificate written to {}; the design minimised {what} over the design \
+         ellipsoid, bounded by {:.1} A (its worst case there, not a current a run draws{limit})",
         a.out.display(),
-        if cert.law_boost() != 0.0 { "correction of the boost" } else { "deviation" },
         cert.objective_a
     );
     Ok(())
+}
+
+/// A clarabel status in words: AlmostSolved is a solution within the solver's relaxed
+/// tolerances, which the certificate's own re-check then decides on.
+fn solver_status_words(status: &str) -> String {
+    match status {
+        "Solved" => "Solved (within its tolerances)".into(),
+        "AlmostSolved" => {
+            "AlmostSolved (within its relaxed tolerances; the re-check decides)".into()
+        }
+        s => s.to_string(),
+    }
 }
 
 /// The delay-dependent route's certificate for the flags: --h and --boost required, the rate
@@ -418,10 +448,11 @@ fn check(a: CheckArgs) -> Result<(), RigError> {
         println!(
             "{}: inequalities hold: the hands-off loop (T_d = 0) of the two-rule T-S model \
              (frictions on omega_c, docs/controller.md) is locally stable for every loop delay \
-             (path delays plus the hold) in [0, {:.3} ms] ({rate}); boost gain k_b = {:.3} \
-             A/(N·m) in the law",
+             (path delays plus the hold) in [0, {:.3} ms] ({rate}); the law's boost: ratio \
+             {:.3} (assist torque at the pinion per N·m of T_sen), gain k_b = {:.3} A per N·m",
             a.cert.display(),
             h * 1e3,
+            c.kb * p.G_g * p.K_a,
             c.kb
         );
         if c.placement == DesignPlacement::Io {

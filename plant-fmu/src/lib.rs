@@ -285,53 +285,82 @@ enum Import {
     V3(Fmi3Import),
 }
 
+/// The FMU at `file` unpacked: the import, its variables and its FMI version, once it is known
+/// to be a zip with a modelDescription.xml of FMI 2.0 or 3.0, with Co-Simulation and a binary
+/// for this platform.
+fn unpack(file: &Path) -> Result<(Import, Vec<Var>, String), FmuError> {
+    let path = file.to_path_buf();
+    let archive = |why: String| FmuError::Archive { file: path.clone(), why };
+    let unpack = |e: fmi::Error| match e {
+        fmi::Error::Io(e) => archive(e.to_string()),
+        fmi::Error::Zip(e) => archive(e.to_string()),
+        e => FmuError::ModelDescription { file: path.clone(), why: e.to_string() },
+    };
+    let head = fmi::import::peek_descr_path(file).map_err(unpack)?;
+    let version = head.fmi_version.clone();
+    let import = if version.starts_with("2.") {
+        Import::V2(fmi::import::from_path(file).map_err(unpack)?)
+    } else if version.starts_with("3.") {
+        Import::V3(fmi::import::from_path(file).map_err(unpack)?)
+    } else {
+        return Err(FmuError::Version { file: path, found: version });
+    };
+    let (vars, id, lib, dir) = match &import {
+        Import::V2(i) => {
+            let md = i.model_description();
+            let id = md.co_simulation.as_ref().map(|c| c.model_identifier.clone());
+            (vars2(md), id.clone(), id.map(|id| i.shared_lib_path(&id)), i.archive_path())
+        }
+        Import::V3(i) => {
+            let md = i.model_description();
+            let id = md.co_simulation.as_ref().map(|c| c.model_identifier.clone());
+            (vars3(md), id.clone(), id.map(|id| i.shared_lib_path(&id)), i.archive_path())
+        }
+    };
+    if id.is_none() {
+        return Err(FmuError::NoCoSimulation { file: path });
+    }
+    let lib = lib
+        .unwrap_or_else(|| Ok(PathBuf::new()))
+        .map_err(|e| FmuError::Binary { file: path.clone(), why: e.to_string() })?;
+    if !dir.join(&lib).is_file() {
+        return Err(FmuError::Binary {
+            file: path,
+            why: format!("no binary for this platform ({} is not in the archive)", lib.display()),
+        });
+    }
+    Ok((import, vars, version))
+}
+
+/// What an FMU offers the rig: its real inputs, outputs and parameters (with their start
+/// values), read from its modelDescription.xml without instantiating it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Description {
+    pub fmi_version: String,
+    pub inputs: Vec<Signal>,
+    pub outputs: Vec<Signal>,
+    pub parameters: Vec<(Signal, Option<f64>)>,
+}
+
+/// The [`Description`] of the FMU at `file`, with every check of [`FmuPlant::load`] but the
+/// mapping's.
+pub fn describe(file: &Path) -> Result<Description, FmuError> {
+    let (_, vars, fmi_version) = unpack(file)?;
+    let of = |c: &'static str| vars.iter().filter(move |v| v.is_real() && v.causality == c);
+    Ok(Description {
+        fmi_version,
+        inputs: of("input").map(Var::signal).collect(),
+        outputs: of("output").map(Var::signal).collect(),
+        parameters: of("parameter").map(|v| (v.signal(), v.start)).collect(),
+    })
+}
+
 impl FmuPlant {
     /// Loads the FMU at `file`, checks `mapping` against its modelDescription.xml,
     /// instantiates and initialises it at t = 0 for periods of `dt` seconds.
     pub fn load(file: &Path, mapping: &FmuMapping, dt: f64) -> Result<Self, FmuError> {
         let path = file.to_path_buf();
-        let archive = |why: String| FmuError::Archive { file: path.clone(), why };
-        let unpack = |e: fmi::Error| match e {
-            fmi::Error::Io(e) => archive(e.to_string()),
-            fmi::Error::Zip(e) => archive(e.to_string()),
-            e => FmuError::ModelDescription { file: path.clone(), why: e.to_string() },
-        };
-        let head = fmi::import::peek_descr_path(file).map_err(unpack)?;
-        let version = head.fmi_version.clone();
-        let import = if version.starts_with("2.") {
-            Import::V2(fmi::import::from_path(file).map_err(unpack)?)
-        } else if version.starts_with("3.") {
-            Import::V3(fmi::import::from_path(file).map_err(unpack)?)
-        } else {
-            return Err(FmuError::Version { file: path, found: version });
-        };
-        let (vars, id, lib, dir) = match &import {
-            Import::V2(i) => {
-                let md = i.model_description();
-                let id = md.co_simulation.as_ref().map(|c| c.model_identifier.clone());
-                (vars2(md), id.clone(), id.map(|id| i.shared_lib_path(&id)), i.archive_path())
-            }
-            Import::V3(i) => {
-                let md = i.model_description();
-                let id = md.co_simulation.as_ref().map(|c| c.model_identifier.clone());
-                (vars3(md), id.clone(), id.map(|id| i.shared_lib_path(&id)), i.archive_path())
-            }
-        };
-        if id.is_none() {
-            return Err(FmuError::NoCoSimulation { file: path });
-        }
-        let lib = lib
-            .unwrap_or_else(|| Ok(PathBuf::new()))
-            .map_err(|e| FmuError::Binary { file: path.clone(), why: e.to_string() })?;
-        if !dir.join(&lib).is_file() {
-            return Err(FmuError::Binary {
-                file: path,
-                why: format!(
-                    "no binary for this platform ({} is not in the archive)",
-                    lib.display()
-                ),
-            });
-        }
+        let (import, vars, version) = unpack(file)?;
         let find = |name: &str, role: &'static str, want: &[&str]| {
             let v =
                 vars.iter().find(|v| v.name == name).ok_or_else(|| FmuError::UnknownVariable {

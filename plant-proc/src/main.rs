@@ -39,6 +39,15 @@ enum Cmd {
     },
     /// Simulate the plant open loop and write one CSV row per control period.
     Simulate(SimArgs),
+    /// Print an FMU's real inputs, outputs and parameters (start values) as JSON
+    /// (docs/plants.md).
+    FmuInfo {
+        /// The FMU file (FMI 2.0 or 3.0 Co-Simulation).
+        fmu: PathBuf,
+    },
+    /// Simulate an FMU through the plant interface, offline: one CSV row per period, `t`, the
+    /// outputs at t, the inputs applied from t (docs/plants.md).
+    FmuSimulate(FmuArgs),
     /// Run as the plant process of a rig (iceoryx2), real time or lockstep.
     Run(Box<RunArgs>),
     /// Run as the plant process of a rig from a run configuration (JSON: what `run
@@ -58,6 +67,31 @@ struct SimArgs {
     /// Motor current: ZERO | a constant in A | csv:FILE (sample-and-hold).
     #[arg(long, default_value = "ZERO", allow_hyphen_values = true)]
     u: String,
+    /// Output CSV file.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+#[derive(Args)]
+struct FmuArgs {
+    /// The FMU file (FMI 2.0 or 3.0 Co-Simulation).
+    fmu: PathBuf,
+    /// An input and what drives it, NAME=SPEC: ZERO, a constant, or csv:FILE (t, value;
+    /// sample-and-hold); repeatable. Only the inputs named here are set.
+    #[arg(long = "u", value_name = "NAME=SPEC", allow_hyphen_values = true)]
+    u: Vec<String>,
+    /// An output to record (default: every real output, in the FMU's order); repeatable.
+    #[arg(long = "output", value_name = "NAME")]
+    outputs: Vec<String>,
+    /// Start value of a parameter (or input) by name, NAME=VALUE; repeatable.
+    #[arg(long = "set", value_name = "NAME=VALUE")]
+    set: Vec<String>,
+    /// Simulated time (s).
+    #[arg(long, allow_negative_numbers = true)]
+    duration: f64,
+    /// Communication step, one per control period (s).
+    #[arg(long, default_value_t = 1e-3, allow_negative_numbers = true)]
+    dt: f64,
     /// Output CSV file.
     #[arg(long)]
     out: PathBuf,
@@ -116,6 +150,8 @@ fn run(cmd: Cmd) -> Result<(), RigError> {
             }))
         }
         Cmd::Simulate(a) => simulate(a),
+        Cmd::FmuInfo { fmu } => fmu_info(&fmu),
+        Cmd::FmuSimulate(a) => fmu_simulate(a),
         Cmd::Run(a) if a.dry_run => {
             a.cfg.build()?;
             writeln!(std::io::stdout().lock(), "{}", a.cfg.to_json())
@@ -171,6 +207,109 @@ fn simulate(a: SimArgs) -> Result<(), RigError> {
         )));
     }
     Ok(())
+}
+
+fn fmu_info(file: &Path) -> Result<(), RigError> {
+    let d = plant_fmu::describe(file).map_err(|e| RigError::usage(e.to_string()))?;
+    let signals = |s: &[plant_model::system::Signal]| {
+        s.iter().map(|s| serde_json::json!({"name": s.name, "doc": s.doc})).collect::<Vec<_>>()
+    };
+    let params: Vec<_> = d
+        .parameters
+        .iter()
+        .map(|(s, v)| serde_json::json!({"name": s.name, "doc": s.doc, "start": v}))
+        .collect();
+    print_json(&serde_json::json!({
+        "fmu": file.display().to_string(),
+        "fmi_version": d.fmi_version,
+        "inputs": signals(&d.inputs),
+        "outputs": signals(&d.outputs),
+        "parameters": params,
+    }))
+}
+
+/// `NAME=VALUE` of `--flag`, VALUE as `parse` reads it.
+fn named<T>(
+    flag: &str,
+    text: &str,
+    parse: impl Fn(&str) -> Result<T, String>,
+) -> Result<(String, T), RigError> {
+    let (name, value) = text
+        .split_once('=')
+        .filter(|(n, _)| !n.is_empty())
+        .ok_or_else(|| RigError::usage(format!("--{flag} '{text}': expected NAME=VALUE")))?;
+    let v = parse(value).map_err(|why| RigError::usage(format!("--{flag} '{text}': {why}")))?;
+    Ok((name.to_string(), v))
+}
+
+fn fmu_simulate(a: FmuArgs) -> Result<(), RigError> {
+    if !(a.dt.is_finite() && a.dt > 0.0) {
+        return Err(RigError::usage(format!(
+            "--dt must be a positive number of seconds, got {}",
+            a.dt
+        )));
+    }
+    let n = offline::periods(a.duration, a.dt)?;
+    let drive: Vec<(String, CommandInput)> =
+        a.u.iter()
+            .map(|u| named("u", u, |v| CommandInput::parse(v).map_err(|e| e.msg)))
+            .collect::<Result<_, _>>()?;
+    let set: Vec<(String, f64)> = a
+        .set
+        .iter()
+        .map(|s| {
+            named("set", s, |v| {
+                v.parse::<f64>().ok().filter(|x| x.is_finite()).ok_or("not a finite number".into())
+            })
+        })
+        .collect::<Result<_, _>>()?;
+    let outputs = if a.outputs.is_empty() {
+        let d = plant_fmu::describe(&a.fmu).map_err(|e| RigError::usage(e.to_string()))?;
+        d.outputs.into_iter().map(|s| s.name).collect()
+    } else {
+        a.outputs.clone()
+    };
+    let mapping = plant_fmu::FmuMapping {
+        inputs: drive.iter().map(|(n, _)| n.clone()).collect(),
+        outputs,
+        set,
+    };
+    let mut plant = plant_fmu::FmuPlant::load(&a.fmu, &mapping, a.dt)
+        .map_err(|e| RigError::usage(e.to_string()))?;
+    let file = std::fs::File::create(&a.out)
+        .map_err(|e| RigError::usage(format!("--out {}: {e}", a.out.display())))?;
+    let mut w = BufWriter::new(file);
+    let io_err = |e: std::io::Error| RigError::run(format!("{}: {e}", a.out.display()));
+    let head: Vec<&str> = std::iter::once("t")
+        .chain(mapping.outputs.iter().map(String::as_str))
+        .chain(mapping.inputs.iter().map(String::as_str))
+        .collect();
+    writeln!(w, "{}", head.join(",")).map_err(io_err)?;
+    let mut res = Ok(());
+    let stepped = plant_model::system::run(
+        &mut plant,
+        n,
+        |t, _, u| {
+            for (ui, (_, spec)) in u.iter_mut().zip(&drive) {
+                *ui = spec.at(t);
+            }
+        },
+        |t, y, u| {
+            if res.is_ok() {
+                let row: Vec<String> = std::iter::once(t)
+                    .chain(y.iter().copied())
+                    .chain(u.iter().copied())
+                    .map(|v| v.to_string())
+                    .collect();
+                res = writeln!(w, "{}", row.join(","));
+            }
+        },
+    );
+    res.map_err(io_err)?;
+    w.flush().map_err(io_err)?;
+    stepped.map_err(|e| {
+        RigError::run(format!("{}: {e}; rows written to {}", a.fmu.display(), a.out.display()))
+    })
 }
 
 /// A run configuration from `file` (`-`: standard input).
