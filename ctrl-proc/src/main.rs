@@ -326,6 +326,13 @@ fn synth(a: SynthArgs) -> Result<(), RigError> {
         )));
     }
     write_json(&a.out, &cert)?;
+    report_certificate(&cert, &a.out, imax);
+    Ok(())
+}
+
+/// What a written certificate holds, in words a reader can judge: the re-check, and what the
+/// objective's figure is and is not.
+fn report_certificate(cert: &Certificate, out: &std::path::Path, imax: Option<f64>) {
     let worst = cert
         .lmis
         .iter()
@@ -345,10 +352,9 @@ fn synth(a: SynthArgs) -> Result<(), RigError> {
     eprintln!(
         "ctrl-proc: certificate written to {}; the design minimised {what} over the design \
          ellipsoid, bounded by {:.1} A (its worst case there, not a current a run draws{limit})",
-        a.out.display(),
+        out.display(),
         cert.objective_a
     );
-    Ok(())
 }
 
 /// A clarabel status in words: AlmostSolved is a solution within the solver's relaxed

@@ -332,6 +332,74 @@ fn unpack(file: &Path) -> Result<(Import, Vec<Var>, String), FmuError> {
     Ok((import, vars, version))
 }
 
+/// A mapping resolved against an FMU's variables: the plant's signals and the value
+/// references behind them.
+struct Mapped {
+    inputs: Vec<Signal>,
+    outputs: Vec<Signal>,
+    in_vr: Vec<u32>,
+    out_vr: Vec<u32>,
+    set: Vec<(u32, f64)>,
+    params: Vec<(Signal, f64)>,
+}
+
+/// Each mapped name found among `vars` with a causality its role allows and a real type, or
+/// the error naming `path`, the name and what the FMU has instead.
+fn map(vars: &[Var], mapping: &FmuMapping, path: &Path) -> Result<Mapped, FmuError> {
+    let find = |name: &str, role: &'static str, want: &[&str]| {
+        let v = vars.iter().find(|v| v.name == name).ok_or_else(|| FmuError::UnknownVariable {
+            file: path.to_path_buf(),
+            name: name.into(),
+            role,
+            known: vars
+                .iter()
+                .filter(|v| v.is_real() && want.contains(&v.causality.as_str()))
+                .map(|v| v.name.clone())
+                .collect(),
+        })?;
+        if !v.is_real() || !want.contains(&v.causality.as_str()) {
+            return Err(FmuError::WrongVariable {
+                file: path.to_path_buf(),
+                name: name.into(),
+                role,
+                found: format!("a {} of causality {}", v.ty, v.causality),
+            });
+        }
+        Ok(v)
+    };
+    let mut m = Mapped {
+        inputs: Vec::new(),
+        outputs: Vec::new(),
+        in_vr: Vec::new(),
+        out_vr: Vec::new(),
+        set: Vec::new(),
+        params: Vec::new(),
+    };
+    for n in &mapping.inputs {
+        let v = find(n, "input", &["input"])?;
+        m.inputs.push(v.signal());
+        m.in_vr.push(v.vr);
+    }
+    for n in &mapping.outputs {
+        let v = find(n, "output", &["output"])?;
+        m.outputs.push(v.signal());
+        m.out_vr.push(v.vr);
+    }
+    for (n, value) in &mapping.set {
+        let v = find(n, "parameter", &["parameter", "input"])?;
+        m.set.push((v.vr, *value));
+    }
+    m.params = vars
+        .iter()
+        .filter(|v| v.is_real() && v.causality == "parameter")
+        .filter_map(|v| {
+            let given = mapping.set.iter().find(|(n, _)| *n == v.name).map(|(_, x)| *x);
+            given.or(v.start).map(|x| (v.signal(), x))
+        })
+        .collect();
+    Ok(m)
+}
+
 /// What an FMU offers the rig: its real inputs, outputs and parameters (with their start
 /// values), read from its modelDescription.xml without instantiating it.
 #[derive(Debug, Clone, PartialEq)]
@@ -361,53 +429,7 @@ impl FmuPlant {
     pub fn load(file: &Path, mapping: &FmuMapping, dt: f64) -> Result<Self, FmuError> {
         let path = file.to_path_buf();
         let (import, vars, version) = unpack(file)?;
-        let find = |name: &str, role: &'static str, want: &[&str]| {
-            let v =
-                vars.iter().find(|v| v.name == name).ok_or_else(|| FmuError::UnknownVariable {
-                    file: path.clone(),
-                    name: name.into(),
-                    role,
-                    known: vars
-                        .iter()
-                        .filter(|v| v.is_real() && want.contains(&v.causality.as_str()))
-                        .map(|v| v.name.clone())
-                        .collect(),
-                })?;
-            if !v.is_real() || !want.contains(&v.causality.as_str()) {
-                return Err(FmuError::WrongVariable {
-                    file: path.clone(),
-                    name: name.into(),
-                    role,
-                    found: format!("a {} of causality {}", v.ty, v.causality),
-                });
-            }
-            Ok(v)
-        };
-        let (mut inputs, mut in_vr) = (Vec::new(), Vec::new());
-        for n in &mapping.inputs {
-            let v = find(n, "input", &["input"])?;
-            inputs.push(v.signal());
-            in_vr.push(v.vr);
-        }
-        let (mut outputs, mut out_vr) = (Vec::new(), Vec::new());
-        for n in &mapping.outputs {
-            let v = find(n, "output", &["output"])?;
-            outputs.push(v.signal());
-            out_vr.push(v.vr);
-        }
-        let mut set = Vec::new();
-        for (n, value) in &mapping.set {
-            let v = find(n, "parameter", &["parameter", "input"])?;
-            set.push((v.vr, *value));
-        }
-        let params = vars
-            .iter()
-            .filter(|v| v.is_real() && v.causality == "parameter")
-            .filter_map(|v| {
-                let given = mapping.set.iter().find(|(n, _)| *n == v.name).map(|(_, x)| *x);
-                given.or(v.start).map(|x| (v.signal(), x))
-            })
-            .collect();
+        let Mapped { inputs, outputs, in_vr, out_vr, set, params } = map(&vars, mapping, &path)?;
         let not_instantiated = |e: fmi::Error| FmuError::Binary {
             file: path.clone(),
             why: format!("the FMU does not instantiate: {e}"),

@@ -142,17 +142,14 @@ fn a_killed_monitor_leaves_a_readable_recording() {
     assert!(!out.join("summary.json").exists(), "no verdict for a run that did not finish");
 }
 
-/// `monitor run --live`: a Foxglove WebSocket client connects during a real-time run, finds
-/// the channels advertised with their schemas, subscribes, and receives samples it decodes,
-/// stamped in simulated time (1 ms apart per period); the run completes as usual.
-#[test]
-fn a_websocket_client_watches_a_running_rig() {
+/// `monitor run --live 127.0.0.1:0` of `sc` into `out`: the monitor, the address its live view
+/// printed, and the rest of its stderr, drained in the background (a full pipe would stall the
+/// monitor).
+fn live_monitor(
+    sc: &Path,
+    out: &Path,
+) -> (std::process::Child, String, std::thread::JoinHandle<String>) {
     use std::io::BufRead as _;
-    use tungstenite::client::IntoClientRequest as _;
-    use tungstenite::Message;
-    let d = scratch("rig_live_view");
-    let sc = scenario(&d, "live", "realtime", 8.0, "sine:2:2", &pdc_controller());
-    let out = d.join("run");
     let mut m = std::process::Command::new(bin("monitor"))
         .args(["run", "--scenario", sc.to_str().unwrap(), "--out", out.to_str().unwrap()])
         .args(["--live", "127.0.0.1:0"])
@@ -169,8 +166,21 @@ fn a_websocket_client_watches_a_running_rig() {
             break rest.split_whitespace().next().unwrap().to_string();
         }
     };
-    // The rest of stderr drains in the background (a full pipe would stall the monitor).
     let rest = std::thread::spawn(move || std::io::read_to_string(err).unwrap_or_default());
+    (m, addr, rest)
+}
+
+/// `monitor run --live`: a Foxglove WebSocket client connects during a real-time run, finds
+/// the channels advertised with their schemas, subscribes, and receives samples it decodes,
+/// stamped in simulated time (1 ms apart per period); the run completes as usual.
+#[test]
+fn a_websocket_client_watches_a_running_rig() {
+    use tungstenite::client::IntoClientRequest as _;
+    use tungstenite::Message;
+    let d = scratch("rig_live_view");
+    let sc = scenario(&d, "live", "realtime", 8.0, "sine:2:2", &pdc_controller());
+    let out = d.join("run");
+    let (mut m, addr, rest) = live_monitor(&sc, &out);
 
     let mut req = format!("ws://{addr}").into_client_request().unwrap();
     req.headers_mut().insert("Sec-WebSocket-Protocol", "foxglove.sdk.v1".parse().unwrap());
@@ -228,7 +238,6 @@ fn a_websocket_client_watches_a_running_rig() {
 /// completes as usual.
 #[test]
 fn a_third_party_foxglove_client_with_the_older_subprotocol_watches_a_running_rig() {
-    use std::io::BufRead as _;
     let node_modules = root().join("target/node/node_modules");
     assert!(
         node_modules.join("@foxglove/ws-protocol").exists(),
@@ -238,23 +247,7 @@ fn a_third_party_foxglove_client_with_the_older_subprotocol_watches_a_running_ri
     let d = scratch("rig_live_view_ws_protocol");
     let sc = scenario(&d, "live_ws", "realtime", 6.0, "sine:2:2", &pdc_controller());
     let out = d.join("run");
-    let mut m = std::process::Command::new(bin("monitor"))
-        .args(["run", "--scenario", sc.to_str().unwrap(), "--out", out.to_str().unwrap()])
-        .args(["--live", "127.0.0.1:0"])
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    let mut err = std::io::BufReader::new(m.stderr.take().unwrap());
-    let mut line = String::new();
-    let addr = loop {
-        line.clear();
-        assert!(err.read_line(&mut line).unwrap() > 0, "the monitor ended before serving");
-        if let Some(rest) = line.split("live on ws://").nth(1) {
-            break rest.split_whitespace().next().unwrap().to_string();
-        }
-    };
-    let rest = std::thread::spawn(move || std::io::read_to_string(err).unwrap_or_default());
+    let (mut m, addr, rest) = live_monitor(&sc, &out);
     let o = std::process::Command::new("node")
         .arg(root().join("tests/live/ws_protocol_client.js"))
         .args([&addr, "300"])
