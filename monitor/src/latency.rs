@@ -64,19 +64,41 @@ pub fn side_by_side(a: &Histograms, b: &Histograms) -> Vec<Side> {
         .collect()
 }
 
-/// Both runs' round trip and its two hops on one log-log plot.
-pub fn plot(path: &Path, a: &Histograms, b: &Histograms) -> Result<(), RigError> {
-    let figures = ["round_trip_ns", "measurement_hop_ns", "command_hop_ns"];
-    let mut curves: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
-    for (run, h) in [("A", a), ("B", b)] {
-        for f in figures {
-            let pts = h.get(f).map(|v| Figure::from_recorded(v).log_curve()).unwrap_or_default();
-            curves.push((format!("{run}: {}", f.trim_end_matches("_ns")), pts));
+/// The names two run folders go by on a plot: their own, or with their parents' when those
+/// are the same (`a/run` and `b/run`).
+pub fn run_names(a: &Path, b: &Path) -> (String, String) {
+    let last = |p: &Path, n: usize| {
+        let parts: Vec<_> = p.components().rev().take(n).collect();
+        parts.iter().rev().map(|c| c.as_os_str().to_string_lossy()).collect::<Vec<_>>().join("/")
+    };
+    for n in 1..4 {
+        let (x, y) = (last(a, n), last(b, n));
+        if x != y {
+            return (x, y);
         }
     }
-    let named: Vec<(&str, Vec<(f64, f64)>)> =
-        curves.iter().map(|(n, c)| (n.as_str(), c.clone())).collect();
-    rig_analysis::plot::histograms(path, "latency histograms: run A against run B", &named)
+    ("A".into(), "B".into())
+}
+
+/// Both runs' round trip and its two hops on one log-log plot: a colour per figure, run A
+/// solid and run B dashed, each named by its folder (`names`).
+pub fn plot(
+    path: &Path,
+    a: &Histograms,
+    b: &Histograms,
+    names: (&str, &str),
+) -> Result<(), RigError> {
+    let figures = ["round_trip_ns", "measurement_hop_ns", "command_hop_ns"];
+    let mut curves = Vec::new();
+    for (run, h, dashed) in [(names.0, a, false), (names.1, b, true)] {
+        for (k, f) in figures.iter().enumerate() {
+            let Some(v) = h.get(*f) else { continue };
+            let name = format!("{}: {run}", f.trim_end_matches("_ns"));
+            curves.push(Figure::from_recorded(v).hist_curve(&name, k, dashed));
+        }
+    }
+    let title = format!("latency histograms: {} (solid) against {} (dashed)", names.0, names.1);
+    rig_analysis::plot::histograms(path, &title, &curves)
 }
 
 #[cfg(test)]
@@ -97,6 +119,32 @@ mod tests {
         assert_eq!(quantile(&h, 0.999), p.p99_9);
         assert_eq!(quantile(&h, 1.0), p.max);
         assert_eq!(quantile(&[], 0.5), 0);
+    }
+
+    /// Runs are named by their folders, with the parents' names where the folders' are alike.
+    #[test]
+    fn runs_are_named_by_their_folders() {
+        let n = |a: &str, b: &str| run_names(Path::new(a), Path::new(b));
+        assert_eq!(n("out/pdc", "out/pid"), ("pdc".into(), "pid".into()));
+        assert_eq!(n("x/before/run", "x/after/run"), ("before/run".into(), "after/run".into()));
+        assert_eq!(n("same", "same"), ("A".into(), "B".into()));
+    }
+
+    /// A histogram's curve breaks where buckets are empty (no line joins latencies nothing
+    /// had) and carries its tail's marks, which are the figure's own percentiles.
+    #[test]
+    fn a_histogram_curve_breaks_at_empty_buckets_and_marks_its_tail() {
+        let mut f = Figure::default();
+        for k in 0..1000u64 {
+            f.record(2_000 + k % 50);
+        }
+        f.record(900_000);
+        let c = f.hist_curve("round_trip", 0, false);
+        assert_eq!(c.runs.len(), 2, "the 900 µs outlier is a run of its own");
+        assert_eq!(c.runs.iter().flatten().map(|p| p.1).sum::<f64>(), 1001.0);
+        let p = f.percentiles();
+        assert_eq!((c.p99_9_us, c.max_us), (p.p99_9 as f64 / 1e3, p.max as f64 / 1e3));
+        assert!(c.max_us > 800.0 && c.p99_9_us < 3.0, "{} {}", c.p99_9_us, c.max_us);
     }
 
     #[test]

@@ -495,8 +495,9 @@ fn compare_latencies(a: &Path, b: &Path, plot: Option<&Path>) -> Result<(), RigE
         }
     }
     if let Some(p) = plot {
-        monitor::latency::plot(p, &ha, &hb)?;
-        println!("monitor compare: latency histograms of A and B in {}", p.display());
+        let (na, nb) = monitor::latency::run_names(a, b);
+        monitor::latency::plot(p, &ha, &hb, (&na, &nb))?;
+        println!("monitor compare: latency histograms of {na} (A) and {nb} (B) in {}", p.display());
     }
     Ok(())
 }

@@ -63,6 +63,43 @@ impl Figure {
         self.log_buckets(1.2).iter().map(|(v, n)| (*v as f64 / 1000.0, *n as f64)).collect()
     }
 
+    /// The plot's curve of this figure: its log buckets (µs, count) in runs of adjacent
+    /// non-empty ones, with its p99.9 and maximum (µs), in `color`, dashed or not.
+    pub fn hist_curve(
+        &self,
+        name: &str,
+        color: usize,
+        dashed: bool,
+    ) -> rig_analysis::plot::HistCurve {
+        let mut runs: Vec<Vec<(f64, f64)>> = Vec::new();
+        let mut open = false;
+        if !self.0.is_empty() {
+            for v in self.0.iter_log(1, 1.2) {
+                let n = v.count_since_last_iteration();
+                if n == 0 {
+                    open = false;
+                    continue;
+                }
+                if !open {
+                    runs.push(Vec::new());
+                    open = true;
+                }
+                if let Some(r) = runs.last_mut() {
+                    r.push((v.value_iterated_to() as f64 / 1000.0, n as f64));
+                }
+            }
+        }
+        let p = self.percentiles();
+        rig_analysis::plot::HistCurve {
+            name: name.to_string(),
+            runs,
+            p99_9_us: p.p99_9 as f64 / 1000.0,
+            max_us: p.max as f64 / 1000.0,
+            color,
+            dashed,
+        }
+    }
+
     /// (upper edge, count) per bucket, the buckets growing by `ratio` from 1 ns, for a plot
     /// on a log axis; empty buckets left out.
     pub fn log_buckets(&self, ratio: f64) -> Vec<(u64, u64)> {

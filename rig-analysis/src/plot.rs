@@ -138,18 +138,42 @@ pub fn panels_xy(
     root.present().map_err(|e| plot_err(path, e))
 }
 
+/// One latency histogram on the plot: its buckets as runs of adjacent non-empty ones, (µs,
+/// count) each (a gap where buckets are empty, so no line crosses latencies nothing had), the
+/// tail's marks (p99.9 and max, µs), its colour and whether it is drawn dashed (the second
+/// run of a comparison).
+pub struct HistCurve {
+    pub name: String,
+    pub runs: Vec<Vec<(f64, f64)>>,
+    pub p99_9_us: f64,
+    pub max_us: f64,
+    pub color: usize,
+    pub dashed: bool,
+}
+
+const COLORS: [RGBColor; 6] = [
+    RGBColor(200, 30, 30),
+    RGBColor(20, 80, 200),
+    RGBColor(30, 150, 60),
+    RGBColor(220, 140, 0),
+    RGBColor(120, 40, 160),
+    RGBColor(90, 90, 90),
+];
+
+/// The count drawn at latency `x` on `c`: that of the last bucket at or below it.
+fn count_at(c: &HistCurve, x: f64) -> f64 {
+    c.runs.iter().flatten().rev().find(|p| p.0 <= x * (1.0 + 1e-9)).map_or(1.0, |p| p.1)
+}
+
 /// Latency histograms as cyclictest users read them: count on a log axis against the
-/// latency in µs on a log axis, one curve per figure of (µs, count) points.
-pub fn histograms(
-    path: &Path,
-    title: &str,
-    curves: &[(&str, Vec<(f64, f64)>)],
-) -> Result<(), RigError> {
+/// latency in µs on a log axis, one curve per figure, each with its p99.9 (triangle) and its
+/// maximum (cross) marked, so that the tail reads off the plot.
+pub fn histograms(path: &Path, title: &str, curves: &[HistCurve]) -> Result<(), RigError> {
     use plotters::coord::combinators::IntoLogRange;
     ensure_font();
     let root = BitMapBackend::new(path, (900, 520)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| plot_err(path, e))?;
-    let points = || curves.iter().flat_map(|(_, c)| c.iter());
+    let points = || curves.iter().flat_map(|c| c.runs.iter().flatten());
     let x_lo = points().map(|p| p.0).fold(f64::INFINITY, f64::min);
     let x_hi = points().map(|p| p.0).fold(f64::NEG_INFINITY, f64::max);
     let y_hi = points().map(|p| p.1).fold(1.0, f64::max);
@@ -164,21 +188,42 @@ pub fn histograms(
         .map_err(|e| plot_err(path, e))?;
     chart
         .configure_mesh()
-        .x_desc("latency (µs, log scale)")
+        .x_desc("latency (µs, log scale); ▲ p99.9, ✕ max")
         .y_desc("count (log scale)")
         .label_style(("sans-serif", 14))
         .draw()
         .map_err(|e| plot_err(path, e))?;
-    let colors = [
-        RGBColor(200, 30, 30),
-        RGBColor(20, 80, 200),
-        RGBColor(30, 150, 60),
-        RGBColor(220, 140, 0),
-        RGBColor(120, 40, 160),
-        RGBColor(90, 90, 90),
-    ];
-    for (k, (name, c)) in curves.iter().enumerate().filter(|(_, (_, c))| !c.is_empty()) {
-        curve(&mut chart, c.iter().copied(), colors[k % colors.len()], name, path)?;
+    for c in curves.iter().filter(|c| !c.runs.is_empty()) {
+        let color = COLORS[c.color % COLORS.len()];
+        let style = color.stroke_width(2);
+        for (k, run) in c.runs.iter().enumerate() {
+            if let [alone] = run.as_slice() {
+                // A bucket between empty ones: a dot, which a line of one point would not draw.
+                chart
+                    .draw_series([Circle::new(*alone, 3, color.filled())])
+                    .map_err(|e| plot_err(path, e))?;
+            }
+            let drawn = if c.dashed {
+                chart.draw_series(DashedLineSeries::new(run.iter().copied(), 6, 4, style))
+            } else {
+                chart.draw_series(LineSeries::new(run.iter().copied(), style))
+            }
+            .map_err(|e| plot_err(path, e))?;
+            if k == 0 {
+                let dashed = c.dashed;
+                drawn.label(c.name.as_str()).legend(move |(x, y)| {
+                    let to = if dashed { x + 8 } else { x + 18 };
+                    PathElement::new(vec![(x, y), (to, y)], style)
+                });
+            }
+        }
+        let (p, m) = (c.p99_9_us, c.max_us);
+        chart
+            .draw_series([TriangleMarker::new((p, count_at(c, p)), 7, color.filled())])
+            .map_err(|e| plot_err(path, e))?;
+        chart
+            .draw_series([Cross::new((m, count_at(c, m)), 7, color.stroke_width(2))])
+            .map_err(|e| plot_err(path, e))?;
     }
     legend(&mut chart, SeriesLabelPosition::UpperRight, path)?;
     root.present().map_err(|e| plot_err(path, e))

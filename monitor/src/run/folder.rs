@@ -71,8 +71,11 @@ fn latency_histograms(out: &Path, tally: &Tally) -> Result<(), RigError> {
         }
         Ok(())
     })?;
-    let curves: Vec<(&str, Vec<(f64, f64)>)> =
-        figures.iter().map(|(name, f)| (name.trim_end_matches("_ns"), f.log_curve())).collect();
+    let curves: Vec<_> = figures
+        .iter()
+        .enumerate()
+        .map(|(k, (name, f))| f.hist_curve(name.trim_end_matches("_ns"), k, false))
+        .collect();
     histograms(
         &out.join("latency_histograms.png"),
         "latency histograms (every sample of the run)",
