@@ -265,12 +265,8 @@ pub struct FmuPlant {
     inst: Instance,
     /// The FMI version of the FMU's modelDescription.xml.
     version: String,
-    inputs: Vec<Signal>,
-    outputs: Vec<Signal>,
-    in_vr: Vec<u32>,
-    out_vr: Vec<u32>,
-    set: Vec<(u32, f64)>,
-    params: Vec<(Signal, f64)>,
+    /// The mapping, resolved.
+    m: Mapped,
     dt: f64,
     /// Periods stepped.
     k: u64,
@@ -429,7 +425,7 @@ impl FmuPlant {
     pub fn load(file: &Path, mapping: &FmuMapping, dt: f64) -> Result<Self, FmuError> {
         let path = file.to_path_buf();
         let (import, vars, version) = unpack(file)?;
-        let Mapped { inputs, outputs, in_vr, out_vr, set, params } = map(&vars, mapping, &path)?;
+        let m = map(&vars, mapping, &path)?;
         let not_instantiated = |e: fmi::Error| FmuError::Binary {
             file: path.clone(),
             why: format!("the FMU does not instantiate: {e}"),
@@ -449,21 +445,8 @@ impl FmuPlant {
                 }
             }
         };
-        let n_out = outputs.len();
-        let mut plant = Self {
-            file: path,
-            inst,
-            version,
-            inputs,
-            outputs,
-            in_vr,
-            out_vr,
-            set,
-            params,
-            dt,
-            k: 0,
-            y: vec![0.0; n_out],
-        };
+        let y = vec![0.0; m.outputs.len()];
+        let mut plant = Self { file: path, inst, version, m, dt, k: 0, y };
         plant.initialise()?;
         Ok(plant)
     }
@@ -485,7 +468,7 @@ impl FmuPlant {
             call,
             why,
         };
-        self.inst.initialise(&self.set).map_err(call)?;
+        self.inst.initialise(&self.m.set).map_err(call)?;
         self.k = 0;
         self.fetch().map_err(|e| FmuError::Call {
             file: self.file.clone(),
@@ -495,20 +478,20 @@ impl FmuPlant {
     }
 
     fn fetch(&mut self) -> Result<(), StepError> {
-        if self.out_vr.is_empty() {
+        if self.m.out_vr.is_empty() {
             return Ok(());
         }
-        self.inst.get(&self.out_vr, &mut self.y).map_err(|why| StepError { why })
+        self.inst.get(&self.m.out_vr, &mut self.y).map_err(|why| StepError { why })
     }
 }
 
 impl PlantSystem for FmuPlant {
     fn inputs(&self) -> &[Signal] {
-        &self.inputs
+        &self.m.inputs
     }
 
     fn outputs(&self) -> &[Signal] {
-        &self.outputs
+        &self.m.outputs
     }
 
     /// A Co-Simulation FMU keeps its states to itself.
@@ -517,7 +500,7 @@ impl PlantSystem for FmuPlant {
     }
 
     fn parameters(&self) -> Vec<(Signal, f64)> {
-        self.params.clone()
+        self.m.params.clone()
     }
 
     fn period(&self) -> f64 {
@@ -535,8 +518,8 @@ impl PlantSystem for FmuPlant {
     fn step(&mut self, u: &[f64]) -> Result<(), StepError> {
         let t = self.time();
         let at = |why: String| StepError { why: format!("{why} (at t = {t} s)") };
-        if !self.in_vr.is_empty() {
-            self.inst.set(&self.in_vr, u).map_err(at)?;
+        if !self.m.in_vr.is_empty() {
+            self.inst.set(&self.m.in_vr, u).map_err(at)?;
         }
         self.inst.step(t, self.dt).map_err(at)?;
         self.k += 1;
