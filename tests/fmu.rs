@@ -58,6 +58,18 @@ fn input_at(k: u64, dt: f64) -> f64 {
 const DT: f64 = 1e-3;
 const PERIODS: u64 = 500;
 
+/// FMPy's run of `fmu` under the test's inputs with the spring at k = 0.4: its CSV rows.
+fn fmpy_rows(python: &Path, fmu: &Path) -> Vec<u8> {
+    let o = Command::new(python)
+        .arg(root().join("tests/fmu/fmpy_reference.py"))
+        .args([fmu.to_str().unwrap(), &DT.to_string(), &PERIODS.to_string()])
+        .args(["V", "i,omega,theta", "k=0.4"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "fmpy: {}", String::from_utf8_lossy(&o.stderr));
+    o.stdout
+}
+
 /// Runs `name` in a child of this test binary with libpython preloaded, the FMU's path in
 /// EPS_HIL_TEST_FMU; returns whether it passed, with its output.
 fn in_child(name: &str, fmu: &Path, python: &Path) -> (bool, String) {
@@ -82,14 +94,7 @@ fn a_third_party_fmu_through_the_plant_interface_equals_fmpy() {
     for (v, (_, _, name)) in VERSIONS.iter().enumerate() {
         let d = scratch(&format!("fmu_dc_motor_{v}"));
         let fmu = dc_motor(&d, &python, v);
-        let o = Command::new(&python)
-            .arg(root().join("tests/fmu/fmpy_reference.py"))
-            .args([fmu.to_str().unwrap(), &DT.to_string(), &PERIODS.to_string()])
-            .args(["V", "i,omega,theta", "k=0.4"])
-            .output()
-            .unwrap();
-        assert!(o.status.success(), "fmpy: {}", String::from_utf8_lossy(&o.stderr));
-        std::fs::write(d.join("fmpy.csv"), &o.stdout).unwrap();
+        std::fs::write(d.join("fmpy.csv"), fmpy_rows(&python, &fmu)).unwrap();
         let (ok, text) = in_child("fmu_child_steps_the_dc_motor", &fmu, &python);
         assert!(ok, "{name}: {text}");
     }
@@ -254,13 +259,7 @@ fn plant_proc_describes_and_simulates_an_fmu_as_fmpy_does() {
     let rows: String =
         (0..PERIODS).map(|k| format!("{},{}\n", k as f64 * DT, input_at(k, DT))).collect();
     std::fs::write(&input, format!("t,V\n{rows}")).unwrap();
-    let reference = Command::new(&python)
-        .arg(root().join("tests/fmu/fmpy_reference.py"))
-        .args([fmu.to_str().unwrap(), &DT.to_string(), &PERIODS.to_string()])
-        .args(["V", "i,omega,theta", "k=0.4"])
-        .output()
-        .unwrap();
-    assert!(reference.status.success(), "{}", String::from_utf8_lossy(&reference.stderr));
+    let reference = fmpy_rows(&python, &fmu);
     let out = d.join("motor.csv");
     let duration = (PERIODS as f64 * DT).to_string();
     let u = format!("V=csv:{}", input.display());
@@ -282,7 +281,7 @@ fn plant_proc_describes_and_simulates_an_fmu_as_fmpy_does() {
     let csv = std::fs::read_to_string(&out).unwrap();
     let mut lines = csv.lines();
     assert_eq!(lines.next(), Some("t,i,omega,theta,V"));
-    let fmpy: Vec<&str> = std::str::from_utf8(&reference.stdout).unwrap().lines().collect();
+    let fmpy: Vec<&str> = std::str::from_utf8(&reference).unwrap().lines().collect();
     let ours: Vec<&str> = lines.collect();
     assert_eq!(ours.len(), fmpy.len());
     for (k, (a, b)) in ours.iter().zip(&fmpy).enumerate() {
