@@ -3,7 +3,7 @@
 
 use plant_proc::discrete::{Plant, PlantConfig};
 use plant_proc::signals::{DisturbanceSwitch, DriverTorque};
-use plant_proc::system::{Eps, PlantSystem, SampleLayout};
+use plant_proc::system::{Eps, PlantSystem};
 use plant_proc::{Params, Preset};
 use rig_vocab::DelayProfile;
 use std::alloc::{GlobalAlloc, Layout, System};
@@ -52,20 +52,24 @@ fn plant_step_allocates_nothing() {
         Plant::new(&p, &cfg, DriverTorque::Chirp { amp: 2.0, f0: 0.5, f1: 4.0, t_end: 1.0 })
             .unwrap();
     plant.step(1.0);
-    // The process's period drives the plant through the plant interface and reads its
-    // outputs into the sample's layout: the same, with the buffers it makes before the loop.
+    // The process's period drives the plant through the plant interface, reads its outputs
+    // and passes them through the measurement path and the faults, with the buffers it makes
+    // before the loop.
     let mut sys = Eps::new(plant.clone(), &p);
-    let layout = SampleLayout::resolve(sys.outputs()).unwrap();
     let mut y = vec![0.0; sys.outputs().len()];
+    let faults = ["noise:T_sen:0.1@0".parse().unwrap(), "stuck:omega_m@0.2".parse().unwrap()];
+    let d = DelayProfile::Constant(2.5e-3);
+    let mut inj = plant_proc::inject::Injector::new(1e-3, 5e-3, d, d, &faults, 1).unwrap();
     let before = allocs();
     let mut acc = 0.0;
     for k in 0..1000 {
         let u = if k % 2 == 0 { 3.0 } else { -3.0 };
         plant.step(u);
         acc += plant.sample().t_sen;
-        sys.step(&[u]).unwrap();
+        let applied = inj.command_path(k, sys.time(), [u, 0.0, 0.0, 0.0]);
+        sys.step(&applied[..1]).unwrap();
         sys.read(&mut y);
-        acc += layout.sample(sys.time(), k, &y).t_sen;
+        acc += inj.observe(k, sys.time(), &y).y[8];
     }
     let after = allocs();
     assert!(acc.is_finite());

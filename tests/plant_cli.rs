@@ -59,7 +59,7 @@ fn simulate_writes_the_documented_csv() {
     let mut lines = text.lines();
     assert_eq!(
         lines.next().unwrap(),
-        "t,theta_c,omega_c,theta_m,omega_m,x_r,v_r,beta,gamma,T_sen,T_d,u"
+        "t,theta_c,omega_c,theta_m,omega_m,x_r,v_r,beta,gamma,T_sen,T_d,I_m"
     );
     let rows: Vec<Vec<f64>> =
         lines.map(|l| l.split(',').map(|x| x.parse().unwrap()).collect()).collect();

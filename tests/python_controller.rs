@@ -111,7 +111,7 @@ fn agrees_with_ctrl_proc(out: &std::path::Path, cert: &str) {
     let hc = commands.headers().unwrap().clone();
     let (ia, iu) = (
         hc.iter().position(|x| x == "answers_seq").unwrap(),
-        hc.iter().position(|x| x == "i_m").unwrap(),
+        hc.iter().position(|x| x == "I_m").unwrap(),
     );
     let cmds: Vec<(u64, f64)> = commands
         .records()

@@ -40,7 +40,7 @@ enum Cmd {
     Synth(SynthArgs),
     /// Re-check a certificate and run Theorem 1's analysis test on its gains.
     Check(CheckArgs),
-    /// Run one closed-loop simulation and write a CSV (t,T_sen,T_d,u and the states).
+    /// Run one closed-loop simulation and write a CSV (t,T_sen,T_d,I_m and the states).
     Simulate(SimulateArgs),
     /// Run as the controller process of a rig (iceoryx2): serve samples until the final one.
     Run(RunArgs),

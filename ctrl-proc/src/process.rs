@@ -2,8 +2,8 @@
 
 use crate::law::{ControlLaw, Measurement};
 use iceoryx2::prelude::*;
-use rig_vocab::RigError;
-use shm_schema::{flags, name16, now_ns, CurrentCommand, PlantSample, Rig};
+use rig_vocab::{RigError, N_STATES, STATE_NAMES};
+use shm_schema::{flags, name16, now_ns, CtrlCommand, PlantSample, Rig};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
@@ -86,15 +86,56 @@ pub struct CtrlStats {
     pub worst_exec_ns: u64,
 }
 
-/// What the controller reads of a sample, in place: the leading fields, two of the sample's
-/// five cache lines (bytes 0-119); `u_applied` (the third line) only when joining a running
-/// loop. Each line read is a transfer from the plant's core inside the round trip.
+/// Where the EPS laws find their inputs among the plant's outputs, and their current among
+/// its inputs: bound by name from the run's signals (rig/signals) once, before the loop.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Binding {
+    x: [usize; N_STATES],
+    t_sen: usize,
+    v: usize,
+    /// The index of I_m among the plant's inputs, and how many it has.
+    i_m: usize,
+    n_u: u32,
+}
+
+impl Binding {
+    /// The binding of the EPS laws to a plant's signals, or a one-line error naming what the
+    /// plant lacks.
+    pub fn of(sig: &shm_schema::Signals) -> Result<Self, RigError> {
+        let who = "ctrl-proc's EPS laws";
+        let names: [&str; N_STATES + 2] = std::array::from_fn(|i| {
+            if i < N_STATES {
+                STATE_NAMES[i]
+            } else {
+                ["T_sen", "v"][i - N_STATES]
+            }
+        });
+        let at = sig.bind_outputs(names, who).map_err(|e| RigError::usage(e.0))?;
+        let i_m = sig.input("I_m").ok_or_else(|| {
+            RigError::usage(format!(
+                "{who} drive the plant input I_m, which this plant does not have"
+            ))
+        })?;
+        Ok(Self {
+            x: std::array::from_fn(|i| at[i]),
+            t_sen: at[N_STATES],
+            v: at[N_STATES + 1],
+            i_m,
+            n_u: sig.inputs.len() as u32,
+        })
+    }
+}
+
+/// What the controller reads of a sample, in place: the leading fields and the outputs it
+/// is bound to, for the EPS two of the sample's cache lines (bytes 0-119); `u_applied` only
+/// when joining a running loop. Each line read is a transfer from the plant's core inside
+/// the round trip.
 struct Seen {
     seq: u64,
     flags: u32,
     t: f64,
     t_pub_ns: u64,
-    x: [f64; 8],
+    x: [f64; N_STATES],
     t_sen: f64,
     v: f64,
     /// Read only when `joining`.
@@ -103,16 +144,16 @@ struct Seen {
 
 impl Seen {
     #[inline]
-    fn of(p: &PlantSample, joining: bool) -> Self {
+    fn of(p: &PlantSample, joining: bool, b: &Binding) -> Self {
         Self {
             seq: p.seq,
             flags: p.flags,
             t: p.t,
             t_pub_ns: p.t_pub_ns,
-            x: p.x,
-            t_sen: p.t_sen,
-            v: p.v,
-            u_applied: if joining { p.u_applied } else { 0.0 },
+            x: b.x.map(|i| p.y[i]),
+            t_sen: p.y[b.t_sen],
+            v: p.y[b.v],
+            u_applied: if joining { p.u_applied[b.i_m] } else { 0.0 },
         }
     }
 }
@@ -123,7 +164,7 @@ fn send_err(e: impl std::fmt::Debug) -> RigError {
 
 type Ipc = ipc::Service;
 type Subscriber = iceoryx2::port::subscriber::Subscriber<Ipc, PlantSample, ()>;
-type Publisher = iceoryx2::port::publisher::Publisher<Ipc, CurrentCommand, ()>;
+type Publisher = iceoryx2::port::publisher::Publisher<Ipc, CtrlCommand, ()>;
 
 /// Serves the rig until the plant's final sample, or fails when the plant goes silent.
 pub fn run(law: &mut dyn ControlLaw, cfg: &CtrlConfig) -> Result<CtrlStats, RigError> {
@@ -131,6 +172,7 @@ pub fn run(law: &mut dyn ControlLaw, cfg: &CtrlConfig) -> Result<CtrlStats, RigE
     let rig = Rig::new(&cfg.instance, &role)?;
     rig.clean_stale();
     let info = rig.wait_info(cfg.idle_timeout)?;
+    let binding = Binding::of(&rig.wait_signals(cfg.idle_timeout)?)?;
     let dt = 1.0 / info.rate_hz;
     let wait = cfg.wait.resolve(info.lockstep != 0);
     // Event wake-up: a listener in a WaitSet, with a timeout so that a silent plant is noticed.
@@ -187,7 +229,7 @@ pub fn run(law: &mut dyn ControlLaw, cfg: &CtrlConfig) -> Result<CtrlStats, RigE
         polls: 0,
         empty: 0,
     };
-    serve(law, cfg, dt, &sub, &publisher, idle)
+    serve(law, cfg, (dt, binding), &sub, &publisher, idle)
 }
 
 /// Waiting between samples, as `--wait` asks, and noticing a plant gone silent.
@@ -248,16 +290,16 @@ impl Idle<'_> {
 /// The rogue test mode: a command corrupted by the sample's number, or extra commands sent
 /// before it (a stale answer, then the valid one twice: a repeat).
 fn rogue(
-    cmd: &mut CurrentCommand,
-    send: impl Fn(CurrentCommand) -> Result<(), RigError>,
+    cmd: &mut CtrlCommand,
+    send: impl Fn(CtrlCommand) -> Result<(), RigError>,
 ) -> Result<(), RigError> {
     match cmd.answers_seq % 6 {
-        1 => cmd.i_m = f64::NAN,
-        2 => cmd.i_m = f64::INFINITY,
-        3 => cmd.i_m = f64::NEG_INFINITY,
-        4 => cmd.i_m = 1e12,
+        1 => cmd.u[0] = f64::NAN,
+        2 => cmd.u[0] = f64::INFINITY,
+        3 => cmd.u[0] = f64::NEG_INFINITY,
+        4 => cmd.u[0] = 1e12,
         5 => {
-            send(CurrentCommand { answers_seq: cmd.answers_seq.saturating_sub(3), ..*cmd })?;
+            send(CtrlCommand { answers_seq: cmd.answers_seq.saturating_sub(3), ..*cmd })?;
             send(*cmd)?;
         }
         _ => {}
@@ -278,7 +320,7 @@ type Received = iceoryx2::sample::Sample<Ipc, PlantSample, ()>;
 fn serve(
     law: &mut dyn ControlLaw,
     cfg: &CtrlConfig,
-    dt: f64,
+    (dt, binding): (f64, Binding),
     sub: &Subscriber,
     publisher: &Publisher,
     mut idle: Idle,
@@ -291,7 +333,7 @@ fn serve(
     let loan = || {
         publisher
             .loan_uninit()
-            .map(|c| c.write_payload(CurrentCommand::default()))
+            .map(|c| c.write_payload(CtrlCommand::default()))
             .map_err(|e| RigError::run(format!("iceoryx2: loan: {e:?}")))
     };
     // The next command's chunk is loaned, and written once, while waiting: a loan first takes
@@ -315,7 +357,8 @@ fn serve(
         idle.empty = 0;
         let t_recv = now_ns();
         last_ns = t_recv;
-        let (s, held, t_recv) = newest(sub, sample, first, t_recv, stale_ns, &mut stats.skipped);
+        let (s, held, t_recv) =
+            newest(sub, sample, (first, &binding), t_recv, stale_ns, &mut stats.skipped);
         if !first && s.seq == 0 {
             // The next cell (cells back to back): as fresh as a new process.
             law.reset();
@@ -332,7 +375,7 @@ fn serve(
         // Compute.
         let u = compute(law, &s, first, dt);
         first = false;
-        let mut cmd = answer(&s, u, t_recv, cfg.slow_ns, name);
+        let mut cmd = answer(&s, (u, &binding), t_recv, cfg.slow_ns, name);
         stats.worst_exec_ns = stats.worst_exec_ns.max(cmd.exec_ns);
         // Publish, then release the sample, then loan the next chunk.
         if cfg.rogue {
@@ -358,18 +401,18 @@ fn serve(
 fn newest(
     sub: &Subscriber,
     sample: Received,
-    first: bool,
+    (first, b): (bool, &Binding),
     t_recv: u64,
     stale_ns: u64,
     skipped: &mut u64,
 ) -> (Seen, Received, u64) {
-    let mut s = Seen::of(&sample, first);
+    let mut s = Seen::of(&sample, first, b);
     let mut held = sample;
     let mut t = t_recv;
     if t_recv.saturating_sub(s.t_pub_ns) > stale_ns {
         while let Ok(Some(newer)) = sub.receive() {
             t = now_ns();
-            s = Seen::of(&newer, first);
+            s = Seen::of(&newer, first, b);
             held = newer;
             *skipped += 1;
         }
@@ -388,20 +431,31 @@ fn compute(law: &mut dyn ControlLaw, s: &Seen, first: bool, dt: f64) -> f64 {
     law.update(&m, dt)
 }
 
-/// The command answering `s` with current `u`, stamped; `slow_ns` pads the turn (tests).
+/// The command answering `s` with current `u` (at I_m's place among the plant's inputs),
+/// stamped; `slow_ns` pads the turn (tests).
 #[inline]
-fn answer(s: &Seen, u: f64, t_recv: u64, slow_ns: u64, controller: [u8; 16]) -> CurrentCommand {
+fn answer(
+    s: &Seen,
+    (u, b): (f64, &Binding),
+    t_recv: u64,
+    slow_ns: u64,
+    controller: [u8; 16],
+) -> CtrlCommand {
     while slow_ns > 0 && now_ns() - t_recv < slow_ns {
         std::hint::spin_loop();
     }
     // The whole turn, receipt to publish: one clock read fewer than timing the law alone.
     let t_done = now_ns();
-    CurrentCommand {
+    let mut inputs = shm_schema::Inputs::default();
+    inputs[b.i_m] = u;
+    CtrlCommand {
         answers_seq: s.seq,
         t_recv_ns: t_recv,
         t_pub_ns: t_done,
-        i_m: u,
         exec_ns: t_done - t_recv,
         controller,
+        n_u: b.n_u,
+        _pad: 0,
+        u: inputs,
     }
 }

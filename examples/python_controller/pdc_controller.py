@@ -23,7 +23,7 @@ import time
 
 import iceoryx2 as iox2
 
-SCHEMA_VERSION = 3
+SCHEMA_VERSION = 4
 FLAG_FINAL = 1 << 3
 FLAG_DROPOUT = 1 << 4
 BUFFER = 4096  # subscriber buffer of plant/sample and ctrl/command (docs/protocol.md)
@@ -31,16 +31,21 @@ BUFFER = 4096  # subscriber buffer of plant/sample and ctrl/command (docs/protoc
 f64, u64, i64, u32 = ctypes.c_double, ctypes.c_uint64, ctypes.c_int64, ctypes.c_uint32
 
 
+MAX_OUTPUTS, MAX_INPUTS, NAME_LEN, UNIT_LEN = 24, 4, 48, 16
+STATES = ["theta_c", "omega_c", "theta_m", "omega_m", "x_r", "v_r", "beta", "gamma"]
+
+
 class PlantSample(ctypes.Structure):
-    """eps_hil::PlantSample, 288 bytes."""
+    """eps_hil::PlantSample, 536 bytes: a fixed header, then the plant's outputs `y` in the
+    order rig/signals announces."""
 
     _fields_ = [
         ("seq", u64), ("flags", u32), ("faults", u32), ("t", f64), ("t_pub_ns", u64),
-        ("x", f64 * 8), ("t_sen", f64), ("t_d", f64), ("v", f64), ("tau", f64),
-        ("u_applied", f64), ("u_seq", u64), ("wake_latency_ns", i64), ("round_trip_ns", u64),
+        ("y", f64 * MAX_OUTPUTS), ("n_y", u32), ("n_u", u32), ("u_applied", f64 * MAX_INPUTS),
+        ("u_seq", u64), ("wake_latency_ns", i64), ("round_trip_ns", u64),
         ("overruns", u64), ("watchdog_events", u64), ("rejected_commands", u64),
-        ("tau_meas", f64), ("tau_cmd", f64), ("x_true", f64 * 8), ("t_sen_true", f64),
-        ("late_commands", u64), ("foreign_commands", u64),
+        ("late_commands", u64), ("foreign_commands", u64), ("tau_meas", f64), ("tau_cmd", f64),
+        ("y_true", f64 * MAX_OUTPUTS),
     ]
 
     @staticmethod
@@ -48,17 +53,18 @@ class PlantSample(ctypes.Structure):
         return "eps_hil::PlantSample"
 
 
-class CurrentCommand(ctypes.Structure):
-    """eps_hil::CurrentCommand, 56 bytes."""
+class CtrlCommand(ctypes.Structure):
+    """eps_hil::CtrlCommand, 88 bytes: the plant's inputs `u` in the order of rig/signals."""
 
     _fields_ = [
-        ("answers_seq", u64), ("t_recv_ns", u64), ("t_pub_ns", u64), ("i_m", f64),
-        ("exec_ns", u64), ("controller", ctypes.c_uint8 * 16),
+        ("answers_seq", u64), ("t_recv_ns", u64), ("t_pub_ns", u64), ("exec_ns", u64),
+        ("controller", ctypes.c_uint8 * 16), ("n_u", u32), ("_pad", u32),
+        ("u", f64 * MAX_INPUTS),
     ]
 
     @staticmethod
     def type_name():
-        return "eps_hil::CurrentCommand"
+        return "eps_hil::CtrlCommand"
 
 
 class RigInfo(ctypes.Structure):
@@ -71,8 +77,27 @@ class RigInfo(ctypes.Structure):
         return "eps_hil::RigInfo"
 
 
-assert ctypes.sizeof(PlantSample) == 288 and ctypes.sizeof(CurrentCommand) == 56
-assert ctypes.sizeof(RigInfo) == 16
+class SignalTable(ctypes.Structure):
+    """eps_hil::SignalTable, 1800 bytes: the outputs' names and units, then the inputs'."""
+
+    _fields_ = [
+        ("n_y", u32), ("n_u", u32),
+        ("names", (ctypes.c_uint8 * NAME_LEN) * (MAX_OUTPUTS + MAX_INPUTS)),
+        ("units", (ctypes.c_uint8 * UNIT_LEN) * (MAX_OUTPUTS + MAX_INPUTS)),
+    ]
+
+    @staticmethod
+    def type_name():
+        return "eps_hil::SignalTable"
+
+    def signal_names(self):
+        text = lambda b: bytes(b).split(b"\0", 1)[0].decode("utf-8", "replace")
+        every = [text(n) for n in self.names]
+        return every[: self.n_y], every[self.n_y : self.n_y + self.n_u]
+
+
+assert ctypes.sizeof(PlantSample) == 536 and ctypes.sizeof(CtrlCommand) == 88
+assert ctypes.sizeof(RigInfo) == 16 and ctypes.sizeof(SignalTable) == 1800
 
 
 class UsageError(Exception):
@@ -208,8 +233,28 @@ def serve(law, instance, name, idle_timeout):
             f"schema version mismatch: the plant of rig '{instance}' speaks version "
             f"{rig.schema_version}, this process version {SCHEMA_VERSION}"
         )
+    # The plant announced its signals before its info: bind the law's by name.
+    table = service(node, instance, "rig/signals", SignalTable, 1, 64, 1, 1)
+    table_sub = table.subscriber_builder().history_request(1).create()
+    s = None
+    while s is None:
+        s = table_sub.receive()
+        if s is None:
+            if time.monotonic() - start > idle_timeout:
+                raise RunError(f"no signal table on rig '{instance}' after {idle_timeout:.1f} s")
+            time.sleep(0.001)
+    outputs, inputs = SignalTable.from_buffer_copy(s.payload().contents).signal_names()
+    del s
+    missing = [n for n in STATES if n not in outputs] + [n for n in ["I_m"] if n not in inputs]
+    if missing:
+        raise UsageError(
+            f"the PDC needs the plant signals {', '.join(missing)}, which the plant of rig "
+            f"'{instance}' does not have (outputs {', '.join(outputs)}; inputs {', '.join(inputs)})"
+        )
+    at_x = [outputs.index(n) for n in STATES]
+    at_u, n_u = inputs.index("I_m"), len(inputs)
     samples = service(node, instance, "plant/sample", PlantSample, 1, 16, 0, BUFFER)
-    commands = service(node, instance, "ctrl/command", CurrentCommand, 8, 16, 0, BUFFER)
+    commands = service(node, instance, "ctrl/command", CtrlCommand, 8, 16, 0, BUFFER)
     sub = samples.subscriber_builder().create()
     pub = commands.publisher_builder().create()
     label = (ctypes.c_uint8 * 16)(*name.encode("ascii", "replace")[:16])
@@ -230,9 +275,10 @@ def serve(law, instance, name, idle_timeout):
             if smp.flags & FLAG_FINAL:
                 return answered
             continue
-        u = law.update(list(smp.x))
+        u = law.update([smp.y[i] for i in at_x])
         t_pub = now_ns()
-        cmd = CurrentCommand(smp.seq, t_recv, t_pub, u, t_pub - t_recv, label)
+        cmd = CtrlCommand(smp.seq, t_recv, t_pub, t_pub - t_recv, label, n_u)
+        cmd.u[at_u] = u
         pub.send_copy(cmd)
         answered += 1
         if smp.flags & FLAG_FINAL:

@@ -97,19 +97,40 @@ fn key(t: f64) -> i64 {
     (t * 1e9).round() as i64
 }
 
-/// A run's `u` is the current applied over the period that ended at t (docs/protocol.md,
-/// `u_applied`); a simulate CSV's is the command issued at t. To meet the CSV, the run's row at
-/// t takes the `u` of its row at t + dt; its last row, with no successor, is left out.
-fn shift_u(run: &mut Table, dt: f64) {
-    let (Some(it), Some(iu)) = (col(run, "t"), col(run, "u")) else { return };
-    let next: HashMap<i64, f64> = run.rows.iter().map(|r| (key(r[it] - dt), r[iu])).collect();
+/// A run's input columns (`I_m` for the EPS) are the inputs applied over the period that
+/// ended at t (docs/protocol.md, `u_applied`); a simulate CSV's are the command issued at t.
+/// To meet the CSV, the run's row at t takes the inputs of its row at t + dt; its last row,
+/// with no successor, is left out. The inputs are the columns `inputs` names.
+fn shift_u(run: &mut Table, dt: f64, inputs: &[String]) {
+    let Some(it) = col(run, "t") else { return };
+    let iu: Vec<usize> = inputs.iter().filter_map(|n| col(run, n)).collect();
+    if iu.is_empty() {
+        return;
+    }
+    let next: HashMap<i64, Vec<f64>> =
+        run.rows.iter().map(|r| (key(r[it] - dt), iu.iter().map(|&i| r[i]).collect())).collect();
     run.rows.retain_mut(|r| match next.get(&key(r[it])) {
-        Some(&u) => {
-            r[iu] = u;
+        Some(u) => {
+            for (&i, &v) in iu.iter().zip(u) {
+                r[i] = v;
+            }
             true
         }
         None => false,
     });
+}
+
+/// The inputs of the run whose samples are `samples`: the columns its commands.csv has beside
+/// the command's own stamps (`I_m`, the EPS's, when there is no commands.csv).
+fn run_inputs(samples: &Path) -> Vec<String> {
+    let fixed = ["answers_seq", "t_recv_ns", "t_pub_ns", "exec_ns", "controller"];
+    let commands = samples.with_file_name("commands.csv");
+    let head =
+        std::fs::read_to_string(commands).ok().and_then(|t| t.lines().next().map(String::from));
+    match head {
+        Some(h) => h.split(',').filter(|c| !fixed.contains(c)).map(String::from).collect(),
+        None => vec!["I_m".into()],
+    }
 }
 
 fn col(t: &Table, n: &str) -> Option<usize> {
@@ -125,7 +146,8 @@ pub fn compare(a: &Path, b: &Path, tols: &[(String, f64)]) -> Result<Comparison,
         let (run, sim) = if col(&ta, "seq").is_some() { (&mut ta, &tb) } else { (&mut tb, &ta) };
         let it = col(sim, "t").unwrap_or(0);
         if let [r0, r1, ..] = sim.rows.as_slice() {
-            shift_u(run, r1[it] - r0[it]);
+            let inputs = run_inputs(&run.path);
+            shift_u(run, r1[it] - r0[it], &inputs);
         }
     }
     let columns: Vec<&String> = ta
@@ -239,31 +261,31 @@ mod tests {
     fn compare_joins_on_simulated_time_and_bounds_each_signal() {
         let d = std::env::temp_dir().join(format!("eps-hil-compare-{}", std::process::id()));
         std::fs::create_dir_all(&d).unwrap();
-        // Two runs; b lacks t = 0.003 and has an extra row; u differs by 0.5 at t = 0.002; T_sen is a
+        // Two runs; b lacks t = 0.003 and has an extra row; I_m differs by 0.5 at t = 0.002; T_sen is a
         // dropout on both sides at t = 0.001.
-        let a = write(&d, "a.csv", "seq,t,u,T_sen,round_trip_ns\n0,0,1,2,5\n1,0.001,1,NaN,9\n2,0.002,1,2,7\n3,0.003,1,2,1\n");
+        let a = write(&d, "a.csv", "seq,t,I_m,T_sen,round_trip_ns\n0,0,1,2,5\n1,0.001,1,NaN,9\n2,0.002,1,2,7\n3,0.003,1,2,1\n");
         let b = write(
             &d,
             "b.csv",
-            "seq,t,T_sen,u\n0,0,2,1\n1,0.001,NaN,1\n2,0.002,2,1.5\n4,0.004,2,1\n",
+            "seq,t,T_sen,I_m\n0,0,2,1\n1,0.001,NaN,1\n2,0.002,2,1.5\n4,0.004,2,1\n",
         );
-        let c = compare(&a, &b, &[("u".into(), 0.1)]).unwrap();
+        let c = compare(&a, &b, &[("I_m".into(), 0.1)]).unwrap();
         assert_eq!((c.common_samples, c.only_a, c.only_b), (3, 1, 1));
         let cols: Vec<&str> = c.diffs.iter().map(|x| x.column.as_str()).collect();
-        assert_eq!(cols, ["u", "T_sen"], "wall-clock columns are not compared");
+        assert_eq!(cols, ["I_m", "T_sen"], "wall-clock columns are not compared");
         let u = &c.diffs[0];
         assert_eq!((u.max_abs, u.at_t, u.pass()), (0.5, 0.002, false));
         assert!((u.rms - (0.25_f64 / 3.0).sqrt()).abs() < 1e-15);
         assert_eq!((c.diffs[1].max_abs, c.diffs[1].pass()), (0.0, true));
         let e = compare(&a, &b, &[("x_r".into(), 0.1)]).unwrap_err();
-        assert!(e.msg.contains("--tol x_r") && e.msg.contains("common: u, T_sen"), "{}", e.msg);
-        let half = write(&d, "half.csv", "t,u\n0,NaN\n");
+        assert!(e.msg.contains("--tol x_r") && e.msg.contains("common: I_m, T_sen"), "{}", e.msg);
+        let half = write(&d, "half.csv", "t,I_m\n0,NaN\n");
         let c = compare(&half, &a, &[]).unwrap();
         assert_eq!(c.diffs[0].max_abs, f64::INFINITY, "NaN on one side only");
-        // A run (with seq) against a simulate CSV: the run's u one period later meets the CSV's.
-        let run = write(&d, "run.csv", "seq,t,u\n0,0,0\n1,0.001,5\n2,0.002,6\n");
-        let sim = write(&d, "sim.csv", "t,u\n0,5\n0.001,6\n0.002,7\n");
-        let c = compare(&run, &sim, &[("u".into(), 0.0)]).unwrap();
+        // A run (with seq) against a simulate CSV: the run's I_m one period later meets the CSV's.
+        let run = write(&d, "run.csv", "seq,t,I_m\n0,0,0\n1,0.001,5\n2,0.002,6\n");
+        let sim = write(&d, "sim.csv", "t,I_m\n0,5\n0.001,6\n0.002,7\n");
+        let c = compare(&run, &sim, &[("I_m".into(), 0.0)]).unwrap();
         assert!(c.u_shifted && c.diffs[0].pass(), "{c:?}");
         assert_eq!((c.common_samples, c.only_b), (2, 1));
         assert!(

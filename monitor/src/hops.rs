@@ -8,7 +8,7 @@
 //! order the monitor drains them: each part is kept by sequence number until all are there.
 
 use crate::stats::Figure;
-use shm_schema::{BridgeStamp, CurrentCommand, PlantSample};
+use shm_schema::{BridgeStamp, CtrlCommand, PlantSample};
 
 /// Sequence numbers tracked: twice the subscriber buffer, so that a monitor as far behind as
 /// it can be without losing samples still splits every answer.
@@ -69,7 +69,7 @@ impl Hops {
         }
     }
 
-    pub fn command(&mut self, c: &CurrentCommand) {
+    pub fn command(&mut self, c: &CtrlCommand) {
         let s = self.slot(c.answers_seq);
         s.c_recv = c.t_recv_ns;
         s.c_pub = c.t_pub_ns;
@@ -119,8 +119,8 @@ mod tests {
         PlantSample { seq, t_pub_ns: t_pub, u_seq, round_trip_ns: rtt, ..Default::default() }
     }
 
-    fn command(seq: u64, recv: u64, publ: u64) -> CurrentCommand {
-        CurrentCommand { answers_seq: seq, t_recv_ns: recv, t_pub_ns: publ, ..Default::default() }
+    fn command(seq: u64, recv: u64, publ: u64) -> CtrlCommand {
+        CtrlCommand { answers_seq: seq, t_recv_ns: recv, t_pub_ns: publ, ..Default::default() }
     }
 
     #[test]

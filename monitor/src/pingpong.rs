@@ -1,11 +1,11 @@
 //! A bare iceoryx2 ping-pong between two processes with the rig's own services and payloads
-//! (PlantSample out, CurrentCommand back), no model and no law: the baseline that the rig's
+//! (PlantSample out, CtrlCommand back), no model and no law: the baseline that the rig's
 //! sensor-to-actuator round trip is compared with (benches/rig.rs).
 
 use crate::stats::{Figure, Percentiles};
 use rig_vocab::RigError;
 use shm_schema::os::{sleep_until, Timer};
-use shm_schema::{now_ns, CurrentCommand, PlantSample, Rig};
+use shm_schema::{now_ns, CtrlCommand, PlantSample, Rig};
 use std::process::Command;
 use std::time::{Duration, Instant};
 
@@ -28,13 +28,15 @@ pub fn pong(instance: &str, n: u64) -> Result<(), RigError> {
         if let Some(s) = sub.receive().map_err(|x| e("receive", x))? {
             let seq = s.seq;
             drop(s);
-            let c = CurrentCommand {
+            let c = CtrlCommand {
                 answers_seq: seq,
                 t_recv_ns: 0,
                 t_pub_ns: 0,
-                i_m: 0.0,
                 exec_ns: 0,
                 controller: [0; 16],
+                n_u: 1,
+                _pad: 0,
+                u: Default::default(),
             };
             publ.send_copy(c).map_err(|x| e("send", x))?;
             answered += 1;

@@ -4,7 +4,7 @@
 //! fallback periods, and the step in the applied current at the handover.
 
 use serde::{Deserialize, Serialize};
-use shm_schema::{flags, now_ns, CurrentCommand, PlantSample};
+use shm_schema::{flags, now_ns, CtrlCommand, PlantSample};
 use std::process::Child;
 use std::time::{Duration, Instant};
 
@@ -104,7 +104,7 @@ pub fn begin(n: u32, kill: bool, live: bool, old_pid: u32, fallback: &str) -> Sw
 }
 
 /// Fills in the figures of each swap from the run's samples and commands.
-pub fn measure(swaps: &mut [SwapRecord], ss: &[PlantSample], cs: &[CurrentCommand]) {
+pub fn measure(swaps: &mut [SwapRecord], ss: &[PlantSample], cs: &[CtrlCommand]) {
     let first_seq = ss.first().map_or(0, |s| s.seq);
     let at = |seq: u64| ss.get(seq.checked_sub(first_seq)? as usize).filter(|s| s.seq == seq);
     let stops: Vec<u64> = swaps.iter().skip(1).map(|w| w.t_stop_ns).chain([u64::MAX]).collect();
@@ -126,7 +126,9 @@ pub fn measure(swaps: &mut [SwapRecord], ss: &[PlantSample], cs: &[CurrentComman
                 (k..k + 1000).find(|&j| at(j).is_some_and(|s| s.flags & flags::FALLBACK == 0));
             if let Some(j) = back.filter(|&j| j > 0) {
                 if let (Some(before), Some(after)) = (at(j - 1), at(j)) {
-                    w.handover_step_a = (after.u_applied - before.u_applied).abs();
+                    let steps =
+                        after.inputs().iter().zip(before.inputs()).map(|(a, b)| (a - b).abs());
+                    w.handover_step_a = steps.fold(0.0, f64::max);
                 }
             }
             w.handover_ms = b.t_pub_ns.saturating_sub(w.t_stop_ns) as f64 / 1e6;
@@ -152,12 +154,13 @@ mod tests {
             seq,
             flags,
             t_pub_ns: 100 + 10 * seq,
-            u_applied: if fallback { 0.0 } else { 1.0 },
+            u_applied: [if fallback { 0.0 } else { 1.0 }, 0.0, 0.0, 0.0],
+            n_u: 1,
             ..Default::default()
         }
     }
-    fn command(answers_seq: u64, t_pub_ns: u64) -> CurrentCommand {
-        CurrentCommand { answers_seq, t_pub_ns, ..Default::default() }
+    fn command(answers_seq: u64, t_pub_ns: u64) -> CtrlCommand {
+        CtrlCommand { answers_seq, t_pub_ns, ..Default::default() }
     }
     fn swap_at(n: u32, t_stop_ns: u64) -> SwapRecord {
         SwapRecord { t_stop_ns, t_spawn_ns: t_stop_ns + 1, ..begin(n, true, false, 1, "ramp:200") }
@@ -170,7 +173,7 @@ mod tests {
         let ss: Vec<PlantSample> = (0..40).map(|k| sample(k, (13..=30).contains(&k))).collect();
         // Answers up to sample 9 (t 100..190), swap 1 at 200, swap 2 at 250, the second
         // successor answers sample 30 at t 400.
-        let mut cs: Vec<CurrentCommand> = (0..10).map(|k| command(k, 100 + 10 * k)).collect();
+        let mut cs: Vec<CtrlCommand> = (0..10).map(|k| command(k, 100 + 10 * k)).collect();
         cs.push(command(30, 400));
         let mut swaps = vec![swap_at(1, 200), swap_at(2, 250)];
         measure(&mut swaps, &ss, &cs);
@@ -186,7 +189,7 @@ mod tests {
     #[test]
     fn a_last_successor_that_never_answered_leaves_the_rest_of_the_run_unanswered() {
         let ss: Vec<PlantSample> = (0..40).map(|k| sample(k, k >= 13)).collect();
-        let cs: Vec<CurrentCommand> = (0..10).map(|k| command(k, 100 + 10 * k)).collect();
+        let cs: Vec<CtrlCommand> = (0..10).map(|k| command(k, 100 + 10 * k)).collect();
         let mut swaps = vec![swap_at(1, 200)];
         measure(&mut swaps, &ss, &cs);
         assert_eq!(swaps[0].first_new_seq, None);

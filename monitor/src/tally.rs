@@ -4,7 +4,7 @@
 use crate::hops::{Beyond, Hops};
 use crate::stats::Figure;
 use rig_vocab::Mode;
-use shm_schema::{flags, name_of, CurrentCommand, PlantSample};
+use shm_schema::{flags, name_of, CtrlCommand, PlantSample};
 
 pub struct Tally {
     period_ns: i64,
@@ -121,7 +121,7 @@ impl Tally {
         self.last = Some(*s);
     }
 
-    pub fn command(&mut self, c: &CurrentCommand) {
+    pub fn command(&mut self, c: &CtrlCommand) {
         self.commands += 1;
         if let Some(p) = self.last_cmd_seq {
             self.command_gaps += c.answers_seq.saturating_sub(p + 1);
@@ -173,7 +173,7 @@ mod tests {
     #[test]
     fn an_applied_answer_the_monitor_never_saw_is_unrecorded() {
         let mut t = Tally::new(1_000_000, Mode::Lockstep);
-        let c = |answers_seq| CurrentCommand { answers_seq, ..Default::default() };
+        let c = |answers_seq| CtrlCommand { answers_seq, ..Default::default() };
         let s = |seq, u_seq| PlantSample { seq, u_seq, ..Default::default() };
         t.sample(&s(0, u64::MAX));
         for k in 1..200 {

@@ -14,7 +14,7 @@ pub fn csv_header() -> String {
         h.push(',');
         h.push_str(n);
     }
-    h.push_str(",T_sen,T_d,u");
+    h.push_str(",T_sen,T_d,I_m");
     h
 }
 

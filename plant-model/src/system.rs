@@ -12,7 +12,7 @@
 //! FMU, say) is another.
 
 use crate::discrete::{Plant, Sample};
-use crate::model::{N_STATES, STATE_NAMES, STATE_UNITS};
+use crate::model::N_STATES;
 use crate::params::Params;
 use rig_vocab::DelayProfile;
 
@@ -71,56 +71,11 @@ pub trait PlantSystem {
     }
 }
 
-/// Where the rig's sample of the EPS layout (docs/protocol.md, `PlantSample`) finds its
-/// fields among a plant's outputs: the eight states of (14), T_sen, T_d and tau, by name.
-/// Resolved once, before the loop, so that each period copies by index.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct SampleLayout {
-    x: [usize; N_STATES],
-    t_sen: usize,
-    t_d: usize,
-    tau: usize,
-}
-
-impl SampleLayout {
-    /// The layout of a plant whose outputs are `outputs`, or the names it lacks.
-    pub fn resolve(outputs: &[Signal]) -> Result<Self, String> {
-        let mut missing = Vec::new();
-        let mut at = |name: &str| {
-            outputs.iter().position(|s| s.name == name).unwrap_or_else(|| {
-                missing.push(name.to_string());
-                0
-            })
-        };
-        let x = STATE_NAMES.map(&mut at);
-        let (t_sen, t_d, tau) = (at("T_sen"), at("T_d"), at("tau"));
-        if !missing.is_empty() {
-            return Err(format!(
-                "the plant has no output {}: the rig's sample carries the EPS layout",
-                missing.join(", ")
-            ));
-        }
-        Ok(Self { x, t_sen, t_d, tau })
-    }
-
-    /// The sample that outputs `y` are, at time `t`, period `k`.
-    #[inline]
-    pub fn sample(&self, t: f64, k: u64, y: &[f64]) -> Sample {
-        Sample {
-            t,
-            k,
-            x: crate::model::State::from_fn(|i, _| y[self.x[i]]),
-            t_sen: y[self.t_sen],
-            t_d: y[self.t_d],
-            tau: y[self.tau],
-        }
-    }
-}
-
 /// The paper's EPS plant, (1)-(13) integrated by `discrete::Plant` (its delay line, driver
 /// torque and disturbances inside), as a [`PlantSystem`]: input the motor current I_m; outputs
-/// the eight states, the measured torque T_sen, the driver torque T_d and the delay tau of
-/// the motor-rack coupling.
+/// the eight states, the measured torque T_sen, the driver torque T_d, the vehicle speed v and
+/// the delay tau of the motor-rack coupling, in the order of `rig_vocab::state::EPS_OUTPUTS`
+/// (the layout every EPS law binds by name).
 #[derive(Debug, Clone)]
 pub struct Eps {
     plant: Plant,
@@ -129,32 +84,34 @@ pub struct Eps {
     inputs: Vec<Signal>,
     outputs: Vec<Signal>,
     states: Vec<Signal>,
+    /// Vehicle speed (m/s): the parameter V, constant over a run.
+    v: f64,
 }
 
-/// The EPS's outputs after its states, in order.
-pub const EPS_EXTRA_OUTPUTS: [(&str, &str, &str); 3] = [
-    ("T_sen", "N·m", "measured torque sensor, eq. (3), delayed, with sensor noise when on"),
-    ("T_d", "N·m", "driver torque on the hand wheel"),
-    ("tau", "s", "delay of the motor-rack coupling now"),
+/// What each EPS output after the states is.
+const EPS_EXTRA_DOCS: [&str; 4] = [
+    "measured torque sensor, eq. (3), delayed, with sensor noise when on",
+    "driver torque on the hand wheel",
+    "vehicle speed (the parameter V)",
+    "delay of the motor-rack coupling now",
 ];
 
 impl Eps {
     /// The plant `plant` (built from `params`) as a system; `reset` returns to it as it is now.
     pub fn new(plant: Plant, params: &Params) -> Self {
-        let states: Vec<Signal> = STATE_NAMES
-            .iter()
-            .zip(STATE_UNITS)
-            .map(|(n, u)| Signal::new(n, u, "state of (14)"))
-            .collect();
-        let mut outputs = states.clone();
-        outputs.extend(EPS_EXTRA_OUTPUTS.iter().map(|(n, u, d)| Signal::new(n, u, d)));
+        use rig_vocab::state::{EPS_INPUTS, EPS_OUTPUTS};
+        let doc =
+            |i: usize| if i < N_STATES { "state of (14)" } else { EPS_EXTRA_DOCS[i - N_STATES] };
+        let outputs: Vec<Signal> =
+            EPS_OUTPUTS.iter().enumerate().map(|(i, (n, u))| Signal::new(n, u, doc(i))).collect();
         Self {
             initial: plant.clone(),
             plant,
             params: params.clone(),
-            inputs: vec![Signal::new("I_m", "A", "motor current command u")],
+            inputs: vec![Signal::new(EPS_INPUTS[0].0, EPS_INPUTS[0].1, "motor current command u")],
+            states: outputs[..N_STATES].to_vec(),
             outputs,
-            states,
+            v: params.V,
         }
     }
 
@@ -176,7 +133,7 @@ impl Eps {
             x: crate::model::State::from_column_slice(&y[..N_STATES]),
             t_sen: y[N_STATES],
             t_d: y[N_STATES + 1],
-            tau: y[N_STATES + 2],
+            tau: y[N_STATES + 3],
         }
     }
 }
@@ -213,7 +170,8 @@ impl PlantSystem for Eps {
         out[..N_STATES].copy_from_slice(s.x.as_slice());
         out[N_STATES] = s.t_sen;
         out[N_STATES + 1] = s.t_d;
-        out[N_STATES + 2] = s.tau;
+        out[N_STATES + 2] = self.v;
+        out[N_STATES + 3] = s.tau;
     }
 
     #[inline]
@@ -264,6 +222,10 @@ mod tests {
     use crate::signals::DriverTorque;
     use crate::Preset;
 
+    fn p_v() -> f64 {
+        Params::preset(Preset::Realistic).V
+    }
+
     fn eps() -> (Plant, Eps) {
         let p = Params::preset(Preset::Realistic);
         let mut cfg = PlantConfig::new(&p);
@@ -280,8 +242,10 @@ mod tests {
     fn the_eps_through_the_interface_is_the_plant() {
         let (mut plant, mut sys) = eps();
         assert_eq!(sys.inputs().len(), 1);
-        assert_eq!(sys.outputs().len(), N_STATES + 3);
+        assert_eq!(sys.outputs().len(), N_STATES + 4);
         assert_eq!(sys.outputs()[N_STATES].name, "T_sen");
+        let names: Vec<&str> = sys.outputs().iter().map(|s| s.name.as_str()).collect();
+        assert_eq!(names, rig_vocab::state::EPS_OUTPUTS.map(|(n, _)| n));
         assert!(sys.parameters().iter().any(|(s, v)| s.name == "J_c" && *v == 0.04));
         let mut y = vec![0.0; sys.outputs().len()];
         for k in 0..500 {
@@ -294,15 +258,8 @@ mod tests {
         sys.reset();
         assert_eq!(sys.time(), 0.0);
         assert_eq!(sys.sample(), eps().0.sample());
-        // The rig's layout finds the EPS's own order, and names what another plant lacks.
-        let layout = SampleLayout::resolve(sys.outputs()).unwrap();
-        sys.step(&[1.5]).unwrap();
         sys.read(&mut y);
-        assert_eq!(layout.sample(sys.time(), 1, &y), Eps::sample_of(sys.time(), 1, &y));
-        let other = [Signal::new("omega", "rad/s", ""), Signal::new("T_sen", "N·m", "")];
-        let e = SampleLayout::resolve(&other).unwrap_err();
-        assert!(e.contains("theta_c") && e.contains("gamma") && e.contains("T_d, tau"), "{e}");
-        assert!(!e.contains("T_sen"), "{e}");
+        assert_eq!(y[N_STATES + 2], p_v(), "v is the parameter V");
         // Its delay line switches through the interface, within its reach only.
         assert!(sys.set_delay(rig_vocab::DelayProfile::Constant(1e-3)).is_ok());
         assert!(sys.set_delay(rig_vocab::DelayProfile::Constant(1.0)).is_err());

@@ -253,8 +253,6 @@ pub struct Built {
     /// The native EPS, as the plant interface the process drives.
     pub plant: Eps,
     pub inj: Injector,
-    /// Vehicle speed (m/s), published with every sample.
-    pub v: f64,
     pub process: ProcessConfig,
 }
 
@@ -309,7 +307,7 @@ impl RunConfig {
             schedule,
             shared_core: self.shared_core,
         };
-        Ok(Built { plant: Eps::new(plant, &p), inj: injector, v: p.V, process })
+        Ok(Built { plant: Eps::new(plant, &p), inj: injector, process })
     }
 }
 

@@ -1,7 +1,6 @@
 //! `plant-proc`: the EPS plant on the command line (params, linearize, simulate).
 
 use clap::{Args, Parser, Subcommand};
-use plant_model::system::PlantSystem as _;
 use plant_proc::cli::ParamArgs;
 use plant_proc::config::{ModelConfig, RunConfig};
 use plant_proc::discrete::stability::rk4_step_limit;
@@ -332,9 +331,9 @@ fn read_config(file: &Path) -> Result<RunConfig, RigError> {
 fn run_process(cfg: RunConfig) -> Result<(), RigError> {
     let mut run = cfg.build()?;
     cfg.policy.os().apply("plant-proc");
-    let mut session = plant_proc::process::Session::open(&run.process, run.plant.period())?;
+    let mut session = plant_proc::process::Session::open(&run.process, &run.plant)?;
     for cell in 1.. {
-        let st = session.run(&mut run.plant, &mut run.inj, run.v, &run.process)?;
+        let st = session.run(&mut run.plant, &mut run.inj, &run.process)?;
         report(&st, cfg.cells.then_some(cell));
         if !cfg.cells {
             return Ok(());

@@ -15,7 +15,7 @@ use crate::stamps::Stamps;
 use crate::wire::{self, Answer, CommandEnvelope, Exit, Launch};
 use crate::{terminated, zerr};
 use rig_vocab::RigError;
-use shm_schema::{now_ns, BridgeStamp, CurrentCommand, Rig, RigInfo, SCHEMA_VERSION};
+use shm_schema::{now_ns, BridgeStamp, CtrlCommand, Rig, RigInfo, SCHEMA_VERSION};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -56,8 +56,9 @@ pub fn run(cfg: &LocalConfig) -> Result<Exit, RigError> {
     let pid = std::process::id();
     let rig = Rig::new(&cfg.instance, &format!("ctrl-{pid}"))?;
     let info = rig.wait_info(cfg.ready_timeout)?;
+    let signals = rig.wait_signals(cfg.ready_timeout)?;
     let link = connect(cfg, pid)?;
-    match launch(&link, cfg, &info)? {
+    match launch(&link, cfg, &info, signals)? {
         Answer::Ready { pid: remote_pid, instance } => eprintln!(
             "rig-bridge: {} runs on the controller host as pid {remote_pid}, rig {instance}",
             cfg.argv[0]
@@ -120,7 +121,12 @@ fn forwarded_env() -> Vec<(String, String)> {
         .collect()
 }
 
-fn launch(link: &Link, cfg: &LocalConfig, info: &RigInfo) -> Result<Answer, RigError> {
+fn launch(
+    link: &Link,
+    cfg: &LocalConfig,
+    info: &RigInfo,
+    signals: shm_schema::Signals,
+) -> Result<Answer, RigError> {
     let request = Launch {
         schema_version: SCHEMA_VERSION,
         little_endian: cfg!(target_endian = "little"),
@@ -129,6 +135,7 @@ fn launch(link: &Link, cfg: &LocalConfig, info: &RigInfo) -> Result<Answer, RigE
         env: forwarded_env(),
         lockstep: info.lockstep != 0,
         rate_hz: info.rate_hz,
+        signals,
     };
     let payload = serde_json::to_vec(&request).map_err(|e| RigError::run(e.to_string()))?;
     let replies = link
@@ -238,7 +245,7 @@ fn remote_gone(link: &Link) -> bool {
 
 /// A command from the network as this host's rig sees it: received when its sample reached
 /// the bridge, published now, the time between as its turn; and that time's split.
-fn restamp(bytes: &[u8], stamps: &Stamps) -> Option<(CurrentCommand, BridgeStamp)> {
+fn restamp(bytes: &[u8], stamps: &Stamps) -> Option<(CtrlCommand, BridgeStamp)> {
     let env = wire::read::<CommandEnvelope>(bytes)?;
     let mut c = env.command;
     let t = now_ns();
@@ -264,18 +271,18 @@ mod tests {
         let stamps = Stamps::default();
         stamps.put(41, 1_000);
         let sent = CommandEnvelope {
-            command: CurrentCommand {
+            command: CtrlCommand {
                 answers_seq: 41,
                 t_recv_ns: 9_000_000_000,
                 t_pub_ns: 9_000_020_000,
                 exec_ns: 20_000,
-                i_m: 2.5,
+                u: [2.5, 0.0, 0.0, 0.0],
                 ..Default::default()
             },
             remote_ns: 35_000,
         };
         let (c, s) = restamp(wire::bytes_of(&sent), &stamps).unwrap();
-        assert_eq!((c.answers_seq, c.i_m, c.t_recv_ns), (41, 2.5, 1_000));
+        assert_eq!((c.answers_seq, c.u[0], c.t_recv_ns), (41, 2.5, 1_000));
         assert_eq!(c.exec_ns, c.t_pub_ns - c.t_recv_ns);
         assert_eq!((s.residence_ns, s.remote_ns, s.turn_ns), (c.exec_ns, 35_000, 20_000));
         assert!(restamp(&[0u8; 3], &stamps).is_none());

@@ -141,7 +141,7 @@ fn command_line(l: &Launch, cfg: &ServeConfig) -> Result<Vec<String>, String> {
 struct Session {
     instance: String,
     child: Child,
-    commands: iceoryx2::port::subscriber::Subscriber<Ipc, shm_schema::CurrentCommand, ()>,
+    commands: iceoryx2::port::subscriber::Subscriber<Ipc, shm_schema::CtrlCommand, ()>,
     local_alive: zenoh::pubsub::Subscriber<FifoChannelHandler<Sample>>,
     _token: zenoh::liveliness::LivelinessToken,
     out: zenoh::pubsub::Publisher<'static>,
@@ -154,6 +154,7 @@ struct Session {
     busy_ns: u64,
     key_exit: String,
     rig: Rig,
+    _signals: iceoryx2::port::publisher::Publisher<Ipc, shm_schema::SignalTable, ()>,
     _info: iceoryx2::port::publisher::Publisher<Ipc, RigInfo, ()>,
 }
 
@@ -172,6 +173,7 @@ impl Session {
             lockstep: l.lockstep as u32,
             rate_hz: l.rate_hz,
         };
+        let signals = rig.publish_signals(&l.signals).map_err(|e| bad(e.into()))?;
         let info = rig.publish_info(info).map_err(|e| bad(e.into()))?;
         let commands = rig
             .commands()
@@ -215,6 +217,7 @@ impl Session {
             busy_ns: ((2.0 / l.rate_hz) * 1e9).max(1e6) as u64,
             key_exit: key(&l.session, "exit"),
             rig,
+            _signals: signals,
             _info: info,
         };
         s.wait_ready(cfg.ready_timeout)?;
@@ -232,6 +235,7 @@ impl Session {
         let deadline = Instant::now() + timeout;
         loop {
             // The info reaches a new subscriber (its history) when the publisher next looks.
+            let _ = self._signals.update_connections();
             let _ = self._info.update_connections();
             if subscriber_pids(&samples).contains(&pid) && publisher_pids(&commands).contains(&pid)
             {
@@ -434,6 +438,7 @@ mod tests {
             env: vec![],
             lockstep: true,
             rate_hz: 1000.0,
+            signals: shm_schema::Signals::eps(),
         };
         assert_eq!(command_line(&ok, &cfg).unwrap()[0], "/opt/rig/bin/ctrl-proc");
         let old = Launch { schema_version: SCHEMA_VERSION - 1, ..ok.clone() };

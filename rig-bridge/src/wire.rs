@@ -3,7 +3,7 @@
 //! hosts must share a byte order, which the launch checks. Launch, answer and exit are JSON.
 
 use serde::{Deserialize, Serialize};
-use shm_schema::{CurrentCommand, PlantSample};
+use shm_schema::{CtrlCommand, PlantSample};
 
 /// A payload that is plain bytes: `#[repr(C)]`, no padding, every bit pattern valid.
 ///
@@ -14,7 +14,7 @@ pub unsafe trait Plain: Copy + Default {}
 
 // SAFETY: u64, u32, f64 and arrays of them; the u32 pair keeps every f64 8-aligned.
 unsafe impl Plain for PlantSample {}
-// SAFETY: u64 and f64 fields, then a [u8; 16] name: 56 bytes, no padding.
+// SAFETY: u64 fields, a [u8; 16] name, two u32 and f64s: 96 bytes, no padding.
 unsafe impl Plain for CommandEnvelope {}
 
 /// The bytes of a plain payload.
@@ -37,7 +37,7 @@ pub fn read<T: Plain>(b: &[u8]) -> Option<T> {
 #[repr(C)]
 pub struct CommandEnvelope {
     /// As the controller published it (its stamps are that host's clock).
-    pub command: CurrentCommand,
+    pub command: CtrlCommand,
     /// The sample's publish on the controller's host to the command's receipt there (ns).
     pub remote_ns: u64,
 }
@@ -57,6 +57,8 @@ pub struct Launch {
     pub env: Vec<(String, String)>,
     pub lockstep: bool,
     pub rate_hz: f64,
+    /// The run's signals, as the plant announced them: the agent announces them again.
+    pub signals: shm_schema::Signals,
 }
 
 /// The agent's answer to a launch.
@@ -103,14 +105,18 @@ mod tests {
 
     #[test]
     fn payloads_cross_as_their_bytes_and_nothing_else_reads_as_one() {
-        let s = PlantSample { seq: 7, t: 0.007, x: [1.5; 8], u_seq: 6, ..Default::default() };
+        let s = PlantSample { seq: 7, t: 0.007, y: [1.5; 24], u_seq: 6, ..Default::default() };
         assert_eq!(bytes_of(&s).len(), std::mem::size_of::<PlantSample>());
         assert_eq!(read::<PlantSample>(bytes_of(&s)), Some(s));
         let c = CommandEnvelope {
-            command: CurrentCommand { answers_seq: 7, i_m: -3.25, ..Default::default() },
+            command: CtrlCommand {
+                answers_seq: 7,
+                u: [-3.25, 0.0, 0.0, 0.0],
+                ..Default::default()
+            },
             remote_ns: 42,
         };
-        assert_eq!(std::mem::size_of::<CommandEnvelope>(), 64);
+        assert_eq!(std::mem::size_of::<CommandEnvelope>(), 96);
         assert_eq!(read::<CommandEnvelope>(bytes_of(&c)), Some(c));
         assert_eq!(read::<CommandEnvelope>(&bytes_of(&c)[1..]), None);
         assert_eq!(read::<PlantSample>(bytes_of(&c)), None);

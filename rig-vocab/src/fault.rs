@@ -1,7 +1,7 @@
 //! Sensor and command faults, each active over [start, start + duration) in simulated time.
 
 use crate::error::SpecError;
-use crate::state::STATE_NAMES;
+use crate::state::{EPS_OUTPUTS, T_SEN};
 
 /// What goes wrong. The codes are those of `RigControl::kind` and the bits of
 /// `PlantSample::faults` (1 << code), docs/protocol.md.
@@ -64,32 +64,38 @@ impl FaultKind {
     }
 }
 
-/// Which measured signal a sensor fault acts on: a state, T_sen, or all of them.
+/// Which measured signal a sensor fault acts on: the index of one of the plant's outputs
+/// (the order the rig announces on rig/signals; for the EPS, `EPS_OUTPUTS`), or all of them.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Channel(pub u32);
 
 impl Channel {
-    pub const T_SEN: Channel = Channel(8);
-    pub const ALL: Channel = Channel(9);
+    pub const T_SEN: Channel = Channel(T_SEN as u32);
+    pub const ALL: Channel = Channel(u32::MAX);
 
+    /// An EPS output's name, or `all`.
     pub fn parse(s: &str) -> Option<Self> {
-        match s {
-            "T_sen" => Some(Self::T_SEN),
-            "all" => Some(Self::ALL),
-            _ => STATE_NAMES.iter().position(|n| *n == s).map(|i| Channel(i as u32)),
+        let names: [&str; EPS_OUTPUTS.len()] = EPS_OUTPUTS.map(|(n, _)| n);
+        Self::parse_in(s, &names)
+    }
+
+    /// One of `outputs` by name, or `all`.
+    pub fn parse_in(s: &str, outputs: &[&str]) -> Option<Self> {
+        if s == "all" {
+            return Some(Self::ALL);
         }
+        outputs.iter().position(|n| *n == s).map(|i| Channel(i as u32))
     }
 
     /// The name `parse` reads.
     pub fn name(self) -> &'static str {
         match self {
-            Self::T_SEN => "T_sen",
             Self::ALL => "all",
-            Channel(i) => STATE_NAMES.get(i as usize).copied().unwrap_or("?"),
+            Channel(i) => EPS_OUTPUTS.get(i as usize).map_or("?", |(n, _)| n),
         }
     }
 
-    /// Whether measured index i (0..8 states, 8 T_sen) is affected.
+    /// Whether output `i` is affected.
     #[inline]
     pub fn covers(self, i: usize) -> bool {
         self == Self::ALL || self.0 as usize == i
@@ -110,7 +116,7 @@ pub struct Fault {
 impl Fault {
     pub const SYNTAX: &'static str = "KIND[:CHANNEL][:VALUE]@START[+DURATION], KIND one of \
          stuck[:CH] offset:CH:V gain[:CH]:V noise:CH:STD dropout cmd-freeze cmd-drop \
-         cmd-range:AMPS cmd-nan, CH a state name, T_sen or all";
+         cmd-range:AMPS cmd-nan, CH an output's name (the EPS's: a state, T_sen, T_d, v, tau) or all";
 
     #[inline]
     pub fn active(&self, t: f64) -> bool {
@@ -149,7 +155,7 @@ impl Fault {
                 rest = &rest[1..];
             } else if matches!(kind, FaultKind::Offset | FaultKind::Noise) {
                 return Err(err(format!(
-                    "{name} needs a channel (a state name or T_sen), got '{}'",
+                    "{name} needs a channel (an output's name: a state, T_sen, T_d, v or tau), got '{}'",
                     rest.first().unwrap_or(&"")
                 )));
             }

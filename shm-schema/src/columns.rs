@@ -2,9 +2,7 @@
 //! schema and messages, and docs/run-folder.md's completeness test all read, so that a file
 //! never names a field differently from another.
 
-use crate::{name_of, CurrentCommand, PlantSample};
-use rig_vocab::{N_STATES, STATE_NAMES};
-use std::borrow::Cow;
+use crate::{name_of, CtrlCommand, PlantSample, Signals};
 use std::fmt;
 
 /// One recorded field of a `PlantSample`.
@@ -12,25 +10,21 @@ use std::fmt;
 pub enum SampleColumn {
     Seq,
     T,
-    /// The measured state i, as the controller saw it.
-    X(usize),
-    TSen,
-    TD,
-    /// The current applied over the period that ended at this sample.
-    U,
+    /// Output i as the controller saw it.
+    Y(usize),
+    /// Input i as applied over the period that ended at this sample.
+    U(usize),
     /// The sample its command answered; -1: the fallback.
     USeq,
     Flags,
-    Tau,
     TPubNs,
     WakeLatencyNs,
     RoundTripNs,
     TauMeas,
     TauCmd,
     Faults,
-    TSenTrue,
-    /// The true state i.
-    XTrue(usize),
+    /// Output i as it is.
+    YTrue(usize),
 }
 
 /// A column's value: written as Rust prints it (f64 in full, integers as they are).
@@ -54,52 +48,65 @@ impl fmt::Display for Value {
     }
 }
 
-const fn states<const N: usize>(truth: bool) -> [SampleColumn; N] {
-    let mut out = [SampleColumn::Seq; N];
-    let mut i = 0;
-    while i < N {
-        out[i] = if truth { SampleColumn::XTrue(i) } else { SampleColumn::X(i) };
-        i += 1;
-    }
-    out
+/// A run's sample columns, in samples.csv's order, with their names: seq, t, the outputs as
+/// measured, the inputs as applied over the period that ended at the sample (named as the
+/// plant names them: commands.csv has the same names for the commanded values), the loop's
+/// stamps and counters, the outputs as they are (`<output>_true`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SampleColumns {
+    pub columns: Vec<SampleColumn>,
+    pub names: Vec<String>,
 }
 
-const MEASURED: [SampleColumn; N_STATES] = states(false);
-const TRUE: [SampleColumn; N_STATES] = states(true);
+impl SampleColumns {
+    pub fn new(sig: &Signals) -> Self {
+        use SampleColumn::*;
+        let (ny, nu) = (sig.outputs.len(), sig.inputs.len());
+        let columns: Vec<SampleColumn> = [Seq, T]
+            .into_iter()
+            .chain((0..ny).map(Y))
+            .chain((0..nu).map(U))
+            .chain([USeq, Flags, TPubNs, WakeLatencyNs, RoundTripNs, TauMeas, TauCmd, Faults])
+            .chain((0..ny).map(YTrue))
+            .collect();
+        let names = columns.iter().map(|c| c.name(sig)).collect();
+        Self { columns, names }
+    }
 
-/// Every recorded column, in samples.csv's order.
-pub fn sample_columns() -> impl Iterator<Item = SampleColumn> {
-    use SampleColumn::*;
-    [Seq, T]
-        .into_iter()
-        .chain(MEASURED)
-        .chain([TSen, TD, U, USeq, Flags, Tau, TPubNs, WakeLatencyNs, RoundTripNs, TauMeas, TauCmd])
-        .chain([Faults, TSenTrue])
-        .chain(TRUE)
+    /// The index of the column `name`.
+    pub fn position(&self, name: &str) -> Option<usize> {
+        self.names.iter().position(|n| n == name)
+    }
+
+    /// samples.csv's header line (without the newline).
+    pub fn header(&self) -> String {
+        self.names.join(",")
+    }
 }
 
 impl SampleColumn {
-    pub fn name(self) -> Cow<'static, str> {
+    pub fn name(self, sig: &Signals) -> String {
         use SampleColumn::*;
-        Cow::Borrowed(match self {
-            X(i) => STATE_NAMES[i],
-            XTrue(i) => return Cow::Owned(format!("{}_true", STATE_NAMES[i])),
+        match self {
+            Y(i) => return sig.outputs[i].name.clone(),
+            YTrue(i) => return format!("{}_true", sig.outputs[i].name),
+            U(i) => return sig.inputs[i].name.clone(),
+            _ => {}
+        }
+        match self {
             Seq => "seq",
             T => "t",
-            TSen => "T_sen",
-            TD => "T_d",
-            U => "u",
             USeq => "u_seq",
             Flags => "flags",
-            Tau => "tau",
             TPubNs => "t_pub_ns",
             WakeLatencyNs => "wake_latency_ns",
             RoundTripNs => "round_trip_ns",
             TauMeas => "tau_meas",
             TauCmd => "tau_cmd",
             Faults => "faults",
-            TSenTrue => "T_sen_true",
-        })
+            Y(_) | YTrue(_) | U(_) => unreachable!("named above"),
+        }
+        .to_string()
     }
 
     pub fn get(self, s: &PlantSample) -> Value {
@@ -108,60 +115,62 @@ impl SampleColumn {
         match self {
             Seq => UInt(s.seq),
             T => Float(s.t),
-            X(i) => Float(s.x[i]),
-            TSen => Float(s.t_sen),
-            TD => Float(s.t_d),
-            U => Float(s.u_applied),
+            Y(i) => Float(s.y[i]),
+            U(i) => Float(s.u_applied[i]),
             USeq => Int(if s.u_seq == u64::MAX { -1 } else { s.u_seq as i64 }),
             Flags => UInt(s.flags.into()),
-            Tau => Float(s.tau),
             TPubNs => UInt(s.t_pub_ns),
             WakeLatencyNs => Int(s.wake_latency_ns),
             RoundTripNs => UInt(s.round_trip_ns),
             TauMeas => Float(s.tau_meas),
             TauCmd => Float(s.tau_cmd),
             Faults => UInt(s.faults.into()),
-            TSenTrue => Float(s.t_sen_true),
-            XTrue(i) => Float(s.x_true[i]),
+            YTrue(i) => Float(s.y_true[i]),
         }
     }
 }
 
-/// One recorded field of a `CurrentCommand`: commands.csv's columns.
+/// One recorded field of a `CtrlCommand`: commands.csv's columns.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum CommandColumn {
     AnswersSeq,
-    IM,
+    /// Input i, named as the plant names it.
+    U(usize),
     TRecvNs,
     TPubNs,
     ExecNs,
     Controller,
 }
 
-/// Every command column, in commands.csv's order.
-pub fn command_columns() -> impl Iterator<Item = CommandColumn> {
+/// Every command column of a run with signals `sig`, in commands.csv's order.
+pub fn command_columns(sig: &Signals) -> Vec<CommandColumn> {
     use CommandColumn::*;
-    [AnswersSeq, IM, TRecvNs, TPubNs, ExecNs, Controller].into_iter()
+    [AnswersSeq]
+        .into_iter()
+        .chain((0..sig.inputs.len()).map(U))
+        .chain([TRecvNs, TPubNs, ExecNs, Controller])
+        .collect()
 }
 
 impl CommandColumn {
-    pub fn name(self) -> &'static str {
+    pub fn name(self, sig: &Signals) -> String {
         use CommandColumn::*;
         match self {
             AnswersSeq => "answers_seq",
-            IM => "i_m",
+            U(i) => return sig.inputs[i].name.clone(),
             TRecvNs => "t_recv_ns",
             TPubNs => "t_pub_ns",
             ExecNs => "exec_ns",
             Controller => "controller",
         }
+        .to_string()
     }
 
-    pub fn get(self, c: &CurrentCommand) -> Value {
+    pub fn get(self, c: &CtrlCommand) -> Value {
         use CommandColumn::*;
         match self {
             AnswersSeq => Value::UInt(c.answers_seq),
-            IM => Value::Float(c.i_m),
+            U(i) => Value::Float(c.u[i]),
             TRecvNs => Value::UInt(c.t_recv_ns),
             TPubNs => Value::UInt(c.t_pub_ns),
             ExecNs => Value::UInt(c.exec_ns),
@@ -170,39 +179,36 @@ impl CommandColumn {
     }
 }
 
-/// samples.csv's header line (without the newline).
-pub fn sample_header() -> String {
-    sample_columns().map(|c| c.name()).collect::<Vec<_>>().join(",")
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
 
     #[test]
-    fn the_table_names_every_state_twice_and_nothing_twice() {
-        let names: Vec<String> = sample_columns().map(|c| c.name().into_owned()).collect();
-        assert_eq!(names.len(), 2 + 2 * N_STATES + 13);
+    fn the_table_names_every_output_twice_and_nothing_twice() {
+        let sig = Signals::eps();
+        let names = SampleColumns::new(&sig).names;
+        assert_eq!(names.len(), 2 + 2 * 12 + 1 + 8);
         let mut unique = names.clone();
         unique.sort();
         unique.dedup();
         assert_eq!(unique.len(), names.len(), "{names:?}");
         assert!(names.starts_with(&["seq".into(), "t".into(), "theta_c".into()]));
-        assert_eq!(names.last().map(String::as_str), Some("gamma_true"));
+        assert!(names.contains(&"I_m".into()) && names.contains(&"T_sen_true".into()));
+        assert_eq!(names.last().map(String::as_str), Some("tau_true"));
+        let cmd: Vec<String> = command_columns(&sig).iter().map(|c| c.name(&sig)).collect();
+        assert_eq!(cmd[..2], ["answers_seq".to_string(), "I_m".into()]);
     }
 
     #[test]
     fn values_come_from_their_fields() {
-        let s = PlantSample {
-            seq: 7,
-            u_seq: u64::MAX,
-            u_applied: 1.5,
-            wake_latency_ns: -3,
-            ..Default::default()
-        };
+        let mut s =
+            PlantSample { seq: 7, u_seq: u64::MAX, wake_latency_ns: -3, ..Default::default() };
+        s.u_applied[0] = 1.5;
+        s.y_true[2] = 0.25;
         assert_eq!(SampleColumn::Seq.get(&s), Value::UInt(7));
         assert_eq!(SampleColumn::USeq.get(&s), Value::Int(-1));
-        assert_eq!(SampleColumn::U.get(&s).to_string(), "1.5");
+        assert_eq!(SampleColumn::U(0).get(&s).to_string(), "1.5");
+        assert_eq!(SampleColumn::YTrue(2).get(&s).to_string(), "0.25");
         assert_eq!(SampleColumn::WakeLatencyNs.get(&s).to_string(), "-3");
     }
 }

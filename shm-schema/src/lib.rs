@@ -10,13 +10,16 @@ pub mod error;
 pub mod origin;
 pub mod os;
 pub mod services;
+pub mod signals;
 pub mod wire;
 
 use iceoryx2::prelude::*;
+pub use rig_vocab::{Inputs, MAX_INPUTS, MAX_OUTPUTS};
+pub use signals::{SignalTable, Signals};
 
 /// Version of the message layouts below. It is published on `rig/info` and every
 /// process compares it on connect.
-pub const SCHEMA_VERSION: u32 = 3;
+pub const SCHEMA_VERSION: u32 = 4;
 
 /// `PlantSample::flags` bits.
 pub mod flags {
@@ -28,11 +31,13 @@ pub mod flags {
     pub const LOCKSTEP: u32 = 1 << 2;
     /// This is the last sample of the run.
     pub const FINAL: u32 = 1 << 3;
-    /// A dropout fault: the measured fields are NaN and the controller must not answer.
+    /// A dropout fault: the measured outputs are NaN and the controller must not answer.
     pub const DROPOUT: u32 = 1 << 4;
 }
 
-/// One plant sample, published once per control period (plant -> controller, monitor).
+/// One plant sample, published once per control period (plant -> controller, monitor): a
+/// fixed header, then the plant's outputs as named f64 signals whose names, units and order
+/// the plant announces once on `rig/signals` ([`SignalTable`]).
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
 #[type_name("eps_hil::PlantSample")]
 #[repr(C)]
@@ -47,19 +52,15 @@ pub struct PlantSample {
     pub t: f64,
     /// CLOCK_MONOTONIC when the sample was published (ns).
     pub t_pub_ns: u64,
-    /// Measured state [theta_c, omega_c, theta_m, omega_m, x_r, v_r, beta, gamma] (SI units),
-    /// as the controller sees it: after the measurement-path delay and the sensor faults.
-    pub x: [f64; 8],
-    /// Measured torque-sensor signal after delay, noise and faults (N·m).
-    pub t_sen: f64,
-    /// Driver torque (N·m).
-    pub t_d: f64,
-    /// Vehicle speed (m/s).
-    pub v: f64,
-    /// Delay of the plant's motor-rack coupling applied at t (s).
-    pub tau: f64,
-    /// Current applied over the period that ended at this sample (A).
-    pub u_applied: f64,
+    /// The plant's outputs as the controller sees them: after the measurement path's delay
+    /// and the sensor faults (the rest 0). Right after the leading fields, so that a law
+    /// reading a few outputs touches the sample's first cache lines only.
+    pub y: [f64; MAX_OUTPUTS],
+    /// Outputs used in `y` and `y_true`, inputs used in `u_applied`.
+    pub n_y: u32,
+    pub n_u: u32,
+    /// The inputs applied over the period that ended at this sample.
+    pub u_applied: Inputs,
     /// `answers_seq` of the command that was applied (u64::MAX: none, fallback).
     pub u_seq: u64,
     /// Wake-up latency of this period: actual minus ideal wake time (ns).
@@ -71,36 +72,68 @@ pub struct PlantSample {
     pub overruns: u64,
     pub watchdog_events: u64,
     pub rejected_commands: u64,
-    /// Delays of the measurement and command paths at t (s).
-    pub tau_meas: f64,
-    pub tau_cmd: f64,
-    /// The true state and T_sen (before the measurement path and the faults): the monitor's.
-    pub x_true: [f64; 8],
-    pub t_sen_true: f64,
     /// Valid commands that arrived too late to use (they answer a sample `--watchdog` or more
     /// periods old), since start.
     pub late_commands: u64,
     /// Commands refused because another process than the controller in charge sent them,
     /// since start.
     pub foreign_commands: u64,
+    /// Delays of the measurement and command paths at t (s).
+    pub tau_meas: f64,
+    pub tau_cmd: f64,
+    /// The same outputs as they are (before the measurement path and the faults): the
+    /// monitor's.
+    pub y_true: [f64; MAX_OUTPUTS],
 }
 
-/// One motor-current command (controller -> plant, monitor).
+impl PlantSample {
+    /// The measured outputs in use.
+    #[inline]
+    pub fn outputs(&self) -> &[f64] {
+        &self.y[..(self.n_y as usize).min(MAX_OUTPUTS)]
+    }
+
+    /// The true outputs in use.
+    #[inline]
+    pub fn outputs_true(&self) -> &[f64] {
+        &self.y_true[..(self.n_y as usize).min(MAX_OUTPUTS)]
+    }
+
+    /// The applied inputs in use.
+    #[inline]
+    pub fn inputs(&self) -> &[f64] {
+        &self.u_applied[..(self.n_u as usize).min(MAX_INPUTS)]
+    }
+}
+
+/// One command: the controller's outputs, which are the plant's inputs in the order of
+/// `rig/signals` (controller -> plant, monitor).
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("eps_hil::CurrentCommand")]
+#[type_name("eps_hil::CtrlCommand")]
 #[repr(C)]
-pub struct CurrentCommand {
+pub struct CtrlCommand {
     /// `seq` of the sample this command answers.
     pub answers_seq: u64,
     /// CLOCK_MONOTONIC when the controller received that sample, and when it published (ns).
     pub t_recv_ns: u64,
     pub t_pub_ns: u64,
-    /// Motor current I_m (A).
-    pub i_m: f64,
     /// The controller's turn for this command, from receiving the sample to publishing (ns).
     pub exec_ns: u64,
     /// Controller name, NUL-padded ASCII.
     pub controller: [u8; 16],
+    /// Inputs used in `u`.
+    pub n_u: u32,
+    pub _pad: u32,
+    /// The plant's inputs (the EPS's: the motor current I_m in A).
+    pub u: Inputs,
+}
+
+impl CtrlCommand {
+    /// The inputs in use.
+    #[inline]
+    pub fn inputs(&self) -> &[f64] {
+        &self.u[..(self.n_u as usize).min(MAX_INPUTS)]
+    }
 }
 
 /// Rig-wide facts, published once with history so that late subscribers receive it.
@@ -398,20 +431,22 @@ mod tests {
     /// The layouts docs/protocol.md documents, byte for byte.
     #[test]
     fn layouts_match_the_protocol_document() {
-        assert_eq!((size_of::<PlantSample>(), align_of::<PlantSample>()), (288, 8));
+        assert_eq!((size_of::<PlantSample>(), align_of::<PlantSample>()), (536, 8));
         assert_eq!(offset_of!(PlantSample, t), 16);
-        assert_eq!(offset_of!(PlantSample, x), 32);
-        assert_eq!(offset_of!(PlantSample, t_sen), 96);
-        assert_eq!(offset_of!(PlantSample, u_applied), 128);
-        assert_eq!(offset_of!(PlantSample, rejected_commands), 176);
-        assert_eq!(offset_of!(PlantSample, tau_meas), 184);
-        assert_eq!(offset_of!(PlantSample, x_true), 200);
-        assert_eq!(offset_of!(PlantSample, t_sen_true), 264);
-        assert_eq!(offset_of!(PlantSample, late_commands), 272);
-        assert_eq!(offset_of!(PlantSample, foreign_commands), 280);
-        assert_eq!((size_of::<CurrentCommand>(), align_of::<CurrentCommand>()), (56, 8));
-        assert_eq!(offset_of!(CurrentCommand, i_m), 24);
-        assert_eq!(offset_of!(CurrentCommand, controller), 40);
+        assert_eq!(offset_of!(PlantSample, y), 32);
+        assert_eq!(offset_of!(PlantSample, n_y), 224);
+        assert_eq!(offset_of!(PlantSample, u_applied), 232);
+        assert_eq!(offset_of!(PlantSample, u_seq), 264);
+        assert_eq!(offset_of!(PlantSample, overruns), 288);
+        assert_eq!(offset_of!(PlantSample, foreign_commands), 320);
+        assert_eq!(offset_of!(PlantSample, tau_meas), 328);
+        assert_eq!(offset_of!(PlantSample, y_true), 344);
+        assert_eq!((size_of::<CtrlCommand>(), align_of::<CtrlCommand>()), (88, 8));
+        assert_eq!(offset_of!(CtrlCommand, exec_ns), 24);
+        assert_eq!(offset_of!(CtrlCommand, controller), 32);
+        assert_eq!(offset_of!(CtrlCommand, n_u), 48);
+        assert_eq!(offset_of!(CtrlCommand, u), 56);
+        assert_eq!((size_of::<SignalTable>(), align_of::<SignalTable>()), (1800, 4));
         assert_eq!((size_of::<RigInfo>(), align_of::<RigInfo>()), (16, 8));
         assert_eq!((size_of::<RigControl>(), align_of::<RigControl>()), (40, 8));
         assert_eq!((size_of::<ControlReply>(), align_of::<ControlReply>()), (56, 8));

@@ -2,8 +2,8 @@
 
 use crate::error::SchemaError;
 use crate::{
-    refusal, request_id, BridgeStamp, CellReset, ControlReply, CurrentCommand, PlantSample,
-    RigControl, RigInfo, SwapReply, SwapRequest, SCHEMA_VERSION,
+    refusal, request_id, BridgeStamp, CellReset, ControlReply, CtrlCommand, PlantSample,
+    RigControl, RigInfo, SignalTable, Signals, SwapReply, SwapRequest, SCHEMA_VERSION,
 };
 use iceoryx2::node::NodeView as _;
 use iceoryx2::port::publisher::Publisher;
@@ -277,10 +277,10 @@ impl Rig {
     /// `ctrl/command`: up to 8 publishers (the controller, its successor during a swap, and
     /// room for others, whose commands the plant refuses: crate::origin), up to 16
     /// subscribers (plant, monitor, a bridge, loggers and dashboards), no history, buffer MONITOR_BUFFER, overflow overwrites the oldest.
-    pub fn commands(&self) -> Result<PortFactory<Ipc, CurrentCommand, ()>, SchemaError> {
+    pub fn commands(&self) -> Result<PortFactory<Ipc, CtrlCommand, ()>, SchemaError> {
         self.node
             .service_builder(&self.name("ctrl/command")?)
-            .publish_subscribe::<CurrentCommand>()
+            .publish_subscribe::<CtrlCommand>()
             .max_publishers(8)
             .max_subscribers(16)
             .history_size(0)
@@ -319,6 +319,22 @@ impl Rig {
             .enable_safe_overflow(true)
             .open_or_create()
             .map_err(|e| err("open rig/info", e))
+    }
+
+    /// `rig/signals`: one publisher (the plant), up to 64 subscribers (as rig/info: every
+    /// process and observer), history 1 (a late subscriber still receives it), buffer 1. The
+    /// plant publishes it before rig/info, so that a process that has the info finds it.
+    pub fn signals(&self) -> Result<PortFactory<Ipc, SignalTable, ()>, SchemaError> {
+        self.node
+            .service_builder(&self.name("rig/signals")?)
+            .publish_subscribe::<SignalTable>()
+            .max_publishers(1)
+            .max_subscribers(64)
+            .history_size(1)
+            .subscriber_max_buffer_size(1)
+            .enable_safe_overflow(true)
+            .open_or_create()
+            .map_err(|e| err("open rig/signals", e))
     }
 
     /// `rig/control`: up to 16 publishers (monitor, tools), up to 4 subscribers (the plant, a
@@ -578,6 +594,44 @@ impl Rig {
             }
             std::thread::sleep(Duration::from_millis(1));
         }
+    }
+
+    /// The run's signals, announced by the plant (call after [`Rig::wait_info`]: the plant
+    /// publishes them first); waits up to `timeout`.
+    pub fn wait_signals(&self, timeout: Duration) -> Result<Signals, SchemaError> {
+        let sub: Subscriber<Ipc, SignalTable, ()> = self
+            .signals()?
+            .subscriber_builder()
+            .history_request(1)
+            .create()
+            .map_err(|e| err("subscribe rig/signals", e))?;
+        let start = std::time::Instant::now();
+        loop {
+            if let Some(s) = sub.receive().map_err(|e| err("receive rig/signals", e))? {
+                return s.signals().map_err(|e| err("rig/signals", e));
+            }
+            if start.elapsed() > timeout {
+                return Err(SchemaError::NoPlant {
+                    instance: self.instance.clone(),
+                    timeout_s: timeout.as_secs_f64(),
+                });
+            }
+            std::thread::sleep(Duration::from_millis(1));
+        }
+    }
+
+    /// Announces the run's signals (the plant does, once, before its info).
+    pub fn publish_signals(
+        &self,
+        signals: &Signals,
+    ) -> Result<Publisher<Ipc, SignalTable, ()>, SchemaError> {
+        let p = self
+            .signals()?
+            .publisher_builder()
+            .create()
+            .map_err(|e| err("publish rig/signals", e))?;
+        p.send_copy(signals.table()).map_err(|e| err("send rig/signals", e))?;
+        Ok(p)
     }
 
     /// Publishes this rig's info (the plant does, once, at start).

@@ -70,7 +70,8 @@ pub fn fault_message(f: &Fault) -> RigControl {
 /// The fault of a SET_FAULT message, starting at `now`; None when malformed.
 pub fn fault_of(m: &RigControl, now: f64) -> Option<Fault> {
     let kind = FaultKind::from_code(m.kind)?;
-    if m.target > Channel::ALL.0 || !m.a.is_finite() || m.b.is_nan() || m.b < 0.0 {
+    let channel = m.target == Channel::ALL.0 || (m.target as usize) < crate::MAX_OUTPUTS;
+    if !channel || !m.a.is_finite() || m.b.is_nan() || m.b < 0.0 {
         return None;
     }
     let duration = if m.b == 0.0 { f64::INFINITY } else { m.b };
@@ -98,6 +99,14 @@ mod tests {
         }
         let f = Fault::parse("noise:T_sen:0.3@0+2").unwrap();
         assert_eq!(fault_of(&fault_message(&f), 0.0), Some(f));
+        let all = Fault::parse("gain:all:2@0").unwrap();
+        assert_eq!(fault_of(&fault_message(&all), 0.0), Some(all));
+        // A channel is an output's index (a sample holds MAX_OUTPUTS) or all.
+        let mut beyond = fault_message(&f);
+        beyond.target = crate::MAX_OUTPUTS as u32;
+        assert_eq!(fault_of(&beyond, 0.0), None);
+        beyond.target = crate::MAX_OUTPUTS as u32 - 1;
+        assert!(fault_of(&beyond, 0.0).is_some());
         let mut bad = delay_message(Placement::Plant, DelayProfile::Constant(0.01));
         bad.a = f64::NAN;
         assert_eq!(delay_of(&bad), None);
@@ -125,6 +134,7 @@ mod tests {
         for p in Placement::ALL {
             assert!(doc.contains(&format!("{} {}", p as u32, p.name())), "placement {}", p.name());
         }
-        assert!(doc.contains(&format!("{} T_sen, {} all", Channel::T_SEN.0, Channel::ALL.0)));
+        assert!(doc.contains(&format!("{} T_sen, ", Channel::T_SEN.0)));
+        assert!(doc.contains(&format!("{} all", Channel::ALL.0)));
     }
 }

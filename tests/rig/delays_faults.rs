@@ -18,7 +18,7 @@ fn scheduled_delay_events_apply_in_simulated_time() {
     }
     let (h, rows) = read_csv(&o1.join("samples.csv"));
     let (it, itau) =
-        (h.iter().position(|x| x == "t").unwrap(), h.iter().position(|x| x == "tau").unwrap());
+        (h.iter().position(|x| x == "t").unwrap(), h.iter().position(|x| x == "tau_true").unwrap());
     for r in &rows {
         let expect = if r[it] > 1.0 + 1e-9 { 2e-5 } else { 0.0 };
         assert_eq!(r[itau], expect, "tau at t = {}", r[it]);
@@ -66,7 +66,7 @@ fn command_faults_are_caught_by_the_plant() {
     assert_eq!(s["rejected_commands"], 20);
     let (h, rows) = read_csv(&out.join("samples.csv"));
     let (iu, it) =
-        (h.iter().position(|x| x == "u").unwrap(), h.iter().position(|x| x == "t").unwrap());
+        (h.iter().position(|x| x == "I_m").unwrap(), h.iter().position(|x| x == "t").unwrap());
     let clamped = rows.iter().filter(|r| r[iu].abs() == 80.0).count();
     assert_eq!(clamped, 10, "the 1e6 A commands are applied clamped to the 80 A limit");
     // Frozen: the applied current stays constant over the freeze.

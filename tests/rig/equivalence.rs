@@ -63,7 +63,7 @@ fn lockstep_run_equals_the_offline_simulation() {
     let ((ha, ra), (hb, rb), mut worst) = against_offline(&out, &offline, &[], "");
     let col = |h: &[String], n: &str| h.iter().position(|x| x == n).unwrap();
     // The command applied over period k (rig: in sample k+1) is the offline u of row k.
-    let (iu_a, iu_b) = (col(&ha, "u"), col(&hb, "u"));
+    let (iu_a, iu_b) = (col(&ha, "I_m"), col(&hb, "I_m"));
     for k in 0..ra.len() - 1 {
         worst = worst.max((ra[k + 1][iu_a] - rb[k][iu_b]).abs());
     }
@@ -95,13 +95,13 @@ fn compare_tells_a_controller_build_from_another() {
         dirs.push(out.display().to_string());
     }
     let cmp = |a: &str, b: &str, tol: &str| run("monitor", &["compare", a, b, "--tol", tol]);
-    let o = cmp(&dirs[0], &dirs[1], "u=0");
+    let o = cmp(&dirs[0], &dirs[1], "I_m=0");
     assert!(o.status.success(), "{}", stderr(&o));
     let text = String::from_utf8_lossy(&o.stdout);
     assert!(text.contains("1001 common samples"), "{text}");
-    let o = cmp(&dirs[0], &dirs[2], "u=1e-3");
+    let o = cmp(&dirs[0], &dirs[2], "I_m=1e-3");
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
-    assert!(stderr(&o).contains("beyond --tol: u by"), "{}", stderr(&o));
+    assert!(stderr(&o).contains("beyond --tol: I_m by"), "{}", stderr(&o));
     // Two run folders: their latency percentiles side by side, their histograms overlaid.
     let png = d.join("latency.png");
     let o = run("monitor", &["compare", &dirs[0], &dirs[1], "--plot", png.to_str().unwrap()]);
@@ -115,7 +115,7 @@ fn compare_tells_a_controller_build_from_another() {
     let offline = d.join("offline.csv");
     simulate_offline(&offline, "1", &[]);
     let mut args = vec!["compare".to_string(), dirs[0].clone(), offline.display().to_string()];
-    for c in ["u", "T_sen", "theta_c", "omega_m", "x_r"] {
+    for c in ["I_m", "T_sen", "theta_c", "omega_m", "x_r"] {
         args.extend(["--tol".into(), format!("{c}=0")]);
     }
     let args: Vec<&str> = args.iter().map(String::as_str).collect();
@@ -152,7 +152,7 @@ fn a_realtime_run_is_the_model_driven_by_the_currents_it_applied() {
     let until = held.first().copied().unwrap_or(rt.len());
     assert_eq!((ls.len(), rt.len()), (2001, 2001));
     let mut signals = rig_vocab::STATE_NAMES.to_vec();
-    signals.extend(["T_sen", "u"]);
+    signals.extend(["T_sen", "I_m"]);
     for name in signals {
         let i = col(name);
         for k in 0..until {
@@ -163,7 +163,7 @@ fn a_realtime_run_is_the_model_driven_by_the_currents_it_applied() {
 
     // The applied currents as a sample-and-hold input: u of sample k+1 is what ran over
     // [t_k, t_k+1).
-    let (it, iu) = (col("t"), col("u"));
+    let (it, iu) = (col("t"), col("I_m"));
     let currents: String = rt.windows(2).map(|w| format!("{},{}\n", w[0][it], w[1][iu])).collect();
     let (u_csv, replay) = (d.join("applied.csv"), d.join("replay.csv"));
     std::fs::write(&u_csv, format!("t,u\n{currents}")).unwrap();

@@ -59,7 +59,7 @@ fn observers_never_start_the_run_and_an_intruder_is_refused() {
     assert_eq!(s["unrecorded_commands"], 0);
     // The applied current never saw the intruder's 1e12 A or NaN.
     let (h, rows) = read_csv(&out.join("samples.csv"));
-    let iu = h.iter().position(|x| x == "u").unwrap();
+    let iu = h.iter().position(|x| x == "I_m").unwrap();
     assert_eq!(rows[0][0], 0.0, "the record starts at sample 0");
     assert!(rows.iter().all(|r| r[iu].is_finite() && r[iu].abs() < 10.0));
     drop(early);
@@ -176,7 +176,7 @@ fn an_impostor_with_the_controllers_pid_in_another_namespace_is_refused() {
     assert!(s["foreign_commands"].as_u64().unwrap() > 100, "{}", s["foreign_commands"]);
     assert_eq!(s["rejected_commands"], 0, "no impostor command reached the plant's rules");
     let (h, rows) = read_csv(&out.join("samples.csv"));
-    let iu = h.iter().position(|x| x == "u").unwrap();
+    let iu = h.iter().position(|x| x == "I_m").unwrap();
     assert!(rows.iter().all(|r| r[iu].is_finite() && r[iu].abs() < 10.0));
 }
 

@@ -71,7 +71,7 @@ fn live_delay_change_and_stop_reach_a_running_plant() {
         ]
     );
     let (h, rows) = read_csv(&out.join("samples.csv"));
-    let itau = h.iter().position(|x| x == "tau").unwrap();
+    let itau = h.iter().position(|x| x == "tau_true").unwrap();
     assert_eq!(rows[0][itau], 0.0);
     assert_eq!(rows.last().unwrap()[itau], 1e-5, "the live delay change must show in the samples");
     let icmd = h.iter().position(|x| x == "tau_cmd").unwrap();

@@ -5,7 +5,12 @@ use crate::common::rig::{monitor, pdc_controller, read_csv, scenario, spawn_moni
 use crate::common::{bin, root, scratch, stderr};
 use mcap::records::Record;
 use monitor::record::proto::{decode, Decoded};
-use shm_schema::columns::sample_columns;
+use shm_schema::columns::SampleColumns;
+use shm_schema::Signals;
+
+fn sample_columns() -> Vec<String> {
+    SampleColumns::new(&Signals::eps()).names
+}
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -38,7 +43,7 @@ fn metadata(path: &Path) -> BTreeMap<String, BTreeMap<String, String>> {
 
 /// A sample message's field by samples.csv's column name.
 fn field(data: &[u8], name: &str) -> Decoded {
-    let k = sample_columns().position(|c| c.name() == name).unwrap() as u32 + 1;
+    let k = sample_columns().iter().position(|c| c == name).unwrap() as u32 + 1;
     decode(data).unwrap().into_iter().find(|(n, _)| *n == k).unwrap().1
 }
 
@@ -86,7 +91,7 @@ fn a_lockstep_recording_is_in_simulated_time_with_its_events() {
     assert_eq!(meta["eps_hil.summary"]["completed"], "true");
     for (k, (_, data)) in samples.iter().enumerate() {
         assert_eq!(field(data, "seq"), Decoded::Varint(k as u64));
-        assert_eq!(decode(data).unwrap().len(), sample_columns().count());
+        assert_eq!(decode(data).unwrap().len(), sample_columns().len());
     }
     let theta_c = |k: usize| field(&samples[k].1, "theta_c").as_f64().unwrap();
     assert!(theta_c(1005).is_nan() && theta_c(900).is_finite(), "the dropout's NaN is kept");
@@ -100,11 +105,11 @@ fn a_lockstep_recording_is_in_simulated_time_with_its_events() {
     assert!(has("pass: sample_gaps == 0") && has("final sample"), "{events:?}");
 
     let (head, rows) = read_csv(&out.join("samples.csv"));
-    let names: Vec<String> = sample_columns().map(|c| c.name().into_owned()).collect();
+    let names = sample_columns();
     assert_eq!(head, names);
     assert_eq!(rows.len(), 3001);
     let (head, rows) = read_csv(&out.join("commands.csv"));
-    assert_eq!(head, ["answers_seq", "i_m", "t_recv_ns", "t_pub_ns", "exec_ns", "controller"]);
+    assert_eq!(head, ["answers_seq", "I_m", "t_recv_ns", "t_pub_ns", "exec_ns", "controller"]);
     assert_eq!(rows.len(), 2991);
     let (head, rows) = read_csv(&out.join("latency_histograms.csv"));
     assert_eq!(head, ["figure", "value_ns", "count"]);
@@ -137,7 +142,7 @@ fn a_killed_monitor_leaves_a_readable_recording() {
         assert_eq!(field(data, "seq"), Decoded::Varint(k as u64), "in order, none missing");
     }
     let text = std::fs::read_to_string(out.join("samples.csv")).unwrap();
-    let whole = text.lines().filter(|l| l.split(',').count() == sample_columns().count()).count();
+    let whole = text.lines().filter(|l| l.split(',').count() == sample_columns().len()).count();
     assert!(whole > 100, "{whole} whole rows in samples.csv");
     assert!(!out.join("summary.json").exists(), "no verdict for a run that did not finish");
 }

@@ -82,7 +82,7 @@ fn a_rogue_controller_cannot_corrupt_the_plant() {
     let watchdog = (0..2000u64).filter(|k| k % 6 == 3).count();
     assert_eq!(s["watchdog_events"].as_u64(), Some(watchdog as u64), "{s}");
     let (h, rows) = read_csv(&out.join("samples.csv"));
-    let iu = h.iter().position(|x| x == "u").unwrap();
+    let iu = h.iter().position(|x| x == "I_m").unwrap();
     let ix: Vec<usize> = (1..=8).collect();
     for r in &rows {
         assert!(r[iu].is_finite() && r[iu].abs() <= 80.0, "applied current {}", r[iu]);
@@ -278,6 +278,12 @@ fn a_start_on_a_live_instance_is_refused_naming_its_processes() {
     // The plant is up once it has published the rig info (it then waits for a controller).
     let probe = shm_schema::Rig::new(&instance, "probe").unwrap();
     probe.wait_info(std::time::Duration::from_secs(30)).expect("the plant never came up");
+    // Its signals are announced before its info: the EPS's, in the order of the protocol.
+    let signals = probe.wait_signals(std::time::Duration::from_secs(1)).unwrap();
+    assert_eq!(signals, shm_schema::Signals::eps());
+    let names: Vec<&str> = signals.outputs.iter().map(|s| s.name.as_str()).collect();
+    assert_eq!(names[8..], ["T_sen", "T_d", "v", "tau"]);
+    assert_eq!((signals.inputs[0].name.as_str(), signals.inputs[0].unit.as_str()), ("I_m", "A"));
     drop(probe);
     let o = monitor(&sc, &d.join("run"));
     let _ = plant.kill();

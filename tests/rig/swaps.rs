@@ -33,7 +33,7 @@ fn a_hundred_kill_and_restart_swaps_keep_the_rig_up_and_leak_nothing() {
     assert_eq!(s["census_end"]["dead_nodes"], 0);
     let (h, rows) = read_csv(&out.join("samples.csv"));
     let col = |name: &str| h.iter().position(|x| x == name).unwrap();
-    let (iu, iseq, iflags) = (col("u"), col("seq"), col("flags"));
+    let (iu, iseq, iflags) = (col("I_m"), col("seq"), col("flags"));
     let peak = rows.iter().map(|r| r[iu].abs()).fold(0.0, f64::max);
     let first_seq = rows[0][iseq] as u64;
     let on_fallback =

@@ -85,14 +85,20 @@ pub fn run(p: &Params, cfg: &LoopConfig, law: &mut dyn ControlLaw) -> Result<Tra
             trace.u.push(f64::NAN);
             break;
         }
-        let seen = inj.observe(s.k, s.t, &s.x, s.t_sen);
+        // The EPS's outputs in the rig's order (rig_vocab::state::EPS_OUTPUTS), as the
+        // plant process measures them.
+        let mut y = [0.0; 12];
+        y[..8].copy_from_slice(s.x.as_slice());
+        (y[8], y[9], y[10], y[11]) = (s.t_sen, s.t_d, p.V, s.tau);
+        let seen = inj.observe(s.k, s.t, &y);
         if !seen.dropout {
             // Without a measurement the controller does not answer: its last command stays,
             // as at the plant process (which would fall back after its watchdog period).
-            u_law =
-                law.update(&Measurement { t: s.t, x: seen.x, t_sen: seen.t_sen, v: p.V }, pc.dt);
+            let x = plant_proc::model::State::from_fn(|i, _| seen.y[i]);
+            let m = Measurement { t: s.t, x, t_sen: seen.y[8], v: p.V };
+            u_law = law.update(&m, pc.dt);
         }
-        let u = inj.command_path(s.k, s.t, u_law);
+        let u = inj.command_path(s.k, s.t, [u_law, 0.0, 0.0, 0.0])[0];
         trace.u.push(u);
         if k < n {
             plant.step(u);

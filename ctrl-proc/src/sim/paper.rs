@@ -108,7 +108,7 @@ fn write_trace(path: &Path, tr: &Trace) -> Result<(), RigError> {
     let f = std::fs::File::create(path).map_err(|e| io(path, e))?;
     let mut w = std::io::BufWriter::new(f);
     let names = rig_vocab::STATE_NAMES.join(",");
-    writeln!(w, "t,T_sen,T_d,u,{names}").map_err(|e| io(path, e))?;
+    writeln!(w, "t,T_sen,T_d,I_m,{names}").map_err(|e| io(path, e))?;
     for (s, u) in tr.samples.iter().zip(&tr.u) {
         write!(w, "{:.6},{:.6e},{:.6e},{:.6e}", s.t, s.t_sen, s.t_d, u).map_err(|e| io(path, e))?;
         for v in s.x.iter() {

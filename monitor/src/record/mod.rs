@@ -27,8 +27,8 @@ use foxglove::messages::{Log, Timestamp};
 use foxglove::{Channel, Context, McapWriteOptions, PartialMetadata, RawChannel, Schema};
 use proto::Kind;
 use rig_vocab::RigError;
-use shm_schema::columns::{command_columns, sample_columns, Value};
-use shm_schema::{CurrentCommand, PlantSample};
+use shm_schema::columns::{command_columns, CommandColumn, SampleColumn, SampleColumns, Value};
+use shm_schema::{CtrlCommand, PlantSample, Signals};
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::BufWriter;
@@ -66,10 +66,12 @@ pub const FIGURES: [&str; 14] = [
 const FLUSH_EVERY: Duration = Duration::from_secs(1);
 pub const FIGURES_EVERY: Duration = Duration::from_millis(200);
 
-/// What the watch hands the writer.
+/// What the watch hands the writer. Samples dominate its traffic, so they go by value: a box
+/// would add an allocation per sample for the rarer, smaller variants' sake.
+#[allow(clippy::large_enum_variant)]
 enum Record {
     Sample(PlantSample),
-    Command(CurrentCommand),
+    Command(CtrlCommand),
     Event(Event),
     Figures(f64, [u64; FIGURES.len()]),
     Metadata(String, BTreeMap<String, String>),
@@ -115,14 +117,17 @@ fn put(w: &mut proto::Writer, v: Value) {
     };
 }
 
-fn sample_fields() -> Vec<(String, Kind)> {
+/// The sample channel's fields: samples.csv's columns, with their protobuf types.
+pub fn sample_fields(sig: &Signals) -> Vec<(String, Kind)> {
     let s = PlantSample::default();
-    sample_columns().map(|c| (c.name().into_owned(), kind_of(c.get(&s)))).collect()
+    let cols = SampleColumns::new(sig);
+    cols.columns.iter().zip(cols.names).map(|(c, n)| (n, kind_of(c.get(&s)))).collect()
 }
 
-fn command_fields() -> Vec<(String, Kind)> {
-    let c = CurrentCommand::default();
-    command_columns().map(|k| (k.name().to_string(), kind_of(k.get(&c)))).collect()
+/// The command channel's fields: commands.csv's columns.
+pub fn command_fields(sig: &Signals) -> Vec<(String, Kind)> {
+    let c = CtrlCommand::default();
+    command_columns(sig).iter().map(|k| (k.name(sig), kind_of(k.get(&c)))).collect()
 }
 
 /// A protobuf channel of `message` with `fields`.
@@ -145,9 +150,15 @@ fn channel(
 }
 
 impl Recorder {
-    /// Opens the run folder's recording files in `out` (which must not hold them) and, with
-    /// `live`, binds the WebSocket server (a bind error is a usage error naming `--live`).
-    pub fn start(out: &Path, clock: Clock, live: Option<SocketAddr>) -> Result<Self, RigError> {
+    /// Opens the run folder's recording files in `out` (which must not hold them), their
+    /// columns those of the run's `signals`, and, with `live`, binds the WebSocket server (a
+    /// bind error is a usage error naming `--live`).
+    pub fn start(
+        out: &Path,
+        clock: Clock,
+        signals: &Signals,
+        live: Option<SocketAddr>,
+    ) -> Result<Self, RigError> {
         let ctx = Context::new();
         let live = live
             .map(|addr| {
@@ -168,7 +179,7 @@ impl Recorder {
             })
             .transpose()?;
         let epoch_unix_ns = clock.epoch_unix_ns;
-        let files = Files::open(out, &ctx, clock)?;
+        let files = Files::open(out, &ctx, clock, signals)?;
         let (tx, rx) = mpsc::channel();
         let writer = std::thread::Builder::new()
             .name("recording".into())
@@ -186,7 +197,7 @@ impl Recorder {
         let _ = self.tx.send(Record::Sample(*s));
     }
 
-    pub fn command(&self, c: &CurrentCommand) {
+    pub fn command(&self, c: &CtrlCommand) {
         let _ = self.tx.send(Record::Command(*c));
     }
 
@@ -259,6 +270,8 @@ struct Files {
     commands_csv: (csv::Writer<File>, PathBuf),
     samples: Arc<RawChannel>,
     commands: Arc<RawChannel>,
+    sample_columns: Vec<SampleColumn>,
+    command_columns: Vec<CommandColumn>,
     figures: Arc<RawChannel>,
     events: Channel<Log>,
     msg: proto::Writer,
@@ -278,7 +291,7 @@ fn csv_file(
 }
 
 impl Files {
-    fn open(out: &Path, ctx: &Arc<Context>, clock: Clock) -> Result<Self, RigError> {
+    fn open(out: &Path, ctx: &Arc<Context>, clock: Clock, sig: &Signals) -> Result<Self, RigError> {
         let mcap_path = out.join("run.mcap");
         // Chunks of 256 KiB at most, and one per second at least (the flush): what a kill
         // loses is the chunk being filled.
@@ -296,8 +309,10 @@ impl Files {
         let figure_fields: Vec<(String, Kind)> =
             FIGURES.iter().map(|n| (n.to_string(), Kind::UInt64)).collect();
         Ok(Self {
-            samples: channel(ctx, SAMPLES_TOPIC, "PlantSample", &sample_fields())?,
-            commands: channel(ctx, COMMANDS_TOPIC, "CurrentCommand", &command_fields())?,
+            samples: channel(ctx, SAMPLES_TOPIC, "PlantSample", &sample_fields(sig))?,
+            commands: channel(ctx, COMMANDS_TOPIC, "CtrlCommand", &command_fields(sig))?,
+            sample_columns: SampleColumns::new(sig).columns,
+            command_columns: command_columns(sig),
             figures: channel(ctx, FIGURES_TOPIC, "RunningFigures", &figure_fields)?,
             events: ctx.channel_builder(EVENTS_TOPIC).build::<Log>(),
             _ctx: ctx.clone(),
@@ -305,11 +320,11 @@ impl Files {
             mcap_path,
             samples_csv: csv_file(
                 out.join("samples.csv"),
-                sample_fields().into_iter().map(|f| f.0),
+                sample_fields(sig).into_iter().map(|f| f.0),
             )?,
             commands_csv: csv_file(
                 out.join("commands.csv"),
-                command_fields().into_iter().map(|f| f.0),
+                command_fields(sig).into_iter().map(|f| f.0),
             )?,
             msg: proto::Writer::default(),
             field: String::new(),
@@ -345,18 +360,18 @@ impl Files {
         match r {
             Record::Sample(s) => {
                 let w = self.msg.begin();
-                sample_columns().for_each(|c| put(w, c.get(&s)));
+                self.sample_columns.iter().for_each(|c| put(w, c.get(&s)));
                 self.samples.log_with_meta(self.msg.bytes(), self.at(s.t));
-                let values = sample_columns().map(|c| c.get(&s));
+                let values = self.sample_columns.iter().map(|c| c.get(&s));
                 row(&mut self.samples_csv, &mut self.field, values)
             }
             Record::Command(c) => {
                 let w = self.msg.begin();
-                command_columns().for_each(|k| put(w, k.get(&c)));
+                self.command_columns.iter().for_each(|k| put(w, k.get(&c)));
                 // A command's simulated time is its sample's: the plant's period number.
                 let t = self.sample_time(c.answers_seq);
                 self.commands.log_with_meta(self.msg.bytes(), self.at(t));
-                let values = command_columns().map(|k| k.get(&c));
+                let values = self.command_columns.iter().map(|k| k.get(&c));
                 row(&mut self.commands_csv, &mut self.field, values)
             }
             Record::Figures(t, values) => {
@@ -434,10 +449,11 @@ mod tests {
         let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/foxglove/eps-hil-layout.json");
         let layout: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(&p).unwrap()).unwrap();
+        let sig = Signals::eps();
         let fields = |topic: &str| -> Vec<String> {
             match topic {
-                SAMPLES_TOPIC => sample_fields().into_iter().map(|f| f.0).collect(),
-                COMMANDS_TOPIC => command_fields().into_iter().map(|f| f.0).collect(),
+                SAMPLES_TOPIC => sample_fields(&sig).into_iter().map(|f| f.0).collect(),
+                COMMANDS_TOPIC => command_fields(&sig).into_iter().map(|f| f.0).collect(),
                 FIGURES_TOPIC => FIGURES.iter().map(|s| s.to_string()).collect(),
                 t => panic!("the layout names topic {t}, which the recording does not have"),
             }

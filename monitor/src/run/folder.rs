@@ -31,8 +31,9 @@ pub fn write_folder(
 ) -> Result<(), RigError> {
     // Plots: T_sen and T_d, and the round-trip histogram.
     let t: Vec<f64> = ss.iter().map(|x| x.t).collect();
-    let td: Vec<f64> = ss.iter().map(|x| x.t_d).collect();
-    let ts: Vec<f64> = ss.iter().map(|x| x.t_sen).collect();
+    use rig_vocab::state::{T_D, T_SEN};
+    let td: Vec<f64> = ss.iter().map(|x| x.y_true[T_D]).collect();
+    let ts: Vec<f64> = ss.iter().map(|x| x.y[T_SEN]).collect();
     panels(
         &out.join("tsen.png"),
         "torque (N·m)",

@@ -42,7 +42,7 @@ use plant_proc::config::RunConfig;
 use rig_vocab::{Mode, RigError};
 use shm_schema::origin::{is_or_descends_from, publisher_pids, subscriber_pids, Origins};
 use shm_schema::os::CpuSet;
-use shm_schema::{Rig, SwapReply};
+use shm_schema::{Rig, Signals, SwapReply};
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -139,14 +139,14 @@ const SILENT: Duration = Duration::from_millis(100);
 /// which join after its ends ([`join`]).
 struct Subs {
     samples: watch::Subscriber<shm_schema::PlantSample>,
-    commands: watch::Subscriber<shm_schema::CurrentCommand>,
+    commands: watch::Subscriber<shm_schema::CtrlCommand>,
     own: Own,
 }
 
 /// The monitor's ports that do not wait for the loop.
 struct Own {
     sample_service: watch::Service<shm_schema::PlantSample>,
-    command_service: watch::Service<shm_schema::CurrentCommand>,
+    command_service: watch::Service<shm_schema::CtrlCommand>,
     swaps: watch::Subscriber<shm_schema::SwapRequest>,
     /// Handovers and the Ctrl-C stop to the plant.
     controls: Publisher<shm_schema::RigControl>,
@@ -432,7 +432,7 @@ impl Subs {
     fn drain(
         &self,
         w: &mut Watch,
-        on_command: impl FnMut(&shm_schema::CurrentCommand),
+        on_command: impl FnMut(&shm_schema::CtrlCommand),
     ) -> watch::Drained {
         let d = w.drain(&self.samples, &self.commands, &self.own, on_command);
         self.own.acknowledge(d);
@@ -617,15 +617,15 @@ fn build_hint(program: &str, bin: &Path) -> String {
     }
 }
 
-/// The plant's run configuration and the controller's command line, each checked: the
-/// configuration is built here as the plant will build it, so that whatever it refuses is
-/// a usage error before anything starts.
+/// The plant's run configuration and the controller's command line, each checked, and the
+/// run's signals: the configuration is built here as the plant will build it, so that
+/// whatever it refuses is a usage error before anything starts.
 fn command_lines(
     sc: &Scenario,
     bin: &Path,
     scenario_dir: &Path,
     instance: &str,
-) -> Result<(RunConfig, Vec<String>), RigError> {
+) -> Result<(RunConfig, Vec<String>, Signals), RigError> {
     let ctrl_cmd = sc.controller_command(bin, scenario_dir);
     let runnable = |field: &str, cmd: &[String]| match cmd.first() {
         Some(p) => crate::scenario::executable(p).map_err(|why| {
@@ -641,10 +641,12 @@ fn command_lines(
         runnable("swap_to", c)?;
     }
     let plant = sc.run_config(instance);
-    plant.build().map_err(|e| {
+    let refused = |e: RigError| {
         RigError::usage(format!("{}: the plant refuses this scenario: {}", sc.origin, e.msg))
-    })?;
-    Ok((plant, ctrl_cmd))
+    };
+    let built = plant.build().map_err(refused)?;
+    let signals = plant_proc::process::signals_of(&built.plant).map_err(refused)?;
+    Ok((plant, ctrl_cmd, signals))
 }
 
 /// The rig's name at start: the one `monitor set-delay`, `fault`, `stop` and `swap` take
@@ -679,10 +681,10 @@ pub fn run_scenario(
     let instance = sc.instance.clone().unwrap_or_else(|| format!("m{}", std::process::id()));
     // Usage errors first: a wrong plant flag leaves no folder behind.
     let bin = bin_dir();
-    let (plant, ctrl_cmd) = command_lines(sc, &bin, scenario_dir, &instance)?;
+    let (plant, ctrl_cmd, signals) = command_lines(sc, &bin, scenario_dir, &instance)?;
     std::fs::create_dir_all(out)
         .map_err(|e| RigError::usage(format!("--out {}: {e}", out.display())))?;
-    let started = Started { params, started_unix_s, instance, bin, plant, ctrl_cmd };
+    let started = Started { params, started_unix_s, instance, bin, plant, ctrl_cmd, signals };
     let (mut summary, w) = started.run(sc, scenario_dir, out, opts).inspect_err(|e| {
         // A run that could not start still leaves its verdict in its folder.
         if opts.files {
@@ -704,6 +706,7 @@ struct Started {
     bin: std::path::PathBuf,
     plant: RunConfig,
     ctrl_cmd: Vec<String>,
+    signals: Signals,
 }
 
 impl Started {
@@ -715,7 +718,7 @@ impl Started {
         out: &Path,
         opts: RunOptions,
     ) -> Result<(Summary, Watch), RigError> {
-        let Started { params, started_unix_s, instance, bin, plant, ctrl_cmd } = self;
+        let Started { params, started_unix_s, instance, bin, plant, ctrl_cmd, signals } = self;
         let (rig, own) = open_rig(&instance)?;
 
         // 1. start
@@ -733,13 +736,15 @@ impl Started {
         }
         let clock =
             Clock { epoch_unix_ns: (started_unix_s * 1e9) as u64, period_s: 1.0 / sc.rate_hz };
-        let rec = open_recording(out, clock, opts)?;
+        let rec = open_recording(out, clock, &signals, opts)?;
         let started = Instant::now();
         tracing::debug!("controller: {}", ctrl_cmd.join(" "));
         let (mut kids, plant) = Children::start(&launch, &bin, &plant, &ctrl_cmd)?;
         tracing::debug!("plant: {}", plant.config.to_json());
         if let Some(r) = &rec {
-            r.metadata("eps_hil.run", run_metadata(sc, &instance, &plant, &ctrl_cmd, clock, opts));
+            let mut m = run_metadata(sc, &instance, &plant, &ctrl_cmd, clock, opts);
+            m.insert("signals".into(), serde_json::to_string(&signals).unwrap_or_default());
+            r.metadata("eps_hil.run", m);
         }
         // 2. join
         let (subs, origins) = join(own, &mut kids)?;
@@ -773,6 +778,7 @@ impl Started {
             instance,
             plant,
             controller_command: ctrl_cmd,
+            signals,
             started_unix_s,
             started,
         };
@@ -813,9 +819,10 @@ fn unix_now() -> f64 {
 fn open_recording(
     out: &Path,
     clock: Clock,
+    signals: &Signals,
     opts: RunOptions,
 ) -> Result<Option<Recorder>, RigError> {
-    let rec = opts.files.then(|| Recorder::start(out, clock, opts.live)).transpose()?;
+    let rec = opts.files.then(|| Recorder::start(out, clock, signals, opts.live)).transpose()?;
     if let Some(addr) = rec.as_ref().and_then(Recorder::live_addr) {
         tracing::info!("live on ws://{addr} (Foxglove: Open connection, Foxglove WebSocket)");
     }
@@ -1007,7 +1014,11 @@ mod tests {
         assert_eq!(build_hint("python3", bin), "");
     }
     use crate::checks::CheckResult;
-    use shm_schema::columns::sample_header as samples_header;
+
+    /// samples.csv's header for the EPS, the rig's plant.
+    fn samples_header() -> String {
+        shm_schema::columns::SampleColumns::new(&Signals::eps()).header()
+    }
 
     fn run_folder_doc() -> String {
         let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/run-folder.md");

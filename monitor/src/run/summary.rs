@@ -21,6 +21,9 @@ pub struct Summary {
     /// wall-clock start (s since 1970, UTC).
     pub plant_command: Vec<String>,
     pub plant_config: Option<plant_proc::config::RunConfig>,
+    /// The run's signals (the plant's outputs and inputs, names and units, in the order of
+    /// the samples and commands: docs/protocol.md, "Signals").
+    pub signals: Option<shm_schema::Signals>,
     pub controller_command: Vec<String>,
     pub schema_version: u32,
     pub monitor_version: String,
@@ -168,7 +171,7 @@ fn check_delays(
     let mut c = DelayCheck::default();
     for s in ss {
         for (pl, got) in [
-            (Placement::Plant, s.tau),
+            (Placement::Plant, s.y_true[rig_vocab::state::TAU]),
             (Placement::Measurement, s.tau_meas),
             (Placement::Command, s.tau_cmd),
         ] {
@@ -249,6 +252,7 @@ pub struct Provenance {
     pub instance: String,
     pub plant: super::children::PlantStart,
     pub controller_command: Vec<String>,
+    pub signals: shm_schema::Signals,
     pub started_unix_s: f64,
     /// When the processes were started.
     pub started: std::time::Instant,
@@ -286,6 +290,7 @@ pub fn build(
         instance: what.instance,
         plant_command: what.plant.command,
         plant_config: Some(what.plant.config),
+        signals: Some(what.signals),
         controller_command: what.controller_command,
         schema_version: shm_schema::SCHEMA_VERSION,
         monitor_version: env!("CARGO_PKG_VERSION").to_string(),
@@ -338,8 +343,9 @@ pub fn build(
 /// The stability verdict (docs/stability.md) from the recorded samples' true states.
 fn run_verdict(sc: &Scenario, params: &plant_proc::Params, ss: &[PlantSample]) -> Verdict {
     let t: Vec<f64> = ss.iter().map(|s| s.t).collect();
-    let x: Vec<plant_proc::model::State> = ss.iter().map(|s| s.x_true.into()).collect();
-    let ts: Vec<f64> = ss.iter().map(|s| s.t_sen_true).collect();
+    let x: Vec<plant_proc::model::State> =
+        ss.iter().map(|s| plant_proc::model::State::from_column_slice(&s.y_true[..8])).collect();
+    let ts: Vec<f64> = ss.iter().map(|s| s.y_true[rig_vocab::state::T_SEN]).collect();
     let t_off = sc.excitation_end.unwrap_or(sc.duration);
     verdict(
         params,

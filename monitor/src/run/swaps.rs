@@ -5,7 +5,7 @@
 use super::children::{Children, Launch};
 use crate::swap::{self, SwapPlan, SwapRecord};
 use shm_schema::services::Census;
-use shm_schema::{now_ns, CurrentCommand, Rig, SwapRequest};
+use shm_schema::{now_ns, CtrlCommand, Rig, SwapRequest};
 use std::time::{Duration, Instant};
 
 /// One swap to carry out.
@@ -133,7 +133,7 @@ impl Swaps {
     }
 
     /// A command the monitor saw: a successor's first answer ends its pending state.
-    pub fn saw(&mut self, c: &CurrentCommand) {
+    pub fn saw(&mut self, c: &CtrlCommand) {
         if self.successor_spawned_ns.is_some_and(|t| c.t_pub_ns > t) {
             self.successor_spawned_ns = None;
         }

@@ -7,7 +7,7 @@ use crate::tally::Tally;
 use rig_vocab::DelayEvent;
 use shm_schema::origin::{Origins, Pid};
 use shm_schema::wire::{delay_of, fault_of};
-use shm_schema::{control, flags, refusal, ControlReply, CurrentCommand, PlantSample};
+use shm_schema::{control, flags, refusal, ControlReply, CtrlCommand, PlantSample};
 use std::time::Instant;
 
 type Ipc = iceoryx2::prelude::ipc::Service;
@@ -16,7 +16,7 @@ pub type Service<T> = iceoryx2::service::port_factory::publish_subscribe::PortFa
 
 /// The most samples the analysis copy holds: beyond, it is thinned (every other one dropped,
 /// and half as many kept from then on), so that the monitor's memory stays flat however long
-/// the run; 2^18 samples and their commands are about 90 MB.
+/// the run; 2^18 samples and their commands are about 164 MB (536 and 88 bytes each).
 pub const MAX_ANALYSED: usize = 1 << 18;
 
 pub struct Watch {
@@ -24,7 +24,7 @@ pub struct Watch {
     /// The analysis copy (verdict, delay check, swap handovers, plots): every
     /// `every * thin`-th sample (and the final one) and command.
     pub samples: Vec<PlantSample>,
-    pub commands: Vec<CurrentCommand>,
+    pub commands: Vec<CtrlCommand>,
     every: u64,
     /// 1, then 2, 4, ... once the copy reached MAX_ANALYSED.
     pub thin: u64,
@@ -138,9 +138,9 @@ impl Watch {
     pub fn drain(
         &mut self,
         samples: &Subscriber<PlantSample>,
-        commands: &Subscriber<CurrentCommand>,
+        commands: &Subscriber<CtrlCommand>,
         own: &super::Own,
-        mut on_command: impl FnMut(&CurrentCommand),
+        mut on_command: impl FnMut(&CtrlCommand),
     ) -> Drained {
         let command_service = &own.command_service;
         let mut d = Drained::default();
@@ -160,7 +160,7 @@ impl Watch {
                 }
                 continue;
             }
-            let c: CurrentCommand = *c;
+            let c: CtrlCommand = *c;
             self.command(c);
             on_command(&c);
         }
@@ -195,7 +195,7 @@ impl Watch {
         }
     }
 
-    fn command(&mut self, c: CurrentCommand) {
+    fn command(&mut self, c: CtrlCommand) {
         self.tally.command(&c);
         self.newest_answered = self.newest_answered.max(Some(c.answers_seq));
         if c.answers_seq.is_multiple_of(self.every) {

@@ -31,7 +31,7 @@ use crate::scenario::{bin_dir, Scenario};
 use plant_proc::config::RunConfig;
 use rig_vocab::RigError;
 use shm_schema::origin::{publisher_pids, subscriber_pids, Origins};
-use shm_schema::{CellReset, Rig};
+use shm_schema::{CellReset, Rig, Signals};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
@@ -108,14 +108,14 @@ impl Worker {
     ) -> Result<Summary, RigError> {
         let params = sc.params()?;
         let bin = bin_dir();
-        let (plant, ctrl_cmd) = command_lines(sc, &bin, scenario_dir, &self.instance)?;
+        let (plant, ctrl_cmd, signals) = command_lines(sc, &bin, scenario_dir, &self.instance)?;
         let started = Instant::now();
         let started_unix_s = super::unix_now();
         // The cell's folder and recording before the rig moves: an error past this point
         // would leave a cell running that nobody watches, whose samples the next would see.
         let clock =
             Clock { epoch_unix_ns: (started_unix_s * 1e9) as u64, period_s: 1.0 / sc.rate_hz };
-        let (files, rec) = open_folder(folder, clock)?;
+        let (files, rec) = open_folder(folder, clock, &signals)?;
         // 1. ready the rig
         let plant = match self.live.as_mut() {
             Some(live) => live.next_cell(plant, &ctrl_cmd, serves_cells),
@@ -145,6 +145,7 @@ impl Worker {
             instance: self.instance.clone(),
             plant,
             controller_command: live.ctrl_cmd.clone(),
+            signals,
             started_unix_s,
             started,
         };
@@ -234,6 +235,7 @@ impl Worker {
 fn open_folder(
     folder: Option<&Path>,
     clock: Clock,
+    signals: &Signals,
 ) -> Result<(RunOptions<'static>, Option<Recorder>), RigError> {
     let files = RunOptions {
         files: folder.is_some(),
@@ -244,7 +246,7 @@ fn open_folder(
     };
     let Some(f) = folder else { return Ok((files, None)) };
     std::fs::create_dir_all(f).map_err(|e| RigError::run(format!("{}: {e}", f.display())))?;
-    Ok((files, open_recording(f, clock, files)?))
+    Ok((files, open_recording(f, clock, signals, files)?))
 }
 
 impl Drop for Worker {

@@ -2,12 +2,11 @@
 
 use super::paths::{CommandPath, Meas, MeasurementPath};
 use super::schedule::DelaySchedule;
-use crate::model::State;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use rig_vocab::RigError;
-use rig_vocab::{Channel, DelayProfile, Fault, FaultKind, Placement};
+use rig_vocab::{Channel, DelayProfile, Fault, FaultKind, Inputs, Placement, MAX_OUTPUTS};
 
 /// Faults a run can hold at once, scheduled and live together (storage fixed at start).
 pub const MAX_FAULTS: usize = 32;
@@ -15,15 +14,15 @@ pub const MAX_FAULTS: usize = 32;
 #[derive(Debug, Clone, Copy)]
 struct Slot {
     fault: Fault,
-    /// The measurement (stuck) or command (freeze) captured when the fault began.
+    /// The measurement (stuck) or the inputs (freeze) captured when the fault began.
     held: Option<Meas>,
 }
 
 /// What the controller is given for one sample.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Observed {
-    pub x: State,
-    pub t_sen: f64,
+    /// The plant's outputs as measured, in their order (the rest 0).
+    pub y: Meas,
     /// No measurement this period (a dropout fault): the controller must not answer.
     pub dropout: bool,
     /// Active fault bits, 1 << FaultKind.
@@ -37,7 +36,7 @@ pub struct Injector {
     reach: f64,
     faults: Vec<Slot>,
     rng: ChaCha8Rng,
-    last_command: f64,
+    last_command: Inputs,
 }
 
 impl Injector {
@@ -63,7 +62,7 @@ impl Injector {
             faults: v,
             // Its own stream, so that faults do not shift the plant's noise sequence.
             rng: ChaCha8Rng::seed_from_u64(seed ^ 0xFA17_FA17),
-            last_command: 0.0,
+            last_command: Inputs::default(),
         })
     }
 
@@ -126,11 +125,13 @@ impl Injector {
             .fold(0, |b, s| b | 1 << s.fault.kind as u32)
     }
 
-    /// The controller's view of the true sample of period k at time t: delayed on the
-    /// measurement path, then with the active sensor faults.
+    /// The controller's view of the true outputs `y` of period k at time t: delayed on the
+    /// measurement path, then with the active sensor faults. At most MAX_OUTPUTS are kept.
     #[inline]
-    pub fn observe(&mut self, k: u64, t: f64, x: &State, t_sen: f64) -> Observed {
-        let truth = Meas::from_fn(|i, _| if i < 8 { x[i] } else { t_sen });
+    pub fn observe(&mut self, k: u64, t: f64, y: &[f64]) -> Observed {
+        let n = y.len().min(MAX_OUTPUTS);
+        let mut truth = Meas::zeros();
+        truth.as_mut_slice()[..n].copy_from_slice(&y[..n]);
         let mut m = self.meas.pass(k, t, truth);
         let mut dropout = false;
         for s in self.faults.iter_mut() {
@@ -146,12 +147,12 @@ impl Injector {
             match f.kind {
                 FaultKind::Stuck => {
                     let held = *s.held.get_or_insert(m);
-                    apply(&mut m, ch, |i, _| held[i]);
+                    apply(&mut m, n, ch, |i, _| held[i]);
                 }
-                FaultKind::Offset => apply(&mut m, ch, |_, v| v + f.value),
-                FaultKind::Gain => apply(&mut m, ch, |_, v| v * f.value),
+                FaultKind::Offset => apply(&mut m, n, ch, |_, v| v + f.value),
+                FaultKind::Gain => apply(&mut m, n, ch, |_, v| v * f.value),
                 FaultKind::Noise => {
-                    for i in 0..9 {
+                    for i in 0..n {
                         if ch.covers(i) {
                             let n: f64 = StandardNormal.sample(&mut self.rng);
                             m[i] += f.value * n;
@@ -163,20 +164,16 @@ impl Injector {
             }
         }
         if dropout {
-            m = Meas::from_element(f64::NAN);
+            m.as_mut_slice()[..n].fill(f64::NAN);
         }
-        Observed {
-            x: State::from_fn(|i, _| m[i]),
-            t_sen: m[8],
-            dropout,
-            faults: self.active_bits(t),
-        }
+        Observed { y: m, dropout, faults: self.active_bits(t) }
     }
 
-    /// A command on its way to the plant at time t: None when lost, else what arrives.
+    /// A command's inputs on their way to the plant at time t: None when lost, else what
+    /// arrives (a range or NaN fault acts on every input).
     #[inline]
-    pub fn corrupt(&mut self, t: f64, i_m: f64) -> Option<f64> {
-        let mut out = Some(i_m);
+    pub fn corrupt(&mut self, t: f64, u: Inputs) -> Option<Inputs> {
+        let mut out = Some(u);
         for s in self.faults.iter_mut() {
             let f = s.fault;
             if !f.active(t) {
@@ -184,12 +181,16 @@ impl Injector {
             }
             match f.kind {
                 FaultKind::CmdFreeze => {
-                    let held = s.held.get_or_insert(Meas::from_element(self.last_command))[0];
+                    let last = self.last_command;
+                    let held = s.held.get_or_insert_with(|| {
+                        Meas::from_fn(|i, _| last.get(i).copied().unwrap_or(0.0))
+                    });
+                    let held: Inputs = std::array::from_fn(|i| held[i]);
                     out = out.map(|_| held);
                 }
                 FaultKind::CmdDrop => out = None,
-                FaultKind::CmdRange => out = out.map(|_| f.value),
-                FaultKind::CmdNan => out = out.map(|_| f64::NAN),
+                FaultKind::CmdRange => out = out.map(|_| [f.value; rig_vocab::MAX_INPUTS]),
+                FaultKind::CmdNan => out = out.map(|_| [f64::NAN; rig_vocab::MAX_INPUTS]),
                 _ => {}
             }
         }
@@ -199,16 +200,16 @@ impl Injector {
         out
     }
 
-    /// The current the plant applies over [t_k, t_k+1) when `u` is the command of period k.
+    /// The inputs the plant applies over [t_k, t_k+1) when `u` is the command of period k.
     #[inline]
-    pub fn command_path(&mut self, k: u64, t: f64, u: f64) -> f64 {
+    pub fn command_path(&mut self, k: u64, t: f64, u: Inputs) -> Inputs {
         self.cmd.pass(k, t, u)
     }
 }
 
 #[inline]
-fn apply(m: &mut Meas, ch: Channel, f: impl Fn(usize, f64) -> f64) {
-    for i in 0..9 {
+fn apply(m: &mut Meas, n: usize, ch: Channel, f: impl Fn(usize, f64) -> f64) {
+    for i in 0..n {
         if ch.covers(i) {
             m[i] = f(i, m[i]);
         }
@@ -257,14 +258,17 @@ mod tests {
         let mut inj = Injector::new(dt, 0.0, z, z, &faults, 1).unwrap();
         let mut out = Vec::new();
         for k in 0..8u64 {
-            let x = State::from_element(k as f64);
-            out.push(inj.observe(k, k as f64 * dt, &x, 10.0 * k as f64));
+            let mut y = [k as f64; 12];
+            y[8] = 10.0 * k as f64;
+            out.push(inj.observe(k, k as f64 * dt, &y));
         }
-        assert_eq!(out[1].t_sen, 10.0);
-        assert_eq!((out[2].t_sen, out[3].t_sen, out[4].t_sen), (22.0, 32.0, 40.0));
-        assert_eq!((out[3].x[1], out[4].x[1], out[5].x[1]), (3.0, 3.0, 5.0));
-        assert_eq!(out[4].x[0], 4.0, "stuck omega_c leaves theta_c alone");
-        assert!(out[6].dropout && out[6].t_sen.is_nan() && !out[7].dropout);
+        assert_eq!(out[1].y[8], 10.0);
+        assert_eq!((out[2].y[8], out[3].y[8], out[4].y[8]), (22.0, 32.0, 40.0));
+        assert_eq!((out[3].y[1], out[4].y[1], out[5].y[1]), (3.0, 3.0, 5.0));
+        assert_eq!(out[4].y[0], 4.0, "stuck omega_c leaves theta_c alone");
+        assert!(out[6].dropout && out[6].y[8].is_nan() && out[6].y[11].is_nan());
+        assert_eq!(out[6].y[12], 0.0, "beyond the plant's outputs nothing is measured");
+        assert!(!out[7].dropout);
         assert_eq!(out[3].faults, 1 << 2 | 1 << 1);
     }
 
@@ -278,12 +282,13 @@ mod tests {
             fault("cmd-nan@7+1"),
         ];
         let mut inj = Injector::new(1e-3, 0.0, z, z, &faults, 1).unwrap();
-        assert_eq!(inj.corrupt(0.5, 4.0), Some(4.0));
-        assert_eq!(inj.corrupt(1.5, 9.0), Some(4.0));
-        assert_eq!(inj.corrupt(3.5, 9.0), None);
-        assert_eq!(inj.corrupt(5.5, 9.0), Some(1e6));
-        assert!(inj.corrupt(7.5, 9.0).unwrap().is_nan());
-        assert_eq!(inj.corrupt(8.5, 9.0), Some(9.0));
+        let u = |a: f64| [a, -a, 0.0, 0.0];
+        assert_eq!(inj.corrupt(0.5, u(4.0)), Some(u(4.0)));
+        assert_eq!(inj.corrupt(1.5, u(9.0)), Some(u(4.0)), "every input frozen");
+        assert_eq!(inj.corrupt(3.5, u(9.0)), None);
+        assert_eq!(inj.corrupt(5.5, u(9.0)), Some([1e6; 4]));
+        assert!(inj.corrupt(7.5, u(9.0)).unwrap().iter().all(|v| v.is_nan()));
+        assert_eq!(inj.corrupt(8.5, u(9.0)), Some(u(9.0)));
     }
 
     #[test]

@@ -1,9 +1,9 @@
 //! Delay lines of the measurement and command paths, at control-period resolution.
 
-use rig_vocab::DelayProfile;
+use rig_vocab::{DelayProfile, Inputs, MAX_OUTPUTS};
 
-/// The measured vector: the 8 states then T_sen.
-pub type Meas = nalgebra::SVector<f64, 9>;
+/// The measured vector: the plant's outputs in their order (the rest 0).
+pub type Meas = nalgebra::SVector<f64, MAX_OUTPUTS>;
 
 /// A ring of the last `cap` per-period values, indexed by period.
 #[derive(Debug, Clone)]
@@ -74,25 +74,25 @@ impl MeasurementPath {
 }
 
 /// The controller-to-plant path: over [t_k, t_k+1) the plant applies the command that
-/// arrived round(tau_cmd(t_k)/dt) periods earlier (zero current before the first one).
+/// arrived round(tau_cmd(t_k)/dt) periods earlier (zero inputs before the first one).
 #[derive(Debug, Clone)]
 pub struct CommandPath {
     pub profile: DelayProfile,
-    ring: Ring<f64>,
+    ring: Ring<Inputs>,
     dt: f64,
 }
 
 impl CommandPath {
     pub fn new(profile: DelayProfile, max_delay: f64, dt: f64) -> Self {
-        Self { profile, ring: Ring::new(capacity(max_delay, dt), 0.0), dt }
+        Self { profile, ring: Ring::new(capacity(max_delay, dt), Inputs::default()), dt }
     }
 
     #[inline]
-    pub fn pass(&mut self, k: u64, t: f64, u: f64) -> f64 {
+    pub fn pass(&mut self, k: u64, t: f64, u: Inputs) -> Inputs {
         self.ring.push(k, u);
         let d = (self.profile.at(t) / self.dt).round() as u64;
         if d > k {
-            0.0
+            Inputs::default()
         } else {
             self.ring.get(k - d)
         }
@@ -121,7 +121,9 @@ mod tests {
     fn command_path_holds_back_whole_periods() {
         let dt = 1e-3;
         let mut c = CommandPath::new(DelayProfile::Constant(3e-3), 0.01, dt);
-        let out: Vec<f64> = (0..8u64).map(|k| c.pass(k, k as f64 * dt, 10.0 + k as f64)).collect();
+        let out: Vec<f64> = (0..8u64)
+            .map(|k| c.pass(k, k as f64 * dt, [10.0 + k as f64, 0.0, 0.0, 0.0])[0])
+            .collect();
         assert_eq!(out, vec![0.0, 0.0, 0.0, 10.0, 11.0, 12.0, 13.0, 14.0]);
     }
 }

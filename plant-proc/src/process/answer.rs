@@ -2,40 +2,50 @@
 //! publish stamps its round trip is measured against. Pure, so the rules are unit-tested
 //! without a process (docs/protocol.md, "Commands the plant refuses").
 
+use rig_vocab::Inputs;
+
 /// What the plant makes of one command after the command path (faults) let it through.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Decision {
-    /// Act on it from this period on: `u` within the limit, `clamped` when it was beyond.
-    Apply { u: f64, clamped: bool },
+    /// Act on it from this period on: `u` within the limit, `clamped` when an input was
+    /// beyond.
+    Apply { u: Inputs, clamped: bool },
     /// Valid, but it answers a sample `watchdog_periods` or more periods old: the controller
     /// cannot keep up, and acting on it would apply a stale law.
     Late,
-    /// Not a current (NaN, ±inf), a repeat or an older answer than one already applied, or
+    /// Not a number (NaN, ±inf) in an input the plant has, a repeat or an older answer than one already applied, or
     /// an answer to a sample not yet published.
     Rejected,
 }
 
 /// The rules a command must pass, for sample period `k`, after `last_answered` (the newest
-/// sample already answered by an applied command).
+/// sample already answered by an applied command), for a plant of `n` inputs (the others
+/// are set to 0 whatever the command holds there).
 pub fn decide(
     answers_seq: u64,
-    i_m: f64,
+    u: &Inputs,
+    n: usize,
     k: u64,
     last_answered: Option<u64>,
-    watchdog_periods: u64,
-    limit: f64,
+    (watchdog_periods, limit): (u64, f64),
 ) -> Decision {
     if answers_seq.saturating_add(watchdog_periods) <= k {
         return Decision::Late;
     }
-    if !i_m.is_finite() || last_answered.is_some_and(|l| answers_seq <= l) || answers_seq > k {
+    let n = n.min(u.len());
+    if u[..n].iter().any(|v| !v.is_finite())
+        || last_answered.is_some_and(|l| answers_seq <= l)
+        || answers_seq > k
+    {
         return Decision::Rejected;
     }
-    if i_m.abs() > limit {
-        Decision::Apply { u: i_m.clamp(-limit, limit), clamped: true }
-    } else {
-        Decision::Apply { u: i_m, clamped: false }
+    let mut out = Inputs::default();
+    let mut clamped = false;
+    for (o, v) in out.iter_mut().zip(&u[..n]) {
+        clamped |= v.abs() > limit;
+        *o = v.clamp(-limit, limit);
     }
+    Decision::Apply { u: out, clamped }
 }
 
 /// Publish stamps kept, by sequence number, so that an answer arriving periods after its
@@ -72,38 +82,45 @@ impl Stamps {
 mod tests {
     use super::*;
 
-    const W: u64 = 3;
-    const LIMIT: f64 = 80.0;
+    const RULES: (u64, f64) = (3, 80.0);
 
-    #[test]
-    fn a_fresh_answer_is_applied_and_an_excess_clamped() {
-        assert_eq!(
-            decide(5, 1.5, 5, Some(4), W, LIMIT),
-            Decision::Apply { u: 1.5, clamped: false }
-        );
-        assert_eq!(decide(5, 1e12, 5, None, W, LIMIT), Decision::Apply { u: 80.0, clamped: true });
-        assert_eq!(
-            decide(5, -90.0, 6, None, W, LIMIT),
-            Decision::Apply { u: -80.0, clamped: true }
-        );
+    /// A one-input command (the EPS's), or its decision.
+    fn one(answers: u64, i_m: f64, k: u64, last: Option<u64>) -> Decision {
+        decide(answers, &[i_m, 0.0, 0.0, 0.0], 1, k, last, RULES)
+    }
+
+    fn apply(u: f64, clamped: bool) -> Decision {
+        Decision::Apply { u: [u, 0.0, 0.0, 0.0], clamped }
     }
 
     #[test]
-    fn non_currents_repeats_and_future_answers_are_rejected() {
+    fn a_fresh_answer_is_applied_and_an_excess_clamped() {
+        assert_eq!(one(5, 1.5, 5, Some(4)), apply(1.5, false));
+        assert_eq!(one(5, 1e12, 5, None), apply(80.0, true));
+        assert_eq!(one(5, -90.0, 6, None), apply(-80.0, true));
+        // Each input of a plant with more than one is clamped; what is beyond them is 0.
+        let d = decide(5, &[1.0, -100.0, f64::NAN, 7.0], 2, 5, None, RULES);
+        assert_eq!(d, Decision::Apply { u: [1.0, -80.0, 0.0, 0.0], clamped: true });
+    }
+
+    #[test]
+    fn non_numbers_repeats_and_future_answers_are_rejected() {
         for i_m in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
-            assert_eq!(decide(5, i_m, 5, None, W, LIMIT), Decision::Rejected);
+            assert_eq!(one(5, i_m, 5, None), Decision::Rejected);
         }
-        assert_eq!(decide(4, 1.0, 5, Some(4), W, LIMIT), Decision::Rejected, "repeat");
-        assert_eq!(decide(3, 1.0, 5, Some(4), W, LIMIT), Decision::Rejected, "older");
-        assert_eq!(decide(6, 1.0, 5, None, W, LIMIT), Decision::Rejected, "future");
-        assert_eq!(decide(u64::MAX, 1.0, 5, None, W, LIMIT), Decision::Rejected, "far future");
+        let second_nan = decide(5, &[1.0, f64::NAN, 0.0, 0.0], 2, 5, None, RULES);
+        assert_eq!(second_nan, Decision::Rejected, "any input of the plant's");
+        assert_eq!(one(4, 1.0, 5, Some(4)), Decision::Rejected, "repeat");
+        assert_eq!(one(3, 1.0, 5, Some(4)), Decision::Rejected, "older");
+        assert_eq!(one(6, 1.0, 5, None), Decision::Rejected, "future");
+        assert_eq!(one(u64::MAX, 1.0, 5, None), Decision::Rejected, "far future");
     }
 
     #[test]
     fn an_answer_watchdog_periods_old_is_late_even_if_malformed() {
-        assert_eq!(decide(2, 1.0, 5, None, W, LIMIT), Decision::Late);
-        assert_eq!(decide(2, f64::NAN, 5, None, W, LIMIT), Decision::Late);
-        assert_eq!(decide(3, 1.0, 5, None, W, LIMIT), Decision::Apply { u: 1.0, clamped: false });
+        assert_eq!(one(2, 1.0, 5, None), Decision::Late);
+        assert_eq!(one(2, f64::NAN, 5, None), Decision::Late);
+        assert_eq!(one(3, 1.0, 5, None), apply(1.0, false));
     }
 
     #[test]

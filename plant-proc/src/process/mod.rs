@@ -1,7 +1,7 @@
 //! The plant process: any [`PlantSystem`] (the native EPS is the first), the same as offline,
 //! paced by a clock (real time) or by the controller's answers (lockstep), talking over the
-//! rig's iceoryx2 services. The sample it publishes is the EPS layout ([`SampleLayout`]: the
-//! plant's outputs by name, resolved once before the loop).
+//! rig's iceoryx2 services. The sample it publishes carries the plant's outputs and the
+//! command its inputs, in the order the plant announces on rig/signals before the loop.
 //!
 //! Sample 0 goes out once the controller (and the monitor) have joined ([`handshake`]); then,
 //! sample k out, period k runs in five phases over [`PlantLoop`]:
@@ -34,19 +34,18 @@ pub mod watchdog;
 pub use pacing::OverrunPolicy;
 pub use watchdog::Fallback;
 
-use crate::discrete::Sample;
 use crate::inject::injector::apply_due;
 use crate::inject::{DelaySchedule, Injector, Observed};
 use answer::{Decision, Stamps};
 use iceoryx2::identifiers::UniquePublisherId;
 use pacing::{Pacer, Wake};
-use plant_model::system::{PlantSystem, SampleLayout};
+use plant_model::system::PlantSystem;
 use ports::Ports;
 use rig_vocab::{Mode, Placement, RigError};
 use shm_schema::origin::{pid_of, Origins, Pid};
 use shm_schema::os::Timer;
 use shm_schema::wire::{delay_of, fault_of};
-use shm_schema::{control, flags, now_ns, refusal, CurrentCommand, RigControl, RigInfo};
+use shm_schema::{control, flags, now_ns, refusal, CtrlCommand, RigControl, RigInfo, Signals};
 use std::time::Duration;
 use watchdog::Applied;
 
@@ -112,14 +111,12 @@ const MONITOR_SILENT: Duration = Duration::from_secs(10);
 struct PlantLoop<'a> {
     cfg: &'a ProcessConfig,
     plant: &'a mut dyn PlantSystem,
-    /// The plant's outputs (made once: the loop allocates nothing), and where the sample's
-    /// fields are among them.
+    /// The plant's outputs (made once: the loop allocates nothing).
     y: Vec<f64>,
-    layout: SampleLayout,
+    /// How many inputs the plant has.
+    n_u: usize,
     inj: &'a mut Injector,
     ports: &'a mut Ports,
-    /// Vehicle speed (m/s), published with every sample.
-    v: f64,
     dt: f64,
     stats: RunStats,
     /// The command in force.
@@ -143,17 +140,28 @@ struct PlantLoop<'a> {
 pub struct Session {
     ports: Ports,
     info: RigInfo,
+    signals: Signals,
+}
+
+/// A plant's signals as the rig announces them, or why they do not fit its messages.
+pub fn signals_of(plant: &dyn PlantSystem) -> Result<Signals, RigError> {
+    fn pairs(v: &[plant_model::system::Signal]) -> Vec<(&str, &str)> {
+        v.iter().map(|s| (s.name.as_str(), s.unit.as_str())).collect()
+    }
+    Signals::new(pairs(plant.outputs()), pairs(plant.inputs())).map_err(|e| RigError::usage(e.0))
 }
 
 impl Session {
-    /// Joins the rig of `cfg` as its plant, announcing its mode and the rate of period `dt`.
-    pub fn open(cfg: &ProcessConfig, dt: f64) -> Result<Self, RigError> {
+    /// Joins the rig of `cfg` as its plant, announcing its mode, the rate of `plant`'s period
+    /// and its signals.
+    pub fn open(cfg: &ProcessConfig, plant: &dyn PlantSystem) -> Result<Self, RigError> {
         let info = RigInfo {
             schema_version: cfg.schema_version,
             lockstep: cfg.mode.code(),
-            rate_hz: 1.0 / dt,
+            rate_hz: 1.0 / plant.period(),
         };
-        Ok(Self { ports: Ports::open(&cfg.instance, info)?, info })
+        let signals = signals_of(plant)?;
+        Ok(Self { ports: Ports::open(&cfg.instance, info, &signals)?, info, signals })
     }
 
     /// Runs the plant process to the end of the run; `inj` sits between the plant and the
@@ -163,10 +171,14 @@ impl Session {
         &mut self,
         plant: &mut dyn PlantSystem,
         inj: &mut Injector,
-        v: f64,
         cfg: &ProcessConfig,
     ) -> Result<RunStats, RigError> {
-        let layout = SampleLayout::resolve(plant.outputs()).map_err(RigError::usage)?;
+        if signals_of(plant)? != self.signals {
+            return Err(RigError::usage(format!(
+                "a cell of rig '{}' has other signals than the session announced: a reset cannot change the plant",
+                cfg.instance
+            )));
+        }
         let dt = plant.period();
         if cfg.mode.code() != self.info.lockstep || (1.0 / dt - self.info.rate_hz).abs() > 1e-9 {
             return Err(RigError::usage(format!(
@@ -182,16 +194,15 @@ impl Session {
         let period_ns = (dt * 1e9).round() as u64;
         let mut y = vec![0.0; plant.outputs().len()];
         plant.read(&mut y);
-        let s0 = layout.sample(plant.time(), 0, &y);
-        let obs = inj.observe(s0.k, s0.t, &s0.x, s0.t_sen);
+        let t0 = plant.time();
+        let obs = inj.observe(0, t0, &y);
         let mut l = PlantLoop {
             cfg,
             plant,
             y,
-            layout,
+            n_u: self.signals.inputs.len(),
             inj,
             ports,
-            v,
             dt,
             stats: RunStats::default(),
             applied: Applied::default(),
@@ -205,7 +216,7 @@ impl Session {
             origins: Origins::new(Some(controller)),
         };
         l.origins.learn(&l.ports.command_service);
-        l.publish(&s0, l.mode_flag(), &l.applied.clone(), 0)?;
+        l.publish((0, t0), l.mode_flag(), &l.applied.clone(), 0)?;
         for k in 0..cfg.periods {
             let t_k = l.plant.time();
             l.receive_answers(k, t_k)?;
@@ -263,10 +274,9 @@ impl Session {
 pub fn run(
     plant: &mut dyn PlantSystem,
     inj: &mut Injector,
-    v: f64,
     cfg: &ProcessConfig,
 ) -> Result<RunStats, RigError> {
-    Session::open(cfg, plant.period())?.run(plant, inj, v, cfg)
+    Session::open(cfg, plant)?.run(plant, inj, cfg)
 }
 
 /// Holds sample 0 until the controller (and the monitor, when the run has one) has joined
@@ -374,7 +384,7 @@ impl PlantLoop<'_> {
                 self.stats.foreign += 1;
                 continue;
             }
-            let c: CurrentCommand = *c;
+            let c: CtrlCommand = *c;
             answered |= c.answers_seq == k;
             self.accept(c, k, t_k, arrival);
         }
@@ -382,20 +392,13 @@ impl PlantLoop<'_> {
     }
 
     /// One command through the command path's faults and the acceptance rules.
-    fn accept(&mut self, c: CurrentCommand, k: u64, t_k: f64, arrival_ns: u64) {
-        let Some(i_m) = self.inj.corrupt(t_k, c.i_m) else {
+    fn accept(&mut self, c: CtrlCommand, k: u64, t_k: f64, arrival_ns: u64) {
+        let Some(u) = self.inj.corrupt(t_k, c.u) else {
             self.stats.lost += 1;
             return;
         };
-        let cfg = self.cfg;
-        match answer::decide(
-            c.answers_seq,
-            i_m,
-            k,
-            self.last_answered,
-            cfg.watchdog_periods,
-            cfg.limit,
-        ) {
+        let rules = (self.cfg.watchdog_periods, self.cfg.limit);
+        match answer::decide(c.answers_seq, &u, self.n_u, k, self.last_answered, rules) {
             Decision::Late => self.stats.late += 1,
             Decision::Rejected => self.stats.rejected += 1,
             Decision::Apply { u, clamped } => {
@@ -498,7 +501,7 @@ impl PlantLoop<'_> {
     fn step_and_publish(&mut self, k: u64, t_k: f64, wake: Wake) -> Result<bool, RigError> {
         let u = self.inj.command_path(k, t_k, self.applied.u);
         self.plant
-            .step(&[u])
+            .step(&u[..self.n_u])
             .map_err(|e| RigError::run(format!("the plant's step at t = {t_k} s: {e}")))?;
         let mut fl = self.mode_flag();
         if self.applied.fallback {
@@ -512,19 +515,19 @@ impl PlantLoop<'_> {
             fl |= flags::FINAL;
         }
         self.plant.read(&mut self.y);
-        let s = self.layout.sample(self.plant.time(), k + 1, &self.y);
-        self.obs = self.inj.observe(s.k, s.t, &s.x, s.t_sen);
-        self.publish(&s, fl, &Applied { u, ..self.applied }, wake.latency_ns)?;
+        let t = self.plant.time();
+        self.obs = self.inj.observe(k + 1, t, &self.y);
+        self.publish((k + 1, t), fl, &Applied { u, ..self.applied }, wake.latency_ns)?;
         Ok(last)
     }
 
-    fn publish(&mut self, s: &Sample, fl: u32, a: &Applied, wake_ns: i64) -> Result<(), RigError> {
+    fn publish(&mut self, at: (u64, f64), fl: u32, a: &Applied, wake: i64) -> Result<(), RigError> {
         if self.cfg.mode.is_lockstep() && self.cfg.monitor_pid.is_some() {
             self.stats.monitor_holds += self.ports.hold_for_monitor(MONITOR_SILENT);
         }
-        self.t_pub =
-            self.ports.publish(s, &self.obs, self.inj, self.v, fl, a, &self.stats, wake_ns)?;
-        self.stamps.record(s.k, self.t_pub);
+        let (obs, st) = (&self.obs, &self.stats);
+        self.t_pub = self.ports.publish(at, &self.y, obs, self.inj, fl, a, st, wake)?;
+        self.stamps.record(at.0, self.t_pub);
         Ok(())
     }
 }

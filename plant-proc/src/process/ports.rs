@@ -4,22 +4,21 @@
 use super::handshake::Presence;
 use super::watchdog::Applied;
 use super::RunStats;
-use crate::discrete::Sample;
 use crate::inject::{Injector, Observed};
 use iceoryx2::port::update_connections::UpdateConnections as _;
 use iceoryx2::prelude::*;
 use rig_vocab::{Placement, RigError};
 use shm_schema::origin::{publisher_pids, subscriber_pids};
 use shm_schema::{
-    flags, now_ns, refusal, CellReset, ControlReply, CurrentCommand, MonitorAck, PlantSample, Rig,
-    RigControl, RigInfo,
+    flags, now_ns, refusal, CellReset, ControlReply, CtrlCommand, MonitorAck, PlantSample, Rig,
+    RigControl, RigInfo, SignalTable, Signals, MAX_OUTPUTS,
 };
 
 type Ipc = ipc::Service;
 type SampleService =
     iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, PlantSample, ()>;
 type CommandService =
-    iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, CurrentCommand, ()>;
+    iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, CtrlCommand, ()>;
 type ControlService =
     iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, RigControl, ()>;
 type EventService = iceoryx2::service::port_factory::event::PortFactory<Ipc>;
@@ -34,11 +33,12 @@ pub struct Ports {
     /// The node: it lives as long as its ports.
     _rig: Rig,
     info: iceoryx2::port::publisher::Publisher<Ipc, RigInfo, ()>,
+    signals: iceoryx2::port::publisher::Publisher<Ipc, SignalTable, ()>,
     pub samples: SampleService,
     publisher: iceoryx2::port::publisher::Publisher<Ipc, PlantSample, ()>,
     /// Looked up for the process behind a command's or a control's publisher.
     pub command_service: CommandService,
-    pub commands: iceoryx2::port::subscriber::Subscriber<Ipc, CurrentCommand, ()>,
+    pub commands: iceoryx2::port::subscriber::Subscriber<Ipc, CtrlCommand, ()>,
     pub control_service: ControlService,
     pub controls: iceoryx2::port::subscriber::Subscriber<Ipc, RigControl, ()>,
     replies: iceoryx2::port::publisher::Publisher<Ipc, ControlReply, ()>,
@@ -56,16 +56,19 @@ pub struct Ports {
     acked: MonitorAck,
     pub published: u64,
     pub commands_received: u64,
+    /// The plant's inputs: what every sample's `u_applied` holds.
+    n_u: u32,
 }
 
 type AckService =
     iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, MonitorAck, ()>;
 
 impl Ports {
-    /// Joins rig `instance` as its plant and, once every port is there, announces `info`
-    /// (with history, for late subscribers): a process that has the info finds the plant's
-    /// ports made, so none is created while a peer's is.
-    pub fn open(instance: &str, info: RigInfo) -> Result<Self, RigError> {
+    /// Joins rig `instance` as its plant and, once every port is there, announces its
+    /// `signals` and then `info` (both with history, for late subscribers): a process that has
+    /// the info finds the signals and the plant's ports made, so none is created while a
+    /// peer's is.
+    pub fn open(instance: &str, info: RigInfo, signals: &Signals) -> Result<Self, RigError> {
         let rig = Rig::new(instance, "plant")?;
         rig.clean_stale();
         let samples = rig.samples()?;
@@ -96,10 +99,13 @@ impl Ports {
         let ack_service = rig.acks()?;
         let acks =
             ack_service.subscriber_builder().create().map_err(|e| ipc_err("ack subscriber", e))?;
+        let n_u = signals.inputs.len() as u32;
+        let signals = rig.publish_signals(signals)?;
         let info = rig.publish_info(info)?;
         Ok(Self {
             _rig: rig,
             info,
+            signals,
             samples,
             publisher,
             command_service,
@@ -117,6 +123,7 @@ impl Ports {
             acked: MonitorAck::default(),
             published: 0,
             commands_received: 0,
+            n_u,
         })
     }
 
@@ -179,50 +186,52 @@ impl Ports {
     /// listens for the sample-ready event. Done with the info's delivery, not per sample: the
     /// polling controllers then pay nothing for the event in round trip.
     pub fn greet_late_joiners(&mut self) {
+        let _ = self.signals.update_connections();
         let _ = self.info.update_connections();
         self.listened = self.ready_service.dynamic_config().number_of_listeners() > 0;
     }
 
-    /// Publishes sample `s` as the controller sees it (`o`), with the command `a` applied over
-    /// the period that ended at it; returns its publish stamp.
+    /// Publishes sample `k` at time `t` of outputs `y` (as they are) and `o` (as the
+    /// controller sees them), with the inputs `a` applied over the period that ended at it;
+    /// returns its publish stamp.
     #[allow(clippy::too_many_arguments)]
     pub fn publish(
         &mut self,
-        s: &Sample,
+        (k, t): (u64, f64),
+        y: &[f64],
         o: &Observed,
         inj: &Injector,
-        v: f64,
         flags_: u32,
         a: &Applied,
         st: &RunStats,
         wake_ns: i64,
     ) -> Result<u64, RigError> {
         let flags_ = if o.dropout { flags_ | flags::DROPOUT } else { flags_ };
-        let msg = PlantSample {
-            seq: s.k,
+        let n_y = y.len().min(MAX_OUTPUTS);
+        let mut msg = PlantSample {
+            seq: k,
             flags: flags_,
             faults: o.faults,
-            t: s.t,
+            t,
             t_pub_ns: 0,
-            x: o.x.into(),
-            t_sen: o.t_sen,
-            t_d: s.t_d,
-            v,
-            tau: s.tau,
-            u_applied: a.u,
             u_seq: a.seq,
             wake_latency_ns: wake_ns,
             round_trip_ns: a.rtt,
             overruns: st.overruns,
             watchdog_events: st.watchdog_events,
             rejected_commands: st.rejected,
-            tau_meas: inj.tau(Placement::Measurement, s.t),
-            tau_cmd: inj.tau(Placement::Command, s.t),
-            x_true: s.x.into(),
-            t_sen_true: s.t_sen,
             late_commands: st.late,
             foreign_commands: st.foreign,
+            tau_meas: inj.tau(Placement::Measurement, t),
+            tau_cmd: inj.tau(Placement::Command, t),
+            n_y: n_y as u32,
+            n_u: self.n_u,
+            u_applied: a.u,
+            y: [0.0; MAX_OUTPUTS],
+            y_true: [0.0; MAX_OUTPUTS],
         };
+        msg.y[..n_y].copy_from_slice(&o.y.as_slice()[..n_y]);
+        msg.y_true[..n_y].copy_from_slice(&y[..n_y]);
         let sample = self.publisher.loan_uninit().map_err(|e| ipc_err("loan", e))?;
         // Stamped as late as possible: the round trip starts here.
         let t_pub = now_ns();

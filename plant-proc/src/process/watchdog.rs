@@ -2,7 +2,7 @@
 //! without a fresh command, the fallback takes over until the controller answers again.
 //! Pure, so the policy is unit-tested without a process.
 
-use rig_vocab::SpecError;
+use rig_vocab::{Inputs, SpecError};
 
 /// What the plant applies while no fresh command arrives.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -16,6 +16,12 @@ pub enum Fallback {
 }
 
 impl Fallback {
+    /// The fallback inputs for the next period of `dt` seconds, from `u`: each input as
+    /// [`Fallback::next`] makes it.
+    pub fn next_inputs(self, u: &Inputs, dt: f64) -> Inputs {
+        u.map(|v| self.next(v, dt))
+    }
+
     /// The fallback current for the next period of `dt` seconds, from `u` (A).
     pub fn next(self, u: f64, dt: f64) -> f64 {
         match self {
@@ -62,11 +68,11 @@ impl std::fmt::Display for Fallback {
 
 rig_vocab::serde_as_text!(Fallback);
 
-/// The command in force: the current, which sample it answers, its round trip.
+/// The command in force: the inputs, which sample it answers, its round trip.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Applied {
-    /// Current (A).
-    pub u: f64,
+    /// The plant's inputs (the EPS's: the current, A).
+    pub u: Inputs,
     /// `answers_seq` of the command (u64::MAX: none, the fallback).
     pub seq: u64,
     /// Its round trip (ns; 0 for none).
@@ -80,13 +86,13 @@ pub struct Applied {
 impl Default for Applied {
     /// Before the first command: zero current, answering nothing.
     fn default() -> Self {
-        Self { u: 0.0, seq: u64::MAX, rtt: 0, fresh_at: 0, fallback: false }
+        Self { u: Inputs::default(), seq: u64::MAX, rtt: 0, fresh_at: 0, fallback: false }
     }
 }
 
 impl Applied {
     /// A fresh command, arrived in period `k`.
-    pub fn fresh(u: f64, seq: u64, rtt: u64, k: u64) -> Self {
+    pub fn fresh(u: Inputs, seq: u64, rtt: u64, k: u64) -> Self {
         Self { u, seq, rtt, fresh_at: k, fallback: false }
     }
 
@@ -99,7 +105,7 @@ impl Applied {
         }
         let engaged = !self.fallback;
         *self = Self {
-            u: fallback.next(self.u, dt),
+            u: fallback.next_inputs(&self.u, dt),
             seq: u64::MAX,
             rtt: 0,
             fresh_at: self.fresh_at,
@@ -137,18 +143,19 @@ mod tests {
 
     #[test]
     fn the_watchdog_engages_after_its_periods_once_and_lets_a_fresh_command_go() {
-        let mut a = Applied::fresh(10.0, 4, 1_000, 4);
+        let u = |a: f64| [a, 0.0, 0.0, 0.0];
+        let mut a = Applied::fresh(u(10.0), 4, 1_000, 4);
         let (w, f) = (3, Fallback::Ramp(1000.0));
         // Periods 5 and 6 hold the command of period 4.
         assert!(!a.watch(5, w, f, 1e-3) && !a.watch(6, w, f, 1e-3));
-        assert_eq!(a, Applied::fresh(10.0, 4, 1_000, 4));
+        assert_eq!(a, Applied::fresh(u(10.0), 4, 1_000, 4));
         // Period 7: three periods without a fresh one.
         assert!(a.watch(7, w, f, 1e-3), "engages");
-        assert_eq!((a.u, a.seq, a.rtt, a.fallback), (9.0, u64::MAX, 0, true));
+        assert_eq!((a.u, a.seq, a.rtt, a.fallback), (u(9.0), u64::MAX, 0, true));
         assert!(!a.watch(8, w, f, 1e-3), "one event per outage");
-        assert_eq!(a.u, 8.0);
+        assert_eq!(a.u, u(8.0));
         // An answer to the current sample is never overridden, however old fresh_at is.
-        let mut b = Applied { seq: 9, ..Applied::fresh(1.0, 9, 0, 0) };
+        let mut b = Applied { seq: 9, ..Applied::fresh(u(1.0), 9, 0, 0) };
         assert!(!b.watch(9, w, f, 1e-3));
     }
 }
