@@ -308,3 +308,94 @@ fn plant_proc_describes_and_simulates_an_fmu_as_fmpy_does() {
         "{e}"
     );
 }
+
+/// A scenario naming the DC motor FMU as its plant, driven by the Python PID of
+/// examples/python_controller (a controller binary bound to the plant's signals by name), in
+/// lockstep through the rig: the run passes, announces the FMU's signals, and its recorded
+/// outputs equal FMPy's run of the same FMU under the inputs the plant applied, every output
+/// at every period to the last digit, as an FMI 2.0 and as an FMI 3.0 FMU. A mapped name the
+/// FMU lacks is refused before anything starts (exit 2, one line naming the file).
+#[test]
+fn an_fmu_plant_runs_the_rig_with_a_python_pid_and_equals_fmpy() {
+    use common::rig::{read_csv, summary};
+    let python = venv_python();
+    for (v, (_, _, name)) in VERSIONS.iter().enumerate() {
+        let d = scratch(&format!("fmu_rig_{v}"));
+        let fmu = dc_motor(&d, &python, v);
+        let pid = root().join("examples/python_controller/pid_controller.py");
+        let scenario = |outputs: &str| {
+            format!(
+                "name = \"dc_motor_pid\"\nmode = \"lockstep\"\nrate_hz = 1000\nduration = 0.5\n\n\
+                 [fmu]\nfile = \"{name}\"\ninputs = [\"V\"]\noutputs = [{outputs}]\nset = {{ k = 0.4 }}\n\n\
+                 [controller]\ncommand = [\"{}\", \"{}\", \"--measure\", \"theta\", \"--drive\", \"V\", \
+                 \"--setpoint\", \"1\", \"--kp\", \"20\", \"--ki\", \"40\", \"--kd\", \"0.5\", \"--limit\", \"24\"]\n",
+                python.display(),
+                pid.display()
+            )
+        };
+        let run = |toml: &str, out: &str| {
+            let sc = d.join(format!("{out}.toml"));
+            std::fs::write(&sc, toml).unwrap();
+            Command::new(common::bin("monitor"))
+                .args(["run", "--scenario", sc.to_str().unwrap(), "--out"])
+                .arg(d.join(out))
+                .env("LD_PRELOAD", libpython(&python))
+                .output()
+                .unwrap()
+        };
+        let o = run(&scenario("\"i\", \"omega\", \"theta\""), "run");
+        assert!(o.status.success(), "{name}: {}", common::stderr(&o));
+        let s = summary(&d.join("run"));
+        let names = |k: &str| -> Vec<String> {
+            s["signals"][k].as_array().unwrap().iter().map(|x| x["name"].to_string()).collect()
+        };
+        assert_eq!(names("outputs"), ["\"i\"", "\"omega\"", "\"theta\""], "{name}");
+        assert_eq!(names("inputs"), ["\"V\""], "{name}");
+        assert_eq!((s["samples"].as_u64(), s["commands"].as_u64()), (Some(501), Some(501)));
+        assert!(s.get("verdict").is_none(), "the EPS's verdict is not given for another plant");
+        assert_eq!(s["delay_check"]["mismatches"], 0);
+
+        // What the plant applied over [t_k, t_k+1) is the V of sample k+1: FMPy gets it.
+        let (h, rows) = read_csv(&d.join("run/samples.csv"));
+        let col = |n: &str| h.iter().position(|x| x == n).unwrap();
+        let applied: String = rows[1..].iter().map(|r| format!("{:?}\n", r[col("V")])).collect();
+        let v_file = d.join("applied_V.txt");
+        std::fs::write(&v_file, applied).unwrap();
+        let (hc, cmds) = read_csv(&d.join("run/commands.csv"));
+        let iv = hc.iter().position(|x| x == "V").unwrap();
+        for k in 0..rows.len() - 1 {
+            assert_eq!(rows[k + 1][col("V")], cmds[k][iv], "{name}: lockstep applies answer {k}");
+        }
+        let o = Command::new(&python)
+            .arg(root().join("tests/fmu/fmpy_reference.py"))
+            .args([fmu.to_str().unwrap(), "0.001", "500"])
+            .arg(format!("V={}", v_file.display()))
+            .args(["i,omega,theta", "k=0.4"])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "fmpy: {}", String::from_utf8_lossy(&o.stderr));
+        let fmpy: Vec<Vec<f64>> = String::from_utf8_lossy(&o.stdout)
+            .lines()
+            .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+            .collect();
+        assert_eq!(fmpy.len(), rows.len());
+        for (k, (r, f)) in rows.iter().zip(&fmpy).enumerate() {
+            for (j, out) in ["i", "omega", "theta"].iter().enumerate() {
+                assert_eq!(
+                    r[col(&format!("{out}_true"))].to_bits(),
+                    f[j].to_bits(),
+                    "{name}: {out} at {k}"
+                );
+                assert_eq!(r[col(out)].to_bits(), f[j].to_bits(), "{name}: measured {out} at {k}");
+            }
+        }
+        let theta = rows.last().unwrap()[col("theta_true")];
+        assert!(theta > 0.5 && theta < 1.5, "{name}: the PID holds theta near 1 rad: {theta}");
+
+        let o = run(&scenario("\"i\", \"torque\""), "bad");
+        let e = common::stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{name}: {e}");
+        assert!(e.contains(name) && e.contains("'torque'") && e.lines().count() == 1, "{e}");
+        assert!(!d.join("bad/summary.json").exists(), "nothing started: {e}");
+    }
+}

@@ -3,7 +3,7 @@
 use crate::checks::Check;
 use crate::swap::SwapPlan;
 use plant_proc::cli::ParamArgs;
-use plant_proc::config::{Injections, LoopPolicy, ModelConfig, RunConfig};
+use plant_proc::config::{FmuSource, Injections, LoopPolicy, ModelConfig, RunConfig};
 use plant_proc::inject::DelaySchedule;
 use plant_proc::Params;
 use rig_vocab::{defaults, DelayEvent, DelayProfile, Fault, Mode, Placement, RigError};
@@ -27,8 +27,11 @@ pub struct Scenario {
     #[serde(default = "default_rate")]
     pub rate_hz: f64,
     pub duration: f64,
-    /// Driver torque, as plant-proc --td.
+    /// Driver torque, as plant-proc --td (the EPS's; none for an `[fmu]` plant).
+    #[serde(default)]
     pub td: String,
+    /// The plant as an FMU instead of the EPS (docs/plants.md).
+    pub fmu: Option<FmuTable>,
     /// Delay of the plant's motor-rack coupling (the paper's placement), as plant-proc --delay.
     pub delay: Option<DelayProfile>,
     /// Delay of the measurement path (plant to controller), same syntax.
@@ -93,6 +96,22 @@ pub struct Scenario {
     pub origin: String,
 }
 
+/// A plant given as an FMU: its file and which variables the loop drives, reads and sets.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FmuTable {
+    /// The FMU (FMI 2.0 or 3.0 Co-Simulation); a relative path is taken from the scenario's
+    /// folder.
+    pub file: PathBuf,
+    /// The FMU inputs the controller drives, in the order of the command's inputs.
+    pub inputs: Vec<String>,
+    /// The FMU outputs each sample carries, in order.
+    pub outputs: Vec<String>,
+    /// Start values of FMU parameters or inputs, by name.
+    #[serde(default)]
+    pub set: std::collections::BTreeMap<String, f64>,
+}
+
 /// The most samples (and as many commands) a run keeps in memory for its files and verdict,
 /// about 3.4 GB: longer runs record every Nth (`record_every`).
 pub const MAX_RECORDED: u64 = 10_000_000;
@@ -147,7 +166,7 @@ impl Scenario {
             // Straight from the text: a type error keeps its line and column.
             let (s, origin): (Self, String) = load_toml(path)?;
             let text = std::fs::read_to_string(path).unwrap_or_default();
-            return Ok((Self::check(Ok(s), origin)?, text));
+            return Ok((Self::check(Ok(s), origin)?.in_folder(path), text));
         }
         let (mut table, origin): (toml::Table, String) = load_toml(path)?;
         for o in overrides {
@@ -155,7 +174,17 @@ impl Scenario {
         }
         let text = toml::to_string(&table).unwrap_or_default();
         let s = Self::check(table.try_into(), origin)?;
-        Ok((s, text))
+        Ok((s.in_folder(path), text))
+    }
+
+    /// The FMU's path taken from the folder of the scenario file at `path`.
+    fn in_folder(mut self, path: &Path) -> Self {
+        if let Some(f) = &mut self.fmu {
+            if f.file.is_relative() {
+                f.file = folder_of(path).join(&f.file);
+            }
+        }
+        self
     }
 
     pub fn load_with(path: &Path, overrides: &[String]) -> Result<Self, RigError> {
@@ -212,6 +241,18 @@ impl Scenario {
             if !(e.is_finite() && e > 0.0 && e < s.duration) {
                 return bad("excitation_end", "must lie inside (0, duration)");
             }
+        }
+        match (&s.fmu, s.td.is_empty()) {
+            (None, true) => {
+                return bad("td", "missing: the EPS needs a driver torque (as plant-proc --td)")
+            }
+            (Some(_), false) => {
+                return bad(
+                    "td",
+                    "drives the EPS; an [fmu] plant's inputs come from the controller",
+                )
+            }
+            _ => {}
         }
         if let Err((field, why)) = s.check_values() {
             return bad(field, &why);
@@ -295,8 +336,10 @@ impl Scenario {
                 return Err(("instance", e.to_string()));
             }
         }
-        if let Err(e) = plant_proc::signals::DriverTorque::parse(&self.td, self.duration) {
-            return Err(("td", e.msg));
+        if self.fmu.is_none() {
+            if let Err(e) = plant_proc::signals::DriverTorque::parse(&self.td, self.duration) {
+                return Err(("td", e.msg));
+            }
         }
         Ok(())
     }
@@ -392,8 +435,15 @@ impl Scenario {
             seed: self.seed,
         };
         let none = DelayProfile::Constant(0.0);
+        let fmu = self.fmu.as_ref().map_or_else(Default::default, |f| FmuSource {
+            file: Some(f.file.clone()),
+            inputs: f.inputs.clone(),
+            outputs: f.outputs.clone(),
+            set: f.set.iter().map(|(k, v)| (k.clone(), *v)).collect(),
+        });
         RunConfig {
             model,
+            fmu,
             instance: instance.into(),
             mode: self.mode,
             timer: self.timer.unwrap_or_default(),

@@ -419,6 +419,16 @@ pub fn describe(file: &Path) -> Result<Description, FmuError> {
     })
 }
 
+/// The mapped inputs and outputs of the FMU at `file`, with their units, once `mapping` is
+/// checked against its modelDescription.xml exactly as [`FmuPlant::load`] checks it, but
+/// without loading its binary: what a process that will not run the FMU (the monitor, before
+/// it starts the plant) can know of it.
+pub fn check(file: &Path, mapping: &FmuMapping) -> Result<(Vec<Signal>, Vec<Signal>), FmuError> {
+    let (_, vars, _) = unpack(file)?;
+    let m = map(&vars, mapping, file)?;
+    Ok((m.inputs, m.outputs))
+}
+
 impl FmuPlant {
     /// Loads the FMU at `file`, checks `mapping` against its modelDescription.xml,
     /// instantiates and initialises it at t = 0 for periods of `dt` seconds.

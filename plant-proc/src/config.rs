@@ -15,7 +15,7 @@ use crate::process::{Fallback, OverrunPolicy, ProcessConfig};
 use crate::signals::{DisturbanceSwitch, DriverTorque};
 use crate::{offline, Params};
 use clap::Args;
-use plant_model::system::Eps;
+use plant_model::system::{Eps, PlantSystem};
 use rig_vocab::{defaults, DelayEvent, DelayProfile, Fault, Mode, Placement, RigError};
 use serde::{Deserialize, Serialize};
 use shm_schema::os::Timer;
@@ -206,12 +206,63 @@ impl Injections {
     }
 }
 
+/// A plant given as an FMU instead of the native EPS (docs/plants.md): the file and which of
+/// its variables the loop drives, reads and sets, by name.
+#[derive(Args, Serialize, Deserialize, Debug, Clone, PartialEq, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct FmuSource {
+    /// Run this FMU (FMI 2.0 or 3.0 Co-Simulation) as the plant instead of the EPS; the
+    /// EPS's model flags (--td, --delay, --set, --noise, --road) do not apply to it.
+    #[arg(id = "fmu_file", long = "fmu", value_name = "FILE")]
+    pub file: Option<std::path::PathBuf>,
+    /// An FMU input the controller drives, in the order of the command's inputs (repeatable).
+    #[arg(id = "fmu_inputs", long = "fmu-input", value_name = "NAME")]
+    pub inputs: Vec<String>,
+    /// An FMU output the sample carries, in order (repeatable).
+    #[arg(id = "fmu_outputs", long = "fmu-output", value_name = "NAME")]
+    pub outputs: Vec<String>,
+    /// A start value of an FMU parameter or input, NAME=VALUE (repeatable).
+    #[arg(id = "fmu_set", long = "fmu-set", value_name = "NAME=VALUE", value_parser = assignment)]
+    pub set: Vec<(String, f64)>,
+}
+
+/// `NAME=VALUE` with VALUE a finite number.
+fn assignment(s: &str) -> Result<(String, f64), String> {
+    let (n, v) = s.split_once('=').ok_or("expected NAME=VALUE")?;
+    let v = v
+        .trim()
+        .parse::<f64>()
+        .ok()
+        .filter(|v| v.is_finite())
+        .ok_or("VALUE must be a finite number")?;
+    Ok((n.trim().to_string(), v))
+}
+
+impl FmuSource {
+    fn is_none(&self) -> bool {
+        self.file.is_none()
+    }
+
+    fn mapping(&self) -> plant_fmu::FmuMapping {
+        plant_fmu::FmuMapping {
+            inputs: self.inputs.clone(),
+            outputs: self.outputs.clone(),
+            set: self.set.clone(),
+        }
+    }
+}
+
 /// Everything one run of the plant process is.
 #[derive(Args, Serialize, Deserialize, Debug, Clone, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct RunConfig {
     #[command(flatten)]
     pub model: ModelConfig,
+    /// The plant is this FMU instead of the EPS `model` describes (its duration and period
+    /// still apply).
+    #[command(flatten)]
+    #[serde(default, skip_serializing_if = "FmuSource::is_none")]
+    pub fmu: FmuSource,
     /// Rig instance name: every service lives under eps-hil/<instance>/.
     #[arg(long, env = "EPS_HIL_INSTANCE")]
     pub instance: String,
@@ -250,8 +301,8 @@ pub struct RunConfig {
 /// One run of the plant process, built: the model, the injector between it and the
 /// controller, and the process's configuration.
 pub struct Built {
-    /// The native EPS, as the plant interface the process drives.
-    pub plant: Eps,
+    /// The plant the process drives: the native EPS, or an FMU.
+    pub plant: Box<dyn PlantSystem>,
     pub inj: Injector,
     pub process: ProcessConfig,
 }
@@ -270,6 +321,85 @@ impl RunConfig {
 
     /// Every value checked and built into a run, exactly as at start for a reset's cell.
     pub fn build(&self) -> Result<Built, RigError> {
+        let (plant, plant_delay, periods): (Box<dyn PlantSystem>, _, _) = match &self.fmu.file {
+            None => {
+                let (p, plant, periods) = self.model.build(self.inject.max_delay)?;
+                let delay = self.model.delay.unwrap_or(DelayProfile::Constant(p.tau));
+                (Box::new(Eps::new(plant, &p)), delay, periods)
+            }
+            Some(file) => {
+                let periods = self.fmu_periods()?;
+                let fmu = plant_fmu::FmuPlant::load(file, &self.fmu.mapping(), self.model.dt)
+                    .map_err(|e| RigError::usage(e.to_string()))?;
+                (Box::new(fmu), DelayProfile::Constant(0.0), periods)
+            }
+        };
+        let (injector, process) = self.process(plant_delay, periods, plant.outputs().len())?;
+        Ok(Built { plant, inj: injector, process })
+    }
+
+    /// The run's signals, with every value checked as [`RunConfig::build`] checks it, but an
+    /// FMU's binary not loaded: what the monitor knows before it starts the plant.
+    pub fn signals(&self) -> Result<shm_schema::Signals, RigError> {
+        let Some(file) = &self.fmu.file else {
+            return crate::process::signals_of(self.build()?.plant.as_ref());
+        };
+        let periods = self.fmu_periods()?;
+        let (inputs, outputs) = plant_fmu::check(file, &self.fmu.mapping())
+            .map_err(|e| RigError::usage(e.to_string()))?;
+        self.process(DelayProfile::Constant(0.0), periods, outputs.len())?;
+        let pairs = |v: &[plant_model::system::Signal]| -> Vec<(String, String)> {
+            v.iter().map(|s| (s.name.clone(), s.unit.clone())).collect()
+        };
+        let (y, u) = (pairs(&outputs), pairs(&inputs));
+        shm_schema::Signals::new(
+            y.iter().map(|(n, u)| (n.as_str(), u.as_str())),
+            u.iter().map(|(n, u)| (n.as_str(), u.as_str())),
+        )
+        .map_err(|e| RigError::usage(format!("{}: {}", file.display(), e.0)))
+    }
+
+    /// An FMU run's periods, its EPS-only settings refused.
+    fn fmu_periods(&self) -> Result<u64, RigError> {
+        let m = &self.model;
+        let eps_only = [
+            ("--delay (the EPS's motor-rack coupling)", m.delay.is_some()),
+            ("--noise", m.noise),
+            ("--road", m.road),
+            ("--set (the EPS's parameters; --fmu-set sets the FMU's)", !m.params.set.is_empty()),
+        ];
+        if let Some((flag, _)) = eps_only.iter().find(|(_, given)| *given) {
+            return Err(RigError::usage(format!("{flag} does not apply to an FMU plant")));
+        }
+        if self.fmu.inputs.is_empty() || self.fmu.outputs.is_empty() {
+            return Err(RigError::usage(
+                "an FMU plant needs at least one --fmu-input (what the controller drives) and one --fmu-output (what the sample carries)",
+            ));
+        }
+        if let Some(f) = self
+            .inject
+            .faults
+            .iter()
+            .find(|f| f.kind.on_sensor() && f.channel != rig_vocab::Channel::ALL)
+        {
+            return Err(RigError::usage(format!(
+                "fault {f}: a sensor fault on an FMU plant acts on all of its outputs (channel all); single outputs are named by the EPS's names only"
+            )));
+        }
+        if !(self.model.dt.is_finite() && self.model.dt > 0.0) {
+            return Err(RigError::usage(format!("--dt must be positive, got {}", self.model.dt)));
+        }
+        offline::periods(self.model.duration, self.model.dt)
+    }
+
+    /// The injector and the process's configuration of a plant whose own delay starts at
+    /// `plant_delay`, with `n_outputs` outputs, over `periods` periods.
+    fn process(
+        &self,
+        plant_delay: DelayProfile,
+        periods: u64,
+        n_outputs: usize,
+    ) -> Result<(Injector, ProcessConfig), RigError> {
         let inj = &self.inject;
         let max_delay = inj.max_delay;
         if !(max_delay.is_finite() && (0.0..=defaults::MAX_DELAY_LIMIT_S).contains(&max_delay)) {
@@ -283,8 +413,13 @@ impl RunConfig {
             return Err(RigError::usage(format!("--{} {why}", key.replace('_', "-"))));
         }
         shm_schema::services::check_instance(&self.instance)?;
-        let (p, plant, periods) = self.model.build(max_delay)?;
-        let plant_delay = self.model.delay.unwrap_or(DelayProfile::Constant(p.tau));
+        if let Some(f) = inj.faults.iter().find(|f| {
+            f.kind.on_sensor()
+                && f.channel != rig_vocab::Channel::ALL
+                && f.channel.0 as usize >= n_outputs
+        }) {
+            return Err(RigError::usage(format!("fault {f}: the plant has {n_outputs} outputs")));
+        }
         let schedule = inj.schedule(plant_delay)?;
         let [_, meas, cmd] = schedule.initial;
         let injector =
@@ -307,7 +442,7 @@ impl RunConfig {
             schedule,
             shared_core: self.shared_core,
         };
-        Ok(Built { plant: Eps::new(plant, &p), inj: injector, process })
+        Ok((injector, process))
     }
 }
 
@@ -334,6 +469,33 @@ mod tests {
         assert_eq!(flags(&[]).unwrap().policy, LoopPolicy::default());
         let table: LoopPolicy = toml::from_str("").unwrap();
         assert_eq!(table, LoopPolicy::default());
+    }
+
+    /// An FMU plant's configuration is refused, naming the flag, where it asks for what only
+    /// the EPS has or for nothing to drive or read, before the FMU is opened; it keeps its
+    /// mapping through its JSON, and an EPS run's JSON has no trace of it.
+    #[test]
+    fn an_fmu_plant_refuses_the_eps_flags_and_an_empty_mapping() {
+        let fmu = ["--fmu", "/nonexistent/m.fmu", "--fmu-input", "V", "--fmu-output", "omega"];
+        let refused = |extra: &[&str]| {
+            let args: Vec<&str> = fmu.iter().chain(extra).copied().collect();
+            flags(&args).unwrap().build().err().map(|e| e.msg).unwrap_or_default()
+        };
+        assert!(refused(&["--noise"]).starts_with("--noise does not apply"));
+        assert!(refused(&["--delay", "const:0.001"]).starts_with("--delay (the EPS's"));
+        assert!(refused(&["--set", "J_c=0.05"]).starts_with("--set (the EPS's parameters"));
+        let e = refused(&["--fault", "offset:T_sen:1@0"]);
+        assert!(e.contains("acts on all of its outputs"), "{e}");
+        let e = refused(&[]);
+        assert!(e.starts_with("/nonexistent/m.fmu: not an FMU archive"), "{e}");
+        let e = flags(&["--fmu", "m.fmu", "--fmu-output", "y"]).unwrap().build().err().unwrap();
+        assert!(e.msg.contains("at least one --fmu-input"), "{}", e.msg);
+        let c =
+            flags(&fmu.iter().copied().chain(["--fmu-set", "k=0.4"]).collect::<Vec<_>>()).unwrap();
+        assert_eq!(c.fmu.set, [("k".to_string(), 0.4)]);
+        assert_eq!(RunConfig::from_json(&c.to_json(), "test").unwrap(), c);
+        assert!(flags(&["--fmu-set", "k"]).is_err());
+        assert!(!flags(&[]).unwrap().to_json().contains("fmu"));
     }
 
     /// A configuration the flags make survives its JSON whole, every spec type included, and
@@ -369,7 +531,12 @@ mod tests {
         let back = RunConfig::from_json(&c.to_json(), "test").unwrap();
         assert_eq!(back, c);
         let (a, b) = (c.build().unwrap(), back.build().unwrap());
-        assert_eq!(a.plant.sample(), b.plant.sample());
+        let read = |p: &dyn PlantSystem| {
+            let mut y = vec![0.0; p.outputs().len()];
+            p.read(&mut y);
+            y
+        };
+        assert_eq!(read(a.plant.as_ref()), read(b.plant.as_ref()));
         assert_eq!(a.process.periods, 1000);
         assert_eq!(a.process.schedule.events.len(), 1);
         for t in ["nanosleep", "hybrid", "hybrid:7", "spin"] {

@@ -331,9 +331,9 @@ fn read_config(file: &Path) -> Result<RunConfig, RigError> {
 fn run_process(cfg: RunConfig) -> Result<(), RigError> {
     let mut run = cfg.build()?;
     cfg.policy.os().apply("plant-proc");
-    let mut session = plant_proc::process::Session::open(&run.process, &run.plant)?;
+    let mut session = plant_proc::process::Session::open(&run.process, run.plant.as_ref())?;
     for cell in 1.. {
-        let st = session.run(&mut run.plant, &mut run.inj, &run.process)?;
+        let st = session.run(run.plant.as_mut(), &mut run.inj, &run.process)?;
         report(&st, cfg.cells.then_some(cell));
         if !cfg.cells {
             return Ok(());

@@ -3,6 +3,9 @@ as the rig's test (tests/fmu.rs) and prints its outputs after each step, one CSV
 (repr: every digit), so that the test compares the two masters' results.
 
     python fmpy_reference.py FMU DT N INPUT OUTPUTS PARAM=VALUE...
+
+INPUT is the input's name (driven by the test's sequence, input_at), or NAME=FILE: NAME driven
+by FILE's values, one per line and period (a rig run's applied inputs).
 """
 import math
 import sys
@@ -24,6 +27,13 @@ def main():
     vr = {v.name: v.valueReference for v in md.modelVariables}
     unzipped = extract(fmu)
     out_vr = [vr[o] for o in outs]
+    if "=" in inp:
+        inp, path = inp.split("=", 1)
+        with open(path) as f:
+            given = [float(line) for line in f if line.strip()]
+        drive = lambda k: given[k]
+    else:
+        drive = lambda k: input_at(k, dt)
     if md.fmiVersion.startswith("3."):
         s = FMU3Slave(guid=md.guid, unzipDirectory=unzipped,
                       modelIdentifier=md.coSimulation.modelIdentifier, instanceName="reference")
@@ -42,7 +52,7 @@ def main():
     s.exitInitializationMode()
     print(",".join(repr(v) for v in get(out_vr)))
     for k in range(n):
-        set_([vr[inp]], [input_at(k, dt)])
+        set_([vr[inp]], [drive(k)])
         s.doStep(currentCommunicationPoint=k * dt, communicationStepSize=dt)
         print(",".join(repr(v) for v in get(out_vr)))
     s.terminate()

@@ -96,6 +96,7 @@ impl Cell {
             rate_hz: spec.rate_hz,
             duration: spec.duration,
             td: format!("sine:{}:{}", spec.amplitude, self.freq),
+            fmu: None,
             delay: on(Placement::Plant),
             delay_meas: on(Placement::Measurement),
             delay_cmd: on(Placement::Command),

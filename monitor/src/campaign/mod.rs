@@ -87,22 +87,24 @@ impl Row {
             error: String::new(),
         };
         match r {
-            Ok(s) if s.failures.is_empty() => {
-                let v = &s.verdict;
-                row.class = class_name(v.class).into();
-                row.peak_theta_c = v.peak_theta_c;
-                row.speed_excited = v.speed_excited;
-                row.speed_final = v.speed_final;
-                row.settle_time_s = v.settle_time;
-                row.decay_rate = v.decay_rate;
-                row.ripple_rms = v.ripple_rms;
-                row.delay_mismatches = s.delay_check.mismatches;
-                row.sample_gaps = s.sample_gaps;
-                row.overruns = s.overruns;
-                row.fallback_periods = s.fallback_periods;
-                row.round_trip_p9999_us = s.round_trip_ns.p99_99 as f64 * 1e-3;
-            }
-            Ok(s) => row.error = s.failures.join("; "),
+            Ok(s) if !s.failures.is_empty() => row.error = s.failures.join("; "),
+            Ok(s) => match &s.verdict {
+                None => row.error = "no verdict: the plant is not the EPS".into(),
+                Some(v) => {
+                    row.class = class_name(v.class).into();
+                    row.peak_theta_c = v.peak_theta_c;
+                    row.speed_excited = v.speed_excited;
+                    row.speed_final = v.speed_final;
+                    row.settle_time_s = v.settle_time;
+                    row.decay_rate = v.decay_rate;
+                    row.ripple_rms = v.ripple_rms;
+                    row.delay_mismatches = s.delay_check.mismatches;
+                    row.sample_gaps = s.sample_gaps;
+                    row.overruns = s.overruns;
+                    row.fallback_periods = s.fallback_periods;
+                    row.round_trip_p9999_us = s.round_trip_ns.p99_99 as f64 * 1e-3;
+                }
+            },
             Err(e) => row.error = e.msg.clone(),
         }
         row

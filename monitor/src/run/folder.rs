@@ -29,19 +29,21 @@ pub fn write_folder(
     ss: &[PlantSample],
     tally: &Tally,
 ) -> Result<(), RigError> {
-    // Plots: T_sen and T_d, and the round-trip histogram.
-    let t: Vec<f64> = ss.iter().map(|x| x.t).collect();
-    use rig_vocab::state::{T_D, T_SEN};
-    let td: Vec<f64> = ss.iter().map(|x| x.y_true[T_D]).collect();
-    let ts: Vec<f64> = ss.iter().map(|x| x.y[T_SEN]).collect();
-    panels(
-        &out.join("tsen.png"),
-        "torque (N·m)",
-        &[Panel {
-            title: format!("{} | {}", s.scenario, s.mode),
-            series: vec![("T_d", &t, &td), ("T_sen", &t, &ts)],
-        }],
-    )?;
+    // Plots: T_sen and T_d (the EPS's), and the round-trip histogram.
+    if s.signals.as_ref() == Some(&shm_schema::Signals::eps()) {
+        let t: Vec<f64> = ss.iter().map(|x| x.t).collect();
+        use rig_vocab::state::{T_D, T_SEN};
+        let td: Vec<f64> = ss.iter().map(|x| x.y_true[T_D]).collect();
+        let ts: Vec<f64> = ss.iter().map(|x| x.y[T_SEN]).collect();
+        panels(
+            &out.join("tsen.png"),
+            "torque (N·m)",
+            &[Panel {
+                title: format!("{} | {}", s.scenario, s.mode),
+                series: vec![("T_d", &t, &td), ("T_sen", &t, &ts)],
+            }],
+        )?;
+    }
     latency_histograms(out, tally)?;
     Ok(())
 }

@@ -644,8 +644,8 @@ fn command_lines(
     let refused = |e: RigError| {
         RigError::usage(format!("{}: the plant refuses this scenario: {}", sc.origin, e.msg))
     };
-    let built = plant.build().map_err(refused)?;
-    let signals = plant_proc::process::signals_of(&built.plant).map_err(refused)?;
+    // An FMU is checked without loading its binary here: the plant process loads it.
+    let signals = plant.signals().map_err(refused)?;
     Ok((plant, ctrl_cmd, signals))
 }
 

@@ -86,8 +86,10 @@ pub struct Summary {
     /// Every live control the plant answered during the run (`monitor set-delay`, `fault`,
     /// `stop`, the monitor's handovers).
     pub live_controls: Vec<super::watch::LiveControl>,
-    /// docs/stability.md, from the true states.
-    pub verdict: Verdict,
+    /// docs/stability.md, from the true states: the EPS's only (absent for another plant, so
+    /// that a check on it fails rather than passes).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub verdict: Option<Verdict>,
     /// Every controller swap of the run.
     pub swaps: Vec<SwapRecord>,
     /// The rig's iceoryx2 nodes and services before the first swap and 0.5 s after the last.
@@ -142,6 +144,7 @@ impl Summary {
             swaps: vec![SwapRecord::default()],
             live_controls: vec![Default::default()],
             beyond_host: Some(BeyondHost::default()),
+            verdict: Some(Verdict::default()),
             ..Default::default()
         };
         serde_json::to_value(s).unwrap_or_default()
@@ -163,6 +166,7 @@ fn check_delays(
     p: &plant_proc::Params,
     live: &[rig_vocab::DelayEvent],
     ss: &[PlantSample],
+    eps: bool,
 ) -> DelayCheck {
     let declared = sc.schedule(p);
     let events = declared.events.iter().chain(live).copied().collect();
@@ -170,11 +174,10 @@ fn check_delays(
     let dt = 1.0 / sc.rate_hz;
     let mut c = DelayCheck::default();
     for s in ss {
-        for (pl, got) in [
-            (Placement::Plant, s.y_true[rig_vocab::state::TAU]),
-            (Placement::Measurement, s.tau_meas),
-            (Placement::Command, s.tau_cmd),
-        ] {
+        // Only the EPS has a delay of its own (its output tau).
+        let plant = eps.then(|| (Placement::Plant, s.y_true[rig_vocab::state::TAU]));
+        let paths = [(Placement::Measurement, s.tau_meas), (Placement::Command, s.tau_cmd)];
+        for (pl, got) in plant.into_iter().chain(paths) {
             let err = (got - sched.expected(pl, s.t, dt)).abs();
             c.checked += 1;
             if err.is_nan() || err > 1e-9 {
@@ -285,6 +288,7 @@ pub fn build(
     .into_iter()
     .chain(record_failure(unrecorded_commands, tally.commands))
     .collect();
+    let eps = what.signals == shm_schema::Signals::eps();
     Summary {
         scenario: sc.name.clone(),
         instance: what.instance,
@@ -323,9 +327,9 @@ pub fn build(
         controllers: tally.controllers.clone(),
         fault_periods: tally.fault_periods,
         dropout_periods: tally.dropout_periods,
-        delay_check: check_delays(sc, params, &w.live_delays, ss),
+        delay_check: check_delays(sc, params, &w.live_delays, ss, eps),
         live_controls: w.live_controls.clone(),
-        verdict: run_verdict(sc, params, ss),
+        verdict: eps.then(|| run_verdict(sc, params, ss)),
         swaps: sw.records,
         census_start: sw.census_start,
         census_end: sw.census_end,
