@@ -309,9 +309,10 @@ fn plant_proc_describes_and_simulates_an_fmu_as_fmpy_does() {
     );
 }
 
-/// A scenario naming the DC motor FMU as its plant, driven by the Python PID of
-/// examples/python_controller (a controller binary bound to the plant's signals by name), in
-/// lockstep through the rig: the run passes, announces the FMU's signals, and its recorded
+/// The shipped scenario examples/fmu_plant/dc_motor_pid.toml, which names the DC motor FMU as
+/// its plant, driven by the Python PID of examples/python_controller (a controller binary
+/// bound to the plant's signals by name), in lockstep through the rig (the FMU and the Python
+/// given with --set): the run passes, announces the FMU's signals, and its recorded
 /// outputs equal FMPy's run of the same FMU under the inputs the plant applied, every output
 /// at every period to the last digit, as an FMI 2.0 and as an FMI 3.0 FMU. A mapped name the
 /// FMU lacks is refused before anything starts (exit 2, one line naming the file).
@@ -322,28 +323,23 @@ fn an_fmu_plant_runs_the_rig_with_a_python_pid_and_equals_fmpy() {
     for (v, (_, _, name)) in VERSIONS.iter().enumerate() {
         let d = scratch(&format!("fmu_rig_{v}"));
         let fmu = dc_motor(&d, &python, v);
-        let pid = root().join("examples/python_controller/pid_controller.py");
-        let scenario = |outputs: &str| {
-            format!(
-                "name = \"dc_motor_pid\"\nmode = \"lockstep\"\nrate_hz = 1000\nduration = 0.5\n\n\
-                 [fmu]\nfile = \"{name}\"\ninputs = [\"V\"]\noutputs = [{outputs}]\nset = {{ k = 0.4 }}\n\n\
-                 [controller]\ncommand = [\"{}\", \"{}\", \"--measure\", \"theta\", \"--drive\", \"V\", \
-                 \"--setpoint\", \"1\", \"--kp\", \"20\", \"--ki\", \"40\", \"--kd\", \"0.5\", \"--limit\", \"24\"]\n",
-                python.display(),
-                pid.display()
-            )
-        };
-        let run = |toml: &str, out: &str| {
-            let sc = d.join(format!("{out}.toml"));
-            std::fs::write(&sc, toml).unwrap();
+        let shipped = root().join("examples/fmu_plant/dc_motor_pid.toml");
+        let text = std::fs::read_to_string(&shipped).unwrap();
+        let command = text.lines().find_map(|l| l.strip_prefix("command = ")).unwrap();
+        let command =
+            command.replacen("\"python3\"", &format!("{:?}", python.display().to_string()), 1);
+        let run = |extra: &[String], out: &str| {
             Command::new(common::bin("monitor"))
-                .args(["run", "--scenario", sc.to_str().unwrap(), "--out"])
+                .args(["run", "--scenario", shipped.to_str().unwrap(), "--out"])
                 .arg(d.join(out))
+                .args(["--set", &format!("fmu.file={:?}", fmu.display().to_string())])
+                .args(["--set", &format!("controller.command={command}")])
+                .args(extra.iter().flat_map(|e| ["--set", e.as_str()]))
                 .env("LD_PRELOAD", libpython(&python))
                 .output()
                 .unwrap()
         };
-        let o = run(&scenario("\"i\", \"omega\", \"theta\""), "run");
+        let o = run(&[], "run");
         assert!(o.status.success(), "{name}: {}", common::stderr(&o));
         let s = summary(&d.join("run"));
         let names = |k: &str| -> Vec<String> {
@@ -392,7 +388,7 @@ fn an_fmu_plant_runs_the_rig_with_a_python_pid_and_equals_fmpy() {
         let theta = rows.last().unwrap()[col("theta_true")];
         assert!(theta > 0.5 && theta < 1.5, "{name}: the PID holds theta near 1 rad: {theta}");
 
-        let o = run(&scenario("\"i\", \"torque\""), "bad");
+        let o = run(&[r#"fmu.outputs=["i", "torque"]"#.to_string()], "bad");
         let e = common::stderr(&o);
         assert_eq!(o.status.code(), Some(2), "{name}: {e}");
         assert!(e.contains(name) && e.contains("'torque'") && e.lines().count() == 1, "{e}");

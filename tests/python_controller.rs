@@ -135,3 +135,37 @@ fn agrees_with_ctrl_proc(out: &std::path::Path, cert: &str) {
     eprintln!("python vs rust PDC: worst difference {worst:e} A, peak current {peak:.3} A");
     assert!(worst <= TOLERANCE_A, "Python and Rust PDC differ by {worst:e} A");
 }
+
+/// The Python controllers open every service with the QoS the Rust processes create it with:
+/// iceoryx2 takes an opener's settings as minimums, so a Python process that creates a service
+/// first with fewer slots would stop the plant (it did: rig/info with 16 subscribers against
+/// the plant's 64, when the controller started first).
+#[test]
+fn the_python_controllers_open_the_services_as_the_rig_creates_them() {
+    let text = std::fs::read_to_string(root().join("examples/python_controller/rig.py")).unwrap();
+    let rig = shm_schema::Rig::new(&format!("pyqos-{}", std::process::id()), "probe").unwrap();
+    let mut seen = 0;
+    for line in text.lines().filter(|l| l.contains("= service(node, instance, \"")) {
+        let args: Vec<&str> =
+            line.split_once("service(").unwrap().1.trim_end_matches(')').split(", ").collect();
+        let leaf = args[2].trim_matches('"');
+        let n = |i: usize| -> usize {
+            args[i]
+                .replace("BUFFER", &shm_schema::services::MONITOR_BUFFER.to_string())
+                .parse()
+                .unwrap()
+        };
+        let got = (n(4), n(5), n(6), n(7));
+        use shm_schema::services::qos;
+        let want = match leaf {
+            "rig/info" => qos(&rig.info().unwrap()),
+            "rig/signals" => qos(&rig.signals().unwrap()),
+            "plant/sample" => qos(&rig.samples().unwrap()),
+            "ctrl/command" => qos(&rig.commands().unwrap()),
+            other => panic!("rig.py opens {other}, which this test does not know"),
+        };
+        assert_eq!(got, want, "{leaf}: (publishers, subscribers, history, buffer)");
+        seen += 1;
+    }
+    assert_eq!(seen, 4, "rig.py opens rig/info, rig/signals, plant/sample, ctrl/command");
+}

@@ -146,7 +146,7 @@ def serve(step, instance, name, idle_timeout, outputs_needed, inputs_driven, who
         .config(rig_config())
         .create(iox2.ServiceType.Ipc)
     )
-    info = service(node, instance, "rig/info", RigInfo, 1, 16, 1, 1)
+    info = service(node, instance, "rig/info", RigInfo, 1, 64, 1, 1)
     info_sub = info.subscriber_builder().history_request(1).create()
     start = time.monotonic()
     rig = None

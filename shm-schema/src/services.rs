@@ -643,6 +643,16 @@ impl Rig {
     }
 }
 
+/// The QoS a publish-subscribe service was created with: (publishers, subscribers, history,
+/// subscriber buffer), what another language's process must open it with.
+pub fn qos<T: std::fmt::Debug + ZeroCopySend>(
+    s: &PortFactory<Ipc, T, ()>,
+) -> (usize, usize, usize, usize) {
+    use iceoryx2::service::port_factory::PortFactory as _;
+    let c = s.static_config();
+    (c.max_publishers(), c.max_subscribers(), c.history_size(), c.subscriber_max_buffer_size())
+}
+
 /// How long a sender waits for the plant's answer to a control (it answers within a period
 /// once it sees the message; a loaded machine can stall a process for a second).
 pub const REPLY_TIMEOUT: Duration = Duration::from_secs(5);

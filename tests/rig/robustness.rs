@@ -375,3 +375,32 @@ fn a_stalled_monitor_loses_no_record_in_lockstep() {
     let counts = (&s["sample_gaps"], &s["unrecorded_commands"], &s["command_gaps"]);
     assert_eq!(counts, (&0.into(), &0.into(), &0.into()), "{s}");
 }
+
+/// A plant that fails gives its own reason in the run's verdict: here a controller that never
+/// joins, which the plant gives up on after its connect timeout; summary.json's failures and
+/// junit.xml say what the plant said, not only its exit code.
+#[test]
+fn a_failed_plant_gives_its_reason_in_the_verdict() {
+    let d = scratch("plant_reason");
+    let sc = d.join("nojoin.toml");
+    std::fs::write(
+        &sc,
+        "name = \"nojoin\"\nmode = \"lockstep\"\nduration = 0.1\ntd = \"sine:2:2\"\n\n\
+         [plant]\nconnect_timeout = 1.0\n\n[controller]\ncommand = [\"/bin/sleep\", \"3\"]\n",
+    )
+    .unwrap();
+    let out = d.join("run");
+    let o = monitor(&sc, &out);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let s = summary(&out);
+    let first = s["failures"][0].as_str().unwrap();
+    assert!(
+        first.starts_with("the plant exited with 1: rig '")
+            && first.contains("did not start within 1.0 s")
+            && first.contains("has not subscribed to plant/sample"),
+        "{s}"
+    );
+    let junit = std::fs::read_to_string(out.join("junit.xml")).unwrap();
+    assert!(junit.contains("did not start within 1.0 s"), "{junit}");
+    assert!(stderr(&o).contains("plant-proc: error: rig '"), "the plant's own line still shows");
+}

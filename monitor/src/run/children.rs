@@ -75,6 +75,9 @@ fn spawn(
     input: Option<&str>,
 ) -> Result<Child, RigError> {
     let stderr = match log {
+        // The plant's stderr comes through us (`relay`), so that its reason for failing is
+        // known.
+        None if what == "plant" => Stdio::piped(),
         Some(p) => Stdio::from(
             std::fs::OpenOptions::new()
                 .create(true)
@@ -156,6 +159,30 @@ pub struct Children {
     pub ctrl: Child,
     pub plant_exit: Option<i32>,
     pub ctrl_exit: Option<i32>,
+    /// The plant's last error line: relayed from its stderr, or read from its log file.
+    plant_said: std::sync::Arc<std::sync::Mutex<Option<String>>>,
+    plant_log: Option<PathBuf>,
+    /// The thread relaying the plant's stderr: it ends once the plant's stderr closes.
+    relay: Option<std::thread::JoinHandle<()>>,
+}
+
+/// The reason in a rig process's error line (`plant-proc: error: REASON`), if it is one.
+pub fn error_reason(line: &str) -> Option<&str> {
+    line.split_once(": error: ").map(|(_, why)| why.trim()).filter(|w| !w.is_empty())
+}
+
+/// Copies the plant's stderr to ours line by line, keeping its last error's reason.
+fn relay(from: std::process::ChildStderr, said: std::sync::Arc<std::sync::Mutex<Option<String>>>) {
+    use std::io::{BufRead as _, Write as _};
+    let mut out = std::io::stderr();
+    for line in std::io::BufReader::new(from).lines().map_while(Result::ok) {
+        let _ = writeln!(out, "{line}");
+        if let Some(why) = error_reason(&line) {
+            if let Ok(mut s) = said.lock() {
+                *s = Some(why.to_string());
+            }
+        }
+    }
 }
 
 impl Children {
@@ -178,15 +205,47 @@ impl Children {
         let command =
             vec![bin.join("plant-proc").display().to_string(), "run-config".into(), "-".into()];
         let json = config.to_json();
-        let plant = match l.spawn_with(&command, "plant", "plant.log", Some(&json)) {
+        let mut plant = match l.spawn_with(&command, "plant", "plant.log", Some(&json)) {
             Ok(p) => p,
             Err(e) => {
                 kill(&mut ctrl);
                 return Err(e);
             }
         };
+        let plant_said = std::sync::Arc::new(std::sync::Mutex::new(None));
+        let relay = plant.stderr.take().and_then(|stderr| {
+            let said = plant_said.clone();
+            std::thread::Builder::new()
+                .name("plant stderr".into())
+                .spawn(move || relay(stderr, said))
+                .ok()
+        });
         let started = PlantStart { command, config };
-        Ok((Self { plant, ctrl, plant_exit: None, ctrl_exit: None }, started))
+        let kids = Self {
+            plant,
+            ctrl,
+            plant_exit: None,
+            ctrl_exit: None,
+            plant_said,
+            plant_log: l.log("plant.log"),
+            relay,
+        };
+        Ok((kids, started))
+    }
+
+    /// The plant's last error's reason: the line it wrote on its stderr (all of it read once
+    /// the plant has ended) or in its log.
+    pub fn plant_error(&mut self) -> Option<String> {
+        if self.plant_exit.is_some() {
+            if let Some(r) = self.relay.take() {
+                let _ = r.join();
+            }
+        }
+        if let Some(p) = &self.plant_log {
+            let text = std::fs::read_to_string(p).unwrap_or_default();
+            return text.lines().rev().find_map(error_reason).map(String::from);
+        }
+        self.plant_said.lock().ok().and_then(|s| s.clone())
     }
 
     /// Notes the exit of a child that has ended since the last look.

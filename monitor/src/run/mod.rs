@@ -800,7 +800,11 @@ fn finish(
     let interrupted = interrupted();
     kids.reap();
     swap::measure(&mut sw.records, &w.samples, &w.commands);
-    let exits = summary::Exits { plant: kids.plant_exit, controller: kids.ctrl_exit };
+    let exits = summary::Exits {
+        plant: kids.plant_exit,
+        controller: kids.ctrl_exit,
+        plant_error: kids.plant_error(),
+    };
     let mut summary = summary::build(sc, params, what, w, sw, exits, interrupted);
     judge_checks(sc, &mut summary);
     if let Some(rec) = w.rec.take() {

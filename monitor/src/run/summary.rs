@@ -244,10 +244,24 @@ pub fn record_failure(unrecorded: u64, recorded: u64) -> Option<String> {
 /// How the plant and the controller in charge ended their part of the run: an exit code
 /// (-1: by a signal), or None when still running and killed. A campaign worker's process that
 /// serves on after a cell's final sample ended that cell well: 0.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub struct Exits {
     pub plant: Option<i32>,
     pub controller: Option<i32>,
+    /// The plant's own last error line, when it wrote one (an FMU's failed step, a refused
+    /// configuration): the reason its exit gives.
+    pub plant_error: Option<String>,
+}
+
+/// The failures with the plant's own reason after its non-zero exit.
+fn with_plant_reason(mut failures: Vec<String>, reason: Option<&str>) -> Vec<String> {
+    if let Some(why) = reason {
+        for f in failures.iter_mut().filter(|f| f.starts_with("the plant exited with")) {
+            f.push_str(": ");
+            f.push_str(why);
+        }
+    }
+    failures
 }
 
 /// What ran, known before the run starts.
@@ -284,10 +298,11 @@ pub fn build(
         sw.error.as_deref(),
         tally.samples,
         w.done(),
-    )
-    .into_iter()
-    .chain(record_failure(unrecorded_commands, tally.commands))
-    .collect();
+    );
+    let failures = with_plant_reason(failures, exits.plant_error.as_deref())
+        .into_iter()
+        .chain(record_failure(unrecorded_commands, tally.commands))
+        .collect();
     let eps = what.signals == shm_schema::Signals::eps();
     Summary {
         scenario: sc.name.clone(),
@@ -384,6 +399,13 @@ mod tests {
     #[test]
     fn a_whole_run_has_no_failures() {
         assert!(run_failures(Some(0), Some(0), false, None, 501, true).is_empty());
+        let failed = run_failures(Some(1), Some(0), false, None, 9, true);
+        let why = Some("the plant's step at t = 0.2 s: fmi2DoStep: error");
+        assert_eq!(
+            super::with_plant_reason(failed.clone(), why),
+            ["the plant exited with 1: the plant's step at t = 0.2 s: fmi2DoStep: error"]
+        );
+        assert_eq!(super::with_plant_reason(failed.clone(), None), failed);
     }
 
     #[test]

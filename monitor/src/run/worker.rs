@@ -326,9 +326,13 @@ impl Live {
     }
 
     /// How the processes ended their part of the cell: one still running serves the next.
-    fn exits(&self) -> Exits {
+    fn exits(&mut self) -> Exits {
         let serving = |e: Option<i32>| Some(e.unwrap_or(0));
-        Exits { plant: serving(self.kids.plant_exit), controller: serving(self.kids.ctrl_exit) }
+        Exits {
+            plant: serving(self.kids.plant_exit),
+            controller: serving(self.kids.ctrl_exit),
+            plant_error: self.kids.plant_error(),
+        }
     }
 }
 
