@@ -505,3 +505,28 @@ fn a_campaign_with_its_controller_on_another_host_equals_the_local_one() {
     let ctrl = std::fs::read_to_string(far.join("worker_0").join("controller.log")).unwrap();
     assert_eq!(ctrl.matches("runs on the controller host as pid").count(), 2, "{ctrl}");
 }
+
+/// The campaign on real batch schedulers: tests/slurm/cluster.sh starts a one-node Slurm
+/// cluster (munged, slurmctld, slurmd), runs the mini grid as a job array of `--shard K/3`
+/// tasks with sbatch and again under GNU parallel, and checks each merge equal to the
+/// campaign run whole (machine times aside); it stops the cluster. Root only: elsewhere the
+/// script says it skipped.
+#[test]
+fn a_campaign_on_slurm_and_gnu_parallel_merges_to_the_whole() {
+    let monitor = common::bin("monitor");
+    let bin = monitor.parent().unwrap();
+    let o = std::process::Command::new("bash")
+        .arg(root().join("tests/slurm/cluster.sh"))
+        .arg(bin)
+        .output()
+        .unwrap();
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{out}{}", stderr(&o));
+    let id = std::process::Command::new("id").arg("-u").output().unwrap();
+    let root_user = String::from_utf8_lossy(&id.stdout).trim() == "0";
+    if root_user {
+        assert!(out.contains("sbatch job") && out.contains("equal the whole campaign"), "{out}");
+    } else {
+        assert!(out.contains("skipped: it needs root"), "{out}");
+    }
+}

@@ -395,3 +395,92 @@ fn an_fmu_plant_runs_the_rig_with_a_python_pid_and_equals_fmpy() {
         assert!(!d.join("bad/summary.json").exists(), "nothing started: {e}");
     }
 }
+
+/// A controller given as an FMU the project did not build a tool for: the EPS's boost assist
+/// as a pythonfmu FMI 2.0 FMU (tests/fmu/boost_assist.py), hosted by `ctrl-proc run --fmu`,
+/// its input bound to the sample's T_sen and its output to the plant's I_m, its boost set by
+/// name. In lockstep every command is the FMU's law of the sample it answers, exactly; in real
+/// time it is hot-swapped in for the native PDC and the PDC back in for it (`monitor swap`),
+/// both swaps recorded, each controller's commands under its name.
+#[test]
+fn an_fmu_controller_runs_the_eps_and_swaps_with_the_native_pdc() {
+    use common::rig::{instance_of, live, pdc_controller, read_csv, scenario, summary, with_lines};
+    let python = venv_python();
+    let d = scratch("fmu_controller");
+    let src = root().join("tests/fmu/boost_assist.py");
+    let o = Command::new(&python)
+        .args(["-m", "pythonfmu", "build", "-f", src.to_str().unwrap(), "-d"])
+        .arg(&d)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "pythonfmu build: {}", String::from_utf8_lossy(&o.stderr));
+    let fmu = d.join("BoostAssist.fmu");
+    let ctrl = [
+        common::bin("ctrl-proc").display().to_string(),
+        "run".into(),
+        "--fmu".into(),
+        fmu.display().to_string(),
+        "--fmu-input".into(),
+        "T_sen=T_sen".into(),
+        "--fmu-output".into(),
+        "I_m=I_m".into(),
+        "--fmu-set".into(),
+        "kb=2.5".into(),
+        "--name".into(),
+        "fmu-boost".into(),
+    ];
+    let monitor = |sc: &Path, out: &Path| {
+        let mut c = Command::new(common::bin("monitor"));
+        c.args(["run", "--scenario", sc.to_str().unwrap(), "--out", out.to_str().unwrap()])
+            .env("LD_PRELOAD", libpython(&python));
+        c
+    };
+    let sc = scenario(&d, "fmuctrl", "lockstep", 1.0, "sine:2:2", &ctrl);
+    let o = monitor(&sc, &d.join("lockstep")).output().unwrap();
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let (hs, samples) = read_csv(&d.join("lockstep/samples.csv"));
+    let (hc, cmds) = read_csv(&d.join("lockstep/commands.csv"));
+    let (its, iseq, ii) = (
+        hs.iter().position(|x| x == "T_sen").unwrap(),
+        hc.iter().position(|x| x == "answers_seq").unwrap(),
+        hc.iter().position(|x| x == "I_m").unwrap(),
+    );
+    assert_eq!(cmds.len(), 1001);
+    for c in &cmds {
+        let t_sen = samples[c[iseq] as usize][its];
+        assert_eq!(c[ii], (2.5 * t_sen).clamp(-80.0, 80.0), "answer to {}", c[iseq]);
+    }
+    assert!(cmds.iter().any(|c| c[ii].abs() > 0.5), "the FMU assists");
+
+    // Real time: the PDC, the FMU in its place, the PDC back.
+    let sc = scenario(&d, "fmuswap", "realtime", 4.0, "sine:2:2", &pdc_controller());
+    with_lines(&sc, &format!("swap_to = [{:?}, {:?}]", ctrl, pdc_controller()));
+    let instance = instance_of(&sc);
+    let out = d.join("swaps");
+    let child = monitor(&sc, &out)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(1200));
+    for to in [ctrl.to_vec(), pdc_controller()] {
+        let mut args = vec!["swap", "--instance", &instance, "--to"];
+        args.extend(to.iter().map(String::as_str));
+        let o = live(&args);
+        assert!(o.status.success(), "{}", common::stderr(&o));
+        std::thread::sleep(std::time::Duration::from_millis(1000));
+    }
+    let o = child.wait_with_output().unwrap();
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let s = summary(&out);
+    assert_eq!(s["swaps"].as_array().unwrap().len(), 2, "{}", s["swaps"]);
+    let names: Vec<&str> =
+        s["controllers"].as_array().unwrap().iter().map(|v| v.as_str().unwrap()).collect();
+    assert!(names.contains(&"fmu-boost") && names.contains(&"ctrl-proc"), "{names:?}");
+    // The controller's name is the CSV's last column.
+    let text = std::fs::read_to_string(out.join("commands.csv")).unwrap();
+    let fmu_rows = text.lines().filter(|l| l.ends_with(",fmu-boost")).count();
+    assert!(fmu_rows > 100, "the FMU answered for a second: {fmu_rows} rows");
+    let last = text.lines().last().unwrap();
+    assert!(last.ends_with(",ctrl-proc"), "the PDC is back at the end: {last}");
+}

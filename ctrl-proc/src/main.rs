@@ -190,10 +190,73 @@ struct SimulateArgs {
     out: PathBuf,
 }
 
+/// A controller given as an FMU instead of a law of ctrl-proc's (docs/plants.md, "An FMU as a
+/// controller").
+#[derive(Args)]
+struct FmuCtrlArgs {
+    /// Run this FMU (FMI 2.0 or 3.0 Co-Simulation) as the controller: each sample sets its
+    /// inputs, steps it one period, and its outputs are the command.
+    #[arg(id = "fmu_file", long = "fmu", value_name = "FILE", conflicts_with_all = ["cert", "gains"])]
+    file: Option<PathBuf>,
+    /// An FMU input and the plant output it reads, VAR=SIGNAL (repeatable).
+    #[arg(id = "fmu_inputs", long = "fmu-input", value_name = "VAR=SIGNAL", requires = "fmu_file")]
+    inputs: Vec<String>,
+    /// An FMU output and the plant input it drives, VAR=INPUT (repeatable).
+    #[arg(
+        id = "fmu_outputs",
+        long = "fmu-output",
+        value_name = "VAR=INPUT",
+        requires = "fmu_file"
+    )]
+    outputs: Vec<String>,
+    /// A start value of an FMU parameter, NAME=VALUE (repeatable).
+    #[arg(id = "fmu_set", long = "fmu-set", value_name = "NAME=VALUE", requires = "fmu_file")]
+    set: Vec<String>,
+}
+
+impl FmuCtrlArgs {
+    /// The binding, each pair split once; None without --fmu.
+    fn binding(&self) -> Result<Option<ctrl_proc::process::FmuBinding>, RigError> {
+        let Some(file) = &self.file else { return Ok(None) };
+        let pair = |flag: &str, s: &String| {
+            s.split_once('=')
+                .map(|(a, b)| (a.trim().to_string(), b.trim().to_string()))
+                .filter(|(a, b)| !a.is_empty() && !b.is_empty())
+                .ok_or_else(|| RigError::usage(format!("--{flag} '{s}': expected NAME=NAME")))
+        };
+        let pairs = |flag: &str, v: &[String]| {
+            v.iter().map(|s| pair(flag, s)).collect::<Result<Vec<_>, _>>()
+        };
+        let set = self
+            .set
+            .iter()
+            .map(|s| {
+                let (n, v) = pair("fmu-set", s)?;
+                let v = v.parse::<f64>().ok().filter(|v| v.is_finite()).ok_or_else(|| {
+                    RigError::usage(format!("--fmu-set '{s}': VALUE must be a finite number"))
+                })?;
+                Ok((n, v))
+            })
+            .collect::<Result<Vec<_>, RigError>>()?;
+        let b = ctrl_proc::process::FmuBinding {
+            file: file.clone(),
+            inputs: pairs("fmu-input", &self.inputs)?,
+            outputs: pairs("fmu-output", &self.outputs)?,
+            set,
+        };
+        if b.outputs.is_empty() {
+            return Err(RigError::usage("--fmu needs at least one --fmu-output VAR=INPUT"));
+        }
+        Ok(Some(b))
+    }
+}
+
 #[derive(Args)]
 struct RunArgs {
     #[command(flatten)]
     law: LawArgs,
+    #[command(flatten)]
+    fmu: FmuCtrlArgs,
     /// Rig instance name (or the EPS_HIL_INSTANCE environment variable).
     #[arg(long, env = "EPS_HIL_INSTANCE")]
     instance: String,
@@ -535,8 +598,16 @@ fn simulate(a: SimulateArgs) -> Result<(), RigError> {
 
 /// `ctrl-proc run`: the controller process.
 fn serve(a: RunArgs) -> Result<(), RigError> {
-    use ctrl_proc::process::{run, CtrlConfig};
-    let (_, mut law) = a.law.load()?;
+    use ctrl_proc::process::{run, run_with, CtrlConfig, FmuController};
+    // Either is checked, and loaded where it can be, before the rig is joined.
+    enum Controller {
+        Law(Box<dyn ControlLaw>),
+        Fmu(ctrl_proc::process::FmuBinding),
+    }
+    let ctrl = match a.fmu.binding()? {
+        Some(b) => Controller::Fmu(b),
+        None => Controller::Law(a.law.load()?.1),
+    };
     let wait = flag_value("wait", &a.wait)?;
     if !(a.idle_timeout.is_finite() && a.idle_timeout > 0.0) {
         return Err(RigError::usage("--idle-timeout must be positive"));
@@ -552,7 +623,12 @@ fn serve(a: RunArgs) -> Result<(), RigError> {
         cells: a.cells,
         shared_core: a.shared_core,
     };
-    let st = run(law.as_mut(), &cfg)?;
+    let st = match ctrl {
+        Controller::Law(mut law) => run(law.as_mut(), &cfg)?,
+        Controller::Fmu(b) => {
+            run_with(&cfg, |sig, dt| Ok(Box::new(FmuController::load(&b, sig, dt)?)))?
+        }
+    };
     eprintln!(
         "ctrl-proc: {} commands, {} samples skipped (behind), worst execution {} ns",
         st.commands, st.skipped, st.worst_exec_ns

@@ -2,7 +2,8 @@
 
 use crate::law::{ControlLaw, Measurement};
 use iceoryx2::prelude::*;
-use rig_vocab::{RigError, N_STATES, STATE_NAMES};
+use plant_proc::model::State;
+use rig_vocab::{Inputs, RigError, N_STATES, STATE_NAMES};
 use shm_schema::{flags, name16, now_ns, CtrlCommand, PlantSample, Rig};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
@@ -126,35 +127,150 @@ impl Binding {
     }
 }
 
-/// What the controller reads of a sample, in place: the leading fields and the outputs it
-/// is bound to, for the EPS two of the sample's cache lines (bytes 0-119); `u_applied` only
-/// when joining a running loop. Each line read is a transfer from the plant's core inside
-/// the round trip.
+/// What answers a sample: the inputs the plant is to get for it. `answer` is the real-time
+/// path: it allocates nothing, takes no lock and does no I/O.
+pub trait Answer {
+    /// Back to the state of the start (integrators, an FMU's state), before a run or a cell.
+    fn reset(&mut self);
+    /// The plant's inputs answering sample `s` (read in place), and how many the plant has;
+    /// `first`: the first sample this controller answers (a swap's successor joins a running
+    /// loop when its seq is not 0).
+    fn answer(&mut self, s: &PlantSample, first: bool, dt: f64) -> Result<(Inputs, u32), RigError>;
+}
+
+/// One of ctrl-proc's EPS laws, bound to the plant's signals by name.
+pub struct EpsLaw<'a> {
+    pub law: &'a mut dyn ControlLaw,
+    pub binding: Binding,
+}
+
+impl Answer for EpsLaw<'_> {
+    fn reset(&mut self) {
+        self.law.reset();
+    }
+
+    /// The law reads the state, T_sen and v where the binding found them, for the EPS two of
+    /// the sample's cache lines (bytes 0-119); `u_applied` only when joining a running loop.
+    /// Each line read is a transfer from the plant's core inside the round trip.
+    #[inline]
+    fn answer(&mut self, p: &PlantSample, first: bool, dt: f64) -> Result<(Inputs, u32), RigError> {
+        let b = &self.binding;
+        let x = State::from_fn(|i, _| p.y[b.x[i]]);
+        let m = Measurement { t: p.t, x, t_sen: p.y[b.t_sen], v: p.y[b.v] };
+        if first && p.seq > 0 {
+            self.law.take_over(p.u_applied[b.i_m], &m, dt);
+        }
+        let mut u = Inputs::default();
+        u[b.i_m] = self.law.update(&m, dt);
+        Ok((u, b.n_u))
+    }
+}
+
+/// A controller given as an FMU (FMI 2.0 or 3.0 Co-Simulation): each sample sets its inputs
+/// from the sample's outputs, steps it one period (one doStep), and its outputs are the
+/// command's inputs, each bound by name.
+pub struct FmuController {
+    fmu: plant_fmu::FmuPlant,
+    /// For each FMU input, the sample output it reads; for each FMU output, the plant input
+    /// it drives.
+    from: Vec<usize>,
+    to: Vec<usize>,
+    n_u: u32,
+    /// The FMU's inputs and outputs, made once.
+    u: Vec<f64>,
+    y: Vec<f64>,
+}
+
+/// An FMU controller's binding: FMU input = sample output, FMU output = plant input, by name.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct FmuBinding {
+    pub file: std::path::PathBuf,
+    pub inputs: Vec<(String, String)>,
+    pub outputs: Vec<(String, String)>,
+    pub set: Vec<(String, f64)>,
+}
+
+impl FmuController {
+    /// Loads the FMU and binds it to the plant's `sig` (a one-line error names what is
+    /// missing: a variable of the FMU's, or a signal of the plant's).
+    pub fn load(b: &FmuBinding, sig: &shm_schema::Signals, dt: f64) -> Result<Self, RigError> {
+        let usage = |e: String| RigError::usage(e);
+        let mapping = plant_fmu::FmuMapping {
+            inputs: b.inputs.iter().map(|(v, _)| v.clone()).collect(),
+            outputs: b.outputs.iter().map(|(v, _)| v.clone()).collect(),
+            set: b.set.clone(),
+        };
+        let missing = |what: &str, name: &str, have: Vec<&str>| {
+            usage(format!(
+                "{}: the plant has no {what} '{name}' (it has {})",
+                b.file.display(),
+                have.join(", ")
+            ))
+        };
+        let from = b
+            .inputs
+            .iter()
+            .map(|(_, s)| {
+                let have = || sig.outputs.iter().map(|x| x.name.as_str()).collect();
+                sig.output(s).ok_or_else(|| missing("output", s, have()))
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let to = b
+            .outputs
+            .iter()
+            .map(|(_, s)| {
+                let have = || sig.inputs.iter().map(|x| x.name.as_str()).collect();
+                sig.input(s).ok_or_else(|| missing("input", s, have()))
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let fmu =
+            plant_fmu::FmuPlant::load(&b.file, &mapping, dt).map_err(|e| usage(e.to_string()))?;
+        let (u, y) = (vec![0.0; from.len()], vec![0.0; to.len()]);
+        Ok(Self { fmu, from, to, n_u: sig.inputs.len() as u32, u, y })
+    }
+}
+
+impl Answer for FmuController {
+    fn reset(&mut self) {
+        use plant_model::system::PlantSystem as _;
+        self.fmu.reset();
+    }
+
+    #[inline]
+    fn answer(
+        &mut self,
+        p: &PlantSample,
+        _first: bool,
+        _dt: f64,
+    ) -> Result<(Inputs, u32), RigError> {
+        use plant_model::system::PlantSystem as _;
+        for (u, &i) in self.u.iter_mut().zip(&self.from) {
+            *u = p.y[i];
+        }
+        self.fmu
+            .step(&self.u)
+            .map_err(|e| RigError::run(format!("the controller FMU at t = {} s: {e}", p.t)))?;
+        self.fmu.read(&mut self.y);
+        let mut out = Inputs::default();
+        for (&y, &i) in self.y.iter().zip(&self.to) {
+            out[i] = y;
+        }
+        Ok((out, self.n_u))
+    }
+}
+
+/// What the controller keeps of a sample's header while it holds the sample in place.
+#[derive(Clone, Copy)]
 struct Seen {
     seq: u64,
     flags: u32,
-    t: f64,
     t_pub_ns: u64,
-    x: [f64; N_STATES],
-    t_sen: f64,
-    v: f64,
-    /// Read only when `joining`.
-    u_applied: f64,
 }
 
 impl Seen {
     #[inline]
-    fn of(p: &PlantSample, joining: bool, b: &Binding) -> Self {
-        Self {
-            seq: p.seq,
-            flags: p.flags,
-            t: p.t,
-            t_pub_ns: p.t_pub_ns,
-            x: b.x.map(|i| p.y[i]),
-            t_sen: p.y[b.t_sen],
-            v: p.y[b.v],
-            u_applied: if joining { p.u_applied[b.i_m] } else { 0.0 },
-        }
+    fn of(p: &PlantSample) -> Self {
+        Self { seq: p.seq, flags: p.flags, t_pub_ns: p.t_pub_ns }
     }
 }
 
@@ -166,14 +282,24 @@ type Ipc = ipc::Service;
 type Subscriber = iceoryx2::port::subscriber::Subscriber<Ipc, PlantSample, ()>;
 type Publisher = iceoryx2::port::publisher::Publisher<Ipc, CtrlCommand, ()>;
 
-/// Serves the rig until the plant's final sample, or fails when the plant goes silent.
+/// Serves the rig with one of ctrl-proc's EPS laws until the plant's final sample, or fails
+/// when the plant goes silent.
 pub fn run(law: &mut dyn ControlLaw, cfg: &CtrlConfig) -> Result<CtrlStats, RigError> {
+    run_with(cfg, |sig, _| Ok(Box::new(EpsLaw { law, binding: Binding::of(sig)? })))
+}
+
+/// Serves the rig with what `make` builds from the run's signals and period, until the
+/// plant's final sample.
+pub fn run_with<'a>(
+    cfg: &CtrlConfig,
+    make: impl FnOnce(&shm_schema::Signals, f64) -> Result<Box<dyn Answer + 'a>, RigError>,
+) -> Result<CtrlStats, RigError> {
     let role = format!("ctrl-{}", std::process::id());
     let rig = Rig::new(&cfg.instance, &role)?;
     rig.clean_stale();
     let info = rig.wait_info(cfg.idle_timeout)?;
-    let binding = Binding::of(&rig.wait_signals(cfg.idle_timeout)?)?;
     let dt = 1.0 / info.rate_hz;
+    let mut law = make(&rig.wait_signals(cfg.idle_timeout)?, dt)?;
     let wait = cfg.wait.resolve(info.lockstep != 0);
     // Event wake-up: a listener in a WaitSet, with a timeout so that a silent plant is noticed.
     // Made before the subscriber: the plant looks for listeners when a subscriber joins.
@@ -229,7 +355,7 @@ pub fn run(law: &mut dyn ControlLaw, cfg: &CtrlConfig) -> Result<CtrlStats, RigE
         polls: 0,
         empty: 0,
     };
-    serve(law, cfg, (dt, binding), &sub, &publisher, idle)
+    serve(law.as_mut(), cfg, dt, &sub, &publisher, idle)
 }
 
 /// Waiting between samples, as `--wait` asks, and noticing a plant gone silent.
@@ -318,9 +444,9 @@ type Received = iceoryx2::sample::Sample<Ipc, PlantSample, ()>;
 /// command is out (the release writes to the plant's side); a newer sample is looked for only
 /// when this one is stale.
 fn serve(
-    law: &mut dyn ControlLaw,
+    law: &mut dyn Answer,
     cfg: &CtrlConfig,
-    (dt, binding): (f64, Binding),
+    dt: f64,
     sub: &Subscriber,
     publisher: &Publisher,
     mut idle: Idle,
@@ -357,8 +483,7 @@ fn serve(
         idle.empty = 0;
         let t_recv = now_ns();
         last_ns = t_recv;
-        let (s, held, t_recv) =
-            newest(sub, sample, (first, &binding), t_recv, stale_ns, &mut stats.skipped);
+        let (s, held, t_recv) = newest(sub, sample, t_recv, stale_ns, &mut stats.skipped);
         if !first && s.seq == 0 {
             // The next cell (cells back to back): as fresh as a new process.
             law.reset();
@@ -373,9 +498,9 @@ fn serve(
             continue;
         }
         // Compute.
-        let u = compute(law, &s, first, dt);
+        let u = law.answer(&held, first, dt)?;
         first = false;
-        let mut cmd = answer(&s, (u, &binding), t_recv, cfg.slow_ns, name);
+        let mut cmd = answer(&s, u, t_recv, cfg.slow_ns, name);
         stats.worst_exec_ns = stats.worst_exec_ns.max(cmd.exec_ns);
         // Publish, then release the sample, then loan the next chunk.
         if cfg.rogue {
@@ -401,18 +526,17 @@ fn serve(
 fn newest(
     sub: &Subscriber,
     sample: Received,
-    (first, b): (bool, &Binding),
     t_recv: u64,
     stale_ns: u64,
     skipped: &mut u64,
 ) -> (Seen, Received, u64) {
-    let mut s = Seen::of(&sample, first, b);
+    let mut s = Seen::of(&sample);
     let mut held = sample;
     let mut t = t_recv;
     if t_recv.saturating_sub(s.t_pub_ns) > stale_ns {
         while let Ok(Some(newer)) = sub.receive() {
             t = now_ns();
-            s = Seen::of(&newer, first, b);
+            s = Seen::of(&newer);
             held = newer;
             *skipped += 1;
         }
@@ -420,23 +544,12 @@ fn newest(
     (s, held, t)
 }
 
-/// The law's current for sample `s`; the first sample of a controller joining a running
-/// loop (a swap) first takes over from the current the plant applies.
-#[inline]
-fn compute(law: &mut dyn ControlLaw, s: &Seen, first: bool, dt: f64) -> f64 {
-    let m = Measurement { t: s.t, x: s.x.into(), t_sen: s.t_sen, v: s.v };
-    if first && s.seq > 0 {
-        law.take_over(s.u_applied, &m, dt);
-    }
-    law.update(&m, dt)
-}
-
-/// The command answering `s` with current `u` (at I_m's place among the plant's inputs),
-/// stamped; `slow_ns` pads the turn (tests).
+/// The command answering `s` with the plant's `n_u` inputs `u`, stamped; `slow_ns` pads the
+/// turn (tests).
 #[inline]
 fn answer(
     s: &Seen,
-    (u, b): (f64, &Binding),
+    (u, n_u): (Inputs, u32),
     t_recv: u64,
     slow_ns: u64,
     controller: [u8; 16],
@@ -446,16 +559,14 @@ fn answer(
     }
     // The whole turn, receipt to publish: one clock read fewer than timing the law alone.
     let t_done = now_ns();
-    let mut inputs = shm_schema::Inputs::default();
-    inputs[b.i_m] = u;
     CtrlCommand {
         answers_seq: s.seq,
         t_recv_ns: t_recv,
         t_pub_ns: t_done,
         exec_ns: t_done - t_recv,
         controller,
-        n_u: b.n_u,
+        n_u,
         _pad: 0,
-        u: inputs,
+        u,
     }
 }
