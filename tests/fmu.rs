@@ -314,8 +314,9 @@ fn plant_proc_describes_and_simulates_an_fmu_as_fmpy_does() {
 /// bound to the plant's signals by name), in lockstep through the rig (the FMU and the Python
 /// given with --set): the run passes, announces the FMU's signals, and its recorded
 /// outputs equal FMPy's run of the same FMU under the inputs the plant applied, every output
-/// at every period to the last digit, as an FMI 2.0 and as an FMI 3.0 FMU. A mapped name the
-/// FMU lacks is refused before anything starts (exit 2, one line naming the file).
+/// at every period to the last digit, as an FMI 2.0 and as an FMI 3.0 FMU; the FMI 2.0 FMU's
+/// log message is one of the run's events. A mapped name the FMU lacks is refused before
+/// anything starts (exit 2, one line naming the file).
 #[test]
 fn an_fmu_plant_runs_the_rig_with_a_python_pid_and_equals_fmpy() {
     use common::rig::{read_csv, summary};
@@ -384,6 +385,17 @@ fn an_fmu_plant_runs_the_rig_with_a_python_pid_and_equals_fmpy() {
                 );
                 assert_eq!(r[col(out)].to_bits(), f[j].to_bits(), "{name}: measured {out} at {k}");
             }
+        }
+        if v == 0 {
+            // The pythonfmu FMU logs once at initialisation: the plant forwards it, and it is
+            // an event of the run's recording.
+            let bytes = std::fs::read(d.join("run/run.mcap")).unwrap();
+            let logged = mcap::MessageStream::new(&bytes).unwrap().any(|m| {
+                let m = m.unwrap();
+                m.channel.topic == "/rig/events"
+                    && String::from_utf8_lossy(&m.data).contains("DC motor ready: spring k = 0.4")
+            });
+            assert!(logged, "{name}: the FMU's log message is not among the run's events");
         }
         let theta = rows.last().unwrap()[col("theta_true")];
         assert!(theta > 0.5 && theta < 1.5, "{name}: the PID holds theta near 1 rad: {theta}");

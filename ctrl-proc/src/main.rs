@@ -626,6 +626,7 @@ fn serve(a: RunArgs) -> Result<(), RigError> {
     let st = match ctrl {
         Controller::Law(mut law) => run(law.as_mut(), &cfg)?,
         Controller::Fmu(b) => {
+            plant_fmu::forward_log("ctrl-proc");
             run_with(&cfg, |sig, dt| Ok(Box::new(FmuController::load(&b, sig, dt)?)))?
         }
     };

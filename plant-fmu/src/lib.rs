@@ -17,6 +17,45 @@ use fmi::traits::FmiImport;
 use plant_model::system::{PlantSystem, Signal, StepError};
 use std::path::{Path, PathBuf};
 
+/// Writes an FMU's log messages (the `fmi` crate passes its logger callback to the `log`
+/// facade) to stderr as `PROCESS: fmu LEVEL: CATEGORY: MESSAGE`, where the monitor, which
+/// relays the plant's stderr, makes each a run event. Once per process; a second call does
+/// nothing.
+pub fn forward_log(process: &'static str) {
+    struct Forward(&'static str);
+    impl log::Log for Forward {
+        fn enabled(&self, m: &log::Metadata) -> bool {
+            m.level() <= log::Level::Info
+        }
+        fn log(&self, r: &log::Record) {
+            // The fmi crate's FMI 3.0 callback names its records "fmu", its FMI 2.0 one
+            // "logger" (the target being the category, or the instance's name).
+            let from_fmu = matches!(r.module_path(), Some("fmu") | Some("logger"));
+            if from_fmu && self.enabled(r.metadata()) {
+                let level = match r.level() {
+                    log::Level::Error => "error",
+                    log::Level::Warn => "warning",
+                    _ => "info",
+                };
+                eprintln!("{}: fmu {level}: {}: {}", self.0, r.target(), r.args());
+            }
+        }
+        fn flush(&self) {}
+    }
+    let logger: &'static Forward = Box::leak(Box::new(Forward(process)));
+    if log::set_logger(logger).is_ok() {
+        log::set_max_level(log::LevelFilter::Info);
+    }
+}
+
+/// An FMU log line of [`forward_log`]'s: its level (error, warning or info) and the text after
+/// it, or None for another line.
+pub fn fmu_log_line(line: &str) -> Option<(&str, &str)> {
+    let (_, rest) = line.split_once(": fmu ")?;
+    let (level, text) = rest.split_once(": ")?;
+    ["error", "warning", "info"].contains(&level).then_some((level, text))
+}
+
 /// Which FMU variables the rig drives and reads, by name, and the values it sets at start.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct FmuMapping {
@@ -440,19 +479,22 @@ impl FmuPlant {
             file: path.clone(),
             why: format!("the FMU does not instantiate: {e}"),
         };
+        // Debug logging on, every category: the FMU's messages reach forward_log's logger
+        // (an FMU that cannot switch it on still runs).
         let inst = match import {
-            Import::V2(i) => Instance::V2 {
-                inst: i.instantiate_cs("plant", false, true).map_err(not_instantiated)?,
-                _import: i,
-            },
+            Import::V2(i) => {
+                use fmi::fmi2::instance::Common as _;
+                let mut inst = i.instantiate_cs("plant", false, true).map_err(not_instantiated)?;
+                let _ = inst.set_debug_logging(true, &[]);
+                Instance::V2 { inst, _import: i }
+            }
             Import::V3(i) => {
-                use fmi::fmi3::Fmi3Model as _;
-                Instance::V3 {
-                    inst: i
-                        .instantiate_cs("plant", false, true, false, false, &[])
-                        .map_err(not_instantiated)?,
-                    _import: i,
-                }
+                use fmi::fmi3::{Common as _, Fmi3Model as _};
+                let mut inst = i
+                    .instantiate_cs("plant", false, true, false, false, &[])
+                    .map_err(not_instantiated)?;
+                let _ = inst.set_debug_logging(true, &[]);
+                Instance::V3 { inst, _import: i }
             }
         };
         let y = vec![0.0; m.outputs.len()];

@@ -329,6 +329,9 @@ fn read_config(file: &Path) -> Result<RunConfig, RigError> {
 }
 
 fn run_process(cfg: RunConfig) -> Result<(), RigError> {
+    if cfg.fmu.file.is_some() {
+        plant_fmu::forward_log("plant-proc");
+    }
     let mut run = cfg.build()?;
     cfg.policy.os().apply("plant-proc");
     let mut session = plant_proc::process::Session::open(&run.process, run.plant.as_ref())?;

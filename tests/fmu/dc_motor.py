@@ -20,6 +20,10 @@ class DCMotor(Fmi2Slave):
             setattr(self, name, 0.0)
             self.register_variable(Real(name, causality=Fmi2Causality.output, description=doc))
 
+    def exit_initialization_mode(self):
+        # A log message, so that the rig's forwarding of an FMU's log is tested with it.
+        self.log(f"DC motor ready: spring k = {self.k} N m/rad")
+
     def do_step(self, current_time, step_size):
         model.step(self, step_size)
         return True

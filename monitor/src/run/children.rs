@@ -164,6 +164,19 @@ pub struct Children {
     plant_log: Option<PathBuf>,
     /// The thread relaying the plant's stderr: it ends once the plant's stderr closes.
     relay: Option<std::thread::JoinHandle<()>>,
+    /// The plant's FMU's log messages not yet made events (level, text).
+    fmu_said: std::sync::Arc<std::sync::Mutex<Vec<(String, String)>>>,
+}
+
+/// The FMU's log messages the relay keeps for the events at most: beyond, they are counted in
+/// one line (an FMU that logs every step must not grow the monitor's memory).
+const FMU_MESSAGES: usize = 1000;
+
+/// What the relay keeps of the plant's stderr.
+#[derive(Clone, Default)]
+struct Said {
+    error: std::sync::Arc<std::sync::Mutex<Option<String>>>,
+    fmu: std::sync::Arc<std::sync::Mutex<Vec<(String, String)>>>,
 }
 
 /// The reason in a rig process's error line (`plant-proc: error: REASON`), if it is one.
@@ -171,16 +184,31 @@ pub fn error_reason(line: &str) -> Option<&str> {
     line.split_once(": error: ").map(|(_, why)| why.trim()).filter(|w| !w.is_empty())
 }
 
-/// Copies the plant's stderr to ours line by line, keeping its last error's reason.
-fn relay(from: std::process::ChildStderr, said: std::sync::Arc<std::sync::Mutex<Option<String>>>) {
+/// Copies the plant's stderr to ours line by line, keeping its last error's reason and its
+/// FMU's log messages.
+fn relay(from: std::process::ChildStderr, said: Said) {
     use std::io::{BufRead as _, Write as _};
     let mut out = std::io::stderr();
+    let mut dropped = 0u64;
     for line in std::io::BufReader::new(from).lines().map_while(Result::ok) {
         let _ = writeln!(out, "{line}");
-        if let Some(why) = error_reason(&line) {
-            if let Ok(mut s) = said.lock() {
+        if let Some((level, text)) = plant_fmu::fmu_log_line(&line) {
+            if let Ok(mut v) = said.fmu.lock() {
+                if v.len() < FMU_MESSAGES {
+                    v.push((level.to_string(), text.to_string()));
+                } else {
+                    dropped += 1;
+                }
+            }
+        } else if let Some(why) = error_reason(&line) {
+            if let Ok(mut s) = said.error.lock() {
                 *s = Some(why.to_string());
             }
+        }
+    }
+    if dropped > 0 {
+        if let Ok(mut v) = said.fmu.lock() {
+            v.push(("warning".into(), format!("{dropped} more FMU messages not kept as events")));
         }
     }
 }
@@ -212,9 +240,9 @@ impl Children {
                 return Err(e);
             }
         };
-        let plant_said = std::sync::Arc::new(std::sync::Mutex::new(None));
+        let said = Said::default();
+        let (plant_said, fmu_said) = (said.error.clone(), said.fmu.clone());
         let relay = plant.stderr.take().and_then(|stderr| {
-            let said = plant_said.clone();
             std::thread::Builder::new()
                 .name("plant stderr".into())
                 .spawn(move || relay(stderr, said))
@@ -229,8 +257,14 @@ impl Children {
             plant_said,
             plant_log: l.log("plant.log"),
             relay,
+            fmu_said,
         };
         Ok((kids, started))
+    }
+
+    /// The FMU's log messages since the last call (level, text).
+    pub fn fmu_messages(&self) -> Vec<(String, String)> {
+        self.fmu_said.lock().map(|mut v| std::mem::take(&mut *v)).unwrap_or_default()
     }
 
     /// The plant's last error's reason: the line it wrote on its stderr (all of it read once

@@ -319,6 +319,19 @@ struct Watching<'a> {
 
 impl Watching<'_> {
     /// Step 3: drain, swap, note exits, pass Ctrl-C on as a STOP, until [`watch_ends`].
+    /// The plant's FMU's log messages as run events, at the simulated time reached.
+    fn fmu_events(&mut self) {
+        use crate::record::events::{Event, Level};
+        for (level, text) in self.kids.fmu_messages() {
+            let level = match level.as_str() {
+                "error" => Level::Error,
+                "warning" => Level::Warning,
+                _ => Level::Info,
+            };
+            self.w.event(Event::new(self.w.t(), level, "fmu", text));
+        }
+    }
+
     fn until_done(&mut self, bar: &indicatif::ProgressBar) {
         let started = Instant::now();
         let mut stop_sent: Option<Instant> = None;
@@ -342,6 +355,7 @@ impl Watching<'_> {
             }
             self.sw.census_if_due(self.rig, self.w.done());
             self.w.publish_figures(false);
+            self.fmu_events();
             self.kids.poll();
             if interrupted() && stop_sent.is_none() {
                 // Ask the plant to end the run; keep collecting until its final sample. Sent
