@@ -200,29 +200,25 @@ impl FmuController {
             outputs: b.outputs.iter().map(|(v, _)| v.clone()).collect(),
             set: b.set.clone(),
         };
-        let missing = |what: &str, name: &str, have: Vec<&str>| {
-            usage(format!(
-                "{}: the plant has no {what} '{name}' (it has {})",
-                b.file.display(),
-                have.join(", ")
-            ))
-        };
-        let from = b
-            .inputs
-            .iter()
-            .map(|(_, s)| {
-                let have = || sig.outputs.iter().map(|x| x.name.as_str()).collect();
-                sig.output(s).ok_or_else(|| missing("output", s, have()))
-            })
-            .collect::<Result<Vec<_>, _>>()?;
-        let to = b
-            .outputs
-            .iter()
-            .map(|(_, s)| {
-                let have = || sig.inputs.iter().map(|x| x.name.as_str()).collect();
-                sig.input(s).ok_or_else(|| missing("input", s, have()))
-            })
-            .collect::<Result<Vec<_>, _>>()?;
+        // Each bound signal's index among the plant's `list`, or the error naming what it has.
+        let bind =
+            |pairs: &[(String, String)], what: &str, list: &[shm_schema::signals::SignalName]| {
+                pairs
+                    .iter()
+                    .map(|(_, name)| {
+                        list.iter().position(|x| &x.name == name).ok_or_else(|| {
+                            let have: Vec<&str> = list.iter().map(|x| x.name.as_str()).collect();
+                            usage(format!(
+                                "{}: the plant has no {what} '{name}' (it has {})",
+                                b.file.display(),
+                                have.join(", ")
+                            ))
+                        })
+                    })
+                    .collect::<Result<Vec<usize>, RigError>>()
+            };
+        let from = bind(&b.inputs, "output", &sig.outputs)?;
+        let to = bind(&b.outputs, "input", &sig.inputs)?;
         let fmu =
             plant_fmu::FmuPlant::load(&b.file, &mapping, dt).map_err(|e| usage(e.to_string()))?;
         let (u, y) = (vec![0.0; from.len()], vec![0.0; to.len()]);

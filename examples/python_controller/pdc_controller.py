@@ -19,7 +19,7 @@ import math
 import os
 import sys
 
-from rig import STATES, RunError, UsageError, serve
+from rig import STATES, UsageError, main_of, serve
 
 
 class Pdc:
@@ -92,20 +92,15 @@ def main():
     ap.add_argument("--name", default="python-pdc", help="name in every command (16 bytes)")
     ap.add_argument("--idle-timeout", type=float, default=10.0)
     a = ap.parse_args()
-    try:
+
+    def body():
         if not a.instance:
             raise UsageError("--instance or EPS_HIL_INSTANCE is required")
         law = Pdc(a.cert)
         step = lambda t, x: [law.update(x)]
-        n = serve(step, a.instance, a.name, a.idle_timeout, STATES, ["I_m"], "the PDC")
-        print(f"python-pdc: {n} commands", file=sys.stderr)
-        return 0
-    except UsageError as e:
-        print(f"python-pdc: error: {e}", file=sys.stderr)
-        return 2
-    except RunError as e:
-        print(f"python-pdc: error: {e}", file=sys.stderr)
-        return 1
+        return serve(step, a.instance, a.name, a.idle_timeout, STATES, ["I_m"], "the PDC")
+
+    return main_of("python-pdc", body)
 
 
 if __name__ == "__main__":

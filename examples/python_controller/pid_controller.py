@@ -18,7 +18,7 @@ import math
 import os
 import sys
 
-from rig import RunError, UsageError, serve
+from rig import UsageError, main_of, serve
 
 
 class Pid:
@@ -57,7 +57,8 @@ def main():
     ap.add_argument("--name", default="python-pid", help="name in every command (16 bytes)")
     ap.add_argument("--idle-timeout", type=float, default=10.0)
     a = ap.parse_args()
-    try:
+
+    def body():
         if not a.instance:
             raise UsageError("--instance or EPS_HIL_INSTANCE is required")
         limit = a.limit if math.isfinite(a.limit) else sys.float_info.max
@@ -67,15 +68,9 @@ def main():
             return [law.update(t, y[0])]
 
         who = f"the PID on {a.measure} -> {a.drive}"
-        n = serve(step, a.instance, a.name, a.idle_timeout, [a.measure], [a.drive], who)
-        print(f"python-pid: {n} commands", file=sys.stderr)
-        return 0
-    except UsageError as e:
-        print(f"python-pid: error: {e}", file=sys.stderr)
-        return 2
-    except RunError as e:
-        print(f"python-pid: error: {e}", file=sys.stderr)
-        return 1
+        return serve(step, a.instance, a.name, a.idle_timeout, [a.measure], [a.drive], who)
+
+    return main_of("python-pid", body)
 
 
 if __name__ == "__main__":

@@ -9,6 +9,7 @@ Exit codes as every rig process: 0 ok, 1 the run failed (no plant, plant gone), 
 
 import ctypes
 import os
+import sys
 import time
 
 import iceoryx2 as iox2
@@ -215,3 +216,18 @@ def serve(step, instance, name, idle_timeout, outputs_needed, inputs_driven, who
         answered += 1
         if smp.flags & FLAG_FINAL:
             return answered
+
+
+def main_of(prog, body):
+    """Runs `body()` (the commands it sent) as a rig process's main: the count on stderr and
+    exit 0, or the error on one line and exit 2 (UsageError) or 1 (RunError)."""
+    try:
+        n = body()
+        print(f"{prog}: {n} commands", file=sys.stderr)
+        return 0
+    except UsageError as e:
+        print(f"{prog}: error: {e}", file=sys.stderr)
+        return 2
+    except RunError as e:
+        print(f"{prog}: error: {e}", file=sys.stderr)
+        return 1

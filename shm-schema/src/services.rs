@@ -567,48 +567,41 @@ impl Rig {
 
     /// Waits up to `timeout` for the plant's RigInfo and checks the schema version.
     pub fn wait_info(&self, timeout: Duration) -> Result<RigInfo, SchemaError> {
-        let sub: Subscriber<Ipc, RigInfo, ()> = self
-            .info()?
-            .subscriber_builder()
-            .history_request(1)
-            .create()
-            .map_err(|e| err("subscribe rig/info", e))?;
-        let start = std::time::Instant::now();
-        loop {
-            if let Some(s) = sub.receive().map_err(|e| err("receive rig/info", e))? {
-                let info = *s;
-                if info.schema_version != SCHEMA_VERSION {
-                    return Err(SchemaError::VersionMismatch {
-                        instance: self.instance.clone(),
-                        plant: info.schema_version,
-                        ours: SCHEMA_VERSION,
-                    });
-                }
-                return Ok(info);
-            }
-            if start.elapsed() > timeout {
-                return Err(SchemaError::NoPlant {
-                    instance: self.instance.clone(),
-                    timeout_s: timeout.as_secs_f64(),
-                });
-            }
-            std::thread::sleep(Duration::from_millis(1));
+        let info = self.first_of(&self.info()?, "rig/info", timeout)?;
+        if info.schema_version != SCHEMA_VERSION {
+            return Err(SchemaError::VersionMismatch {
+                instance: self.instance.clone(),
+                plant: info.schema_version,
+                ours: SCHEMA_VERSION,
+            });
         }
+        Ok(info)
     }
 
     /// The run's signals, announced by the plant (call after [`Rig::wait_info`]: the plant
     /// publishes them first); waits up to `timeout`.
     pub fn wait_signals(&self, timeout: Duration) -> Result<Signals, SchemaError> {
-        let sub: Subscriber<Ipc, SignalTable, ()> = self
-            .signals()?
+        let table = self.first_of(&self.signals()?, "rig/signals", timeout)?;
+        table.signals().map_err(|e| err("rig/signals", e))
+    }
+
+    /// The first message of a plant's service `name` with history (its history, or the first
+    /// one sent), waited for up to `timeout`: no plant otherwise.
+    fn first_of<T: std::fmt::Debug + Copy + ZeroCopySend + 'static>(
+        &self,
+        service: &PortFactory<Ipc, T, ()>,
+        name: &str,
+        timeout: Duration,
+    ) -> Result<T, SchemaError> {
+        let sub: Subscriber<Ipc, T, ()> = service
             .subscriber_builder()
             .history_request(1)
             .create()
-            .map_err(|e| err("subscribe rig/signals", e))?;
+            .map_err(|e| err(&format!("subscribe {name}"), e))?;
         let start = std::time::Instant::now();
         loop {
-            if let Some(s) = sub.receive().map_err(|e| err("receive rig/signals", e))? {
-                return s.signals().map_err(|e| err("rig/signals", e));
+            if let Some(s) = sub.receive().map_err(|e| err(&format!("receive {name}"), e))? {
+                return Ok(*s);
             }
             if start.elapsed() > timeout {
                 return Err(SchemaError::NoPlant {
