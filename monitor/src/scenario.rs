@@ -242,19 +242,7 @@ impl Scenario {
                 return bad("excitation_end", "must lie inside (0, duration)");
             }
         }
-        match (&s.fmu, s.td.is_empty()) {
-            (None, true) => {
-                return bad("td", "missing: the EPS needs a driver torque (as plant-proc --td)")
-            }
-            (Some(_), false) => {
-                return bad(
-                    "td",
-                    "drives the EPS; an [fmu] plant's inputs come from the controller",
-                )
-            }
-            _ => {}
-        }
-        if let Err((field, why)) = s.check_values() {
+        if let Err((field, why)) = s.check_plant().and_then(|()| s.check_values()) {
             return bad(field, &why);
         }
         if s.plant_args.is_some() {
@@ -274,6 +262,20 @@ impl Scenario {
             .map_err(|e| RigError::usage(format!("{origin}: field 'checks': {e}")))?;
         s.origin = origin;
         Ok(s)
+    }
+
+    /// A driver torque for the EPS, none for an FMU plant (whose inputs the controller drives).
+    fn check_plant(&self) -> Result<(), (&'static str, String)> {
+        match (&self.fmu, self.td.is_empty()) {
+            (None, true) => {
+                Err(("td", "missing: the EPS needs a driver torque (as plant-proc --td)".into()))
+            }
+            (Some(_), false) => Err((
+                "td",
+                "drives the EPS; an [fmu] plant's inputs come from the controller".into(),
+            )),
+            _ => Ok(()),
+        }
     }
 
     /// The values the plant would refuse, or memory could not hold: the field and why.

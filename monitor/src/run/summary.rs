@@ -275,6 +275,29 @@ pub struct Provenance {
     pub started: std::time::Instant,
 }
 
+/// Why the run failed: how its processes ended (the plant's own reason with its exit), and
+/// the commands it applied that the record lacks.
+fn failures_of(
+    w: &Watch,
+    sw: &Swaps,
+    exits: &Exits,
+    interrupted: bool,
+    unrecorded_commands: u64,
+) -> Vec<String> {
+    let failures = run_failures(
+        exits.plant,
+        exits.controller,
+        interrupted,
+        sw.error.as_deref(),
+        w.tally.samples,
+        w.done(),
+    );
+    with_plant_reason(failures, exits.plant_error.as_deref())
+        .into_iter()
+        .chain(record_failure(unrecorded_commands, w.tally.commands))
+        .collect()
+}
+
 /// The summary of a finished run, its checks not judged yet.
 pub fn build(
     sc: &Scenario,
@@ -291,18 +314,7 @@ pub fn build(
     let in_flight = unrecorded.iter().filter(|k| killed_in_flight(**k, &sw.records)).count() as u64;
     let last = tally.last.as_ref();
     let unrecorded_commands = unrecorded.len() as u64 - in_flight;
-    let failures = run_failures(
-        exits.plant,
-        exits.controller,
-        interrupted,
-        sw.error.as_deref(),
-        tally.samples,
-        w.done(),
-    );
-    let failures = with_plant_reason(failures, exits.plant_error.as_deref())
-        .into_iter()
-        .chain(record_failure(unrecorded_commands, tally.commands))
-        .collect();
+    let failures = failures_of(w, &sw, &exits, interrupted, unrecorded_commands);
     let eps = what.signals == shm_schema::Signals::eps();
     Summary {
         scenario: sc.name.clone(),
