@@ -103,7 +103,7 @@ impl Binding {
     /// The binding of the EPS laws to a plant's signals, or a one-line error naming what the
     /// plant lacks.
     pub fn of(sig: &shm_schema::Signals) -> Result<Self, RigError> {
-        let who = "ctrl-proc's EPS laws";
+        let who = "ctrl-proc's EPS law";
         let names: [&str; N_STATES + 2] = std::array::from_fn(|i| {
             if i < N_STATES {
                 STATE_NAMES[i]
@@ -114,7 +114,7 @@ impl Binding {
         let at = sig.bind_outputs(names, who).map_err(|e| RigError::usage(e.0))?;
         let i_m = sig.input("I_m").ok_or_else(|| {
             RigError::usage(format!(
-                "{who} drive the plant input I_m, which this plant does not have"
+                "{who} drives the plant input I_m, which this plant does not have"
             ))
         })?;
         Ok(Self {
@@ -564,5 +564,37 @@ fn answer(
         n_u,
         _pad: 0,
         u,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use shm_schema::Signals;
+
+    /// The EPS law binds by name wherever the plant puts its signals, and refuses a plant
+    /// without them in one line that names what is missing and what there is.
+    #[test]
+    fn the_eps_law_binds_by_name_and_names_what_a_plant_lacks() {
+        let b = Binding::of(&Signals::eps()).unwrap();
+        assert_eq!((b.x, b.t_sen, b.v, b.i_m, b.n_u), ([0, 1, 2, 3, 4, 5, 6, 7], 8, 10, 0, 1));
+        let mut shuffled = Signals::eps();
+        shuffled.outputs.reverse();
+        shuffled
+            .inputs
+            .insert(0, shm_schema::signals::SignalName { name: "aux".into(), unit: "".into() });
+        let b = Binding::of(&shuffled).unwrap();
+        assert_eq!((b.x[0], b.t_sen, b.v, b.i_m, b.n_u), (11, 3, 1, 1, 2));
+        let motor = Signals::new([("i", "A"), ("omega", "rad/s")], [("V", "V")]).unwrap();
+        let e = Binding::of(&motor).unwrap_err().msg;
+        assert!(e.starts_with("ctrl-proc's EPS law needs the plant outputs theta_c,"), "{e}");
+        assert!(e.ends_with("(it has i, omega)") && !e.contains('\n'), "{e}");
+        let mut no_current = Signals::eps();
+        no_current.inputs[0].name = "V".into();
+        let e = Binding::of(&no_current).unwrap_err().msg;
+        assert_eq!(
+            e,
+            "ctrl-proc's EPS law drives the plant input I_m, which this plant does not have"
+        );
     }
 }
