@@ -315,7 +315,7 @@ fn plant_proc_describes_and_simulates_an_fmu_as_fmpy_does() {
 /// given with --set): the run passes, announces the FMU's signals, and its recorded
 /// outputs equal FMPy's run of the same FMU under the inputs the plant applied, every output
 /// at every period to the last digit, as an FMI 2.0 and as an FMI 3.0 FMU; the FMI 2.0 FMU's
-/// log message is one of the run's events. A mapped name the FMU lacks is refused before
+/// log message is one of the run's events; in real time the same run samples every period. A mapped name the FMU lacks is refused before
 /// anything starts (exit 2, one line naming the file).
 #[test]
 fn an_fmu_plant_runs_the_rig_with_a_python_pid_and_equals_fmpy() {
@@ -399,6 +399,14 @@ fn an_fmu_plant_runs_the_rig_with_a_python_pid_and_equals_fmpy() {
         }
         let theta = rows.last().unwrap()[col("theta_true")];
         assert!(theta > 0.5 && theta < 1.5, "{name}: the PID holds theta near 1 rad: {theta}");
+
+        // The same plant paced by the clock: it runs, every period sampled, its signals those
+        // of the FMU (what the timing did is the timing's: no equality is asserted here).
+        let o = run(&["mode=\"realtime\"".to_string()], "realtime");
+        assert!(o.status.success(), "{name} real time: {}", common::stderr(&o));
+        let s = summary(&d.join("realtime"));
+        assert_eq!((s["samples"].as_u64(), s["sample_gaps"].as_u64()), (Some(501), Some(0)));
+        assert_eq!(s["signals"]["inputs"][0]["name"], "V");
 
         let o = run(&[r#"fmu.outputs=["i", "torque"]"#.to_string()], "bad");
         let e = common::stderr(&o);
