@@ -471,6 +471,15 @@ fn an_fmu_controller_runs_the_eps_and_swaps_with_the_native_pdc() {
         assert_eq!(c[ii], (2.5 * t_sen).clamp(-80.0, 80.0), "answer to {}", c[iseq]);
     }
     assert!(cmds.iter().any(|c| c[ii].abs() > 0.5), "the FMU assists");
+    // Its log warning is an event of the run, named by the process that hosts it.
+    let bytes = std::fs::read(d.join("lockstep/run.mcap")).unwrap();
+    let logged = mcap::MessageStream::new(&bytes).unwrap().any(|m| {
+        let m = m.unwrap();
+        m.channel.topic == "/rig/events"
+            && String::from_utf8_lossy(&m.data)
+                .contains("ctrl-proc: controller: boost assist ready: kb = 2.5")
+    });
+    assert!(logged, "the controller FMU's log message is not among the run's events");
 
     // Real time: the PDC, the FMU in its place, the PDC back.
     let sc = scenario(&d, "fmuswap", "realtime", 4.0, "sine:2:2", &pdc_controller());

@@ -219,8 +219,8 @@ impl FmuController {
             };
         let from = bind(&b.inputs, "output", &sig.outputs)?;
         let to = bind(&b.outputs, "input", &sig.inputs)?;
-        let fmu =
-            plant_fmu::FmuPlant::load(&b.file, &mapping, dt).map_err(|e| usage(e.to_string()))?;
+        let fmu = plant_fmu::FmuPlant::load_named(&b.file, &mapping, dt, "controller")
+            .map_err(|e| usage(e.to_string()))?;
         let (u, y) = (vec![0.0; from.len()], vec![0.0; to.len()]);
         Ok(Self { fmu, from, to, n_u: sig.inputs.len() as u32, u, y })
     }

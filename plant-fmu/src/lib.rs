@@ -48,12 +48,12 @@ pub fn forward_log(process: &'static str) {
     }
 }
 
-/// An FMU log line of [`forward_log`]'s: its level (error, warning or info) and the text after
-/// it, or None for another line.
-pub fn fmu_log_line(line: &str) -> Option<(&str, &str)> {
-    let (_, rest) = line.split_once(": fmu ")?;
+/// An FMU log line of [`forward_log`]'s: the process that wrote it, its level (error, warning
+/// or info) and the text after it, or None for another line.
+pub fn fmu_log_line(line: &str) -> Option<(&str, &str, &str)> {
+    let (process, rest) = line.split_once(": fmu ")?;
     let (level, text) = rest.split_once(": ")?;
-    ["error", "warning", "info"].contains(&level).then_some((level, text))
+    ["error", "warning", "info"].contains(&level).then_some((process, level, text))
 }
 
 /// Which FMU variables the rig drives and reads, by name, and the values it sets at start.
@@ -472,6 +472,16 @@ impl FmuPlant {
     /// Loads the FMU at `file`, checks `mapping` against its modelDescription.xml,
     /// instantiates and initialises it at t = 0 for periods of `dt` seconds.
     pub fn load(file: &Path, mapping: &FmuMapping, dt: f64) -> Result<Self, FmuError> {
+        Self::load_named(file, mapping, dt, "plant")
+    }
+
+    /// As [`FmuPlant::load`], the instance named `instance` (what its log messages name).
+    pub fn load_named(
+        file: &Path,
+        mapping: &FmuMapping,
+        dt: f64,
+        instance: &str,
+    ) -> Result<Self, FmuError> {
         let path = file.to_path_buf();
         let (import, vars, version) = unpack(file)?;
         let m = map(&vars, mapping, &path)?;
@@ -484,14 +494,14 @@ impl FmuPlant {
         let inst = match import {
             Import::V2(i) => {
                 use fmi::fmi2::instance::Common as _;
-                let mut inst = i.instantiate_cs("plant", false, true).map_err(not_instantiated)?;
+                let mut inst = i.instantiate_cs(instance, false, true).map_err(not_instantiated)?;
                 let _ = inst.set_debug_logging(true, &[]);
                 Instance::V2 { inst, _import: i }
             }
             Import::V3(i) => {
                 use fmi::fmi3::{Common as _, Fmi3Model as _};
                 let mut inst = i
-                    .instantiate_cs("plant", false, true, false, false, &[])
+                    .instantiate_cs(instance, false, true, false, false, &[])
                     .map_err(not_instantiated)?;
                 let _ = inst.set_debug_logging(true, &[]);
                 Instance::V3 { inst, _import: i }
@@ -584,5 +594,21 @@ impl PlantSystem for FmuPlant {
         if self.inst.reset() {
             let _ = self.initialise();
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn log_lines_are_read_back_and_other_lines_are_not() {
+        let l = "plant-proc: fmu warning: logStatusWarning: the step was short";
+        assert_eq!(
+            fmu_log_line(l),
+            Some(("plant-proc", "warning", "logStatusWarning: the step was short"))
+        );
+        assert_eq!(fmu_log_line("plant-proc: error: no such file"), None);
+        assert_eq!(fmu_log_line("ctrl-proc: fmu debug: x"), None, "only the levels written");
     }
 }

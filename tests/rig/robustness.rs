@@ -97,7 +97,14 @@ fn a_killed_plant_fails_the_run_but_the_monitor_keeps_its_data() {
     let sc = scenario(&d, "killed", "realtime", 30.0, "sine:2:2", &pdc_controller());
     let out = d.join("run");
     let mon = spawn_monitor(&sc, &out);
-    std::thread::sleep(std::time::Duration::from_millis(1500));
+    // Until the recording holds 600 samples (its writer flushes every second), however long a
+    // loaded machine takes to start the run: a fixed sleep made this a timing test.
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
+    let recorded =
+        || std::fs::read_to_string(out.join("samples.csv")).map_or(0, |t| t.lines().count());
+    while recorded() < 601 && std::time::Instant::now() < deadline {
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    }
     // The monitor's own plant: its child that runs plant-proc.
     let st = Command::new("pkill")
         .args(["-KILL", "-P", &mon.id().to_string(), "-f", "plant-proc run-config"])

@@ -22,6 +22,8 @@ pub struct Launch {
     /// A campaign worker's rig held to one core: EPS_HIL_SHARED_CORE=1 in the plant's and the
     /// controller's environment, so that each yields to the other from its first empty poll.
     pub shared_core: bool,
+    /// What the children said on their stderr that the run keeps (when it comes through us).
+    pub said: Said,
 }
 
 impl Launch {
@@ -46,6 +48,18 @@ impl Launch {
         let env = Env { cells, shared_core: self.shared_core };
         let mut child =
             spawn(cmd, &self.instance, what, self.log(log).as_deref(), self.cpus, env, input)?;
+        if let Some(stderr) = child.stderr.take() {
+            let (said, plant) = (self.said.clone(), what == "plant");
+            let relay = std::thread::Builder::new()
+                .name(format!("{what} stderr"))
+                .spawn(move || relay(stderr, said, plant))
+                .ok();
+            if plant {
+                if let Ok(mut r) = self.said.plant_relay.lock() {
+                    *r = relay;
+                }
+            }
+        }
         if let (Some(text), Some(mut stdin)) = (input, child.stdin.take()) {
             use std::io::Write as _;
             // A few kilobytes: the pipe holds them whole, so this never waits on the child.
@@ -75,9 +89,8 @@ fn spawn(
     input: Option<&str>,
 ) -> Result<Child, RigError> {
     let stderr = match log {
-        // The plant's stderr comes through us (`relay`), so that its reason for failing is
-        // known.
-        None if what == "plant" => Stdio::piped(),
+        // Through us (`relay`): the plant's reason for failing and an FMU's log are kept.
+        None => Stdio::piped(),
         Some(p) => Stdio::from(
             std::fs::OpenOptions::new()
                 .create(true)
@@ -85,7 +98,6 @@ fn spawn(
                 .open(p)
                 .map_err(|e| RigError::run(format!("{}: {e}", p.display())))?,
         ),
-        None => Stdio::inherit(),
     };
     let mut c = Command::new(&cmd[0]);
     let stdin = if input.is_some() { Stdio::piped() } else { Stdio::null() };
@@ -159,24 +171,23 @@ pub struct Children {
     pub ctrl: Child,
     pub plant_exit: Option<i32>,
     pub ctrl_exit: Option<i32>,
-    /// The plant's last error line: relayed from its stderr, or read from its log file.
-    plant_said: std::sync::Arc<std::sync::Mutex<Option<String>>>,
+    /// What the children said (the launch's), and the plant's log file when it has one.
+    said: Said,
     plant_log: Option<PathBuf>,
-    /// The thread relaying the plant's stderr: it ends once the plant's stderr closes.
-    relay: Option<std::thread::JoinHandle<()>>,
-    /// The plant's FMU's log messages not yet made events (level, text).
-    fmu_said: std::sync::Arc<std::sync::Mutex<Vec<(String, String)>>>,
 }
 
 /// The FMU's log messages the relay keeps for the events at most: beyond, they are counted in
 /// one line (an FMU that logs every step must not grow the monitor's memory).
 const FMU_MESSAGES: usize = 1000;
 
-/// What the relay keeps of the plant's stderr.
+/// What the relays keep of the children's stderr: the plant's last error's reason, and every
+/// child's FMU log messages not yet made events (level, text).
 #[derive(Clone, Default)]
-struct Said {
+pub struct Said {
     error: std::sync::Arc<std::sync::Mutex<Option<String>>>,
     fmu: std::sync::Arc<std::sync::Mutex<Vec<(String, String)>>>,
+    /// The thread relaying the plant's stderr: it ends once the plant's stderr closes.
+    plant_relay: std::sync::Arc<std::sync::Mutex<Option<std::thread::JoinHandle<()>>>>,
 }
 
 /// The reason in a rig process's error line (`plant-proc: error: REASON`), if it is one.
@@ -184,23 +195,23 @@ pub fn error_reason(line: &str) -> Option<&str> {
     line.split_once(": error: ").map(|(_, why)| why.trim()).filter(|w| !w.is_empty())
 }
 
-/// Copies the plant's stderr to ours line by line, keeping its last error's reason and its
-/// FMU's log messages.
-fn relay(from: std::process::ChildStderr, said: Said) {
+/// Copies a child's stderr to ours line by line, keeping its FMU's log messages and, for the
+/// plant, its last error's reason.
+fn relay(from: std::process::ChildStderr, said: Said, plant: bool) {
     use std::io::{BufRead as _, Write as _};
     let mut out = std::io::stderr();
     let mut dropped = 0u64;
     for line in std::io::BufReader::new(from).lines().map_while(Result::ok) {
         let _ = writeln!(out, "{line}");
-        if let Some((level, text)) = plant_fmu::fmu_log_line(&line) {
+        if let Some((process, level, text)) = plant_fmu::fmu_log_line(&line) {
             if let Ok(mut v) = said.fmu.lock() {
                 if v.len() < FMU_MESSAGES {
-                    v.push((level.to_string(), text.to_string()));
+                    v.push((level.to_string(), format!("{process}: {text}")));
                 } else {
                     dropped += 1;
                 }
             }
-        } else if let Some(why) = error_reason(&line) {
+        } else if let Some(why) = error_reason(&line).filter(|_| plant) {
             if let Ok(mut s) = said.error.lock() {
                 *s = Some(why.to_string());
             }
@@ -233,45 +244,37 @@ impl Children {
         let command =
             vec![bin.join("plant-proc").display().to_string(), "run-config".into(), "-".into()];
         let json = config.to_json();
-        let mut plant = match l.spawn_with(&command, "plant", "plant.log", Some(&json)) {
+        let plant = match l.spawn_with(&command, "plant", "plant.log", Some(&json)) {
             Ok(p) => p,
             Err(e) => {
                 kill(&mut ctrl);
                 return Err(e);
             }
         };
-        let said = Said::default();
-        let (plant_said, fmu_said) = (said.error.clone(), said.fmu.clone());
-        let relay = plant.stderr.take().and_then(|stderr| {
-            std::thread::Builder::new()
-                .name("plant stderr".into())
-                .spawn(move || relay(stderr, said))
-                .ok()
-        });
         let started = PlantStart { command, config };
         let kids = Self {
             plant,
             ctrl,
             plant_exit: None,
             ctrl_exit: None,
-            plant_said,
+            said: l.said.clone(),
             plant_log: l.log("plant.log"),
-            relay,
-            fmu_said,
         };
         Ok((kids, started))
     }
 
-    /// The FMU's log messages since the last call (level, text).
+    /// The FMUs' log messages since the last call (level, text), of the plant's and the
+    /// controllers'.
     pub fn fmu_messages(&self) -> Vec<(String, String)> {
-        self.fmu_said.lock().map(|mut v| std::mem::take(&mut *v)).unwrap_or_default()
+        self.said.fmu.lock().map(|mut v| std::mem::take(&mut *v)).unwrap_or_default()
     }
 
     /// The plant's last error's reason: the line it wrote on its stderr (all of it read once
     /// the plant has ended) or in its log.
     pub fn plant_error(&mut self) -> Option<String> {
         if self.plant_exit.is_some() {
-            if let Some(r) = self.relay.take() {
+            let relay = self.said.plant_relay.lock().ok().and_then(|mut r| r.take());
+            if let Some(r) = relay {
                 let _ = r.join();
             }
         }
@@ -279,7 +282,7 @@ impl Children {
             let text = std::fs::read_to_string(p).unwrap_or_default();
             return text.lines().rev().find_map(error_reason).map(String::from);
         }
-        self.plant_said.lock().ok().and_then(|s| s.clone())
+        self.said.error.lock().ok().and_then(|s| s.clone())
     }
 
     /// Notes the exit of a child that has ended since the last look.

@@ -743,6 +743,7 @@ impl Started {
             cpus: sc.monitor_cpu.and_then(|_| CpuSet::current()),
             cells: false,
             shared_core: false,
+            said: Default::default(),
         };
         shm_schema::os::pin(sc.monitor_cpu, "monitor");
         if opts.progress {

@@ -194,6 +194,7 @@ impl Worker {
             cpus: None,
             cells: serves_cells,
             shared_core: self.shared_core,
+            said: Default::default(),
         };
         plant.cells = true;
         let (mut kids, started) = Children::start(&launch, bin, &plant, ctrl_cmd)?;
