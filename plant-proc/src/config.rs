@@ -348,15 +348,8 @@ impl RunConfig {
         let (inputs, outputs) = plant_fmu::check(file, &self.fmu.mapping())
             .map_err(|e| RigError::usage(e.to_string()))?;
         self.process(DelayProfile::Constant(0.0), periods, outputs.len())?;
-        let pairs = |v: &[plant_model::system::Signal]| -> Vec<(String, String)> {
-            v.iter().map(|s| (s.name.clone(), s.unit.clone())).collect()
-        };
-        let (y, u) = (pairs(&outputs), pairs(&inputs));
-        shm_schema::Signals::new(
-            y.iter().map(|(n, u)| (n.as_str(), u.as_str())),
-            u.iter().map(|(n, u)| (n.as_str(), u.as_str())),
-        )
-        .map_err(|e| RigError::usage(format!("{}: {}", file.display(), e.0)))
+        crate::process::signals_from(&outputs, &inputs)
+            .map_err(|e| RigError::usage(format!("{}: {}", file.display(), e.0)))
     }
 
     /// An FMU run's periods, its EPS-only settings refused.

@@ -145,10 +145,18 @@ pub struct Session {
 
 /// A plant's signals as the rig announces them, or why they do not fit its messages.
 pub fn signals_of(plant: &dyn PlantSystem) -> Result<Signals, RigError> {
+    signals_from(plant.outputs(), plant.inputs()).map_err(|e| RigError::usage(e.0))
+}
+
+/// The signals of a plant of `outputs` and `inputs`.
+pub fn signals_from(
+    outputs: &[plant_model::system::Signal],
+    inputs: &[plant_model::system::Signal],
+) -> Result<Signals, shm_schema::signals::SignalsError> {
     fn pairs(v: &[plant_model::system::Signal]) -> Vec<(&str, &str)> {
         v.iter().map(|s| (s.name.as_str(), s.unit.as_str())).collect()
     }
-    Signals::new(pairs(plant.outputs()), pairs(plant.inputs())).map_err(|e| RigError::usage(e.0))
+    Signals::new(pairs(outputs), pairs(inputs))
 }
 
 impl Session {
