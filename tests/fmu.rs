@@ -315,8 +315,9 @@ fn plant_proc_describes_and_simulates_an_fmu_as_fmpy_does() {
 /// given with --set): the run passes, announces the FMU's signals, and its recorded
 /// outputs equal FMPy's run of the same FMU under the inputs the plant applied, every output
 /// at every period to the last digit, as an FMI 2.0 and as an FMI 3.0 FMU; the FMI 2.0 FMU's
-/// log message is one of the run's events; in real time the same run samples every period. A mapped name the FMU lacks is refused before
-/// anything starts (exit 2, one line naming the file).
+/// log message is one of the run's events; in real time the same run samples every period. A
+/// mapped name the FMU lacks is refused before anything starts (exit 2, one line naming the
+/// file).
 #[test]
 fn an_fmu_plant_runs_the_rig_with_a_python_pid_and_equals_fmpy() {
     use common::rig::{read_csv, summary};

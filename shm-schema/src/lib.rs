@@ -87,18 +87,6 @@ pub struct PlantSample {
 }
 
 impl PlantSample {
-    /// The measured outputs in use.
-    #[inline]
-    pub fn outputs(&self) -> &[f64] {
-        &self.y[..(self.n_y as usize).min(MAX_OUTPUTS)]
-    }
-
-    /// The true outputs in use.
-    #[inline]
-    pub fn outputs_true(&self) -> &[f64] {
-        &self.y_true[..(self.n_y as usize).min(MAX_OUTPUTS)]
-    }
-
     /// The applied inputs in use.
     #[inline]
     pub fn inputs(&self) -> &[f64] {
@@ -126,14 +114,6 @@ pub struct CtrlCommand {
     pub _pad: u32,
     /// The plant's inputs (the EPS's: the motor current I_m in A).
     pub u: Inputs,
-}
-
-impl CtrlCommand {
-    /// The inputs in use.
-    #[inline]
-    pub fn inputs(&self) -> &[f64] {
-        &self.u[..(self.n_u as usize).min(MAX_INPUTS)]
-    }
 }
 
 /// Rig-wide facts, published once with history so that late subscribers receive it.
