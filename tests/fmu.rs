@@ -514,3 +514,133 @@ fn an_fmu_controller_runs_the_eps_and_swaps_with_the_native_pdc() {
     let last = text.lines().last().unwrap();
     assert!(last.ends_with(",ctrl-proc"), "the PDC is back at the end: {last}");
 }
+
+/// The EPS outputs the exported FMU shares with the native plant's simulate CSV, in its order.
+const EPS_SIM_OUTPUTS: &str = "theta_c,omega_c,theta_m,omega_m,x_r,v_r,beta,gamma,T_sen,T_d";
+
+/// The realistic preset, as the FMU's parameters (its start values are the paper's).
+const REALISTIC: [&str; 2] = ["J_c=0.04", "delta_f_rack=1"];
+
+/// The native EPS exported as an FMU (`plant-proc export-fmu`) is a valid FMI 3.0 FMU to FMPy
+/// (an FMI master the project did not write), FMPy's run of it under an input sequence equals
+/// the native offline simulation under the same sequence, and as the plant of a lockstep rig
+/// driven by the native PDC it gives the native plant's run bit for bit: every output,
+/// measured and true, every command. The export refuses to replace a file without --force.
+#[test]
+fn the_eps_exported_as_an_fmu_is_valid_and_equals_the_native_plant() {
+    use common::rig::{pdc_controller, read_csv, scenario};
+    let python = venv_python();
+    let d = scratch("eps_fmu");
+    let fmu = d.join("eps.fmu");
+    let export =
+        || Command::new(common::bin("plant-proc")).args(["export-fmu", "--out"]).arg(&fmu).output();
+    let o = export().unwrap();
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let written = std::fs::read(&fmu).unwrap();
+    let o = export().unwrap();
+    let e = common::stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(e.contains("--out") && e.contains("--force") && e.lines().count() == 1, "{e}");
+    assert_eq!(std::fs::read(&fmu).unwrap(), written, "the existing file is left as it was");
+
+    let check = "import sys\nfrom fmpy.validation import validate_fmu\np = validate_fmu(sys.argv[1])\nprint(p)\nsys.exit(len(p))";
+    let o = Command::new(&python).args(["-c", check]).arg(&fmu).output().unwrap();
+    assert!(o.status.success(), "FMPy's validation: {}", String::from_utf8_lossy(&o.stdout));
+    let info = Command::new(common::bin("plant-proc")).arg("fmu-info").arg(&fmu).output().unwrap();
+    let info: serde_json::Value = serde_json::from_slice(&info.stdout).unwrap();
+    assert_eq!(info["fmi_version"], "3.0");
+    assert_eq!(
+        (&info["inputs"][0]["name"], &info["inputs"][0]["unit"]),
+        (&"I_m".into(), &"A".into())
+    );
+    assert_eq!(info["outputs"][8]["unit"], "N·m", "T_sen's unit");
+
+    // One input sequence for FMPy (a value per period) and the native simulation (t, value).
+    let n = 500;
+    let u =
+        |k: u64| 3.0 * (2.0 * std::f64::consts::PI * 1.5 * k as f64 * DT).sin() + (k % 7) as f64;
+    let per_period: String = (0..n).map(|k| format!("{:?}\n", u(k))).collect();
+    let table: String = (0..=n).map(|k| format!("{:?},{:?}\n", k as f64 * DT, u(k))).collect();
+    std::fs::write(d.join("u.txt"), per_period).unwrap();
+    std::fs::write(d.join("u.csv"), table).unwrap();
+    let o = Command::new(&python)
+        .arg(root().join("tests/fmu/fmpy_reference.py"))
+        .args([fmu.to_str().unwrap(), &DT.to_string(), &n.to_string()])
+        .arg(format!("I_m={}", d.join("u.txt").display()))
+        .arg(EPS_SIM_OUTPUTS)
+        .args(REALISTIC)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "fmpy: {}", String::from_utf8_lossy(&o.stderr));
+    let fmpy: Vec<Vec<f64>> = String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    let native = d.join("native.csv");
+    let o = Command::new(common::bin("plant-proc"))
+        .args(["simulate", "--preset", "realistic", "--td", "sine:2:2", "--duration", "0.5"])
+        .arg(format!("--u=csv:{}", d.join("u.csv").display()))
+        .arg("--out")
+        .arg(&native)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let (h, rows) = read_csv(&native);
+    assert_eq!((rows.len(), fmpy.len()), (n as usize + 1, n as usize + 1));
+    for (k, (r, f)) in rows.iter().zip(&fmpy).enumerate() {
+        for (j, name) in EPS_SIM_OUTPUTS.split(',').enumerate() {
+            let native = r[h.iter().position(|x| x == name).unwrap()];
+            assert_eq!(
+                native.to_bits(),
+                f[j].to_bits(),
+                "{name} at period {k}: {native} vs FMPy {}",
+                f[j]
+            );
+        }
+    }
+
+    // The rig, lockstep, with the native PDC: the native plant, then the FMU as the plant.
+    let sc_native = scenario(&d, "eps_native", "lockstep", 0.5, "sine:2:2", &pdc_controller());
+    let text = std::fs::read_to_string(&sc_native).unwrap();
+    let head = "name = \"eps_native\"\n";
+    let sets: Vec<String> = REALISTIC.iter().map(|s| s.replace('=', " = ")).collect();
+    let fmu_table = format!(
+        "[fmu]\nfile = \"eps.fmu\"\ninputs = [\"I_m\"]\noutputs = [{}]\nset = {{ {} }}\n\n",
+        rig_vocab::state::EPS_OUTPUTS.map(|(n, _)| format!("{n:?}")).join(", "),
+        sets.join(", ")
+    );
+    let fmu_text = text
+        .replace(head, "name = \"eps_fmu\"\n")
+        .replace("preset = \"realistic\"\n", "")
+        .replace("td = \"sine:2:2\"\n", "")
+        .replace("[controller]", &format!("{fmu_table}[controller]"));
+    let sc_fmu = d.join("eps_fmu.toml");
+    std::fs::write(&sc_fmu, fmu_text).unwrap();
+    for (sc, out) in [(&sc_native, "native"), (&sc_fmu, "fmu")] {
+        let o = common::rig::monitor(sc, &d.join(out));
+        assert!(o.status.success(), "{out}: {}", common::stderr(&o));
+    }
+    let (hn, native) = read_csv(&d.join("native/samples.csv"));
+    let (hf, fmu_rows) = read_csv(&d.join("fmu/samples.csv"));
+    assert_eq!((native.len(), fmu_rows.len()), (501, 501));
+    let mut compared = 0;
+    for (name, _) in rig_vocab::state::EPS_OUTPUTS {
+        for col in [name.to_string(), format!("{name}_true")] {
+            let (a, b) = (hn.iter().position(|x| *x == col), hf.iter().position(|x| *x == col));
+            let (a, b) = (a.unwrap(), b.expect(&col));
+            for (k, (rn, rf)) in native.iter().zip(&fmu_rows).enumerate() {
+                assert_eq!(rn[a].to_bits(), rf[b].to_bits(), "{col} at sample {k}");
+            }
+            compared += 1;
+        }
+    }
+    assert_eq!(compared, 24);
+    let (hc, cn) = read_csv(&d.join("native/commands.csv"));
+    let (_, cf) = read_csv(&d.join("fmu/commands.csv"));
+    let i = hc.iter().position(|x| x == "I_m").unwrap();
+    assert_eq!(cn.len(), cf.len());
+    assert!(cn.iter().zip(&cf).all(|(a, b)| a[i].to_bits() == b[i].to_bits()), "the same commands");
+    assert!(cn.iter().any(|c| c[i].abs() > 0.1), "the PDC assists: the comparison is not of zeros");
+    let s = common::rig::summary(&d.join("fmu"));
+    assert_eq!(s["signals"]["outputs"][0]["unit"], "rad", "the FMU's units reach the run");
+}

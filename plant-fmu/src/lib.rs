@@ -137,6 +137,8 @@ struct Var {
     ty: &'static str,
     description: String,
     start: Option<f64>,
+    /// Its unit, from the type it declares (both versions put units on types), or "".
+    unit: String,
 }
 
 impl Var {
@@ -145,13 +147,26 @@ impl Var {
     }
 
     fn signal(&self) -> Signal {
-        Signal::new(&self.name, "", &self.description)
+        Signal::new(&self.name, &self.unit, &self.description)
     }
 }
 
 fn vars2(md: &fmi::schema::fmi2::Fmi2ModelDescription) -> Vec<Var> {
+    use fmi::schema::fmi2::SimpleTypeElement;
+    let unit_of = |declared: &Option<String>| -> String {
+        let types = md.type_definitions.as_ref().map(|t| t.types.as_slice()).unwrap_or(&[]);
+        let t = types.iter().find(|t| Some(&t.name) == declared.as_ref());
+        match t.map(|t| &t.elem) {
+            Some(SimpleTypeElement::Real(r)) => r.unit.clone().unwrap_or_default(),
+            _ => String::new(),
+        }
+    };
     md.get_model_variables()
         .map(|v| {
+            let unit = match &v.elem {
+                ScalarVariableElement::Real(r) => unit_of(&r.declared_type),
+                _ => String::new(),
+            };
             let (ty, start) = match &v.elem {
                 ScalarVariableElement::Real(r) => ("Real", r.start),
                 ScalarVariableElement::Integer(_) => ("Integer", None),
@@ -166,12 +181,22 @@ fn vars2(md: &fmi::schema::fmi2::Fmi2ModelDescription) -> Vec<Var> {
                 ty,
                 description: v.description.clone().unwrap_or_default(),
                 start,
+                unit,
             }
         })
         .collect()
 }
 
 fn vars3(md: &fmi::schema::fmi3::Fmi3ModelDescription) -> Vec<Var> {
+    use fmi::schema::fmi3::TypeDefinition;
+    let unit_of = |declared: &Option<String>| -> String {
+        let types = md.type_definitions.as_ref().map(|t| t.type_definitions.as_slice());
+        let unit = types.unwrap_or(&[]).iter().find_map(|t| match t {
+            TypeDefinition::Float64(f) if Some(&f.name) == declared.as_ref() => f.unit.clone(),
+            _ => None,
+        });
+        unit.unwrap_or_default()
+    };
     let all = &md.model_variables;
     all.variables
         .iter()
@@ -193,6 +218,10 @@ fn vars3(md: &fmi::schema::fmi3::Fmi3ModelDescription) -> Vec<Var> {
                 ty,
                 description: a.description().unwrap_or_default().to_string(),
                 start,
+                unit: match v {
+                    Variable::Float64(f) => unit_of(&f.declared_type),
+                    _ => String::new(),
+                },
             }
         })
         .collect()

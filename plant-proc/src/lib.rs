@@ -4,6 +4,7 @@
 
 pub mod cli;
 pub mod config;
+pub mod export;
 pub mod process;
 
 pub use plant_model::{discrete, inject, model, offline, params, signals, system, Params, Preset};

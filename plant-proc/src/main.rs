@@ -47,6 +47,16 @@ enum Cmd {
     /// Simulate an FMU through the plant interface, offline: one CSV row per period, `t`, the
     /// outputs at t, the inputs applied from t (docs/plants.md).
     FmuSimulate(FmuArgs),
+    /// Write the native EPS plant as an FMU (FMI 3.0 Co-Simulation) that any FMI master runs
+    /// as the rig does (docs/plants.md).
+    ExportFmu {
+        /// The FMU file to write.
+        #[arg(long)]
+        out: PathBuf,
+        /// Replace `--out` if it exists.
+        #[arg(long)]
+        force: bool,
+    },
     /// Run as the plant process of a rig (iceoryx2), real time or lockstep.
     Run(Box<RunArgs>),
     /// Run as the plant process of a rig from a run configuration (JSON: what `run
@@ -151,6 +161,12 @@ fn run(cmd: Cmd) -> Result<(), RigError> {
         Cmd::Simulate(a) => simulate(a),
         Cmd::FmuInfo { fmu } => fmu_info(&fmu),
         Cmd::FmuSimulate(a) => fmu_simulate(a),
+        Cmd::ExportFmu { out, force } => {
+            let exe = std::env::current_exe()
+                .map_err(|e| RigError::run(format!("export-fmu: where am I: {e}")))?;
+            let lib = plant_proc::export::library_beside(&exe)?;
+            plant_proc::export::write_eps_fmu(&out, &lib, force)
+        }
         Cmd::Run(a) if a.dry_run => {
             a.cfg.build()?;
             writeln!(std::io::stdout().lock(), "{}", a.cfg.to_json())
@@ -211,12 +227,14 @@ fn simulate(a: SimArgs) -> Result<(), RigError> {
 fn fmu_info(file: &Path) -> Result<(), RigError> {
     let d = plant_fmu::describe(file).map_err(|e| RigError::usage(e.to_string()))?;
     let signals = |s: &[plant_model::system::Signal]| {
-        s.iter().map(|s| serde_json::json!({"name": s.name, "doc": s.doc})).collect::<Vec<_>>()
+        s.iter()
+            .map(|s| serde_json::json!({"name": s.name, "unit": s.unit, "doc": s.doc}))
+            .collect::<Vec<_>>()
     };
     let params: Vec<_> = d
         .parameters
         .iter()
-        .map(|(s, v)| serde_json::json!({"name": s.name, "doc": s.doc, "start": v}))
+        .map(|(s, v)| serde_json::json!({"name": s.name, "unit": s.unit, "doc": s.doc, "start": v}))
         .collect();
     print_json(&serde_json::json!({
         "fmu": file.display().to_string(),
