@@ -312,6 +312,14 @@ fn main() {
         std::fs::write(dir.join("bridge.json"), text.unwrap()).unwrap();
         return;
     }
+    if std::env::args().any(|a| a == "fmu") {
+        // `cargo bench --bench rig -- fmu`: the EPS as an FMU against the native plant.
+        let rounds = fmu_rounds(&bin, &dir);
+        print_fmu(&rounds);
+        let text = serde_json::to_string_pretty(&serde_json::json!({ "fmu": rounds }));
+        std::fs::write(dir.join("fmu.json"), text.unwrap()).unwrap();
+        return;
+    }
     if std::env::args().any(|a| a == "campaign") {
         // `cargo bench --bench rig -- campaign`: the campaign figures alone.
         let speeds = campaign_speeds(&bin, &dir, 3);
@@ -496,6 +504,98 @@ fn main() {
 }
 
 /// The bridge's round trip over a veth pair between two network namespaces against a bare
+/// The scenario `native` with the exported EPS FMU `fmu` as its plant: the same realistic
+/// plant and driver torque, as the FMU's parameters.
+fn as_fmu(native: &Path, fmu: &Path) -> PathBuf {
+    let outputs: Vec<String> =
+        rig_vocab::state::EPS_OUTPUTS.iter().map(|(n, _)| format!("{n:?}")).collect();
+    let table = format!(
+        "[fmu]\nfile = {:?}\ninputs = [\"I_m\"]\noutputs = [{}]\nset = {{ J_c = 0.04, delta_f_rack = 1 }}\n",
+        fmu.display().to_string(),
+        outputs.join(", ")
+    );
+    let text = std::fs::read_to_string(native).unwrap();
+    let text = text
+        .replace("preset = \"realistic\"\n", "")
+        .replace("td = \"sine:2:2\"\n", "")
+        .replace("[controller]", &format!("{table}[controller]"));
+    let p = native.with_file_name(format!(
+        "{}_fmu.toml",
+        native.file_stem().unwrap().to_string_lossy()
+    ));
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+/// Round by round, native then FMU: lockstep throughput at 1 kHz (20 s) and the 10 kHz
+/// real-time round trip (5 s, the pinned layout), with the EPS as the native plant and as the
+/// FMU `plant-proc export-fmu` writes.
+fn fmu_rounds(bin: &Path, dir: &Path) -> Vec<serde_json::Value> {
+    let fmu = dir.join("eps.fmu");
+    sh(Command::new(bin.join("plant-proc")).args(["export-fmu", "--force", "--out"]).arg(&fmu));
+    let ls = scenario(dir, "fmu_ls1k", "lockstep", 1000.0, 20.0, bin);
+    let rt = scenario(dir, "fmu_rt10k", "realtime", 10_000.0, 5.0, bin);
+    let (ls_fmu, rt_fmu) = (as_fmu(&ls, &fmu), as_fmu(&rt, &fmu));
+    let mut rounds = Vec::new();
+    for i in 0..ROUNDS {
+        let mut round = serde_json::Map::new();
+        for (plant, ls, rt) in [("native", &ls, &rt), ("fmu", &ls_fmu, &rt_fmu)] {
+            let out = dir.join(format!("fmu-ls-{plant}-{i}"));
+            let (s, _) = monitor_run(bin, ls, &out);
+            let (r, _) = monitor_run(bin, rt, &dir.join(format!("fmu-rt-{plant}-{i}")));
+            round.insert(
+                plant.into(),
+                serde_json::json!({
+                    "lockstep_steps_per_s": steps_per_s(&out),
+                    "lockstep_gaps": s["sample_gaps"],
+                    "rt10k_round_trip_ns": r["round_trip_ns"],
+                    "rt10k_overruns": r["overruns"],
+                    "rt10k_gaps": r["sample_gaps"],
+                }),
+            );
+        }
+        eprintln!("fmu bench: round {i} done");
+        rounds.push(serde_json::Value::Object(round));
+    }
+    rounds
+}
+
+fn print_fmu(rounds: &[serde_json::Value]) {
+    let med = |plant: &str, f: &dyn Fn(&serde_json::Value) -> f64| {
+        median(rounds.iter().map(|r| f(&r[plant])).collect())
+    };
+    let steps = |r: &serde_json::Value| r["lockstep_steps_per_s"].as_f64().unwrap_or(f64::NAN);
+    let rt = |q: &'static str| {
+        move |r: &serde_json::Value| r["rt10k_round_trip_ns"][q].as_f64().unwrap_or(f64::NAN)
+    };
+    println!("fmu bench: medians of {} rounds, native plant then the EPS as an FMU", rounds.len());
+    let (sn, sf) = (med("native", &steps), med("fmu", &steps));
+    println!(
+        "  lockstep 1 kHz: native {sn:.0} steps/s, FMU {sf:.0} steps/s, ratio {:.2} (goal >= 0.7)",
+        sf / sn
+    );
+    for q in ["p50", "p99", "p99_9"] {
+        let (a, b) = (med("native", &rt(q)), med("fmu", &rt(q)));
+        println!(
+            "  10 kHz round trip {q}: native {:.1} µs, FMU {:.1} µs, ratio {:.2}",
+            a / 1e3,
+            b / 1e3,
+            b / a
+        );
+    }
+    for (i, r) in rounds.iter().enumerate() {
+        println!(
+            "  round {i}: steps/s {:.0} / {:.0}; 10 kHz overruns {} / {}, gaps {} / {}",
+            steps(&r["native"]),
+            steps(&r["fmu"]),
+            r["native"]["rt10k_overruns"],
+            r["fmu"]["rt10k_overruns"],
+            r["native"]["rt10k_gaps"],
+            r["fmu"]["rt10k_gaps"]
+        );
+    }
+}
+
 /// Zenoh ping-pong of the same payloads over the same pair, round by round: a lockstep run
 /// through the bridge minus the same run with the controller on the plant's host is what the
 /// bridge adds. The controller host's agent and pong stay up across the rounds.

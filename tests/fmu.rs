@@ -618,7 +618,11 @@ fn the_eps_exported_as_an_fmu_is_valid_and_equals_the_native_plant() {
     std::fs::write(&sc_fmu, fmu_text).unwrap();
     for (sc, out) in [(&sc_native, "native"), (&sc_fmu, "fmu")] {
         let o = common::rig::monitor(sc, &d.join(out));
-        assert!(o.status.success(), "{out}: {}", common::stderr(&o));
+        let e = common::stderr(&o);
+        assert!(o.status.success(), "{out}: {e}");
+        // The FMU logs its initialisation, not every period (I/O on the real-time path).
+        let logged = e.lines().filter(|l| l.contains("plant-proc: fmu ")).count();
+        assert!(logged <= 3 && !e.contains("do_step"), "{out}: {logged} FMU log lines: {e}");
     }
     let (hn, native) = read_csv(&d.join("native/samples.csv"));
     let (hf, fmu_rows) = read_csv(&d.join("fmu/samples.csv"));

@@ -18,7 +18,7 @@
 use fmi::fmi3::{Fmi3Error, Fmi3Res};
 use fmi::schema::fmi3 as schema;
 use fmi_export::fmi3::{
-    CSDoStepResult, Context, DefaultLoggingCategory, Model, ModelGetSet, ModelGetSetStates,
+    CSDoStepResult, Context, Model, ModelGetSet, ModelGetSetStates, ModelLoggingCategory,
     ModelMetadata, UserModel,
 };
 use plant_model::discrete::{Plant, PlantConfig, DEFAULT_MAX_SUBSTEP};
@@ -120,6 +120,52 @@ pub fn variables() -> &'static [Var] {
             .chain(params)
             .collect()
     })
+}
+
+/// The FMU's log categories. A master that instantiates with logging on gets `logEvents`
+/// (the reasons of errors, initialisation); `logCalls`, one message per API call (a doStep
+/// per period), only when it asks for it by name: a rig plant logging every period would do
+/// I/O on the real-time path.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Default)]
+pub enum Log {
+    #[default]
+    Events,
+    Calls,
+}
+
+impl Log {
+    const NAMES: [(Log, &'static str, &'static str); 2] = [
+        (Log::Events, "logEvents", "errors and their reasons, initialisation"),
+        (Log::Calls, "logCalls", "every FMI call (each doStep): only when asked for by name"),
+    ];
+}
+
+impl std::fmt::Display for Log {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let name = Self::NAMES.iter().find(|(c, ..)| c == self).map_or("", |(_, n, _)| n);
+        f.write_str(name)
+    }
+}
+
+impl std::str::FromStr for Log {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        let found = Self::NAMES.iter().find(|(_, n, _)| *n == s).map(|(c, ..)| *c);
+        found.ok_or_else(|| format!("unknown log category {s}"))
+    }
+}
+
+impl ModelLoggingCategory for Log {
+    /// The categories that logging on at instantiation switches on: `logCalls` is not one.
+    fn all_categories() -> impl Iterator<Item = Self> {
+        [Log::Events].into_iter()
+    }
+    fn trace_category() -> Self {
+        Log::Calls
+    }
+    fn error_category() -> Self {
+        Log::Events
+    }
 }
 
 /// The FMU's name of the model parameter `name`: its own, but for the constant delay `tau`,
@@ -241,7 +287,7 @@ impl ModelGetSet<EpsFmu> for EpsFmu {
         let refuse = |why: &str| {
             context.log(
                 Fmi3Error::Error.into(),
-                DefaultLoggingCategory::LogAll,
+                Log::Events,
                 format_args!("{}: {why}", var.name),
             );
             Err(Fmi3Error::Error)
@@ -275,7 +321,7 @@ impl ModelGetSetStates for EpsFmu {
 }
 
 impl UserModel for EpsFmu {
-    type LoggingCategory = DefaultLoggingCategory;
+    type LoggingCategory = Log;
 
     fn configurate(&mut self, context: &dyn Context<Self>) -> Result<(), Fmi3Error> {
         match self.build() {
@@ -286,7 +332,7 @@ impl UserModel for EpsFmu {
             Err(why) => {
                 context.log(
                     Fmi3Error::Error.into(),
-                    DefaultLoggingCategory::LogAll,
+                    Log::Events,
                     format_args!("the plant cannot be built: {why}"),
                 );
                 Err(Fmi3Error::Error)
@@ -312,7 +358,7 @@ impl UserModel for EpsFmu {
         let Some(n) = self.periods_in(h) else {
             context.log(
                 Fmi3Error::Error.into(),
-                DefaultLoggingCategory::LogAll,
+                Log::Events,
                 format_args!(
                     "doStep of {h} s at t = {t} s: not a whole number of control periods dt = {} s",
                     self.values[FIRST_PARAM]
@@ -375,6 +421,16 @@ pub fn model_description() -> Result<String, String> {
             units: units.iter().map(|u| schema::Fmi3Unit { name: u.to_string(), ..Default::default() }).collect(),
         }),
         type_definitions: Some(schema::TypeDefinitions { type_definitions: types }),
+        log_categories: Some(schema::LogCategories {
+            categories: Log::NAMES
+                .iter()
+                .map(|(_, name, doc)| schema::Category {
+                    name: name.to_string(),
+                    description: Some(doc.to_string()),
+                    ..Default::default()
+                })
+                .collect(),
+        }),
         default_experiment: Some(schema::DefaultExperiment {
             start_time: Some(0.0),
             stop_time: Some(1.0),
