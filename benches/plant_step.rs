@@ -12,8 +12,8 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use plant_proc::discrete::{Plant, PlantConfig};
 use plant_proc::model::{lagged, EpsModel, Inputs, State};
 use plant_proc::signals::{DisturbanceSwitch, DriverTorque};
-use plant_proc::{Params, Preset};
 use plant_proc::system::{Eps, PlantSystem};
+use plant_proc::{Params, Preset};
 use rig_vocab::DelayProfile;
 use std::hint::black_box;
 

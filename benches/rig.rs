@@ -504,25 +504,24 @@ fn main() {
 }
 
 /// The bridge's round trip over a veth pair between two network namespaces against a bare
-/// The scenario `native` with the exported EPS FMU `fmu` as its plant: the same realistic
-/// plant and driver torque, as the FMU's parameters.
-fn as_fmu(native: &Path, fmu: &Path) -> PathBuf {
+/// The scenario `native` (at `rate` Hz) with the exported EPS FMU `fmu` as its plant: the same
+/// realistic plant, driver torque and control period, as the FMU's parameters.
+fn as_fmu(native: &Path, fmu: &Path, rate: f64) -> PathBuf {
     let outputs: Vec<String> =
         rig_vocab::state::EPS_OUTPUTS.iter().map(|(n, _)| format!("{n:?}")).collect();
     let table = format!(
-        "[fmu]\nfile = {:?}\ninputs = [\"I_m\"]\noutputs = [{}]\nset = {{ J_c = 0.04, delta_f_rack = 1 }}\n",
+        "[fmu]\nfile = {:?}\ninputs = [\"I_m\"]\noutputs = [{}]\nset = {{ J_c = 0.04, delta_f_rack = 1, dt = {:?} }}\n",
         fmu.display().to_string(),
-        outputs.join(", ")
+        outputs.join(", "),
+        1.0 / rate
     );
     let text = std::fs::read_to_string(native).unwrap();
     let text = text
         .replace("preset = \"realistic\"\n", "")
         .replace("td = \"sine:2:2\"\n", "")
         .replace("[controller]", &format!("{table}[controller]"));
-    let p = native.with_file_name(format!(
-        "{}_fmu.toml",
-        native.file_stem().unwrap().to_string_lossy()
-    ));
+    let p = native
+        .with_file_name(format!("{}_fmu.toml", native.file_stem().unwrap().to_string_lossy()));
     std::fs::write(&p, text).unwrap();
     p
 }
@@ -535,7 +534,7 @@ fn fmu_rounds(bin: &Path, dir: &Path) -> Vec<serde_json::Value> {
     sh(Command::new(bin.join("plant-proc")).args(["export-fmu", "--force", "--out"]).arg(&fmu));
     let ls = scenario(dir, "fmu_ls1k", "lockstep", 1000.0, 20.0, bin);
     let rt = scenario(dir, "fmu_rt10k", "realtime", 10_000.0, 5.0, bin);
-    let (ls_fmu, rt_fmu) = (as_fmu(&ls, &fmu), as_fmu(&rt, &fmu));
+    let (ls_fmu, rt_fmu) = (as_fmu(&ls, &fmu, 1000.0), as_fmu(&rt, &fmu, 10_000.0));
     let mut rounds = Vec::new();
     for i in 0..ROUNDS {
         let mut round = serde_json::Map::new();

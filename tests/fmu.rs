@@ -60,10 +60,16 @@ const PERIODS: u64 = 500;
 
 /// FMPy's run of `fmu` under the test's inputs with the spring at k = 0.4: its CSV rows.
 fn fmpy_rows(python: &Path, fmu: &Path) -> Vec<u8> {
+    fmpy_rows_with(python, fmu, &[])
+}
+
+/// As [`fmpy_rows`], with more arguments for fmpy_reference.py (parameters, --substeps).
+fn fmpy_rows_with(python: &Path, fmu: &Path, extra: &[&str]) -> Vec<u8> {
     let o = Command::new(python)
         .arg(root().join("tests/fmu/fmpy_reference.py"))
         .args([fmu.to_str().unwrap(), &DT.to_string(), &PERIODS.to_string()])
         .args(["V", "i,omega,theta", "k=0.4"])
+        .args(extra)
         .output()
         .unwrap();
     assert!(o.status.success(), "fmpy: {}", String::from_utf8_lossy(&o.stderr));
@@ -115,8 +121,15 @@ fn fmu_child_steps_the_dc_motor() {
         set: vec![("k".into(), 0.4)],
     };
     let mut sys = FmuPlant::load(&fmu, &mapping, DT).unwrap();
-    let three = fmu.file_name().unwrap() == "DCMotor3.fmu";
-    assert_eq!(sys.fmi_version().starts_with("3."), three, "{}", sys.fmi_version());
+    let name = fmu.file_name().unwrap();
+    assert_eq!(sys.fmi_version().starts_with("3."), name != "DCMotor.fmu", "{}", sys.fmi_version());
+    let me = name == "DCMotorME.fmu";
+    let interface =
+        if me { plant_fmu::Interface::ModelExchange } else { plant_fmu::Interface::CoSimulation };
+    assert_eq!(sys.interface(), interface);
+    if me {
+        sys = sys.with_max_substep(ME_SUBSTEP);
+    }
     assert_eq!(sys.inputs()[0].name, "V");
     assert_eq!(
         sys.outputs().iter().map(|s| s.name.as_str()).collect::<Vec<_>>(),
@@ -150,6 +163,70 @@ fn fmu_child_steps_the_dc_motor() {
     }
     // Two masters, one FMU, the same calls: the same numbers (reset included).
     assert_eq!(runs, [0.0, 0.0], "largest difference from FMPy per pass");
+}
+
+/// The sub-step the Model Exchange test integrates with: 1 ms / 50 µs, 20 per period.
+const ME_SUBSTEP: f64 = 50e-6;
+
+/// A Model Exchange FMU (FMI 3.0, the DC motor of dc_motor_model.py built by pythonfmu3 as
+/// derivatives only, tests/fmu/dc_motor_me.py) is integrated by the rig's RK4 over its
+/// sub-steps: through the plant interface it equals, bit for bit, FMPy driving the same FMU
+/// through the same RK4 (fmpy_reference.py, every stage an FMI call), and both equal the
+/// Co-Simulation FMU of the same model integrating itself with the same 20 sub-steps. The
+/// shipped PID scenario runs with it as its plant, as with the Co-Simulation FMU, bit for bit.
+#[test]
+fn a_model_exchange_fmu_is_integrated_by_the_rig_as_by_fmpy() {
+    use common::rig::read_csv;
+    let python = venv_python();
+    let d = scratch("fmu_me");
+    let src = root().join("tests/fmu/dc_motor_me.py");
+    let model = root().join("tests/fmu/dc_motor_model.py");
+    let o = Command::new(&python)
+        .args(["-m", "pythonfmu3", "build", "-f", src.to_str().unwrap(), model.to_str().unwrap()])
+        .args(["-d", d.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "pythonfmu3 build: {}", String::from_utf8_lossy(&o.stderr));
+    let fmu = d.join("DCMotorME.fmu");
+    let info = Command::new(common::bin("plant-proc")).arg("fmu-info").arg(&fmu).output().unwrap();
+    let info: serde_json::Value = serde_json::from_slice(&info.stdout).unwrap();
+    assert_eq!(info["interface"], "model-exchange");
+    let me_rows = fmpy_rows_with(&python, &fmu, &["--substeps=20"]);
+    let cs = dc_motor(&d, &python, 1);
+    let cs_rows = fmpy_rows_with(&python, &cs, &["substeps=20"]);
+    assert_eq!(me_rows, cs_rows, "FMPy: the ME FMU under RK4 is the CS FMU integrating itself");
+    std::fs::write(d.join("fmpy.csv"), me_rows).unwrap();
+    let (ok, text) = in_child("fmu_child_steps_the_dc_motor", &fmu, &python);
+    assert!(ok, "{text}");
+
+    // The shipped PID scenario with each FMU as its plant, 10 sub-steps (the CS FMU's own).
+    let shipped = root().join("examples/fmu_plant/dc_motor_pid.toml");
+    let text = std::fs::read_to_string(&shipped).unwrap();
+    let command = text.lines().find_map(|l| l.strip_prefix("command = ")).unwrap();
+    let command =
+        command.replacen("\"python3\"", &format!("{:?}", python.display().to_string()), 1);
+    for (plant, out) in [(&fmu, "me"), (&cs, "cs")] {
+        let o = Command::new(common::bin("monitor"))
+            .args(["run", "--scenario", shipped.to_str().unwrap(), "--out"])
+            .arg(d.join(out))
+            .args(["--set", &format!("fmu.file={:?}", plant.display().to_string())])
+            .args(["--set", &format!("controller.command={command}"), "--set", "substep=1e-4"])
+            .env("LD_PRELOAD", libpython(&python))
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{out}: {}", common::stderr(&o));
+    }
+    let (h, me) = read_csv(&d.join("me/samples.csv"));
+    let (_, cs) = read_csv(&d.join("cs/samples.csv"));
+    assert_eq!((me.len(), cs.len()), (501, 501));
+    for name in ["i", "omega", "theta", "V"] {
+        let c = h.iter().position(|x| x == name).unwrap();
+        for (k, (a, b)) in me.iter().zip(&cs).enumerate() {
+            assert_eq!(a[c].to_bits(), b[c].to_bits(), "{name} at sample {k}");
+        }
+    }
+    let theta = me.last().unwrap()[h.iter().position(|x| x == "theta").unwrap()];
+    assert!(theta > 0.5 && theta < 1.5, "the PID holds theta near 1 rad: {theta}");
 }
 
 /// Bad FMUs and mappings are refused at load, each naming the file and what is wrong.

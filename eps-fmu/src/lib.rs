@@ -285,11 +285,7 @@ impl ModelGetSet<EpsFmu> for EpsFmu {
         let i = vr as usize;
         let var = variables().get(i).ok_or(Fmi3Error::Error)?;
         let refuse = |why: &str| {
-            context.log(
-                Fmi3Error::Error.into(),
-                Log::Events,
-                format_args!("{}: {why}", var.name),
-            );
+            context.log(Fmi3Error::Error.into(), Log::Events, format_args!("{}: {why}", var.name));
             Err(Fmi3Error::Error)
         };
         match var.role {

@@ -1,19 +1,23 @@
-//! A plant given as an FMU: an FMI 2.0 or FMI 3.0 Co-Simulation FMU behind the rig's plant
-//! interface ([`PlantSystem`]), its inputs, outputs and parameters mapped by name.
+//! A plant given as an FMU behind the rig's plant interface ([`PlantSystem`]), its inputs,
+//! outputs and parameters mapped by name: FMI 2.0 or 3.0 Co-Simulation, or FMI 3.0 Model
+//! Exchange.
 //!
-//! The FMU steps once per control period (`fmi2DoStep` or `fmi3DoStep` over [t_k, t_k + dt),
-//! its inputs
-//! held, the zero-order hold of the plant interface); the rig's sub-steps are the FMU's own
-//! business in Co-Simulation. Everything that can be wrong with the FMU or the mapping is
-//! found in [`FmuPlant::load`], before any process starts: an archive that is not a zip, a
-//! modelDescription.xml that does not parse, an FMU without Co-Simulation or without a binary
-//! for this platform, a mapped name that does not exist or has the wrong causality or type.
+//! A Co-Simulation FMU steps once per control period (`fmi2DoStep` or `fmi3DoStep` over
+//! [t_k, t_k + dt), its inputs held, the zero-order hold of the plant interface); its
+//! sub-steps are its own business. A Model Exchange FMU gives the derivatives of its states
+//! and the rig integrates them ([`Rk4`]: classical RK4 over the run's sub-steps, the inputs
+//! held). Everything that can be wrong with the FMU or the mapping is found in
+//! [`FmuPlant::load`], before any process starts: an archive that is not a zip, a
+//! modelDescription.xml that does not parse, an FMU with no interface the rig steps or without
+//! a binary for this platform, a mapped name that does not exist or has the wrong causality or
+//! type.
 
 use fmi::fmi2::import::Fmi2Import;
 use fmi::fmi3::import::Fmi3Import;
 use fmi::schema::fmi2::ScalarVariableElement;
 use fmi::schema::fmi3::{InitializableVariableTrait, Variable};
 use fmi::traits::FmiImport;
+use plant_model::discrete::DEFAULT_MAX_SUBSTEP;
 use plant_model::system::{PlantSystem, Signal, StepError};
 use std::path::{Path, PathBuf};
 
@@ -76,7 +80,8 @@ pub enum FmuError {
     ModelDescription { file: PathBuf, why: String },
     /// The FMU is of an FMI version this importer does not take (1.0).
     Version { file: PathBuf, found: String },
-    /// The FMU has no Co-Simulation interface.
+    /// The FMU has no interface the rig steps: Co-Simulation (FMI 2.0, 3.0) or Model
+    /// Exchange (FMI 3.0).
     NoCoSimulation { file: PathBuf },
     /// No binary for this platform, or one that does not load.
     Binary { file: PathBuf, why: String },
@@ -102,9 +107,11 @@ impl std::fmt::Display for FmuError {
                 "{}: FMI version {found}; this importer takes FMI 2.0 and 3.0 Co-Simulation",
                 file.display()
             ),
-            Self::NoCoSimulation { file } => {
-                write!(f, "{}: the FMU has no Co-Simulation interface", file.display())
-            }
+            Self::NoCoSimulation { file } => write!(
+                f,
+                "{}: the FMU has neither Co-Simulation nor (FMI 3.0) Model Exchange",
+                file.display()
+            ),
             Self::Binary { file, why } => write!(f, "{}: {why}", file.display()),
             Self::UnknownVariable { file, name, role, known } => write!(
                 f,
@@ -234,6 +241,144 @@ fn vars3(md: &fmi::schema::fmi3::Fmi3ModelDescription) -> Vec<Var> {
 enum Instance {
     V2 { inst: fmi::fmi2::instance::InstanceCS, _import: Fmi2Import },
     V3 { inst: fmi::fmi3::instance::InstanceCS, _import: Fmi3Import },
+    V3Me { inst: fmi::fmi3::instance::InstanceME, _import: Fmi3Import, rk4: Rk4 },
+}
+
+/// Which interface of the FMU the rig steps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Interface {
+    CoSimulation,
+    ModelExchange,
+}
+
+/// The rig's integrator of a Model Exchange FMU: classical RK4 over `n_sub` equal sub-steps
+/// of a period, the inputs held; each stage sets the time and the states and reads the
+/// derivatives, and each completed sub-step is reported to the FMU (fmi3CompletedIntegratorStep),
+/// an event it asks for handled at once (event iteration, then back to continuous time). Its
+/// buffers are made at initialisation: a step allocates nothing.
+struct Rk4 {
+    n_sub: u64,
+    x: Vec<f64>,
+    stage: Vec<f64>,
+    k: [Vec<f64>; 4],
+}
+
+impl Rk4 {
+    fn new(n_sub: u64) -> Self {
+        Self { n_sub, x: Vec::new(), stage: Vec::new(), k: Default::default() }
+    }
+
+    /// Sizes the buffers for the FMU's states and reads them.
+    fn start(&mut self, inst: &mut fmi::fmi3::instance::InstanceME) -> Result<(), String> {
+        use fmi::fmi3::ModelExchange as _;
+        let n = inst
+            .get_number_of_continuous_states()
+            .map_err(|e| format!("fmi3GetNumberOfContinuousStates: {e}"))?;
+        self.x = vec![0.0; n];
+        self.stage = vec![0.0; n];
+        self.k = std::array::from_fn(|_| vec![0.0; n]);
+        inst.get_continuous_states(&mut self.x)
+            .map(drop)
+            .map_err(|e| format!("fmi3GetContinuousStates: {e}"))
+    }
+
+    /// Derivatives at `(t, x)` into `dx`.
+    fn f(
+        inst: &mut fmi::fmi3::instance::InstanceME,
+        t: f64,
+        x: &[f64],
+        dx: &mut [f64],
+    ) -> Result<(), String> {
+        use fmi::fmi3::ModelExchange as _;
+        inst.set_time(t).map_err(|e| format!("fmi3SetTime: {e}"))?;
+        inst.set_continuous_states(x).map_err(|e| format!("fmi3SetContinuousStates: {e}"))?;
+        inst.get_continuous_state_derivatives(dx)
+            .map(drop)
+            .map_err(|e| format!("fmi3GetContinuousStateDerivatives: {e}"))
+    }
+
+    /// One period of `dt` from `t`.
+    fn period(
+        &mut self,
+        inst: &mut fmi::fmi3::instance::InstanceME,
+        t: f64,
+        dt: f64,
+    ) -> Result<(), String> {
+        use fmi::fmi3::ModelExchange as _;
+        let h = dt / self.n_sub as f64;
+        let [k1, k2, k3, k4] = &mut self.k;
+        for j in 0..self.n_sub {
+            let t0 = t + j as f64 * h;
+            Self::f(inst, t0, &self.x, k1)?;
+            for (s, (x, d)) in self.stage.iter_mut().zip(self.x.iter().zip(k1.iter())) {
+                *s = x + 0.5 * h * d;
+            }
+            Self::f(inst, t0 + 0.5 * h, &self.stage, k2)?;
+            for (s, (x, d)) in self.stage.iter_mut().zip(self.x.iter().zip(k2.iter())) {
+                *s = x + 0.5 * h * d;
+            }
+            Self::f(inst, t0 + 0.5 * h, &self.stage, k3)?;
+            for (s, (x, d)) in self.stage.iter_mut().zip(self.x.iter().zip(k3.iter())) {
+                *s = x + h * d;
+            }
+            Self::f(inst, t0 + h, &self.stage, k4)?;
+            for (i, x) in self.x.iter_mut().enumerate() {
+                *x += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+            }
+            inst.set_time(t0 + h).map_err(|e| format!("fmi3SetTime: {e}"))?;
+            inst.set_continuous_states(&self.x)
+                .map_err(|e| format!("fmi3SetContinuousStates: {e}"))?;
+            let (mut event, mut terminate) = (false, false);
+            inst.completed_integrator_step(true, &mut event, &mut terminate)
+                .map_err(|e| format!("fmi3CompletedIntegratorStep: {e}"))?;
+            if terminate {
+                return Err("the FMU asks to terminate the simulation".into());
+            }
+            if event {
+                use fmi::fmi3::Common as _;
+                inst.enter_event_mode().map_err(|e| format!("fmi3EnterEventMode: {e}"))?;
+                settle(inst)?;
+                inst.get_continuous_states(&mut self.x)
+                    .map_err(|e| format!("fmi3GetContinuousStates: {e}"))?;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Event iteration of a Model Exchange FMU in event mode, then continuous-time mode.
+fn settle(inst: &mut fmi::fmi3::instance::InstanceME) -> Result<(), String> {
+    use fmi::fmi3::{Common as _, ModelExchange as _};
+    let mut flags = fmi::EventFlags::default();
+    for _ in 0..100 {
+        inst.update_discrete_states(&mut flags)
+            .map_err(|e| format!("fmi3UpdateDiscreteStates: {e}"))?;
+        if flags.terminate_simulation {
+            return Err("the FMU asks to terminate the simulation".into());
+        }
+        if !flags.discrete_states_need_update {
+            return inst
+                .enter_continuous_time_mode()
+                .map(drop)
+                .map_err(|e| format!("fmi3EnterContinuousTimeMode: {e}"));
+        }
+    }
+    Err("fmi3UpdateDiscreteStates: no fixed point after 100 event iterations".into())
+}
+
+/// FMI 3.0 initialisation at t = 0 with the start values `v` of `vr`, either interface.
+fn init3<I: fmi::fmi3::Common + fmi::fmi3::GetSet>(
+    inst: &mut I,
+    vr: &[u32],
+    v: &[f64],
+) -> Result<(), (&'static str, String)> {
+    let e = |call| move |e: fmi::fmi3::Fmi3Error| (call, e.to_string());
+    inst.enter_initialization_mode(None, 0.0, None).map_err(e("fmi3EnterInitializationMode"))?;
+    if !vr.is_empty() {
+        inst.set_float64(vr, v).map_err(e("fmi3SetFloat64"))?;
+    }
+    inst.exit_initialization_mode().map_err(e("fmi3ExitInitializationMode"))?;
+    Ok(())
 }
 
 impl Instance {
@@ -251,15 +396,11 @@ impl Instance {
                 }
                 inst.exit_initialization_mode().map_err(e("fmi2ExitInitializationMode"))?;
             }
-            Self::V3 { inst, .. } => {
-                use fmi::fmi3::{Common as _, GetSet as _};
-                let e = |call| move |e: fmi::fmi3::Fmi3Error| (call, e.to_string());
-                inst.enter_initialization_mode(None, 0.0, None)
-                    .map_err(e("fmi3EnterInitializationMode"))?;
-                if !vr.is_empty() {
-                    inst.set_float64(&vr, &v).map_err(e("fmi3SetFloat64"))?;
-                }
-                inst.exit_initialization_mode().map_err(e("fmi3ExitInitializationMode"))?;
+            Self::V3 { inst, .. } => init3(inst, &vr, &v)?,
+            Self::V3Me { inst, rk4, .. } => {
+                init3(inst, &vr, &v)?;
+                settle(inst).map_err(|why| ("initialisation's event iteration", why))?;
+                rk4.start(inst).map_err(|why| ("reading the states", why))?;
             }
         }
         Ok(())
@@ -275,6 +416,10 @@ impl Instance {
                 use fmi::fmi3::GetSet as _;
                 inst.set_float64(vr, v).map(drop).map_err(|e| format!("fmi3SetFloat64: {e}"))
             }
+            Self::V3Me { inst, .. } => {
+                use fmi::fmi3::GetSet as _;
+                inst.set_float64(vr, v).map(drop).map_err(|e| format!("fmi3SetFloat64: {e}"))
+            }
         }
     }
 
@@ -285,6 +430,10 @@ impl Instance {
                 inst.get_real(vr, out).map(drop).map_err(|e| format!("fmi2GetReal: {e}"))
             }
             Self::V3 { inst, .. } => {
+                use fmi::fmi3::GetSet as _;
+                inst.get_float64(vr, out).map(drop).map_err(|e| format!("fmi3GetFloat64: {e}"))
+            }
+            Self::V3Me { inst, .. } => {
                 use fmi::fmi3::GetSet as _;
                 inst.get_float64(vr, out).map(drop).map_err(|e| format!("fmi3GetFloat64: {e}"))
             }
@@ -310,6 +459,7 @@ impl Instance {
                 }
                 Ok(())
             }
+            Self::V3Me { inst, rk4, .. } => rk4.period(inst, t, dt),
         }
     }
 
@@ -320,6 +470,10 @@ impl Instance {
                 inst.reset().is_ok()
             }
             Self::V3 { inst, .. } => {
+                use fmi::fmi3::Common as _;
+                inst.reset().is_ok()
+            }
+            Self::V3Me { inst, .. } => {
                 use fmi::fmi3::Common as _;
                 inst.reset().is_ok()
             }
@@ -352,7 +506,7 @@ enum Import {
 /// The FMU at `file` unpacked: the import, its variables and its FMI version, once it is known
 /// to be a zip with a modelDescription.xml of FMI 2.0 or 3.0, with Co-Simulation and a binary
 /// for this platform.
-fn unpack(file: &Path) -> Result<(Import, Vec<Var>, String), FmuError> {
+fn unpack(file: &Path) -> Result<(Import, Vec<Var>, String, Interface), FmuError> {
     let path = file.to_path_buf();
     let archive = |why: String| FmuError::Archive { file: path.clone(), why };
     let unpack = |e: fmi::Error| match e {
@@ -369,16 +523,23 @@ fn unpack(file: &Path) -> Result<(Import, Vec<Var>, String), FmuError> {
     } else {
         return Err(FmuError::Version { file: path, found: version });
     };
-    let (vars, id, lib, dir) = match &import {
+    // Co-Simulation where the FMU has it; FMI 3.0 Model Exchange otherwise.
+    let (vars, id, lib, dir, interface) = match &import {
         Import::V2(i) => {
             let md = i.model_description();
             let id = md.co_simulation.as_ref().map(|c| c.model_identifier.clone());
-            (vars2(md), id.clone(), id.map(|id| i.shared_lib_path(&id)), i.archive_path())
+            let lib = id.as_ref().map(|id| i.shared_lib_path(id));
+            (vars2(md), id, lib, i.archive_path(), Interface::CoSimulation)
         }
         Import::V3(i) => {
             let md = i.model_description();
-            let id = md.co_simulation.as_ref().map(|c| c.model_identifier.clone());
-            (vars3(md), id.clone(), id.map(|id| i.shared_lib_path(&id)), i.archive_path())
+            let cs = md.co_simulation.as_ref().map(|c| c.model_identifier.clone());
+            let me = md.model_exchange.as_ref().map(|c| c.model_identifier.clone());
+            let interface =
+                if cs.is_some() { Interface::CoSimulation } else { Interface::ModelExchange };
+            let id = cs.or(me);
+            let lib = id.as_ref().map(|id| i.shared_lib_path(id));
+            (vars3(md), id, lib, i.archive_path(), interface)
         }
     };
     if id.is_none() {
@@ -393,7 +554,7 @@ fn unpack(file: &Path) -> Result<(Import, Vec<Var>, String), FmuError> {
             why: format!("no binary for this platform ({} is not in the archive)", lib.display()),
         });
     }
-    Ok((import, vars, version))
+    Ok((import, vars, version, interface))
 }
 
 /// A mapping resolved against an FMU's variables: the plant's signals and the value
@@ -469,6 +630,8 @@ fn map(vars: &[Var], mapping: &FmuMapping, path: &Path) -> Result<Mapped, FmuErr
 #[derive(Debug, Clone, PartialEq)]
 pub struct Description {
     pub fmi_version: String,
+    /// The interface the rig would step.
+    pub interface: Interface,
     pub inputs: Vec<Signal>,
     pub outputs: Vec<Signal>,
     pub parameters: Vec<(Signal, Option<f64>)>,
@@ -477,10 +640,11 @@ pub struct Description {
 /// The [`Description`] of the FMU at `file`, with every check of [`FmuPlant::load`] but the
 /// mapping's.
 pub fn describe(file: &Path) -> Result<Description, FmuError> {
-    let (_, vars, fmi_version) = unpack(file)?;
+    let (_, vars, fmi_version, interface) = unpack(file)?;
     let of = |c: &'static str| vars.iter().filter(move |v| v.is_real() && v.causality == c);
     Ok(Description {
         fmi_version,
+        interface,
         inputs: of("input").map(Var::signal).collect(),
         outputs: of("output").map(Var::signal).collect(),
         parameters: of("parameter").map(|v| (v.signal(), v.start)).collect(),
@@ -492,7 +656,7 @@ pub fn describe(file: &Path) -> Result<Description, FmuError> {
 /// without loading its binary: what a process that will not run the FMU (the monitor, before
 /// it starts the plant) can know of it.
 pub fn check(file: &Path, mapping: &FmuMapping) -> Result<(Vec<Signal>, Vec<Signal>), FmuError> {
-    let (_, vars, _) = unpack(file)?;
+    let (_, vars, ..) = unpack(file)?;
     let m = map(&vars, mapping, file)?;
     Ok((m.inputs, m.outputs))
 }
@@ -512,7 +676,7 @@ impl FmuPlant {
         instance: &str,
     ) -> Result<Self, FmuError> {
         let path = file.to_path_buf();
-        let (import, vars, version) = unpack(file)?;
+        let (import, vars, version, interface) = unpack(file)?;
         let m = map(&vars, mapping, &path)?;
         let not_instantiated = |e: fmi::Error| FmuError::Binary {
             file: path.clone(),
@@ -527,6 +691,13 @@ impl FmuPlant {
                 let _ = inst.set_debug_logging(true, &[]);
                 Instance::V2 { inst, _import: i }
             }
+            Import::V3(i) if interface == Interface::ModelExchange => {
+                use fmi::fmi3::{Common as _, Fmi3Model as _};
+                let mut inst = i.instantiate_me(instance, false, true).map_err(not_instantiated)?;
+                let _ = inst.set_debug_logging(true, &[]);
+                let n_sub = (dt / DEFAULT_MAX_SUBSTEP - 1e-9).ceil().max(1.0) as u64;
+                Instance::V3Me { inst, _import: i, rk4: Rk4::new(n_sub) }
+            }
             Import::V3(i) => {
                 use fmi::fmi3::{Common as _, Fmi3Model as _};
                 let mut inst = i
@@ -540,6 +711,24 @@ impl FmuPlant {
         let mut plant = Self { file: path, inst, version, m, dt, k: 0, y };
         plant.initialise()?;
         Ok(plant)
+    }
+
+    /// A Model Exchange FMU integrated with sub-steps of at most `max_substep` seconds
+    /// (dt / ceil(dt / max_substep), as the native plant; the default is the native plant's
+    /// 50 µs); a Co-Simulation FMU takes its own, and this changes nothing.
+    pub fn with_max_substep(mut self, max_substep: f64) -> Self {
+        if let Instance::V3Me { rk4, .. } = &mut self.inst {
+            rk4.n_sub = (self.dt / max_substep - 1e-9).ceil().max(1.0) as u64;
+        }
+        self
+    }
+
+    /// The interface the rig steps.
+    pub fn interface(&self) -> Interface {
+        match self.inst {
+            Instance::V3Me { .. } => Interface::ModelExchange,
+            _ => Interface::CoSimulation,
+        }
     }
 
     /// The FMU's file.

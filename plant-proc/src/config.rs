@@ -330,7 +330,8 @@ impl RunConfig {
             Some(file) => {
                 let periods = self.fmu_periods()?;
                 let fmu = plant_fmu::FmuPlant::load(file, &self.fmu.mapping(), self.model.dt)
-                    .map_err(|e| RigError::usage(e.to_string()))?;
+                    .map_err(|e| RigError::usage(e.to_string()))?
+                    .with_max_substep(self.model.substep);
                 (Box::new(fmu), DelayProfile::Constant(0.0), periods)
             }
         };
@@ -363,6 +364,12 @@ impl RunConfig {
         ];
         if let Some((flag, _)) = eps_only.iter().find(|(_, given)| *given) {
             return Err(RigError::usage(format!("{flag} does not apply to an FMU plant")));
+        }
+        if !(m.substep.is_finite() && m.substep > 0.0) {
+            return Err(RigError::usage(format!(
+                "--substep must be a positive number of seconds, got {}",
+                m.substep
+            )));
         }
         if self.fmu.inputs.is_empty() || self.fmu.outputs.is_empty() {
             return Err(RigError::usage(

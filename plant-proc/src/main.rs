@@ -101,6 +101,9 @@ struct FmuArgs {
     /// Communication step, one per control period (s).
     #[arg(long, default_value_t = 1e-3, allow_negative_numbers = true)]
     dt: f64,
+    /// Upper bound on the rig's RK4 sub-step for a Model Exchange FMU (s).
+    #[arg(long, default_value_t = plant_proc::discrete::DEFAULT_MAX_SUBSTEP, allow_negative_numbers = true)]
+    substep: f64,
     /// Output CSV file.
     #[arg(long)]
     out: PathBuf,
@@ -236,9 +239,14 @@ fn fmu_info(file: &Path) -> Result<(), RigError> {
         .iter()
         .map(|(s, v)| serde_json::json!({"name": s.name, "unit": s.unit, "doc": s.doc, "start": v}))
         .collect();
+    let interface = match d.interface {
+        plant_fmu::Interface::CoSimulation => "co-simulation",
+        plant_fmu::Interface::ModelExchange => "model-exchange",
+    };
     print_json(&serde_json::json!({
         "fmu": file.display().to_string(),
         "fmi_version": d.fmi_version,
+        "interface": interface,
         "inputs": signals(&d.inputs),
         "outputs": signals(&d.outputs),
         "parameters": params,
@@ -260,11 +268,12 @@ fn named<T>(
 }
 
 fn fmu_simulate(a: FmuArgs) -> Result<(), RigError> {
-    if !(a.dt.is_finite() && a.dt > 0.0) {
-        return Err(RigError::usage(format!(
-            "--dt must be a positive number of seconds, got {}",
-            a.dt
-        )));
+    for (flag, v) in [("--dt", a.dt), ("--substep", a.substep)] {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(RigError::usage(format!(
+                "{flag} must be a positive number of seconds, got {v}"
+            )));
+        }
     }
     let n = offline::periods(a.duration, a.dt)?;
     let drive: Vec<(String, CommandInput)> =
@@ -292,7 +301,8 @@ fn fmu_simulate(a: FmuArgs) -> Result<(), RigError> {
         set,
     };
     let mut plant = plant_fmu::FmuPlant::load(&a.fmu, &mapping, a.dt)
-        .map_err(|e| RigError::usage(e.to_string()))?;
+        .map_err(|e| RigError::usage(e.to_string()))?
+        .with_max_substep(a.substep);
     let file = std::fs::File::create(&a.out)
         .map_err(|e| RigError::usage(format!("--out {}: {e}", a.out.display())))?;
     let mut w = BufWriter::new(file);
