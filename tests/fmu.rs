@@ -494,6 +494,48 @@ fn an_fmu_plant_runs_the_rig_with_a_python_pid_and_equals_fmpy() {
     }
 }
 
+/// An FMU that fails a step mid-run (the FMI 2.0 DC motor with `fail_at` set: from then on
+/// its doStep returns fmi2Discard or fmi2Error, with an error in its log) fails the run with
+/// exit 1 and the reason in summary.json and junit.xml; the samples before it are recorded and
+/// the FMU's own message is among the run's events.
+#[test]
+fn an_fmu_that_fails_a_step_fails_the_run_with_its_reason_and_keeps_the_data() {
+    use common::rig::{read_csv, summary};
+    let python = venv_python();
+    let d = scratch("fmu_fails");
+    let fmu = dc_motor(&d, &python, 0);
+    let shipped = root().join("examples/fmu_plant/dc_motor_pid.toml");
+    let text = std::fs::read_to_string(&shipped).unwrap();
+    let command = text.lines().find_map(|l| l.strip_prefix("command = ")).unwrap();
+    let command =
+        command.replacen("\"python3\"", &format!("{:?}", python.display().to_string()), 1);
+    let out = d.join("run");
+    let o = Command::new(common::bin("monitor"))
+        .args(["run", "--scenario", shipped.to_str().unwrap(), "--out"])
+        .arg(&out)
+        .args(["--set", &format!("fmu.file={:?}", fmu.display().to_string())])
+        .args(["--set", &format!("controller.command={command}")])
+        .args(["--set", "fmu.set={k = 0.4, fail_at = 0.2}"])
+        .env("LD_PRELOAD", libpython(&python))
+        .output()
+        .unwrap();
+    let e = common::stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{e}");
+    let s = summary(&out);
+    let first = s["failures"][0].as_str().unwrap();
+    assert!(
+        first.starts_with("the plant exited with 1: ")
+            && first.contains("fmi2DoStep")
+            && first.contains("t = 0.2"),
+        "{s}"
+    );
+    let junit = std::fs::read_to_string(out.join("junit.xml")).unwrap();
+    assert!(junit.contains("fmi2DoStep"), "{junit}");
+    let (_, rows) = read_csv(&out.join("samples.csv"));
+    assert!((190..=202).contains(&rows.len()), "the samples up to the failure: {}", rows.len());
+    assert!(e.contains("winding burnt out at t = 0.2"), "the FMU's message is relayed: {e}");
+}
+
 /// A controller given as an FMU the project did not build a tool for: the EPS's boost assist
 /// as a pythonfmu FMI 2.0 FMU (tests/fmu/boost_assist.py), hosted by `ctrl-proc run --fmu`,
 /// its input bound to the sample's T_sen and its output to the plant's I_m, its boost set by
