@@ -66,8 +66,9 @@ fn plant_step_allocates_nothing() {
         let u = if k % 2 == 0 { 3.0 } else { -3.0 };
         plant.step(u);
         acc += plant.sample().t_sen;
-        let applied = inj.command_path(k, sys.time(), [u, 0.0, 0.0, 0.0]);
-        sys.step(&applied[..1]).unwrap();
+        let sent = plant_proc::inject::Command { u: [u, 0.0, 0.0, 0.0], seq: k, rtt: 0 };
+        let applied = inj.command_path(k, sys.time(), sent);
+        sys.step(&applied.u[..1]).unwrap();
         sys.read(&mut y);
         acc += inj.observe(k, sys.time(), &y).y[8];
     }

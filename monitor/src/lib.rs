@@ -2,6 +2,7 @@
 pub mod campaign;
 pub mod checks;
 pub mod compare;
+pub mod coverage;
 pub mod hops;
 pub mod latency;
 pub mod live;

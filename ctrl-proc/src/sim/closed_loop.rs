@@ -98,7 +98,8 @@ pub fn run(p: &Params, cfg: &LoopConfig, law: &mut dyn ControlLaw) -> Result<Tra
             let m = Measurement { t: s.t, x, t_sen: seen.y[8], v: p.V };
             u_law = law.update(&m, pc.dt);
         }
-        let u = inj.command_path(s.k, s.t, [u_law, 0.0, 0.0, 0.0])[0];
+        let sent = plant_proc::inject::Command { u: [u_law, 0.0, 0.0, 0.0], seq: s.k, rtt: 0 };
+        let u = inj.command_path(s.k, s.t, sent).u[0];
         trace.u.push(u);
         if k < n {
             plant.step(u);

@@ -50,20 +50,35 @@ impl Coverage {
     /// certified region: the plant is the certificate's, parameter for parameter, every
     /// delayed path is one the design modelled, the loop's total delay rises no faster than
     /// eps (two io paths with the same profile add their rates), and, under a delay-dependent
-    /// certificate, it stays at most h with the hold's period added.
+    /// certificate, it stays at most h with the hold's period added. Each path's delay is the
+    /// one the rig applies: the command path's in whole periods (`CommandPath`), so a varying
+    /// delay there is a staircase (an infinite rise rate wherever it steps) up to the rounded
+    /// maximum.
     pub fn covers(&self, plant: &Params, at: &[Placement], profile: &DelayProfile) -> bool {
-        if *plant != self.plant {
+        if *plant != self.plant || !at.iter().all(|p| self.placements.contains(p)) {
             return false;
         }
-        let io = at.iter().filter(|p| **p != Placement::Plant).count();
-        let all_modelled = at.iter().all(|p| self.placements.contains(p));
-        let n = if self.placements.contains(&Placement::Plant) { at.len() } else { io };
+        let applied = |p: &Placement| match p {
+            Placement::Command => command_path_delay(profile, self.period),
+            _ => (profile.max(), profile.max_rate()),
+        };
+        let (total, rate) =
+            at.iter().map(applied).fold((0.0, 0.0), |(m, r), (mi, ri)| (m + mi, r + ri));
         // The io design's delay is the controller's: the hold's period is part of it.
         let hold =
             if self.placements.contains(&Placement::Measurement) { self.period } else { 0.0 };
-        let within_h = self.max_delay.is_none_or(|h| profile.max() * n as f64 + hold <= h + 1e-12);
-        all_modelled && within_h && profile.max_rate() * n as f64 <= self.eps + 1e-12
+        let within_h = self.max_delay.is_none_or(|h| total + hold <= h + 1e-12);
+        within_h && rate <= self.eps + 1e-12
     }
+}
+
+/// The largest delay and rise rate of `profile` as the command path applies it at period
+/// `dt`: rounded to whole periods. Every varying profile starts at 0, so it is a staircase
+/// from 0 unless its maximum rounds to 0 as well.
+fn command_path_delay(profile: &DelayProfile, dt: f64) -> (f64, f64) {
+    let top = (profile.max() / dt).round() * dt;
+    let steps = !matches!(profile, DelayProfile::Constant(_)) && top > 0.0;
+    (top, if steps { f64::INFINITY } else { 0.0 })
 }
 
 #[derive(Debug, Clone)]
@@ -200,7 +215,14 @@ mod tests {
         assert!(!c.covers(&realistic, &[Placement::Measurement], &saw(0.9)));
         assert!(!c.covers(&realistic, &[Placement::Plant], &saw(0.1)));
         assert!(!c.covers(&realistic, &[Placement::Measurement, Placement::Command], &saw(0.5)));
-        assert!(c.covers(&realistic, &[Placement::Measurement, Placement::Command], &saw(0.25)));
+        // The command path applies a rising delay as a staircase of whole periods: it jumps.
+        assert!(!c.covers(&realistic, &[Placement::Measurement, Placement::Command], &saw(0.25)));
+        assert!(!c.covers(&realistic, &[Placement::Command], &saw(0.25)));
+        let c_io = |d| DelayProfile::Constant(d);
+        assert!(c.covers(&realistic, &[Placement::Measurement, Placement::Command], &c_io(0.01)));
+        // One that never reaches half a period is 0 on the command path.
+        let small = DelayProfile::Saw { max: 0.4e-3, eps: 0.25 };
+        assert!(c.covers(&realistic, &[Placement::Measurement, Placement::Command], &small));
         let jump = DelayProfile::Jump { max: 0.01, period: 0.1 };
         assert!(!c.covers(&realistic, &[Placement::Command], &jump));
         assert_eq!(placements("measurement+command").map(|v| v.len()), Some(2));
@@ -229,6 +251,12 @@ mod tests {
         assert!(!c.covers(&realistic, &[Placement::Measurement], &jump(4.5e-3)));
         assert!(!c.covers(&realistic, &[Placement::Measurement, Placement::Command], &jump(3e-3)));
         assert!(c.covers(&realistic, &[Placement::Measurement, Placement::Command], &jump(2e-3)));
+        // Under h = 2 ms: 0.5 ms asked of the command path is 1 ms applied, 0.5 + 1 + 1 > 2.
+        let c2 = Coverage { max_delay: Some(2e-3), ..c.clone() };
+        let both = [Placement::Measurement, Placement::Command];
+        assert!(!c2.covers(&realistic, &both, &jump(0.5e-3)));
+        assert!(c2.covers(&realistic, &[Placement::Measurement], &jump(1e-3)));
+        assert!(c2.covers(&realistic, &both, &jump(0.4e-3)), "0.4 + 0 + 1");
         assert!(!c.covers(&realistic, &[Placement::Plant], &jump(1e-3)));
     }
 }

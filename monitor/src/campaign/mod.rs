@@ -54,6 +54,9 @@ pub struct Row {
     pub fallback_periods: u64,
     /// The round trip's p99.99 (µs): plant publish to command received, from summary.json.
     pub round_trip_p9999_us: f64,
+    /// The fraction of periods whose loop delay was within the controller's certificate's h
+    /// (summary.json `certificate.coverage`; empty for a controller without a delay bound).
+    pub certificate_coverage: Option<f64>,
     pub wall_s: f64,
     pub error: String,
 }
@@ -83,6 +86,7 @@ impl Row {
             overruns: 0,
             fallback_periods: 0,
             round_trip_p9999_us: f64::NAN,
+            certificate_coverage: None,
             wall_s: wall,
             error: String::new(),
         };
@@ -103,6 +107,7 @@ impl Row {
                     row.overruns = s.overruns;
                     row.fallback_periods = s.fallback_periods;
                     row.round_trip_p9999_us = s.round_trip_ns.p99_99 as f64 * 1e-3;
+                    row.certificate_coverage = s.certificate.as_ref().map(|c| c.coverage);
                 }
             },
             Err(e) => row.error = e.msg.clone(),

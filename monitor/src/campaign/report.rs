@@ -221,6 +221,7 @@ pub fn write(
     promises(&mut md, spec, coverage);
     let maps = results(&mut md, spec, coverage, o, &maps_dir)?;
     findings(&mut md, coverage, o);
+    running_coverage(&mut md, o);
     let fig_rel = format!("figures/{}", spec.name);
     let _ = writeln!(md, "\n## Maps\n");
     for m in &maps {
@@ -411,6 +412,51 @@ fn findings(w: &mut String, coverage: &[Option<Coverage>], o: &Outcome) {
             plant.len(),
             tally(&plant)
         );
+    }
+}
+
+/// Per controller with a delay-dependent certificate, the loop delay of every period of its
+/// cells against the certificate's h (runs.csv `certificate_coverage`); nothing when no
+/// controller has one.
+fn running_coverage(w: &mut String, o: &Outcome) {
+    let mut names: Vec<&str> = Vec::new();
+    for r in o.rows.iter().filter(|r| r.certificate_coverage.is_some()) {
+        if !names.contains(&r.controller.as_str()) {
+            names.push(&r.controller);
+        }
+    }
+    if names.is_empty() {
+        return;
+    }
+    let _ = writeln!(w, "\n## The running loop against its certificate\n");
+    let _ = writeln!(
+        w,
+        "Every period of every cell: the age of the input the plant applied (the hold, the \
+         measurement and command paths) against the certificate's h; runs.csv's \
+         `certificate_coverage` is each cell's fraction of periods within h."
+    );
+    for name in names {
+        let _ = writeln!(w);
+        for (what, certified) in [("certified", "true"), ("other", "false")] {
+            let cov: Vec<f64> = o
+                .rows
+                .iter()
+                .filter(|r| r.controller == name && r.certified == certified)
+                .filter_map(|r| r.certificate_coverage)
+                .collect();
+            if cov.is_empty() {
+                continue;
+            }
+            let full = cov.iter().filter(|c| **c >= 1.0).count();
+            let least = cov.iter().copied().fold(f64::INFINITY, f64::min);
+            let _ = writeln!(
+                w,
+                "- **{name}**, its {} {what} cells: within h in every period in {full}; the \
+                 least coverage {:.3}.",
+                cov.len(),
+                least
+            );
+        }
     }
 }
 

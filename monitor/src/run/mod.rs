@@ -639,7 +639,7 @@ fn command_lines(
     bin: &Path,
     scenario_dir: &Path,
     instance: &str,
-) -> Result<(RunConfig, Vec<String>, Signals), RigError> {
+) -> Result<Lines, RigError> {
     let ctrl_cmd = sc.controller_command(bin, scenario_dir);
     let runnable = |field: &str, cmd: &[String]| match cmd.first() {
         Some(p) => crate::scenario::executable(p).map_err(|why| {
@@ -660,7 +660,18 @@ fn command_lines(
     };
     // An FMU is checked without loading its binary here: the plant process loads it.
     let signals = plant.signals().map_err(refused)?;
-    Ok((plant, ctrl_cmd, signals))
+    let bound = crate::coverage::bound_of(&ctrl_cmd)
+        .map_err(|e| RigError::usage(format!("{}: {}", sc.origin, e.msg)))?;
+    Ok(Lines { plant, ctrl_cmd, signals, bound })
+}
+
+/// What a run starts, checked: the plant's configuration, the controller's command, the
+/// run's signals, and the delay bound of the controller's certificate (if it has one).
+struct Lines {
+    plant: RunConfig,
+    ctrl_cmd: Vec<String>,
+    signals: Signals,
+    bound: Option<crate::coverage::CertBound>,
 }
 
 /// The rig's name at start: the one `monitor set-delay`, `fault`, `stop` and `swap` take
@@ -695,10 +706,12 @@ pub fn run_scenario(
     let instance = sc.instance.clone().unwrap_or_else(|| format!("m{}", std::process::id()));
     // Usage errors first: a wrong plant flag leaves no folder behind.
     let bin = bin_dir();
-    let (plant, ctrl_cmd, signals) = command_lines(sc, &bin, scenario_dir, &instance)?;
+    let Lines { plant, ctrl_cmd, signals, bound } =
+        command_lines(sc, &bin, scenario_dir, &instance)?;
     std::fs::create_dir_all(out)
         .map_err(|e| RigError::usage(format!("--out {}: {e}", out.display())))?;
-    let started = Started { params, started_unix_s, instance, bin, plant, ctrl_cmd, signals };
+    let started =
+        Started { params, started_unix_s, instance, bin, plant, ctrl_cmd, signals, bound };
     let (mut summary, w) = started.run(sc, scenario_dir, out, opts).inspect_err(|e| {
         // A run that could not start still leaves its verdict in its folder.
         if opts.files {
@@ -721,6 +734,7 @@ struct Started {
     plant: RunConfig,
     ctrl_cmd: Vec<String>,
     signals: Signals,
+    bound: Option<crate::coverage::CertBound>,
 }
 
 impl Started {
@@ -732,7 +746,8 @@ impl Started {
         out: &Path,
         opts: RunOptions,
     ) -> Result<(Summary, Watch), RigError> {
-        let Started { params, started_unix_s, instance, bin, plant, ctrl_cmd, signals } = self;
+        let Started { params, started_unix_s, instance, bin, plant, ctrl_cmd, signals, bound } =
+            self;
         let (rig, own) = open_rig(&instance)?;
 
         // 1. start
@@ -768,7 +783,7 @@ impl Started {
 
         // 3. watch
         let n = (sc.duration * sc.rate_hz).round() as usize + 1;
-        let mut w = new_watch(sc, &params, n, origins, rec);
+        let mut w = new_watch(sc, &params, n, origins, rec, bound.as_ref());
         let mut sw = new_swaps(sc, &bin, scenario_dir, opts);
         let bar = progress_bar(opts.progress && sc.mode == Mode::Realtime && sc.duration > 3.0, n);
         let mut watching = Watching {
@@ -855,10 +870,13 @@ fn new_watch(
     n: usize,
     origins: Origins,
     rec: Option<Recorder>,
+    bound: Option<&crate::coverage::CertBound>,
 ) -> Watch {
     let tally = Tally::new((1e9 / sc.rate_hz).round() as i64, sc.mode);
     let scheduled = sc.schedule(params).events;
-    Watch::new(tally, n, sc.record_every.max(1) as u64, origins, rec, scheduled)
+    let mut w = Watch::new(tally, n, sc.record_every.max(1) as u64, origins, rec, scheduled);
+    w.coverage = bound.map(crate::coverage::Coverage::new);
+    w
 }
 
 /// The scenario's swap plan and the controllers a live swap may start.

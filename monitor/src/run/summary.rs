@@ -83,6 +83,12 @@ pub struct Summary {
     /// The delays every sample reports against the scenario's declared schedule and the live
     /// delay changes the plant applied.
     pub delay_check: DelayCheck,
+    /// The running loop against the controller's certificate: the loop delay of every
+    /// period against the bound h a delay-dependent certificate (`--cert`) proves
+    /// (docs/delay-dependent.md, "The running loop against its certificate"); absent for a
+    /// controller without one, so that a check on it fails.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub certificate: Option<crate::coverage::CertCoverage>,
     /// Every live control the plant answered during the run (`monitor set-delay`, `fault`,
     /// `stop`, the monitor's handovers).
     pub live_controls: Vec<super::watch::LiveControl>,
@@ -145,6 +151,7 @@ impl Summary {
             live_controls: vec![Default::default()],
             beyond_host: Some(BeyondHost::default()),
             verdict: Some(Verdict::default()),
+            certificate: Some(Default::default()),
             ..Default::default()
         };
         serde_json::to_value(s).unwrap_or_default()
@@ -303,7 +310,7 @@ pub fn build(
     sc: &Scenario,
     params: &plant_proc::Params,
     what: Provenance,
-    w: &Watch,
+    w: &mut Watch,
     sw: Swaps,
     exits: Exits,
     interrupted: bool,
@@ -355,6 +362,7 @@ pub fn build(
         fault_periods: tally.fault_periods,
         dropout_periods: tally.dropout_periods,
         delay_check: check_delays(sc, params, &w.live_delays, ss, eps),
+        certificate: w.coverage.take().map(crate::coverage::Coverage::finish),
         live_controls: w.live_controls.clone(),
         verdict: eps.then(|| run_verdict(sc, params, ss)),
         swaps: sw.records,

@@ -50,6 +50,9 @@ pub struct Watch {
     /// campaign cell).
     pub rec: Option<Recorder>,
     scheduled: events::Scheduled,
+    /// The loop delay of every period against the controller's certificate, when it has a
+    /// delay bound (summary.json `certificate`).
+    pub coverage: Option<crate::coverage::Coverage>,
     /// The counters' rises, gathered into one event per burst.
     pub bursts: events::Bursts,
 }
@@ -109,6 +112,7 @@ impl Watch {
             live_delays: Vec::new(),
             rec,
             scheduled: events::Scheduled::new(scheduled),
+            coverage: None,
             bursts: events::Bursts::default(),
         }
     }
@@ -180,6 +184,11 @@ impl Watch {
             events::changes(self.tally.last.as_ref(), &s).into_iter().for_each(|e| r.event(e));
             self.bursts.feed(self.tally.last.as_ref(), &s).into_iter().for_each(|e| r.event(e));
             self.scheduled.reached(s.t).for_each(|e| r.event(e));
+        }
+        // Fed whether or not the run records (a campaign cell reports it too).
+        let outside = self.coverage.as_mut().and_then(|c| c.feed(&s));
+        if let (Some(r), Some(e)) = (&self.rec, outside) {
+            r.event(e);
         }
         self.tally.sample(&s);
         if s.seq.is_multiple_of(self.every) || last {

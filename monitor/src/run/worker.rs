@@ -108,7 +108,8 @@ impl Worker {
     ) -> Result<Summary, RigError> {
         let params = sc.params()?;
         let bin = bin_dir();
-        let (plant, ctrl_cmd, signals) = command_lines(sc, &bin, scenario_dir, &self.instance)?;
+        let super::Lines { plant, ctrl_cmd, signals, bound } =
+            command_lines(sc, &bin, scenario_dir, &self.instance)?;
         let started = Instant::now();
         let started_unix_s = super::unix_now();
         // The cell's folder and recording before the rig moves: an error past this point
@@ -133,7 +134,7 @@ impl Worker {
         };
         // 2. watch
         let n = (sc.duration * sc.rate_hz).round() as usize + 1;
-        let mut w = new_watch(sc, &params, n, live.origins.clone(), rec);
+        let mut w = new_watch(sc, &params, n, live.origins.clone(), rec, bound.as_ref());
         let mut sw = new_swaps(sc, &bin, scenario_dir, files);
         let ready_s = started.elapsed().as_secs_f64();
         live.watch(&mut w, &mut sw);
@@ -149,7 +150,7 @@ impl Worker {
             started_unix_s,
             started,
         };
-        let mut s = summary::build(sc, &params, what, &w, sw, exits, interrupted());
+        let mut s = summary::build(sc, &params, what, &mut w, sw, exits, interrupted());
         super::judge_checks(sc, &mut s);
         if let Some(rec) = w.rec.take() {
             super::close_recording(rec, &mut w, &mut s);

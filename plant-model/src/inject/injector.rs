@@ -1,6 +1,6 @@
 //! The injector of one run: the measurement and command paths, and the faults.
 
-use super::paths::{CommandPath, Meas, MeasurementPath};
+use super::paths::{Command, CommandPath, Meas, MeasurementPath};
 use super::schedule::DelaySchedule;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -200,10 +200,10 @@ impl Injector {
         out
     }
 
-    /// The inputs the plant applies over [t_k, t_k+1) when `u` is the command of period k.
+    /// The command the plant applies over [t_k, t_k+1) when `c` is the command of period k.
     #[inline]
-    pub fn command_path(&mut self, k: u64, t: f64, u: Inputs) -> Inputs {
-        self.cmd.pass(k, t, u)
+    pub fn command_path(&mut self, k: u64, t: f64, c: Command) -> Command {
+        self.cmd.pass(k, t, c)
     }
 }
 

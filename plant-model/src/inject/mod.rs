@@ -11,4 +11,5 @@ pub mod paths;
 pub mod schedule;
 
 pub use injector::{Injector, Observed};
+pub use paths::Command;
 pub use schedule::DelaySchedule;

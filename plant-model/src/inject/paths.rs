@@ -73,26 +73,42 @@ impl MeasurementPath {
     }
 }
 
+/// A command as the plant applies it over a period: the inputs, and which answer they are,
+/// so that what the plant reports as applied is the answer the command path let through.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Command {
+    pub u: Inputs,
+    /// The sample it answered (u64::MAX: none).
+    pub seq: u64,
+    /// Its round trip (ns; 0 for none).
+    pub rtt: u64,
+}
+
+impl Command {
+    /// No command yet: zero inputs.
+    pub const NONE: Command = Command { u: [0.0; rig_vocab::MAX_INPUTS], seq: u64::MAX, rtt: 0 };
+}
+
 /// The controller-to-plant path: over [t_k, t_k+1) the plant applies the command that
-/// arrived round(tau_cmd(t_k)/dt) periods earlier (zero inputs before the first one).
+/// arrived round(tau_cmd(t_k)/dt) periods earlier (none, zero inputs, before the first one).
 #[derive(Debug, Clone)]
 pub struct CommandPath {
     pub profile: DelayProfile,
-    ring: Ring<Inputs>,
+    ring: Ring<Command>,
     dt: f64,
 }
 
 impl CommandPath {
     pub fn new(profile: DelayProfile, max_delay: f64, dt: f64) -> Self {
-        Self { profile, ring: Ring::new(capacity(max_delay, dt), Inputs::default()), dt }
+        Self { profile, ring: Ring::new(capacity(max_delay, dt), Command::NONE), dt }
     }
 
     #[inline]
-    pub fn pass(&mut self, k: u64, t: f64, u: Inputs) -> Inputs {
-        self.ring.push(k, u);
+    pub fn pass(&mut self, k: u64, t: f64, c: Command) -> Command {
+        self.ring.push(k, c);
         let d = (self.profile.at(t) / self.dt).round() as u64;
         if d > k {
-            Inputs::default()
+            Command::NONE
         } else {
             self.ring.get(k - d)
         }
@@ -121,9 +137,12 @@ mod tests {
     fn command_path_holds_back_whole_periods() {
         let dt = 1e-3;
         let mut c = CommandPath::new(DelayProfile::Constant(3e-3), 0.01, dt);
-        let out: Vec<f64> = (0..8u64)
-            .map(|k| c.pass(k, k as f64 * dt, [10.0 + k as f64, 0.0, 0.0, 0.0])[0])
-            .collect();
-        assert_eq!(out, vec![0.0, 0.0, 0.0, 10.0, 11.0, 12.0, 13.0, 14.0]);
+        let cmd = |k: u64| Command { u: [10.0 + k as f64, 0.0, 0.0, 0.0], seq: k, rtt: 7 };
+        let out: Vec<Command> = (0..8u64).map(|k| c.pass(k, k as f64 * dt, cmd(k))).collect();
+        let u: Vec<f64> = out.iter().map(|c| c.u[0]).collect();
+        assert_eq!(u, vec![0.0, 0.0, 0.0, 10.0, 11.0, 12.0, 13.0, 14.0]);
+        // What is applied says which answer it is: none, then the one from 3 periods before.
+        let seq: Vec<u64> = out.iter().map(|c| c.seq).collect();
+        assert_eq!(seq, vec![u64::MAX, u64::MAX, u64::MAX, 0, 1, 2, 3, 4]);
     }
 }

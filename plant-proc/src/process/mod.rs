@@ -35,7 +35,7 @@ pub use pacing::OverrunPolicy;
 pub use watchdog::Fallback;
 
 use crate::inject::injector::apply_due;
-use crate::inject::{DelaySchedule, Injector, Observed};
+use crate::inject::{Command, DelaySchedule, Injector, Observed};
 use answer::{Decision, Stamps};
 use iceoryx2::identifiers::UniquePublisherId;
 use pacing::{Pacer, Wake};
@@ -507,7 +507,10 @@ impl PlantLoop<'_> {
     /// Phase 5: the applied command through the command path, one plant period, sample k+1
     /// out. Returns whether it was the run's final sample.
     fn step_and_publish(&mut self, k: u64, t_k: f64, wake: Wake) -> Result<bool, RigError> {
-        let u = self.inj.command_path(k, t_k, self.applied.u);
+        let a = &self.applied;
+        let sent = Command { u: a.u, seq: a.seq, rtt: a.rtt };
+        // What the command path lets through is what was applied, and the answer it was.
+        let Command { u, seq, rtt } = self.inj.command_path(k, t_k, sent);
         self.plant
             .step(&u[..self.n_u])
             .map_err(|e| RigError::run(format!("the plant's step at t = {t_k} s: {e}")))?;
@@ -525,7 +528,7 @@ impl PlantLoop<'_> {
         self.plant.read(&mut self.y);
         let t = self.plant.time();
         self.obs = self.inj.observe(k + 1, t, &self.y);
-        self.publish((k + 1, t), fl, &Applied { u, ..self.applied }, wake.latency_ns)?;
+        self.publish((k + 1, t), fl, &Applied { u, seq, rtt, ..self.applied }, wake.latency_ns)?;
         Ok(last)
     }
 
