@@ -758,3 +758,86 @@ fn sampled_delay_margin(
     }
     worst
 }
+
+/// The plant as it is integrated, each Coulomb friction over its own speed, is not the chain
+/// model the shipped delay-dependent certificate is of: re-checked for the friction polytope
+/// (8 plant vertices, each with both gain rules), its recorded matrices fail blocks of (DD1)
+/// (`ctrl-proc check --friction polytope`, exit 3, naming them). A design for the polytope
+/// (`synth --friction polytope`, the shipped certificate's h, boost, λ and saturation) is
+/// feasible: its 16 (DD1) blocks hold from its own matrices, `check` states what it proves,
+/// and the same matrices stated for the chain model are refused.
+#[test]
+fn a_certificate_of_the_plant_with_its_own_frictions() {
+    let shipped = root().join("scenarios/cert_realistic_io_dd_2ms.json");
+    let o =
+        run("ctrl-proc", &["check", "--cert", shipped.to_str().unwrap(), "--friction", "polytope"]);
+    let said = String::from_utf8_lossy(&o.stdout).into_owned();
+    assert_eq!(o.status.code(), Some(3), "{said}{}", stderr(&o));
+    // 14 of the 16 blocks (DD1) fail, as an independent audit found with exact arithmetic;
+    // the largest eigenvalue of the worst is +2.8.
+    let failing = said.lines().filter(|l| l.contains("fails: (DD1) Phi_")).count();
+    assert_eq!(failing, 14, "{said}");
+    assert!(said.contains("fails: (DD1) Phi_71 < 0 (eigenvalues -1.706e5..2.818e0)"), "{said}");
+    assert!(said.contains("for the polytope friction model, 13 of 27 inequalities hold"), "{said}");
+    // The shipped polytope certificate (the command below, with --out
+    // scenarios/cert_realistic_io_dd_2ms_polytope.json) holds from its matrices.
+    let poly = root().join("scenarios/cert_realistic_io_dd_2ms_polytope.json");
+    let o = run("ctrl-proc", &["check", "--cert", poly.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+
+    let d = scratch("ctrl_polytope");
+    let out = d.join("cert_polytope.json");
+    let o = run(
+        "ctrl-proc",
+        &[
+            "synth",
+            "--preset",
+            "realistic",
+            "--method",
+            "delay-dependent",
+            "--h",
+            "0.002",
+            "--fast",
+            "--boost",
+            "3",
+            "--saturation",
+            "sector",
+            "--lambda",
+            "0.1",
+            "--friction",
+            "polytope",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = run("ctrl-proc", &["check", "--cert", out.to_str().unwrap()]);
+    let said = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{said}{}", stderr(&o));
+    assert!(said.contains("each friction over its own speed (8 vertices"), "{said}");
+    let text = std::fs::read_to_string(&out).unwrap();
+    let v = v_of(&text);
+    assert_eq!(v["friction"], "polytope");
+    assert_eq!(v["A1"].as_array().unwrap().len(), 8);
+    let blocks = v["lmis"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|l| l["name"].as_str().unwrap().starts_with("(DD1) Phi_"))
+        .count();
+    assert_eq!(blocks, 16, "every plant vertex with every gain rule");
+    let loaded = eps_design::cert::Certificate::load(&out).unwrap();
+    assert!(loaded
+        .recheck_for(eps_design::fuzzy::Friction::Polytope)
+        .unwrap()
+        .iter()
+        .all(|l| l.satisfied));
+    // The same file stated as of the chain: its matrices are not the chain's.
+    let mut chain = v.clone();
+    chain.as_object_mut().unwrap().remove("friction");
+    let f = d.join("as_chain.json");
+    std::fs::write(&f, serde_json::to_string(&chain).unwrap()).unwrap();
+    let o = run("ctrl-proc", &["check", "--cert", f.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("field 'A1'"), "{}", stderr(&o));
+}

@@ -10,6 +10,7 @@ use ctrl_proc::sim::metrics::metrics;
 use ctrl_proc::sim::paper::{run_all, PaperSim};
 use ctrl_proc::sim::{run, LoopConfig};
 use eps_design::cert::Certificate;
+use eps_design::fuzzy::Friction;
 use eps_design::lmi::delay_dependent::{DelayDependent, Rcc, Saturation};
 use eps_design::lmi::design::{Design, DesignPlacement};
 use nalgebra::DMatrix;
@@ -86,6 +87,11 @@ struct SynthArgs {
     /// delay-independent (Theorem 2) or delay-dependent (every delay in [0, --h]).
     #[arg(long, default_value = "delay-independent")]
     method: String,
+    /// The plant certified: chain (section 3.1: column, motor and rack tied to omega_c, two
+    /// rules) or polytope (each Coulomb friction over its own speed, as plant-proc
+    /// integrates it: 8 vertices, every one with each gain rule; io placement only).
+    #[arg(long, default_value = "chain")]
+    friction: String,
     /// Delay-rate bound epsilon, 0 <= eps < 1 (overrides the parameter).
     #[arg(long, conflicts_with = "fast")]
     eps: Option<f64>,
@@ -136,6 +142,11 @@ struct CheckArgs {
     /// which it stops being calm (docs/results.md, "Delay-dependent frontier"; about 20 s).
     #[arg(long)]
     losses: bool,
+    /// Also re-check the recorded matrices for another model of the frictions: chain
+    /// (section 3.1's, two rules on omega_c) or polytope (each friction over its own speed,
+    /// the plant as integrated); lists the inequalities that fail there (exit 3 if any).
+    #[arg(long)]
+    friction: Option<String>,
 }
 
 /// The law under test: a certificate of a PDC design, or a gains file.
@@ -344,6 +355,10 @@ fn synth(a: SynthArgs) -> Result<(), RigError> {
         return Err(RigError::usage("--kb must be a finite number"));
     }
     let placement: DesignPlacement = flag_value("placement", &a.placement)?;
+    let friction: Friction = flag_value("friction", &a.friction)?;
+    if friction == Friction::Polytope && placement != DesignPlacement::Io {
+        return Err(RigError::usage("--friction polytope needs --placement io"));
+    }
     let imax = (!a.no_current_limit).then_some(a.imax);
     let cert = match a.method.as_str() {
         "delay-independent" => {
@@ -358,10 +373,10 @@ fn synth(a: SynthArgs) -> Result<(), RigError> {
                     "--h, --fast, --boost, --lambda, --saturation and --rcc need --method delay-dependent",
                 ));
             }
-            let design = Design::new(&p, placement, imax, a.kb);
+            let design = Design::with_friction(&p, placement, imax, a.kb, friction);
             synthesize(&design).certificate(&a.params.preset, &p, &design)
         }
-        "delay-dependent" => synth_delay_dependent(&a, &p, placement, imax)?,
+        "delay-dependent" => synth_delay_dependent(&a, &p, placement, imax, friction)?,
         m => {
             return Err(RigError::usage(format!(
                 "--method: expected delay-independent or delay-dependent, got '{m}'"
@@ -439,6 +454,7 @@ fn synth_delay_dependent(
     p: &Params,
     placement: DesignPlacement,
     imax: Option<f64>,
+    friction: Friction,
 ) -> Result<Certificate, RigError> {
     let h = a.h.ok_or_else(|| RigError::usage("--method delay-dependent needs --h SECONDS"))?;
     if !(h.is_finite() && h > 0.0 && h <= 1.0) {
@@ -455,7 +471,7 @@ fn synth_delay_dependent(
         None => LAMBDAS.to_vec(),
     };
     let kb = ctrl_proc::law::Boost::gain_for_ratio(p, boost);
-    let base = Design::new(p, placement, imax, kb);
+    let base = Design::with_friction(p, placement, imax, kb, friction);
     let eps = (!a.fast).then_some(p.eps);
     let saturation: Saturation =
         flag_value("saturation", a.saturation.as_deref().unwrap_or("excluded"))?;
@@ -510,15 +526,25 @@ fn delay_dependent_margins(c: &Certificate, p: &plant_proc::Params, h: f64, loss
 fn check(a: CheckArgs) -> Result<(), RigError> {
     let c = Certificate::load(&a.cert)?;
     let p = c.parameters(&a.cert.display().to_string())?;
+    if let Some(f) = &a.friction {
+        let f: Friction = flag_value("friction", f)?;
+        return check_for_plant(&a.cert, &c, f);
+    }
     if let Some(h) = c.max_delay() {
         // Loading re-checked every inequality from the matrices; Theorem 1 (delay-independent)
         // is not what this certificate claims.
         let rate = c.eps.map_or("any rate".to_string(), |e| format!("rate <= {e}"));
+        let model = match c.friction {
+            Friction::Chain => "the two-rule T-S model (frictions on omega_c, docs/controller.md)",
+            Friction::Polytope => {
+                "the plant with each friction over its own speed (8 vertices, docs/controller.md)"
+            }
+        };
         println!(
-            "{}: inequalities hold: the hands-off loop (T_d = 0) of the two-rule T-S model \
-             (frictions on omega_c, docs/controller.md) is locally stable for every loop delay \
-             (path delays plus the hold) in [0, {:.3} ms] ({rate}); the law's boost: ratio \
-             {:.3} (assist torque at the pinion per N·m of T_sen), gain k_b = {:.3} A per N·m",
+            "{}: inequalities hold: the hands-off loop (T_d = 0) of {model} is locally stable \
+             for every loop delay (path delays plus the hold) in [0, {:.3} ms] ({rate}); the \
+             law's boost: ratio {:.3} (assist torque at the pinion per N·m of T_sen), gain k_b = \
+             {:.3} A per N·m",
             a.cert.display(),
             h * 1e3,
             c.kb * p.G_g * p.K_a,
@@ -548,6 +574,41 @@ fn check(a: CheckArgs) -> Result<(), RigError> {
         Ok(())
     } else {
         Err(RigError::infeasible("Theorem 1 analysis fails for the certificate's gains"))
+    }
+}
+
+/// `check --friction F`: the certificate's recorded matrices against the plant `f` poses.
+fn check_for_plant(file: &Path, c: &Certificate, f: Friction) -> Result<(), RigError> {
+    let checks = c.recheck_for(f)?;
+    let failed: Vec<_> = checks.iter().filter(|l| !l.satisfied).collect();
+    let mut out = std::io::stdout().lock();
+    let say = |out: &mut std::io::StdoutLock, s: String| {
+        writeln!(out, "{s}").map_err(|e| RigError::run(format!("stdout: {e}")))
+    };
+    for l in &failed {
+        say(
+            &mut out,
+            format!("  fails: {} (eigenvalues {:.3e}..{:.3e})", l.name, l.min_eig, l.max_eig),
+        )?;
+    }
+    say(
+        &mut out,
+        format!(
+            "{}: for the {} friction model, {} of {} inequalities hold",
+            file.display(),
+            if f == Friction::Polytope { "polytope" } else { "chain" },
+            checks.len() - failed.len(),
+            checks.len()
+        ),
+    )?;
+    if failed.is_empty() {
+        Ok(())
+    } else {
+        Err(RigError::infeasible(format!(
+            "{}: {} inequalities fail for that plant",
+            file.display(),
+            failed.len()
+        )))
     }
 }
 

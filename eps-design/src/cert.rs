@@ -3,7 +3,7 @@
 //! the design from its parameters and re-checks the inequalities, so a tampered or stale file
 //! is refused rather than run.
 
-use crate::fuzzy::Membership;
+use crate::fuzzy::{Friction, Membership};
 use crate::lmi::check::{check, check_all, LmiCheck};
 use crate::lmi::delay_dependent::{DdDecision, DelayDependent, Rcc, Saturation};
 use crate::lmi::design::{Decision, Design, DesignPlacement, ENVELOPE};
@@ -97,6 +97,11 @@ pub struct Certificate {
     /// Delay-dependent: the law's boost gain k_b.
     pub kb: f64,
     pub membership: Membership,
+    /// The plant the design certifies: section 3.1's chain (absent from the file: older
+    /// certificates, and the chain's, read as before), or each friction on its own speed, the
+    /// plant as integrated.
+    #[serde(default, skip_serializing_if = "Friction::is_chain")]
+    pub friction: Friction,
     /// Objective: worst-case |(F_j - F_ref) x| over the design ellipsoid (A).
     pub objective_a: f64,
     /// Envelope half-axes in deformation coordinates (docs/controller.md).
@@ -218,16 +223,17 @@ impl Certificate {
             imax: design.imax,
             kb: design.kb,
             membership: Membership::Sector,
+            friction: design.friction,
             objective_a: obj,
             envelope: ENVELOPE.to_vec(),
             scaling: design.scale.iter().copied().collect(),
             input_scale: design.s_u,
             A1: design.a.iter().map(rows).collect(),
-            A2: vec![rows(&design.a_d), rows(&design.a_d)],
+            A2: vec![rows(&design.a_d); design.a.len()],
             B1: drows(&DMatrix::from_column_slice(8, 1, design.b1.as_slice())),
             C: drows(&design.c),
             A1_scaled: design.a_s.iter().map(drows).collect(),
-            A2_scaled: vec![drows(&design.a_d_s), drows(&design.a_d_s)],
+            A2_scaled: vec![drows(&design.a_d_s); design.a.len()],
             B1_scaled: drows(&design.b_s),
             X: drows(&decision.x),
             Q: drows(&decision.q),
@@ -267,6 +273,16 @@ impl Certificate {
                 .then(|| SectorPart { W: d.w, Z: d.z.iter().map(drows).collect() }),
         });
         c
+    }
+
+    /// Every inequality of the certificate's method recomputed from its recorded decision
+    /// matrices for the plant `friction` describes (the same parameters, placement and law):
+    /// whether what was proved for one model of the frictions holds for another.
+    pub fn recheck_for(&self, friction: Friction) -> Result<Vec<LmiCheck>, RigError> {
+        let origin = "the certificate";
+        let p = self.parameters(origin)?;
+        let design = Design::with_friction(&p, self.placement, self.imax, self.kb, friction);
+        Ok(self.recheck(&design, origin)?.0)
     }
 
     /// The gain of the law's boost on T_sen (A per N·m): k_b for a delay-dependent
@@ -333,7 +349,12 @@ impl Certificate {
             )));
         }
         let p = c.parameters(&origin)?;
-        let design = Design::new(&p, c.placement, c.imax, c.kb);
+        if c.friction == Friction::Polytope && c.placement != DesignPlacement::Io {
+            return Err(RigError::usage(format!(
+                "{origin}: field 'friction': the friction polytope is posed in the io placement only"
+            )));
+        }
+        let design = Design::with_friction(&p, c.placement, c.imax, c.kb, c.friction);
         c.stated_fields_match(&design, &origin)?;
         let (recomputed, x, y) = c.recheck(&design, &origin)?;
         if let Some(bad) = recomputed.iter().find(|l| !l.satisfied) {
@@ -465,12 +486,16 @@ impl Certificate {
             (
                 "A2",
                 self.A2.iter().collect(),
-                vec![DMatrix::from_column_slice(8, 8, design.a_d.as_slice()); 2],
+                vec![DMatrix::from_column_slice(8, 8, design.a_d.as_slice()); design.a.len()],
             ),
             ("B1", vec![&self.B1], vec![b1]),
             ("C", vec![&self.C], vec![design.c.clone()]),
             ("A1_scaled", self.A1_scaled.iter().collect(), design.a_s.to_vec()),
-            ("A2_scaled", self.A2_scaled.iter().collect(), vec![design.a_d_s.clone(); 2]),
+            (
+                "A2_scaled",
+                self.A2_scaled.iter().collect(),
+                vec![design.a_d_s.clone(); design.a.len()],
+            ),
             ("B1_scaled", vec![&self.B1_scaled], vec![design.b_s.clone()]),
         ];
         for (field, got, want) in mats {

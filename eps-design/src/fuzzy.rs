@@ -14,6 +14,49 @@ use plant_model::model::linear::{linear_model, FrictionGains};
 use plant_model::model::Linearization;
 use plant_model::Params;
 
+/// Which plant a design certifies: how its three Coulomb frictions are posed.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Friction {
+    /// Section 3.1's surrogate: column, motor and rack move together (omega_m = G_g omega_c,
+    /// v_r = r_p omega_c), so that one premise omega_c carries all three frictions; the two
+    /// rules at the premise range's ends. The plant plant-proc integrates is not so tied.
+    #[default]
+    Chain,
+    /// The plant as it is integrated: each friction over its own speed. Its equivalent
+    /// damping g_k = d_k s(w_k)/w_k = d_k / sqrt(w_k² + w_s,k²) lies in (0, d_k / w_s,k] at
+    /// every speed, so the plant's matrix is, at every state, a convex combination of the 8
+    /// vertices with each g_k at 0 or at its bound ([`polytope_gains`]); no speed range is
+    /// assumed.
+    Polytope,
+}
+
+impl Friction {
+    pub fn is_chain(&self) -> bool {
+        *self == Self::Chain
+    }
+}
+
+impl std::str::FromStr for Friction {
+    type Err = rig_vocab::SpecError;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "chain" => Ok(Self::Chain),
+            "polytope" => Ok(Self::Polytope),
+            _ => Err(rig_vocab::SpecError::new("friction", s, "expected chain or polytope")),
+        }
+    }
+}
+
+/// The 8 vertices of the friction polytope ([`Friction::Polytope`]): column, motor and rack
+/// damping each at 0 or at its bound d / w_s, the column's bit the lowest.
+pub fn polytope_gains(p: &Params) -> Vec<FrictionGains> {
+    let bound = [p.d_cc / p.w_s_c, p.d_cm / p.w_s_m, p.d_cr / p.v_s_r];
+    let at = |v: usize, k: usize| if v >> k & 1 == 1 { bound[k] } else { 0.0 };
+    (0..8).map(|v| FrictionGains { g_c: at(v, 0), g_m: at(v, 1), g_r: at(v, 2) }).collect()
+}
+
 /// How the memberships h_1, h_2 are computed from z.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]

@@ -28,22 +28,27 @@ pub struct CertBound {
 }
 
 /// The delay-dependent certificate a controller command names with `--cert FILE`, if any: a
-/// delay-independent one bounds no delay and gives none. A file that does not read as a
-/// certificate is refused (exit 2), naming it, before anything starts.
+/// delay-independent one bounds no delay and gives none. The file is the controller's to
+/// judge (another binary's `--cert` may be something else): one that does not read as a
+/// certificate with a positive `delay_dependent.h_s` gives no bound, and the controller says
+/// what is wrong with it; only a stated h that is not a positive number is refused (exit 2).
 pub fn bound_of(command: &[String]) -> Result<Option<CertBound>, RigError> {
     let named = command.iter().enumerate().find_map(|(i, a)| match a.strip_prefix("--cert=") {
         Some(f) => Some(f.to_string()),
         None => (a == "--cert").then(|| command.get(i + 1).cloned()).flatten(),
     });
     let Some(file) = named else { return Ok(None) };
-    let bad = |why: String| RigError::usage(format!("controller.command --cert {file}: {why}"));
-    let text = std::fs::read_to_string(&file).map_err(|e| bad(e.to_string()))?;
-    let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| bad(e.to_string()))?;
+    let read = std::fs::read_to_string(&file).ok();
+    let Some(v) = read.and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok()) else {
+        return Ok(None);
+    };
     let h = v.get("delay_dependent").and_then(|d| d.get("h_s"));
     match h.map(|h| h.as_f64().filter(|h| h.is_finite() && *h > 0.0)) {
         None => Ok(None),
         Some(Some(h_s)) => Ok(Some(CertBound { file, h_s })),
-        Some(None) => Err(bad("delay_dependent.h_s is not a positive number".into())),
+        Some(None) => Err(RigError::usage(format!(
+            "controller.command --cert {file}: delay_dependent.h_s is not a positive number"
+        ))),
     }
 }
 
@@ -241,8 +246,12 @@ mod tests {
         assert!(bound_of(&cmd(&["ctrl-proc", &eq])).unwrap().is_some());
         assert_eq!(bound_of(&cmd(&["ctrl-proc", "--cert", di.to_str().unwrap()])).unwrap(), None);
         assert_eq!(bound_of(&cmd(&["ctrl-proc", "run"])).unwrap(), None);
-        let e = bound_of(&cmd(&["x", "--cert", "/nonexistent.json"])).unwrap_err();
-        assert!(e.msg.starts_with("controller.command --cert /nonexistent.json: "), "{}", e.msg);
+        // The controller judges a file it cannot use; the monitor takes no bound from it.
+        assert_eq!(bound_of(&cmd(&["x", "--cert", "/nonexistent.json"])).unwrap(), None);
+        let bad = d.join("bad.json");
+        std::fs::write(&bad, r#"{"delay_dependent": {"h_s": -1}}"#).unwrap();
+        let e = bound_of(&cmd(&["x", "--cert", bad.to_str().unwrap()])).unwrap_err();
+        assert!(e.msg.contains("delay_dependent.h_s is not a positive number"), "{}", e.msg);
         let _ = std::fs::remove_dir_all(&d);
     }
 }

@@ -173,7 +173,7 @@ mod tests {
         let mut base =
             Design::new(&Params::preset(Preset::Realistic), DesignPlacement::Paper, None, 0.0);
         let zero = DMatrix::zeros(1, 1);
-        base.a_s = [zero.clone(), zero.clone()];
+        base.a_s = vec![zero.clone(), zero.clone()];
         base.a_d_s = DMatrix::from_element(1, 1, -k);
         base.b_s = zero.clone();
         base.f_ref_s = zero;

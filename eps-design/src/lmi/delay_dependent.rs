@@ -278,13 +278,16 @@ impl DelayDependent {
     /// system the base design holds (the EPS, or a test system whose delay margin is known).
     pub fn stability_inequalities(&self, d: &DdDecision) -> Vec<Inequality> {
         let mut out = Vec::new();
-        let pairs: &[(usize, usize)] = match self.base.placement {
-            // A_ij is affine in (i, j) and the premises differ (delayed or not): every pair.
-            DesignPlacement::Io => &[(0, 0), (0, 1), (1, 0), (1, 1)],
+        let pairs: Vec<(usize, usize)> = match self.base.placement {
+            // A_ij is affine in (i, j) and the premises differ (delayed or not): every pair,
+            // of each plant rule (or friction vertex) with each gain rule.
+            DesignPlacement::Io => {
+                (0..self.base.a_s.len()).flat_map(|i| (0..2).map(move |j| (i, j))).collect()
+            }
             // A common premise: the PDC relaxation, each rule and the pair's sum.
-            DesignPlacement::Paper => &[(0, 0), (1, 1)],
+            DesignPlacement::Paper => vec![(0, 0), (1, 1)],
         };
-        for &(i, j) in pairs {
+        for (i, j) in pairs {
             out.push(Inequality {
                 name: format!("(DD1) Phi_{}{} < 0", i + 1, j + 1),
                 sense: Sense::NegativeDefinite,

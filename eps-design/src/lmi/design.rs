@@ -4,10 +4,11 @@
 //! The same function [`Design::inequalities`] poses the SDP and, evaluated at a returned or
 //! loaded certificate, recomputes each inequality's extreme eigenvalue.
 
-use crate::fuzzy::FuzzyModel;
+use crate::fuzzy::{polytope_gains, Friction, FuzzyModel};
 use nalgebra::{DMatrix, DVector};
 use plant_model::model::eps::{OMEGA_C, OMEGA_M, THETA_C, THETA_M, V_R, X_R};
 use plant_model::model::linear::Mat8;
+use plant_model::model::linear::{linear_model, FrictionGains};
 use plant_model::model::N_STATES;
 use plant_model::Params;
 use serde::{Deserialize, Serialize};
@@ -115,13 +116,16 @@ pub struct Design {
     pub scale: DVector<f64>,
     /// Input scale s_u (A).
     pub s_u: f64,
-    /// Physical matrices: non-delayed A of each rule, delayed A_d, B_1, C.
-    pub a: [Mat8; 2],
+    /// The plant it certifies (section 3.1's chain, or each friction on its own speed).
+    pub friction: Friction,
+    /// Physical matrices: non-delayed A of each plant rule (the two rules of the chain, or
+    /// the 8 vertices of the friction polytope), delayed A_d, B_1, C.
+    pub a: Vec<Mat8>,
     pub a_d: Mat8,
     pub b1: DVector<f64>,
     pub c: DMatrix<f64>,
     /// Scaled versions.
-    pub a_s: [DMatrix<f64>; 2],
+    pub a_s: Vec<DMatrix<f64>>,
     pub a_d_s: DMatrix<f64>,
     pub b_s: DMatrix<f64>,
     pub f_ref_s: DMatrix<f64>,
@@ -154,12 +158,35 @@ pub fn envelope_vertices(p: &Params) -> Vec<DVector<f64>> {
 }
 
 impl Design {
+    /// The design of section 3.1's chain model ([`Friction::Chain`]).
     pub fn new(p: &Params, placement: DesignPlacement, imax: Option<f64>, kb: f64) -> Self {
+        Self::with_friction(p, placement, imax, kb, Friction::Chain)
+    }
+
+    /// The design for the plant `friction` describes. The friction polytope is posed in the
+    /// io placement (every plant vertex with every gain rule); the paper's placement keeps
+    /// the chain, whose common premise its PDC relaxation needs.
+    pub fn with_friction(
+        p: &Params,
+        placement: DesignPlacement,
+        imax: Option<f64>,
+        kb: f64,
+        friction: Friction,
+    ) -> Self {
         let fm = FuzzyModel::new(p);
-        let (a, a_d) = match placement {
-            DesignPlacement::Paper => ([fm.rules[0].a1, fm.rules[1].a1], fm.rules[0].a2),
-            DesignPlacement::Io => {
-                ([fm.rules[0].a1 + fm.rules[0].a2, fm.rules[1].a1 + fm.rules[1].a2], Mat8::zeros())
+        let friction = if placement == DesignPlacement::Io { friction } else { Friction::Chain };
+        let (a, a_d) = match (placement, friction) {
+            (DesignPlacement::Paper, _) => (vec![fm.rules[0].a1, fm.rules[1].a1], fm.rules[0].a2),
+            (DesignPlacement::Io, Friction::Chain) => (
+                vec![fm.rules[0].a1 + fm.rules[0].a2, fm.rules[1].a1 + fm.rules[1].a2],
+                Mat8::zeros(),
+            ),
+            (DesignPlacement::Io, Friction::Polytope) => {
+                let vertex = |g: &FrictionGains| {
+                    let l = linear_model(p, *g);
+                    l.a1 + l.a2
+                };
+                (polytope_gains(p).iter().map(vertex).collect(), Mat8::zeros())
             }
         };
         let b1 = DVector::from_column_slice(fm.rules[0].b1.as_slice());
@@ -186,7 +213,8 @@ impl Design {
             eps: p.eps,
             imax,
             kb,
-            a_s: [sc(&a[0]), sc(&a[1])],
+            a_s: a.iter().map(sc).collect(),
+            friction,
             a_d_s: sc(&a_d),
             scale,
             s_u,
@@ -248,10 +276,15 @@ impl Design {
                 });
             }
             DesignPlacement::Io => {
-                for (i, j) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
+                let plant = match self.friction {
+                    Friction::Chain => "rule",
+                    Friction::Polytope => "vertex",
+                };
+                let pairs = (0..self.a_s.len()).flat_map(|i| (0..2).map(move |j| (i, j)));
+                for (i, j) in pairs {
                     out.push(Inequality {
                         name: format!(
-                            "N_{}{} plant rule {}, gain rule {}",
+                            "N_{}{} plant {plant} {}, gain rule {}",
                             i + 1,
                             j + 1,
                             i + 1,
