@@ -16,7 +16,7 @@ use crate::signals::{DisturbanceSwitch, DriverTorque};
 use crate::{offline, Params};
 use clap::Args;
 use plant_model::system::{Eps, PlantSystem};
-use rig_vocab::{defaults, DelayEvent, DelayProfile, Fault, Mode, Placement, RigError};
+use rig_vocab::{defaults, DelayEvent, DelayProfile, Fault, Limits, Mode, Placement, RigError};
 use serde::{Deserialize, Serialize};
 use shm_schema::os::Timer;
 
@@ -94,9 +94,10 @@ pub struct LoopPolicy {
     /// Fallback: hold, zero or ramp:AMPS_PER_S.
     #[arg(long, default_value = defaults::FALLBACK)]
     pub fallback: Fallback,
-    /// Plant-side current limit (A): larger commands are clamped and counted.
-    #[arg(long, default_value_t = defaults::CURRENT_LIMIT_A, allow_negative_numbers = true)]
-    pub limit: f64,
+    /// Plant-side limit of the inputs (the EPS's current, A): one bound for every input, or
+    /// one per input in the plant's order (10,2); larger commands are clamped and counted.
+    #[arg(long, default_value_t = Limits::one(defaults::CURRENT_LIMIT_A), allow_negative_numbers = true)]
+    pub limit: Limits,
     /// Fraction of the period to watch for the answer in real time.
     #[arg(long, default_value_t = defaults::ANSWER_WINDOW)]
     pub answer_window: f64,
@@ -120,7 +121,7 @@ impl Default for LoopPolicy {
             overrun: OverrunPolicy::Skip,
             watchdog: defaults::WATCHDOG_PERIODS,
             fallback: defaults::FALLBACK.parse().unwrap_or(Fallback::Zero),
-            limit: defaults::CURRENT_LIMIT_A,
+            limit: Limits::one(defaults::CURRENT_LIMIT_A),
             answer_window: defaults::ANSWER_WINDOW,
             connect_timeout: 10.0,
             cpu: None,
@@ -142,9 +143,7 @@ impl LoopPolicy {
         if self.watchdog == 0 {
             return Err(("watchdog", "must be at least 1 period".into()));
         }
-        if !(self.limit.is_finite() && self.limit > 0.0) {
-            return Err(("limit", format!("must be positive, got {}", self.limit)));
-        }
+        self.limit.check().map_err(|why| ("limit", why))?;
         if !(self.answer_window > 0.0 && self.answer_window < 1.0) {
             return Err((
                 "answer_window",
@@ -335,7 +334,8 @@ impl RunConfig {
                 (Box::new(fmu), DelayProfile::Constant(0.0), periods)
             }
         };
-        let (injector, process) = self.process(plant_delay, periods, plant.outputs().len())?;
+        let sizes = (plant.outputs().len(), plant.inputs().len());
+        let (injector, process) = self.process(plant_delay, periods, sizes)?;
         Ok(Built { plant, inj: injector, process })
     }
 
@@ -348,7 +348,7 @@ impl RunConfig {
         let periods = self.fmu_periods()?;
         let (inputs, outputs) = plant_fmu::check(file, &self.fmu.mapping())
             .map_err(|e| RigError::usage(e.to_string()))?;
-        self.process(DelayProfile::Constant(0.0), periods, outputs.len())?;
+        self.process(DelayProfile::Constant(0.0), periods, (outputs.len(), inputs.len()))?;
         crate::process::signals_from(&outputs, &inputs)
             .map_err(|e| RigError::usage(format!("{}: {}", file.display(), e.0)))
     }
@@ -398,7 +398,7 @@ impl RunConfig {
         &self,
         plant_delay: DelayProfile,
         periods: u64,
-        n_outputs: usize,
+        (n_outputs, n_u): (usize, usize),
     ) -> Result<(Injector, ProcessConfig), RigError> {
         let inj = &self.inject;
         let max_delay = inj.max_delay;
@@ -433,7 +433,10 @@ impl RunConfig {
             overrun: pol.overrun,
             watchdog_periods: pol.watchdog,
             fallback: pol.fallback,
-            limit: pol.limit,
+            limit: pol
+                .limit
+                .per_input(n_u)
+                .map_err(|why| RigError::usage(format!("--limit {}: {why}", pol.limit)))?,
             answer_window: pol.answer_window,
             controller_pid: self.controller_pid,
             monitor_pid: self.monitor_pid,
@@ -562,6 +565,10 @@ mod tests {
         assert!(e.contains("--fault") && e.contains("unknown kind 'wobble'"), "{e}");
         let e = flags(&["--limit", "-3"]).unwrap().build().err().unwrap().msg;
         assert!(e.contains("--limit must be positive"), "{e}");
+        // The EPS has one input: one bound, or a list of one.
+        let e = flags(&["--limit", "80,10"]).unwrap().build().err().unwrap().msg;
+        assert!(e.contains("--limit 80,10: gives 2 bounds; the plant has 1 input"), "{e}");
+        assert!(flags(&["--limit", "60"]).unwrap().build().is_ok());
         let e = flags(&["--answer-window", "1.5"]).unwrap().build().err().unwrap().msg;
         assert!(e.contains("--answer-window must lie in (0, 1)"), "{e}");
         let mut j: serde_json::Value =

@@ -20,4 +20,4 @@ pub use error::{ErrorKind, RigError, SpecError};
 pub use fault::{Channel, Fault, FaultKind};
 pub use mode::Mode;
 pub use placement::{DelayEvent, Placement};
-pub use state::{Inputs, MAX_INPUTS, MAX_OUTPUTS, N_STATES, STATE_NAMES, STATE_UNITS};
+pub use state::{Inputs, Limits, MAX_INPUTS, MAX_OUTPUTS, N_STATES, STATE_NAMES, STATE_UNITS};

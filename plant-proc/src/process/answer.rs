@@ -27,7 +27,7 @@ pub fn decide(
     n: usize,
     k: u64,
     last_answered: Option<u64>,
-    (watchdog_periods, limit): (u64, f64),
+    (watchdog_periods, limit): (u64, &Inputs),
 ) -> Decision {
     if answers_seq.saturating_add(watchdog_periods) <= k {
         return Decision::Late;
@@ -41,9 +41,9 @@ pub fn decide(
     }
     let mut out = Inputs::default();
     let mut clamped = false;
-    for (o, v) in out.iter_mut().zip(&u[..n]) {
-        clamped |= v.abs() > limit;
-        *o = v.clamp(-limit, limit);
+    for ((o, v), l) in out.iter_mut().zip(&u[..n]).zip(limit) {
+        clamped |= v.abs() > *l;
+        *o = v.clamp(-l, *l);
     }
     Decision::Apply { u: out, clamped }
 }
@@ -82,7 +82,7 @@ impl Stamps {
 mod tests {
     use super::*;
 
-    const RULES: (u64, f64) = (3, 80.0);
+    const RULES: (u64, &Inputs) = (3, &[80.0; rig_vocab::MAX_INPUTS]);
 
     /// A one-input command (the EPS's), or its decision.
     fn one(answers: u64, i_m: f64, k: u64, last: Option<u64>) -> Decision {
@@ -101,6 +101,12 @@ mod tests {
         // Each input of a plant with more than one is clamped; what is beyond them is 0.
         let d = decide(5, &[1.0, -100.0, f64::NAN, 7.0], 2, 5, None, RULES);
         assert_eq!(d, Decision::Apply { u: [1.0, -80.0, 0.0, 0.0], clamped: true });
+        // Each against its own bound.
+        let each = (3, &[10.0, 2.0, 0.0, 0.0]);
+        let d = decide(5, &[-12.0, 1.5, 0.0, 0.0], 2, 5, None, each);
+        assert_eq!(d, Decision::Apply { u: [-10.0, 1.5, 0.0, 0.0], clamped: true });
+        let d = decide(5, &[9.0, 2.5, 0.0, 0.0], 2, 5, None, each);
+        assert_eq!(d, Decision::Apply { u: [9.0, 2.0, 0.0, 0.0], clamped: true });
     }
 
     #[test]

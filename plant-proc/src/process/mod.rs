@@ -59,8 +59,8 @@ pub struct ProcessConfig {
     /// Periods without a fresh command before the fallback engages.
     pub watchdog_periods: u64,
     pub fallback: Fallback,
-    /// Commands beyond ±limit are clamped and counted (A).
-    pub limit: f64,
+    /// Commands beyond ±limit are clamped and counted, input by input (the EPS's: A).
+    pub limit: rig_vocab::Inputs,
     /// Fraction of the period the plant watches for the answer in real time.
     pub answer_window: f64,
     /// The controller's process (None: the first to join, docs/protocol.md "Handshake").
@@ -405,7 +405,7 @@ impl PlantLoop<'_> {
             self.stats.lost += 1;
             return;
         };
-        let rules = (self.cfg.watchdog_periods, self.cfg.limit);
+        let rules = (self.cfg.watchdog_periods, &self.cfg.limit);
         match answer::decide(c.answers_seq, &u, self.n_u, k, self.last_answered, rules) {
             Decision::Late => self.stats.late += 1,
             Decision::Rejected => self.stats.rejected += 1,
