@@ -312,6 +312,14 @@ fn main() {
         std::fs::write(dir.join("bridge.json"), text.unwrap()).unwrap();
         return;
     }
+    if std::env::args().any(|a| a == "layout") {
+        // `cargo bench --bench rig -- layout`: the demo's real-time run, auto against none.
+        let rounds = layout_rounds(&bin, &dir);
+        print_layout(&rounds);
+        let text = serde_json::to_string_pretty(&serde_json::json!({ "layout": rounds }));
+        std::fs::write(dir.join("layout.json"), text.unwrap()).unwrap();
+        return;
+    }
     if std::env::args().any(|a| a == "fmu") {
         // `cargo bench --bench rig -- fmu`: the EPS as an FMU against the native plant.
         let rounds = fmu_rounds(&bin, &dir);
@@ -504,6 +512,61 @@ fn main() {
 }
 
 /// The bridge's round trip over a veth pair between two network namespaces against a bare
+/// The demo's real-time scenario (scenarios/paper_2Hz_realtime.toml, 8 s at 1 kHz) with
+/// `layout = "auto"` (its default) and `"none"` (everything unpinned, the default before),
+/// interleaved, 5 rounds.
+fn layout_rounds(bin: &Path, dir: &Path) -> Vec<serde_json::Value> {
+    let sc = root().join("scenarios/paper_2Hz_realtime.toml");
+    let mut rounds = Vec::new();
+    for i in 0..5 {
+        let mut round = serde_json::Map::new();
+        for layout in ["auto", "none"] {
+            let out = dir.join(format!("layout-{layout}-{i}"));
+            let set = format!("layout=\"{layout}\"");
+            let (s, _) = monitor_run_with(bin, &sc, &out, &["--set", &set]);
+            round.insert(
+                layout.into(),
+                serde_json::json!({
+                    "overruns": s["overruns"],
+                    "watchdog_events": s["watchdog_events"],
+                    "period_jitter_p99_ns": s["period_jitter_ns"]["p99"],
+                    "round_trip_p99_9_ns": s["round_trip_ns"]["p99_9"],
+                    "why": s["layout"]["why"],
+                }),
+            );
+        }
+        eprintln!("layout bench: round {i} done");
+        rounds.push(serde_json::Value::Object(round));
+    }
+    rounds
+}
+
+fn print_layout(rounds: &[serde_json::Value]) {
+    let n = |r: &serde_json::Value, k: &str, f: &str| r[k][f].as_f64().unwrap_or(f64::NAN);
+    let mut kept = 0;
+    println!("layout bench: the demo's real-time run, auto against none, {} rounds", rounds.len());
+    for (i, r) in rounds.iter().enumerate() {
+        let (a, z) = (n(r, "auto", "overruns"), n(r, "none", "overruns"));
+        // "At most a tenth of the overruns": with none at 0, auto must be at 0 too.
+        let ok = a <= z / 10.0;
+        kept += usize::from(ok);
+        println!(
+            "  round {i}: overruns auto {a} / none {z} ({}); period jitter p99 {:.1} / {:.1} µs; \
+             watchdog events {} / {}; auto: {}",
+            if ok { "at most a tenth" } else { "MORE than a tenth" },
+            n(r, "auto", "period_jitter_p99_ns") / 1e3,
+            n(r, "none", "period_jitter_p99_ns") / 1e3,
+            n(r, "auto", "watchdog_events"),
+            n(r, "none", "watchdog_events"),
+            r["auto"]["why"][0].as_str().unwrap_or("?")
+        );
+    }
+    println!(
+        "  auto had at most a tenth of none's overruns in {kept} of {} rounds (goal: 4 of 5)",
+        rounds.len()
+    );
+}
+
 /// The scenario `native` (at `rate` Hz) with the exported EPS FMU `fmu` as its plant: the same
 /// realistic plant, driver torque and control period, as the FMU's parameters.
 fn as_fmu(native: &Path, fmu: &Path, rate: f64) -> PathBuf {

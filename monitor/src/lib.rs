@@ -5,6 +5,7 @@ pub mod compare;
 pub mod coverage;
 pub mod hops;
 pub mod latency;
+pub mod layout;
 pub mod live;
 pub mod log;
 pub mod pingpong;

@@ -66,6 +66,11 @@ pub struct Scenario {
     /// --cpu flag). On two cores: the controller alone on one, plant and monitor on the
     /// other (docs/performance.md, "Timing").
     pub monitor_cpu: Option<usize>,
+    /// The timing layout when the scenario sets none of monitor_cpu, timer and
+    /// plant.cpu/fifo/mlock: "auto" (the default: the best the machine allows,
+    /// crate::layout) or "none" (everything unpinned).
+    #[serde(default)]
+    pub layout: crate::layout::Given,
     /// How the plant treats its controller's answers and paces itself (watchdog, fallback,
     /// limit, overrun, answer window, CPU, SCHED_FIFO, mlockall): typed, with plant-proc
     /// run's defaults.
@@ -373,6 +378,29 @@ impl Scenario {
             self.checks.push(Check::parse(t, &shape)?);
         }
         Ok(())
+    }
+
+    /// The scenario sets a timing layout of its own.
+    pub fn explicit_layout(&self) -> bool {
+        let p = &self.plant;
+        self.monitor_cpu.is_some()
+            || self.timer.is_some()
+            || p.cpu.is_some()
+            || p.fifo.is_some()
+            || p.mlock
+    }
+
+    /// The scenario with the layout `c` in its keys (what auto chose, or as it was).
+    pub fn with_layout(&self, c: &crate::layout::Chosen) -> Self {
+        let mut sc = self.clone();
+        if c.layout == "auto" && c.plant_cpu.is_some() {
+            sc.monitor_cpu = c.monitor_cpu;
+            sc.timer = c.timer.as_deref().and_then(|t| t.parse().ok());
+            sc.plant.cpu = c.plant_cpu;
+            sc.plant.fifo = c.plant_fifo;
+            sc.plant.mlock = c.plant_mlock;
+        }
+        sc
     }
 
     /// The controller command with `{bin}` and `{scenario}` expanded.

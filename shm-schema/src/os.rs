@@ -46,6 +46,16 @@ impl CpuSet {
         }
     }
 
+    /// The set of `cpu` alone.
+    pub fn only(cpu: usize) -> Self {
+        // SAFETY: cpu_set_t is plain data; CPU_SET bounds-checks against its size.
+        unsafe {
+            let mut set: libc::cpu_set_t = std::mem::zeroed();
+            libc::CPU_SET(cpu, &mut set);
+            Self(set)
+        }
+    }
+
     /// Gives the calling thread this set: one system call, safe between fork and exec.
     pub fn apply(&self) -> std::io::Result<()> {
         // SAFETY: passes a set we own with its exact size.

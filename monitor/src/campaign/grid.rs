@@ -126,6 +126,8 @@ impl Cell {
             timer: None,
             substep: None,
             monitor_cpu: None,
+            // A campaign keeps its own placement of workers: no auto layout per cell.
+            layout: crate::layout::Given::None,
             plant: Default::default(),
             plant_args: None,
             controller: Controller {

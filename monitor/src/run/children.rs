@@ -16,6 +16,8 @@ pub struct Launch {
     pub logs: Option<PathBuf>,
     /// The CPU set the monitor had before it pinned itself.
     pub cpus: Option<CpuSet>,
+    /// The controller's own, and its successors' (the timing layout's, crate::layout).
+    pub ctrl_cpus: Option<CpuSet>,
     /// A campaign worker's controller that serves cells back to back: EPS_HIL_CELLS=1 in its
     /// environment (ctrl-proc's --cells).
     pub cells: bool,
@@ -46,8 +48,12 @@ impl Launch {
     ) -> Result<Child, RigError> {
         let cells = self.cells && what == "controller";
         let env = Env { cells, shared_core: self.shared_core };
+        let cpus = match what {
+            "controller" | "swap" => self.ctrl_cpus.or(self.cpus),
+            _ => self.cpus,
+        };
         let mut child =
-            spawn(cmd, &self.instance, what, self.log(log).as_deref(), self.cpus, env, input)?;
+            spawn(cmd, &self.instance, what, self.log(log).as_deref(), cpus, env, input)?;
         if let Some(stderr) = child.stderr.take() {
             let (said, plant) = (self.said.clone(), what == "plant");
             let relay = std::thread::Builder::new()

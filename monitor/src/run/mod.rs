@@ -704,14 +704,25 @@ pub fn run_scenario(
     let params = sc.params()?;
     let started_unix_s = unix_now();
     let instance = sc.instance.clone().unwrap_or_else(|| format!("m{}", std::process::id()));
+    let (layout, _lock) = choose_layout(sc);
+    let sc = &sc.with_layout(&layout);
     // Usage errors first: a wrong plant flag leaves no folder behind.
     let bin = bin_dir();
     let Lines { plant, ctrl_cmd, signals, bound } =
         command_lines(sc, &bin, scenario_dir, &instance)?;
     std::fs::create_dir_all(out)
         .map_err(|e| RigError::usage(format!("--out {}: {e}", out.display())))?;
-    let started =
-        Started { params, started_unix_s, instance, bin, plant, ctrl_cmd, signals, bound };
+    let started = Started {
+        params,
+        started_unix_s,
+        instance,
+        bin,
+        plant,
+        ctrl_cmd,
+        signals,
+        bound,
+        layout: layout.clone(),
+    };
     let (mut summary, w) = started.run(sc, scenario_dir, out, opts).inspect_err(|e| {
         // A run that could not start still leaves its verdict in its folder.
         if opts.files {
@@ -721,8 +732,26 @@ pub fn run_scenario(
         }
     })?;
     // 5. write
+    summary.layout = Some(layout);
     write_outputs(sc, out, opts, &mut summary, &w)?;
     Ok(summary)
+}
+
+/// The run's timing layout (crate::layout) and, when it pins, the lock that makes it this
+/// rig's alone for as long as the monitor runs.
+fn choose_layout(sc: &Scenario) -> (crate::layout::Chosen, Option<crate::layout::Lock>) {
+    use crate::layout::{choose, Facts, Lock};
+    let (given, explicit) = (sc.layout, sc.explicit_layout());
+    let mut facts = Facts::probe(&None);
+    facts.lock_held = true;
+    let would_pin = choose(given, explicit, sc.mode, sc.rate_hz, &facts).plant_cpu.is_some();
+    let lock = if would_pin { Lock::take() } else { None };
+    facts.lock_held = lock.is_some() || !would_pin;
+    let chosen = choose(given, explicit, sc.mode, sc.rate_hz, &facts);
+    for w in &chosen.why {
+        tracing::debug!("layout: {w}");
+    }
+    (chosen, lock)
 }
 
 /// What a run has once its usage is checked and its folder made.
@@ -735,6 +764,7 @@ struct Started {
     ctrl_cmd: Vec<String>,
     signals: Signals,
     bound: Option<crate::coverage::CertBound>,
+    layout: crate::layout::Chosen,
 }
 
 impl Started {
@@ -746,8 +776,17 @@ impl Started {
         out: &Path,
         opts: RunOptions,
     ) -> Result<(Summary, Watch), RigError> {
-        let Started { params, started_unix_s, instance, bin, plant, ctrl_cmd, signals, bound } =
-            self;
+        let Started {
+            params,
+            started_unix_s,
+            instance,
+            bin,
+            plant,
+            ctrl_cmd,
+            signals,
+            bound,
+            layout,
+        } = self;
         let (rig, own) = open_rig(&instance)?;
 
         // 1. start
@@ -756,6 +795,7 @@ impl Started {
             instance: instance.clone(),
             logs: (!opts.files).then(|| out.to_path_buf()),
             cpus: sc.monitor_cpu.and_then(|_| CpuSet::current()),
+            ctrl_cpus: layout.controller_cpu.map(CpuSet::only),
             cells: false,
             shared_core: false,
             said: Default::default(),

@@ -89,6 +89,9 @@ pub struct Summary {
     /// controller without one, so that a check on it fails.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub certificate: Option<crate::coverage::CertCoverage>,
+    /// The timing layout the run took and why (crate::layout; `monitor run` only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub layout: Option<crate::layout::Chosen>,
     /// Every live control the plant answered during the run (`monitor set-delay`, `fault`,
     /// `stop`, the monitor's handovers).
     pub live_controls: Vec<super::watch::LiveControl>,
@@ -152,6 +155,7 @@ impl Summary {
             beyond_host: Some(BeyondHost::default()),
             verdict: Some(Verdict::default()),
             certificate: Some(Default::default()),
+            layout: Some(Default::default()),
             ..Default::default()
         };
         serde_json::to_value(s).unwrap_or_default()
@@ -363,6 +367,7 @@ pub fn build(
         dropout_periods: tally.dropout_periods,
         delay_check: check_delays(sc, params, &w.live_delays, ss, eps),
         certificate: w.coverage.take().map(crate::coverage::Coverage::finish),
+        layout: None,
         live_controls: w.live_controls.clone(),
         verdict: eps.then(|| run_verdict(sc, params, ss)),
         swaps: sw.records,

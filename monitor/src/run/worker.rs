@@ -193,6 +193,7 @@ impl Worker {
             instance: self.instance.clone(),
             logs: Some(self.logs.clone()),
             cpus: None,
+            ctrl_cpus: None,
             cells: serves_cells,
             shared_core: self.shared_core,
             said: Default::default(),
