@@ -165,6 +165,17 @@ fn fmu_child_steps_the_dc_motor() {
     assert_eq!(runs, [0.0, 0.0], "largest difference from FMPy per pass");
 }
 
+/// The shipped PID scenario of the DC motor FMU, and its controller command with the venv's
+/// `python` in place of `python3` (for `--set controller.command=...`).
+fn shipped_pid(python: &Path) -> (PathBuf, String) {
+    let shipped = root().join("examples/fmu_plant/dc_motor_pid.toml");
+    let text = std::fs::read_to_string(&shipped).unwrap();
+    let command = text.lines().find_map(|l| l.strip_prefix("command = ")).unwrap();
+    let command =
+        command.replacen("\"python3\"", &format!("{:?}", python.display().to_string()), 1);
+    (shipped, command)
+}
+
 /// The sub-step the Model Exchange test integrates with: 1 ms / 50 µs, 20 per period.
 const ME_SUBSTEP: f64 = 50e-6;
 
@@ -200,11 +211,7 @@ fn a_model_exchange_fmu_is_integrated_by_the_rig_as_by_fmpy() {
     assert!(ok, "{text}");
 
     // The shipped PID scenario with each FMU as its plant, 10 sub-steps (the CS FMU's own).
-    let shipped = root().join("examples/fmu_plant/dc_motor_pid.toml");
-    let text = std::fs::read_to_string(&shipped).unwrap();
-    let command = text.lines().find_map(|l| l.strip_prefix("command = ")).unwrap();
-    let command =
-        command.replacen("\"python3\"", &format!("{:?}", python.display().to_string()), 1);
+    let (shipped, command) = shipped_pid(&python);
     for (plant, out) in [(&fmu, "me"), (&cs, "cs")] {
         let o = Command::new(common::bin("monitor"))
             .args(["run", "--scenario", shipped.to_str().unwrap(), "--out"])
@@ -402,11 +409,7 @@ fn an_fmu_plant_runs_the_rig_with_a_python_pid_and_equals_fmpy() {
     for (v, (_, _, name)) in VERSIONS.iter().enumerate() {
         let d = scratch(&format!("fmu_rig_{v}"));
         let fmu = dc_motor(&d, &python, v);
-        let shipped = root().join("examples/fmu_plant/dc_motor_pid.toml");
-        let text = std::fs::read_to_string(&shipped).unwrap();
-        let command = text.lines().find_map(|l| l.strip_prefix("command = ")).unwrap();
-        let command =
-            command.replacen("\"python3\"", &format!("{:?}", python.display().to_string()), 1);
+        let (shipped, command) = shipped_pid(&python);
         let run = |extra: &[String], out: &str| {
             Command::new(common::bin("monitor"))
                 .args(["run", "--scenario", shipped.to_str().unwrap(), "--out"])
@@ -504,11 +507,7 @@ fn an_fmu_that_fails_a_step_fails_the_run_with_its_reason_and_keeps_the_data() {
     let python = venv_python();
     let d = scratch("fmu_fails");
     let fmu = dc_motor(&d, &python, 0);
-    let shipped = root().join("examples/fmu_plant/dc_motor_pid.toml");
-    let text = std::fs::read_to_string(&shipped).unwrap();
-    let command = text.lines().find_map(|l| l.strip_prefix("command = ")).unwrap();
-    let command =
-        command.replacen("\"python3\"", &format!("{:?}", python.display().to_string()), 1);
+    let (shipped, command) = shipped_pid(&python);
     let out = d.join("run");
     let o = Command::new(common::bin("monitor"))
         .args(["run", "--scenario", shipped.to_str().unwrap(), "--out"])

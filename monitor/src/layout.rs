@@ -54,14 +54,23 @@ pub struct Chosen {
     pub why: Vec<String>,
 }
 
+/// What the scenario says that bears on the layout.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Plan {
+    /// It sets a layout of its own.
+    pub explicit: bool,
+    /// It plans controller swaps (`[swap]` or `swap_to`).
+    pub swaps: bool,
+}
+
 /// SCHED_FIFO priority of the plant in the pinned layout.
 const FIFO: i32 = 80;
 
 /// The layout for a run in `mode` at `rate_hz`: pure, so that every rule is unit-tested.
-pub fn choose(given: Given, explicit: bool, mode: Mode, rate_hz: f64, f: &Facts) -> Chosen {
+pub fn choose(given: Given, plan: Plan, mode: Mode, rate_hz: f64, f: &Facts) -> Chosen {
     let mut c = Chosen { layout: "auto".into(), ..Default::default() };
     let mut why = |s: String| c.why.push(s);
-    if explicit {
+    if plan.explicit {
         why("the scenario sets its own layout (monitor_cpu, timer or plant.cpu/fifo/mlock)".into());
         return Chosen { layout: "explicit".into(), ..c };
     }
@@ -74,7 +83,13 @@ pub fn choose(given: Given, explicit: bool, mode: Mode, rate_hz: f64, f: &Facts)
         return Chosen { layout: "lockstep".into(), ..c };
     }
     let cores = f.cpus.len();
-    let unpinned = if cores < 2 {
+    let unpinned = if plan.swaps {
+        Some(
+            "the scenario plans swaps: pinned, a successor took 1.2 s to take over against 0.29 s \
+             unpinned (docs/performance.md)"
+                .to_string(),
+        )
+    } else if cores < 2 {
         Some(format!("{cores} CPU allowed: no core to give the controller alone"))
     } else if f.busy > 0.5 {
         Some(format!(
@@ -192,11 +207,12 @@ mod tests {
     #[test]
     fn the_pinned_layout_where_the_machine_allows_it_and_none_where_it_would_hurt() {
         let rt = Mode::Realtime;
-        let c = choose(Given::Auto, false, rt, 1000.0, &facts(&[0, 1], 0.2, true, true));
+        let none = Plan::default();
+        let c = choose(Given::Auto, none, rt, 1000.0, &facts(&[0, 1], 0.2, true, true));
         assert_eq!((c.monitor_cpu, c.plant_cpu, c.controller_cpu), (Some(0), Some(0), Some(1)));
         assert_eq!((c.plant_fifo, c.plant_mlock), (Some(80), true));
         assert_eq!(c.timer.as_deref(), Some("hybrid:500"));
-        let c = choose(Given::Auto, false, rt, 10_000.0, &facts(&[2, 3], 0.2, true, false));
+        let c = choose(Given::Auto, none, rt, 10_000.0, &facts(&[2, 3], 0.2, true, false));
         assert_eq!((c.plant_cpu, c.controller_cpu, c.plant_fifo), (Some(2), Some(3), None));
         assert_eq!(c.timer.as_deref(), Some("hybrid:50"));
         assert!(c.why.iter().any(|w| w.contains("not permitted")), "{:?}", c.why);
@@ -205,14 +221,18 @@ mod tests {
             (facts(&[0, 1], 1.5, true, true), "busy (1.50 CPUs of work running on 2)"),
             (facts(&[0, 1], 0.1, false, true), "another rig holds"),
         ] {
-            let c = choose(Given::Auto, false, rt, 1000.0, &f);
+            let c = choose(Given::Auto, none, rt, 1000.0, &f);
             assert_eq!((c.layout.as_str(), c.plant_cpu, c.timer.as_deref()), ("auto", None, None));
             assert!(c.why[0].contains(word), "{:?}", c.why);
         }
         let ok = facts(&[0, 1], 0.0, true, true);
-        assert_eq!(choose(Given::Auto, true, rt, 1000.0, &ok).layout, "explicit");
-        assert_eq!(choose(Given::None, false, rt, 1000.0, &ok).layout, "none");
-        let c = choose(Given::Auto, false, Mode::Lockstep, 1000.0, &ok);
+        let explicit = Plan { explicit: true, swaps: false };
+        assert_eq!(choose(Given::Auto, explicit, rt, 1000.0, &ok).layout, "explicit");
+        assert_eq!(choose(Given::None, none, rt, 1000.0, &ok).layout, "none");
+        let swaps = Plan { explicit: false, swaps: true };
+        let c = choose(Given::Auto, swaps, rt, 1000.0, &ok);
+        assert!(c.plant_cpu.is_none() && c.why[0].contains("plans swaps"), "{:?}", c.why);
+        let c = choose(Given::Auto, none, Mode::Lockstep, 1000.0, &ok);
         assert_eq!((c.layout.as_str(), c.plant_cpu), ("lockstep", None));
     }
 

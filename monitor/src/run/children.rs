@@ -16,7 +16,9 @@ pub struct Launch {
     pub logs: Option<PathBuf>,
     /// The CPU set the monitor had before it pinned itself.
     pub cpus: Option<CpuSet>,
-    /// The controller's own, and its successors' (the timing layout's, crate::layout).
+    /// The controller's own (the timing layout's, crate::layout). Its successors keep the
+    /// monitor's set: one pinned beside its predecessor would share its core while both run,
+    /// and start several times slower.
     pub ctrl_cpus: Option<CpuSet>,
     /// A campaign worker's controller that serves cells back to back: EPS_HIL_CELLS=1 in its
     /// environment (ctrl-proc's --cells).
@@ -48,10 +50,7 @@ impl Launch {
     ) -> Result<Child, RigError> {
         let cells = self.cells && what == "controller";
         let env = Env { cells, shared_core: self.shared_core };
-        let cpus = match what {
-            "controller" | "swap" => self.ctrl_cpus.or(self.cpus),
-            _ => self.cpus,
-        };
+        let cpus = if what == "controller" { self.ctrl_cpus.or(self.cpus) } else { self.cpus };
         let mut child =
             spawn(cmd, &self.instance, what, self.log(log).as_deref(), cpus, env, input)?;
         if let Some(stderr) = child.stderr.take() {

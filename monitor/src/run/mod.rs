@@ -708,21 +708,11 @@ pub fn run_scenario(
     let sc = &sc.with_layout(&layout);
     // Usage errors first: a wrong plant flag leaves no folder behind.
     let bin = bin_dir();
-    let Lines { plant, ctrl_cmd, signals, bound } =
-        command_lines(sc, &bin, scenario_dir, &instance)?;
+    let lines = command_lines(sc, &bin, scenario_dir, &instance)?;
     std::fs::create_dir_all(out)
         .map_err(|e| RigError::usage(format!("--out {}: {e}", out.display())))?;
-    let started = Started {
-        params,
-        started_unix_s,
-        instance,
-        bin,
-        plant,
-        ctrl_cmd,
-        signals,
-        bound,
-        layout: layout.clone(),
-    };
+    let ctrl_cpu = layout.controller_cpu;
+    let started = Started { params, started_unix_s, instance, bin, lines, ctrl_cpu };
     let (mut summary, w) = started.run(sc, scenario_dir, out, opts).inspect_err(|e| {
         // A run that could not start still leaves its verdict in its folder.
         if opts.files {
@@ -740,14 +730,15 @@ pub fn run_scenario(
 /// The run's timing layout (crate::layout) and, when it pins, the lock that makes it this
 /// rig's alone for as long as the monitor runs.
 fn choose_layout(sc: &Scenario) -> (crate::layout::Chosen, Option<crate::layout::Lock>) {
-    use crate::layout::{choose, Facts, Lock};
-    let (given, explicit) = (sc.layout, sc.explicit_layout());
+    use crate::layout::{choose, Facts, Lock, Plan};
+    let plan =
+        Plan { explicit: sc.explicit_layout(), swaps: sc.swap.is_some() || !sc.swap_to.is_empty() };
     let mut facts = Facts::probe(&None);
     facts.lock_held = true;
-    let would_pin = choose(given, explicit, sc.mode, sc.rate_hz, &facts).plant_cpu.is_some();
+    let would_pin = choose(sc.layout, plan, sc.mode, sc.rate_hz, &facts).plant_cpu.is_some();
     let lock = if would_pin { Lock::take() } else { None };
     facts.lock_held = lock.is_some() || !would_pin;
-    let chosen = choose(given, explicit, sc.mode, sc.rate_hz, &facts);
+    let chosen = choose(sc.layout, plan, sc.mode, sc.rate_hz, &facts);
     for w in &chosen.why {
         tracing::debug!("layout: {w}");
     }
@@ -760,11 +751,9 @@ struct Started {
     started_unix_s: f64,
     instance: String,
     bin: std::path::PathBuf,
-    plant: RunConfig,
-    ctrl_cmd: Vec<String>,
-    signals: Signals,
-    bound: Option<crate::coverage::CertBound>,
-    layout: crate::layout::Chosen,
+    lines: Lines,
+    /// The CPU the timing layout gives the controller alone.
+    ctrl_cpu: Option<usize>,
 }
 
 impl Started {
@@ -776,17 +765,8 @@ impl Started {
         out: &Path,
         opts: RunOptions,
     ) -> Result<(Summary, Watch), RigError> {
-        let Started {
-            params,
-            started_unix_s,
-            instance,
-            bin,
-            plant,
-            ctrl_cmd,
-            signals,
-            bound,
-            layout,
-        } = self;
+        let Started { params, started_unix_s, instance, bin, lines, ctrl_cpu } = self;
+        let Lines { plant, ctrl_cmd, signals, bound } = lines;
         let (rig, own) = open_rig(&instance)?;
 
         // 1. start
@@ -795,7 +775,7 @@ impl Started {
             instance: instance.clone(),
             logs: (!opts.files).then(|| out.to_path_buf()),
             cpus: sc.monitor_cpu.and_then(|_| CpuSet::current()),
-            ctrl_cpus: layout.controller_cpu.map(CpuSet::only),
+            ctrl_cpus: ctrl_cpu.map(CpuSet::only),
             cells: false,
             shared_core: false,
             said: Default::default(),
