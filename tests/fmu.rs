@@ -111,9 +111,7 @@ fn a_third_party_fmu_through_the_plant_interface_equals_fmpy() {
 #[ignore = "run by a_third_party_fmu_through_the_plant_interface_equals_fmpy, with libpython preloaded"]
 fn fmu_child_steps_the_dc_motor() {
     let fmu = PathBuf::from(std::env::var_os("EPS_HIL_TEST_FMU").expect("started by its parent"));
-    let reference = std::fs::read_to_string(fmu.parent().unwrap().join("fmpy.csv")).unwrap();
-    let rows: Vec<Vec<f64>> =
-        reference.lines().map(|l| l.split(',').map(|v| v.parse().unwrap()).collect()).collect();
+    let rows = csv_rows(&std::fs::read(fmu.parent().unwrap().join("fmpy.csv")).unwrap());
     assert_eq!(rows.len() as u64, PERIODS + 1);
     let mapping = FmuMapping {
         inputs: vec!["V".into()],
@@ -163,6 +161,12 @@ fn fmu_child_steps_the_dc_motor() {
     }
     // Two masters, one FMU, the same calls: the same numbers (reset included).
     assert_eq!(runs, [0.0, 0.0], "largest difference from FMPy per pass");
+}
+
+/// fmpy_reference.py's rows, parsed.
+fn csv_rows(stdout: &[u8]) -> Vec<Vec<f64>> {
+    let text = String::from_utf8_lossy(stdout);
+    text.lines().map(|l| l.split(',').map(|x| x.parse().unwrap()).collect()).collect()
 }
 
 /// The shipped PID scenario of the DC motor FMU, and its controller command with the venv's
@@ -452,10 +456,7 @@ fn an_fmu_plant_runs_the_rig_with_a_python_pid_and_equals_fmpy() {
             .output()
             .unwrap();
         assert!(o.status.success(), "fmpy: {}", String::from_utf8_lossy(&o.stderr));
-        let fmpy: Vec<Vec<f64>> = String::from_utf8_lossy(&o.stdout)
-            .lines()
-            .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
-            .collect();
+        let fmpy = csv_rows(&o.stdout);
         assert_eq!(fmpy.len(), rows.len());
         for (k, (r, f)) in rows.iter().zip(&fmpy).enumerate() {
             for (j, out) in ["i", "omega", "theta"].iter().enumerate() {
@@ -690,10 +691,7 @@ fn the_eps_exported_as_an_fmu_is_valid_and_equals_the_native_plant() {
         .output()
         .unwrap();
     assert!(o.status.success(), "fmpy: {}", String::from_utf8_lossy(&o.stderr));
-    let fmpy: Vec<Vec<f64>> = String::from_utf8_lossy(&o.stdout)
-        .lines()
-        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
-        .collect();
+    let fmpy = csv_rows(&o.stdout);
     let native = d.join("native.csv");
     let o = Command::new(common::bin("plant-proc"))
         .args(["simulate", "--preset", "realistic", "--td", "sine:2:2", "--duration", "0.5"])

@@ -733,15 +733,26 @@ fn choose_layout(sc: &Scenario) -> (crate::layout::Chosen, Option<crate::layout:
     use crate::layout::{choose, Facts, Lock, Plan};
     let plan =
         Plan { explicit: sc.explicit_layout(), swaps: sc.swap.is_some() || !sc.swap_to.is_empty() };
-    let mut facts = Facts::probe(&None);
-    facts.lock_held = true;
-    let would_pin = choose(sc.layout, plan, sc.mode, sc.rate_hz, &facts).plant_cpu.is_some();
-    let lock = if would_pin { Lock::take() } else { None };
-    facts.lock_held = lock.is_some() || !would_pin;
+    // What needs no measuring first (lockstep, the scenario's own layout, swaps, one CPU):
+    // only a run that would pin waits the 100 ms the machine's load is measured over.
+    let idle = Facts {
+        cpus: shm_schema::os::own_cpus(),
+        realtime_permitted: false,
+        busy: 0.0,
+        lock_held: true,
+    };
+    let at_best = choose(sc.layout, plan, sc.mode, sc.rate_hz, &idle);
+    if at_best.plant_cpu.is_none() {
+        return (at_best, None);
+    }
+    let lock = Lock::take();
+    let facts = Facts::probe(&lock);
     let chosen = choose(sc.layout, plan, sc.mode, sc.rate_hz, &facts);
     for w in &chosen.why {
         tracing::debug!("layout: {w}");
     }
+    // Held only by a rig that pins: an unpinned one leaves it to the next.
+    let lock = lock.filter(|_| chosen.plant_cpu.is_some());
     (chosen, lock)
 }
 
