@@ -61,6 +61,8 @@ pub struct Plan {
     pub explicit: bool,
     /// It plans controller swaps (`[swap]` or `swap_to`).
     pub swaps: bool,
+    /// Its controller runs on another host, through rig-bridge (`controller.host`).
+    pub remote: bool,
 }
 
 /// SCHED_FIFO priority of the plant in the pinned layout.
@@ -83,7 +85,13 @@ pub fn choose(given: Given, plan: Plan, mode: Mode, rate_hz: f64, f: &Facts) -> 
         return Chosen { layout: "lockstep".into(), ..c };
     }
     let cores = f.cpus.len();
-    let unpinned = if plan.swaps {
+    let unpinned = if plan.remote {
+        Some(
+            "the controller runs on another host: rig-bridge and its network threads in its \
+             place are not measured pinned"
+                .to_string(),
+        )
+    } else if plan.swaps {
         Some(
             "the scenario plans swaps: pinned, a successor took 1.2 s to take over against 0.29 s \
              unpinned (docs/performance.md)"
@@ -226,12 +234,15 @@ mod tests {
             assert!(c.why[0].contains(word), "{:?}", c.why);
         }
         let ok = facts(&[0, 1], 0.0, true, true);
-        let explicit = Plan { explicit: true, swaps: false };
+        let explicit = Plan { explicit: true, ..none };
         assert_eq!(choose(Given::Auto, explicit, rt, 1000.0, &ok).layout, "explicit");
         assert_eq!(choose(Given::None, none, rt, 1000.0, &ok).layout, "none");
-        let swaps = Plan { explicit: false, swaps: true };
+        let swaps = Plan { swaps: true, ..none };
         let c = choose(Given::Auto, swaps, rt, 1000.0, &ok);
         assert!(c.plant_cpu.is_none() && c.why[0].contains("plans swaps"), "{:?}", c.why);
+        let remote = Plan { remote: true, ..none };
+        let c = choose(Given::Auto, remote, rt, 1000.0, &ok);
+        assert!(c.plant_cpu.is_none() && c.why[0].contains("another host"), "{:?}", c.why);
         let c = choose(Given::Auto, none, Mode::Lockstep, 1000.0, &ok);
         assert_eq!((c.layout.as_str(), c.plant_cpu), ("lockstep", None));
     }

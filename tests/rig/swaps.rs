@@ -157,8 +157,10 @@ fn a_successor_that_never_answers_is_recorded_as_such() {
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
+    // A second of the old controller, then the swap, asked until the rig takes it (a loaded
+    // machine starts the rig later).
     std::thread::sleep(std::time::Duration::from_millis(1000));
-    let o = run("monitor", &["swap", "--instance", &instance, "--to", "sleep", "30"]);
+    let o = crate::common::rig::live(&["swap", "--instance", &instance, "--to", "sleep", "30"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let o = child.wait_with_output().unwrap();
     // `sleep` outlives the run and is killed at the end: the run fails, and says why.

@@ -731,8 +731,11 @@ pub fn run_scenario(
 /// rig's alone for as long as the monitor runs.
 fn choose_layout(sc: &Scenario) -> (crate::layout::Chosen, Option<crate::layout::Lock>) {
     use crate::layout::{choose, Facts, Lock, Plan};
-    let plan =
-        Plan { explicit: sc.explicit_layout(), swaps: sc.swap.is_some() || !sc.swap_to.is_empty() };
+    let plan = Plan {
+        explicit: sc.explicit_layout(),
+        swaps: sc.swap.is_some() || !sc.swap_to.is_empty(),
+        remote: sc.controller.host.is_some(),
+    };
     // What needs no measuring first (lockstep, the scenario's own layout, swaps, one CPU):
     // only a run that would pin waits the 100 ms the machine's load is measured over.
     let idle = Facts {
