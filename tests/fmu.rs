@@ -490,6 +490,33 @@ fn an_fmu_plant_runs_the_rig_with_a_python_pid_and_equals_fmpy() {
         assert_eq!((s["samples"].as_u64(), s["sample_gaps"].as_u64()), (Some(501), Some(0)));
         assert_eq!(s["signals"]["inputs"][0]["name"], "V");
 
+        // A sensor fault on one of the FMU's outputs, named as the FMU names it: the measured
+        // theta is off by 0.25 rad over [0.2, 0.3) s, the true one and the other outputs not.
+        let o = run(&[r#"faults=["offset:theta:0.25@0.2+0.1"]"#.to_string()], "fault");
+        assert!(o.status.success(), "{name} fault: {}", common::stderr(&o));
+        let (h, rows) = read_csv(&d.join("fault/samples.csv"));
+        let col = |n: &str| h.iter().position(|x| x == n).unwrap();
+        let mut faulted = 0;
+        for r in &rows {
+            // The plant's own record of the fault: its bit in `faults` (the window's edges are
+            // the plant's clock, which the CSV's rounded t need not show).
+            let on = r[col("faults")] != 0.0;
+            let off = if on { 0.25 } else { 0.0 };
+            assert_eq!(r[col("theta")], r[col("theta_true")] + off, "{name} at t = {}", r[1]);
+            for out in ["i", "omega"] {
+                assert_eq!(r[col(out)].to_bits(), r[col(&format!("{out}_true"))].to_bits());
+            }
+            faulted += usize::from(on);
+        }
+        assert!((99..=101).contains(&faulted), "{name}: {faulted} samples under the fault");
+        let first = rows.iter().find(|r| r[col("faults")] != 0.0).map(|r| r[col("t")]);
+        assert!(first.is_some_and(|t| (t - 0.2).abs() < 1.5e-3), "{name}: from {first:?}");
+        let o = run(&[r#"faults=["offset:T_sen:1@0.2"]"#.to_string()], "bad_fault");
+        let e = common::stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{name}: {e}");
+        assert!(e.contains("faults") && e.contains("are i, omega, theta, or all"), "{e}");
+        assert!(e.lines().count() == 1 && !d.join("bad_fault/summary.json").exists(), "{e}");
+
         let o = run(&[r#"fmu.outputs=["i", "torque"]"#.to_string()], "bad");
         let e = common::stderr(&o);
         assert_eq!(o.status.code(), Some(2), "{name}: {e}");
@@ -740,6 +767,11 @@ fn the_eps_exported_as_an_fmu_is_valid_and_equals_the_native_plant() {
         let logged = e.lines().filter(|l| l.contains("plant-proc: fmu ")).count();
         assert!(logged <= 3 && !e.contains("do_step"), "{out}: {logged} FMU log lines: {e}");
     }
+    // The units the FMU declares are the columns' units, as the native plant's.
+    let units = |run: &str| std::fs::read_to_string(d.join(run).join("columns.csv")).unwrap();
+    assert_eq!(units("fmu"), units("native"));
+    assert!(units("fmu").contains("samples.csv,T_sen_true,N·m\n"), "{}", units("fmu"));
+    assert!(units("fmu").contains("commands.csv,I_m,A\n"), "{}", units("fmu"));
     let (hn, native) = read_csv(&d.join("native/samples.csv"));
     let (hf, fmu_rows) = read_csv(&d.join("fmu/samples.csv"));
     assert_eq!((native.len(), fmu_rows.len()), (501, 501));

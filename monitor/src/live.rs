@@ -1,7 +1,7 @@
 //! Live control messages from the command line (`monitor set-delay`, `monitor fault`).
 
 use plant_proc::cli::flag_error;
-use rig_vocab::{DelayProfile, Fault, Placement, RigError};
+use rig_vocab::{DelayProfile, FaultSpec, Placement, RigError};
 use shm_schema::wire::{delay_message, fault_message};
 use shm_schema::{control, RigControl};
 
@@ -14,8 +14,12 @@ pub fn delay(spec: &str, at: &str) -> Result<RigControl, RigError> {
 }
 
 /// `KIND[:CHANNEL][:VALUE][+DURATION]`: the scheduled syntax without the start, which is
-/// "when the plant sees it".
-pub fn fault(spec: &str) -> Result<RigControl, RigError> {
+/// "when the plant sees it". Its channel is resolved by `outputs`, given the spec as read
+/// (the running plant's output names, which only the rig knows).
+pub fn fault(
+    spec: &str,
+    outputs: impl FnOnce() -> Result<Vec<String>, RigError>,
+) -> Result<RigControl, RigError> {
     if spec == "clear" {
         return Ok(RigControl::bare(control::CLEAR_FAULTS));
     }
@@ -28,6 +32,9 @@ pub fn fault(spec: &str) -> Result<RigControl, RigError> {
         Some((what, dur)) => format!("{what}@0+{dur}"),
         None => format!("{spec}@0"),
     };
-    let f = Fault::parse(&scheduled).map_err(|e| flag_error("spec", e))?;
+    let f = FaultSpec::parse(&scheduled).map_err(|e| flag_error("spec", e))?;
+    let names = outputs()?;
+    let names: Vec<&str> = names.iter().map(String::as_str).collect();
+    let f = f.resolve(&names).map_err(|e| flag_error("spec", e))?;
     Ok(fault_message(&f))
 }

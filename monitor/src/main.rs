@@ -257,7 +257,10 @@ fn main() -> ExitCode {
         Cmd::SetDelay { instance, delay, at } => {
             live::delay(&delay, &at).and_then(|m| control(&instance, m))
         }
-        Cmd::Fault { instance, spec } => live::fault(&spec).and_then(|m| control(&instance, m)),
+        Cmd::Fault { instance, spec } => {
+            let outputs = || running_outputs(&instance);
+            live::fault(&spec, outputs).and_then(|m| control(&instance, m))
+        }
         Cmd::Swap { instance, kill, to } => swap(&instance, kill, &to),
         Cmd::Compare { a, b, tols, plot } => compare(&a, &b, &tols, plot.as_deref()),
         Cmd::Check { run, checks, junit } => {
@@ -467,6 +470,13 @@ fn swap(instance: &str, kill: bool, to: &[String]) -> Result<ExitCode, RigError>
 }
 
 /// Sends one live control message; exit 1 when the plant refuses it.
+/// The output names of the plant running as `instance`, as it announced them.
+fn running_outputs(instance: &str) -> Result<Vec<String>, RigError> {
+    let rig = shm_schema::Rig::new(instance, &format!("sig{}", std::process::id()))?;
+    let signals = rig.wait_signals(std::time::Duration::from_secs(2))?;
+    Ok(signals.outputs.into_iter().map(|s| s.name).collect())
+}
+
 fn control(instance: &str, m: shm_schema::RigControl) -> Result<ExitCode, RigError> {
     let rig = shm_schema::Rig::new(instance, &format!("ctl{}", std::process::id()))?;
     let r = rig.send_control(m)?;

@@ -6,7 +6,7 @@ use plant_proc::cli::ParamArgs;
 use plant_proc::config::{FmuSource, Injections, LoopPolicy, ModelConfig, RunConfig};
 use plant_proc::inject::DelaySchedule;
 use plant_proc::Params;
-use rig_vocab::{defaults, DelayEvent, DelayProfile, Fault, Mode, Placement, RigError};
+use rig_vocab::{defaults, DelayEvent, DelayProfile, FaultSpec, Mode, Placement, RigError};
 use serde::Deserialize;
 use shm_schema::os::Timer;
 use std::path::{Path, PathBuf};
@@ -38,9 +38,10 @@ pub struct Scenario {
     pub delay_meas: Option<DelayProfile>,
     /// Delay of the command path (controller to plant), same syntax.
     pub delay_cmd: Option<DelayProfile>,
-    /// Scheduled faults, KIND[:CHANNEL][:VALUE]@START[+DURATION] (docs/protocol.md).
+    /// Scheduled faults, KIND[:CHANNEL][:VALUE]@START[+DURATION] (docs/protocol.md), CH one
+    /// of the plant's outputs by name (an `[fmu]` plant's as `fmu.outputs` names them).
     #[serde(default)]
-    pub faults: Vec<Fault>,
+    pub faults: Vec<FaultSpec>,
     /// The driver lets go at this simulated time (T_d = 0 after): the hands-off part that the
     /// stability verdict judges (docs/stability.md).
     pub excitation_end: Option<f64>,
@@ -347,6 +348,14 @@ impl Scenario {
             if let Err(e) = plant_proc::signals::DriverTorque::parse(&self.td, self.duration) {
                 return Err(("td", e.msg));
             }
+        }
+        let eps = rig_vocab::state::EPS_OUTPUTS.map(|(n, _)| n);
+        let outputs: Vec<&str> = match &self.fmu {
+            Some(f) => f.outputs.iter().map(String::as_str).collect(),
+            None => eps.to_vec(),
+        };
+        if let Some(e) = self.faults.iter().find_map(|f| f.resolve(&outputs).err()) {
+            return Err(("faults", e.to_string()));
         }
         Ok(())
     }

@@ -16,7 +16,7 @@ use crate::signals::{DisturbanceSwitch, DriverTorque};
 use crate::{offline, Params};
 use clap::Args;
 use plant_model::system::{Eps, PlantSystem};
-use rig_vocab::{defaults, DelayEvent, DelayProfile, Fault, Limits, Mode, Placement, RigError};
+use rig_vocab::{defaults, DelayEvent, DelayProfile, FaultSpec, Limits, Mode, Placement, RigError};
 use serde::{Deserialize, Serialize};
 use shm_schema::os::Timer;
 
@@ -174,10 +174,10 @@ pub struct Injections {
     /// plant when omitted) to SPEC; repeatable.
     #[arg(long = "delay-event", value_name = "T=[PLACEMENT:]SPEC")]
     pub delay_events: Vec<DelayEvent>,
-    /// A scheduled fault, KIND[:CHANNEL][:VALUE]@START[+DURATION] (docs/protocol.md);
-    /// repeatable.
+    /// A scheduled fault, KIND[:CHANNEL][:VALUE]@START[+DURATION] (docs/protocol.md), CH
+    /// one of the plant's outputs by name (an FMU's as --fmu-output maps it); repeatable.
     #[arg(long = "fault", value_name = "SPEC")]
-    pub faults: Vec<Fault>,
+    pub faults: Vec<FaultSpec>,
     /// The largest delay the run may switch to (s), by event or live control.
     #[arg(long, default_value_t = defaults::MAX_DELAY_S, allow_negative_numbers = true)]
     pub max_delay: f64,
@@ -334,8 +334,9 @@ impl RunConfig {
                 (Box::new(fmu), DelayProfile::Constant(0.0), periods)
             }
         };
-        let sizes = (plant.outputs().len(), plant.inputs().len());
-        let (injector, process) = self.process(plant_delay, periods, sizes)?;
+        let outputs: Vec<&str> = plant.outputs().iter().map(|s| s.name.as_str()).collect();
+        let (injector, process) =
+            self.process(plant_delay, periods, (&outputs, plant.inputs().len()))?;
         Ok(Built { plant, inj: injector, process })
     }
 
@@ -348,7 +349,8 @@ impl RunConfig {
         let periods = self.fmu_periods()?;
         let (inputs, outputs) = plant_fmu::check(file, &self.fmu.mapping())
             .map_err(|e| RigError::usage(e.to_string()))?;
-        self.process(DelayProfile::Constant(0.0), periods, (outputs.len(), inputs.len()))?;
+        let names: Vec<&str> = outputs.iter().map(|s| s.name.as_str()).collect();
+        self.process(DelayProfile::Constant(0.0), periods, (&names, inputs.len()))?;
         crate::process::signals_from(&outputs, &inputs)
             .map_err(|e| RigError::usage(format!("{}: {}", file.display(), e.0)))
     }
@@ -376,16 +378,6 @@ impl RunConfig {
                 "an FMU plant needs at least one --fmu-input (what the controller drives) and one --fmu-output (what the sample carries)",
             ));
         }
-        if let Some(f) = self
-            .inject
-            .faults
-            .iter()
-            .find(|f| f.kind.on_sensor() && f.channel != rig_vocab::Channel::ALL)
-        {
-            return Err(RigError::usage(format!(
-                "fault {f}: a sensor fault on an FMU plant acts on all of its outputs (channel all); single outputs are named by the EPS's names only"
-            )));
-        }
         if !(self.model.dt.is_finite() && self.model.dt > 0.0) {
             return Err(RigError::usage(format!("--dt must be positive, got {}", self.model.dt)));
         }
@@ -393,12 +385,13 @@ impl RunConfig {
     }
 
     /// The injector and the process's configuration of a plant whose own delay starts at
-    /// `plant_delay`, with `n_outputs` outputs, over `periods` periods.
+    /// `plant_delay`, with `outputs` (by name, in order) and `n_u` inputs, over `periods`
+    /// periods.
     fn process(
         &self,
         plant_delay: DelayProfile,
         periods: u64,
-        (n_outputs, n_u): (usize, usize),
+        (outputs, n_u): (&[&str], usize),
     ) -> Result<(Injector, ProcessConfig), RigError> {
         let inj = &self.inject;
         let max_delay = inj.max_delay;
@@ -413,17 +406,15 @@ impl RunConfig {
             return Err(RigError::usage(format!("--{} {why}", key.replace('_', "-"))));
         }
         shm_schema::services::check_instance(&self.instance)?;
-        if let Some(f) = inj.faults.iter().find(|f| {
-            f.kind.on_sensor()
-                && f.channel != rig_vocab::Channel::ALL
-                && f.channel.0 as usize >= n_outputs
-        }) {
-            return Err(RigError::usage(format!("fault {f}: the plant has {n_outputs} outputs")));
-        }
+        let faults = inj
+            .faults
+            .iter()
+            .map(|f| f.resolve(outputs).map_err(|e| RigError::usage(format!("--{e}"))))
+            .collect::<Result<Vec<_>, _>>()?;
         let schedule = inj.schedule(plant_delay)?;
         let [_, meas, cmd] = schedule.initial;
         let injector =
-            Injector::new(self.model.dt, max_delay, meas, cmd, &inj.faults, self.model.seed)?;
+            Injector::new(self.model.dt, max_delay, meas, cmd, &faults, self.model.seed)?;
         let pol = &self.policy;
         let process = ProcessConfig {
             instance: self.instance.clone(),
@@ -487,8 +478,6 @@ mod tests {
         assert!(refused(&["--noise"]).starts_with("--noise does not apply"));
         assert!(refused(&["--delay", "const:0.001"]).starts_with("--delay (the EPS's"));
         assert!(refused(&["--set", "J_c=0.05"]).starts_with("--set (the EPS's parameters"));
-        let e = refused(&["--fault", "offset:T_sen:1@0"]);
-        assert!(e.contains("acts on all of its outputs"), "{e}");
         let e = refused(&[]);
         assert!(e.starts_with("/nonexistent/m.fmu: not an FMU archive"), "{e}");
         let e = flags(&["--fmu", "m.fmu", "--fmu-output", "y"]).unwrap().build().err().unwrap();

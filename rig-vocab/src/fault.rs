@@ -73,21 +73,7 @@ impl Channel {
     pub const T_SEN: Channel = Channel(T_SEN as u32);
     pub const ALL: Channel = Channel(u32::MAX);
 
-    /// An EPS output's name, or `all`.
-    pub fn parse(s: &str) -> Option<Self> {
-        let names: [&str; EPS_OUTPUTS.len()] = EPS_OUTPUTS.map(|(n, _)| n);
-        Self::parse_in(s, &names)
-    }
-
-    /// One of `outputs` by name, or `all`.
-    pub fn parse_in(s: &str, outputs: &[&str]) -> Option<Self> {
-        if s == "all" {
-            return Some(Self::ALL);
-        }
-        outputs.iter().position(|n| *n == s).map(|i| Channel(i as u32))
-    }
-
-    /// The name `parse` reads.
+    /// The EPS output's name (`all` for every output).
     pub fn name(self) -> &'static str {
         match self {
             Self::ALL => "all",
@@ -123,11 +109,35 @@ impl Fault {
         t >= self.start && t < self.start + self.duration
     }
 
-    /// Parses [`Fault::SYNTAX`], e.g. `offset:T_sen:1.5@2+0.5` or `cmd-drop@1+0.02`.
+    /// Parses [`Fault::SYNTAX`], e.g. `offset:T_sen:1.5@2+0.5` or `cmd-drop@1+0.02`, its
+    /// channel one of the EPS's outputs ([`FaultSpec::resolve`] for another plant's).
+    pub fn parse(spec: &str) -> Result<Self, SpecError> {
+        FaultSpec::parse(spec)?.resolve(&EPS_OUTPUTS.map(|(n, _)| n))
+    }
+}
+
+/// A fault as written in a scenario, a flag or the plant's run configuration: everything
+/// typed but its channel, an output's name that only the plant's outputs resolve (the
+/// EPS's, or an FMU's as the scenario maps them), so that a fault on an FMU's output is
+/// named as the plant names it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FaultSpec {
+    /// The fault, its channel `all` until resolved.
+    fault: Fault,
+    /// The channel's name; None: every output, or a kind that takes no channel.
+    channel: Option<String>,
+}
+
+impl FaultSpec {
+    pub fn kind(&self) -> FaultKind {
+        self.fault.kind
+    }
+
+    /// Parses [`Fault::SYNTAX`]; the channel is whatever name the arguments put there.
     pub fn parse(spec: &str) -> Result<Self, SpecError> {
         let err = |why: String| SpecError::new("fault", spec, why);
         let (what, when) =
-            spec.split_once('@').ok_or_else(|| err(format!("expected {}", Self::SYNTAX)))?;
+            spec.split_once('@').ok_or_else(|| err(format!("expected {}", Fault::SYNTAX)))?;
         let time = |s: &str, name: &str| -> Result<f64, SpecError> {
             s.parse::<f64>()
                 .ok()
@@ -144,35 +154,76 @@ impl Fault {
             .iter()
             .find(|(n, _)| *n == name)
             .map(|(_, k)| *k)
-            .ok_or_else(|| err(format!("unknown kind '{name}'; expected {}", Self::SYNTAX)))?;
+            .ok_or_else(|| err(format!("unknown kind '{name}'; expected {}", Fault::SYNTAX)))?;
         let args: Vec<&str> = parts.collect();
-        let (takes_ch, takes_val) = kind.takes();
-        let mut rest = args.as_slice();
-        let mut channel = Channel::ALL;
-        if takes_ch {
-            if let Some(ch) = rest.first().and_then(|s| Channel::parse(s)) {
-                channel = ch;
-                rest = &rest[1..];
-            } else if matches!(kind, FaultKind::Offset | FaultKind::Noise) {
+        // Which argument is the channel follows from their count: a kind with a value takes
+        // CH:V (gain also V alone, on every output), stuck takes CH or nothing.
+        let (channel, value) = match (kind.takes(), args.as_slice()) {
+            ((_, false), []) => (None, None),
+            ((true, false), [ch]) => (Some(*ch), None),
+            ((true, true), [ch, v]) => (Some(*ch), Some(*v)),
+            ((true, true), [v]) if kind == FaultKind::Gain => (None, Some(*v)),
+            ((true, true), _) => {
                 return Err(err(format!(
-                    "{name} needs a channel (an output's name: a state, T_sen, T_d, v or tau), got '{}'",
-                    rest.first().unwrap_or(&"")
-                )));
+                    "{name} needs a channel and a value ({name}:CH:V, CH an output's name or \
+                     all), got '{}'",
+                    args.join(":")
+                )))
             }
+            ((false, true), [v]) => (None, Some(*v)),
+            _ => {
+                return Err(err(format!("wrong arguments for {name}; expected {}", Fault::SYNTAX)))
+            }
+        };
+        if channel == Some("") {
+            return Err(err("the channel's name is empty".into()));
         }
-        let value = match (takes_val, rest) {
-            (false, []) => 0.0,
-            (true, [v]) => v
+        let value = match value {
+            None => 0.0,
+            Some(v) => v
                 .parse::<f64>()
                 .ok()
                 .filter(|v| v.is_finite())
                 .ok_or_else(|| err(format!("value '{v}' is not a finite number")))?,
-            _ => return Err(err(format!("wrong arguments for {name}; expected {}", Self::SYNTAX))),
         };
         if kind == FaultKind::Noise && value < 0.0 {
             return Err(err("noise STD must not be negative".into()));
         }
-        Ok(Self { kind, channel, value, start, duration })
+        let fault = Fault { kind, channel: Channel::ALL, value, start, duration };
+        Ok(Self { fault, channel: channel.filter(|c| *c != "all").map(str::to_string) })
+    }
+
+    /// The fault on a plant whose outputs are `outputs`, in the order its samples carry them;
+    /// a channel that is not one of them is an error naming those that are.
+    pub fn resolve(&self, outputs: &[&str]) -> Result<Fault, SpecError> {
+        let Some(name) = &self.channel else {
+            return Ok(self.fault);
+        };
+        let i = outputs.iter().position(|n| n == name).ok_or_else(|| {
+            SpecError::new(
+                "fault",
+                &self.to_string(),
+                format!(
+                    "the plant has no output '{name}'; its outputs are {}, or all",
+                    outputs.join(", ")
+                ),
+            )
+        })?;
+        Ok(Fault { channel: Channel(i as u32), ..self.fault })
+    }
+}
+
+impl std::str::FromStr for FaultSpec {
+    type Err = SpecError;
+
+    fn from_str(spec: &str) -> Result<Self, SpecError> {
+        Self::parse(spec)
+    }
+}
+
+impl std::fmt::Display for FaultSpec {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write_spec(f, &self.fault, self.channel.as_deref().unwrap_or("all"))
     }
 }
 
@@ -188,20 +239,24 @@ impl std::str::FromStr for Fault {
 /// is not every channel, the value where it takes one, the duration unless infinite.
 impl std::fmt::Display for Fault {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let (takes_ch, takes_val) = self.kind.takes();
-        f.write_str(self.kind.name())?;
-        if takes_ch && (self.channel != Channel::ALL || takes_val) {
-            write!(f, ":{}", self.channel.name())?;
-        }
-        if takes_val {
-            write!(f, ":{}", self.value)?;
-        }
-        write!(f, "@{}", self.start)?;
-        if self.duration.is_finite() {
-            write!(f, "+{}", self.duration)?;
-        }
-        Ok(())
+        write_spec(f, self, self.channel.name())
     }
+}
+
+fn write_spec(f: &mut std::fmt::Formatter<'_>, fault: &Fault, channel: &str) -> std::fmt::Result {
+    let (takes_ch, takes_val) = fault.kind.takes();
+    f.write_str(fault.kind.name())?;
+    if takes_ch && (channel != "all" || takes_val) {
+        write!(f, ":{channel}")?;
+    }
+    if takes_val {
+        write!(f, ":{}", fault.value)?;
+    }
+    write!(f, "@{}", fault.start)?;
+    if fault.duration.is_finite() {
+        write!(f, "+{}", fault.duration)?;
+    }
+    Ok(())
 }
 
 #[cfg(test)]
@@ -232,9 +287,30 @@ mod tests {
             ("cmd-nan:3@1", "wrong arguments"),
             ("noise:T_sen:x@1", "value 'x'"),
             ("dropout@-1", "START '-1'"),
+            ("offset:T_sen@1", "needs a channel and a value"),
+            ("stuck:omega@1", "no output 'omega'; its outputs are theta_c, omega_c,"),
+            ("stuck:@1", "name is empty"),
         ] {
             let e = Fault::parse(spec).unwrap_err();
             assert!(e.to_string().contains(needle), "{spec}: {e}");
         }
+    }
+
+    /// A channel is an output's name: the plant's own, resolved where its outputs are known.
+    #[test]
+    fn a_channel_is_resolved_against_the_plants_outputs() {
+        let spec = FaultSpec::parse("offset:w:0.5@1+2").unwrap();
+        assert_eq!(spec.to_string(), "offset:w:0.5@1+2");
+        let f = spec.resolve(&["theta", "w", "i"]).unwrap();
+        assert_eq!(
+            (f.kind, f.channel, f.value, f.start),
+            (FaultKind::Offset, Channel(1), 0.5, 1.0)
+        );
+        let e = spec.resolve(&["theta", "i"]).unwrap_err().to_string();
+        assert!(e.contains("no output 'w'; its outputs are theta, i, or all"), "{e}");
+        let all = FaultSpec::parse("gain:all:2@0").unwrap();
+        assert_eq!(all.resolve(&[]).unwrap().channel, Channel::ALL);
+        assert_eq!(FaultSpec::parse("gain:2@0").unwrap().resolve(&[]).unwrap().value, 2.0);
+        assert_eq!(FaultSpec::parse("cmd-range:5@0").unwrap().to_string(), "cmd-range:5@0");
     }
 }

@@ -17,7 +17,7 @@ pub mod text;
 
 pub use delay::DelayProfile;
 pub use error::{ErrorKind, RigError, SpecError};
-pub use fault::{Channel, Fault, FaultKind};
+pub use fault::{Channel, Fault, FaultKind, FaultSpec};
 pub use mode::Mode;
 pub use placement::{DelayEvent, Placement};
 pub use state::{Inputs, Limits, MAX_INPUTS, MAX_OUTPUTS, N_STATES, STATE_NAMES, STATE_UNITS};

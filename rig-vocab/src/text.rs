@@ -23,11 +23,11 @@ macro_rules! serde_as_text {
     )+};
 }
 
-serde_as_text!(crate::DelayProfile, crate::Fault, crate::DelayEvent);
+serde_as_text!(crate::DelayProfile, crate::Fault, crate::FaultSpec, crate::DelayEvent);
 
 #[cfg(test)]
 mod tests {
-    use crate::{DelayEvent, DelayProfile, Fault};
+    use crate::{DelayEvent, DelayProfile, Fault, FaultSpec};
 
     /// What a spec type writes, it reads back equal: the JSON run configuration loses nothing.
     #[test]
@@ -61,6 +61,8 @@ mod tests {
             assert_eq!(f.to_string().parse::<Fault>().unwrap(), f, "{spec} as {f}");
             let json = serde_json::to_string(&f).unwrap();
             assert_eq!(serde_json::from_str::<Fault>(&json).unwrap(), f);
+            let s: FaultSpec = spec.parse().unwrap();
+            assert_eq!(s.to_string().parse::<FaultSpec>().unwrap(), s, "{spec} as {s}");
         }
         for spec in ["1.5=measurement:saw:0.01:0.5", "2=const:0.002", "0=command:jump:0.01:1"] {
             let e: DelayEvent = spec.parse().unwrap();

@@ -109,6 +109,19 @@ impl SampleColumn {
         .to_string()
     }
 
+    /// The column's unit: an output's or input's as the plant declares it, a stamp's or
+    /// duration's (`s`, `ns`), empty for counts, sequence numbers and bit sets.
+    pub fn unit(self, sig: &Signals) -> String {
+        use SampleColumn::*;
+        match self {
+            Y(i) | YTrue(i) => sig.outputs[i].unit.clone(),
+            U(i) => sig.inputs[i].unit.clone(),
+            T | TauMeas | TauCmd => "s".into(),
+            TPubNs | WakeLatencyNs | RoundTripNs => "ns".into(),
+            Seq | USeq | Flags | Faults => String::new(),
+        }
+    }
+
     pub fn get(self, s: &PlantSample) -> Value {
         use SampleColumn::*;
         use Value::{Float, Int, UInt};
@@ -166,6 +179,16 @@ impl CommandColumn {
         .to_string()
     }
 
+    /// The column's unit (as [`SampleColumn::unit`]).
+    pub fn unit(self, sig: &Signals) -> String {
+        use CommandColumn::*;
+        match self {
+            U(i) => sig.inputs[i].unit.clone(),
+            TRecvNs | TPubNs | ExecNs => "ns".into(),
+            AnswersSeq | Controller => String::new(),
+        }
+    }
+
     pub fn get(self, c: &CtrlCommand) -> Value {
         use CommandColumn::*;
         match self {
@@ -179,9 +202,39 @@ impl CommandColumn {
     }
 }
 
+/// columns.csv: every column of samples.csv and commands.csv with its unit, one row each
+/// (`file`, `column`, `unit`), so that a CSV reader finds the units without the JSON.
+pub fn units_table(sig: &Signals) -> Vec<[String; 3]> {
+    let samples = SampleColumns::new(sig);
+    let rows = samples
+        .columns
+        .iter()
+        .zip(&samples.names)
+        .map(|(c, n)| ["samples.csv".to_string(), n.clone(), c.unit(sig)]);
+    let commands =
+        command_columns(sig).into_iter().map(|c| ["commands.csv".into(), c.name(sig), c.unit(sig)]);
+    rows.chain(commands).collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn every_column_has_its_unit() {
+        let sig = Signals::eps();
+        let table = units_table(&sig);
+        let unit = |f: &str, c: &str| {
+            table.iter().find(|r| r[0] == f && r[1] == c).map(|r| r[2].clone()).unwrap()
+        };
+        let n = SampleColumns::new(&sig).names.len() + command_columns(&sig).len();
+        assert_eq!(table.len(), n);
+        assert_eq!(unit("samples.csv", "theta_c"), "rad");
+        assert_eq!(unit("samples.csv", "T_sen_true"), "N·m");
+        assert_eq!(unit("samples.csv", "I_m"), unit("commands.csv", "I_m"));
+        assert_eq!(unit("samples.csv", "round_trip_ns"), "ns");
+        assert_eq!(unit("commands.csv", "answers_seq"), "");
+    }
 
     #[test]
     fn the_table_names_every_output_twice_and_nothing_twice() {

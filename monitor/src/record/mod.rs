@@ -306,6 +306,13 @@ impl Files {
             .mcap_writer_with_options(options)
             .create_new_buffered_file(&mcap_path)
             .map_err(|e| RigError::run(format!("{}: {e}", mcap_path.display())))?;
+        let units = out.join("columns.csv");
+        let (mut w, _) = csv_file(units.clone(), ["file", "column", "unit"].map(String::from))?;
+        shm_schema::columns::units_table(sig)
+            .iter()
+            .try_for_each(|r| w.write_record(r))
+            .and_then(|()| w.flush().map_err(csv::Error::from))
+            .map_err(|e| RigError::run(format!("{}: {e}", units.display())))?;
         let figure_fields: Vec<(String, Kind)> =
             FIGURES.iter().map(|n| (n.to_string(), Kind::UInt64)).collect();
         Ok(Self {

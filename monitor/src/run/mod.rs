@@ -471,11 +471,12 @@ const RUN_FILES: [&str; 6] =
     ["summary.json", "junit.xml", "samples.csv", "commands.csv", "run.mcap", "scenario.toml"];
 
 /// Every file a run writes in its folder (docs/run-folder.md): what `--force` may remove.
-const WRITTEN_FILES: [&str; 11] = [
+const WRITTEN_FILES: [&str; 12] = [
     "summary.json",
     "junit.xml",
     "samples.csv",
     "commands.csv",
+    "columns.csv",
     "run.mcap",
     "scenario.toml",
     "tsen.png",
@@ -817,7 +818,7 @@ impl Started {
 
         // 3. watch
         let n = (sc.duration * sc.rate_hz).round() as usize + 1;
-        let mut w = new_watch(sc, &params, n, origins, rec, bound.as_ref());
+        let mut w = new_watch(sc, &params, n, origins, rec, (&signals, bound.as_ref()));
         let mut sw = new_swaps(sc, &bin, scenario_dir, opts);
         let bar = progress_bar(opts.progress && sc.mode == Mode::Realtime && sc.duration > 3.0, n);
         let mut watching = Watching {
@@ -904,12 +905,13 @@ fn new_watch(
     n: usize,
     origins: Origins,
     rec: Option<Recorder>,
-    bound: Option<&crate::coverage::CertBound>,
+    (signals, bound): (&Signals, Option<&crate::coverage::CertBound>),
 ) -> Watch {
     let tally = Tally::new((1e9 / sc.rate_hz).round() as i64, sc.mode);
     let scheduled = sc.schedule(params).events;
     let mut w = Watch::new(tally, n, sc.record_every.max(1) as u64, origins, rec, scheduled);
     w.coverage = bound.map(crate::coverage::Coverage::new);
+    w.outputs = signals.outputs.iter().map(|s| s.name.clone()).collect();
     w
 }
 

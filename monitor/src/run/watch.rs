@@ -55,6 +55,8 @@ pub struct Watch {
     pub coverage: Option<crate::coverage::Coverage>,
     /// The counters' rises, gathered into one event per burst.
     pub bursts: events::Bursts,
+    /// The plant's output names, in order: what a fault's channel number stands for.
+    pub outputs: Vec<String>,
 }
 
 /// One live control as the plant answered it.
@@ -114,6 +116,7 @@ impl Watch {
             scheduled: events::Scheduled::new(scheduled),
             coverage: None,
             bursts: events::Bursts::default(),
+            outputs: Vec::new(),
         }
     }
 
@@ -233,7 +236,13 @@ impl Watch {
         let what = match (c.command, delay) {
             (control::SET_DELAY, Some((p, d))) => format!("set-delay {} {d}", p.name()),
             (control::SET_FAULT, _) => match fault_of(c, r.t) {
-                Some(f) => format!("fault {} on {} ({})", f.kind.name(), f.channel.name(), f.value),
+                Some(f) => {
+                    let on = match f.channel {
+                        rig_vocab::Channel::ALL => "all",
+                        ch => self.outputs.get(ch.0 as usize).map_or("?", String::as_str),
+                    };
+                    format!("fault {} on {on} ({})", f.kind.name(), f.value)
+                }
                 None => "fault (malformed)".into(),
             },
             (control::CLEAR_FAULTS, _) => "clear faults".into(),

@@ -134,7 +134,8 @@ impl Worker {
         };
         // 2. watch
         let n = (sc.duration * sc.rate_hz).round() as usize + 1;
-        let mut w = new_watch(sc, &params, n, live.origins.clone(), rec, bound.as_ref());
+        let mut w =
+            new_watch(sc, &params, n, live.origins.clone(), rec, (&signals, bound.as_ref()));
         let mut sw = new_swaps(sc, &bin, scenario_dir, files);
         let ready_s = started.elapsed().as_secs_f64();
         live.watch(&mut w, &mut sw);
