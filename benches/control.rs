@@ -54,6 +54,7 @@ fn benches(c: &mut Criterion) {
             lambda: LAMBDA,
             saturation: Saturation::Excluded,
             rcc,
+            disturbance: None,
         };
         g.bench_function(name, |b| b.iter(|| black_box(synthesize_dd(route.clone()).success())));
     }

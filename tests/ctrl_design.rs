@@ -841,3 +841,84 @@ fn a_certificate_of_the_plant_with_its_own_frictions() {
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("field 'A1'"), "{}", stderr(&o));
 }
+
+/// The law certified under the driver's torque (`synth --td-max 5`, the shipped
+/// scenarios/cert_realistic_io_dd_2ms_td5.json): its matrices hold (DD1) with the torque's
+/// input and (DD9), so the region x'Px <= 1 is invariant under every |T_d(t)| <= 5 N·m; `check`
+/// says so. The simulated loop under torques within the bound (sines of 5 N·m at 0.5, 2 and
+/// 4 Hz, a 5 N·m step), with the rig's hold and delay line, stays inside the region at every
+/// period, its level computed here from the states. The same matrices stated for 6 N·m, or as
+/// of the hands-off loop, are refused: the claim is the recorded one and no wider.
+#[test]
+fn a_certificate_under_the_drivers_torque_holds_its_trajectories() {
+    let cert = root().join("scenarios/cert_realistic_io_dd_2ms_td5.json");
+    let o = run("ctrl-proc", &["check", "--cert", cert.to_str().unwrap()]);
+    let said = String::from_utf8_lossy(&o.stdout).into_owned();
+    assert!(o.status.success(), "{said}{}", stderr(&o));
+    assert!(
+        said.contains(
+            "under every driver's torque |T_d(t)| <= 5 N·m the certified region stays invariant"
+        ),
+        "{said}"
+    );
+    let c = eps_design::cert::Certificate::load(&cert).unwrap();
+    assert_eq!(c.td_max(), Some(5.0));
+    assert!(c.lmis.iter().any(|l| l.name.starts_with("(DD9)") && l.satisfied));
+    assert_eq!(c.lmis.iter().filter(|l| l.name.starts_with("(DD1) Phi_")).count(), 16);
+
+    let d = scratch("ctrl_td5");
+    let mut worst: f64 = 0.0;
+    for td in ["sine:5:0.5", "sine:5:2", "sine:5:4", "step:5:0.5"] {
+        let out = d.join("run.csv");
+        let o = run(
+            "ctrl-proc",
+            &[
+                "simulate",
+                "--preset",
+                "realistic",
+                "--cert",
+                cert.to_str().unwrap(),
+                "--td",
+                td,
+                "--duration",
+                "4",
+                "--out",
+                out.to_str().unwrap(),
+            ],
+        );
+        assert!(o.status.success(), "{td}: {}", stderr(&o));
+        let (h, rows) = common::rig::read_csv(&out);
+        let cols: Vec<usize> = rig_vocab::state::STATE_NAMES
+            .iter()
+            .map(|n| h.iter().position(|c| c == n).unwrap())
+            .collect();
+        assert_eq!(rows.len(), 4001, "{td}");
+        for r in &rows {
+            let x: Vec<f64> = cols.iter().map(|&k| r[k]).collect();
+            let level = c.level(&x).unwrap();
+            assert!(level < 1.0, "{td}: level {level} at t = {}", r[0]);
+            worst = worst.max(level);
+        }
+        assert!(stderr(&o).contains("largest level x'Px over the run"), "{}", stderr(&o));
+    }
+    // Measured: 0.0136 (the step); the region is large beside these runs.
+    assert!(worst > 0.0 && worst < 0.02, "the largest level: {worst}");
+
+    let text = std::fs::read_to_string(&cert).unwrap();
+    refused_after_edit(
+        &d,
+        &text,
+        "td_max",
+        Box::new(|v| v["delay_dependent"]["disturbance"]["td_max"] = 6.0.into()),
+        "inequality '(DD1) Phi_",
+    );
+    refused_after_edit(
+        &d,
+        &text,
+        "disturbance",
+        Box::new(|v| {
+            v["delay_dependent"].as_object_mut().unwrap().remove("disturbance");
+        }),
+        "field 'lmis'",
+    );
+}

@@ -11,7 +11,7 @@ use ctrl_proc::sim::paper::{run_all, PaperSim};
 use ctrl_proc::sim::{run, LoopConfig};
 use eps_design::cert::Certificate;
 use eps_design::fuzzy::Friction;
-use eps_design::lmi::delay_dependent::{DelayDependent, Rcc, Saturation};
+use eps_design::lmi::delay_dependent::{DelayDependent, Disturbance, Rcc, Saturation};
 use eps_design::lmi::design::{Design, DesignPlacement};
 use nalgebra::DMatrix;
 use plant_proc::cli::{flag_error, flag_value, OsArgs, ParamArgs};
@@ -120,6 +120,16 @@ struct SynthArgs {
     /// h) or full (Park's free slack). Default: zero.
     #[arg(long)]
     rcc: Option<String>,
+    /// Delay-dependent: certify the loop under a driver's torque |T_d(t)| <= TD_MAX (N·m):
+    /// the certified region is then invariant under any such torque (default: the hands-off
+    /// loop, T_d = 0).
+    #[arg(long, value_name = "N·m")]
+    td_max: Option<f64>,
+    /// Delay-dependent with --td-max: the functional's decay rate alpha (1/s) in
+    /// V' + alpha V - mu (T_d / TD_MAX)² < 0 (the default gave the most assist of the rates
+    /// tried: docs/controller.md, "Under the driver's torque").
+    #[arg(long, default_value_t = 1.0, value_name = "1/s")]
+    alpha: f64,
     /// Motor-current limit over the operating envelope (A).
     #[arg(long, default_value_t = rig_vocab::defaults::CURRENT_LIMIT_A)]
     imax: f64,
@@ -481,7 +491,18 @@ fn synth_delay_dependent(
         ));
     }
     let rcc: Rcc = flag_value("rcc", a.rcc.as_deref().unwrap_or("zero"))?;
-    let route = DelayDependent { base, h, eps, lambda: lambdas[0], saturation, rcc };
+    let disturbance = match a.td_max {
+        None => None,
+        Some(t) if !(t.is_finite() && t > 0.0) => {
+            return Err(RigError::usage(format!("--td-max must be a torque > 0 N·m, got {t}")))
+        }
+        Some(_) if !(a.alpha.is_finite() && a.alpha > 0.0) => {
+            return Err(RigError::usage(format!("--alpha must be a rate > 0 1/s, got {}", a.alpha)))
+        }
+        Some(td_max) => Some(Disturbance { td_max, alpha: a.alpha }),
+    };
+    let lambda = lambdas[0];
+    let route = DelayDependent { base, h, eps, lambda, saturation, rcc, disturbance };
     let s = synthesize_dd_search(&route, &lambdas);
     Ok(s.certificate(&a.params.preset, p))
 }
@@ -540,8 +561,16 @@ fn check(a: CheckArgs) -> Result<(), RigError> {
                 "the plant with each friction over its own speed (8 vertices, docs/controller.md)"
             }
         };
+        let what = match c.td_max() {
+            None => "the hands-off loop (T_d = 0)".to_string(),
+            Some(t) => format!(
+                "under every driver's torque |T_d(t)| <= {t} N·m the certified region stays \
+                 invariant (from a constant initial history in the envelope), and the \
+                 hands-off loop (T_d = 0)"
+            ),
+        };
         println!(
-            "{}: inequalities hold: the hands-off loop (T_d = 0) of {model} is locally stable \
+            "{}: inequalities hold: {what} of {model} is locally stable \
              for every loop delay (path delays plus the hold) in [0, {:.3} ms] ({rate}); the \
              law's boost: ratio {:.3} (assist torque at the pinion per N·m of T_sen), gain k_b = \
              {:.3} A per N·m",
@@ -649,6 +678,18 @@ fn simulate(a: SimulateArgs) -> Result<(), RigError> {
         plant_proc::offline::write_row(&mut w, s, *u).map_err(io)?;
     }
     w.flush().map_err(io)?;
+    if let Some(c) = a.law.cert.as_deref().and_then(|f| Certificate::load(f).ok()) {
+        let level = tr.samples.iter().filter_map(|s| c.level(s.x.as_slice())).fold(0.0, f64::max);
+        if c.max_delay().is_some() {
+            let covers = c.td_max().map_or("the hands-off loop only (T_d = 0)".into(), |t| {
+                format!("every driver's torque |T_d| <= {t} N·m")
+            });
+            eprintln!(
+                "ctrl-proc: the state's largest level x'Px over the run: {level:.4} (the \
+                 certified region is level <= 1; the certificate covers {covers})"
+            );
+        }
+    }
     if let DriverTorque::Sine { freq, .. } = lc.td {
         // On stdout, one JSON object: the run's result, for a script to read.
         let m = metrics(&p, &tr, freq, a.duration / 2.0);

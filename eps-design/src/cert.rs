@@ -5,7 +5,7 @@
 
 use crate::fuzzy::{Friction, Membership};
 use crate::lmi::check::{check, check_all, LmiCheck};
-use crate::lmi::delay_dependent::{DdDecision, DelayDependent, Rcc, Saturation};
+use crate::lmi::delay_dependent::{DdDecision, DelayDependent, Disturbance, Rcc, Saturation};
 use crate::lmi::design::{Decision, Design, DesignPlacement, ENVELOPE};
 use nalgebra::DMatrix;
 use plant_model::model::linear::rows;
@@ -59,6 +59,21 @@ pub struct DelayDependentPart {
     /// limit is excluded from the certified region).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sector: Option<SectorPart>,
+    /// The driver's torque the certificate covers (absent: the hands-off loop, T_d = 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub disturbance: Option<DisturbancePart>,
+}
+
+/// A bounded driver's torque in the certified loop (docs/controller.md, (DD9)): for every
+/// |T_d(t)| <= td_max the level set V <= 1 is invariant.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
+pub struct DisturbancePart {
+    /// T̄ (N·m).
+    pub td_max: f64,
+    /// The functional's decay rate (1/s).
+    pub alpha: f64,
+    /// The weight of (T_d / T̄)² in the derivative bound (time unit h).
+    pub mu: f64,
 }
 
 /// The generalized sector condition of a saturating law (docs/controller.md, (DD8)).
@@ -271,6 +286,11 @@ impl Certificate {
             sector: route
                 .sector()
                 .then(|| SectorPart { W: d.w, Z: d.z.iter().map(drows).collect() }),
+            disturbance: route.disturbance.map(|w| DisturbancePart {
+                td_max: w.td_max,
+                alpha: w.alpha,
+                mu: d.mu,
+            }),
         });
         c
     }
@@ -292,6 +312,24 @@ impl Certificate {
             Method::DelayIndependent => 0.0,
             Method::DelayDependent => self.kb,
         }
+    }
+
+    /// The level x'Px of the physical state `x` in the functional's quadratic term: a
+    /// delay-dependent certificate's region is level <= 1 (with a driver's torque in it,
+    /// invariant under every |T_d| <= td_max). `None` for Theorem 2's certificate or a
+    /// singular X. In the scaled state z = T^-1 x, P = X^-T P̄ X^-1.
+    pub fn level(&self, x: &[f64]) -> Option<f64> {
+        let dd = self.delay_dependent.as_ref()?;
+        let m = |r: &Rows| DMatrix::from_fn(8, 8, |i, j| r[i][j]);
+        let x_inv = m(&self.X).try_inverse()?;
+        let z = DMatrix::from_fn(8, 1, |i, _| x[i] / self.scaling[i]);
+        let v = &x_inv * z;
+        Some((v.transpose() * m(&dd.P) * v)[(0, 0)])
+    }
+
+    /// The driver's torque bound the certificate covers (N·m): `None` for the hands-off loop.
+    pub fn td_max(&self) -> Option<f64> {
+        self.delay_dependent.as_ref()?.disturbance.map(|w| w.td_max)
     }
 
     /// The delay bound the certificate covers (s): `None` for any bound (Theorem 2).
@@ -415,6 +453,7 @@ impl Certificate {
                         Some(s) => rule_rows(&s.Z, "delay_dependent.sector.Z", origin)?,
                         None => [DMatrix::zeros(1, 8), DMatrix::zeros(1, 8)],
                     },
+                    mu: dd.disturbance.map_or(0.0, |w| w.mu),
                     t,
                 };
                 if route.eps.is_none() && d.q.amax() != 0.0 {
@@ -566,9 +605,20 @@ impl Certificate {
         }
         let saturation =
             if dd.sector.is_some() { Saturation::Sector } else { Saturation::Excluded };
+        let positive = |v: f64| v.is_finite() && v > 0.0;
+        if let Some(w) = dd.disturbance {
+            if !(positive(w.td_max) && positive(w.alpha) && w.mu.is_finite()) {
+                return Err(RigError::usage(format!(
+                    "{origin}: field 'delay_dependent.disturbance': td_max and alpha must be \
+                     positive, mu finite"
+                )));
+            }
+        }
+        let disturbance = dd.disturbance.map(|w| Disturbance { td_max: w.td_max, alpha: w.alpha });
         // The slack's absence changes only how a solver's vector is read, not the inequalities.
         let rcc = if dd.S12.iter().flatten().all(|v| *v == 0.0) { Rcc::Zero } else { Rcc::Full };
-        Ok(DelayDependent { base, h: dd.h_s, eps: self.eps, lambda: dd.lambda, saturation, rcc })
+        let (h, eps, lambda) = (dd.h_s, self.eps, dd.lambda);
+        Ok(DelayDependent { base, h, eps, lambda, saturation, rcc, disturbance })
     }
 
     /// The gains as fixed-size rows.

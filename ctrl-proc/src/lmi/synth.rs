@@ -177,7 +177,8 @@ mod tests {
         base.a_d_s = DMatrix::from_element(1, 1, -k);
         base.b_s = zero.clone();
         base.f_ref_s = zero;
-        DelayDependent { base, h, eps, lambda: 1.0, saturation: Saturation::Excluded, rcc }
+        let saturation = Saturation::Excluded;
+        DelayDependent { base, h, eps, lambda: 1.0, saturation, rcc, disturbance: None }
     }
 
     /// Whether (DD1)-(DD3) hold for `route` at some lambda of `lambdas`.

@@ -157,6 +157,7 @@ pub fn certify(
         lambda: LAMBDA,
         saturation,
         rcc: Rcc::default(),
+        disturbance: None,
     });
     s.success().then(|| s.certificate(preset, p))
 }

@@ -281,6 +281,7 @@ fn designs(
         lambda: LAMBDA,
         saturation: cfg.dd_saturation,
         rcc: Rcc::default(),
+        disturbance: None,
     });
     let dd_cert = dd.certificate(preset, p);
     let pdc_dd =

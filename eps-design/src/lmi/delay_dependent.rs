@@ -36,6 +36,16 @@
 //! derivative bound by the S-procedure, psi joins xi, and the region condition replaces the
 //! linear current bound; with W = T^-1 and Z_j = G_j X it stays affine.
 //!
+//! The driver's torque enters as a bounded exogenous input ([`Disturbance`]): with
+//! w = T_d / T̄ and the functional's integrals weighted by e^{alpha (s - t)}, (DD1) becomes
+//! the bound V' + alpha V - mu w² < 0 (the descriptor gains B_2 w, the S, Q and R terms the
+//! factor e^{-alpha h}), so that V(t) <= max(V(0), mu / alpha) for every |T_d(t)| <= T̄;
+//! (DD9) mu <= alpha makes the level set V <= 1 invariant (Fridman, "Introduction to
+//! Time-Delay Systems", Birkhäuser 2014, section 4.6; the same reachable-set bound as Zuo,
+//! Ho & Wang, Automatica 46(5), 2010). Every region condition ((DD5), (DD6), (DD8)) is posed
+//! over x'Px <= 1, which contains V <= 1, so the state under any such torque stays where
+//! the model, the premises and the sector hold.
+//!
 //! With no rate bound the functional has no Q term and the conditions hold for any tau(t) in
 //! [0, h], including the sawtooth t - t_k of a zero-order hold (the input-delay approach,
 //! Fridman, Seuret & Richard, Automatica 40(8), 2004): a certificate for h covers a sampled
@@ -99,6 +109,15 @@ impl std::str::FromStr for Rcc {
     }
 }
 
+/// The driver's torque as a bounded input of the certified loop (module doc).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Disturbance {
+    /// Bound T̄ on |T_d(t)| (N·m).
+    pub td_max: f64,
+    /// The functional's decay rate alpha (1/s): V' + alpha V - mu (T_d / T̄)² < 0.
+    pub alpha: f64,
+}
+
 /// The design of the delay-dependent route: the model and scalings of [`Design`] (its `kb`
 /// is the boost gain k_b), the delay bound h and the rate bound.
 #[derive(Debug, Clone)]
@@ -114,6 +133,8 @@ pub struct DelayDependent {
     pub saturation: Saturation,
     /// Whether the reciprocally convex slack S̄_12 is a decision variable.
     pub rcc: Rcc,
+    /// The driver's torque, bounded; `None`: the hands-off loop (T_d = 0).
+    pub disturbance: Option<Disturbance>,
 }
 
 /// The decision matrices of the delay-dependent route, scaled (x = T z, u = s_u v).
@@ -134,6 +155,8 @@ pub struct DdDecision {
     /// excluded.
     pub w: f64,
     pub z: [DMatrix<f64>; 2],
+    /// The disturbance's weight mu in V' + alpha V - mu w² < 0 (zero without one).
+    pub mu: f64,
     /// Bound on the squared worst-case correction |F_j x| over the ellipsoid (objective).
     pub t: f64,
 }
@@ -159,7 +182,14 @@ impl DelayDependent {
             Rcc::Zero => 0,
             Rcc::Full => 4 * n * n,
         };
-        n * n + 3 * sym + q + s12 + 2 * n + sector + 1
+        n * n + 3 * sym + q + s12 + 2 * n + sector + usize::from(self.disturbance.is_some()) + 1
+    }
+
+    /// alpha in the time unit h, and the factor e^{-alpha h} of the functional's integrals
+    /// (0 and 1 for the hands-off loop).
+    fn decay(&self) -> (f64, f64) {
+        let a = self.disturbance.map_or(0.0, |w| w.alpha * self.h);
+        (a, (-a).exp())
     }
 
     /// The decision matrices from the solver's vector (the order [`Self::n_vars`] counts).
@@ -190,8 +220,9 @@ impl DelayDependent {
         } else {
             (0.0, [DMatrix::zeros(1, n), DMatrix::zeros(1, n)])
         };
+        let mu = if self.disturbance.is_some() { take(1)[0] } else { 0.0 };
         let t = take(1)[0];
-        DdDecision { x, p, q, s, r, s12, y: [y1, y2], w, z, t }
+        DdDecision { x, p, q, s, r, s12, y: [y1, y2], w, z, mu, t }
     }
 
     /// K_j X = Y_j + F_b X, the whole law's gain after the congruence (scaled).
@@ -219,20 +250,22 @@ impl DelayDependent {
         let lam = self.lambda;
         let one_minus_eps = 1.0 - self.eps.unwrap_or(1.0);
         let n = self.n();
-        let dim = 6 * n + usize::from(self.sector());
+        let (alpha, decay) = self.decay();
+        let sector = usize::from(self.sector());
+        let dim = 6 * n + sector + usize::from(self.disturbance.is_some());
         let mut phi = DMatrix::<f64>::zeros(dim, dim);
         let mut put = |r: usize, c: usize, blk: &DMatrix<f64>| {
             let mut v = phi.view_mut((r * n, c * n), blk.shape());
             v += blk;
         };
         // Descriptor, P and the Q, S, R terms, upper blocks; symmetrised below.
-        put(0, 0, &(&m + m.transpose() + &d.q + &d.s));
+        put(0, 0, &(&m + m.transpose() + &d.q + &d.s + &d.p * alpha));
         put(0, 1, &(&d.p - &d.x + m.transpose() * lam));
         put(1, 1, &((&d.x + d.x.transpose()) * (-lam) + &d.r));
         put(0, 2, &nd);
         put(1, 2, &(&nd * lam));
-        put(2, 2, &(&d.q * (-one_minus_eps)));
-        put(3, 3, &(-&d.s));
+        put(2, 2, &(&d.q * (-one_minus_eps * decay)));
+        put(3, 3, &(&d.s * (-decay)));
         if self.sector() {
             // u = sat(v) = v - psi: the descriptor's -B psi (time unit h), and the sector
             // condition's -2 psi T (psi + G_j x_c), both after the congruence by W, where x_c
@@ -247,6 +280,14 @@ impl DelayDependent {
             put(read, 6, &(-d.z[j].transpose()));
             put(6, 6, &DMatrix::from_element(1, 1, -2.0 * d.w));
         }
+        if let Some(dist) = self.disturbance {
+            // The descriptor's B_2 w, w = T_d / T̄ (time unit h), and -mu w².
+            let k = 6 * n + sector;
+            let bw = &self.base.b_w_s * (dist.td_max * self.h);
+            phi.view_mut((0, k), (n, 1)).copy_from(&bw);
+            phi.view_mut((n, k), (n, 1)).copy_from(&(&bw * lam));
+            phi[(k, k)] = -d.mu;
+        }
         let upper = phi.upper_triangle();
         let mut phi = &upper + upper.transpose();
         for k in 0..dim {
@@ -254,7 +295,7 @@ impl DelayDependent {
         }
         // Minus Gamma' Psi Gamma: the Wirtinger terms of both pieces, combined.
         let g = gamma(n, dim);
-        phi - g.transpose() * self.psi(d) * g
+        phi - g.transpose() * self.psi(d) * g * decay
     }
 
     /// Psi = [R̃, S̄_12; S̄_12', R̃] with R̃ = diag(R̄, 3 R̄): (DD2) asks Psi >= 0.
@@ -312,6 +353,14 @@ impl DelayDependent {
         out.push(named("(DD3) S >= 0", Sense::PositiveSemidefinite, d.s.clone()));
         if self.eps.is_some() {
             out.push(named("(DD3) Q >= 0", Sense::PositiveSemidefinite, d.q.clone()));
+        }
+        if self.disturbance.is_some() {
+            let (alpha, _) = self.decay();
+            out.push(named(
+                "(DD9) V <= 1 invariant under |T_d| <= T_max (alpha - mu >= 0)",
+                Sense::PositiveSemidefinite,
+                DMatrix::from_element(1, 1, alpha - d.mu),
+            ));
         }
         out
     }
@@ -411,6 +460,7 @@ mod tests {
             lambda: 1e-3,
             saturation: Saturation::Excluded,
             rcc: Rcc::Full,
+            disturbance: None,
         }
     }
 

@@ -128,6 +128,8 @@ pub struct Design {
     pub a_s: Vec<DMatrix<f64>>,
     pub a_d_s: DMatrix<f64>,
     pub b_s: DMatrix<f64>,
+    /// The driver torque's input matrix B_2 of (14), scaled (T^-1 B_2, per N·m).
+    pub b_w_s: DMatrix<f64>,
     pub f_ref_s: DMatrix<f64>,
     /// The envelope ellipsoid's shape matrix E (x'E^-1x <= 1), scaled.
     pub envelope_s: DMatrix<f64>,
@@ -201,6 +203,7 @@ impl Design {
         let t_inv = DMatrix::from_diagonal(&scale.map(|v| 1.0 / v));
         let sc = |m: &Mat8| &t_inv * dm(m) * &t;
         let b_s = &t_inv * DMatrix::from_column_slice(N, 1, b1.as_slice()) * s_u;
+        let b_w_s = &t_inv * DMatrix::from_column_slice(N, 1, fm.rules[0].b2.as_slice());
         // u = k_b T_sen = k_b C x = -F_ref x.
         let f_ref_s = (&c * (-kb)) * &t / s_u;
         // E = sum_k v_k v_k' over the half-axis vertices v_k = S^-1 r_k e_k.
@@ -223,6 +226,7 @@ impl Design {
             b1,
             c,
             b_s,
+            b_w_s,
             f_ref_s,
             envelope_s,
             premise_max: p.omega_c_min.abs().min(p.omega_c_max.abs()),
