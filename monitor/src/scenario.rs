@@ -91,6 +91,9 @@ pub struct Scenario {
     /// gaps and latency figures still cover every message.
     #[serde(default = "one")]
     pub record_every: u32,
+    /// How the samples and commands are recorded (`[record] format`).
+    #[serde(default)]
+    pub record: RecordTable,
     /// Pass criteria, "PATH OP VALUE" on summary.json's figures (crate::checks).
     #[serde(default, rename = "checks")]
     pub check_texts: Vec<String>,
@@ -100,6 +103,16 @@ pub struct Scenario {
     /// Where it was read from, for messages (the file; a campaign cell: its spec and cell).
     #[serde(skip)]
     pub origin: String,
+}
+
+/// The `[record]` table.
+#[derive(Debug, Clone, Copy, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RecordTable {
+    /// "csv" (the default: samples.csv, commands.csv), "parquet" (samples.parquet,
+    /// commands.parquet instead) or "csv-and-parquet"; run.mcap is always written.
+    #[serde(default)]
+    pub format: crate::record::Format,
 }
 
 /// A plant given as an FMU: its file and which variables the loop drives, reads and sets.

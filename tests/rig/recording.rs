@@ -310,3 +310,71 @@ fn a_live_address_in_use_is_a_usage_error() {
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains(&format!("--live {addr}")), "{}", stderr(&o));
 }
+
+/// `[record] format`: "csv-and-parquet" writes samples.parquet and commands.parquet beside the
+/// CSVs, read back here with the `parquet` crate: the same column names in the same order,
+/// typed, every value equal to the CSV's (f64 bit for bit; NaN where the CSV has NaN), the
+/// units in the file's metadata as in columns.csv; "parquet" writes them instead of the CSVs.
+#[test]
+fn a_parquet_recording_equals_the_csvs() {
+    use parquet::file::reader::{FileReader, SerializedFileReader};
+    use parquet::record::Field;
+    let d = scratch("rig_recording_parquet");
+    let sc = scenario(&d, "recpq", "lockstep", 2.0, "sine:2:2", &pdc_controller());
+    let text = std::fs::read_to_string(&sc).unwrap();
+    std::fs::write(&sc, format!("{text}\n[record]\nformat = \"csv-and-parquet\"\n")).unwrap();
+    let out = d.join("both");
+    let o = monitor(&sc, &out);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let units = std::fs::read_to_string(out.join("columns.csv")).unwrap();
+    for file in ["samples", "commands"] {
+        let (head, rows) = read_csv(&out.join(format!("{file}.csv")));
+        let f = std::fs::File::open(out.join(format!("{file}.parquet"))).unwrap();
+        let reader = SerializedFileReader::new(f).unwrap();
+        let meta = reader.metadata().file_metadata();
+        let names: Vec<String> =
+            meta.schema_descr().columns().iter().map(|c| c.name().to_string()).collect();
+        assert_eq!(names, head, "{file}: the CSV's columns");
+        let kv = meta.key_value_metadata().unwrap();
+        let u: serde_json::Value = serde_json::from_str(
+            kv.iter().find(|k| k.key == "units").unwrap().value.as_deref().unwrap(),
+        )
+        .unwrap();
+        for line in units.lines().skip(1).filter(|l| l.starts_with(&format!("{file}.csv,"))) {
+            let parts: Vec<&str> = line.splitn(3, ',').collect();
+            assert_eq!(u[parts[1]], parts[2], "{file}: {line}");
+        }
+        let mut n = 0;
+        for (k, r) in reader.get_row_iter(None).unwrap().enumerate() {
+            let r = r.unwrap();
+            for (j, (_, v)) in r.get_column_iter().enumerate() {
+                let x = match v {
+                    Field::Double(x) => *x,
+                    Field::Long(x) => *x as f64,
+                    Field::ULong(x) => *x as f64,
+                    Field::Str(_) => continue,
+                    other => panic!("{file}: {} is {other:?}", head[j]),
+                };
+                let c = rows[k][j];
+                assert!(
+                    x.to_bits() == c.to_bits() || x == c,
+                    "{file} row {k} {}: {x} vs {c}",
+                    head[j]
+                );
+            }
+            n += 1;
+        }
+        assert_eq!(n, rows.len(), "{file}: every row");
+        assert!(n > 1900, "{file}: {n} rows");
+    }
+    let only = d.join("parquet_only");
+    std::fs::write(&sc, format!("{text}\n[record]\nformat = \"parquet\"\n")).unwrap();
+    let o = monitor(&sc, &only);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(only.join("samples.parquet").is_file() && only.join("run.mcap").is_file());
+    assert!(!only.join("samples.csv").exists() && !only.join("commands.csv").exists());
+    std::fs::write(&sc, format!("{text}\n[record]\nformat = \"hdf5\"\n")).unwrap();
+    let o = monitor(&sc, &d.join("bad"));
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("record.format") || stderr(&o).contains("hdf5"), "{}", stderr(&o));
+}

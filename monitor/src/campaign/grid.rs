@@ -137,6 +137,7 @@ impl Cell {
             swap: None,
             swap_to: Vec::new(),
             record_every: 1,
+            record: Default::default(),
             check_texts: Vec::new(),
             checks: Vec::new(),
             origin: format!("campaign {} cell {}", spec.name, self.id),

@@ -19,6 +19,7 @@
 
 pub mod events;
 pub mod front;
+pub mod parquet;
 pub mod proto;
 
 use crate::tally::Tally;
@@ -124,6 +125,43 @@ pub fn sample_fields(sig: &Signals) -> Vec<(String, Kind)> {
     cols.columns.iter().zip(cols.names).map(|(c, n)| (n, kind_of(c.get(&s)))).collect()
 }
 
+/// The sample columns' (name, unit, example value): a Parquet file's schema.
+fn sample_table(sig: &Signals) -> Vec<(String, String, Value)> {
+    let s = PlantSample::default();
+    let cols = SampleColumns::new(sig);
+    cols.columns.iter().zip(cols.names).map(|(c, n)| (n, c.unit(sig), c.get(&s))).collect()
+}
+
+/// The command columns' (name, unit, example value).
+fn command_table(sig: &Signals) -> Vec<(String, String, Value)> {
+    let c = CtrlCommand::default();
+    command_columns(sig).iter().map(|k| (k.name(sig), k.unit(sig), k.get(&c))).collect()
+}
+
+/// Which files hold the samples and commands (`record.format` of a scenario); run.mcap is
+/// always written.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Format {
+    /// samples.csv and commands.csv.
+    #[default]
+    Csv,
+    /// samples.parquet and commands.parquet instead.
+    Parquet,
+    /// Both.
+    CsvAndParquet,
+}
+
+impl Format {
+    fn csv(self) -> bool {
+        self != Self::Parquet
+    }
+
+    fn parquet(self) -> bool {
+        self != Self::Csv
+    }
+}
+
 /// The command channel's fields: commands.csv's columns.
 pub fn command_fields(sig: &Signals) -> Vec<(String, Kind)> {
     let c = CtrlCommand::default();
@@ -157,7 +195,7 @@ impl Recorder {
         out: &Path,
         clock: Clock,
         signals: &Signals,
-        live: Option<SocketAddr>,
+        (live, format): (Option<SocketAddr>, Format),
     ) -> Result<Self, RigError> {
         let ctx = Context::new();
         let live = live
@@ -179,7 +217,7 @@ impl Recorder {
             })
             .transpose()?;
         let epoch_unix_ns = clock.epoch_unix_ns;
-        let files = Files::open(out, &ctx, clock, signals)?;
+        let files = Files::open(out, &ctx, clock, (signals, format))?;
         let (tx, rx) = mpsc::channel();
         let writer = std::thread::Builder::new()
             .name("recording".into())
@@ -266,8 +304,10 @@ struct Files {
     _ctx: Arc<Context>,
     mcap: foxglove::McapWriterHandle<BufWriter<File>>,
     mcap_path: PathBuf,
-    samples_csv: (csv::Writer<File>, PathBuf),
-    commands_csv: (csv::Writer<File>, PathBuf),
+    samples_csv: Option<(csv::Writer<File>, PathBuf)>,
+    commands_csv: Option<(csv::Writer<File>, PathBuf)>,
+    samples_parquet: Option<parquet::Table>,
+    commands_parquet: Option<parquet::Table>,
     samples: Arc<RawChannel>,
     commands: Arc<RawChannel>,
     sample_columns: Vec<SampleColumn>,
@@ -291,7 +331,12 @@ fn csv_file(
 }
 
 impl Files {
-    fn open(out: &Path, ctx: &Arc<Context>, clock: Clock, sig: &Signals) -> Result<Self, RigError> {
+    fn open(
+        out: &Path,
+        ctx: &Arc<Context>,
+        clock: Clock,
+        (sig, format): (&Signals, Format),
+    ) -> Result<Self, RigError> {
         let mcap_path = out.join("run.mcap");
         // Chunks of 256 KiB at most, and one per second at least (the flush): what a kill
         // loses is the chunk being filled.
@@ -325,14 +370,26 @@ impl Files {
             _ctx: ctx.clone(),
             mcap,
             mcap_path,
-            samples_csv: csv_file(
-                out.join("samples.csv"),
-                sample_fields(sig).into_iter().map(|f| f.0),
-            )?,
-            commands_csv: csv_file(
-                out.join("commands.csv"),
-                command_fields(sig).into_iter().map(|f| f.0),
-            )?,
+            samples_csv: format
+                .csv()
+                .then(|| {
+                    csv_file(out.join("samples.csv"), sample_fields(sig).into_iter().map(|f| f.0))
+                })
+                .transpose()?,
+            commands_csv: format
+                .csv()
+                .then(|| {
+                    csv_file(out.join("commands.csv"), command_fields(sig).into_iter().map(|f| f.0))
+                })
+                .transpose()?,
+            samples_parquet: format
+                .parquet()
+                .then(|| parquet::Table::create(&out.join("samples.parquet"), &sample_table(sig)))
+                .transpose()?,
+            commands_parquet: format
+                .parquet()
+                .then(|| parquet::Table::create(&out.join("commands.parquet"), &command_table(sig)))
+                .transpose()?,
             msg: proto::Writer::default(),
             field: String::new(),
             epoch_unix_ns: clock.epoch_unix_ns,
@@ -355,6 +412,9 @@ impl Files {
             }
         }
         self.flush()?;
+        for t in [self.samples_parquet.take(), self.commands_parquet.take()].into_iter().flatten() {
+            t.close()?;
+        }
         let path = self.mcap_path.clone();
         self.mcap.close().map(drop).map_err(|e| RigError::run(format!("{}: {e}", path.display())))
     }
@@ -369,8 +429,11 @@ impl Files {
                 let w = self.msg.begin();
                 self.sample_columns.iter().for_each(|c| put(w, c.get(&s)));
                 self.samples.log_with_meta(self.msg.bytes(), self.at(s.t));
+                if let Some(t) = &mut self.samples_parquet {
+                    t.push(self.sample_columns.iter().map(|c| c.get(&s)))?;
+                }
                 let values = self.sample_columns.iter().map(|c| c.get(&s));
-                row(&mut self.samples_csv, &mut self.field, values)
+                row(self.samples_csv.as_mut(), &mut self.field, values)
             }
             Record::Command(c) => {
                 let w = self.msg.begin();
@@ -378,8 +441,11 @@ impl Files {
                 // A command's simulated time is its sample's: the plant's period number.
                 let t = self.sample_time(c.answers_seq);
                 self.commands.log_with_meta(self.msg.bytes(), self.at(t));
+                if let Some(t) = &mut self.commands_parquet {
+                    t.push(self.command_columns.iter().map(|k| k.get(&c)))?;
+                }
                 let values = self.command_columns.iter().map(|k| k.get(&c));
-                row(&mut self.commands_csv, &mut self.field, values)
+                row(self.commands_csv.as_mut(), &mut self.field, values)
             }
             Record::Figures(t, values) => {
                 let w = self.msg.begin();
@@ -422,19 +488,21 @@ impl Files {
     }
 
     fn flush(&mut self) -> Result<(), RigError> {
-        for (w, path) in [&mut self.samples_csv, &mut self.commands_csv] {
+        for (w, path) in [&mut self.samples_csv, &mut self.commands_csv].into_iter().flatten() {
             w.flush().map_err(|e| RigError::run(format!("{}: {e}", path.display())))?;
         }
         self.mcap.flush().map_err(|e| RigError::run(format!("{}: {e}", self.mcap_path.display())))
     }
 }
 
-/// One CSV row of `values` (f64 in full, as Rust prints it), its field buffer reused.
+/// One CSV row of `values` (f64 in full, as Rust prints it), its field buffer reused; none
+/// when the run records no CSV.
 fn row(
-    (w, path): &mut (csv::Writer<File>, PathBuf),
+    csv: Option<&mut (csv::Writer<File>, PathBuf)>,
     field: &mut String,
     values: impl Iterator<Item = Value>,
 ) -> Result<(), RigError> {
+    let Some((w, path)) = csv else { return Ok(()) };
     use std::fmt::Write as _;
     let io = |e: csv::Error| RigError::run(format!("{}: {e}", path.display()));
     for v in values {

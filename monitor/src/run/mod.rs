@@ -467,15 +467,25 @@ fn swap_requests(rig: &Rig) -> Result<watch::Subscriber<shm_schema::SwapRequest>
 }
 
 /// The files that show a folder holds a run.
-const RUN_FILES: [&str; 6] =
-    ["summary.json", "junit.xml", "samples.csv", "commands.csv", "run.mcap", "scenario.toml"];
-
-/// Every file a run writes in its folder (docs/run-folder.md): what `--force` may remove.
-const WRITTEN_FILES: [&str; 12] = [
+const RUN_FILES: [&str; 8] = [
     "summary.json",
     "junit.xml",
     "samples.csv",
     "commands.csv",
+    "samples.parquet",
+    "commands.parquet",
+    "run.mcap",
+    "scenario.toml",
+];
+
+/// Every file a run writes in its folder (docs/run-folder.md): what `--force` may remove.
+const WRITTEN_FILES: [&str; 14] = [
+    "summary.json",
+    "junit.xml",
+    "samples.csv",
+    "commands.csv",
+    "samples.parquet",
+    "commands.parquet",
     "columns.csv",
     "run.mcap",
     "scenario.toml",
@@ -801,7 +811,7 @@ impl Started {
         }
         let clock =
             Clock { epoch_unix_ns: (started_unix_s * 1e9) as u64, period_s: 1.0 / sc.rate_hz };
-        let rec = open_recording(out, clock, &signals, opts)?;
+        let rec = open_recording(out, clock, (&signals, sc.record.format), opts)?;
         let started = Instant::now();
         tracing::debug!("controller: {}", ctrl_cmd.join(" "));
         let (mut kids, plant) = Children::start(&launch, &bin, &plant, &ctrl_cmd)?;
@@ -888,10 +898,13 @@ fn unix_now() -> f64 {
 fn open_recording(
     out: &Path,
     clock: Clock,
-    signals: &Signals,
+    (signals, format): (&Signals, crate::record::Format),
     opts: RunOptions,
 ) -> Result<Option<Recorder>, RigError> {
-    let rec = opts.files.then(|| Recorder::start(out, clock, signals, opts.live)).transpose()?;
+    let rec = opts
+        .files
+        .then(|| Recorder::start(out, clock, signals, (opts.live, format)))
+        .transpose()?;
     if let Some(addr) = rec.as_ref().and_then(Recorder::live_addr) {
         tracing::info!("live on ws://{addr} (Foxglove: Open connection, Foxglove WebSocket)");
     }
