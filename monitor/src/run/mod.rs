@@ -21,6 +21,7 @@
 
 mod children;
 mod folder;
+pub mod report;
 mod summary;
 mod swaps;
 mod watch;
@@ -479,9 +480,10 @@ const RUN_FILES: [&str; 8] = [
 ];
 
 /// Every file a run writes in its folder (docs/run-folder.md): what `--force` may remove.
-const WRITTEN_FILES: [&str; 14] = [
+const WRITTEN_FILES: [&str; 15] = [
     "summary.json",
     "junit.xml",
+    "report.html",
     "samples.csv",
     "commands.csv",
     "samples.parquet",
@@ -1045,8 +1047,15 @@ fn write_outputs(
     }
     let p = out.join("summary.json");
     let text = serde_json::to_string_pretty(summary).map_err(|e| io(&p, e))?;
-    let report = checks::junit(&sc.name, &summary.failures, &summary.checks, summary.wall_s);
-    write_verdicts(out, &text, &report, write_atomic)
+    let junit = checks::junit(&sc.name, &summary.failures, &summary.checks, summary.wall_s);
+    write_verdicts(out, &text, &junit, write_atomic)?;
+    // The page a person reads, after the verdicts it shows: it fails nothing.
+    if opts.files && !opts.scenario_text.is_empty() {
+        if let Err(e) = report::write(out, summary, opts.scenario_text) {
+            tracing::warn!("{}: {e}", out.join("report.html").display());
+        }
+    }
+    Ok(())
 }
 
 /// Writes `path` whole or not at all: to a temporary name beside it, synced, then renamed.
