@@ -328,6 +328,15 @@ fn main() {
         std::fs::write(dir.join("fmu.json"), text.unwrap()).unwrap();
         return;
     }
+    if std::env::args().any(|a| a == "record") {
+        // `cargo bench --bench rig -- record`: the lockstep loop recorded as CSV, as Parquet,
+        // and (nearly) unrecorded, side by side.
+        let rounds = record_rounds(&bin, &dir);
+        print_record(&rounds);
+        let text = serde_json::to_string_pretty(&serde_json::json!({ "record": rounds }));
+        std::fs::write(dir.join("record.json"), text.unwrap()).unwrap();
+        return;
+    }
     if std::env::args().any(|a| a == "campaign") {
         // `cargo bench --bench rig -- campaign`: the campaign figures alone.
         let speeds = campaign_speeds(&bin, &dir, 3);
@@ -759,4 +768,97 @@ fn print_bridge(rounds: &[serde_json::Value]) {
     let ratios: Vec<f64> =
         rounds.iter().map(|r| r["ratio_to_bare"].as_f64().unwrap_or(f64::NAN)).collect();
     println!("median ratio of the bridge's added round trip to a bare Zenoh round trip: {:.2} (goal <= 1.2)", median(ratios));
+}
+
+/// Steps per second between the first and last sample of a samples.parquet (as
+/// [`steps_per_s`]).
+fn parquet_steps_per_s(out: &Path) -> f64 {
+    use parquet::file::reader::{FileReader, SerializedFileReader};
+    let f = std::fs::File::open(out.join("samples.parquet")).unwrap();
+    let reader = SerializedFileReader::new(f).unwrap();
+    let names: Vec<String> = reader
+        .metadata()
+        .file_metadata()
+        .schema_descr()
+        .columns()
+        .iter()
+        .map(|c| c.name().to_string())
+        .collect();
+    let col = |n: &str| names.iter().position(|h| h == n).unwrap();
+    let (iseq, it) = (col("seq"), col("t_pub_ns"));
+    let rows: Vec<(f64, f64)> = reader
+        .get_row_iter(None)
+        .unwrap()
+        .map(|r| {
+            let r = r.unwrap();
+            let get = |i: usize| match r.get_column_iter().nth(i).map(|(_, v)| v) {
+                Some(parquet::record::Field::ULong(x)) => *x as f64,
+                Some(parquet::record::Field::Long(x)) => *x as f64,
+                other => panic!("{other:?}"),
+            };
+            (get(iseq), get(it))
+        })
+        .collect();
+    let (a, b) = (rows[0], rows[rows.len() - 1]);
+    (b.0 - a.0) / ((b.1 - a.1) * 1e-9)
+}
+
+/// Round by round, interleaved: the 10 kHz lockstep run (10 s, 100,000 steps, the pinned
+/// layout) with every 1000th sample recorded (the loop's own speed), every sample as CSV, and
+/// every sample as Parquet; run.mcap is written in all three.
+fn record_rounds(bin: &Path, dir: &Path) -> Vec<serde_json::Value> {
+    let base = scenario(dir, "rec_ls10k", "lockstep", 10_000.0, 10.0, bin);
+    let text = std::fs::read_to_string(&base).unwrap();
+    let variant = |name: &str, extra: &str| {
+        let p = dir.join(format!("rec_ls10k_{name}.toml"));
+        std::fs::write(&p, format!("{text}{extra}")).unwrap();
+        p
+    };
+    let sparse = dir.join("rec_ls10k_sparse.toml");
+    std::fs::write(
+        &sparse,
+        text.replace("td = \"sine:2:2\"\n", "td = \"sine:2:2\"\nrecord_every = 1000\n"),
+    )
+    .unwrap();
+    let csv = variant("csv", "");
+    let parquet = variant("parquet", "[record]\nformat = \"parquet\"\n");
+    let mut rounds = Vec::new();
+    for i in 0..ROUNDS {
+        let mut round = serde_json::Map::new();
+        for (name, sc) in [("every_1000th", &sparse), ("csv", &csv), ("parquet", &parquet)] {
+            let out = dir.join(format!("rec-{name}-{i}"));
+            let (s, wall) = monitor_run(bin, sc, &out);
+            let steps =
+                if name == "parquet" { parquet_steps_per_s(&out) } else { steps_per_s(&out) };
+            round.insert(
+                name.into(),
+                serde_json::json!({ "steps_per_s": steps, "wall_s": wall, "gaps": s["sample_gaps"] }),
+            );
+        }
+        eprintln!("record bench: round {i} done");
+        rounds.push(serde_json::Value::Object(round));
+    }
+    rounds
+}
+
+fn print_record(rounds: &[serde_json::Value]) {
+    let steps = |r: &serde_json::Value, k: &str| r[k]["steps_per_s"].as_f64().unwrap_or(f64::NAN);
+    let med = |k: &str| median(rounds.iter().map(|r| steps(r, k)).collect());
+    let base = med("every_1000th");
+    println!("record bench: medians of {} rounds, 10 kHz lockstep, 100,000 steps", rounds.len());
+    for k in ["every_1000th", "csv", "parquet"] {
+        println!(
+            "  {k}: {:.0} steps/s, {:.2} of every_1000th's (goal for a recording: >= 0.85)",
+            med(k),
+            med(k) / base
+        );
+    }
+    for (i, r) in rounds.iter().enumerate() {
+        println!(
+            "  round {i}: {:.0} / {:.0} / {:.0} steps/s",
+            steps(r, "every_1000th"),
+            steps(r, "csv"),
+            steps(r, "parquet")
+        );
+    }
 }

@@ -80,7 +80,9 @@ enum Record {
 
 /// The recording of one run: its writer thread and, with `--live`, its WebSocket server.
 pub struct Recorder {
-    tx: mpsc::Sender<Record>,
+    tx: mpsc::SyncSender<Record>,
+    /// Times the writer was [`QUEUE`] records behind and the watch waited for it.
+    stalls: std::cell::Cell<u64>,
     writer: std::thread::JoinHandle<Result<(), RigError>>,
     /// The SDK's server (on the loopback, at a port of its own) and the front at the
     /// address the user gave.
@@ -88,6 +90,12 @@ pub struct Recorder {
     epoch_unix_ns: u64,
     figures_at: Instant,
 }
+
+/// Records the writer may be behind by (about 40 MB of samples): beyond it the watch waits
+/// for the writer rather than the memory growing with the run. In lockstep the plant then
+/// waits for the watch (the record stays whole); in real time the samples wait in the
+/// monitor's subscriber queue. Each wait is counted (summary.json `recording_stalls`).
+pub const QUEUE: usize = 1 << 17;
 
 /// When and how fast the run goes: what turns a sample number into simulated time and that
 /// into log time.
@@ -218,12 +226,27 @@ impl Recorder {
             .transpose()?;
         let epoch_unix_ns = clock.epoch_unix_ns;
         let files = Files::open(out, &ctx, clock, (signals, format))?;
-        let (tx, rx) = mpsc::channel();
+        let (tx, rx) = mpsc::sync_channel(QUEUE);
         let writer = std::thread::Builder::new()
             .name("recording".into())
             .spawn(move || files.write_all(rx))
             .map_err(|e| RigError::run(format!("recording: cannot start its thread: {e}")))?;
-        Ok(Self { tx, writer, live, epoch_unix_ns, figures_at: Instant::now() })
+        let stalls = std::cell::Cell::new(0);
+        Ok(Self { tx, stalls, writer, live, epoch_unix_ns, figures_at: Instant::now() })
+    }
+
+    /// Hands `r` to the writer, waiting (and counting the wait) when it is [`QUEUE`] behind; a
+    /// writer that has stopped reports its error at `finish`.
+    fn send(&self, r: Record) {
+        if let Err(mpsc::TrySendError::Full(r)) = self.tx.try_send(r) {
+            self.stalls.set(self.stalls.get() + 1);
+            let _ = self.tx.send(r);
+        }
+    }
+
+    /// How many times the watch waited for the writer.
+    pub fn stalls(&self) -> u64 {
+        self.stalls.get()
     }
 
     /// Where the live view listens, if it does.
@@ -232,19 +255,19 @@ impl Recorder {
     }
 
     pub fn sample(&self, s: &PlantSample) {
-        let _ = self.tx.send(Record::Sample(*s));
+        self.send(Record::Sample(*s));
     }
 
     pub fn command(&self, c: &CtrlCommand) {
-        let _ = self.tx.send(Record::Command(*c));
+        self.send(Record::Command(*c));
     }
 
     pub fn event(&self, e: Event) {
-        let _ = self.tx.send(Record::Event(e));
+        self.send(Record::Event(e));
     }
 
     pub fn metadata(&self, name: &str, m: BTreeMap<String, String>) {
-        let _ = self.tx.send(Record::Metadata(name.into(), m));
+        self.send(Record::Metadata(name.into(), m));
     }
 
     /// The running figures at simulated time `t`, at most every [`FIGURES_EVERY`] of wall
@@ -272,7 +295,7 @@ impl Recorder {
             tally.hops.measurement.percentiles().p99,
             tally.hops.command.percentiles().p99,
         ];
-        let _ = self.tx.send(Record::Figures(t, values));
+        self.send(Record::Figures(t, values));
         if let Some((h, _)) = &self.live {
             h.broadcast_time(log_time(self.epoch_unix_ns, t));
         }

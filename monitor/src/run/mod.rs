@@ -883,6 +883,8 @@ fn finish(
         plant_error: kids.plant_error(),
     };
     let mut summary = summary::build(sc, params, what, w, sw, exits, interrupted);
+    // Before the checks, which may name it.
+    summary.recording_stalls = w.rec.as_ref().map_or(0, Recorder::stalls);
     judge_checks(sc, &mut summary);
     if let Some(rec) = w.rec.take() {
         close_recording(rec, w, &mut summary);

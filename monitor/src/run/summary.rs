@@ -51,6 +51,9 @@ pub struct Summary {
     /// Commands the plant applied that the monitor never saw (a gap in its record; any
     /// fails the run) ...
     pub unrecorded_commands: u64,
+    /// Times the recording's writer was a full queue behind and the watch waited for it
+    /// (crate::record::QUEUE): the recording slowed the run instead of growing in memory.
+    pub recording_stalls: u64,
     /// ... but for those of a controller SIGKILLed in a swap, which may die after delivering
     /// its last command to the plant and before delivering it to the monitor (iceoryx2
     /// delivers to one subscriber after the other): counted here, not a failure.
@@ -352,6 +355,7 @@ pub fn build(
         foreign_commands: last.map_or(0, |s| s.foreign_commands),
         foreign_pids: w.foreign_pids.clone(),
         unrecorded_commands,
+        recording_stalls: 0,
         killed_in_flight: in_flight,
         fallback_periods: tally.fallback_periods,
         held_periods: tally.held_periods,

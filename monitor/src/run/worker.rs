@@ -152,6 +152,7 @@ impl Worker {
             started,
         };
         let mut s = summary::build(sc, &params, what, &mut w, sw, exits, interrupted());
+        s.recording_stalls = w.rec.as_ref().map_or(0, Recorder::stalls);
         super::judge_checks(sc, &mut s);
         if let Some(rec) = w.rec.take() {
             super::close_recording(rec, &mut w, &mut s);
