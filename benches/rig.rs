@@ -293,6 +293,35 @@ fn print_campaign(speeds: &[serde_json::Value]) {
 /// noisy minute of this shared machine hits rig and baseline alike.
 const ROUNDS: usize = 3;
 
+type Rounds = Vec<serde_json::Value>;
+
+/// `cargo bench --bench rig -- PART`: one part alone, its figures printed and written to
+/// target/bench-rig/PART.json; false when no part was named.
+fn one_part(bin: &Path, dir: &Path) -> bool {
+    type Part = (&'static str, fn(&Path, &Path) -> Rounds, fn(&[serde_json::Value]));
+    let parts: [Part; 5] = [
+        // The bridge against a bare Zenoh round trip.
+        ("bridge", bridge_rounds, print_bridge),
+        // The demo's real-time run, layout auto against none.
+        ("layout", layout_rounds, print_layout),
+        // The EPS as an FMU against the native plant.
+        ("fmu", fmu_rounds, print_fmu),
+        // The lockstep loop recorded as CSV, as Parquet, and (nearly) unrecorded.
+        ("record", record_rounds, print_record),
+        // The campaign figures alone.
+        ("campaign", |bin, dir| campaign_speeds(bin, dir, 3), print_campaign),
+    ];
+    let asked = |name: &str| std::env::args().any(|a| a == name);
+    let Some((name, run, print)) = parts.into_iter().find(|(name, ..)| asked(name)) else {
+        return false;
+    };
+    let rounds = run(bin, dir);
+    print(&rounds);
+    let text = serde_json::to_string_pretty(&serde_json::json!({ name: rounds }));
+    std::fs::write(dir.join(format!("{name}.json")), text.unwrap()).unwrap();
+    true
+}
+
 fn main() {
     let status = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
         .args(["build", "--release", "--workspace", "--bins", "-q"])
@@ -304,45 +333,7 @@ fn main() {
     let dir = root().join("target/bench-rig");
     let _ = std::fs::create_dir_all(&dir);
     let us = |v: &serde_json::Value| v.as_f64().unwrap_or(f64::NAN) / 1000.0;
-    if std::env::args().any(|a| a == "bridge") {
-        // `cargo bench --bench rig -- bridge`: the bridge against a bare Zenoh round trip.
-        let rounds = bridge_rounds(&bin, &dir);
-        print_bridge(&rounds);
-        let text = serde_json::to_string_pretty(&serde_json::json!({ "bridge": rounds }));
-        std::fs::write(dir.join("bridge.json"), text.unwrap()).unwrap();
-        return;
-    }
-    if std::env::args().any(|a| a == "layout") {
-        // `cargo bench --bench rig -- layout`: the demo's real-time run, auto against none.
-        let rounds = layout_rounds(&bin, &dir);
-        print_layout(&rounds);
-        let text = serde_json::to_string_pretty(&serde_json::json!({ "layout": rounds }));
-        std::fs::write(dir.join("layout.json"), text.unwrap()).unwrap();
-        return;
-    }
-    if std::env::args().any(|a| a == "fmu") {
-        // `cargo bench --bench rig -- fmu`: the EPS as an FMU against the native plant.
-        let rounds = fmu_rounds(&bin, &dir);
-        print_fmu(&rounds);
-        let text = serde_json::to_string_pretty(&serde_json::json!({ "fmu": rounds }));
-        std::fs::write(dir.join("fmu.json"), text.unwrap()).unwrap();
-        return;
-    }
-    if std::env::args().any(|a| a == "record") {
-        // `cargo bench --bench rig -- record`: the lockstep loop recorded as CSV, as Parquet,
-        // and (nearly) unrecorded, side by side.
-        let rounds = record_rounds(&bin, &dir);
-        print_record(&rounds);
-        let text = serde_json::to_string_pretty(&serde_json::json!({ "record": rounds }));
-        std::fs::write(dir.join("record.json"), text.unwrap()).unwrap();
-        return;
-    }
-    if std::env::args().any(|a| a == "campaign") {
-        // `cargo bench --bench rig -- campaign`: the campaign figures alone.
-        let speeds = campaign_speeds(&bin, &dir, 3);
-        print_campaign(&speeds);
-        let text = serde_json::to_string_pretty(&serde_json::json!({ "campaign": speeds }));
-        std::fs::write(dir.join("campaign.json"), text.unwrap()).unwrap();
+    if one_part(&bin, &dir) {
         return;
     }
 
