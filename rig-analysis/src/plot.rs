@@ -76,6 +76,9 @@ pub fn panels(path: &Path, y_label: &str, panels: &[Panel]) -> Result<(), RigErr
     panels_xy(path, "t (s)", y_label, panels)
 }
 
+/// At most this many points and a curve of `panels_xy` gets a marker at each.
+pub const FEW_POINTS: usize = 40;
+
 /// As [`panels`], with the x axis named `x_label`.
 pub fn panels_xy(
     path: &Path,
@@ -130,8 +133,16 @@ pub fn panels_xy(
             .draw()
             .map_err(|e| plot_err(path, e))?;
         for (k, (name, t, y)) in p.series.iter().enumerate() {
-            let pts = t.iter().copied().zip(y.iter().copied());
-            curve(&mut chart, pts, colors[k % colors.len()], name, path)?;
+            let color = colors[k % colors.len()];
+            let pts = || t.iter().copied().zip(y.iter().copied());
+            curve(&mut chart, pts(), color, name, path)?;
+            if t.len() <= FEW_POINTS {
+                // A curve of few points is a set of computed values, not a sampled signal:
+                // each is marked, so that two points do not read as a measured line.
+                let dots =
+                    pts().filter(|p| p.1.is_finite()).map(|p| Circle::new(p, 4, color.filled()));
+                chart.draw_series(dots).map_err(|e| plot_err(path, e))?;
+            }
         }
         legend(&mut chart, SeriesLabelPosition::MiddleRight, path)?;
     }
@@ -317,4 +328,40 @@ pub fn timeline(
         legend(&mut chart, SeriesLabelPosition::UpperRight, path)?;
     }
     root.present().map_err(|e| plot_err(path, e))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The red pixels' tallest column left of the legend: a horizontal line of width 2 is 2-3
+    /// pixels tall, a marker of radius 4 about 9.
+    fn tallest_red_column(png_path: &Path) -> usize {
+        let decoder = png::Decoder::new(std::fs::File::open(png_path).unwrap());
+        let mut reader = decoder.read_info().unwrap();
+        let mut buf = vec![0; reader.output_buffer_size()];
+        let info = reader.next_frame(&mut buf).unwrap();
+        let (w, h, px) = (info.width as usize, info.height as usize, info.color_type.samples());
+        let red = |x: usize, y: usize| buf[(y * w + x) * px..][..3] == [200, 30, 30];
+        (0..w / 2).map(|x| (0..h).filter(|&y| red(x, y)).count()).max().unwrap()
+    }
+
+    #[test]
+    fn a_curve_of_few_points_has_a_marker_at_each_and_a_signal_has_none() {
+        let dir = std::env::temp_dir().join(format!("rig-plot-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let draw = |n: usize, name: &str| {
+            let x: Vec<f64> = (0..n).map(|i| i as f64).collect();
+            let y = vec![2.0; n];
+            let series = vec![("h", x.as_slice(), y.as_slice())];
+            let path = dir.join(name);
+            panels_xy(&path, "boost", "h (ms)", &[Panel { title: "t".into(), series }]).unwrap();
+            tallest_red_column(&path)
+        };
+        let two = draw(2, "two.png");
+        let many = draw(FEW_POINTS + 1, "many.png");
+        assert!(two >= 7, "a two-point curve's markers: {two} px tall");
+        assert!(many <= 4, "a sampled signal is a line only: {many} px tall");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }
