@@ -56,6 +56,7 @@ fn benches(c: &mut Criterion) {
             rcc,
             disturbance: None,
             robust: None,
+            output: None,
         };
         g.bench_function(name, |b| b.iter(|| black_box(synthesize_dd(route.clone()).success())));
     }

@@ -1015,3 +1015,68 @@ fn a_certificate_over_a_parameter_box_holds_inside_it() {
         "inequality '(DD",
     );
 }
+
+/// The currents `ctrl-proc simulate` commands with `cert`, a 2 N·m 0.5 Hz drive for 2 s,
+/// and `faults`.
+fn commanded(d: &Path, cert: &Path, faults: &[&str], name: &str) -> Vec<(f64, f64)> {
+    let out = d.join(format!("{name}.csv"));
+    let mut args = vec!["simulate", "--preset", "realistic", "--cert", cert.to_str().unwrap()];
+    args.extend(["--td", "sine:2:0.5", "--duration", "2", "--out", out.to_str().unwrap()]);
+    for f in faults {
+        args.extend(["--fault", f]);
+    }
+    let o = run("ctrl-proc", &args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let mut r = csv::Reader::from_path(&out).unwrap();
+    let at = |h: &csv::StringRecord, n: &str| h.iter().position(|c| c == n).unwrap();
+    let h = r.headers().unwrap().clone();
+    let (t, i) = (at(&h, "t"), at(&h, "I_m"));
+    r.records()
+        .map(|row| row.unwrap())
+        .map(|row| (row[t].parse().unwrap(), row[i].parse().unwrap()))
+        .collect()
+}
+
+/// The law on measured signals (`synth --output-feedback`): re-checked from its matrices, it
+/// reads only what an EPS measures (its F is zero on omega_c, v_r, beta and gamma), a
+/// stated K its Y does not follow is refused, and a fault on the torque sensor reaches its
+/// command, by k_b times the offset at the fault's first sample, where the full-state law's
+/// commands stay bit-identical.
+#[test]
+fn a_law_on_measured_signals_is_certified_and_sensor_faults_reach_it() {
+    use plant_proc::model::eps::{BETA, GAMMA, OMEGA_C, V_R};
+    let cert = root().join("scenarios/cert_realistic_io_dd_measured.json");
+    let said = checked(&cert);
+    assert!(said.contains("in [0, 1.500 ms]"), "{said}");
+    assert!(said.contains("law on measured signals: u = k_b T_sen - K y"), "{said}");
+    let c = eps_design::cert::Certificate::load(&cert).unwrap();
+    let k = c.output_feedback().expect("a law on measured signals");
+    for f in &c.F {
+        for s in [OMEGA_C, V_R, BETA, GAMMA] {
+            assert_eq!(f[s], 0.0, "state {s}: {:?}", c.F);
+        }
+    }
+    let d = scratch("ctrl_measured");
+    let text = std::fs::read_to_string(&cert).unwrap();
+    let other = k[0] + 10.0;
+    refused_after_edit(
+        &d,
+        &text,
+        "K",
+        Box::new(move |v| v["delay_dependent"]["output_feedback"]["K"][0] = other.into()),
+        "field 'Y[0]' is not (K C_y) X",
+    );
+
+    let fault = ["offset:T_sen:0.5@1+0.5"];
+    let (clean, faulty) = (commanded(&d, &cert, &[], "clean"), commanded(&d, &cert, &fault, "f"));
+    let first =
+        clean.iter().zip(&faulty).position(|(a, b)| a.1 != b.1).expect("the fault reaches it");
+    assert!((clean[first].0 - 1.0).abs() < 1e-9, "first change at t = {}", clean[first].0);
+    let step = faulty[first].1 - clean[first].1;
+    let expected = (c.kb - k[1]) * 0.5;
+    assert!((step - expected).abs() < 1e-9 * expected.abs(), "{step} vs {expected}");
+
+    let full = root().join("scenarios/cert_realistic_io_dd_2ms_polytope.json");
+    let (a, b) = (commanded(&d, &full, &[], "full"), commanded(&d, &full, &fault, "full_f"));
+    assert_eq!(a, b, "the full-state law reads T_sen = C x of the state");
+}

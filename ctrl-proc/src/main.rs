@@ -5,7 +5,9 @@ use clap::{Args, Parser, Subcommand};
 use ctrl_proc::law::load::load_law;
 use ctrl_proc::law::ControlLaw;
 use ctrl_proc::lmi::analysis::analyze;
-use ctrl_proc::lmi::synth::{synthesize, synthesize_dd_search, LAMBDAS};
+use ctrl_proc::lmi::synth::{
+    synthesize, synthesize_dd_search, synthesize_output_feedback, LAMBDAS,
+};
 use ctrl_proc::sim::metrics::metrics;
 use ctrl_proc::sim::paper::{run_all, PaperSim};
 use ctrl_proc::sim::{run, LoopConfig};
@@ -144,6 +146,11 @@ struct SynthArgs {
     /// certificate for [0, h] also holds at H_MARGIN h.
     #[arg(long, default_value_t = 1.1, value_name = "FACTOR")]
     h_margin: f64,
+    /// Delay-dependent, io: a law a production EPS can run, u = k_b T_sen - K y on the
+    /// measured theta_c, T_sen, theta_m and omega_m, certified by the route's analysis: K = 0
+    /// (the bare boost), else the full-state design of the same flags projected.
+    #[arg(long, conflicts_with = "param_box")]
+    output_feedback: bool,
     /// Motor-current limit over the operating envelope (A).
     #[arg(long, default_value_t = rig_vocab::defaults::CURRENT_LIMIT_A)]
     imax: f64,
@@ -452,6 +459,15 @@ fn report_certificate(cert: &Certificate, out: &std::path::Path, imax: Option<f6
         "the law's departure from the reference assist"
     };
     let limit = imax.map_or(String::new(), |i| format!("; the law clamps its command to ±{i} A"));
+    if let Some(k) = cert.output_feedback() {
+        eprintln!(
+            "ctrl-proc: certificate written to {}; its law was given (K = {k:?}), the LMIs \
+             analysed it: its correction K y is at most {:.1} A over the design ellipsoid{limit}",
+            out.display(),
+            cert.objective_a
+        );
+        return;
+    }
     eprintln!(
         "ctrl-proc: certificate written to {}; the design minimised {what} over the design \
          ellipsoid, bounded by {:.1} A (its worst case there, not a current a run draws{limit})",
@@ -519,8 +535,17 @@ fn synth_delay_dependent(
     let robust = robust_flags(a, p, &base, friction, placement)?;
     let h = h * robust.as_ref().map_or(1.0, |r| r.param_box.h_margin);
     let lambda = lambdas[0];
-    let route = DelayDependent { base, h, eps, lambda, saturation, rcc, disturbance, robust };
-    let s = synthesize_dd_search(&route, &lambdas);
+    let output = None;
+    let route =
+        DelayDependent { base, h, eps, lambda, saturation, rcc, disturbance, robust, output };
+    if !a.output_feedback {
+        return Ok(synthesize_dd_search(&route, &lambdas).certificate(&a.params.preset, p));
+    }
+    if placement != DesignPlacement::Io {
+        return Err(RigError::usage("--output-feedback needs --placement io"));
+    }
+    let (s, what) = synthesize_output_feedback(&route, &lambdas);
+    eprintln!("ctrl-proc: law on measured signals: {what}");
     Ok(s.certificate(&a.params.preset, p))
 }
 
@@ -641,6 +666,17 @@ fn check(a: CheckArgs) -> Result<(), RigError> {
         );
         if let Some(r) = c.vertex_check()? {
             report_param_box(&c, &r)?;
+        }
+        match c.output_feedback() {
+            Some(k) => println!(
+                "law on measured signals: u = k_b T_sen - K y, y = ({}) as the plant reports \
+                 them, K = {k:?}: no unmeasured state is fed back",
+                eps_design::lmi::output::MEASURED.join(", ")
+            ),
+            None => println!(
+                "law: full-state correction (omega_c, v_r, beta and gamma are fed back), the \
+                 boost on T_sen = C x of the reported state"
+            ),
         }
         if c.placement == DesignPlacement::Io {
             delay_dependent_margins(&c, &p, h, a.losses);

@@ -7,6 +7,7 @@ use crate::fuzzy::{Friction, Membership};
 use crate::lmi::check::{check, check_all, LmiCheck};
 use crate::lmi::delay_dependent::{DdDecision, DelayDependent, Disturbance, Rcc, Saturation};
 use crate::lmi::design::{Decision, Design, DesignPlacement, ENVELOPE};
+use crate::lmi::output::{OutputFeedback, MEASURED};
 use crate::lmi::robust::{design_for, ParamBox, Robust, VertexReport, COEFFICIENTS, INERTIAS};
 use nalgebra::DMatrix;
 use plant_model::model::linear::rows;
@@ -68,6 +69,20 @@ pub struct DelayDependentPart {
     /// parameters only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub robust: Option<RobustPart>,
+    /// The law's correction on measured signals only (absent: a full-state correction).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub output_feedback: Option<OutputFeedbackPart>,
+}
+
+/// A law on measured signals (docs/controller.md, "A law on measured signals"):
+/// u = k_b T_sen - K y, y the signals `measured` names; F = K C_y is the state's view of it.
+#[allow(non_snake_case)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct OutputFeedbackPart {
+    /// The plant's outputs y the correction reads, in the order of `K`.
+    pub measured: Vec<String>,
+    /// K (A per unit of each signal).
+    pub K: Vec<f64>,
 }
 
 /// A box of parameter uncertainty (docs/controller.md, "A parameter box"): every inertia,
@@ -195,6 +210,35 @@ type Rechecked = (Vec<LmiCheck>, DMatrix<f64>, [DMatrix<f64>; 2]);
 /// A field of model matrices as stated, and as the design rebuilds them.
 type StatedMatrices<'a> = (&'static str, Vec<&'a Rows>, Vec<DMatrix<f64>>);
 
+/// The correction K a certificate's `output_feedback` states, its fields checked.
+fn output_feedback_of(
+    o: &OutputFeedbackPart,
+    with_box: bool,
+    origin: &str,
+) -> Result<OutputFeedback, RigError> {
+    let field = "delay_dependent.output_feedback";
+    if o.measured.iter().map(String::as_str).ne(MEASURED) {
+        return Err(RigError::usage(format!(
+            "{origin}: field '{field}.measured' must be {MEASURED:?}, got {:?}",
+            o.measured
+        )));
+    }
+    let k: [f64; 4] =
+        o.K.as_slice()
+            .try_into()
+            .ok()
+            .filter(|k: &[f64; 4]| k.iter().all(|v| v.is_finite()))
+            .ok_or_else(|| {
+                RigError::usage(format!("{origin}: field '{field}.K' must hold 4 finite gains"))
+            })?;
+    if with_box {
+        return Err(RigError::usage(format!(
+            "{origin}: field '{field}': a law on measured signals is not certified over a parameter box"
+        )));
+    }
+    Ok(OutputFeedback { k })
+}
+
 /// One 1 x 8 row per rule (Y_j, Z_j).
 fn rule_rows(v: &[Rows], what: &str, origin: &str) -> Result<[DMatrix<f64>; 2], RigError> {
     if v.len() != 2 {
@@ -318,6 +362,10 @@ impl Certificate {
                 multipliers: d.sproc.clone(),
                 vertices: success.then(|| route.vertex_check(p, d)).flatten(),
             }),
+            output_feedback: route.output.map(|of| OutputFeedbackPart {
+                measured: MEASURED.iter().map(|s| s.to_string()).collect(),
+                K: of.k.to_vec(),
+            }),
         });
         c
     }
@@ -334,6 +382,12 @@ impl Certificate {
 
     /// The gain of the law's boost on T_sen (A per N·m): k_b for a delay-dependent
     /// certificate, zero for Theorem 2's, whose F carries the whole law.
+    /// The correction K on the measured signals ([`MEASURED`]) of a law on measured signals.
+    pub fn output_feedback(&self) -> Option<[f64; 4]> {
+        let o = self.delay_dependent.as_ref()?.output_feedback.as_ref()?;
+        o.K.as_slice().try_into().ok()
+    }
+
     pub fn law_boost(&self) -> f64 {
         match self.method {
             Method::DelayIndependent => 0.0,
@@ -502,6 +556,19 @@ impl Certificate {
             sproc: dd.robust.as_ref().map_or(vec![], |r| r.multipliers.clone()),
             t,
         };
+        if let Some(of) = &route.output {
+            // The inequalities are those of the law K states: Y must be F X for its F.
+            let fx = of.f_scaled(&route.base) * &d.x;
+            for (j, yj) in d.y.iter().enumerate() {
+                let off = (yj - &fx).amax();
+                if off > 1e-9 * fx.amax().max(1e-12) {
+                    return Err(RigError::usage(format!(
+                        "{origin}: field 'Y[{j}]' is not (K C_y) X for the stated \
+                         'delay_dependent.output_feedback.K' (off by {off:.3e})"
+                    )));
+                }
+            }
+        }
         let directions = route.n_multipliers();
         if d.sproc.len() != directions {
             return Err(RigError::usage(format!(
@@ -519,7 +586,10 @@ impl Certificate {
 
     /// The delay-dependent route the certificate states, with its decision matrices, for its
     /// parameters.
-    fn stated_route(&self, origin: &str) -> Result<(Params, DelayDependent, DdDecision), RigError> {
+    pub fn stated_route(
+        &self,
+        origin: &str,
+    ) -> Result<(Params, DelayDependent, DdDecision), RigError> {
         let dd = self.delay_dependent.as_ref().ok_or_else(|| {
             RigError::usage(format!("{origin}: not a delay-dependent certificate"))
         })?;
@@ -701,8 +771,12 @@ impl Certificate {
             None => None,
             Some(r) => Some(self.robust_cover(&base, r, origin)?),
         };
+        let output = match &dd.output_feedback {
+            None => None,
+            Some(o) => Some(output_feedback_of(o, robust.is_some(), origin)?),
+        };
         let (h, eps, lambda) = (dd.h_s, self.eps, dd.lambda);
-        Ok(DelayDependent { base, h, eps, lambda, saturation, rcc, disturbance, robust })
+        Ok(DelayDependent { base, h, eps, lambda, saturation, rcc, disturbance, robust, output })
     }
 
     /// The cover of the box a certificate states, its fields checked.

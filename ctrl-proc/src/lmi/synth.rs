@@ -5,6 +5,7 @@ use eps_design::cert::{Certificate, SolverReport};
 use eps_design::lmi::check::{check, check_all, LmiCheck};
 use eps_design::lmi::delay_dependent::{DdDecision, DelayDependent};
 use eps_design::lmi::design::{to_psd, Decision, Design, N_VARS};
+use eps_design::lmi::output::{OutputFeedback, MEASURED};
 use plant_proc::Params;
 
 /// The SDP's answer with the decision matrices and their check.
@@ -117,6 +118,40 @@ pub fn synthesize_dd_search(route: &DelayDependent, lambdas: &[f64]) -> DdSynthe
     best.expect("at least one lambda")
 }
 
+/// A law on measured signals for `route` (docs/controller.md, "A law on measured signals"),
+/// certified by the route's analysis of each candidate in turn: the bare boost (K = 0, the
+/// torque map alone), then the full-state design of `route` with its correction projected
+/// onto the measured signals ([`OutputFeedback::project`]). The first certified, and which
+/// it is; when none is, the last answer (for its report) and why.
+pub fn synthesize_output_feedback(
+    route: &DelayDependent,
+    lambdas: &[f64],
+) -> (DdSynthesis, String) {
+    let analyse = |of: OutputFeedback| {
+        synthesize_dd_search(&DelayDependent { output: Some(of), ..route.clone() }, lambdas)
+    };
+    let bare = analyse(OutputFeedback { k: [0.0; 4] });
+    if bare.success() {
+        return (bare, "the bare boost (K = 0)".into());
+    }
+    let full = synthesize_dd_search(&DelayDependent { output: None, ..route.clone() }, lambdas);
+    let projected =
+        full.success().then(|| OutputFeedback::project(&full.route.base, &full.decision)).flatten();
+    let Some(projected) = projected else {
+        return (
+            bare,
+            "refused: the bare boost; the full-state design to project is infeasible".into(),
+        );
+    };
+    let k = format!("K = {:?} on {:?}", projected.k, MEASURED);
+    let s = analyse(projected);
+    let what = match s.success() {
+        true => format!("the full-state correction projected, {k} (the bare boost was refused)"),
+        false => format!("refused: the bare boost and the projected full-state correction ({k})"),
+    };
+    (s, what)
+}
+
 /// Solves the delay-dependent route at the route's lambda: minimises the worst-case
 /// correction |F_j x| over the ellipsoid, so the law stays as close to the boost as the
 /// certificate allows.
@@ -187,6 +222,7 @@ mod tests {
             rcc,
             disturbance: None,
             robust: None,
+            output: None,
         }
     }
 

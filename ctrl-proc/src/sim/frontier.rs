@@ -159,6 +159,7 @@ pub fn certify(
         rcc: Rcc::default(),
         disturbance: None,
         robust: None,
+        output: None,
     });
     s.success().then(|| s.certificate(preset, p))
 }

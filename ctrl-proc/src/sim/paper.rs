@@ -283,6 +283,7 @@ fn designs(
         rcc: Rcc::default(),
         disturbance: None,
         robust: None,
+        output: None,
     });
     let dd_cert = dd.certificate(preset, p);
     let pdc_dd =

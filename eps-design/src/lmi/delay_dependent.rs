@@ -53,6 +53,7 @@
 
 use super::design::{Design, DesignPlacement, Inequality, Sense};
 use super::matrix::{block, sym_from};
+use super::output::OutputFeedback;
 use super::robust::Robust;
 use nalgebra::DMatrix;
 use plant_model::model::eps::OMEGA_C;
@@ -138,6 +139,9 @@ pub struct DelayDependent {
     pub disturbance: Option<Disturbance>,
     /// A box of parameter uncertainty and its cover; `None`: the stated parameters only.
     pub robust: Option<Robust>,
+    /// A fixed correction on measured signals ([`super::output`]): Y_j = F X is then no
+    /// decision and the route is an analysis of that law; `None`: Y_j are decisions.
+    pub output: Option<OutputFeedback>,
 }
 
 /// The decision matrices of the delay-dependent route, scaled (x = T z, u = s_u v).
@@ -189,11 +193,12 @@ impl DelayDependent {
             Rcc::Full => 4 * n * n,
         };
         let box_dirs = self.n_multipliers();
+        let y = if self.output.is_some() { 0 } else { 2 * n };
         n * n
             + 3 * sym
             + q
             + s12
-            + 2 * n
+            + y
             + sector
             + usize::from(self.disturbance.is_some())
             + box_dirs
@@ -226,8 +231,15 @@ impl DelayDependent {
             Rcc::Zero => DMatrix::zeros(2 * n, 2 * n),
             Rcc::Full => DMatrix::from_row_slice(2 * n, 2 * n, take(4 * n * n)),
         };
-        let y1 = DMatrix::from_row_slice(1, n, take(n));
-        let y2 = DMatrix::from_row_slice(1, n, take(n));
+        let (y1, y2) = match &self.output {
+            Some(of) => {
+                let y = of.f_scaled(&self.base) * &x;
+                (y.clone(), y)
+            }
+            None => {
+                (DMatrix::from_row_slice(1, n, take(n)), DMatrix::from_row_slice(1, n, take(n)))
+            }
+        };
         let (w, z) = if self.sector() {
             let w = take(1)[0];
             let z1 = DMatrix::from_row_slice(1, n, take(n));
@@ -580,6 +592,7 @@ mod tests {
             rcc: Rcc::Full,
             disturbance: None,
             robust: None,
+            output: None,
         }
     }
 

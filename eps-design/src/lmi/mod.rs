@@ -5,4 +5,5 @@ pub mod check;
 pub mod delay_dependent;
 pub mod design;
 pub mod matrix;
+pub mod output;
 pub mod robust;
