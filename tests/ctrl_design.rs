@@ -1080,3 +1080,70 @@ fn a_law_on_measured_signals_is_certified_and_sensor_faults_reach_it() {
     let (a, b) = (commanded(&d, &full, &[], "full"), commanded(&d, &full, &fault, "full_f"));
     assert_eq!(a, b, "the full-state law reads T_sen = C x of the state");
 }
+
+/// `eps-design/exact/exact_check.py` on `certs`, each in its own process: (exit code, stdout).
+fn exact_check(certs: &[std::path::PathBuf]) -> Vec<(Option<i32>, String)> {
+    let python = root().join("target/py-venv/bin/python");
+    let script = root().join("eps-design/exact/exact_check.py");
+    let children: Vec<_> = certs
+        .iter()
+        .map(|c| {
+            std::process::Command::new(&python)
+                .arg(&script)
+                .arg(c)
+                .stdout(std::process::Stdio::piped())
+                .stderr(std::process::Stdio::piped())
+                .spawn()
+                .expect("run .ci/setup: it makes target/py-venv")
+        })
+        .collect();
+    children
+        .into_iter()
+        .map(|child| {
+            let o = child.wait_with_output().unwrap();
+            let said = String::from_utf8_lossy(&o.stdout).into_owned();
+            (o.status.code(), said + &String::from_utf8_lossy(&o.stderr))
+        })
+        .collect()
+}
+
+/// Every shipped delay-dependent certificate without a parameter box holds every inequality
+/// in exact rational arithmetic, rebuilt from its recorded matrices by a second
+/// implementation (Python, no floating point in the verdict), each strict one with a relative
+/// margin of at least 1e-12 confirmed exactly. The same check refuses an edited file whose
+/// (DD9) is short by 2^-40 (the kind of shortfall a tolerance on semidefinite inequalities
+/// once let pass) and a box it does not cover.
+#[test]
+fn the_shipped_certificates_hold_in_exact_arithmetic() {
+    let names = ["dd_2ms", "dd_2ms_polytope", "dd_2ms_td5", "dd_measured"];
+    let certs: Vec<_> = names
+        .iter()
+        .map(|n| root().join(format!("scenarios/cert_realistic_io_{n}.json")))
+        .collect();
+    let d = scratch("exact_check");
+    let text = std::fs::read_to_string(&certs[2]).unwrap();
+    let mut v = v_of(&text);
+    let a = v["delay_dependent"]["disturbance"]["alpha"].as_f64().unwrap()
+        * v["delay_dependent"]["h_s"].as_f64().unwrap();
+    v["delay_dependent"]["disturbance"]["mu"] = (a + 2f64.powi(-40)).into();
+    let short = d.join("short_dd9.json");
+    std::fs::write(&short, v.to_string()).unwrap();
+    let boxed = root().join("scenarios/cert_realistic_io_dd_2ms_box5.json");
+    let mut all = certs.clone();
+    all.extend([short, boxed]);
+    let said = exact_check(&all);
+    for (name, (code, out)) in names.iter().zip(&said) {
+        assert_eq!(*code, Some(0), "{name}: {out}");
+        let last = out.lines().last().unwrap_or("");
+        assert!(last.contains("every inequality holds in exact arithmetic"), "{name}: {out}");
+        let margin: f64 = last.rsplit(' ').next().unwrap().parse().unwrap();
+        assert!(margin >= 1e-12, "{name}: {last}");
+        assert!(!out.contains("FAILS"), "{name}: {out}");
+    }
+    let (code, out) = &said[4];
+    assert_eq!(*code, Some(1), "{out}");
+    assert!(out.contains("(DD9) alpha - mu >= 0: FAILS exactly"), "{out}");
+    let (code, out) = &said[5];
+    assert_eq!(*code, Some(2), "{out}");
+    assert!(out.contains("parameter box: not covered"), "{out}");
+}

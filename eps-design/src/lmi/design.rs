@@ -366,6 +366,24 @@ impl Design {
     }
 }
 
+/// PSD blocks for the solver with every inequality, semidefinite ones too, posed with the
+/// margin [`STRICTNESS`] (scaled units), so that the answer holds each one strictly by more
+/// than the solver's tolerance. The delay-dependent route's, checked by
+/// [`super::check::check_all_strict`].
+pub fn to_psd_strict(inequalities: Vec<Inequality>) -> Vec<DMatrix<f64>> {
+    inequalities
+        .into_iter()
+        .map(|q| {
+            let n = q.m.nrows();
+            let margin = DMatrix::<f64>::identity(n, n) * STRICTNESS;
+            match q.sense {
+                Sense::NegativeDefinite | Sense::NegativeSemidefinite => -q.m - margin,
+                Sense::PositiveDefinite | Sense::PositiveSemidefinite => q.m - margin,
+            }
+        })
+        .collect()
+}
+
 /// PSD blocks for the solver: strict inequalities get the margin [`STRICTNESS`].
 pub fn to_psd(inequalities: Vec<Inequality>) -> Vec<DMatrix<f64>> {
     inequalities
