@@ -4,7 +4,7 @@
 //! is refused rather than run.
 
 use crate::fuzzy::{Friction, Membership};
-use crate::lmi::check::{check, check_all_strict, LmiCheck};
+use crate::lmi::check::{check, check_all, LmiCheck};
 use crate::lmi::delay_dependent::{DdDecision, DelayDependent, Disturbance, Rcc, Saturation};
 use crate::lmi::design::{Decision, Design, DesignPlacement, ENVELOPE};
 use crate::lmi::output::{OutputFeedback, MEASURED};
@@ -518,7 +518,7 @@ impl Certificate {
             }
             (Method::DelayDependent, Some(dd)) => {
                 let (route, d) = self.route_and_decision(design, dd, (x, q, &y, t), origin)?;
-                (check_all_strict(&route.inequalities(&d)), d.x)
+                (check_all(&route.inequalities(&d)), d.x)
             }
             _ => {
                 return Err(RigError::usage(format!(
@@ -619,7 +619,7 @@ impl Certificate {
         let (_, route, mut d) = self.stated_route("the certificate")?;
         let at = DelayDependent { base: design_for(&route.base, p), robust: None, ..route };
         d.sproc.clear();
-        Ok(check_all_strict(&at.inequalities(&d)))
+        Ok(check_all(&at.inequalities(&d)))
     }
 
     /// Every field the certificate states besides its decision matrices must be what the

@@ -2,9 +2,9 @@
 
 use super::sdp::{Sdp, SdpResult};
 use eps_design::cert::{Certificate, SolverReport};
-use eps_design::lmi::check::{check, check_all_strict, LmiCheck};
+use eps_design::lmi::check::{check, check_all, LmiCheck};
 use eps_design::lmi::delay_dependent::{DdDecision, DelayDependent};
-use eps_design::lmi::design::{to_psd_strict, Decision, Design, N_VARS};
+use eps_design::lmi::design::{to_psd, Decision, Design, N_VARS};
 use eps_design::lmi::output::{OutputFeedback, MEASURED};
 use plant_proc::Params;
 
@@ -158,12 +158,12 @@ pub fn synthesize_output_feedback(
 pub fn synthesize_dd(route: DelayDependent) -> DdSynthesis {
     let n = route.n_vars();
     let result = {
-        let mut sdp = Sdp::new(n, |v| to_psd_strict(route.inequalities(&route.decision(v))));
+        let mut sdp = Sdp::new(n, |v| to_psd(route.inequalities(&route.decision(v))));
         sdp.c[n - 1] = 1.0;
         sdp.solve(300)
     };
     let decision = route.decision(&result.v);
-    let checks = check_all_strict(&route.inequalities(&decision));
+    let checks = check_all(&route.inequalities(&decision));
     DdSynthesis { route, result, decision, checks }
 }
 

@@ -18,38 +18,25 @@ pub struct LmiCheck {
     pub satisfied: bool,
 }
 
-/// Tolerance on semidefinite inequalities, relative to the matrix's largest |eigenvalue|.
-const SEMIDEFINITE_TOL: f64 = 1e-7;
-
 /// Recomputes every inequality's eigenvalues in f64 from the decision matrices.
 pub fn check(design: &Design, d: &Decision) -> Vec<LmiCheck> {
     check_all(&design.inequalities(d))
 }
 
-/// Recomputes the eigenvalues of the given inequalities, a semidefinite one holding within
-/// [`SEMIDEFINITE_TOL`] (Theorems 1 and 2, as the paper's route has always been checked).
+/// Recomputes the eigenvalues of the given inequalities. No tolerance: an inequality holds
+/// only when its extreme eigenvalue has the sign it claims (synthesis poses every one with a
+/// margin, [`super::design::to_psd`]).
 pub fn check_all(inequalities: &[Inequality]) -> Vec<LmiCheck> {
-    inequalities.iter().map(|q| check_one(q, SEMIDEFINITE_TOL)).collect()
+    inequalities.iter().map(check_one).collect()
 }
 
-/// Recomputes the eigenvalues of the given inequalities with no tolerance: a semidefinite
-/// one holds only when its extreme eigenvalue has the sign it claims. The delay-dependent
-/// route's check: its synthesis poses the semidefinite inequalities with a margin too
-/// ([`super::design::to_psd_strict`]), so that a solver's slack never passes as a claim
-/// (an exact check of the shipped files found a tolerance doing so: docs/controller.md,
-/// "An exact check").
-pub fn check_all_strict(inequalities: &[Inequality]) -> Vec<LmiCheck> {
-    inequalities.iter().map(|q| check_one(q, 0.0)).collect()
-}
-
-fn check_one(q: &Inequality, semidefinite_tol: f64) -> LmiCheck {
+fn check_one(q: &Inequality) -> LmiCheck {
     let (hi, lo) = (max_eig(&q.m), min_eig(&q.m));
-    let tol = semidefinite_tol * hi.abs().max(lo.abs()).max(1.0);
     let satisfied = match q.sense {
         Sense::NegativeDefinite => hi < 0.0,
-        Sense::NegativeSemidefinite => hi <= tol,
+        Sense::NegativeSemidefinite => hi <= 0.0,
         Sense::PositiveDefinite => lo > 0.0,
-        Sense::PositiveSemidefinite => lo >= -tol,
+        Sense::PositiveSemidefinite => lo >= 0.0,
     };
     LmiCheck {
         name: q.name.clone(),

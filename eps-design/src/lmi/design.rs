@@ -366,11 +366,12 @@ impl Design {
     }
 }
 
-/// PSD blocks for the solver with every inequality, semidefinite ones too, posed with the
-/// margin [`STRICTNESS`] (scaled units), so that the answer holds each one strictly by more
-/// than the solver's tolerance. The delay-dependent route's, checked by
-/// [`super::check::check_all_strict`].
-pub fn to_psd_strict(inequalities: Vec<Inequality>) -> Vec<DMatrix<f64>> {
+/// PSD blocks for the solver, every inequality posed with the margin [`STRICTNESS`] (scaled
+/// units), the semidefinite ones too: the answer then holds each by more than the solver's
+/// tolerance, and the check ([`super::check`]) needs none. (A tolerance on the semidefinite
+/// ones once passed two shipped certificates whose inequalities an exact check found false:
+/// docs/controller.md, "An exact check".)
+pub fn to_psd(inequalities: Vec<Inequality>) -> Vec<DMatrix<f64>> {
     inequalities
         .into_iter()
         .map(|q| {
@@ -379,23 +380,6 @@ pub fn to_psd_strict(inequalities: Vec<Inequality>) -> Vec<DMatrix<f64>> {
             match q.sense {
                 Sense::NegativeDefinite | Sense::NegativeSemidefinite => -q.m - margin,
                 Sense::PositiveDefinite | Sense::PositiveSemidefinite => q.m - margin,
-            }
-        })
-        .collect()
-}
-
-/// PSD blocks for the solver: strict inequalities get the margin [`STRICTNESS`].
-pub fn to_psd(inequalities: Vec<Inequality>) -> Vec<DMatrix<f64>> {
-    inequalities
-        .into_iter()
-        .map(|q| {
-            let n = q.m.nrows();
-            let margin = DMatrix::<f64>::identity(n, n) * STRICTNESS;
-            match q.sense {
-                Sense::NegativeDefinite => -q.m - margin,
-                Sense::NegativeSemidefinite => -q.m,
-                Sense::PositiveDefinite => q.m - margin,
-                Sense::PositiveSemidefinite => q.m,
             }
         })
         .collect()
