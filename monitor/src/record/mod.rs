@@ -89,6 +89,9 @@ pub struct Recorder {
     live: Option<(foxglove::WebSocketServerHandle, front::Front)>,
     epoch_unix_ns: u64,
     figures_at: Instant,
+    /// A test's hold on the writer: it starts only once the watch has waited for it.
+    #[cfg(test)]
+    gate: Option<mpsc::Sender<()>>,
 }
 
 /// Records the writer may be behind by (about 40 MB of samples): beyond it the watch waits
@@ -203,7 +206,18 @@ impl Recorder {
         out: &Path,
         clock: Clock,
         signals: &Signals,
+        opts: (Option<SocketAddr>, Format),
+    ) -> Result<Self, RigError> {
+        Self::start_queued(out, clock, signals, opts, QUEUE)
+    }
+
+    /// [`Self::start`] with the writer at most `queue` records behind.
+    fn start_queued(
+        out: &Path,
+        clock: Clock,
+        signals: &Signals,
         (live, format): (Option<SocketAddr>, Format),
+        queue: usize,
     ) -> Result<Self, RigError> {
         let ctx = Context::new();
         let live = live
@@ -226,13 +240,31 @@ impl Recorder {
             .transpose()?;
         let epoch_unix_ns = clock.epoch_unix_ns;
         let files = Files::open(out, &ctx, clock, (signals, format))?;
-        let (tx, rx) = mpsc::sync_channel(QUEUE);
+        let (tx, rx) = mpsc::sync_channel(queue);
+        #[cfg(test)]
+        let (gate, held) = {
+            let (g, h) = mpsc::channel::<()>();
+            (Some(g), h)
+        };
         let writer = std::thread::Builder::new()
             .name("recording".into())
-            .spawn(move || files.write_all(rx))
+            .spawn(move || {
+                #[cfg(test)]
+                let _ = held.recv();
+                files.write_all(rx)
+            })
             .map_err(|e| RigError::run(format!("recording: cannot start its thread: {e}")))?;
         let stalls = std::cell::Cell::new(0);
-        Ok(Self { tx, stalls, writer, live, epoch_unix_ns, figures_at: Instant::now() })
+        Ok(Self {
+            tx,
+            stalls,
+            writer,
+            live,
+            epoch_unix_ns,
+            figures_at: Instant::now(),
+            #[cfg(test)]
+            gate,
+        })
     }
 
     /// Hands `r` to the writer, waiting (and counting the wait) when it is [`QUEUE`] behind; a
@@ -240,6 +272,10 @@ impl Recorder {
     fn send(&self, r: Record) {
         if let Err(mpsc::TrySendError::Full(r)) = self.tx.try_send(r) {
             self.stalls.set(self.stalls.get() + 1);
+            #[cfg(test)]
+            if let Some(g) = &self.gate {
+                let _ = g.send(());
+            }
             let _ = self.tx.send(r);
         }
     }
@@ -305,6 +341,8 @@ impl Recorder {
     /// stops the live view. An error names the file.
     pub fn finish(self) -> Result<(), RigError> {
         drop(self.tx);
+        #[cfg(test)]
+        drop(self.gate);
         let written = self
             .writer
             .join()
@@ -572,5 +610,30 @@ mod tests {
             }
         }
         assert!(n >= 8, "{n} plotted paths");
+    }
+
+    /// A writer held until the watch has waited for it, behind a queue of 16 records: 1000
+    /// samples handed over are counted as stalls (at least the one that let the writer go)
+    /// and every one of them is in samples.csv, in order: the queue bounds the memory, the
+    /// back-pressure is counted, and nothing is lost.
+    #[test]
+    fn a_writer_behind_its_queue_stalls_the_watch_and_loses_nothing() {
+        let out = std::env::temp_dir().join(format!("rig-record-stall-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&out);
+        std::fs::create_dir_all(&out).unwrap();
+        let clock = Clock { epoch_unix_ns: 0, period_s: 1e-3 };
+        let rec =
+            Recorder::start_queued(&out, clock, &Signals::eps(), (None, Format::Csv), 16).unwrap();
+        for k in 0..1000u64 {
+            rec.sample(&PlantSample { seq: k, t: k as f64 * 1e-3, ..Default::default() });
+        }
+        let stalls = rec.stalls();
+        rec.finish().unwrap();
+        assert!(stalls >= 1, "the watch waited for its writer {stalls} times");
+        let mut r = csv::Reader::from_path(out.join("samples.csv")).unwrap();
+        let at = r.headers().unwrap().iter().position(|c| c == "seq").unwrap();
+        let seqs: Vec<u64> = r.records().map(|row| row.unwrap()[at].parse().unwrap()).collect();
+        assert_eq!(seqs, (0..1000).collect::<Vec<_>>());
+        std::fs::remove_dir_all(&out).unwrap();
     }
 }
