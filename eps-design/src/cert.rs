@@ -380,14 +380,14 @@ impl Certificate {
         Ok(self.recheck(&design, origin)?.0)
     }
 
-    /// The gain of the law's boost on T_sen (A per N·m): k_b for a delay-dependent
-    /// certificate, zero for Theorem 2's, whose F carries the whole law.
     /// The correction K on the measured signals ([`MEASURED`]) of a law on measured signals.
     pub fn output_feedback(&self) -> Option<[f64; 4]> {
         let o = self.delay_dependent.as_ref()?.output_feedback.as_ref()?;
         o.K.as_slice().try_into().ok()
     }
 
+    /// The gain of the law's boost on T_sen (A per N·m): k_b for a delay-dependent
+    /// certificate, zero for Theorem 2's, whose F carries the whole law.
     pub fn law_boost(&self) -> f64 {
         match self.method {
             Method::DelayIndependent => 0.0,
