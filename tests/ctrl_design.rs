@@ -1014,6 +1014,13 @@ fn a_certificate_over_a_parameter_box_holds_inside_it() {
         Box::new(|v| v["delay_dependent"]["robust"]["multipliers"][0] = 0.0.into()),
         "inequality '(DD",
     );
+    refused_after_edit(
+        &d,
+        &text,
+        "directions",
+        Box::new(|v| v["delay_dependent"]["robust"]["directions"][0]["b"][0] = 7.0.into()),
+        "field 'delay_dependent.robust.directions[0]' is not the cover's direction",
+    );
 }
 
 /// The currents `ctrl-proc simulate` commands with `cert`, a 2 N·m 0.5 Hz drive for 2 s,
@@ -1107,15 +1114,15 @@ fn exact_check(certs: &[std::path::PathBuf]) -> Vec<(Option<i32>, String)> {
         .collect()
 }
 
-/// Every shipped delay-dependent certificate without a parameter box holds every inequality
-/// in exact rational arithmetic, rebuilt from its recorded matrices by a second
-/// implementation (Python, no floating point in the verdict), each strict one with a relative
-/// margin of at least 1e-12 confirmed exactly. The same check refuses an edited file whose
-/// (DD9) is short by 2^-40 (the kind of shortfall a tolerance on semidefinite inequalities
-/// once let pass) and a box it does not cover.
+/// Every shipped delay-dependent certificate holds every inequality in exact rational
+/// arithmetic, rebuilt from its recorded matrices (the box's over the cover it records) by a
+/// second implementation (Python, no floating point in the verdict), each strict one with a
+/// relative margin of at least 1e-12 confirmed exactly. The same check refuses an edited file
+/// whose (DD9) is short by 2^-40 (the kind of shortfall a tolerance on semidefinite
+/// inequalities once let pass) and a box file without its cover.
 #[test]
 fn the_shipped_certificates_hold_in_exact_arithmetic() {
-    let names = ["dd_2ms", "dd_2ms_polytope", "dd_2ms_td5", "dd_measured"];
+    let names = ["dd_2ms", "dd_2ms_polytope", "dd_2ms_td5", "dd_measured", "dd_2ms_box5"];
     let certs: Vec<_> = names
         .iter()
         .map(|n| root().join(format!("scenarios/cert_realistic_io_{n}.json")))
@@ -1128,7 +1135,10 @@ fn the_shipped_certificates_hold_in_exact_arithmetic() {
     v["delay_dependent"]["disturbance"]["mu"] = (a + 2f64.powi(-40)).into();
     let short = d.join("short_dd9.json");
     std::fs::write(&short, v.to_string()).unwrap();
-    let boxed = root().join("scenarios/cert_realistic_io_dd_2ms_box5.json");
+    let mut v = v_of(&std::fs::read_to_string(&certs[4]).unwrap());
+    v["delay_dependent"]["robust"]["directions"] = serde_json::json!([]);
+    let boxed = d.join("box_without_directions.json");
+    std::fs::write(&boxed, v.to_string()).unwrap();
     let mut all = certs.clone();
     all.extend([short, boxed]);
     let said = exact_check(&all);
@@ -1140,10 +1150,10 @@ fn the_shipped_certificates_hold_in_exact_arithmetic() {
         assert!(margin >= 1e-12, "{name}: {last}");
         assert!(!out.contains("FAILS"), "{name}: {out}");
     }
-    let (code, out) = &said[4];
+    let (code, out) = &said[5];
     assert_eq!(*code, Some(1), "{out}");
     assert!(out.contains("(DD9) alpha - mu >= 0: FAILS exactly"), "{out}");
-    let (code, out) = &said[5];
+    let (code, out) = &said[6];
     assert_eq!(*code, Some(2), "{out}");
-    assert!(out.contains("parameter box: not covered"), "{out}");
+    assert!(out.contains("without its cover's directions: not covered"), "{out}");
 }

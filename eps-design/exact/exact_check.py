@@ -20,8 +20,11 @@ picks the delta the exact test starts from. The factor e^{-alpha h} of a certifi
 torque is not rational; the inequalities are affine in it, so they are checked at a
 rational lower and upper bound of it, which covers every value between.
 
-Not covered: a certificate over a parameter box (its cover's directions are computed from
-the model, not recorded); such a file is reported and exits 2.
+A certificate over a parameter box is checked over the cover it records
+(delay_dependent.robust.directions, which the rig's loader holds to the ones it derives from
+the parameters): (DD1) bordered by the directions' rows and the multipliers, (DD10) each
+multiplier, and the current bound at K_c's two ends. Not covered: a box file written before
+the directions were recorded (reported, exit 2), and the vertex check (2^11 vertices).
 
 Exit status: 0 every inequality of every file holds exactly, 1 one does not, 2 a file
 cannot be read or is of a kind this check does not cover.
@@ -96,6 +99,17 @@ def block(rows):
     for brow in rows:
         for i in range(len(brow[0])):
             out.append([v for b in brow for v in b[i]])
+    return out
+
+
+def sym_from(v, m):
+    """The symmetric m x m matrix of its upper triangle, column by column."""
+    out = zeros(m, m)
+    k = 0
+    for col in range(m):
+        for row in range(col + 1):
+            out[row][col] = out[col][row] = v[k]
+            k += 1
     return out
 
 
@@ -236,9 +250,76 @@ class Route:
         else:
             self.a, self.mu = Fraction(0), Fraction(0)
         self.t_obj = fr(c["objective_a"]) ** 2 / self.s_u**2 * (1 + Fraction(1, 10**9))
+        robust = dd.get("robust")
+        self.directions, self.thetas, self.kc_rel = [], [], None
+        if robust:
+            self.kc_rel = fr(robust["rel"].get("K_c", 0))
+            flat = [fr(v) for v in robust["multipliers"]]
+            at = 0
+            for d in robust["directions"]:
+                m = len(d["rows"])
+                self.thetas.append(sym_from(flat[at : at + m * (m + 1) // 2], m))
+                at += m * (m + 1) // 2
+                self.directions.append(
+                    {
+                        "param": d["param"],
+                        "kind": d["kind"],
+                        "rows": d["rows"],
+                        "a": [mat(a) for a in d["a"]],
+                        "b": [fr(v) for v in d["b"]],
+                        "bf": mat(d["bf"]),
+                        "bw": [fr(v) for v in d["bw"]],
+                    }
+                )
+            if at != len(flat):
+                raise ValueError("delay_dependent.robust.multipliers: not the cover's count")
 
-    def kx(self, j):
-        return add(self.y[j], mul(self.f_ref, self.x))
+    def kx(self, j, f_ref=None):
+        return add(self.y[j], mul(self.f_ref if f_ref is None else f_ref, self.x))
+
+    def direction_row(self, d, a, i, j, dim):
+        """Row a of direction d's part of the descriptor's L over xi (io, time unit h)."""
+        n, h = N, self.h
+        l = [Fraction(0)] * dim
+        ax = mul([d["a"][i][a]], self.x)[0]
+        bkx = add(scale(self.y[j], d["b"][a]), mul([d["bf"][a]], self.x))[0]
+        for k in range(n):
+            l[k] = ax[k] * h
+            l[2 * n + k] = -bkx[k] * h
+        sec = 1 if self.sector else 0
+        if self.sector:
+            l[6 * n] = -h * self.w * d["b"][a]
+        if self.dist:
+            l[6 * n + sec] = h * self.td_max * d["bw"][a]
+        return l
+
+    def phi_robust(self, i, j, decay):
+        """(DD1) over the box's cover: Phi_ij bordered by the directions' rows and the
+        multipliers (the S-procedure); Phi_ij itself without a box."""
+        phi = self.phi(i, j, decay)
+        if not self.directions:
+            return phi
+        n, dim, lam = N, len(phi), self.lam
+        k = sum(len(d["rows"]) for d in self.directions)
+        out = zeros(dim + k, dim + k)
+        put(out, 0, 0, phi)
+        at = dim
+        for d, theta in zip(self.directions, self.thetas):
+            rows = d["rows"]
+            for a, ra in enumerate(rows):
+                for b, rb in enumerate(rows):
+                    t = theta[a][b]
+                    out[ra][rb] += t
+                    out[ra][n + rb] += t * lam
+                    out[n + ra][rb] += t * lam
+                    out[n + ra][n + rb] += t * lam * lam
+                    out[at + a][at + b] = -t
+                l = self.direction_row(d, a, i, j, dim)
+                for c in range(dim):
+                    out[at + a][c] = l[c]
+                    out[c][at + a] = l[c]
+            at += len(rows)
+        return out
 
     def loop(self, i, j):
         bkx = mul(self.b_s, self.kx(j))
@@ -326,7 +407,9 @@ class Route:
         )
         for i, j in pairs:
             for d in decays:
-                out.append((f"(DD1) Phi_{i + 1}{j + 1} < 0", "nd", self.phi(i, j, d)))
+                out.append((f"(DD1) Phi_{i + 1}{j + 1} < 0", "nd", self.phi_robust(i, j, d)))
+        for d, theta in zip(self.directions, self.thetas):
+            out.append((f"(DD10) Theta > 0 of {d['param']} ({d['kind']})", "pd", theta))
         if self.placement == "paper":
             for d in decays:
                 both = add(self.phi(0, 1, d), self.phi(1, 0, d))
@@ -349,11 +432,17 @@ class Route:
         if self.sector:
             out.append(("(DD8) sector multiplier W > 0", "pd", [[self.w]]))
         for j in range(2):
-            if self.imax is not None:
-                kx = add(self.kx(j), scale(self.z[j], -1)) if self.sector else self.kx(j)
+            # With a box, the boost's F_b = -k_b C T / s_u moves with K_c alone, and C is
+            # proportional to K_c: the bound at K_c's two ends.
+            ends = [("", None)]
+            if self.kc_rel is not None:
+                ends = [(f" at K_c's {e} end", scale(self.f_ref, 1 + sg * self.kc_rel)) for e, sg in (("low", -1), ("high", 1))]
+            for end, f_ref in ends if self.imax is not None else []:
+                kx = self.kx(j, f_ref)
+                kx = add(kx, scale(self.z[j], -1)) if self.sector else kx
                 name = "(DD8) saturation region" if self.sector else "(DD6) current limit"
                 one = [[Fraction(1)]]
-                out.append((f"{name} rule {j + 1}", "psd", block([[self.pm, tr(kx)], [kx, one]])))
+                out.append((f"{name} rule {j + 1}{end}", "psd", block([[self.pm, tr(kx)], [kx, one]])))
             t = [[self.t_obj]]
             yj = self.y[j]
             out.append((f"(DD7) objective bound rule {j + 1}", "psd", block([[self.pm, tr(yj)], [yj, t]])))
@@ -389,8 +478,9 @@ def check(path):
     if c.get("method") != "delay-dependent":
         print(f"{path}: not a delay-dependent certificate: not covered", file=sys.stderr)
         return 2
-    if c["delay_dependent"].get("robust"):
-        print(f"{path}: a certificate over a parameter box: not covered by the exact check", file=sys.stderr)
+    robust = c["delay_dependent"].get("robust")
+    if robust and not robust.get("directions"):
+        print(f"{path}: a parameter box written without its cover's directions: not covered by the exact check", file=sys.stderr)
         return 2
     route = Route(c)
     failed = 0

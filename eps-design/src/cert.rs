@@ -8,7 +8,9 @@ use crate::lmi::check::{check, check_all, LmiCheck};
 use crate::lmi::delay_dependent::{DdDecision, DelayDependent, Disturbance, Rcc, Saturation};
 use crate::lmi::design::{Decision, Design, DesignPlacement, ENVELOPE};
 use crate::lmi::output::{OutputFeedback, MEASURED};
-use crate::lmi::robust::{design_for, ParamBox, Robust, VertexReport, COEFFICIENTS, INERTIAS};
+use crate::lmi::robust::{
+    design_for, Direction, ParamBox, Robust, VertexReport, COEFFICIENTS, INERTIAS,
+};
 use nalgebra::DMatrix;
 use plant_model::model::linear::rows;
 use plant_model::Params;
@@ -98,6 +100,63 @@ pub struct RobustPart {
     /// Every vertex of the box checked with (DD1) and the current bound alone, when written
     /// (absent from a failed design's file).
     pub vertices: Option<VertexReport>,
+    /// The cover's directions as posed, so that a check outside the rig
+    /// (eps-design/exact) can rebuild (DD1) over the cover; the loader holds them to the
+    /// ones it derives from the parameters. Absent from files written before.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub directions: Vec<DirectionPart>,
+}
+
+/// One direction of a box's cover (`eps_design::lmi::robust::Direction`): the rows of the
+/// loop's scaled data it moves, each rows x n (or rows x 1) matrix read off those rows.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DirectionPart {
+    pub param: String,
+    /// `inertia`, `coefficient` or `cross`.
+    pub kind: String,
+    pub rows: Vec<usize>,
+    /// ΔA_s of each plant vertex, ΔB_s, Δ(B_s F_b) and ΔB_w,s on those rows.
+    pub a: Vec<Rows>,
+    pub b: Vec<f64>,
+    pub bf: Rows,
+    pub bw: Vec<f64>,
+}
+
+impl DirectionPart {
+    fn of(d: &Direction) -> Self {
+        let on_rows = |m: &DMatrix<f64>| -> Rows {
+            d.rows.iter().map(|&r| m.row(r).iter().copied().collect()).collect()
+        };
+        let col = |m: &DMatrix<f64>| d.rows.iter().map(|&r| m[(r, 0)]).collect();
+        Self {
+            param: d.param.to_string(),
+            kind: format!("{:?}", d.kind).to_lowercase(),
+            rows: d.rows.clone(),
+            a: d.a.iter().map(on_rows).collect(),
+            b: col(&d.b),
+            bf: on_rows(&d.bf),
+            bw: col(&d.bw),
+        }
+    }
+
+    /// Equal to `other` to 1e-9 of each value's size: the same direction, rounding aside.
+    fn matches(&self, other: &Self) -> bool {
+        let close = |a: &f64, b: &f64| (a - b).abs() <= 1e-9 * a.abs().max(b.abs()).max(1e-300);
+        let rows_close = |a: &Rows, b: &Rows| {
+            a.len() == b.len()
+                && a.iter().flatten().zip(b.iter().flatten()).all(|(x, y)| close(x, y))
+        };
+        self.param == other.param
+            && self.kind == other.kind
+            && self.rows == other.rows
+            && self.a.len() == other.a.len()
+            && self.a.iter().zip(&other.a).all(|(x, y)| rows_close(x, y))
+            && self.b.len() == other.b.len()
+            && self.b.iter().zip(&other.b).all(|(x, y)| close(x, y))
+            && rows_close(&self.bf, &other.bf)
+            && self.bw.len() == other.bw.len()
+            && self.bw.iter().zip(&other.bw).all(|(x, y)| close(x, y))
+    }
 }
 
 /// A bounded driver's torque in the certified loop (docs/controller.md, (DD9)): for every
@@ -361,6 +420,7 @@ impl Certificate {
                 h_margin: r.param_box.h_margin,
                 multipliers: d.sproc.clone(),
                 vertices: success.then(|| route.vertex_check(p, d)).flatten(),
+                directions: r.directions.iter().map(DirectionPart::of).collect(),
             }),
             output_feedback: route.output.map(|of| OutputFeedbackPart {
                 measured: MEASURED.iter().map(|s| s.to_string()).collect(),
@@ -811,7 +871,24 @@ impl Certificate {
             )));
         }
         let p = self.parameters(origin)?;
-        Ok(Robust::new(&p, base, ParamBox { rel: r.rel.clone(), h_margin: r.h_margin }))
+        let cover = Robust::new(&p, base, ParamBox { rel: r.rel.clone(), h_margin: r.h_margin });
+        if !r.directions.is_empty() {
+            let derived: Vec<_> = cover.directions.iter().map(DirectionPart::of).collect();
+            if r.directions.len() != derived.len() {
+                return Err(RigError::usage(format!(
+                    "{origin}: field 'delay_dependent.robust.directions' holds {} directions; the box's cover has {}",
+                    r.directions.len(),
+                    derived.len()
+                )));
+            }
+            if let Some(k) = (0..derived.len()).find(|&k| !r.directions[k].matches(&derived[k])) {
+                return Err(RigError::usage(format!(
+                    "{origin}: field 'delay_dependent.robust.directions[{k}]' is not the cover's direction of {} derived from the parameters",
+                    derived[k].param
+                )));
+            }
+        }
+        Ok(cover)
     }
 
     /// The gains as fixed-size rows.
