@@ -1005,6 +1005,18 @@ fn a_certificate_over_a_parameter_box_holds_inside_it() {
         &text,
         "rel",
         Box::new(|v| v["delay_dependent"]["robust"]["rel"]["K_c"] = 0.3.into()),
+        "field 'delay_dependent.robust.directions[4]' is not the cover's direction of K_c",
+    );
+    // Without the recorded cover (a file written before it was recorded), the wider box's
+    // own cover is derived and the inequalities fail.
+    refused_after_edit(
+        &d,
+        &text,
+        "rel_no_cover",
+        Box::new(|v| {
+            v["delay_dependent"]["robust"]["rel"]["K_c"] = 0.3.into();
+            v["delay_dependent"]["robust"]["directions"] = serde_json::json!([]);
+        }),
         "inequality '(DD1) Phi_",
     );
     refused_after_edit(
