@@ -153,7 +153,7 @@ impl Plant {
         let reach = self.hist.reach_steps() * self.h;
         if delay.max() > reach + 1e-12 {
             return Err(RigError::usage(format!(
-                "delay {:.6} s is beyond the delay line's reach {:.6} s (raise --max-delay)",
+                "delay {:.6} s is beyond the delay line's reach {:.6} s (raise the scenario's max_delay, or plant-proc's --max-delay)",
                 delay.max(),
                 reach
             )));

@@ -84,7 +84,7 @@ impl Injector {
     pub fn set_delay(&mut self, p: Placement, d: DelayProfile) -> Result<(), RigError> {
         if d.max() > self.reach + 1e-12 {
             return Err(RigError::usage(format!(
-                "{} delay {:.6} s is beyond the reach {:.6} s (raise --max-delay)",
+                "{} delay {:.6} s is beyond the reach {:.6} s (raise the scenario's max_delay, or plant-proc's --max-delay)",
                 p.name(),
                 d.max(),
                 self.reach
@@ -301,6 +301,10 @@ mod tests {
         assert_ne!(inj.active_bits(1.0), 0);
         inj.clear_faults(1.0);
         assert_eq!(inj.active_bits(1.0), 0);
-        assert!(inj.set_delay(Placement::Command, DelayProfile::Constant(0.01)).is_err());
+        let e = inj.set_delay(Placement::Command, DelayProfile::Constant(0.01)).unwrap_err();
+        // The limit and both ways to raise it: a scenario's key and plant-proc's flag.
+        let said = e.to_string();
+        assert!(said.contains("beyond the reach 0.000000 s"), "{said}");
+        assert!(said.contains("the scenario's max_delay, or plant-proc's --max-delay"), "{said}");
     }
 }
