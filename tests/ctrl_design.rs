@@ -1129,7 +1129,9 @@ fn exact_check(certs: &[std::path::PathBuf]) -> Vec<(Option<i32>, String)> {
 /// Every shipped delay-dependent certificate holds every inequality in exact rational
 /// arithmetic, rebuilt from its recorded matrices (the box's over the cover it records) by a
 /// second implementation (Python, no floating point in the verdict), each strict one with a
-/// relative margin of at least 1e-12 confirmed exactly. The same check refuses an edited file
+/// relative margin of at least 1e-12 confirmed exactly, and every matrix it poses has the
+/// extreme eigenvalues the rig recorded for it (the two implementations pose the same
+/// inequalities). The same check refuses an edited file
 /// whose (DD9) is short by 2^-40 (the kind of shortfall a tolerance on semidefinite
 /// inequalities once let pass) and a box file without its cover.
 #[test]
@@ -1161,6 +1163,11 @@ fn the_shipped_certificates_hold_in_exact_arithmetic() {
         let margin: f64 = last.rsplit(' ').next().unwrap().parse().unwrap();
         assert!(margin >= 1e-12, "{name}: {last}");
         assert!(!out.contains("FAILS"), "{name}: {out}");
+        // It checked the rig's matrices, not matrices of its own.
+        assert!(
+            out.contains("matrices posed here have the extreme eigenvalues the rig recorded"),
+            "{name}: {out}"
+        );
     }
     let (code, out) = &said[5];
     assert_eq!(*code, Some(1), "{out}");

@@ -3,21 +3,21 @@
 
 Usage: exact_check.py CERT.json [CERT.json ...]
 
-Every inequality (DD1)-(DD9) of docs/controller.md ("The delay-dependent route") is rebuilt
+Every inequality (DD1)-(DD10) of docs/controller.md ("The delay-dependent route") is rebuilt
 from the matrices the certificate records, in exact rational arithmetic (every float of the
 file is the dyadic rational it denotes; the envelope and the driver torque's column are
 rebuilt exactly from the recorded parameters), and its definiteness decided exactly: a
 symmetric M is positive definite when every leading principal minor is positive (Sylvester),
 which fraction-free Gaussian elimination (Bareiss) computes in integers; semidefinite when
-the elimination with symmetric pivoting meets only zero rows at zero pivots. Nothing here
-calls the rig's code or a floating-point eigenvalue routine.
+the elimination with symmetric pivoting meets no negative pivot and only zero rows at zero
+pivots. Nothing here calls the rig's code, and no floating-point figure decides a verdict.
 
 Besides the verdict, each strict inequality's relative margin is confirmed exactly: the
 largest delta of 1e-2, 1e-3, ..., 1e-16 for which M - delta * s * I stays definite, s the
 largest |diagonal entry| of M (definiteness of M - delta s I is monotone in delta and implies
 M's). gmpy2 and numpy are used when installed, for speed only: numpy's eigenvalue estimate
-picks the delta the exact test starts from. The factor e^{-alpha h} of a certificate under the driver's
-torque is not rational; the inequalities are affine in it, so they are checked at a
+picks the delta the exact test starts from. The factor e^{-alpha h} of a certificate under
+the driver's torque is not rational; the inequalities are affine in it, so they are checked at a
 rational lower and upper bound of it, which covers every value between.
 
 A certificate over a parameter box is checked over the cover it records
@@ -407,13 +407,13 @@ class Route:
         )
         for i, j in pairs:
             for d in decays:
-                out.append((f"(DD1) Phi_{i + 1}{j + 1} < 0", "nd", self.phi_robust(i, j, d)))
+                out.append((f"(DD1) Phi_{i + 1}{j + 1} < 0", "nd", self.phi_robust(i, j, d), d is decays[0]))
         for d, theta in zip(self.directions, self.thetas):
             out.append((f"(DD10) Theta > 0 of {d['param']} ({d['kind']})", "pd", theta))
         if self.placement == "paper":
             for d in decays:
                 both = add(self.phi(0, 1, d), self.phi(1, 0, d))
-                out.append(("(DD1) Phi_12 + Phi_21 < 0", "nd", both))
+                out.append(("(DD1) Phi_12 + Phi_21 < 0", "nd", both, d is decays[0]))
         out.append(("(DD2) Psi >= 0 (reciprocally convex)", "psd", self.psi()))
         out.append(("(DD3) P > 0", "pd", self.pm))
         out.append(("(DD3) R > 0", "pd", self.r))
@@ -446,7 +446,7 @@ class Route:
             t = [[self.t_obj]]
             yj = self.y[j]
             out.append((f"(DD7) objective bound rule {j + 1}", "psd", block([[self.pm, tr(yj)], [yj, t]])))
-        return out
+        return [q if len(q) == 4 else q + (True,) for q in out]
 
 
 ENVELOPE = [0.05, 5.0, 0.03, 100.0, 3.5e-3, 0.042, 0.05, 0.3]
@@ -472,6 +472,29 @@ def decays(route):
     return [lo, hi]
 
 
+def agrees_with_recorded(path, c, inequalities):
+    """Whether the matrices posed here are the rig's: each one's extreme eigenvalues (numpy,
+    in floating point) against those the certificate records for the same inequality, in the
+    rig's order, to 1e-6 of the matrix's largest |eigenvalue|. A check of other matrices than
+    the rig's would prove nothing about its claim. None without numpy."""
+    if np is None:
+        return None
+    ours = [q for q in inequalities if q[3]]
+    recorded = c["lmis"]
+    if len(ours) != len(recorded):
+        print(f"{path}: {len(ours)} inequalities posed here, {len(recorded)} recorded by the rig")
+        return False
+    for (name, _, m, _), r in zip(ours, recorded):
+        w = np.linalg.eigvalsh(np.array([[float(v) for v in row] for row in m]))
+        size = max(abs(w[0]), abs(w[-1]), abs(r["max_eig"]), abs(r["min_eig"]))
+        off = max(abs(w[-1] - r["max_eig"]), abs(w[0] - r["min_eig"]))
+        if not r["name"].startswith(name.split(" ")[0]) or off > 1e-6 * size:
+            print(f"{path}: '{name}' is not the rig's '{r['name']}' (eigenvalues off by {off:.3e})")
+            return False
+    print(f"{path}: the {len(ours)} matrices posed here have the extreme eigenvalues the rig recorded")
+    return True
+
+
 def check(path):
     with open(path) as f:
         c = json.load(f)
@@ -485,7 +508,11 @@ def check(path):
     route = Route(c)
     failed = 0
     margins = []
-    for name, sense, m in route.inequalities(decays(route)):
+    inequalities = route.inequalities(decays(route))
+    same = agrees_with_recorded(path, c, inequalities)
+    if same is False:
+        return 1
+    for name, sense, m, _ in inequalities:
         if sense in ("nd", "pd"):
             ok, margin = definite_with_margin(scale(m, -1) if sense == "nd" else m)
         else:
