@@ -1146,7 +1146,15 @@ fn the_shipped_certificates_hold_in_exact_arithmetic() {
     let mut v = v_of(&text);
     let a = v["delay_dependent"]["disturbance"]["alpha"].as_f64().unwrap()
         * v["delay_dependent"]["h_s"].as_f64().unwrap();
-    v["delay_dependent"]["disturbance"]["mu"] = (a + 2f64.powi(-40)).into();
+    let mu = a + 2f64.powi(-40);
+    v["delay_dependent"]["disturbance"]["mu"] = mu.into();
+    // Its recorded check edited to match, so that what fails is the inequality itself.
+    for l in v["lmis"].as_array_mut().unwrap() {
+        if l["name"].as_str().unwrap().starts_with("(DD9)") {
+            l["max_eig"] = (a - mu).into();
+            l["min_eig"] = (a - mu).into();
+        }
+    }
     let short = d.join("short_dd9.json");
     std::fs::write(&short, v.to_string()).unwrap();
     let mut v = v_of(&std::fs::read_to_string(&certs[4]).unwrap());
