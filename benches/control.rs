@@ -57,6 +57,7 @@ fn benches(c: &mut Criterion) {
             disturbance: None,
             robust: None,
             output: None,
+            statics: None,
         };
         g.bench_function(name, |b| b.iter(|| black_box(synthesize_dd(route.clone()).success())));
     }

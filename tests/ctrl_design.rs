@@ -715,6 +715,7 @@ fn the_frontier_rows_on_the_results_page_hold() {
             h: Some(h),
             h_refused: Some(refused),
             refused_below: was[6].parse().unwrap(),
+            lambda: cert.delay_dependent.as_ref().map(|d| d.lambda),
             assist: Vec::new(),
             linear_margin: None,
             losses_constant: Vec::new(),
@@ -956,6 +957,78 @@ fn a_certificate_under_the_drivers_torque_holds_its_trajectories() {
     );
 }
 
+/// The law that keeps the static boost (docs/controller.md, "Keeping the static boost"):
+/// the shipped 4 ms certificate of the plant with its own frictions holds from its matrices,
+/// its correction cancels none of the boost's static current where the route's own design
+/// cancelled 28 %, and its simulated assist at 0.5 Hz is the page's 2.71 (the route's own
+/// design gives 1.95). `--keep-static-boost` itself, at a cheaper 2 ms on the chain model:
+/// certified, and the check finds the cancelled fraction the synthesis reported.
+#[test]
+fn a_law_that_keeps_the_static_boost_is_certified_at_4_ms() {
+    let cancelled = |said: &str| -> f64 {
+        let line = said.lines().find(|l| l.starts_with("static boost:")).expect("the line");
+        line.split_whitespace().nth(5).unwrap().parse().unwrap()
+    };
+    let cert = root().join("scenarios/cert_realistic_io_dd_4ms_static.json");
+    let said = checked(&cert);
+    assert!(said.contains("in [0, 4.000 ms] (any rate)"), "{said}");
+    assert!(said.contains("each friction over its own speed (8 vertices"), "{said}");
+    assert!(cancelled(&said).abs() < 1e-9, "{said}");
+    let d = scratch("ctrl_static_boost");
+    let out = d.join("run.csv");
+    let o = run(
+        "ctrl-proc",
+        &["simulate", "--preset", "realistic", "--cert", cert.to_str().unwrap()]
+            .into_iter()
+            .chain(["--td", "sine:2:0.5", "--duration", "8", "--out", out.to_str().unwrap()])
+            .collect::<Vec<_>>(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let m: Value = serde_json::from_slice(&o.stdout).unwrap();
+    let assist = m["assist_ratio"].as_f64().unwrap();
+    assert!((assist - 2.71).abs() <= 0.005 && m["bounded"] == true, "{m}");
+
+    let small = d.join("static_2ms.json");
+    let o = run(
+        "ctrl-proc",
+        &[
+            "synth",
+            "--preset",
+            "realistic",
+            "--method",
+            "delay-dependent",
+            "--h",
+            "0.002",
+            "--fast",
+            "--boost",
+            "3",
+            "--saturation",
+            "sector",
+            "--lambda",
+            "0.1",
+            "--keep-static-boost",
+            "--out",
+            small.to_str().unwrap(),
+        ],
+    );
+    let err = stderr(&o);
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains("static boost: certified: the correction cancels"), "{err}");
+    assert!(err.contains("the route's own design at lambda = 0.1 cancelled 0.05"), "{err}");
+    let said = checked(&small);
+    assert!(cancelled(&said).abs() < 1e-9, "{said}");
+    // The flag is for the full-state law: with a law on measured signals it is a usage error.
+    let o = run(
+        "ctrl-proc",
+        &["synth", "--preset", "realistic", "--method", "delay-dependent", "--h", "0.002"]
+            .into_iter()
+            .chain(["--boost", "3", "--keep-static-boost", "--output-feedback", "--out"])
+            .chain([d.join("no.json").to_str().unwrap()])
+            .collect::<Vec<_>>(),
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+}
+
 /// A certificate over a box of parameters: `ctrl-proc check` re-checks it from the matrices
 /// (the cover's LMIs on load, then every vertex of the box without the cover) and says what
 /// the box holds. Plants drawn inside the box, and its corners, hold every inequality with the
@@ -1098,6 +1171,34 @@ fn a_law_on_measured_signals_is_certified_and_sensor_faults_reach_it() {
     let full = root().join("scenarios/cert_realistic_io_dd_2ms_polytope.json");
     let (a, b) = (commanded(&d, &full, &[], "full"), commanded(&d, &full, &fault, "full_f"));
     assert_eq!(a, b, "the full-state law reads T_sen = C x of the state");
+
+    // A correction the user gives (here a motor-speed damping) is analysed as given.
+    let given = d.join("damped.json");
+    let args = |gain: &'static str, out: &Path| -> Vec<String> {
+        let flags = "synth --preset realistic --method delay-dependent --h 0.001 --fast \
+                     --boost 1 --saturation sector --lambda 0.1 --output-feedback --measured-gain";
+        let mut a: Vec<String> = flags.split_whitespace().map(String::from).collect();
+        a.extend([gain.into(), "--out".into(), out.to_str().unwrap().into()]);
+        a
+    };
+    let run_args =
+        |a: Vec<String>| run("ctrl-proc", &a.iter().map(String::as_str).collect::<Vec<_>>());
+    let o = run_args(args("0,0,0,0.05", &given));
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("certified: the correction given"), "{}", stderr(&o));
+    assert_eq!(
+        eps_design::cert::Certificate::load(&given).unwrap().output_feedback(),
+        Some([0.0, 0.0, 0.0, 0.05])
+    );
+    checked(&given);
+    let o = run_args(args("0,0,x,0", &d.join("bad.json")));
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("--measured-gain: expected four comma-separated numbers"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!d.join("bad.json").exists());
 }
 
 /// `eps-design/exact/exact_check.py` on `certs`, each in its own process: (exit code, stdout).
@@ -1136,7 +1237,8 @@ fn exact_check(certs: &[std::path::PathBuf]) -> Vec<(Option<i32>, String)> {
 /// inequalities once let pass) and a box file without its cover.
 #[test]
 fn the_shipped_certificates_hold_in_exact_arithmetic() {
-    let names = ["dd_2ms", "dd_2ms_polytope", "dd_2ms_td5", "dd_measured", "dd_2ms_box5"];
+    let names =
+        ["dd_2ms", "dd_2ms_polytope", "dd_2ms_td5", "dd_measured", "dd_2ms_box5", "dd_4ms_static"];
     let certs: Vec<_> = names
         .iter()
         .map(|n| root().join(format!("scenarios/cert_realistic_io_{n}.json")))
@@ -1177,10 +1279,10 @@ fn the_shipped_certificates_hold_in_exact_arithmetic() {
             "{name}: {out}"
         );
     }
-    let (code, out) = &said[5];
+    let (code, out) = &said[names.len()];
     assert_eq!(*code, Some(1), "{out}");
     assert!(out.contains("(DD9) alpha - mu >= 0: FAILS exactly"), "{out}");
-    let (code, out) = &said[6];
+    let (code, out) = &said[names.len() + 1];
     assert_eq!(*code, Some(2), "{out}");
     assert!(out.contains("without its cover's directions: not covered"), "{out}");
 }

@@ -6,7 +6,7 @@ use ctrl_proc::law::load::load_law;
 use ctrl_proc::law::ControlLaw;
 use ctrl_proc::lmi::analysis::analyze;
 use ctrl_proc::lmi::synth::{
-    synthesize, synthesize_dd_search, synthesize_output_feedback, LAMBDAS,
+    synthesize, synthesize_dd_search, synthesize_output_feedback, synthesize_static_boost, LAMBDAS,
 };
 use ctrl_proc::sim::metrics::metrics;
 use ctrl_proc::sim::paper::{run_all, PaperSim};
@@ -15,7 +15,9 @@ use eps_design::cert::Certificate;
 use eps_design::fuzzy::Friction;
 use eps_design::lmi::delay_dependent::{DelayDependent, Disturbance, Rcc, Saturation};
 use eps_design::lmi::design::{Design, DesignPlacement};
+use eps_design::lmi::output::{OutputFeedback, MEASURED};
 use eps_design::lmi::robust::{ParamBox, Robust, VertexReport};
+use eps_design::lmi::statics::StaticBoost;
 use nalgebra::DMatrix;
 use plant_proc::cli::{flag_error, flag_value, OsArgs, ParamArgs};
 use plant_proc::signals::{DisturbanceSwitch, DriverTorque};
@@ -151,6 +153,17 @@ struct SynthArgs {
     /// (the bare boost), else the full-state design of the same flags projected.
     #[arg(long, conflicts_with = "param_box")]
     output_feedback: bool,
+    /// Delay-dependent, io, with --output-feedback: certify this correction K on the
+    /// measured theta_c, T_sen, theta_m, omega_m (A/rad, A/(N·m), A/rad, A·s/rad; four
+    /// comma-separated numbers) instead of choosing one; 0,0,0,KW is a motor-speed damping.
+    #[arg(long, value_name = "K1,K2,K3,K4", requires = "output_feedback")]
+    measured_gain: Option<String>,
+    /// Delay-dependent, full state: a correction that vanishes where the bare boost holds the
+    /// plant under a steady driver's torque, so that a slow steer gets the boost's whole
+    /// assist (the route's design, then re-solved around it; docs/controller.md, "Keeping the
+    /// static boost").
+    #[arg(long, conflicts_with_all = ["output_feedback", "param_box"])]
+    keep_static_boost: bool,
     /// Motor-current limit over the operating envelope (A).
     #[arg(long, default_value_t = rig_vocab::defaults::CURRENT_LIMIT_A)]
     imax: f64,
@@ -536,17 +549,66 @@ fn synth_delay_dependent(
     let h = h * robust.as_ref().map_or(1.0, |r| r.param_box.h_margin);
     let lambda = lambdas[0];
     let output = None;
-    let route =
-        DelayDependent { base, h, eps, lambda, saturation, rcc, disturbance, robust, output };
+    let route = DelayDependent {
+        base,
+        h,
+        eps,
+        lambda,
+        saturation,
+        rcc,
+        disturbance,
+        robust,
+        output,
+        statics: None,
+    };
+    if a.keep_static_boost {
+        if StaticBoost::equilibrium(&route.base).is_none() {
+            return Err(RigError::usage(
+                "--keep-static-boost: the bare boost's loop has no equilibrium shared by the plant's rules",
+            ));
+        }
+        let (s, what) = synthesize_static_boost(&route, &lambdas)?;
+        eprintln!("ctrl-proc: static boost: {what}");
+        return Ok(s.certificate(&a.params.preset, p));
+    }
     if !a.output_feedback {
         return Ok(synthesize_dd_search(&route, &lambdas).certificate(&a.params.preset, p));
     }
     if placement != DesignPlacement::Io {
         return Err(RigError::usage("--output-feedback needs --placement io"));
     }
-    let (s, what) = synthesize_output_feedback(&route, &lambdas);
+    let (s, what) = match a.measured_gain.as_deref().map(parse_measured_gain).transpose()? {
+        Some(of) => {
+            let k = format!("K = {:?} on {:?}", of.k, MEASURED);
+            let s = synthesize_dd_search(&DelayDependent { output: Some(of), ..route }, &lambdas);
+            let verdict = if s.success() { "certified" } else { "refused" };
+            (s, format!("{verdict}: the correction given, {k}"))
+        }
+        None => synthesize_output_feedback(&route, &lambdas),
+    };
     eprintln!("ctrl-proc: law on measured signals: {what}");
     Ok(s.certificate(&a.params.preset, p))
+}
+
+/// --measured-gain: four finite numbers, the correction on [`MEASURED`] in its order.
+fn parse_measured_gain(s: &str) -> Result<OutputFeedback, RigError> {
+    let bad = || {
+        RigError::usage(format!(
+            "--measured-gain: expected four comma-separated numbers (the correction on {}), got '{s}'",
+            MEASURED.join(", ")
+        ))
+    };
+    let k: Vec<f64> = s
+        .split(',')
+        .map(|v| v.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| bad())?;
+    let k: [f64; 4] = k.try_into().map_err(|_| bad())?;
+    if k.iter().all(|v| v.is_finite()) {
+        Ok(OutputFeedback { k })
+    } else {
+        Err(bad())
+    }
 }
 
 /// The parameter box of --param-box and --h-margin, its cover built around `base`.
@@ -677,6 +739,18 @@ fn check(a: CheckArgs) -> Result<(), RigError> {
                 "law: full-state correction (omega_c, v_r, beta and gamma are fed back), the \
                  boost on T_sen = C x of the reported state"
             ),
+        }
+        if let Some(r) = c.static_boost_cancelled() {
+            let r = match r.abs() {
+                0.0 => "0".to_string(),
+                a if a < 1e-3 => format!("{r:.1e}"),
+                _ => format!("{r:.3}"),
+            };
+            println!(
+                "static boost: the correction cancels {r} of the boost's current where the bare \
+                 boost holds the plant under a steady driver's torque (0: a slow steer gets the \
+                 boost's whole assist)"
+            );
         }
         if c.placement == DesignPlacement::Io {
             delay_dependent_margins(&c, &p, h, a.losses);

@@ -11,6 +11,7 @@ use crate::lmi::output::{OutputFeedback, MEASURED};
 use crate::lmi::robust::{
     design_for, Direction, ParamBox, Robust, VertexReport, COEFFICIENTS, INERTIAS,
 };
+use crate::lmi::statics::StaticBoost;
 use nalgebra::DMatrix;
 use plant_model::model::linear::rows;
 use plant_model::Params;
@@ -440,6 +441,16 @@ impl Certificate {
         Ok(self.recheck(&design, origin)?.0)
     }
 
+    /// The fraction of the boost's static current that the law's correction (the mean of its
+    /// two rules') cancels where the bare boost rests under a steady driver's torque
+    /// ([`crate::lmi::statics`]; 0: the static assist is the boost's). `None` for a Theorem 2
+    /// certificate or a loop without that equilibrium.
+    pub fn static_boost_cancelled(&self) -> Option<f64> {
+        let (_, route, d) = self.stated_route("the certificate").ok()?;
+        let f = (&d.y[0] + &d.y[1]) * 0.5 * d.x.clone().try_inverse()?;
+        StaticBoost::cancelled(&route.base, &f)
+    }
+
     /// The correction K on the measured signals ([`MEASURED`]) of a law on measured signals.
     pub fn output_feedback(&self) -> Option<[f64; 4]> {
         let o = self.delay_dependent.as_ref()?.output_feedback.as_ref()?;
@@ -836,7 +847,18 @@ impl Certificate {
             Some(o) => Some(output_feedback_of(o, robust.is_some(), origin)?),
         };
         let (h, eps, lambda) = (dd.h_s, self.eps, dd.lambda);
-        Ok(DelayDependent { base, h, eps, lambda, saturation, rcc, disturbance, robust, output })
+        Ok(DelayDependent {
+            base,
+            h,
+            eps,
+            lambda,
+            saturation,
+            rcc,
+            disturbance,
+            robust,
+            output,
+            statics: None,
+        })
     }
 
     /// The cover of the box a certificate states, its fields checked.

@@ -6,7 +6,9 @@ use eps_design::lmi::check::{check, check_all, LmiCheck};
 use eps_design::lmi::delay_dependent::{DdDecision, DelayDependent};
 use eps_design::lmi::design::{to_psd, Decision, Design, N_VARS};
 use eps_design::lmi::output::{OutputFeedback, MEASURED};
+use eps_design::lmi::statics::StaticBoost;
 use plant_proc::Params;
+use rig_vocab::RigError;
 
 /// The SDP's answer with the decision matrices and their check.
 pub struct Synthesis {
@@ -152,6 +154,47 @@ pub fn synthesize_output_feedback(
     (s, what)
 }
 
+/// A full-state law that keeps the static boost (docs/controller.md, "Keeping the static
+/// boost"): the route's own design first (the best of `lambdas`), then the route re-solved at
+/// its lambda over the family of (X, Y_j) around it in which F_j x_eq = 0
+/// ([`StaticBoost`]). The second answer, and what happened; the first when it is refused, so
+/// that no certified answer of this function is a law that does not keep the static boost.
+/// An error when the bare boost's loop has no equilibrium to keep (a configuration error:
+/// main refuses it before solving).
+pub fn synthesize_static_boost(
+    route: &DelayDependent,
+    lambdas: &[f64],
+) -> Result<(DdSynthesis, String), RigError> {
+    let first = synthesize_dd_search(route, lambdas);
+    if !first.success() {
+        let why = "refused: the route's own design, which the family is built around";
+        return Ok((first, why.into()));
+    }
+    let cancelled = |s: &DdSynthesis| {
+        let f = (&s.decision.y[0] + &s.decision.y[1]) * 0.5 * s.decision.x.clone().try_inverse()?;
+        StaticBoost::cancelled(&s.route.base, &f)
+    };
+    let before = cancelled(&first).unwrap_or(f64::NAN);
+    let family = StaticBoost::around(&first.route.base, &first.decision.x).ok_or_else(|| {
+        RigError::usage("--keep-static-boost: the bare boost's loop has no equilibrium to keep")
+    })?;
+    let second = synthesize_dd(DelayDependent { statics: Some(family), ..first.route.clone() });
+    let what = match second.success() {
+        true => format!(
+            "certified: the correction cancels {:.1e} of the boost's static current (the route's \
+             own design at lambda = {} cancelled {before:.3})",
+            cancelled(&second).unwrap_or(f64::NAN),
+            first.route.lambda
+        ),
+        false => format!(
+            "refused: the family around the route's own design (lambda = {}, which cancelled \
+             {before:.3} of the static current) is not certified",
+            first.route.lambda
+        ),
+    };
+    Ok((second, what))
+}
+
 /// Solves the delay-dependent route at the route's lambda: minimises the worst-case
 /// correction |F_j x| over the ellipsoid, so the law stays as close to the boost as the
 /// certificate allows.
@@ -223,6 +266,7 @@ mod tests {
             disturbance: None,
             robust: None,
             output: None,
+            statics: None,
         }
     }
 

@@ -37,8 +37,14 @@ pub const H_START: f64 = 0.5e-3;
 pub const H_MAX: f64 = 64e-3;
 /// Bisection steps after the ladder brackets the frontier.
 pub const BISECTIONS: usize = 2;
-/// The descriptor scalar the frontier uses (the best of synth's search at 2 ms).
+/// The descriptor scalar paper-sim's delay-dependent design uses (the best of synth's
+/// search at 2 ms), and the first the frontier tries.
 pub const LAMBDA: f64 = 0.1;
+/// The descriptor scalars the frontier tries at each h, in this order, until one certifies.
+/// A fixed lambda is not enough: in the time unit h the best one moves with h, and lambda =
+/// 0.1 alone refused the boost 3 fast-varying saturating law at 2.5 ms where 0.06 certifies
+/// 4 ms.
+pub const LAMBDAS: [f64; 4] = [LAMBDA, 0.06, 0.03, 0.2];
 /// Frequencies (Hz) the assist ratio is measured at.
 pub const ASSIST_FREQS: [f64; 3] = [0.5, 2.0, 4.0];
 /// Driver torque amplitudes (N·m) of the 2 Hz sine the loss of stability is searched with.
@@ -126,6 +132,10 @@ pub struct FrontierRow {
     pub h_refused: Option<f64>,
     /// Ladder steps below the reported h that were refused.
     pub refused_below: usize,
+    /// The descriptor scalar of the law certified at h (the first of [`LAMBDAS`] that
+    /// certified it).
+    #[serde(default)]
+    pub lambda: Option<f64>,
     /// Assist ratio of the law certified at h, at [`ASSIST_FREQS`].
     pub assist: Vec<f64>,
     /// The exact delay margin of the law's loop linearised with each T-S rule frozen, the
@@ -140,7 +150,7 @@ pub struct FrontierRow {
     pub losses_saw: Vec<Loss>,
 }
 
-/// The law certified for `h`, if the route is feasible there.
+/// The law certified for `h` at the first of [`LAMBDAS`] that certifies it, if one does.
 pub fn certify(
     preset: &str,
     p: &Params,
@@ -150,7 +160,7 @@ pub fn certify(
 ) -> Option<Certificate> {
     let kb = crate::law::Boost::gain_for_ratio(p, boost);
     let base = Design::new(p, placement, Some(rig_vocab::defaults::CURRENT_LIMIT_A), kb);
-    let s = synthesize_dd(DelayDependent {
+    let route = DelayDependent {
         base,
         h,
         eps,
@@ -160,8 +170,12 @@ pub fn certify(
         disturbance: None,
         robust: None,
         output: None,
-    });
-    s.success().then(|| s.certificate(preset, p))
+        statics: None,
+    };
+    LAMBDAS.iter().find_map(|&lambda| {
+        let s = synthesize_dd(DelayDependent { lambda, ..route.clone() });
+        s.success().then(|| s.certificate(preset, p))
+    })
 }
 
 /// An `amp` N·m sine at `freq` through `law`, with the delay on the placement's path.
@@ -293,6 +307,7 @@ pub fn row(
         h: best.as_ref().map(|b| b.0),
         h_refused: refused,
         refused_below,
+        lambda: best.as_ref().and_then(|b| b.1.delay_dependent.as_ref()).map(|d| d.lambda),
         assist: Vec::new(),
         linear_margin: None,
         losses_constant: Vec::new(),
@@ -363,7 +378,7 @@ pub fn table(rows: &[FrontierRow]) -> String {
     use eps_design::margin::DelayMargin;
     let amps = LOSS_AMPLITUDES.map(|a| a.to_string()).join(" / ");
     let mut md = format!(
-        "| placement | rate bound | boost ratio | certified h (ms) | refused at (ms) | refused below h | assist 0.5 / 2 / 4 Hz | linear delay margin (ms) | first loss, constant delay, {amps} N·m (ms) | first loss, sawtooth, {amps} N·m (ms) | calm again above the first loss (ms) |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
+        "| placement | rate bound | boost ratio | certified h (ms) | refused at (ms) | refused below h | assist 0.5 / 2 / 4 Hz | linear delay margin (ms) | first loss, constant delay, {amps} N·m (ms) | first loss, sawtooth, {amps} N·m (ms) | calm again above the first loss (ms) | lambda at h |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for r in rows {
         let joined = |v: Vec<String>| if v.is_empty() { "-".to_string() } else { v.join(" / ") };
@@ -383,11 +398,12 @@ pub fn table(rows: &[FrontierRow]) -> String {
         let saw = joined(r.losses_saw.iter().map(loss_ms).collect());
         let calm_again = if r.losses_constant.is_empty() { "-".into() } else { windows(r) };
         md.push_str(&format!(
-            "| {placement} | {rate} | {} | {} | {} | {} | {assist} | {margin} | {constant} | {saw} | {calm_again} |\n",
+            "| {placement} | {rate} | {} | {} | {} | {} | {assist} | {margin} | {constant} | {saw} | {calm_again} | {} |\n",
             r.boost,
             ms(r.h),
             ms(r.h_refused),
             r.refused_below,
+            r.lambda.map_or("-".into(), |l| l.to_string()),
         ));
     }
     md
@@ -417,7 +433,7 @@ pub fn markdown(preset: &str, saturation: Saturation, rows: &[FrontierRow]) -> S
         Saturation::Sector => "80 A current limit, the law saturating there (sector condition)",
     };
     format!(
-        "# Delay-dependent frontier\n\n## Frontier\n\nPreset {preset}, {limit}, lambda = {LAMBDA}, no reciprocally convex slack (`--rcc zero`); h on a doubling ladder from {} ms, until two refusals in a row, then {BISECTIONS} bisections. Assist: 2 N·m sine, 8 s at 1 kHz. Linear delay margin: exact, of the loop linearised with each T-S rule frozen, continuous time (no hold), the smaller of the two rules'. Stability loss: a 2 Hz sine of each drive, 8 s at 1 kHz, the delay on the placement's path (io: measurement), a constant delay and a sawtooth rising at 0.9 to it; calm = bounded with ripple below 0.5 N·m. Every delay of the grid 0-20 ms by 0.5 ms, 20-100 ms by 2.5 ms, 100-{} ms by 10 ms was simulated and each change of verdict between neighbours refined to {} ms: \"> {}\" means calm at every delay of that grid; a window narrower than the grid's step there can be missed.\n\n{}",
+        "# Delay-dependent frontier\n\n## Frontier\n\nPreset {preset}, {limit}, lambda: the first of {LAMBDAS:?} that certifies each h, no reciprocally convex slack (`--rcc zero`); h on a doubling ladder from {} ms, until two refusals in a row, then {BISECTIONS} bisections. Assist: 2 N·m sine, 8 s at 1 kHz. Linear delay margin: exact, of the loop linearised with each T-S rule frozen, continuous time (no hold), the smaller of the two rules'. Stability loss: a 2 Hz sine of each drive, 8 s at 1 kHz, the delay on the placement's path (io: measurement), a constant delay and a sawtooth rising at 0.9 to it; calm = bounded with ripple below 0.5 N·m. Every delay of the grid 0-20 ms by 0.5 ms, 20-100 ms by 2.5 ms, 100-{} ms by 10 ms was simulated and each change of verdict between neighbours refined to {} ms: \"> {}\" means calm at every delay of that grid; a window narrower than the grid's step there can be missed.\n\n{}",
         H_START * 1e3,
         LOSS_MAX * 1e3,
         LOSS_TOL * 1e3,

@@ -284,6 +284,7 @@ fn designs(
         disturbance: None,
         robust: None,
         output: None,
+        statics: None,
     });
     let dd_cert = dd.certificate(preset, p);
     let pdc_dd =

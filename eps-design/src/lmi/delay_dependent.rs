@@ -55,6 +55,7 @@ use super::design::{Design, DesignPlacement, Inequality, Sense};
 use super::matrix::{block, sym_from};
 use super::output::OutputFeedback;
 use super::robust::Robust;
+use super::statics::StaticBoost;
 use nalgebra::DMatrix;
 use plant_model::model::eps::OMEGA_C;
 use rig_vocab::SpecError;
@@ -142,6 +143,9 @@ pub struct DelayDependent {
     /// A fixed correction on measured signals ([`super::output`]): Y_j = F X is then no
     /// decision and the route is an analysis of that law; `None`: Y_j are decisions.
     pub output: Option<OutputFeedback>,
+    /// The affine family of (X, Y_j) that keeps the static boost ([`super::statics`]):
+    /// F_j x_eq = 0 by construction; `None`: X and Y_j free.
+    pub statics: Option<StaticBoost>,
 }
 
 /// The decision matrices of the delay-dependent route, scaled (x = T z, u = s_u v).
@@ -193,16 +197,12 @@ impl DelayDependent {
             Rcc::Full => 4 * n * n,
         };
         let box_dirs = self.n_multipliers();
-        let y = if self.output.is_some() { 0 } else { 2 * n };
-        n * n
-            + 3 * sym
-            + q
-            + s12
-            + y
-            + sector
-            + usize::from(self.disturbance.is_some())
-            + box_dirs
-            + 1
+        let (x, y) = match (&self.output, &self.statics) {
+            (Some(_), _) => (n * n, 0),
+            (None, Some(_)) => (StaticBoost::x_vars(n), 2 * (n - 1)),
+            (None, None) => (n * n, 2 * n),
+        };
+        x + 3 * sym + q + s12 + y + sector + usize::from(self.disturbance.is_some()) + box_dirs + 1
     }
 
     /// alpha in the time unit h, and the factor e^{-alpha h} of the functional's integrals
@@ -222,7 +222,10 @@ impl DelayDependent {
             at += k;
             s
         };
-        let x = DMatrix::from_row_slice(n, n, take(n * n));
+        let x = match (&self.output, &self.statics) {
+            (None, Some(sb)) => sb.x(take(StaticBoost::x_vars(n))),
+            _ => DMatrix::from_row_slice(n, n, take(n * n)),
+        };
         let p = sym_from(take(sym), n);
         let s = sym_from(take(sym), n);
         let r = sym_from(take(sym), n);
@@ -236,9 +239,12 @@ impl DelayDependent {
                 let y = of.f_scaled(&self.base) * &x;
                 (y.clone(), y)
             }
-            None => {
-                (DMatrix::from_row_slice(1, n, take(n)), DMatrix::from_row_slice(1, n, take(n)))
-            }
+            None => match &self.statics {
+                Some(sb) => (sb.y(take(n - 1)), sb.y(take(n - 1))),
+                None => {
+                    (DMatrix::from_row_slice(1, n, take(n)), DMatrix::from_row_slice(1, n, take(n)))
+                }
+            },
         };
         let (w, z) = if self.sector() {
             let w = take(1)[0];
@@ -593,6 +599,7 @@ mod tests {
             disturbance: None,
             robust: None,
             output: None,
+            statics: None,
         }
     }
 

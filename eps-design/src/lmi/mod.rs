@@ -7,3 +7,4 @@ pub mod design;
 pub mod matrix;
 pub mod output;
 pub mod robust;
+pub mod statics;
