@@ -688,7 +688,7 @@ fn delay_dependent_synthesis_flags_are_checked_and_infeasible_is_exit_3() {
 #[test]
 fn the_frontier_rows_on_the_results_page_hold() {
     use ctrl_proc::sim::doc::{frontier_page, section};
-    use ctrl_proc::sim::frontier::{certify, measure, table, FrontierRow};
+    use ctrl_proc::sim::frontier::{certify, certify_from, measure, table, FrontierRow};
     let page = std::fs::read_to_string(root().join("docs/results.md")).unwrap();
     let p = Params::preset(Preset::Realistic);
     for (saturation, boost) in [(Saturation::Excluded, 2.5), (Saturation::Sector, 3.0)] {
@@ -700,11 +700,14 @@ fn the_frontier_rows_on_the_results_page_hold() {
         let heading = frontier_page(saturation).section[0].0;
         let was = row_of(section(&page, heading).expect("the frontier's section"));
         // Columns: placement, rate, boost, h, refused at, refused below, assist, linear
-        // margin, the two losses, the calm windows.
+        // margin, the two losses, the calm windows, lambda.
         let ms = |s: &str| s.parse::<f64>().unwrap() * 1e-3;
         let (h, refused) = (ms(&was[4]), ms(&was[5]));
         let cell = (DesignPlacement::Io, None, boost);
-        let cert = certify("realistic", &p, cell, saturation, h).expect("the page's h passes");
+        // The page's h at the page's lambda (the last column); the refusal at every lambda.
+        let lambda: f64 = was[was.len() - 2].parse().unwrap();
+        let cert = certify_from("realistic", &p, cell, saturation, (h, lambda)).expect("h passes");
+        assert_eq!(cert.delay_dependent.as_ref().map(|d| d.lambda), Some(lambda));
         let again = certify("realistic", &p, cell, saturation, refused);
         assert!(again.is_none(), "{saturation:?}: {refused} s passes");
         let mut row = FrontierRow {
@@ -728,11 +731,13 @@ fn the_frontier_rows_on_the_results_page_hold() {
             let agree = a.split(" / ").zip(b.split(" / ")).all(|(x, y)| cells_agree(x, y));
             assert!(agree, "{saturation:?}, column {i}: page {was:?} vs now {now:?}");
         }
-        let margin = ms(&was[8]);
+        // "any": the sampled loop has no eigenvalue outside the unit circle at any whole step
+        // to 40 ms either.
+        let margin = if was[8] == "any" { f64::INFINITY } else { ms(&was[8]) };
         let step = 1e-4;
         let sampled = sampled_delay_margin(&p, &cert, step, 400);
         assert!(
-            (sampled - margin).abs() <= 1.5 * step,
+            sampled == margin || (sampled - margin).abs() <= 1.5 * step,
             "{saturation:?}: the page's linear margin {margin} s, the sampled loop's {sampled} s"
         );
     }

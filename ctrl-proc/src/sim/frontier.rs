@@ -41,10 +41,11 @@ pub const BISECTIONS: usize = 2;
 /// search at 2 ms), and the first the frontier tries.
 pub const LAMBDA: f64 = 0.1;
 /// The descriptor scalars the frontier tries at each h, in this order, until one certifies.
-/// A fixed lambda is not enough: in the time unit h the best one moves with h, and lambda =
+/// A fixed lambda is not enough: in the time unit h the best one falls as h grows (lambda =
 /// 0.1 alone refused the boost 3 fast-varying saturating law at 2.5 ms where 0.06 certifies
-/// 4 ms.
-pub const LAMBDAS: [f64; 4] = [LAMBDA, 0.06, 0.03, 0.2];
+/// 4 ms, 0.03 8 ms and 0.003 20 ms), so the list reaches down to 0.001; a row certified at
+/// its last lambda may go further with a smaller one, and the page says so.
+pub const LAMBDAS: [f64; 7] = [LAMBDA, 0.06, 0.03, 0.01, 0.003, 0.001, 0.2];
 /// Frequencies (Hz) the assist ratio is measured at.
 pub const ASSIST_FREQS: [f64; 3] = [0.5, 2.0, 4.0];
 /// Driver torque amplitudes (N·m) of the 2 Hz sine the loss of stability is searched with.
@@ -154,9 +155,33 @@ pub struct FrontierRow {
 pub fn certify(
     preset: &str,
     p: &Params,
-    (placement, eps, boost): Cell,
+    cell: Cell,
     saturation: Saturation,
     h: f64,
+) -> Option<Certificate> {
+    certify_from(preset, p, cell, saturation, (h, LAMBDA))
+}
+
+/// [`LAMBDAS`] from `start`: `start`, the smaller ones downwards, then the larger upwards.
+/// The ladder starts each h from the lambda that certified the last, and the best lambda
+/// falls as h grows, so a certified step mostly costs one solve; a refusal still tries them
+/// all.
+fn lambda_order(start: f64) -> Vec<f64> {
+    let mut below: Vec<f64> = LAMBDAS.iter().copied().filter(|&l| l < start).collect();
+    let mut above: Vec<f64> = LAMBDAS.iter().copied().filter(|&l| l > start).collect();
+    below.sort_by(|a, b| b.total_cmp(a));
+    above.sort_by(f64::total_cmp);
+    let first = LAMBDAS.iter().copied().filter(|&l| l == start);
+    first.chain(below).chain(above).collect()
+}
+
+/// [`certify`] trying the lambdas in [`lambda_order`] from `start`.
+pub fn certify_from(
+    preset: &str,
+    p: &Params,
+    (placement, eps, boost): Cell,
+    saturation: Saturation,
+    (h, start): (f64, f64),
 ) -> Option<Certificate> {
     let kb = crate::law::Boost::gain_for_ratio(p, boost);
     let base = Design::new(p, placement, Some(rig_vocab::defaults::CURRENT_LIMIT_A), kb);
@@ -172,7 +197,7 @@ pub fn certify(
         output: None,
         statics: None,
     };
-    LAMBDAS.iter().find_map(|&lambda| {
+    lambda_order(start).into_iter().find_map(|lambda| {
         let s = synthesize_dd(DelayDependent { lambda, ..route.clone() });
         s.success().then(|| s.certificate(preset, p))
     })
@@ -268,12 +293,15 @@ pub fn row(
     saturation: Saturation,
 ) -> Result<FrontierRow, RigError> {
     let (placement, eps, boost) = cell;
-    let try_h = |h: f64| certify(preset, p, cell, saturation, h);
     let mut best: Option<(f64, Certificate)> = None;
+    let lambda_of = |b: &Option<(f64, Certificate)>| {
+        b.as_ref().and_then(|b| b.1.delay_dependent.as_ref()).map_or(LAMBDA, |d| d.lambda)
+    };
+    let try_h = |h: f64, start: f64| certify_from(preset, p, cell, saturation, (h, start));
     let (mut refused, mut pending, mut refused_below) = (None, 0, 0);
     let mut h = H_START;
     while h <= H_MAX && pending < 2 {
-        match try_h(h) {
+        match try_h(h, lambda_of(&best)) {
             Some(c) => {
                 best = Some((h, c));
                 refused_below += pending;
@@ -289,7 +317,7 @@ pub fn row(
     if let (Some(mut lo), Some(mut hi)) = (best.as_ref().map(|b| b.0), refused) {
         for _ in 0..BISECTIONS {
             let mid = 0.5 * (lo + hi);
-            match try_h(mid) {
+            match try_h(mid, lambda_of(&best)) {
                 Some(c) => {
                     lo = mid;
                     best = Some((mid, c));
@@ -476,6 +504,20 @@ pub fn plot(path: &Path, rows: &[FrontierRow]) -> Result<(), RigError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Every lambda of the list is tried, the one that certified the last h first, then the
+    /// smaller ones downwards and the larger upwards.
+    #[test]
+    fn the_ladder_tries_every_lambda_from_the_last_down_then_up() {
+        let order = lambda_order(0.03);
+        assert_eq!(order, vec![0.03, 0.01, 0.003, 0.001, 0.06, 0.1, 0.2]);
+        assert_eq!(lambda_order(LAMBDA)[0], LAMBDA);
+        let mut all = order.clone();
+        all.sort_by(f64::total_cmp);
+        let mut list = LAMBDAS.to_vec();
+        list.sort_by(f64::total_cmp);
+        assert_eq!(all, list);
+    }
 
     /// The scan reports the first delay that is not calm and each calm window above it, its
     /// edges refined between grid points, on a verdict that is not monotone.
