@@ -559,8 +559,10 @@ impl Files {
     }
 }
 
-/// One CSV row of `values` (f64 in full, as Rust prints it), its field buffer reused; none
-/// when the run records no CSV.
+/// One CSV row of `values`, its field buffer reused; none when the run records no CSV. A
+/// float is written as the shortest decimal that reads back to the same f64 (ryu, faster
+/// than core's `{}`: docs/performance.md, "Recording against the loop"; with an exponent for
+/// very large or small magnitudes), so a reader gets every bit.
 fn row(
     csv: Option<&mut (csv::Writer<File>, PathBuf)>,
     field: &mut String,
@@ -569,10 +571,17 @@ fn row(
     let Some((w, path)) = csv else { return Ok(()) };
     use std::fmt::Write as _;
     let io = |e: csv::Error| RigError::run(format!("{}: {e}", path.display()));
+    let mut floats = ryu::Buffer::new();
     for v in values {
-        field.clear();
-        let _ = write!(field, "{v}");
-        w.write_field(field.as_str()).map_err(io)?;
+        let text = match v {
+            Value::Float(x) => floats.format(x),
+            v => {
+                field.clear();
+                let _ = write!(field, "{v}");
+                field.as_str()
+            }
+        };
+        w.write_field(text).map_err(io)?;
     }
     w.write_record(None::<&[u8]>).map_err(io)
 }
