@@ -561,33 +561,59 @@ fn synth_delay_dependent(
         output,
         statics: None,
     };
+    solve_delay_dependent(a, p, route, &lambdas)
+}
+
+/// The route's law as the flags ask for it: the static boost kept, a law on measured signals
+/// (a given correction or one chosen), or the full-state design.
+fn solve_delay_dependent(
+    a: &SynthArgs,
+    p: &Params,
+    route: DelayDependent,
+    lambdas: &[f64],
+) -> Result<Certificate, RigError> {
     if a.keep_static_boost {
         if StaticBoost::equilibrium(&route.base).is_none() {
             return Err(RigError::usage(
                 "--keep-static-boost: the bare boost's loop has no equilibrium shared by the plant's rules",
             ));
         }
-        let (s, what) = synthesize_static_boost(&route, &lambdas)?;
+        let (s, what) = synthesize_static_boost(&route, lambdas)?;
         eprintln!("ctrl-proc: static boost: {what}");
         return Ok(s.certificate(&a.params.preset, p));
     }
     if !a.output_feedback {
-        return Ok(synthesize_dd_search(&route, &lambdas).certificate(&a.params.preset, p));
+        return Ok(synthesize_dd_search(&route, lambdas).certificate(&a.params.preset, p));
     }
-    if placement != DesignPlacement::Io {
+    if route.base.placement != DesignPlacement::Io {
         return Err(RigError::usage("--output-feedback needs --placement io"));
     }
     let (s, what) = match a.measured_gain.as_deref().map(parse_measured_gain).transpose()? {
         Some(of) => {
             let k = format!("K = {:?} on {:?}", of.k, MEASURED);
-            let s = synthesize_dd_search(&DelayDependent { output: Some(of), ..route }, &lambdas);
+            let s = synthesize_dd_search(&DelayDependent { output: Some(of), ..route }, lambdas);
             let verdict = if s.success() { "certified" } else { "refused" };
             (s, format!("{verdict}: the correction given, {k}"))
         }
-        None => synthesize_output_feedback(&route, &lambdas),
+        None => synthesize_output_feedback(&route, lambdas),
     };
     eprintln!("ctrl-proc: law on measured signals: {what}");
     Ok(s.certificate(&a.params.preset, p))
+}
+
+/// How much of the boost's static current the law's correction cancels, if it has one.
+fn print_static_boost(c: &Certificate) {
+    let Some(r) = c.static_boost_cancelled() else { return };
+    let r = match r.abs() {
+        0.0 => "0".to_string(),
+        a if a < 1e-3 => format!("{r:.1e}"),
+        _ => format!("{r:.3}"),
+    };
+    println!(
+        "static boost: the correction cancels {r} of the boost's current where the bare boost \
+         holds the plant under a steady driver's torque (0: a slow steer gets the boost's whole \
+         assist)"
+    );
 }
 
 /// --measured-gain: four finite numbers, the correction on [`MEASURED`] in its order.
@@ -740,18 +766,7 @@ fn check(a: CheckArgs) -> Result<(), RigError> {
                  boost on T_sen = C x of the reported state"
             ),
         }
-        if let Some(r) = c.static_boost_cancelled() {
-            let r = match r.abs() {
-                0.0 => "0".to_string(),
-                a if a < 1e-3 => format!("{r:.1e}"),
-                _ => format!("{r:.3}"),
-            };
-            println!(
-                "static boost: the correction cancels {r} of the boost's current where the bare \
-                 boost holds the plant under a steady driver's torque (0: a slow steer gets the \
-                 boost's whole assist)"
-            );
-        }
+        print_static_boost(&c);
         if c.placement == DesignPlacement::Io {
             delay_dependent_margins(&c, &p, h, a.losses);
         }
