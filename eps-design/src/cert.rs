@@ -447,8 +447,7 @@ impl Certificate {
     /// certificate or a loop without that equilibrium.
     pub fn static_boost_cancelled(&self) -> Option<f64> {
         let (_, route, d) = self.stated_route("the certificate").ok()?;
-        let f = (&d.y[0] + &d.y[1]) * 0.5 * d.x.clone().try_inverse()?;
-        StaticBoost::cancelled(&route.base, &f)
+        StaticBoost::cancelled(&route.base, &d.mean_correction()?)
     }
 
     /// The correction K on the measured signals ([`MEASURED`]) of a law on measured signals.

@@ -159,8 +159,8 @@ pub fn synthesize_output_feedback(
 /// its lambda over the family of (X, Y_j) around it in which F_j x_eq = 0
 /// ([`StaticBoost`]). The second answer, and what happened; the first when it is refused, so
 /// that no certified answer of this function is a law that does not keep the static boost.
-/// An error when the bare boost's loop has no equilibrium to keep (a configuration error:
-/// main refuses it before solving).
+/// An error when there is no family to build (no equilibrium of the bare boost's loop, which
+/// main refuses before solving, or a singular X).
 pub fn synthesize_static_boost(
     route: &DelayDependent,
     lambdas: &[f64],
@@ -170,13 +170,14 @@ pub fn synthesize_static_boost(
         let why = "refused: the route's own design, which the family is built around";
         return Ok((first, why.into()));
     }
-    let cancelled = |s: &DdSynthesis| {
-        let f = (&s.decision.y[0] + &s.decision.y[1]) * 0.5 * s.decision.x.clone().try_inverse()?;
-        StaticBoost::cancelled(&s.route.base, &f)
-    };
+    let cancelled =
+        |s: &DdSynthesis| StaticBoost::cancelled(&s.route.base, &s.decision.mean_correction()?);
     let before = cancelled(&first).unwrap_or(f64::NAN);
     let family = StaticBoost::around(&first.route.base, &first.decision.x).ok_or_else(|| {
-        RigError::usage("--keep-static-boost: the bare boost's loop has no equilibrium to keep")
+        RigError::infeasible(
+            "--keep-static-boost: no family around the route's own design (a singular X, or no \
+             equilibrium of the bare boost's loop)",
+        )
     })?;
     let second = synthesize_dd(DelayDependent { statics: Some(family), ..first.route.clone() });
     let what = match second.success() {

@@ -175,6 +175,14 @@ pub struct DdDecision {
     pub t: f64,
 }
 
+impl DdDecision {
+    /// The correction of the law, the mean of its two rules' F_j = Y_j X^-1 (scaled); `None`
+    /// for a singular X.
+    pub fn mean_correction(&self) -> Option<DMatrix<f64>> {
+        Some((&self.y[0] + &self.y[1]) * 0.5 * self.x.clone().try_inverse()?)
+    }
+}
+
 impl DelayDependent {
     /// The sector condition is posed: the law may saturate, and there is a limit to reach.
     pub fn sector(&self) -> bool {
