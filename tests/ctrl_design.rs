@@ -677,74 +677,85 @@ fn delay_dependent_synthesis_flags_are_checked_and_infeasible_is_exit_3() {
 
 /// docs/results.md's frontier tables are what `ctrl-proc frontier` finds, each checked on one
 /// row (io, fast-varying; boost 2.5 with the current limit excluded, boost 3 with the law
-/// saturating) by what the row claims rather than by rerunning its whole ladder (seven
-/// solves): the route certifies the row's h and refuses its "refused at" h, and the law
+/// saturating) by what the row claims rather than by rerunning its whole ladder (tens of
+/// solves): the route certifies the row's h at the row's lambda and refuses its "refused at"
+/// h at every lambda of the list, and the law
 /// certified at h gives the row's assist, linear margin and stability losses (to one unit of
 /// their last digit), rendered by the frontier's own table. The linear margin is also held
 /// against an independent computation: the first delay of whole 0.1 ms steps at which the
 /// same frozen-rule loop, sampled at 10 kHz with a zero-order hold, has an eigenvalue outside
 /// the unit circle lies within a step and a half of it. `frontier --only` with a row the
 /// grid does not have is a usage error.
+///
+/// One test per table, each minutes of solves (its refusal at all seven lambdas), named to
+/// start with the binary's first tests rather than end it alone.
 #[test]
-fn the_frontier_rows_on_the_results_page_hold() {
-    use ctrl_proc::sim::doc::{frontier_page, section};
-    use ctrl_proc::sim::frontier::{certify, certify_from, measure, table, FrontierRow};
-    let page = std::fs::read_to_string(root().join("docs/results.md")).unwrap();
-    let p = Params::preset(Preset::Realistic);
-    for (saturation, boost) in [(Saturation::Excluded, 2.5), (Saturation::Sector, 3.0)] {
-        let key = format!("| io | any (fast) | {boost} |");
-        let row_of = |text: &str| -> Vec<String> {
-            let line = text.lines().find(|l| l.starts_with(&key)).expect("the row");
-            line.split('|').map(|c| c.trim().to_string()).collect()
-        };
-        let heading = frontier_page(saturation).section[0].0;
-        let was = row_of(section(&page, heading).expect("the frontier's section"));
-        // Columns: placement, rate, boost, h, refused at, refused below, assist, linear
-        // margin, the two losses, the calm windows, lambda.
-        let ms = |s: &str| s.parse::<f64>().unwrap() * 1e-3;
-        let (h, refused) = (ms(&was[4]), ms(&was[5]));
-        let cell = (DesignPlacement::Io, None, boost);
-        // The page's h at the page's lambda (the last column); the refusal at every lambda.
-        let lambda: f64 = was[was.len() - 2].parse().unwrap();
-        let cert = certify_from("realistic", &p, cell, saturation, (h, lambda)).expect("h passes");
-        assert_eq!(cert.delay_dependent.as_ref().map(|d| d.lambda), Some(lambda));
-        let again = certify("realistic", &p, cell, saturation, refused);
-        assert!(again.is_none(), "{saturation:?}: {refused} s passes");
-        let mut row = FrontierRow {
-            saturation,
-            placement: DesignPlacement::Io,
-            eps: None,
-            boost,
-            h: Some(h),
-            h_refused: Some(refused),
-            refused_below: was[6].parse().unwrap(),
-            lambda: cert.delay_dependent.as_ref().map(|d| d.lambda),
-            assist: Vec::new(),
-            linear_margin: None,
-            losses_constant: Vec::new(),
-            losses_saw: Vec::new(),
-        };
-        measure(&p, &cert, &mut row).unwrap();
-        let now = row_of(&table(&[row]));
-        assert_eq!(was.len(), now.len(), "{was:?} vs {now:?}");
-        for (i, (a, b)) in was.iter().zip(&now).enumerate() {
-            let agree = a.split(" / ").zip(b.split(" / ")).all(|(x, y)| cells_agree(x, y));
-            assert!(agree, "{saturation:?}, column {i}: page {was:?} vs now {now:?}");
-        }
-        // "any": the sampled loop has no eigenvalue outside the unit circle at any whole step
-        // to 40 ms either.
-        let margin = if was[8] == "any" { f64::INFINITY } else { ms(&was[8]) };
-        let step = 1e-4;
-        let sampled = sampled_delay_margin(&p, &cert, step, 400);
-        assert!(
-            sampled == margin || (sampled - margin).abs() <= 1.5 * step,
-            "{saturation:?}: the page's linear margin {margin} s, the sampled loop's {sampled} s"
-        );
-    }
+fn a_frontier_row_of_the_excluded_table_holds_what_it_claims() {
+    frontier_row_holds(Saturation::Excluded, 2.5);
     let d = scratch("frontier_row");
     let o = run("ctrl-proc", &["frontier", "--only", "io:fast:9", "--out", d.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("--only io:fast:9: no such row"), "{}", stderr(&o));
+}
+
+#[test]
+fn a_frontier_row_of_the_saturating_table_holds_what_it_claims() {
+    frontier_row_holds(Saturation::Sector, 3.0);
+}
+
+fn frontier_row_holds(saturation: Saturation, boost: f64) {
+    use ctrl_proc::sim::doc::{frontier_page, section};
+    use ctrl_proc::sim::frontier::{certify, certify_from, measure, table, FrontierRow};
+    let page = std::fs::read_to_string(root().join("docs/results.md")).unwrap();
+    let p = Params::preset(Preset::Realistic);
+    let key = format!("| io | any (fast) | {boost} |");
+    let row_of = |text: &str| -> Vec<String> {
+        let line = text.lines().find(|l| l.starts_with(&key)).expect("the row");
+        line.split('|').map(|c| c.trim().to_string()).collect()
+    };
+    let heading = frontier_page(saturation).section[0].0;
+    let was = row_of(section(&page, heading).expect("the frontier's section"));
+    // Columns: placement, rate, boost, h, refused at, refused below, assist, linear
+    // margin, the two losses, the calm windows, lambda.
+    let ms = |s: &str| s.parse::<f64>().unwrap() * 1e-3;
+    let (h, refused) = (ms(&was[4]), ms(&was[5]));
+    let cell = (DesignPlacement::Io, None, boost);
+    // The page's h at the page's lambda (the last column); the refusal at every lambda.
+    let lambda: f64 = was[was.len() - 2].parse().unwrap();
+    let cert = certify_from("realistic", &p, cell, saturation, (h, lambda)).expect("h passes");
+    assert_eq!(cert.delay_dependent.as_ref().map(|d| d.lambda), Some(lambda));
+    let again = certify("realistic", &p, cell, saturation, refused);
+    assert!(again.is_none(), "{saturation:?}: {refused} s passes");
+    let mut row = FrontierRow {
+        saturation,
+        placement: DesignPlacement::Io,
+        eps: None,
+        boost,
+        h: Some(h),
+        h_refused: Some(refused),
+        refused_below: was[6].parse().unwrap(),
+        lambda: cert.delay_dependent.as_ref().map(|d| d.lambda),
+        assist: Vec::new(),
+        linear_margin: None,
+        losses_constant: Vec::new(),
+        losses_saw: Vec::new(),
+    };
+    measure(&p, &cert, &mut row).unwrap();
+    let now = row_of(&table(&[row]));
+    assert_eq!(was.len(), now.len(), "{was:?} vs {now:?}");
+    for (i, (a, b)) in was.iter().zip(&now).enumerate() {
+        let agree = a.split(" / ").zip(b.split(" / ")).all(|(x, y)| cells_agree(x, y));
+        assert!(agree, "{saturation:?}, column {i}: page {was:?} vs now {now:?}");
+    }
+    // "any": the sampled loop has no eigenvalue outside the unit circle at any whole step
+    // to 40 ms either.
+    let margin = if was[8] == "any" { f64::INFINITY } else { ms(&was[8]) };
+    let step = 1e-4;
+    let sampled = sampled_delay_margin(&p, &cert, step, 400);
+    assert!(
+        sampled == margin || (sampled - margin).abs() <= 1.5 * step,
+        "{saturation:?}: the page's linear margin {margin} s, the sampled loop's {sampled} s"
+    );
 }
 
 /// The first delay d·dt (d whole) at which the io loop of `cert`'s law, each rule frozen and
