@@ -682,8 +682,8 @@ fn delay_dependent_synthesis_flags_are_checked_and_infeasible_is_exit_3() {
 /// h at every lambda of the list, and the law
 /// certified at h gives the row's assist, linear margin and stability losses (to one unit of
 /// their last digit), rendered by the frontier's own table. The linear margin is also held
-/// against an independent computation: the first delay of whole 0.1 ms steps at which the
-/// same frozen-rule loop, sampled at 10 kHz with a zero-order hold, has an eigenvalue outside
+/// against an independent computation: the first delay of whole 0.2 ms steps at which the
+/// same frozen-rule loop, sampled at 5 kHz with a zero-order hold, has an eigenvalue outside
 /// the unit circle lies within a step and a half of it. `frontier --only` with a row the
 /// grid does not have is a usage error.
 ///
@@ -750,8 +750,10 @@ fn frontier_row_holds(saturation: Saturation, boost: f64) {
     // "any": the sampled loop has no eigenvalue outside the unit circle at any whole step
     // to 40 ms either.
     let margin = if was[8] == "any" { f64::INFINITY } else { ms(&was[8]) };
-    let step = 1e-4;
-    let sampled = sampled_delay_margin(&p, &cert, step, 400);
+    // At 5 kHz, not 10: the eigenvalues of 200 lifted loops rather than 400, a sixteenth of
+    // the work (each costs the cube of its 8 + d states), for a margin to 0.3 ms.
+    let step = 2e-4;
+    let sampled = sampled_delay_margin(&p, &cert, step, 200);
     assert!(
         sampled == margin || (sampled - margin).abs() <= 1.5 * step,
         "{saturation:?}: the page's linear margin {margin} s, the sampled loop's {sampled} s"
@@ -1246,7 +1248,9 @@ fn exact_check(certs: &[std::path::PathBuf]) -> Vec<(Option<i32>, String)> {
 /// Every shipped delay-dependent certificate holds every inequality in exact rational
 /// arithmetic, rebuilt from its recorded matrices (the box's over the cover it records) by a
 /// second implementation (Python, no floating point in the verdict), each strict one with a
-/// relative margin of at least 1e-12 confirmed exactly, and every matrix it poses has the
+/// relative margin of at least 1e-12 confirmed exactly (its definiteness from the signs of
+/// the characteristic polynomial's coefficients, held to the leading minors by its
+/// self-test), and every matrix it poses has the
 /// extreme eigenvalues the rig recorded for it (the two implementations pose the same
 /// inequalities). The same check refuses an edited file
 /// whose (DD9) is short by 2^-40 (the kind of shortfall a tolerance on semidefinite
@@ -1301,4 +1305,15 @@ fn the_shipped_certificates_hold_in_exact_arithmetic() {
     let (code, out) = &said[names.len() + 1];
     assert_eq!(*code, Some(2), "{out}");
     assert!(out.contains("without its cover's directions: not covered"), "{out}");
+    // Its two tests of definiteness (the characteristic polynomial's signs, which decided the
+    // files above, and the leading minors) agree on matrices of known definiteness.
+    let python = root().join("target/py-venv/bin/python");
+    let o = std::process::Command::new(python)
+        .arg(root().join("eps-design/exact/exact_check.py"))
+        .arg("--self-test")
+        .output()
+        .unwrap();
+    let said = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{said}{}", stderr(&o));
+    assert!(said.contains("15 matrices of known definiteness decided right by both"), "{said}");
 }

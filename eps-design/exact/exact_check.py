@@ -1,21 +1,23 @@
 #!/usr/bin/env python3
 """An exact check of a delay-dependent certificate, independent of the rig's code.
 
-Usage: exact_check.py CERT.json [CERT.json ...]
+Usage: exact_check.py CERT.json [CERT.json ...]  |  exact_check.py --self-test
 
 Every inequality (DD1)-(DD10) of docs/controller.md ("The delay-dependent route") is rebuilt
 from the matrices the certificate records, in exact rational arithmetic (every float of the
 file is the dyadic rational it denotes; the envelope and the driver torque's column are
 rebuilt exactly from the recorded parameters), and its definiteness decided exactly: a
 symmetric M is positive definite when every leading principal minor is positive (Sylvester),
-which fraction-free Gaussian elimination (Bareiss) computes in integers; semidefinite when
+which fraction-free Gaussian elimination (Bareiss) computes in integers, or, with python-flint
+installed, when the characteristic polynomial's coefficients alternate in sign (Descartes'
+rule, exact for real-rooted polynomials; `--self-test` holds the two to each other); semidefinite when
 the elimination with symmetric pivoting meets no negative pivot and only zero rows at zero
 pivots. Nothing here calls the rig's code, and no floating-point figure decides a verdict.
 
 Besides the verdict, each strict inequality's relative margin is confirmed exactly: the
 largest delta of 1e-2, 1e-3, ..., 1e-16 for which M - delta * s * I stays definite, s the
 largest |diagonal entry| of M (definiteness of M - delta s I is monotone in delta and implies
-M's). gmpy2 and numpy are used when installed, for speed only: numpy's eigenvalue estimate
+M's). gmpy2, python-flint and numpy are used when installed, for speed only: numpy's eigenvalue estimate
 picks the delta the exact test starts from. The factor e^{-alpha h} of a certificate under
 the driver's torque is not rational; the inequalities are affine in it, so they are checked at a
 rational lower and upper bound of it, which covers every value between.
@@ -35,16 +37,23 @@ import math
 import sys
 from fractions import Fraction
 
-try:  # Optional speed: exact integers in GMP, an eigenvalue estimate to start from.
+try:  # Optional speed: exact rationals and integers in GMP, an eigenvalue estimate to start from.
     import gmpy2
 
-    MPZ, DIVEXACT = gmpy2.mpz, gmpy2.divexact
+    # gmpy2's rationals are exact like Fraction (mpq of a float is the dyadic rational it
+    # denotes) and multiply-add in C: the matrix products that are most of the check's time
+    # run several times faster.
+    Fraction, MPZ, DIVEXACT = gmpy2.mpq, gmpy2.mpz, gmpy2.divexact
 except ImportError:
     MPZ, DIVEXACT = int, lambda a, b: a // b
 try:
     import numpy as np
 except ImportError:
     np = None
+try:  # Optional speed: the characteristic polynomial of an integer matrix, in C.
+    import flint
+except ImportError:
+    flint = None
 
 N = 8
 THETA_C, OMEGA_C, THETA_M, OMEGA_M, X_R, V_R = 0, 1, 2, 3, 4, 5
@@ -123,8 +132,26 @@ def to_integers(m):
 
 
 def positive_definite(m):
-    """Every leading principal minor > 0, by Bareiss elimination in integers (each division
-    exact, so the entries stay integers; gmpy2's integers when installed, for speed)."""
+    """Whether the symmetric m is positive definite, decided exactly: from its characteristic
+    polynomial when python-flint is installed, else from its leading minors."""
+    if flint is not None:
+        return positive_definite_charpoly(m)
+    return positive_definite_bareiss(m)
+
+
+def positive_definite_charpoly(m):
+    """det(xI - M) of a symmetric M has n real roots, so by Descartes' rule of signs (exact
+    for a polynomial whose roots are all real) every root is positive exactly when its n + 1
+    coefficients are nonzero and alternate in sign. The polynomial of the integer matrix is
+    FLINT's, exact; about nine times faster than the elimination below on a 73 x 73 block."""
+    c = flint.fmpz_mat(to_integers(m)).charpoly().coeffs()
+    signs = [(v > 0) - (v < 0) for v in c]
+    return len(signs) == len(m) + 1 and all(a == -b != 0 for a, b in zip(signs, signs[1:]))
+
+
+def positive_definite_bareiss(m):
+    """Every leading principal minor > 0 (Sylvester), by Bareiss elimination in integers (each
+    division exact, so the entries stay integers; gmpy2's integers when installed, for speed)."""
     a = [[MPZ(v) for v in r] for r in to_integers(m)]
     n = len(a)
     prev = MPZ(1)
@@ -132,11 +159,13 @@ def positive_definite(m):
         akk, row_k = a[k][k], a[k]
         if akk <= 0:
             return False
+        tail_k = row_k[k + 1 :]
         for i in range(k + 1, n):
             row_i = a[i]
             aik = row_i[k]
-            for j in range(k + 1, n):
-                row_i[j] = DIVEXACT(row_i[j] * akk - aik * row_k[j], prev)
+            row_i[k + 1 :] = [
+                DIVEXACT(x * akk - aik * y, prev) for x, y in zip(row_i[k + 1 :], tail_k)
+            ]
         prev = akk
     return True
 
@@ -533,7 +562,30 @@ def check(path):
     return 0
 
 
+def self_test():
+    """The two exact tests of definiteness agree on matrices whose answer is known: G'G + tI is
+    definite for t > 0, semidefinite and singular at t = 0 (G of fewer rows than columns), and
+    has a negative eigenvalue for t < 0; each with rational entries of wide range."""
+    cases = 0
+    for n, rows in ((2, 1), (3, 2), (6, 4), (9, 8), (12, 5)):
+        g = [[Fraction((7 * i + 3 * j * j + 1) % 11 - 5, 2 ** ((i * j) % 9)) for j in range(n)] for i in range(rows)]
+        gg = mul(tr(g), g)
+        for t, expect in ((Fraction(1, 10**9), True), (Fraction(0), False), (Fraction(-1, 10**9), False)):
+            m = add(gg, scale(eye(n), t))
+            bareiss = positive_definite_bareiss(m)
+            got = (bareiss, positive_definite_charpoly(m) if flint is not None else bareiss)
+            if got != (expect, expect):
+                print(f"self-test: n = {n}, t = {t}: expected {expect}, got {got}")
+                return 1
+            cases += 1
+    method = "both methods" if flint is not None else "Bareiss only (python-flint not installed)"
+    print(f"self-test: {cases} matrices of known definiteness decided right by {method}")
+    return 0
+
+
 def main(argv):
+    if argv[1:] == ["--self-test"]:
+        return self_test()
     if len(argv) < 2:
         print(__doc__.strip().splitlines()[2], file=sys.stderr)
         return 2
