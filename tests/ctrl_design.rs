@@ -817,9 +817,9 @@ fn sampled_delay_margin(
 /// model the shipped delay-dependent certificate is of: re-checked for the friction polytope
 /// (8 plant vertices, each with both gain rules), its recorded matrices fail blocks of (DD1)
 /// (`ctrl-proc check --friction polytope`, exit 3, naming them). A design for the polytope
-/// (`synth --friction polytope`, the shipped certificate's h, boost, λ and saturation) is
-/// feasible: its 16 (DD1) blocks hold from its own matrices, `check` states what it proves,
-/// and the same matrices stated for the chain model are refused.
+/// (the shipped scenarios/cert_realistic_io_dd_2ms_polytope.json) is feasible: its 16 (DD1)
+/// blocks hold from its own matrices, `check` states what it proves, and the same matrices
+/// stated for the chain model are refused.
 #[test]
 fn a_certificate_of_the_plant_with_its_own_frictions() {
     let shipped = root().join("scenarios/cert_realistic_io_dd_2ms.json");
@@ -833,42 +833,15 @@ fn a_certificate_of_the_plant_with_its_own_frictions() {
     assert_eq!(failing, 14, "{said}");
     assert!(said.contains("fails: (DD1) Phi_71 < 0 (eigenvalues -1.706e5..2.818e0)"), "{said}");
     assert!(said.contains("for the polytope friction model, 13 of 27 inequalities hold"), "{said}");
-    // The shipped polytope certificate (the command below, with --out
-    // scenarios/cert_realistic_io_dd_2ms_polytope.json) holds from its matrices.
-    let poly = root().join("scenarios/cert_realistic_io_dd_2ms_polytope.json");
-    let o = run("ctrl-proc", &["check", "--cert", poly.to_str().unwrap()]);
-    assert!(o.status.success(), "{}", stderr(&o));
-
-    let d = scratch("ctrl_polytope");
-    let out = d.join("cert_polytope.json");
-    let o = run(
-        "ctrl-proc",
-        &[
-            "synth",
-            "--preset",
-            "realistic",
-            "--method",
-            "delay-dependent",
-            "--h",
-            "0.002",
-            "--fast",
-            "--boost",
-            "3",
-            "--saturation",
-            "sector",
-            "--lambda",
-            "0.1",
-            "--friction",
-            "polytope",
-            "--out",
-            out.to_str().unwrap(),
-        ],
-    );
-    assert!(o.status.success(), "{}", stderr(&o));
+    // The shipped polytope certificate, which docs/controller.md's block (run by the docs
+    // test: `synth --friction polytope`, the shipped certificate's h, boost, lambda and
+    // saturation) writes, holds from its matrices and says what it proves.
+    let out = root().join("scenarios/cert_realistic_io_dd_2ms_polytope.json");
     let o = run("ctrl-proc", &["check", "--cert", out.to_str().unwrap()]);
     let said = String::from_utf8_lossy(&o.stdout);
     assert!(o.status.success(), "{said}{}", stderr(&o));
     assert!(said.contains("each friction over its own speed (8 vertices"), "{said}");
+    let d = scratch("ctrl_polytope");
     let text = std::fs::read_to_string(&out).unwrap();
     let v = v_of(&text);
     assert_eq!(v["friction"], "polytope");

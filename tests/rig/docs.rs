@@ -121,6 +121,11 @@ fn run_block(b: &Block, dir: &Path) -> (i32, String) {
     (o.status.code().unwrap_or(-1), said)
 }
 
+/// The newcomer's path: README.md and docs/guide.md (the campaign pages' commands among them).
+fn on_the_path(b: &Block) -> bool {
+    b.file == "README.md" || b.file == "docs/guide.md"
+}
+
 #[test]
 fn every_documented_command_block_is_marked_and_the_runnable_ones_run() {
     let all = documented();
@@ -130,10 +135,28 @@ fn every_documented_command_block_is_marked_and_the_runnable_ones_run() {
         .map(|b| format!("{}:{}", b.file, b.line))
         .collect();
     assert!(unmarked.is_empty(), "command blocks without a doc-test marker: {unmarked:?}");
-    let d = scratch("docs_commands");
+    let (ran, regenerated) = run_marked(all.iter().filter(|b| on_the_path(b)), "docs_commands");
+    // The guide's first steps at least: a marker flipped to skip by mistake shows here.
+    assert!(ran >= 6, "only {ran} blocks ran");
+    assert_eq!(regenerated, CAMPAIGN_PAGES.len(), "a block rewrote each campaign page");
+}
+
+/// The other pages' blocks, apart from the path's so that the two halves (each a minute or
+/// more of runs and solves) run side by side.
+#[test]
+fn every_runnable_block_of_the_reference_pages_runs() {
+    let all = documented();
+    let (ran, _) = run_marked(all.iter().filter(|b| !on_the_path(b)), "docs_reference");
+    assert!(ran >= 4, "only {ran} blocks ran");
+}
+
+/// Runs every `run` block of `blocks` as its marker says (a `skip` names its reason): how many
+/// ran, and how many rewrote a campaign page that then matched the shipped one.
+fn run_marked<'a>(blocks: impl Iterator<Item = &'a Block>, folder: &str) -> (usize, usize) {
+    let d = scratch(folder);
     let (mut ran, mut regenerated) = (0, 0);
-    for b in &all {
-        let marker = b.marker.as_deref().unwrap();
+    for b in blocks {
+        let marker = b.marker.as_deref().unwrap_or("");
         if let Some(reason) = marker.strip_prefix("skip") {
             assert!(!reason.trim().is_empty(), "{}:{}: a skip names its reason", b.file, b.line);
             continue;
@@ -165,9 +188,7 @@ fn every_documented_command_block_is_marked_and_the_runnable_ones_run() {
         }
         ran += 1;
     }
-    // The guide's first steps at least: a marker flipped to skip by mistake shows here.
-    assert!(ran >= 8, "only {ran} blocks ran");
-    assert_eq!(regenerated, CAMPAIGN_PAGES.len(), "a block rewrote each campaign page");
+    (ran, regenerated)
 }
 
 /// The pages a campaign command writes (`--doc`), each held to what it writes today.
