@@ -1034,6 +1034,11 @@ fn a_certificate_over_a_parameter_box_holds_inside_it() {
     assert!(said.contains("J_c ±5%") && said.contains("as stated: K_m, M_r"), "{said}");
     assert!(said.contains("2048 vertices, 36864 blocks, 0 fail"), "{said}");
     assert!(said.contains("posed at 1.1 times"), "{said}");
+    // The box under the driver's torque: the region invariant for every plant of the box, its
+    // vertices checked with the torque's input.
+    let td = checked(&root().join("scenarios/cert_realistic_io_dd_2ms_box5_td5.json"));
+    assert!(td.contains("|T_d(t)| <= 5 N·m the certified region stays invariant"), "{td}");
+    assert!(td.contains("2048 vertices, 36864 blocks, 0 fail"), "{td}");
 
     let c = eps_design::cert::Certificate::load(&cert).unwrap();
     assert_eq!(c.max_delay(), Some(0.002));
@@ -1230,8 +1235,15 @@ fn exact_check(certs: &[std::path::PathBuf]) -> Vec<(Option<i32>, String)> {
 /// inequalities once let pass) and a box file without its cover.
 #[test]
 fn the_shipped_certificates_hold_in_exact_arithmetic() {
-    let names =
-        ["dd_2ms", "dd_2ms_polytope", "dd_2ms_td5", "dd_measured", "dd_2ms_box5", "dd_4ms_static"];
+    let names = [
+        "dd_2ms",
+        "dd_2ms_polytope",
+        "dd_2ms_td5",
+        "dd_measured",
+        "dd_2ms_box5",
+        "dd_4ms_static",
+        "dd_2ms_box5_td5",
+    ];
     let certs: Vec<_> = names
         .iter()
         .map(|n| root().join(format!("scenarios/cert_realistic_io_{n}.json")))
