@@ -8,17 +8,17 @@ from the matrices the certificate records, in exact rational arithmetic (every f
 file is the dyadic rational it denotes; the envelope and the driver torque's column are
 rebuilt exactly from the recorded parameters), and its definiteness decided exactly: a
 symmetric M is positive definite when every leading principal minor is positive (Sylvester),
-which fraction-free Gaussian elimination (Bareiss) computes in integers, or, with python-flint
-installed, when the characteristic polynomial's coefficients alternate in sign (Descartes'
-rule, exact for real-rooted polynomials; `--self-test` holds the two to each other); semidefinite when
-the elimination with symmetric pivoting meets no negative pivot and only zero rows at zero
+which fraction-free Gaussian elimination (Bareiss) computes in integers, or, with
+python-flint installed, when the characteristic polynomial's coefficients alternate in sign
+(Descartes' rule, exact for real-rooted polynomials; `--self-test` holds the two to each
+other); semidefinite when the elimination with symmetric pivoting meets no negative pivot and only zero rows at zero
 pivots. Nothing here calls the rig's code, and no floating-point figure decides a verdict.
 
 Besides the verdict, each strict inequality's relative margin is confirmed exactly: the
 largest delta of 1e-2, 1e-3, ..., 1e-16 for which M - delta * s * I stays definite, s the
 largest |diagonal entry| of M (definiteness of M - delta s I is monotone in delta and implies
-M's). gmpy2, python-flint and numpy are used when installed, for speed only: numpy's eigenvalue estimate
-picks the delta the exact test starts from. The factor e^{-alpha h} of a certificate under
+M's). gmpy2, python-flint and numpy are used when installed, for speed only: numpy's
+eigenvalue estimate picks the delta the exact test starts from. The factor e^{-alpha h} of a certificate under
 the driver's torque is not rational; the inequalities are affine in it, so they are checked at a
 rational lower and upper bound of it, which covers every value between.
 
@@ -133,7 +133,11 @@ def to_integers(m):
 
 def positive_definite(m):
     """Whether the symmetric m is positive definite, decided exactly: from its characteristic
-    polynomial when python-flint is installed, else from its leading minors."""
+    polynomial when python-flint is installed, else from its leading minors. Both criteria
+    are of symmetric matrices only, so an asymmetric one is an error, not a verdict."""
+    n = len(m)
+    if any(m[i][j] != m[j][i] for i in range(n) for j in range(i)):
+        raise ValueError("a posed matrix is not exactly symmetric")
     if flint is not None:
         return positive_definite_charpoly(m)
     return positive_definite_bareiss(m)
@@ -568,9 +572,13 @@ def self_test():
     has a negative eigenvalue for t < 0; each with rational entries of wide range."""
     cases = 0
     for n, rows in ((2, 1), (3, 2), (6, 4), (9, 8), (12, 5)):
-        g = [[Fraction((7 * i + 3 * j * j + 1) % 11 - 5, 2 ** ((i * j) % 9)) for j in range(n)] for i in range(rows)]
+        g = [
+            [Fraction((7 * i + 3 * j * j + 1) % 11 - 5, 2 ** ((i * j) % 9)) for j in range(n)]
+            for i in range(rows)
+        ]
         gg = mul(tr(g), g)
-        for t, expect in ((Fraction(1, 10**9), True), (Fraction(0), False), (Fraction(-1, 10**9), False)):
+        tiny = Fraction(1, 10**9)
+        for t, expect in ((tiny, True), (Fraction(0), False), (-tiny, False)):
             m = add(gg, scale(eye(n), t))
             bareiss = positive_definite_bareiss(m)
             got = (bareiss, positive_definite_charpoly(m) if flint is not None else bareiss)
