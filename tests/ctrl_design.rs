@@ -1302,3 +1302,127 @@ fn the_shipped_certificates_hold_in_exact_arithmetic() {
     assert!(o.status.success(), "{said}{}", stderr(&o));
     assert!(said.contains("15 matrices of known definiteness decided right by both"), "{said}");
 }
+
+/// The (K_m, M_r) corners of a box: the route at each corner's plant, with the cover of the
+/// other parameters at `rel_others` (none at 0); boost and h as given, sector, fast-varying,
+/// the LMIs at 1.1 h.
+fn corner_routes(
+    rel_corner: f64,
+    rel_others: f64,
+    boost: f64,
+    h: f64,
+    lambda: f64,
+) -> Vec<eps_design::lmi::delay_dependent::DelayDependent> {
+    use eps_design::lmi::delay_dependent::{DelayDependent, Rcc};
+    use eps_design::lmi::robust::{design_for, scaled, ParamBox, Robust};
+    let p = Params::preset(Preset::Realistic);
+    let friction = eps_design::fuzzy::Friction::Polytope;
+    let nominal = Design::with_friction(&p, DesignPlacement::Io, Some(80.0), boost, friction);
+    let mut others = ParamBox::uniform(rel_others, 1.1);
+    others.rel.insert("K_m".into(), 0.0);
+    others.rel.insert("M_r".into(), 0.0);
+    [(-1.0, -1.0), (-1.0, 1.0), (1.0, -1.0), (1.0, 1.0)]
+        .iter()
+        .map(|(k, m)| {
+            let q = scaled(&p, "K_m", 1.0 + k * rel_corner);
+            let q = scaled(&q, "M_r", 1.0 + m * rel_corner);
+            let base = design_for(&nominal, &q);
+            let robust = (rel_others > 0.0).then(|| Robust::new(&q, &base, others.clone()));
+            DelayDependent {
+                base,
+                h: 1.1 * h,
+                eps: None,
+                lambda,
+                saturation: Saturation::Sector,
+                rcc: Rcc::Zero,
+                disturbance: None,
+                robust,
+                output: None,
+                statics: None,
+            }
+        })
+        .collect()
+}
+
+/// Solves the corners' routes at once with X, Y_j and the objective shared (one law) and,
+/// unless `one_functional`, the functional's P̄, S̄, R̄, the sector's W, Z_j and the cover's
+/// multipliers each corner's own: how many of all the corners' inequalities fail when
+/// recomputed, and the size of the law's correction |F|. Sound for the box between the
+/// corners: the loop is multi-affine in (K_m, 1/M_r) and P̄ enters (DD1) without multiplying a
+/// system matrix, so (DD1) with the bilinear interpolation of the corners' decisions is the
+/// same interpolation of the corners' (DD1), each negative over its cover.
+fn solve_corners(
+    routes: &[eps_design::lmi::delay_dependent::DelayDependent],
+    one_functional: bool,
+) -> (usize, f64) {
+    use eps_design::lmi::check::check_all;
+    use eps_design::lmi::design::to_psd;
+    let n = 8;
+    let functional = 3 * n * (n + 1) / 2;
+    // The route's vector: X, P̄ S̄ R̄, Y_1 Y_2, W Z_1 Z_2, the multipliers, the objective.
+    let (x_len, y_len) = (n * n, 2 * n);
+    let own = |r: &eps_design::lmi::delay_dependent::DelayDependent| {
+        1 + 2 * n + r.n_multipliers() + if one_functional { 0 } else { functional }
+    };
+    let shared = x_len + y_len + 1 + if one_functional { functional } else { 0 };
+    let starts: Vec<usize> = routes
+        .iter()
+        .scan(shared, |at, r| {
+            let s = *at;
+            *at += own(r);
+            Some(s)
+        })
+        .collect();
+    let total = starts.last().unwrap() + own(routes.last().unwrap());
+    let local = |v: &[f64], c: usize| -> Vec<f64> {
+        let (x, rest) = v.split_at(x_len);
+        let (y, rest) = rest.split_at(y_len);
+        let mut mine = &v[starts[c]..starts[c] + own(&routes[c])];
+        let mut out = x.to_vec();
+        if one_functional {
+            out.extend_from_slice(&rest[1..1 + functional]);
+        } else {
+            out.extend_from_slice(&mine[..functional]);
+            mine = &mine[functional..];
+        }
+        out.extend_from_slice(y);
+        out.extend_from_slice(mine);
+        out.push(rest[0]);
+        assert_eq!(out.len(), routes[c].n_vars());
+        out
+    };
+    let blocks = |v: &[f64]| {
+        let each = routes.iter().enumerate();
+        each.flat_map(|(c, r)| to_psd(r.inequalities(&r.decision(&local(v, c))))).collect()
+    };
+    let mut sdp = ctrl_proc::lmi::sdp::Sdp::new(total, blocks);
+    sdp.c[x_len + y_len] = 1.0;
+    let v = sdp.solve(300).v;
+    let failing = routes.iter().enumerate().fold(0, |acc, (c, r)| {
+        let checks = check_all(&r.inequalities(&r.decision(&local(&v, c))));
+        acc + checks.iter().filter(|l| !l.satisfied).count()
+    });
+    let f = routes[0].decision(&local(&v, 0)).mean_correction().unwrap().norm();
+    (failing, f)
+}
+
+/// K_m and M_r, which one quadratic form over the box cannot follow (the motor-rack mode at
+/// 749 Hz, damping ratio 1.3 %, moves with them), with a functional of its own at each of
+/// their four corners and one law: at ±5 % (the other 11 as stated; boost 1, h 1 ms, λ 0.1) one
+/// functional fails and four solve, keeping the bare boost (|F| < 0.01); with the other 11 at
+/// ±2 % as well, four solve too (one functional did not at ±2 % on all 13). Not yet a certificate: synth, the file, `check` and the exact check have
+/// one functional. Minutes of solves in release, so not in the default run:
+/// `cargo test --release --test ctrl_design -- --ignored a_functional_per_corner`.
+#[test]
+#[ignore = "minutes of solves in release; run with --release -- --ignored"]
+fn a_functional_per_corner_of_k_m_and_m_r_holds_where_one_does_not() {
+    let routes = corner_routes(0.05, 0.0, 1.0, 0.001, 0.1);
+    let (failing, _) = solve_corners(&routes, true);
+    assert!(failing > 0, "one functional over K_m, M_r ±5 %");
+    let (failing, f) = solve_corners(&routes, false);
+    assert_eq!(failing, 0, "a functional per corner, K_m, M_r ±5 %");
+    assert!(f < 0.01, "the correction {f}");
+    let (failing, f) = solve_corners(&corner_routes(0.05, 0.02, 1.0, 0.001, 0.1), false);
+    assert_eq!(failing, 0, "a functional per corner, K_m, M_r ±5 %, the other 11 ±2 %");
+    assert!(f < 0.01, "the correction {f}");
+}
