@@ -1408,11 +1408,12 @@ fn solve_corners(
 
 /// K_m and M_r, which one quadratic form over the box cannot follow (the motor-rack mode at
 /// 749 Hz, damping ratio 1.3 %, moves with them), with a functional of its own at each of
-/// their four corners and one law: at ±5 % (the other 11 as stated; boost 1, h 1 ms, λ 0.1) no
-/// single functional is found (inequalities fail when recomputed) and four solve, keeping the bare boost (|F| < 0.01); with the other 11 at
-/// ±2 % as well, four solve too (one functional did not at ±2 % on all 13). Not yet a certificate: synth, the file, `check` and the exact check have
-/// one functional. Minutes of solves in release, so not in the default run:
-/// `cargo test --release --test ctrl_design -- --ignored a_functional_per_corner`.
+/// their four corners and one law: at ±5 % (the other 11 as stated; boost 1, h 1 ms,
+/// λ 0.1) no single functional is found (inequalities fail when recomputed) and four
+/// solve, keeping the bare boost (|F| < 0.01); with the other 11 at ±2 % as well, four solve
+/// too (one functional did not at ±2 % on all 13). Not yet a certificate: synth, the file,
+/// `check` and the exact check have one functional. Minutes of solves in release, so not in
+/// the default run: `cargo test --release --test ctrl_design -- --ignored a_functional_per_corner`.
 #[test]
 #[ignore = "minutes of solves in release; run with --release -- --ignored"]
 fn a_functional_per_corner_of_k_m_and_m_r_holds_where_one_does_not() {
