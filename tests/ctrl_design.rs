@@ -1197,7 +1197,8 @@ fn a_law_on_measured_signals_is_certified_and_sensor_faults_reach_it() {
     assert!(!d.join("bad.json").exists());
 }
 
-/// `eps-design/exact/exact_check.py` on `certs`, each in its own process: (exit code, stdout).
+/// `eps-design/exact/exact_check.py` on each of `certs` (or its `--self-test`), each in its own
+/// process: (exit code, stdout and stderr).
 fn exact_check(certs: &[std::path::PathBuf]) -> Vec<(Option<i32>, String)> {
     let python = root().join("target/py-venv/bin/python");
     let script = root().join("eps-design/exact/exact_check.py");
@@ -1292,15 +1293,10 @@ fn the_shipped_certificates_hold_in_exact_arithmetic() {
     assert!(out.contains("without its cover's directions: not covered"), "{out}");
     // Its two tests of definiteness (the characteristic polynomial's signs, which decided the
     // files above, and the leading minors) agree on matrices of known definiteness.
-    let python = root().join("target/py-venv/bin/python");
-    let o = std::process::Command::new(python)
-        .arg(root().join("eps-design/exact/exact_check.py"))
-        .arg("--self-test")
-        .output()
-        .unwrap();
-    let said = String::from_utf8_lossy(&o.stdout);
-    assert!(o.status.success(), "{said}{}", stderr(&o));
-    assert!(said.contains("15 matrices of known definiteness decided right by both"), "{said}");
+    let said = exact_check(&["--self-test".into()]);
+    let (code, out) = &said[0];
+    assert_eq!(*code, Some(0), "{out}");
+    assert!(out.contains("15 matrices of known definiteness decided right by both"), "{out}");
 }
 
 /// The (K_m, M_r) corners of a box: the route at each corner's plant, with the cover of the
