@@ -1104,6 +1104,104 @@ fn a_certificate_over_a_parameter_box_holds_inside_it() {
     );
 }
 
+/// A box over all 13 parameters, K_m and M_r with a functional per corner: `ctrl-proc check`
+/// re-checks each corner's inequalities (on load) and every vertex of the 13-parameter box
+/// with its corner's decisions, and plants drawn inside the box hold every inequality with
+/// the corners' decisions interpolated to them. Edits that would widen or forge the claim
+/// are refused, each naming its field.
+#[test]
+fn a_functional_per_corner_certifies_k_m_and_m_r() {
+    use eps_design::lmi::robust::scaled;
+    let cert = root().join("scenarios/cert_realistic_io_dd_1ms_corners.json");
+    let said = checked(&cert);
+    assert!(said.contains("in [0, 1.000 ms]"), "{said}");
+    assert!(said.contains("J_c ±2%") && !said.contains("as stated"), "{said}");
+    assert!(said.contains("K_m ±5%, M_r ±5% (a functional at each of their 4 corners"), "{said}");
+    assert!(said.contains("8192 vertices, 147456 blocks, 0 fail"), "{said}");
+
+    let c = eps_design::cert::Certificate::load(&cert).unwrap();
+    let dd = c.delay_dependent.as_ref().unwrap();
+    let mut rel = dd.robust.as_ref().unwrap().rel.clone();
+    rel.extend(dd.corners.as_ref().unwrap().rel.clone());
+    let p = c.parameters("the certificate").unwrap();
+    let mut seed = 13u64;
+    let mut uniform = || {
+        seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    };
+    let mut points: Vec<Vec<f64>> =
+        (0..8).map(|_| rel.values().map(|_| uniform()).collect()).collect();
+    points.push(vec![1.0; rel.len()]);
+    points.push(vec![-1.0; rel.len()]);
+    for u in &points {
+        let mut q = p.clone();
+        for ((name, r), x) in rel.iter().zip(u) {
+            q = scaled(&q, name, 1.0 + r * x);
+        }
+        let checks = c.recheck_at(&q).unwrap();
+        let bad: Vec<_> = checks.iter().filter(|l| !l.satisfied).map(|l| &l.name).collect();
+        assert!(bad.is_empty(), "at {u:?}: {bad:?}");
+    }
+
+    let d = scratch("ctrl_corners");
+    let text = std::fs::read_to_string(&cert).unwrap();
+    let corners = |v: &mut Value| v["delay_dependent"]["corners"]["corners"].clone();
+    type Edit = Box<dyn Fn(&mut Value)>;
+    let edits: [(&str, Edit, &str); 6] = [
+        (
+            "corner_p",
+            Box::new(|v| {
+                let p = &mut v["delay_dependent"]["corners"]["corners"][1]["P"][0][0];
+                *p = (-p.as_f64().unwrap()).into();
+            }),
+            "at the corner K_m +5%, M_r -5% for its recorded matrices",
+        ),
+        (
+            "corner_params",
+            Box::new(|v| {
+                v["delay_dependent"]["corners"]["corners"][0]["params"]["K_m"] = 100.0.into()
+            }),
+            "field 'delay_dependent.corners.corners[0].params' is not the corner K_m -5%, M_r -5%",
+        ),
+        (
+            "corner_rel",
+            Box::new(|v| v["delay_dependent"]["corners"]["rel"]["K_m"] = 0.1.into()),
+            "field 'delay_dependent.corners.corners[0].params' is not the corner K_m -10%",
+        ),
+        (
+            "three_corners",
+            Box::new(move |v| {
+                let mut c = corners(v);
+                c.as_array_mut().unwrap().pop();
+                v["delay_dependent"]["corners"]["corners"] = c;
+            }),
+            "field 'delay_dependent.corners.corners' holds 3 corners; 2 parameters have 4",
+        ),
+        (
+            "not_interpolated",
+            Box::new(|v| {
+                // Far below what the inequalities' margins or the recorded checks would see.
+                let rows = v["delay_dependent"]["P"].as_array().unwrap().clone();
+                let big = rows
+                    .iter()
+                    .flat_map(|r| r.as_array().unwrap())
+                    .fold(0.0, |m: f64, x| m.max(x.as_f64().unwrap().abs()));
+                let p = &mut v["delay_dependent"]["P"][0][0];
+                *p = (p.as_f64().unwrap() + 1e-8 * big).into();
+            }),
+            "are not the corners' interpolated at the stated parameters",
+        ),
+        (
+            "in_the_cover_too",
+            Box::new(|v| v["delay_dependent"]["robust"]["rel"]["K_m"] = 0.05.into()),
+            "field 'delay_dependent.robust.rel.K_m': a corner parameter is not also in the cover",
+        ),
+    ];
+    for (field, edit, needle) in edits {
+        refused_after_edit(&d, &text, field, edit, needle);
+    }
+}
+
 /// The currents `ctrl-proc simulate` commands with `cert`, a 2 N·m 0.5 Hz drive for 2 s,
 /// and `faults`.
 fn commanded(d: &Path, cert: &Path, faults: &[&str], name: &str) -> Vec<(f64, f64)> {
@@ -1244,6 +1342,7 @@ fn the_shipped_certificates_hold_in_exact_arithmetic() {
         "dd_2ms_box5",
         "dd_4ms_static",
         "dd_2ms_box5_td5",
+        "dd_1ms_corners",
     ];
     let certs: Vec<_> = names
         .iter()
@@ -1299,127 +1398,57 @@ fn the_shipped_certificates_hold_in_exact_arithmetic() {
     assert!(out.contains("15 matrices of known definiteness decided right by both"), "{out}");
 }
 
-/// The (K_m, M_r) corners of a box: the route at each corner's plant, with the cover of the
-/// other parameters at `rel_others` (none at 0); boost and h as given, sector, fast-varying,
-/// the LMIs at 1.1 h.
-fn corner_routes(
+/// The route of the realistic preset (polytope, io, sector, any rate, the LMIs at 1.1 h) over
+/// the box of K_m and M_r at ±`rel_corner` and the other 11 at ±`rel_others`.
+fn km_mr_route(
     rel_corner: f64,
     rel_others: f64,
     boost: f64,
     h: f64,
     lambda: f64,
-) -> Vec<eps_design::lmi::delay_dependent::DelayDependent> {
+) -> (Params, eps_design::lmi::delay_dependent::DelayDependent) {
     use eps_design::lmi::delay_dependent::{DelayDependent, Rcc};
-    use eps_design::lmi::robust::{design_for, scaled, ParamBox, Robust};
+    use eps_design::lmi::robust::{ParamBox, Robust};
     let p = Params::preset(Preset::Realistic);
     let friction = eps_design::fuzzy::Friction::Polytope;
-    let nominal = Design::with_friction(&p, DesignPlacement::Io, Some(80.0), boost, friction);
-    let mut others = ParamBox::uniform(rel_others, 1.1);
-    others.rel.insert("K_m".into(), 0.0);
-    others.rel.insert("M_r".into(), 0.0);
-    [(-1.0, -1.0), (-1.0, 1.0), (1.0, -1.0), (1.0, 1.0)]
-        .iter()
-        .map(|(k, m)| {
-            let q = scaled(&p, "K_m", 1.0 + k * rel_corner);
-            let q = scaled(&q, "M_r", 1.0 + m * rel_corner);
-            let base = design_for(&nominal, &q);
-            let robust = (rel_others > 0.0).then(|| Robust::new(&q, &base, others.clone()));
-            DelayDependent {
-                base,
-                h: 1.1 * h,
-                eps: None,
-                lambda,
-                saturation: Saturation::Sector,
-                rcc: Rcc::Zero,
-                disturbance: None,
-                robust,
-                output: None,
-                statics: None,
-            }
-        })
-        .collect()
-}
-
-/// Solves the corners' routes at once with X, Y_j and the objective shared (one law) and,
-/// unless `one_functional`, the functional's P̄, S̄, R̄, the sector's W, Z_j and the cover's
-/// multipliers each corner's own: how many of all the corners' inequalities fail when
-/// recomputed, and the size of the law's correction |F|. Sound for the box between the
-/// corners: the loop is multi-affine in (K_m, 1/M_r) and P̄ enters (DD1) without multiplying a
-/// system matrix, so (DD1) with the bilinear interpolation of the corners' decisions is the
-/// same interpolation of the corners' (DD1), each negative over its cover.
-fn solve_corners(
-    routes: &[eps_design::lmi::delay_dependent::DelayDependent],
-    one_functional: bool,
-) -> (usize, f64) {
-    use eps_design::lmi::check::check_all;
-    use eps_design::lmi::design::to_psd;
-    let n = 8;
-    let functional = 3 * n * (n + 1) / 2;
-    // The route's vector: X, P̄ S̄ R̄, Y_1 Y_2, W Z_1 Z_2, the multipliers, the objective.
-    let (x_len, y_len) = (n * n, 2 * n);
-    let own = |r: &eps_design::lmi::delay_dependent::DelayDependent| {
-        1 + 2 * n + r.n_multipliers() + if one_functional { 0 } else { functional }
+    let kb = ctrl_proc::law::Boost::gain_for_ratio(&p, boost);
+    let base = Design::with_friction(&p, DesignPlacement::Io, Some(80.0), kb, friction);
+    let mut param_box = ParamBox::uniform(rel_others, 1.1);
+    param_box.rel.insert("K_m".into(), rel_corner);
+    param_box.rel.insert("M_r".into(), rel_corner);
+    let robust = Some(Robust::new(&p, &base, param_box));
+    let route = DelayDependent {
+        base,
+        h: 1.1 * h,
+        eps: None,
+        lambda,
+        saturation: Saturation::Sector,
+        rcc: Rcc::Zero,
+        disturbance: None,
+        robust,
+        output: None,
+        statics: None,
     };
-    let shared = x_len + y_len + 1 + if one_functional { functional } else { 0 };
-    let starts: Vec<usize> = routes
-        .iter()
-        .scan(shared, |at, r| {
-            let s = *at;
-            *at += own(r);
-            Some(s)
-        })
-        .collect();
-    let total = starts.last().unwrap() + own(routes.last().unwrap());
-    let local = |v: &[f64], c: usize| -> Vec<f64> {
-        let (x, rest) = v.split_at(x_len);
-        let (y, rest) = rest.split_at(y_len);
-        let mut mine = &v[starts[c]..starts[c] + own(&routes[c])];
-        let mut out = x.to_vec();
-        if one_functional {
-            out.extend_from_slice(&rest[1..1 + functional]);
-        } else {
-            out.extend_from_slice(&mine[..functional]);
-            mine = &mine[functional..];
-        }
-        out.extend_from_slice(y);
-        out.extend_from_slice(mine);
-        out.push(rest[0]);
-        assert_eq!(out.len(), routes[c].n_vars());
-        out
-    };
-    let blocks = |v: &[f64]| {
-        let each = routes.iter().enumerate();
-        each.flat_map(|(c, r)| to_psd(r.inequalities(&r.decision(&local(v, c))))).collect()
-    };
-    let mut sdp = ctrl_proc::lmi::sdp::Sdp::new(total, blocks);
-    sdp.c[x_len + y_len] = 1.0;
-    let v = sdp.solve(300).v;
-    let failing = routes.iter().enumerate().fold(0, |acc, (c, r)| {
-        let checks = check_all(&r.inequalities(&r.decision(&local(&v, c))));
-        acc + checks.iter().filter(|l| !l.satisfied).count()
-    });
-    let f = routes[0].decision(&local(&v, 0)).mean_correction().unwrap().norm();
-    (failing, f)
+    (p, route)
 }
 
 /// K_m and M_r, which one quadratic form over the box cannot follow (the motor-rack mode at
-/// 749 Hz, damping ratio 1.3 %, moves with them), with a functional of its own at each of
-/// their four corners and one law: at ±5 % (the other 11 as stated; boost 1, h 1 ms,
-/// λ 0.1) no single functional is found (inequalities fail when recomputed) and four
-/// solve, keeping the bare boost (|F| < 0.01); with the other 11 at ±2 % as well, four solve
-/// too (one functional did not at ±2 % on all 13). Not yet a certificate: synth, the file,
-/// `check` and the exact check have one functional. Minutes of solves in release, so not in
-/// the default run: `cargo test --release --test ctrl_design -- --ignored a_functional_per_corner`.
+/// 749 Hz, damping ratio 1.3 %, moves with them): at ±5 % (the other 11 as stated; boost 1,
+/// h 1 ms, λ 0.1) the solver finds no single functional (inequalities fail when recomputed)
+/// and finds a functional per corner, keeping the bare boost (|F| < 0.01). Minutes of solves
+/// in release, so not in the default run:
+/// `cargo test --release --test ctrl_design -- --ignored a_functional_per_corner`.
 #[test]
 #[ignore = "minutes of solves in release; run with --release -- --ignored"]
 fn a_functional_per_corner_of_k_m_and_m_r_holds_where_one_does_not() {
-    let routes = corner_routes(0.05, 0.0, 1.0, 0.001, 0.1);
-    let (failing, _) = solve_corners(&routes, true);
-    assert!(failing > 0, "one functional over K_m, M_r ±5 %");
-    let (failing, f) = solve_corners(&routes, false);
-    assert_eq!(failing, 0, "a functional per corner, K_m, M_r ±5 %");
-    assert!(f < 0.01, "the correction {f}");
-    let (failing, f) = solve_corners(&corner_routes(0.05, 0.02, 1.0, 0.001, 0.1), false);
-    assert_eq!(failing, 0, "a functional per corner, K_m, M_r ±5 %, the other 11 ±2 %");
+    use ctrl_proc::lmi::synth::{synthesize_corners, synthesize_dd};
+    use eps_design::lmi::corners::Corners;
+    let (p, route) = km_mr_route(0.05, 0.0, 1.0, 0.001, 0.1);
+    let one = synthesize_dd(route.clone());
+    assert!(one.checks.iter().any(|l| !l.satisfied), "one functional over K_m, M_r ±5 %");
+    let (nominal, corners) = Corners::split(&p, &route).unwrap().unwrap();
+    let s = synthesize_corners(&nominal, corners);
+    assert!(s.success(), "a functional per corner, K_m, M_r ±5 %");
+    let f = s.nominal.decision.mean_correction().unwrap().norm();
     assert!(f < 0.01, "the correction {f}");
 }

@@ -6,13 +6,15 @@ use ctrl_proc::law::load::load_law;
 use ctrl_proc::law::ControlLaw;
 use ctrl_proc::lmi::analysis::analyze;
 use ctrl_proc::lmi::synth::{
-    synthesize, synthesize_dd_search, synthesize_output_feedback, synthesize_static_boost, LAMBDAS,
+    synthesize, synthesize_corners_search, synthesize_dd_search, synthesize_output_feedback,
+    synthesize_static_boost, LAMBDAS,
 };
 use ctrl_proc::sim::metrics::metrics;
 use ctrl_proc::sim::paper::{run_all, PaperSim};
 use ctrl_proc::sim::{run, LoopConfig};
 use eps_design::cert::Certificate;
 use eps_design::fuzzy::Friction;
+use eps_design::lmi::corners::Corners;
 use eps_design::lmi::delay_dependent::{DelayDependent, Disturbance, Rcc, Saturation};
 use eps_design::lmi::design::{Design, DesignPlacement};
 use eps_design::lmi::output::{OutputFeedback, MEASURED};
@@ -582,6 +584,17 @@ fn solve_delay_dependent(
         eprintln!("ctrl-proc: static boost: {what}");
         return Ok(s.certificate(&a.params.preset, p));
     }
+    if let Some(split) = Corners::split(p, &route) {
+        let (nominal, corners) = split.map_err(|e| RigError::usage(format!("--param-box: {e}")))?;
+        let s = synthesize_corners_search(&nominal, &corners, lambdas);
+        let failing = s.checks.iter().flatten().filter(|l| !l.satisfied).count();
+        eprintln!(
+            "ctrl-proc: a functional per corner of {}: {} corners, {failing} of their inequalities fail",
+            corners.rel.iter().map(|(n, r)| format!("{n} ±{}%", r * 100.0)).collect::<Vec<_>>().join(", "),
+            corners.routes.len()
+        );
+        return Ok(s.certificate(&a.params.preset, p));
+    }
     if !a.output_feedback {
         return Ok(synthesize_dd_search(&route, lambdas).certificate(&a.params.preset, p));
     }
@@ -800,14 +813,28 @@ fn report_param_box(c: &Certificate, r: &VertexReport) -> Result<(), RigError> {
     let Some(b) = c.delay_dependent.as_ref().and_then(|d| d.robust.as_ref()) else {
         return Ok(());
     };
-    let moved: Vec<String> = b
+    let corners = c.delay_dependent.as_ref().and_then(|d| d.corners.as_ref());
+    let corner_rel = corners.map(|k| k.rel.clone()).unwrap_or_default();
+    let mut moved: Vec<String> = b
         .rel
         .iter()
         .filter(|(_, v)| **v > 0.0)
         .map(|(k, v)| format!("{k} ±{}%", v * 100.0))
         .collect();
-    let fixed: Vec<&str> =
-        b.rel.iter().filter(|(_, v)| **v == 0.0).map(|(k, _)| k.as_str()).collect();
+    if let Some(k) = corners {
+        let each: Vec<String> = k.rel.iter().map(|(n, v)| format!("{n} ±{}%", v * 100.0)).collect();
+        moved.push(format!(
+            "{} (a functional at each of their {} corners, one law)",
+            each.join(", "),
+            k.corners.len()
+        ));
+    }
+    let fixed: Vec<&str> = b
+        .rel
+        .iter()
+        .filter(|(k, v)| **v == 0.0 && !corner_rel.contains_key(*k))
+        .map(|(k, _)| k.as_str())
+        .collect();
     let fixed =
         if fixed.is_empty() { String::new() } else { format!("; as stated: {}", fixed.join(", ")) };
     println!(

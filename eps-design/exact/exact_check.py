@@ -25,8 +25,13 @@ rational lower and upper bound of it, which covers every value between.
 A certificate over a parameter box is checked over the cover it records
 (delay_dependent.robust.directions, which the rig's loader holds to the ones it derives from
 the parameters): (DD1) bordered by the directions' rows and the multipliers, (DD10) each
-multiplier, and the current bound at K_c's two ends. Not covered: a box file written before
-the directions were recorded (reported, exit 2), and the vertex check (2^11 vertices).
+multiplier, and the current bound at K_c's two ends. A functional per corner of K_m and M_r
+(delay_dependent.corners) is checked at the stated parameters and at each corner, every
+corner with its own plant matrices, decision matrices and cover and the file's X, Y and
+objective. Not covered: a box file written before the directions were recorded (reported,
+exit 2); the vertex check; and what makes the corners cover the box between them (the loop
+affine in K_m and 1/M_r, and B, B_w and C independent of them: the rig's loader refuses a
+model where they are not, and a unit test holds the interpolation).
 
 Exit status: 0 every inequality of every file holds exactly, 1 one does not, 2 a file
 cannot be read or is of a kind this check does not cover.
@@ -289,7 +294,7 @@ class Route:
             self.kc_rel = fr(robust["rel"].get("K_c", 0))
             flat = [fr(v) for v in robust["multipliers"]]
             at = 0
-            for d in robust["directions"]:
+            for d in robust.get("directions", []):
                 m = len(d["rows"])
                 self.thetas.append(sym_from(flat[at : at + m * (m + 1) // 2], m))
                 at += m * (m + 1) // 2
@@ -528,6 +533,35 @@ def agrees_with_recorded(path, c, inequalities):
     return True
 
 
+def corner_documents(c):
+    """Each corner of a functional per corner (delay_dependent.corners) as a certificate of
+    its own: the file with the corner's parameters, plant matrices, decision matrices other
+    than X, Y and the objective, cover and recorded checks in place of the file's."""
+    part = c["delay_dependent"].get("corners")
+    if not part:
+        return []
+    out = []
+    for k, corner in enumerate(part["corners"]):
+        cc = json.loads(json.dumps(c))
+        dd = cc["delay_dependent"]
+        del dd["corners"]
+        cc["params"].update(corner["params"])
+        cc["A1_scaled"] = corner["A1_scaled"]
+        cc["Q"] = corner["Q"]
+        for f in ("P", "S", "R", "S12"):
+            dd[f] = corner[f]
+        if corner.get("sector") is not None:
+            dd["sector"] = corner["sector"]
+        if corner.get("mu") is not None:
+            dd["disturbance"]["mu"] = corner["mu"]
+        dd["robust"]["multipliers"] = corner["multipliers"]
+        dd["robust"]["directions"] = corner.get("directions", [])
+        cc["lmis"] = corner["lmis"]
+        at = ", ".join(f"{n} = {v}" for n, v in corner["params"].items())
+        out.append((f"corner {k} ({at})", cc))
+    return out
+
+
 def check(path):
     with open(path) as f:
         c = json.load(f)
@@ -535,16 +569,35 @@ def check(path):
         print(f"{path}: not a delay-dependent certificate: not covered", file=sys.stderr)
         return 2
     robust = c["delay_dependent"].get("robust")
-    if robust and not robust.get("directions"):
+    if robust and not robust.get("directions") and any(v > 0 for v in robust["rel"].values()):
         print(f"{path}: a parameter box written without its cover's directions: not covered by the exact check", file=sys.stderr)
         return 2
+    documents = [(path, c)] + [(f"{path} {label}", cc) for label, cc in corner_documents(c)]
+    worst, margins = 0, []
+    for label, doc in documents:
+        code, margin = check_document(label, doc)
+        worst = max(worst, code)
+        margins.extend([margin] if margin is not None else [])
+    if worst:
+        return worst
+    corners = f" and each of its {len(documents) - 1} corners" if len(documents) > 1 else ""
+    print(
+        f"{path}: every inequality holds in exact arithmetic for the recorded matrices{corners}; "
+        f"the strict ones with a relative margin of at least {float(min(margins)):.0e}"
+    )
+    return 0
+
+
+def check_document(path, c):
+    """0 and the smallest confirmed margin when every inequality of `c` holds exactly, else
+    1 (or 2: not the rig's matrices) and None."""
     route = Route(c)
     failed = 0
     margins = []
     inequalities = route.inequalities(decays(route))
     same = agrees_with_recorded(path, c, inequalities)
     if same is False:
-        return 1
+        return 1, None
     for name, sense, m, _ in inequalities:
         if sense in ("nd", "pd"):
             ok, margin = definite_with_margin(scale(m, -1) if sense == "nd" else m)
@@ -558,12 +611,8 @@ def check(path):
         failed += not ok
     if failed:
         print(f"{path}: {failed} inequalities fail in exact arithmetic")
-        return 1
-    print(
-        f"{path}: every inequality holds in exact arithmetic for the recorded matrices; "
-        f"the strict ones with a relative margin of at least {float(min(margins)):.0e}"
-    )
-    return 0
+        return 1, None
+    return 0, min(margins)
 
 
 def self_test():

@@ -5,6 +5,7 @@
 
 use crate::fuzzy::{Friction, Membership};
 use crate::lmi::check::{check, check_all, LmiCheck};
+use crate::lmi::corners::{Corners, CORNER_PARAMS};
 use crate::lmi::delay_dependent::{DdDecision, DelayDependent, Disturbance, Rcc, Saturation};
 use crate::lmi::design::{Decision, Design, DesignPlacement, ENVELOPE};
 use crate::lmi::output::{OutputFeedback, MEASURED};
@@ -75,6 +76,81 @@ pub struct DelayDependentPart {
     /// The law's correction on measured signals only (absent: a full-state correction).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub output_feedback: Option<OutputFeedbackPart>,
+    /// A functional per corner of K_m and M_r over the box (absent: one functional). The
+    /// file's other decision matrices are then the corners' interpolated at the stated
+    /// parameters, and `robust` is the cover of the box's other parameters.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub corners: Option<CornersPart>,
+}
+
+/// The box's corner parameters, each with a functional of its own at each corner
+/// (docs/controller.md, "K_m and M_r: a functional per corner"): X, Y and the objective are
+/// the file's; every other decision matrix is each corner's.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct CornersPart {
+    /// Each corner parameter with its relative half-width: with `robust.rel`, the whole box.
+    pub rel: BTreeMap<String, f64>,
+    /// Corner c has parameter k of `rel` (in K_m, M_r order) at (1 + rel) when bit k of c is
+    /// set, else at (1 - rel).
+    pub corners: Vec<CornerPart>,
+}
+
+/// One corner: its plant and its own decision matrices, as the route poses them there.
+#[allow(non_snake_case)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct CornerPart {
+    /// The corner parameters' values there.
+    pub params: BTreeMap<String, f64>,
+    /// The plant's scaled state matrices there, one per friction vertex (B, B_w and C are
+    /// the file's: the corner parameters do not move them).
+    pub A1_scaled: Vec<Rows>,
+    pub P: Rows,
+    pub Q: Rows,
+    pub S: Rows,
+    pub R: Rows,
+    pub S12: Rows,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sector: Option<SectorPart>,
+    /// The disturbance's weight mu there (absent: the hands-off loop).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mu: Option<f64>,
+    /// The cover's multipliers there, in the order of `directions`.
+    pub multipliers: Vec<f64>,
+    /// The cover of the box's other parameters built at the corner's plant.
+    pub directions: Vec<DirectionPart>,
+    /// Every inequality of the route at the corner, recomputed.
+    pub lmis: Vec<LmiCheck>,
+}
+
+impl CornerPart {
+    fn of(corners: &Corners, c: usize, d: &DdDecision, checks: &[LmiCheck]) -> Self {
+        let route = &corners.routes[c];
+        let q = &corners.params[c];
+        Self {
+            params: corners
+                .rel
+                .iter()
+                .map(|(n, _)| (n.to_string(), q.get(n).unwrap_or(0.0)))
+                .collect(),
+            A1_scaled: route.base.a_s.iter().map(drows).collect(),
+            P: drows(&d.p),
+            Q: drows(&d.q),
+            S: drows(&d.s),
+            R: drows(&d.r),
+            S12: drows(&d.s12),
+            sector: route
+                .sector()
+                .then(|| SectorPart { W: d.w, Z: d.z.iter().map(drows).collect() }),
+            mu: route.disturbance.map(|_| d.mu),
+            multipliers: d.sproc.clone(),
+            directions: route
+                .robust
+                .iter()
+                .flat_map(|r| r.directions.iter().map(DirectionPart::of))
+                .collect(),
+            lmis: checks.to_vec(),
+        }
+    }
 }
 
 /// A law on measured signals (docs/controller.md, "A law on measured signals"):
@@ -264,6 +340,52 @@ fn from_rows(
     Ok(DMatrix::from_fn(n_rows, n_cols, |i, j| r[i][j]))
 }
 
+/// The recorded inequalities `recorded` (field `field`) are the ones `what` poses, each as
+/// recomputed.
+fn checks_match(
+    recorded: &[LmiCheck],
+    recomputed: &[LmiCheck],
+    field: &str,
+    what: &str,
+    origin: &str,
+) -> Result<(), RigError> {
+    let names = |l: &[LmiCheck]| l.iter().map(|c| c.name.clone()).collect::<Vec<_>>();
+    if names(recorded) != names(recomputed) {
+        return Err(RigError::usage(format!(
+            "{origin}: field '{field}' lists {:?}; {what} poses {:?}",
+            names(recorded),
+            names(recomputed)
+        )));
+    }
+    for (r, c) in recorded.iter().zip(recomputed) {
+        // Relative to the inequality's own scale: its largest |eigenvalue|.
+        let scale = [r.max_eig, r.min_eig, c.max_eig, c.min_eig]
+            .iter()
+            .fold(1e-9, |m: f64, v| m.max(v.abs()));
+        let near = |a: f64, b: f64| (a - b).abs() <= 1e-6 * scale;
+        if !(r.satisfied && near(r.max_eig, c.max_eig) && near(r.min_eig, c.min_eig)) {
+            return Err(RigError::usage(format!(
+                "{origin}: field '{field}' records '{}' as {:.6e}..{:.6e}; recomputed {:.6e}..{:.6e}",
+                r.name, r.min_eig, r.max_eig, c.min_eig, c.max_eig
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// Every vertex of the whole box (the cover's parameters and the corner parameters) checked
+/// with (DD1) and the current bound alone, each with the decisions of its corner.
+fn corners_vertex_check(
+    nominal: &DelayDependent,
+    corners: &Corners,
+    ds: &[DdDecision],
+) -> VertexReport {
+    let mut names = nominal.robust.as_ref().map_or(vec![], |r| r.param_box.moved());
+    let others = names.len();
+    names.extend(corners.rel.iter().copied());
+    nominal.vertex_check_over(&corners.p, &names, &|v| &ds[v >> others])
+}
+
 /// Recomputed inequalities, X and the Y_j of a certificate.
 type Rechecked = (Vec<LmiCheck>, DMatrix<f64>, [DMatrix<f64>; 2]);
 
@@ -427,6 +549,38 @@ impl Certificate {
                 measured: MEASURED.iter().map(|s| s.to_string()).collect(),
                 K: of.k.to_vec(),
             }),
+            corners: None,
+        });
+        c
+    }
+
+    /// The certificate of a functional per corner: `nominal` (the route at the stated
+    /// parameters with the cover of the box's others) at the corners' decisions `ds`
+    /// interpolated there, whose inequalities recomputed give `checks`, and each corner's own
+    /// part; the vertices checked are the whole box's, each with its corner's decisions.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new_corners(
+        preset: &str,
+        p: &Params,
+        nominal: &DelayDependent,
+        corners: &Corners,
+        ds: &[DdDecision],
+        (checks, corner_checks): (&[LmiCheck], &[Vec<LmiCheck>]),
+        success: bool,
+        solver: SolverReport,
+    ) -> Self {
+        let w = corners.weights(p).expect("the stated parameters are inside their box");
+        let d = Corners::interpolate(ds, &w);
+        let mut c = Self::new_delay_dependent(preset, p, nominal, &d, checks, success, solver);
+        let dd = c.delay_dependent.as_mut().expect("a delay-dependent certificate");
+        if let Some(r) = dd.robust.as_mut() {
+            r.vertices = success.then(|| corners_vertex_check(nominal, corners, ds));
+        }
+        dd.corners = Some(CornersPart {
+            rel: corners.rel.iter().map(|(n, r)| (n.to_string(), *r)).collect(),
+            corners: (0..ds.len())
+                .map(|k| CornerPart::of(corners, k, &ds[k], &corner_checks[k]))
+                .collect(),
         });
         c
     }
@@ -553,6 +707,7 @@ impl Certificate {
             )));
         }
         c.recorded_checks_match(&recomputed, &origin)?;
+        c.corners_hold(&origin)?;
         let f = design
             .physical_gains_of(&x, &y)
             .ok_or_else(|| RigError::usage(format!("{origin}: field 'X' is singular")))?;
@@ -679,14 +834,24 @@ impl Certificate {
         if self.delay_dependent.as_ref().and_then(|d| d.robust.as_ref()).is_none() {
             return Ok(None);
         }
+        if let Some((nominal, corners, ds)) = self.stated_corners("the certificate")? {
+            return Ok(Some(corners_vertex_check(&nominal, &corners, &ds)));
+        }
         let (p, route, d) = self.stated_route("the certificate")?;
         Ok(route.vertex_check(&p, &d))
     }
 
     /// The recorded matrices re-checked for the plant of parameters `p` (a point of the box,
-    /// say) without the box's cover: every inequality of the route at `p`.
+    /// say) without the box's cover: every inequality of the route at `p`, with a functional
+    /// per corner at the corners' decisions interpolated to `p`.
     pub fn recheck_at(&self, p: &Params) -> Result<Vec<LmiCheck>, RigError> {
         let (_, route, mut d) = self.stated_route("the certificate")?;
+        if let Some((_, corners, ds)) = self.stated_corners("the certificate")? {
+            let w = corners.weights(p).ok_or_else(|| {
+                RigError::usage(format!("the plant is outside the corners' box {:?}", corners.rel))
+            })?;
+            d = Corners::interpolate(&ds, &w);
+        }
         let at = DelayDependent { base: design_for(&route.base, p), robust: None, ..route };
         d.sproc.clear();
         Ok(check_all(&at.inequalities(&d)))
@@ -776,27 +941,187 @@ impl Certificate {
     /// The recorded inequalities are the ones the design poses, each as recomputed: a
     /// certificate that lacks one, or records another value, is refused.
     fn recorded_checks_match(&self, recomputed: &[LmiCheck], origin: &str) -> Result<(), RigError> {
-        let names = |l: &[LmiCheck]| l.iter().map(|c| c.name.clone()).collect::<Vec<_>>();
-        if names(&self.lmis) != names(recomputed) {
-            return Err(RigError::usage(format!(
-                "{origin}: field 'lmis' lists {:?}; the {:?} design poses {:?}",
-                names(&self.lmis),
-                self.placement,
-                names(recomputed)
-            )));
+        let what = format!("the {:?} design", self.placement);
+        checks_match(&self.lmis, recomputed, "lmis", &what, origin)
+    }
+
+    /// The corners of a certificate with a functional per corner, and each corner's decision
+    /// (X, Y and the objective the file's), every field checked against the corners the
+    /// stated parameters give; `None` without corners.
+    pub fn stated_corners(
+        &self,
+        origin: &str,
+    ) -> Result<Option<(DelayDependent, Corners, Vec<DdDecision>)>, RigError> {
+        let Some(part) = self.delay_dependent.as_ref().and_then(|d| d.corners.as_ref()) else {
+            return Ok(None);
+        };
+        let bad = |field: &str, why: String| {
+            RigError::usage(format!("{origin}: field 'delay_dependent.corners{field}' {why}"))
+        };
+        let (p, nominal, top) = self.stated_route(origin)?;
+        if nominal.robust.is_none() {
+            return Err(bad("", "needs the box's cover ('delay_dependent.robust')".into()));
         }
-        for (r, c) in self.lmis.iter().zip(recomputed) {
-            // Relative to the inequality's own scale: its largest |eigenvalue|.
-            let scale = [r.max_eig, r.min_eig, c.max_eig, c.min_eig]
+        let mut rel = Vec::new();
+        for name in CORNER_PARAMS {
+            match part.rel.get(name) {
+                Some(r) if r.is_finite() && *r > 0.0 && *r < 0.5 => rel.push((name, *r)),
+                Some(r) => {
+                    return Err(bad(
+                        &format!(".rel.{name}"),
+                        format!("must be in (0, 0.5), got {r}"),
+                    ))
+                }
+                None => {}
+            }
+        }
+        if rel.len() != part.rel.len() || rel.is_empty() {
+            return Err(bad(
+                ".rel",
+                format!("must name some of {CORNER_PARAMS:?}, got {:?}", part.rel.keys()),
+            ));
+        }
+        let corners = Corners::new(&p, &nominal, rel).map_err(|e| bad("", e))?;
+        if part.corners.len() != corners.routes.len() {
+            return Err(bad(
+                ".corners",
+                format!(
+                    "holds {} corners; {} parameters have {}",
+                    part.corners.len(),
+                    corners.rel.len(),
+                    corners.routes.len()
+                ),
+            ));
+        }
+        let mut ds = Vec::new();
+        for (c, (cp, route)) in part.corners.iter().zip(&corners.routes).enumerate() {
+            let field = |f: &str| format!("delay_dependent.corners.corners[{c}].{f}");
+            let q = &corners.params[c];
+            let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * a.abs().max(b.abs()).max(1e-300);
+            let at_corner = cp.params.len() == corners.rel.len()
+                && corners.rel.iter().all(|(n, _)| {
+                    cp.params.get(*n).is_some_and(|v| close(*v, q.get(n).unwrap_or(f64::NAN)))
+                });
+            if !at_corner {
+                return Err(bad(
+                    &format!(".corners[{c}].params"),
+                    format!("is not the corner {}", corners.label(c)),
+                ));
+            }
+            let a_ok = cp.A1_scaled.len() == route.base.a_s.len()
+                && cp.A1_scaled.iter().zip(&route.base.a_s).all(|(g, w)| {
+                    from_rows(g, "A1_scaled", 8, 8, origin).is_ok_and(|g| {
+                        g.iter()
+                            .zip(w.iter())
+                            .all(|(a, b)| (a - b).abs() <= 1e-9 * a.abs().max(b.abs()).max(1e-12))
+                    })
+                });
+            if !a_ok {
+                return Err(bad(
+                    &format!(".corners[{c}].A1_scaled"),
+                    "is not the corner's matrix (rebuilt from params)".into(),
+                ));
+            }
+            let derived: Vec<_> = route
+                .robust
                 .iter()
-                .fold(1e-9, |m: f64, v| m.max(v.abs()));
-            let near = |a: f64, b: f64| (a - b).abs() <= 1e-6 * scale;
-            if !(r.satisfied && near(r.max_eig, c.max_eig) && near(r.min_eig, c.min_eig)) {
+                .flat_map(|r| r.directions.iter().map(DirectionPart::of))
+                .collect();
+            let same = cp.directions.len() == derived.len()
+                && cp.directions.iter().zip(&derived).all(|(a, b)| a.matches(b));
+            if !same {
+                return Err(bad(
+                    &format!(".corners[{c}].directions"),
+                    "is not the cover derived at the corner's plant".into(),
+                ));
+            }
+            if cp.sector.is_some() != route.sector()
+                || cp.mu.is_some() != route.disturbance.is_some()
+            {
+                return Err(bad(
+                    &format!(".corners[{c}]"),
+                    "must have 'sector' and 'mu' exactly when the file does".into(),
+                ));
+            }
+            let sym = |r: &Rows, f: &str| {
+                symmetric(from_rows(r, &field(f), 8, 8, origin)?, &field(f), origin)
+            };
+            let d = DdDecision {
+                x: top.x.clone(),
+                p: sym(&cp.P, "P")?,
+                q: sym(&cp.Q, "Q")?,
+                s: sym(&cp.S, "S")?,
+                r: sym(&cp.R, "R")?,
+                s12: from_rows(&cp.S12, &field("S12"), 16, 16, origin)?,
+                y: top.y.clone(),
+                w: cp.sector.as_ref().map_or(0.0, |s| s.W),
+                z: match &cp.sector {
+                    Some(s) => rule_rows(&s.Z, &field("sector.Z"), origin)?,
+                    None => [DMatrix::zeros(1, 8), DMatrix::zeros(1, 8)],
+                },
+                mu: cp.mu.unwrap_or(0.0),
+                sproc: cp.multipliers.clone(),
+                t: top.t,
+            };
+            if d.sproc.len() != route.n_multipliers() || (route.eps.is_none() && d.q.amax() != 0.0)
+            {
+                return Err(bad(
+                    &format!(".corners[{c}]"),
+                    "has multipliers or a Q that the corner's route does not pose".into(),
+                ));
+            }
+            ds.push(d);
+        }
+        Ok(Some((nominal, corners, ds)))
+    }
+
+    /// Each corner's inequalities hold for its recorded matrices, as recorded, and the file's
+    /// own decision matrices are the corners' interpolated at the stated parameters.
+    fn corners_hold(&self, origin: &str) -> Result<(), RigError> {
+        let Some((_, corners, ds)) = self.stated_corners(origin)? else { return Ok(()) };
+        let part = self.delay_dependent.as_ref().and_then(|d| d.corners.as_ref()).expect("corners");
+        for (c, checks) in corners.checks(&ds).iter().enumerate() {
+            if let Some(l) = checks.iter().find(|l| !l.satisfied) {
                 return Err(RigError::usage(format!(
-                    "{origin}: field 'lmis' records '{}' as {:.6e}..{:.6e}; recomputed {:.6e}..{:.6e}",
-                    r.name, r.min_eig, r.max_eig, c.min_eig, c.max_eig
+                    "{origin}: inequality '{}' does not hold at the corner {} for its recorded matrices (eigenvalues {:.3e}..{:.3e})",
+                    l.name, corners.label(c), l.min_eig, l.max_eig
                 )));
             }
+            let field = format!("delay_dependent.corners.corners[{c}].lmis");
+            checks_match(
+                &part.corners[c].lmis,
+                checks,
+                &field,
+                &format!("the corner {}", corners.label(c)),
+                origin,
+            )?;
+        }
+        let (_, _, top) = self.stated_route(origin)?;
+        let w = corners.weights(&corners.p).expect("the stated parameters are inside their box");
+        let mixed = Corners::interpolate(&ds, &w);
+        let near = |a: &DMatrix<f64>, b: &DMatrix<f64>| {
+            (a - b).amax() <= 1e-9 * a.amax().max(b.amax()).max(1e-12)
+        };
+        let same = near(&top.p, &mixed.p)
+            && near(&top.q, &mixed.q)
+            && near(&top.s, &mixed.s)
+            && near(&top.r, &mixed.r)
+            && near(&top.s12, &mixed.s12)
+            && near(&top.z[0], &mixed.z[0])
+            && near(&top.z[1], &mixed.z[1])
+            && near(
+                &DMatrix::from_row_slice(1, 2, &[top.w, top.mu]),
+                &DMatrix::from_row_slice(1, 2, &[mixed.w, mixed.mu]),
+            )
+            && top.sproc.len() == mixed.sproc.len()
+            && near(
+                &DMatrix::from_row_slice(1, top.sproc.len(), &top.sproc),
+                &DMatrix::from_row_slice(1, mixed.sproc.len(), &mixed.sproc),
+            );
+        if !same {
+            return Err(RigError::usage(format!(
+                "{origin}: field 'delay_dependent': its P, S, R, sector and multipliers are not the corners' interpolated at the stated parameters"
+            )));
         }
         Ok(())
     }
@@ -837,6 +1162,13 @@ impl Certificate {
         let disturbance = dd.disturbance.map(|w| Disturbance { td_max: w.td_max, alpha: w.alpha });
         // The slack's absence changes only how a solver's vector is read, not the inequalities.
         let rcc = if dd.S12.iter().flatten().all(|v| *v == 0.0) { Rcc::Zero } else { Rcc::Full };
+        if let (Some(c), Some(r)) = (&dd.corners, &dd.robust) {
+            if let Some(name) = c.rel.keys().find(|n| r.rel.get(*n).is_some_and(|v| *v != 0.0)) {
+                return Err(RigError::usage(format!(
+                    "{origin}: field 'delay_dependent.robust.rel.{name}': a corner parameter is not also in the cover"
+                )));
+            }
+        }
         let robust = match &dd.robust {
             None => None,
             Some(r) => Some(self.robust_cover(&base, r, origin)?),

@@ -3,6 +3,7 @@
 use super::sdp::{Sdp, SdpResult};
 use eps_design::cert::{Certificate, SolverReport};
 use eps_design::lmi::check::{check, check_all, LmiCheck};
+use eps_design::lmi::corners::Corners;
 use eps_design::lmi::delay_dependent::{DdDecision, DelayDependent};
 use eps_design::lmi::design::{to_psd, Decision, Design, N_VARS};
 use eps_design::lmi::output::{OutputFeedback, MEASURED};
@@ -96,6 +97,79 @@ impl DdSynthesis {
             self.report(),
         )
     }
+}
+
+/// A functional per corner of the box's corner parameters ([`Corners`]): the route at the
+/// stated parameters with the corners' decisions interpolated there, and the corners' own.
+pub struct CornerSynthesis {
+    /// The route at the stated parameters (the cover of the box's other parameters), the
+    /// solver's answer and the interpolated decision with its checks.
+    pub nominal: DdSynthesis,
+    pub corners: Corners,
+    pub decisions: Vec<DdDecision>,
+    pub checks: Vec<Vec<LmiCheck>>,
+}
+
+impl CornerSynthesis {
+    /// Every inequality of every corner, and of the stated plant, holds when recomputed.
+    pub fn success(&self) -> bool {
+        self.nominal.success() && self.checks.iter().flatten().all(|c| c.satisfied)
+    }
+
+    /// The certificate of this synthesis for parameters `p` of `preset`.
+    pub fn certificate(&self, preset: &str, p: &Params) -> Certificate {
+        Certificate::new_corners(
+            preset,
+            p,
+            &self.nominal.route,
+            &self.corners,
+            &self.decisions,
+            (&self.nominal.checks, &self.checks),
+            self.success(),
+            self.nominal.report(),
+        )
+    }
+}
+
+/// Solves the corners' routes at once at their lambda: X, Y_j and the objective shared, the
+/// rest each corner's own ([`Corners::decisions`]).
+pub fn synthesize_corners(nominal: &DelayDependent, corners: Corners) -> CornerSynthesis {
+    let n = corners.n_vars();
+    let l = nominal.layout();
+    let result = {
+        let mut sdp = Sdp::new(n, |v| to_psd(corners.inequalities(&corners.decisions(v))));
+        sdp.c[l.x + l.y] = 1.0;
+        sdp.solve(300)
+    };
+    let decisions = corners.decisions(&result.v);
+    let checks = corners.checks(&decisions);
+    let w = corners.weights(&corners.p).expect("the stated parameters are inside their box");
+    let decision = Corners::interpolate(&decisions, &w);
+    let route = DelayDependent { lambda: corners.routes[0].lambda, ..nominal.clone() };
+    let nominal_checks = check_all(&route.inequalities(&decision));
+    let nominal = DdSynthesis { route, result, decision, checks: nominal_checks };
+    CornerSynthesis { nominal, corners, decisions, checks }
+}
+
+/// [`synthesize_corners`] at each lambda, keeping the certified answer with the smallest
+/// correction (or the last one tried).
+pub fn synthesize_corners_search(
+    nominal: &DelayDependent,
+    corners: &Corners,
+    lambdas: &[f64],
+) -> CornerSynthesis {
+    let mut best: Option<CornerSynthesis> = None;
+    for &lambda in lambdas {
+        let s = synthesize_corners(nominal, corners.with_lambda(lambda));
+        let better = match &best {
+            None => true,
+            Some(b) => s.success() && (!b.success() || s.nominal.decision.t < b.nominal.decision.t),
+        };
+        if better {
+            best = Some(s);
+        }
+    }
+    best.expect("at least one lambda")
 }
 
 /// The descriptor scalars synthesis tries when none is given (time unit h): the range where

@@ -148,6 +148,16 @@ pub struct DelayDependent {
     pub statics: Option<StaticBoost>,
 }
 
+/// The lengths of the decision vector's parts, in its order ([`DelayDependent::layout`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Layout {
+    pub x: usize,
+    pub functional: usize,
+    pub y: usize,
+    pub rest: usize,
+    pub t: usize,
+}
+
 /// The decision matrices of the delay-dependent route, scaled (x = T z, u = s_u v).
 #[derive(Debug, Clone)]
 pub struct DdDecision {
@@ -194,8 +204,11 @@ impl DelayDependent {
         self.base.b_s.nrows()
     }
 
-    /// Number of scalar decision variables.
-    pub fn n_vars(&self) -> usize {
+    /// How the decision vector is laid out: the lengths of X, of the functional's P̄ S̄ R̄ Q̄
+    /// S̄_12, of the Y_j, of the rest (the sector's W Z_j, mu, the multipliers) and of the
+    /// objective t, in the order [`Self::decision`] reads them. A route with a functional per
+    /// corner ([`super::corners`]) shares X, Y_j and t and gives each corner the others.
+    pub fn layout(&self) -> Layout {
         let n = self.n();
         let sym = n * (n + 1) / 2;
         let q = if self.eps.is_some() { sym } else { 0 };
@@ -204,13 +217,19 @@ impl DelayDependent {
             Rcc::Zero => 0,
             Rcc::Full => 4 * n * n,
         };
-        let box_dirs = self.n_multipliers();
         let (x, y) = match (&self.output, &self.statics) {
             (Some(_), _) => (n * n, 0),
             (None, Some(_)) => (StaticBoost::x_vars(n), 2 * (n - 1)),
             (None, None) => (n * n, 2 * n),
         };
-        x + 3 * sym + q + s12 + y + sector + usize::from(self.disturbance.is_some()) + box_dirs + 1
+        let rest = sector + usize::from(self.disturbance.is_some()) + self.n_multipliers();
+        Layout { x, functional: 3 * sym + q + s12, y, rest, t: 1 }
+    }
+
+    /// Number of scalar decision variables.
+    pub fn n_vars(&self) -> usize {
+        let l = self.layout();
+        l.x + l.functional + l.y + l.rest + l.t
     }
 
     /// alpha in the time unit h, and the factor e^{-alpha h} of the functional's integrals

@@ -2,6 +2,7 @@
 //! check from the matrices alone. Solving them needs a solver and lives in ctrl-proc.
 
 pub mod check;
+pub mod corners;
 pub mod delay_dependent;
 pub mod design;
 pub mod matrix;

@@ -257,7 +257,18 @@ impl DelayDependent {
         d: &super::delay_dependent::DdDecision,
     ) -> Option<VertexReport> {
         let robust = self.robust.as_ref()?;
-        let names = robust.param_box.moved();
+        Some(self.vertex_check_over(p, &robust.param_box.moved(), &|_| d))
+    }
+
+    /// (DD1) and the current bounds at every vertex of the box of `names` (each with its
+    /// half-width) around `p`, the route without its cover, at the decision `decision` gives
+    /// for the vertex (bit k of its index: parameter k at (1 + rel)).
+    pub fn vertex_check_over<'a>(
+        &self,
+        p: &Params,
+        names: &[(&'static str, f64)],
+        decision: &dyn Fn(usize) -> &'a super::delay_dependent::DdDecision,
+    ) -> VertexReport {
         let mut report = VertexReport {
             vertices: 1 << names.len(),
             blocks: 0,
@@ -267,6 +278,7 @@ impl DelayDependent {
         // The route without its cover, its plant replaced at each vertex.
         let mut at = DelayDependent { robust: None, ..self.clone() };
         for v in 0..report.vertices {
+            let d = decision(v);
             let mut q = p.clone();
             for (k, (name, rel)) in names.iter().enumerate() {
                 let f = if v >> k & 1 == 1 { 1.0 + rel } else { 1.0 - rel };
@@ -293,7 +305,7 @@ impl DelayDependent {
                 }
             }
         }
-        Some(report)
+        report
     }
 }
 
