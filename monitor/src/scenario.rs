@@ -113,6 +113,18 @@ pub struct RecordTable {
     /// commands.parquet instead) or "csv-and-parquet"; run.mcap is always written.
     #[serde(default)]
     pub format: crate::record::Format,
+    /// "auto" (the default: after the loop for a lockstep run without a live view),
+    /// "streaming" or "after-loop" (docs/run-folder.md, "Recording").
+    #[serde(default)]
+    pub encode: crate::record::spool::Encode,
+}
+
+impl RecordTable {
+    /// How a run in `mode`, with a live view or not, records.
+    pub fn recording(&self, mode: Mode, live: bool) -> crate::record::Recording {
+        let after_loop = self.encode.after_loop(mode == Mode::Lockstep, live);
+        crate::record::Recording { format: self.format, after_loop }
+    }
 }
 
 /// A plant given as an FMU: its file and which variables the loop drives, reads and sets.

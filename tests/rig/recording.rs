@@ -47,7 +47,7 @@ fn field(data: &[u8], name: &str) -> Decoded {
     decode(data).unwrap().into_iter().find(|(n, _)| *n == k).unwrap().1
 }
 
-/// A lockstep run's run.mcap: four channels, every sample and command, log time = the run's
+/// A lockstep run's run.mcap (encoded after the loop): four channels, every sample and command, log time = the run's
 /// epoch + simulated time (3 s of samples span exactly 3 s of log time, though the run took
 /// a fraction of a second), the fields of samples.csv by name, NaN kept (a dropout), the
 /// events (the dropout, the scheduled delay change, the checks, the final sample) and the
@@ -63,6 +63,11 @@ fn a_lockstep_recording_is_in_simulated_time_with_its_events() {
     let out = d.join("run");
     let o = monitor(&sc, &out);
     assert!(o.status.success(), "{}", stderr(&o));
+    // A lockstep run without a live view encodes after the loop, and removes its spool.
+    let said: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert!(said["recording_encoded_after_s"].is_number(), "{}", said["recording_encoded_after_s"]);
+    assert!(!out.join(".recording.spool").exists());
     let path = out.join("run.mcap");
     let summary = mcap::Summary::read(&std::fs::read(&path).unwrap()).unwrap().expect("a summary");
     let topics: Vec<&str> = summary.channels.values().map(|c| c.topic.as_str()).collect();

@@ -21,6 +21,7 @@ pub mod events;
 pub mod front;
 pub mod parquet;
 pub mod proto;
+pub mod spool;
 
 use crate::tally::Tally;
 use events::{Event, Level};
@@ -76,6 +77,15 @@ enum Record {
     Event(Event),
     Figures(f64, [u64; FIGURES.len()]),
     Metadata(String, BTreeMap<String, String>),
+    /// A block of spooled samples and commands ([`spool`]).
+    Block(Vec<u8>),
+}
+
+/// How a run records: its files' format, and whether it encodes them after the loop.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Recording {
+    pub format: Format,
+    pub after_loop: bool,
 }
 
 /// The recording of one run: its writer thread and, with `--live`, its WebSocket server.
@@ -83,7 +93,9 @@ pub struct Recorder {
     tx: mpsc::SyncSender<Record>,
     /// Times the writer was [`QUEUE`] records behind and the watch waited for it.
     stalls: std::cell::Cell<u64>,
-    writer: std::thread::JoinHandle<Result<(), RigError>>,
+    writer: std::thread::JoinHandle<Result<Option<f64>, RigError>>,
+    /// Encoding after the loop: the block the watch fills ([`spool`]).
+    spool: Option<std::cell::RefCell<spool::Filler>>,
     /// The SDK's server (on the loopback, at a port of its own) and the front at the
     /// address the user gave.
     live: Option<(foxglove::WebSocketServerHandle, front::Front)>,
@@ -206,7 +218,7 @@ impl Recorder {
         out: &Path,
         clock: Clock,
         signals: &Signals,
-        opts: (Option<SocketAddr>, Format),
+        opts: (Option<SocketAddr>, Recording),
     ) -> Result<Self, RigError> {
         Self::start_queued(out, clock, signals, opts, QUEUE)
     }
@@ -216,7 +228,7 @@ impl Recorder {
         out: &Path,
         clock: Clock,
         signals: &Signals,
-        (live, format): (Option<SocketAddr>, Format),
+        (live, recording): (Option<SocketAddr>, Recording),
         queue: usize,
     ) -> Result<Self, RigError> {
         let ctx = Context::new();
@@ -239,8 +251,17 @@ impl Recorder {
             })
             .transpose()?;
         let epoch_unix_ns = clock.epoch_unix_ns;
-        let files = Files::open(out, &ctx, clock, (signals, format))?;
+        let mut files = Files::open(out, &ctx, clock, (signals, recording.format))?;
         let (tx, rx) = mpsc::sync_channel(queue);
+        // Encoding after the loop: a live view needs the messages as they come.
+        let spool = match recording.after_loop && live.is_none() {
+            true => {
+                let (give, free) = mpsc::channel();
+                files.spool_to(&out.join(spool::FILE), give)?;
+                Some(std::cell::RefCell::new(spool::Filler::new(free)))
+            }
+            false => None,
+        };
         #[cfg(test)]
         let (gate, held) = {
             let (g, h) = mpsc::channel::<()>();
@@ -259,6 +280,7 @@ impl Recorder {
             tx,
             stalls,
             writer,
+            spool,
             live,
             epoch_unix_ns,
             figures_at: Instant::now(),
@@ -291,11 +313,23 @@ impl Recorder {
     }
 
     pub fn sample(&self, s: &PlantSample) {
-        self.send(Record::Sample(*s));
+        match &self.spool {
+            Some(f) => {
+                let full = f.borrow_mut().sample(s, &self.stalls);
+                full.into_iter().for_each(|b| self.send(Record::Block(b)));
+            }
+            None => self.send(Record::Sample(*s)),
+        }
     }
 
     pub fn command(&self, c: &CtrlCommand) {
-        self.send(Record::Command(*c));
+        match &self.spool {
+            Some(f) => {
+                let full = f.borrow_mut().command(c, &self.stalls);
+                full.into_iter().for_each(|b| self.send(Record::Block(b)));
+            }
+            None => self.send(Record::Command(*c)),
+        }
     }
 
     pub fn event(&self, e: Event) {
@@ -337,9 +371,14 @@ impl Recorder {
         }
     }
 
-    /// Writes what is queued, closes the files (run.mcap gets its summary and index) and
-    /// stops the live view. An error names the file.
-    pub fn finish(self) -> Result<(), RigError> {
+    /// Writes what is queued (encoding a spool: the seconds that took, after the loop),
+    /// closes the files (run.mcap gets its summary and index) and stops the live view. An
+    /// error names the file.
+    pub fn finish(self) -> Result<Option<f64>, RigError> {
+        if let Some(f) = &self.spool {
+            let rest = f.borrow_mut().rest();
+            self.send(Record::Block(rest));
+        }
         drop(self.tx);
         #[cfg(test)]
         drop(self.gate);
@@ -379,6 +418,8 @@ struct Files {
     field: String,
     epoch_unix_ns: u64,
     period_s: f64,
+    /// Encoding after the loop: the spool file, its path, and where its blocks go back.
+    spool: Option<(File, PathBuf, mpsc::Sender<Vec<u8>>)>,
 }
 
 fn csv_file(
@@ -458,11 +499,45 @@ impl Files {
             field: String::new(),
             epoch_unix_ns: clock.epoch_unix_ns,
             period_s: clock.period_s,
+            spool: None,
         })
     }
 
+    /// Samples and commands go to a spool at `path`, each block handed back on `give`.
+    fn spool_to(&mut self, path: &Path, give: mpsc::Sender<Vec<u8>>) -> Result<(), RigError> {
+        let file = File::create_new(path)
+            .map_err(|e| RigError::run(format!("{}: {e}", path.display())))?;
+        self.spool = Some((file, path.to_path_buf(), give));
+        Ok(())
+    }
+
+    /// Encodes the spool's samples and commands into the files, then removes it.
+    fn encode_spool(&mut self) -> Result<Option<f64>, RigError> {
+        let Some((file, path, _)) = self.spool.take() else { return Ok(None) };
+        let t0 = Instant::now();
+        let io = |e: &dyn std::fmt::Display| RigError::run(format!("{}: {e}", path.display()));
+        drop(file);
+        let r =
+            std::io::BufReader::with_capacity(spool::BLOCK, File::open(&path).map_err(|e| io(&e))?);
+        let mut failed = None;
+        spool::read(r, |rec| {
+            let r = match rec {
+                spool::Spooled::Sample(s) => self.write(Record::Sample(s)),
+                spool::Spooled::Command(c) => self.write(Record::Command(c)),
+            };
+            r.map_err(|e| {
+                let text = e.to_string();
+                failed = Some(e);
+                text
+            })
+        })
+        .map_err(|e| failed.take().unwrap_or_else(|| io(&e)))?;
+        std::fs::remove_file(&path).map_err(|e| io(&e))?;
+        Ok(Some(t0.elapsed().as_secs_f64()))
+    }
+
     /// The writer thread: everything the watch hands over, until the watch is done.
-    fn write_all(mut self, rx: mpsc::Receiver<Record>) -> Result<(), RigError> {
+    fn write_all(mut self, rx: mpsc::Receiver<Record>) -> Result<Option<f64>, RigError> {
         let mut flushed = Instant::now();
         loop {
             match rx.recv_timeout(FLUSH_EVERY) {
@@ -475,12 +550,15 @@ impl Files {
                 flushed = Instant::now();
             }
         }
+        let encoded = self.encode_spool()?;
         self.flush()?;
         for t in [self.samples_parquet.take(), self.commands_parquet.take()].into_iter().flatten() {
             t.close()?;
         }
         let path = self.mcap_path.clone();
-        self.mcap.close().map(drop).map_err(|e| RigError::run(format!("{}: {e}", path.display())))
+        let closed =
+            self.mcap.close().map_err(|e| RigError::run(format!("{}: {e}", path.display())));
+        closed.map(|_| encoded)
     }
 
     fn at(&self, t: f64) -> PartialMetadata {
@@ -543,6 +621,15 @@ impl Files {
                 .mcap
                 .write_metadata(&name, m)
                 .map_err(|e| RigError::run(format!("{}: {e}", self.mcap_path.display()))),
+            Record::Block(mut b) => {
+                let Some((file, path, give)) = &mut self.spool else { return Ok(()) };
+                use std::io::Write as _;
+                file.write_all(&b)
+                    .map_err(|e| RigError::run(format!("{}: {e}", path.display())))?;
+                b.clear();
+                let _ = give.send(b);
+                Ok(())
+            }
         }
     }
 
@@ -632,7 +719,8 @@ mod tests {
         std::fs::create_dir_all(&out).unwrap();
         let clock = Clock { epoch_unix_ns: 0, period_s: 1e-3 };
         let rec =
-            Recorder::start_queued(&out, clock, &Signals::eps(), (None, Format::Csv), 16).unwrap();
+            Recorder::start_queued(&out, clock, &Signals::eps(), (None, Recording::default()), 16)
+                .unwrap();
         for k in 0..1000u64 {
             rec.sample(&PlantSample { seq: k, t: k as f64 * 1e-3, ..Default::default() });
         }
@@ -644,5 +732,43 @@ mod tests {
         let seqs: Vec<u64> = r.records().map(|row| row.unwrap()[at].parse().unwrap()).collect();
         assert_eq!(seqs, (0..1000).collect::<Vec<_>>());
         std::fs::remove_dir_all(&out).unwrap();
+    }
+
+    /// The same samples and commands recorded streaming and encoded after the loop give the
+    /// same CSVs and Parquet files, byte for byte, across several spool blocks; the spool is
+    /// gone afterwards and the encoding's time is reported (none when streaming).
+    #[test]
+    fn a_recording_encoded_after_the_loop_is_the_streamed_one() {
+        let base = std::env::temp_dir().join(format!("rig-record-spool-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&base);
+        let clock = Clock { epoch_unix_ns: 0, period_s: 1e-4 };
+        let n = 3 * spool::BLOCK / std::mem::size_of::<PlantSample>();
+        let mut after = Vec::new();
+        for after_loop in [false, true] {
+            let out = base.join(after_loop.to_string());
+            std::fs::create_dir_all(&out).unwrap();
+            let recording = Recording { format: Format::CsvAndParquet, after_loop };
+            let rec = Recorder::start(&out, clock, &Signals::eps(), (None, recording)).unwrap();
+            for k in 0..n as u64 {
+                let mut s =
+                    PlantSample { seq: k, t: k as f64 * 1e-4, n_y: 8, ..Default::default() };
+                s.y[1] = (k as f64 * 0.37).sin();
+                rec.sample(&s);
+                let mut c = CtrlCommand { answers_seq: k, n_u: 1, ..Default::default() };
+                c.u[0] = k as f64 / 7.0;
+                rec.command(&c);
+            }
+            rec.event(Event::new(0.5, Level::Info, "monitor", "an event"));
+            after.push(rec.finish().unwrap());
+            assert!(!out.join(spool::FILE).exists(), "the spool is removed");
+        }
+        assert!(after[0].is_none() && after[1].is_some(), "{after:?}");
+        for f in ["samples.csv", "commands.csv", "samples.parquet", "commands.parquet"] {
+            let read = |d: &str| std::fs::read(base.join(d).join(f)).unwrap();
+            assert!(read("false") == read("true"), "{f} differs");
+        }
+        let rows = std::fs::read_to_string(base.join("true/samples.csv")).unwrap();
+        assert_eq!(rows.lines().count(), n + 1);
+        std::fs::remove_dir_all(&base).unwrap();
     }
 }

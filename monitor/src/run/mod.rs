@@ -468,7 +468,8 @@ fn swap_requests(rig: &Rig) -> Result<watch::Subscriber<shm_schema::SwapRequest>
 }
 
 /// The files that show a folder holds a run.
-const RUN_FILES: [&str; 8] = [
+const RUN_FILES: [&str; 9] = [
+    crate::record::spool::FILE,
     "summary.json",
     "junit.xml",
     "samples.csv",
@@ -480,7 +481,8 @@ const RUN_FILES: [&str; 8] = [
 ];
 
 /// Every file a run writes in its folder (docs/run-folder.md): what `--force` may remove.
-const WRITTEN_FILES: [&str; 16] = [
+const WRITTEN_FILES: [&str; 17] = [
+    crate::record::spool::FILE,
     "summary.json",
     "junit.xml",
     "report.html",
@@ -814,7 +816,8 @@ impl Started {
         }
         let clock =
             Clock { epoch_unix_ns: (started_unix_s * 1e9) as u64, period_s: 1.0 / sc.rate_hz };
-        let rec = open_recording(out, clock, (&signals, sc.record.format), opts)?;
+        let recording = sc.record.recording(sc.mode, opts.live.is_some());
+        let rec = open_recording(out, clock, (&signals, recording), opts)?;
         let started = Instant::now();
         tracing::debug!("controller: {}", ctrl_cmd.join(" "));
         let (mut kids, plant) = Children::start(&launch, &bin, &plant, &ctrl_cmd)?;
@@ -903,12 +906,12 @@ fn unix_now() -> f64 {
 fn open_recording(
     out: &Path,
     clock: Clock,
-    (signals, format): (&Signals, crate::record::Format),
+    (signals, recording): (&Signals, crate::record::Recording),
     opts: RunOptions,
 ) -> Result<Option<Recorder>, RigError> {
     let rec = opts
         .files
-        .then(|| Recorder::start(out, clock, signals, (opts.live, format)))
+        .then(|| Recorder::start(out, clock, signals, (opts.live, recording)))
         .transpose()?;
     if let Some(addr) = rec.as_ref().and_then(Recorder::live_addr) {
         tracing::info!("live on ws://{addr} (Foxglove: Open connection, Foxglove WebSocket)");
@@ -1020,7 +1023,10 @@ fn close_recording(mut rec: Recorder, w: &mut Watch, summary: &mut Summary) {
     ];
     rec.metadata("eps_hil.summary", end.into_iter().map(|(k, v)| (k.to_string(), v)).collect());
     match rec.finish() {
-        Ok(()) => tracing::debug!("recording closed"),
+        Ok(after) => {
+            summary.recording_encoded_after_s = after;
+            tracing::debug!("recording closed")
+        }
         Err(e) => summary.failures.push(format!("recording: {e}")),
     }
 }

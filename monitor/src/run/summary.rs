@@ -54,6 +54,9 @@ pub struct Summary {
     /// Times the recording's writer was a full queue behind and the watch waited for it
     /// (crate::record::QUEUE): the recording slowed the run instead of growing in memory.
     pub recording_stalls: u64,
+    /// A recording encoded after the loop ([`crate::record::spool`]): how long that took
+    /// (s); null when it streamed.
+    pub recording_encoded_after_s: Option<f64>,
     /// ... but for those of a controller SIGKILLed in a swap, which may die after delivering
     /// its last command to the plant and before delivering it to the monitor (iceoryx2
     /// delivers to one subscriber after the other): counted here, not a failure.
@@ -356,6 +359,7 @@ pub fn build(
         foreign_pids: w.foreign_pids.clone(),
         unrecorded_commands,
         recording_stalls: 0,
+        recording_encoded_after_s: None,
         killed_in_flight: in_flight,
         fallback_periods: tally.fallback_periods,
         held_periods: tally.held_periods,

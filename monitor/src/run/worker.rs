@@ -116,7 +116,8 @@ impl Worker {
         // would leave a cell running that nobody watches, whose samples the next would see.
         let clock =
             Clock { epoch_unix_ns: (started_unix_s * 1e9) as u64, period_s: 1.0 / sc.rate_hz };
-        let (files, rec) = open_folder(folder, clock, (&signals, sc.record.format))?;
+        let (files, rec) =
+            open_folder(folder, clock, (&signals, sc.record.recording(sc.mode, false)))?;
         // 1. ready the rig
         let plant = match self.live.as_mut() {
             Some(live) => live.next_cell(plant, &ctrl_cmd, serves_cells),
@@ -240,7 +241,7 @@ impl Worker {
 fn open_folder(
     folder: Option<&Path>,
     clock: Clock,
-    signals: (&Signals, crate::record::Format),
+    signals: (&Signals, crate::record::Recording),
 ) -> Result<(RunOptions<'static>, Option<Recorder>), RigError> {
     let files = RunOptions {
         files: folder.is_some(),
