@@ -823,7 +823,13 @@ fn record_rounds(bin: &Path, dir: &Path) -> Vec<serde_json::Value> {
                 if name == "parquet" { parquet_steps_per_s(&out) } else { steps_per_s(&out) };
             round.insert(
                 name.into(),
-                serde_json::json!({ "steps_per_s": steps, "wall_s": wall, "gaps": s["sample_gaps"] }),
+                serde_json::json!({
+                    "steps_per_s": steps,
+                    "wall_s": wall,
+                    "gaps": s["sample_gaps"],
+                    "encoded_after_s": s["recording_encoded_after_s"],
+                    "stalls": s["recording_stalls"],
+                }),
             );
         }
         eprintln!("record bench: round {i} done");
@@ -850,6 +856,20 @@ fn print_record(rounds: &[serde_json::Value]) {
             steps(r, "every_1000th"),
             steps(r, "csv"),
             steps(r, "parquet")
+        );
+    }
+    // The loop's speed is not the whole run's: a lockstep recording is encoded after the loop.
+    let wall = |k: &str| {
+        median(rounds.iter().map(|r| r[k]["wall_s"].as_f64().unwrap_or(f64::NAN)).collect())
+    };
+    let after = |k: &str| {
+        median(rounds.iter().map(|r| r[k]["encoded_after_s"].as_f64().unwrap_or(0.0)).collect())
+    };
+    for k in ["every_1000th", "csv", "parquet"] {
+        println!(
+            "  {k}: the whole run {:.2} s of wall time (median), of which {:.2} s encoding after the loop",
+            wall(k),
+            after(k)
         );
     }
 }

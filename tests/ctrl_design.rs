@@ -623,6 +623,22 @@ fn delay_dependent_synthesis_flags_are_checked_and_infeasible_is_exit_3() {
             ][..],
             "--param-box-set: expected NAME=REL with NAME one of J_c, J_m",
         ),
+        (
+            &["--method", "delay-dependent", "--h", "0.002", "--boost", "1"]
+                .into_iter()
+                .chain(["--friction", "polytope", "--param-box", "0.05"])
+                .chain(["--param-box-corners", "K_m,J_c"])
+                .collect::<Vec<_>>()[..],
+            "--param-box-corners: expected 'none' or names of [\"K_m\", \"M_r\", \"J_m\"], got 'J_c'",
+        ),
+        (
+            &["--method", "delay-dependent", "--h", "0.002", "--boost", "1"]
+                .into_iter()
+                .chain(["--friction", "polytope", "--param-box", "0.05"])
+                .chain(["--param-box-set", "M_r=0", "--param-box-corners", "M_r"])
+                .collect::<Vec<_>>()[..],
+            "--param-box-corners: M_r is not moved by the box (--param-box-set M_r=0)",
+        ),
         (&["--saturation", "sector"][..], "need --method delay-dependent"),
         (&["--rcc", "full"][..], "need --method delay-dependent"),
         (
@@ -1446,7 +1462,7 @@ fn a_functional_per_corner_of_k_m_and_m_r_holds_where_one_does_not() {
     let (p, route) = km_mr_route(0.05, 0.0, 1.0, 0.001, 0.1);
     let one = synthesize_dd(route.clone());
     assert!(one.checks.iter().any(|l| !l.satisfied), "one functional over K_m, M_r ±5 %");
-    let (nominal, corners) = Corners::split(&p, &route).unwrap().unwrap();
+    let (nominal, corners) = Corners::split(&p, &route, &["K_m", "M_r"]).unwrap().unwrap();
     let s = synthesize_corners(&nominal, corners);
     assert!(s.success(), "a functional per corner, K_m, M_r ±5 %");
     let f = s.nominal.decision.mean_correction().unwrap().norm();

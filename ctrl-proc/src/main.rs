@@ -146,6 +146,11 @@ struct SynthArgs {
     /// parameters, NAME=REL (repeatable; REL 0 leaves NAME as stated).
     #[arg(long, value_name = "NAME=REL", requires = "param_box")]
     param_box_set: Vec<String>,
+    /// Delay-dependent with --param-box: the box's parameters that get a functional at each
+    /// of their corners, comma-separated, of K_m, M_r and J_m (`none`: one functional for the
+    /// whole box). Default: those of the three the box moves when it moves K_m or M_r.
+    #[arg(long, value_name = "NAMES", requires = "param_box")]
+    param_box_corners: Option<String>,
     /// Delay-dependent with --param-box: pose the LMIs at H_MARGIN times --h, so that the
     /// certificate for [0, h] also holds at H_MARGIN h.
     #[arg(long, default_value_t = 1.1, value_name = "FACTOR")]
@@ -584,7 +589,8 @@ fn solve_delay_dependent(
         eprintln!("ctrl-proc: static boost: {what}");
         return Ok(s.certificate(&a.params.preset, p));
     }
-    if let Some(split) = Corners::split(p, &route) {
+    let corners = corner_flags(a, &route)?;
+    if let Some(split) = Corners::split(p, &route, &corners) {
         let (nominal, corners) = split.map_err(|e| RigError::usage(format!("--param-box: {e}")))?;
         let s = synthesize_corners_search(&nominal, &corners, lambdas);
         let failing = s.checks.iter().flatten().filter(|l| !l.satisfied).count();
@@ -686,6 +692,31 @@ fn robust_flags(
         *slot = value;
     }
     Ok(Some(Robust::new(p, base, param_box)))
+}
+
+/// The corner parameters of --param-box-corners (or the default), each moved by the box.
+fn corner_flags(a: &SynthArgs, route: &DelayDependent) -> Result<Vec<&'static str>, RigError> {
+    use eps_design::lmi::corners::CORNER_PARAMS;
+    let Some(given) = a.param_box_corners.as_deref() else { return Ok(Corners::by_default(route)) };
+    if given.trim() == "none" {
+        return Ok(vec![]);
+    }
+    let rel = |n: &str| route.robust.as_ref().map_or(0.0, |r| r.param_box.rel_of(n));
+    given
+        .split(',')
+        .map(|n| {
+            let n = n.trim();
+            match CORNER_PARAMS.iter().find(|c| **c == n) {
+                Some(c) if rel(c) > 0.0 => Ok(*c),
+                Some(_) => Err(RigError::usage(format!(
+                    "--param-box-corners: {n} is not moved by the box (--param-box-set {n}=0)"
+                ))),
+                None => Err(RigError::usage(format!(
+                    "--param-box-corners: expected 'none' or names of {CORNER_PARAMS:?}, got '{n}'"
+                ))),
+            }
+        })
+        .collect()
 }
 
 fn param_box_names() -> String {

@@ -27,11 +27,12 @@ A certificate over a parameter box is checked over the cover it records
 the parameters): (DD1) bordered by the directions' rows and the multipliers, (DD10) each
 multiplier, and the current bound at K_c's two ends. A functional per corner of K_m and M_r
 (delay_dependent.corners) is checked at the stated parameters and at each corner, every
-corner with its own plant matrices, decision matrices and cover and the file's X, Y and
-objective. Not covered: a box file written before the directions were recorded (reported,
+corner with its own plant matrices (A and B), decision matrices and cover and the file's X,
+Y and objective. Not covered: a box file written before the directions were recorded (reported,
 exit 2); the vertex check; and what makes the corners cover the box between them (the loop
-affine in K_m and 1/M_r, and B, B_w and C independent of them: the rig's loader refuses a
-model where they are not, and a unit test holds the interpolation).
+affine in K_m, 1/M_r and 1/J_m, B_w and C independent of them, and W one for all corners
+when J_m is one of them: the rig's loader refuses a file or model where they are not, and a
+unit test holds the interpolation).
 
 Exit status: 0 every inequality of every file holds exactly, 1 one does not, 2 a file
 cannot be read or is of a kind this check does not cover.
@@ -547,6 +548,8 @@ def corner_documents(c):
         del dd["corners"]
         cc["params"].update(corner["params"])
         cc["A1_scaled"] = corner["A1_scaled"]
+        if "B1_scaled" in corner:
+            cc["B1_scaled"] = corner["B1_scaled"]
         cc["Q"] = corner["Q"]
         for f in ("P", "S", "R", "S12"):
             dd[f] = corner[f]

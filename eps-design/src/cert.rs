@@ -101,9 +101,10 @@ pub struct CornersPart {
 pub struct CornerPart {
     /// The corner parameters' values there.
     pub params: BTreeMap<String, f64>,
-    /// The plant's scaled state matrices there, one per friction vertex (B, B_w and C are
-    /// the file's: the corner parameters do not move them).
+    /// The plant's scaled state matrices there, one per friction vertex, and its input's
+    /// (J_m moves it; B_w and C are the file's: no corner parameter moves them).
     pub A1_scaled: Vec<Rows>,
+    pub B1_scaled: Rows,
     pub P: Rows,
     pub Q: Rows,
     pub S: Rows,
@@ -133,6 +134,7 @@ impl CornerPart {
                 .map(|(n, _)| (n.to_string(), q.get(n).unwrap_or(0.0)))
                 .collect(),
             A1_scaled: route.base.a_s.iter().map(drows).collect(),
+            B1_scaled: drows(&route.base.b_s),
             P: drows(&d.p),
             Q: drows(&d.q),
             S: drows(&d.s),
@@ -371,6 +373,110 @@ fn checks_match(
         }
     }
     Ok(())
+}
+
+/// A field of `delay_dependent.corners` (`field` its path below it) that is wrong.
+fn corner_error(origin: &str, field: &str, why: String) -> RigError {
+    RigError::usage(format!("{origin}: field 'delay_dependent.corners{field}' {why}"))
+}
+
+/// The corner parameters and half-widths a corners part states, in [`CORNER_PARAMS`]' order.
+fn corner_rel(part: &CornersPart, origin: &str) -> Result<Vec<(&'static str, f64)>, RigError> {
+    let mut rel = Vec::new();
+    for name in CORNER_PARAMS {
+        match part.rel.get(name) {
+            Some(r) if r.is_finite() && *r > 0.0 && *r < 0.5 => rel.push((name, *r)),
+            Some(r) => {
+                let why = format!("must be in (0, 0.5), got {r}");
+                return Err(corner_error(origin, &format!(".rel.{name}"), why));
+            }
+            None => {}
+        }
+    }
+    if rel.len() != part.rel.len() || rel.is_empty() {
+        let why = format!("must name some of {CORNER_PARAMS:?}, got {:?}", part.rel.keys());
+        return Err(corner_error(origin, ".rel", why));
+    }
+    Ok(rel)
+}
+
+/// Corner `c`'s stated parameters, plant matrices, cover and parts are those its route has.
+fn corner_fields_match(
+    corners: &Corners,
+    c: usize,
+    cp: &CornerPart,
+    origin: &str,
+) -> Result<(), RigError> {
+    let bad = |field: &str, why: &str| {
+        Err(corner_error(origin, &format!(".corners[{c}]{field}"), why.into()))
+    };
+    let (route, q) = (&corners.routes[c], &corners.params[c]);
+    let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * a.abs().max(b.abs()).max(1e-12);
+    let at_corner = cp.params.len() == corners.rel.len()
+        && corners.rel.iter().all(|(n, _)| {
+            cp.params.get(*n).is_some_and(|v| close(*v, q.get(n).unwrap_or(f64::NAN)))
+        });
+    if !at_corner {
+        return bad(".params", &format!("is not the corner {}", corners.label(c)));
+    }
+    let same = |g: &Rows, w: &DMatrix<f64>| {
+        from_rows(g, "A1_scaled", w.nrows(), w.ncols(), origin)
+            .is_ok_and(|g| g.iter().zip(w.iter()).all(|(a, b)| close(*a, *b)))
+    };
+    let a_ok = cp.A1_scaled.len() == route.base.a_s.len()
+        && cp.A1_scaled.iter().zip(&route.base.a_s).all(|(g, w)| same(g, w));
+    if !(a_ok && same(&cp.B1_scaled, &route.base.b_s)) {
+        return bad(
+            ".A1_scaled",
+            "or 'B1_scaled' is not the corner's matrix (rebuilt from params)",
+        );
+    }
+    let derived: Vec<_> =
+        route.robust.iter().flat_map(|r| r.directions.iter().map(DirectionPart::of)).collect();
+    if !(cp.directions.len() == derived.len()
+        && cp.directions.iter().zip(&derived).all(|(a, b)| a.matches(b)))
+    {
+        return bad(".directions", "is not the cover derived at the corner's plant");
+    }
+    if cp.sector.is_some() != route.sector() || cp.mu.is_some() != route.disturbance.is_some() {
+        return bad("", "must have 'sector' and 'mu' exactly when the file does");
+    }
+    Ok(())
+}
+
+/// Corner `c`'s decision: its own matrices, and the file's (`top`) X, Y and objective.
+fn corner_decision(
+    route: &DelayDependent,
+    c: usize,
+    cp: &CornerPart,
+    top: &DdDecision,
+    origin: &str,
+) -> Result<DdDecision, RigError> {
+    let field = |f: &str| format!("delay_dependent.corners.corners[{c}].{f}");
+    let sym =
+        |r: &Rows, f: &str| symmetric(from_rows(r, &field(f), 8, 8, origin)?, &field(f), origin);
+    let d = DdDecision {
+        x: top.x.clone(),
+        p: sym(&cp.P, "P")?,
+        q: sym(&cp.Q, "Q")?,
+        s: sym(&cp.S, "S")?,
+        r: sym(&cp.R, "R")?,
+        s12: from_rows(&cp.S12, &field("S12"), 16, 16, origin)?,
+        y: top.y.clone(),
+        w: cp.sector.as_ref().map_or(0.0, |s| s.W),
+        z: match &cp.sector {
+            Some(s) => rule_rows(&s.Z, &field("sector.Z"), origin)?,
+            None => [DMatrix::zeros(1, 8), DMatrix::zeros(1, 8)],
+        },
+        mu: cp.mu.unwrap_or(0.0),
+        sproc: cp.multipliers.clone(),
+        t: top.t,
+    };
+    if d.sproc.len() != route.n_multipliers() || (route.eps.is_none() && d.q.amax() != 0.0) {
+        let why = "has multipliers or a Q that the corner's route does not pose".into();
+        return Err(corner_error(origin, &format!(".corners[{c}]"), why));
+    }
+    Ok(d)
 }
 
 /// Every vertex of the whole box (the cover's parameters and the corner parameters) checked
@@ -955,33 +1061,13 @@ impl Certificate {
         let Some(part) = self.delay_dependent.as_ref().and_then(|d| d.corners.as_ref()) else {
             return Ok(None);
         };
-        let bad = |field: &str, why: String| {
-            RigError::usage(format!("{origin}: field 'delay_dependent.corners{field}' {why}"))
-        };
+        let bad = |field: &str, why: String| corner_error(origin, field, why);
         let (p, nominal, top) = self.stated_route(origin)?;
         if nominal.robust.is_none() {
             return Err(bad("", "needs the box's cover ('delay_dependent.robust')".into()));
         }
-        let mut rel = Vec::new();
-        for name in CORNER_PARAMS {
-            match part.rel.get(name) {
-                Some(r) if r.is_finite() && *r > 0.0 && *r < 0.5 => rel.push((name, *r)),
-                Some(r) => {
-                    return Err(bad(
-                        &format!(".rel.{name}"),
-                        format!("must be in (0, 0.5), got {r}"),
-                    ))
-                }
-                None => {}
-            }
-        }
-        if rel.len() != part.rel.len() || rel.is_empty() {
-            return Err(bad(
-                ".rel",
-                format!("must name some of {CORNER_PARAMS:?}, got {:?}", part.rel.keys()),
-            ));
-        }
-        let corners = Corners::new(&p, &nominal, rel).map_err(|e| bad("", e))?;
+        let corners =
+            Corners::new(&p, &nominal, corner_rel(part, origin)?).map_err(|e| bad("", e))?;
         if part.corners.len() != corners.routes.len() {
             return Err(bad(
                 ".corners",
@@ -993,81 +1079,14 @@ impl Certificate {
                 ),
             ));
         }
-        let mut ds = Vec::new();
-        for (c, (cp, route)) in part.corners.iter().zip(&corners.routes).enumerate() {
-            let field = |f: &str| format!("delay_dependent.corners.corners[{c}].{f}");
-            let q = &corners.params[c];
-            let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * a.abs().max(b.abs()).max(1e-300);
-            let at_corner = cp.params.len() == corners.rel.len()
-                && corners.rel.iter().all(|(n, _)| {
-                    cp.params.get(*n).is_some_and(|v| close(*v, q.get(n).unwrap_or(f64::NAN)))
-                });
-            if !at_corner {
+        let mut ds: Vec<DdDecision> = Vec::new();
+        for (c, cp) in part.corners.iter().enumerate() {
+            corner_fields_match(&corners, c, cp, origin)?;
+            let d = corner_decision(&corners.routes[c], c, cp, &top, origin)?;
+            if corners.shared_w && ds.first().is_some_and(|d0| d0.w != d.w) {
                 return Err(bad(
-                    &format!(".corners[{c}].params"),
-                    format!("is not the corner {}", corners.label(c)),
-                ));
-            }
-            let a_ok = cp.A1_scaled.len() == route.base.a_s.len()
-                && cp.A1_scaled.iter().zip(&route.base.a_s).all(|(g, w)| {
-                    from_rows(g, "A1_scaled", 8, 8, origin).is_ok_and(|g| {
-                        g.iter()
-                            .zip(w.iter())
-                            .all(|(a, b)| (a - b).abs() <= 1e-9 * a.abs().max(b.abs()).max(1e-12))
-                    })
-                });
-            if !a_ok {
-                return Err(bad(
-                    &format!(".corners[{c}].A1_scaled"),
-                    "is not the corner's matrix (rebuilt from params)".into(),
-                ));
-            }
-            let derived: Vec<_> = route
-                .robust
-                .iter()
-                .flat_map(|r| r.directions.iter().map(DirectionPart::of))
-                .collect();
-            let same = cp.directions.len() == derived.len()
-                && cp.directions.iter().zip(&derived).all(|(a, b)| a.matches(b));
-            if !same {
-                return Err(bad(
-                    &format!(".corners[{c}].directions"),
-                    "is not the cover derived at the corner's plant".into(),
-                ));
-            }
-            if cp.sector.is_some() != route.sector()
-                || cp.mu.is_some() != route.disturbance.is_some()
-            {
-                return Err(bad(
-                    &format!(".corners[{c}]"),
-                    "must have 'sector' and 'mu' exactly when the file does".into(),
-                ));
-            }
-            let sym = |r: &Rows, f: &str| {
-                symmetric(from_rows(r, &field(f), 8, 8, origin)?, &field(f), origin)
-            };
-            let d = DdDecision {
-                x: top.x.clone(),
-                p: sym(&cp.P, "P")?,
-                q: sym(&cp.Q, "Q")?,
-                s: sym(&cp.S, "S")?,
-                r: sym(&cp.R, "R")?,
-                s12: from_rows(&cp.S12, &field("S12"), 16, 16, origin)?,
-                y: top.y.clone(),
-                w: cp.sector.as_ref().map_or(0.0, |s| s.W),
-                z: match &cp.sector {
-                    Some(s) => rule_rows(&s.Z, &field("sector.Z"), origin)?,
-                    None => [DMatrix::zeros(1, 8), DMatrix::zeros(1, 8)],
-                },
-                mu: cp.mu.unwrap_or(0.0),
-                sproc: cp.multipliers.clone(),
-                t: top.t,
-            };
-            if d.sproc.len() != route.n_multipliers() || (route.eps.is_none() && d.q.amax() != 0.0)
-            {
-                return Err(bad(
-                    &format!(".corners[{c}]"),
-                    "has multipliers or a Q that the corner's route does not pose".into(),
+                    &format!(".corners[{c}].sector.W"),
+                    "differs from corner 0's: W multiplies B, which J_m moves, so it is one for all corners".into(),
                 ));
             }
             ds.push(d);

@@ -1,21 +1,24 @@
-//! K_m and M_r over a parameter box with a functional of their own at each corner
+//! K_m, M_r and J_m over a parameter box with a functional of their own at each corner
 //! (docs/controller.md, "K_m and M_r: a functional per corner").
 //!
 //! One quadratic form over the whole box cannot follow the motor-rack mode (about 740 Hz,
-//! damping ratio about 1.3 %), whose frequency moves with the motor-rack stiffness K_m and the
-//! rack mass M_r ([`super::robust`]). Here the law (X, Y_j) and the objective t are one for the
-//! box, and every other decision (the functional's P̄ S̄ R̄ Q̄ S̄_12, the sector's W Z_j, mu and
-//! the cover's multipliers Θ_d) is posed at each of the 2^k corners κ_c of the k parameters
-//! of [`CORNER_PARAMS`] in the box, with that corner's plant and the cover of the box's other
+//! damping ratio about 1.3 %), whose frequency moves with the motor-rack stiffness K_m, the
+//! rack mass M_r and the motor inertia J_m ([`super::robust`]). Here the law (X, Y_j) and the
+//! objective t are one for the box, and every other decision (the functional's P̄ S̄ R̄ Q̄
+//! S̄_12, the sector's Z_j, mu, the cover's multipliers Θ_d, and the sector's W unless a corner
+//! parameter moves B) is posed at each of the 2^k corners κ_c of the k parameters of
+//! [`CORNER_PARAMS`] in the box, with that corner's plant and the cover of the box's other
 //! parameters built there.
 //!
-//! Why the corners' LMIs cover the box between them: write κ for (K_m, 1/M_r). Every
+//! Why the corners' LMIs cover the box between them: write κ for (K_m, 1/M_r, 1/J_m). Every
 //! inequality is affine in the decisions. The loop's data are affine in each coordinate of κ
-//! (K_m enters the ω_m and v_r rows as a stiffness, 1/M_r divides the v_r row, and the v_r row's
-//! K_m / M_r is bilinear), so are the cover's directions computed at κ, and the decisions
-//! that differ per corner never multiply κ-dependent data: they enter through B, B_w and the
-//! boost's F_b alone (W), which do not depend on κ ([`Corners::new`] refuses a model where they
-//! would), or multiply nothing. X and Y_j, which do multiply the data, are shared. So with
+//! (K_m enters the ω_m and v_r rows as a stiffness, 1/M_r divides the v_r row, 1/J_m the ω_m
+//! row and B_1 = K_a / J_m; K_m / M_r and K_m / J_m are bilinear), so are the cover's
+//! directions computed at κ, and the decisions that differ per corner never multiply
+//! κ-dependent data: the sector's W multiplies B alone, so it is shared when J_m is a corner
+//! parameter, and B_w and the boost's F_b, which no corner parameter moves ([`Corners::new`]
+//! refuses a model where one would), multiply shared decisions only. X and Y_j, which do
+//! multiply the data, are shared. So with
 //! D(κ) = Σ_c w_c(κ) D_c, the multi-affine (bilinear) interpolation of the corners' own
 //! decisions, each inequality at κ with D(κ) is Σ_c w_c(κ) times the same inequality at κ_c
 //! with D_c: a convex combination of matrices each of the right sign. The plant of parameters
@@ -29,8 +32,8 @@ use nalgebra::DMatrix;
 use plant_model::Params;
 
 /// The box's parameters that can get a functional per corner: the motor-rack mode's
-/// stiffness and mass.
-pub const CORNER_PARAMS: [&str; 2] = ["K_m", "M_r"];
+/// stiffness and masses.
+pub const CORNER_PARAMS: [&str; 3] = ["K_m", "M_r", "J_m"];
 
 /// The route at the corners of the box's corner parameters.
 #[derive(Debug, Clone)]
@@ -44,30 +47,42 @@ pub struct Corners {
     pub routes: Vec<DelayDependent>,
     /// Each corner's parameters.
     pub params: Vec<Params>,
+    /// The sector's W is one for all corners: a corner parameter moves B, which W multiplies.
+    pub shared_w: bool,
 }
 
 impl Corners {
-    /// The corner parameters `route`'s box moves, with their half-widths.
-    pub fn in_box(route: &DelayDependent) -> Vec<(&'static str, f64)> {
+    /// The corner parameters a box gets by default: those of [`CORNER_PARAMS`] `route`'s box
+    /// moves, when it moves K_m or M_r (one functional follows J_m alone; docs/controller.md).
+    pub fn by_default(route: &DelayDependent) -> Vec<&'static str> {
         let Some(r) = &route.robust else { return vec![] };
-        CORNER_PARAMS
-            .iter()
-            .map(|n| (*n, r.param_box.rel_of(n)))
-            .filter(|(_, v)| *v > 0.0)
-            .collect()
+        let moved: Vec<_> =
+            CORNER_PARAMS.iter().copied().filter(|n| r.param_box.rel_of(n) > 0.0).collect();
+        if moved.iter().any(|n| *n == "K_m" || *n == "M_r") {
+            moved
+        } else {
+            vec![]
+        }
     }
 
     /// `route` (its box over every parameter) split into the route at the stated parameters
-    /// with the cover of the others, and the corners of [`CORNER_PARAMS`]; `None` when its box
-    /// does not move them.
+    /// with the cover of the others, and the corners of `names` (each of [`CORNER_PARAMS`],
+    /// moved by the box); `None` for no names.
     pub fn split(
         p: &Params,
         route: &DelayDependent,
+        names: &[&'static str],
     ) -> Option<Result<(DelayDependent, Self), String>> {
-        let rel = Self::in_box(route);
         let r = route.robust.as_ref()?;
-        if rel.is_empty() {
+        if names.is_empty() {
             return None;
+        }
+        let mut rel = Vec::new();
+        for n in CORNER_PARAMS.iter().filter(|n| names.contains(n)) {
+            match r.param_box.rel_of(n) {
+                v if v > 0.0 => rel.push((*n, v)),
+                _ => return Some(Err(format!("{n} is not in the box"))),
+            }
         }
         let mut others = r.param_box.clone();
         for (name, _) in &rel {
@@ -80,7 +95,7 @@ impl Corners {
 
     /// The corners of `rel` around `nominal` (the route at `p` with the cover of the box's
     /// other parameters). An error when the corners' argument does not apply: a corner
-    /// parameter that moves B, B_w or the boost's F_b, or a law with an affine family
+    /// parameter that moves B_w or the boost's F_b, or a law with an affine family
     /// (static boost) or a fixed correction, whose matrices would differ per corner.
     pub fn new(
         p: &Params,
@@ -92,6 +107,7 @@ impl Corners {
         }
         let mut routes = Vec::new();
         let mut params = Vec::new();
+        let mut shared_w = false;
         for c in 0..1usize << rel.len() {
             let mut q = p.clone();
             for (k, (name, r)) in rel.iter().enumerate() {
@@ -99,18 +115,19 @@ impl Corners {
             }
             let base = design_for(&nominal.base, &q);
             let b = &nominal.base;
-            if base.b_s != b.b_s || base.b_w_s != b.b_w_s || base.f_ref_s != b.f_ref_s {
+            if base.b_w_s != b.b_w_s || base.f_ref_s != b.f_ref_s {
                 return Err(format!(
-                    "{:?} move B, B_w or the boost: the corners' decisions would multiply them",
+                    "{:?} move B_w or the boost: the corners' decisions would multiply them",
                     rel.iter().map(|(n, _)| *n).collect::<Vec<_>>()
                 ));
             }
+            shared_w |= base.b_s != b.b_s && nominal.sector();
             let robust =
                 nominal.robust.as_ref().map(|r| Robust::new(&q, &base, r.param_box.clone()));
             routes.push(DelayDependent { base, robust, ..nominal.clone() });
             params.push(q);
         }
-        Ok(Self { rel, p: p.clone(), routes, params })
+        Ok(Self { rel, p: p.clone(), routes, params, shared_w })
     }
 
     /// The corners' routes at another descriptor scalar.
@@ -119,24 +136,29 @@ impl Corners {
         Self { routes, ..self.clone() }
     }
 
-    /// Number of scalar decision variables: X, Y_j and t once, the rest per corner.
+    /// Number of scalar decision variables: X, Y_j and t once (and W when shared), the rest
+    /// per corner.
     pub fn n_vars(&self) -> usize {
         let l = self.routes[0].layout();
-        l.x + l.y + l.t + self.routes.len() * (l.functional + l.rest)
+        let w = usize::from(self.shared_w);
+        l.x + l.y + l.t + w + self.routes.len() * (l.functional + l.rest - w)
     }
 
-    /// Each corner's decision from the solver's vector: [X, Y_j, t, corner 0's own, ...],
-    /// each corner's own being its functional and then its rest.
+    /// Each corner's decision from the solver's vector: [X, Y_j, t, (W), corner 0's own,
+    /// ...], each corner's own being its functional and then its rest (W, the rest's first
+    /// entry with the sector, left out when shared).
     pub fn decisions(&self, v: &[f64]) -> Vec<DdDecision> {
         let l = self.routes[0].layout();
+        let w = usize::from(self.shared_w);
         let (x, rest) = v.split_at(l.x);
         let (y, rest) = rest.split_at(l.y);
-        let (t, own) = rest.split_at(l.t);
-        own.chunks(l.functional + l.rest)
+        let (t, rest) = rest.split_at(l.t);
+        let (shared_w, own) = rest.split_at(w);
+        own.chunks(l.functional + l.rest - w)
             .zip(&self.routes)
             .map(|(mine, route)| {
                 let (functional, rest) = mine.split_at(l.functional);
-                let local: Vec<f64> = [x, functional, y, rest, t].concat();
+                let local: Vec<f64> = [x, functional, y, shared_w, rest, t].concat();
                 route.decision(&local)
             })
             .collect()
@@ -263,8 +285,10 @@ mod tests {
     #[test]
     fn an_inequality_inside_the_box_is_the_corners_interpolated() {
         let (p, route) = boxed(0.05);
-        let (nominal, corners) = Corners::split(&p, &route).unwrap().unwrap();
-        assert_eq!(corners.routes.len(), 4);
+        let names = Corners::by_default(&route);
+        let (nominal, corners) = Corners::split(&p, &route, &names).unwrap().unwrap();
+        assert_eq!(corners.routes.len(), 8);
+        assert!(corners.shared_w, "J_m moves B: W is shared");
         assert!(nominal.robust.as_ref().unwrap().param_box.rel_of("K_m") == 0.0);
         let mut seed = 11u64;
         let mut draw = || {
@@ -274,6 +298,7 @@ mod tests {
         let v: Vec<f64> = (0..corners.n_vars()).map(|_| draw()).collect();
         let ds = corners.decisions(&v);
         let q = scaled(&scaled(&p, "K_m", 1.0 + 0.05 * 0.3), "M_r", 1.0 - 0.05 * 0.7);
+        let q = scaled(&q, "J_m", 1.0 + 0.05 * 0.55);
         let w = corners.weights(&q).unwrap();
         assert!((w.iter().sum::<f64>() - 1.0).abs() < 1e-12 && w.iter().all(|x| *x >= 0.0));
         let at = design_for(&nominal.base, &q);
@@ -289,7 +314,7 @@ mod tests {
         }
         // The stated parameters' weights, and a plant outside the box has none.
         let w0 = corners.weights(&p).unwrap();
-        assert!((w0[0] - 0.5 * 0.475).abs() < 1e-12, "{w0:?}");
+        assert!((w0[0] - 0.5 * 0.475 * 0.475).abs() < 1e-12, "{w0:?}");
         assert!(corners.weights(&scaled(&p, "K_m", 1.1)).is_none());
     }
 }
