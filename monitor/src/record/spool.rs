@@ -107,7 +107,9 @@ impl Filler {
     }
 }
 
-/// One record read back from a spool.
+/// One record read back from a spool: by value, as [`super::Record`] holds them (a box per
+/// sample would be an allocation per sample).
+#[allow(clippy::large_enum_variant)]
 pub enum Spooled {
     Sample(PlantSample),
     Command(CtrlCommand),
