@@ -1120,7 +1120,8 @@ fn a_certificate_over_a_parameter_box_holds_inside_it() {
     );
 }
 
-/// A box over all 13 parameters, K_m and M_r with a functional per corner: `ctrl-proc check`
+/// A box over all 13 parameters at ±5 %, K_m, M_r and J_m with a functional per corner (eight
+/// corners, the sector's W one for all as J_m moves B): `ctrl-proc check`
 /// re-checks each corner's inequalities (on load) and every vertex of the 13-parameter box
 /// with its corner's decisions, and plants drawn inside the box hold every inequality with
 /// the corners' decisions interpolated to them. Edits that would widen or forge the claim
@@ -1128,11 +1129,12 @@ fn a_certificate_over_a_parameter_box_holds_inside_it() {
 #[test]
 fn a_functional_per_corner_certifies_k_m_and_m_r() {
     use eps_design::lmi::robust::scaled;
-    let cert = root().join("scenarios/cert_realistic_io_dd_1ms_corners.json");
+    let cert = root().join("scenarios/cert_realistic_io_dd_1ms_box5_corners.json");
     let said = checked(&cert);
     assert!(said.contains("in [0, 1.000 ms]"), "{said}");
-    assert!(said.contains("J_c ±2%") && !said.contains("as stated"), "{said}");
-    assert!(said.contains("K_m ±5%, M_r ±5% (a functional at each of their 4 corners"), "{said}");
+    assert!(said.contains("J_c ±5%") && !said.contains("as stated"), "{said}");
+    let corners = "J_m ±5%, K_m ±5%, M_r ±5% (a functional at each of their 8 corners";
+    assert!(said.contains(corners), "{said}");
     assert!(said.contains("8192 vertices, 147456 blocks, 0 fail"), "{said}");
 
     let c = eps_design::cert::Certificate::load(&cert).unwrap();
@@ -1163,26 +1165,26 @@ fn a_functional_per_corner_certifies_k_m_and_m_r() {
     let text = std::fs::read_to_string(&cert).unwrap();
     let corners = |v: &mut Value| v["delay_dependent"]["corners"]["corners"].clone();
     type Edit = Box<dyn Fn(&mut Value)>;
-    let edits: [(&str, Edit, &str); 6] = [
+    let edits: [(&str, Edit, &str); 7] = [
         (
             "corner_p",
             Box::new(|v| {
                 let p = &mut v["delay_dependent"]["corners"]["corners"][1]["P"][0][0];
                 *p = (-p.as_f64().unwrap()).into();
             }),
-            "at the corner K_m +5%, M_r -5% for its recorded matrices",
+            "at the corner K_m +5%, M_r -5%, J_m -5% for its recorded matrices",
         ),
         (
             "corner_params",
             Box::new(|v| {
                 v["delay_dependent"]["corners"]["corners"][0]["params"]["K_m"] = 100.0.into()
             }),
-            "field 'delay_dependent.corners.corners[0].params' is not the corner K_m -5%, M_r -5%",
+            "field 'delay_dependent.corners.corners[0].params' is not the corner K_m -5%, M_r -5%, J_m -5%",
         ),
         (
             "corner_rel",
             Box::new(|v| v["delay_dependent"]["corners"]["rel"]["K_m"] = 0.1.into()),
-            "field 'delay_dependent.corners.corners[0].params' is not the corner K_m -10%",
+            "field 'delay_dependent.corners.corners[0].params' is not the corner K_m -10%, M_r -5%, J_m -5%",
         ),
         (
             "three_corners",
@@ -1191,7 +1193,15 @@ fn a_functional_per_corner_certifies_k_m_and_m_r() {
                 c.as_array_mut().unwrap().pop();
                 v["delay_dependent"]["corners"]["corners"] = c;
             }),
-            "field 'delay_dependent.corners.corners' holds 3 corners; 2 parameters have 4",
+            "field 'delay_dependent.corners.corners' holds 7 corners; 3 parameters have 8",
+        ),
+        (
+            "w_per_corner",
+            Box::new(|v| {
+                let w = &mut v["delay_dependent"]["corners"]["corners"][1]["sector"]["W"];
+                *w = (w.as_f64().unwrap() * 0.999).into();
+            }),
+            "field 'delay_dependent.corners.corners[1].sector.W' differs from corner 0's",
         ),
         (
             "not_interpolated",
@@ -1358,7 +1368,7 @@ fn the_shipped_certificates_hold_in_exact_arithmetic() {
         "dd_2ms_box5",
         "dd_4ms_static",
         "dd_2ms_box5_td5",
-        "dd_1ms_corners",
+        "dd_1ms_box5_corners",
     ];
     let certs: Vec<_> = names
         .iter()

@@ -280,8 +280,9 @@ mod tests {
 
     /// The corners' argument holds for the model: every corner's inequality, at decisions
     /// drawn at random, interpolated to a plant inside the box, equals that plant's own
-    /// inequality at the interpolated decisions. That is what makes four corners a
-    /// certificate of the box between them.
+    /// inequality at the interpolated decisions (K_m, M_r and J_m, eight corners, W shared).
+    /// That is what makes the corners a certificate of the box between them; with W per
+    /// corner the same comparison fails ((DD1) off by 1e-4).
     #[test]
     fn an_inequality_inside_the_box_is_the_corners_interpolated() {
         let (p, route) = boxed(0.05);
