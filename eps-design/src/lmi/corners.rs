@@ -19,7 +19,7 @@
 //! parameter, and B_w and the boost's F_b, which no corner parameter moves ([`Corners::new`]
 //! refuses a model where one would), multiply shared decisions only. X and Y_j, which do
 //! multiply the data, are shared. So with
-//! D(κ) = Σ_c w_c(κ) D_c, the multi-affine (bilinear) interpolation of the corners' own
+//! D(κ) = Σ_c w_c(κ) D_c, the multi-affine interpolation of the corners' own
 //! decisions, each inequality at κ with D(κ) is Σ_c w_c(κ) times the same inequality at κ_c
 //! with D_c: a convex combination of matrices each of the right sign. The plant of parameters
 //! κ then has the functional V with P̄(κ), and its certified region is x'P(κ)x <= 1.

@@ -3,7 +3,8 @@
 //! The watch hands every kept sample and command, and every event, to a writer thread; the
 //! writer streams `samples.csv`, `commands.csv` and `run.mcap` and flushes them every second,
 //! so a monitor killed mid-run leaves files readable up to their last flush, and the watch
-//! never waits on a disk. `run.mcap` is chunked and zstd-compressed, with its summary and
+//! never waits on a disk. A lockstep run without a live view encodes after its loop instead
+//! ([`spool`]): the writer spools the samples and commands as they are while the loop runs. `run.mcap` is chunked and zstd-compressed, with its summary and
 //! index written at the end; the official readers recover its complete chunks without them.
 //!
 //! **Time.** A message's log time is its simulated time on the run's epoch: `epoch_unix_ns +
