@@ -624,6 +624,20 @@ impl Certificate {
         success: bool,
         solver: SolverReport,
     ) -> Self {
+        let vertices = || route.vertex_check(p, d);
+        Self::with_vertices(preset, p, (route, d), (checks, success), solver, &vertices)
+    }
+
+    /// [`Self::new_delay_dependent`] with the box's vertex report `vertices` gives (asked
+    /// for only when the design succeeded).
+    fn with_vertices(
+        preset: &str,
+        p: &Params,
+        (route, d): (&DelayDependent, &DdDecision),
+        (checks, success): (&[LmiCheck], bool),
+        solver: SolverReport,
+        vertices: &dyn Fn() -> Option<VertexReport>,
+    ) -> Self {
         let base = &route.base;
         let as_decision = Decision { x: d.x.clone(), q: d.q.clone(), y: d.y.clone(), t: d.t };
         let mut c = Self::new(preset, p, base, &as_decision, checks, success, solver);
@@ -648,7 +662,7 @@ impl Certificate {
                 rel: r.param_box.rel.clone(),
                 h_margin: r.param_box.h_margin,
                 multipliers: d.sproc.clone(),
-                vertices: success.then(|| route.vertex_check(p, d)).flatten(),
+                vertices: success.then(vertices).flatten(),
                 directions: r.directions.iter().map(DirectionPart::of).collect(),
             }),
             output_feedback: route.output.map(|of| OutputFeedbackPart {
@@ -677,11 +691,11 @@ impl Certificate {
     ) -> Self {
         let w = corners.weights(p).expect("the stated parameters are inside their box");
         let d = Corners::interpolate(ds, &w);
-        let mut c = Self::new_delay_dependent(preset, p, nominal, &d, checks, success, solver);
+        // The whole box's vertices, each with its corner's decisions, in place of the cover's.
+        let vertices = || Some(corners_vertex_check(nominal, corners, ds));
+        let mut c =
+            Self::with_vertices(preset, p, (nominal, &d), (checks, success), solver, &vertices);
         let dd = c.delay_dependent.as_mut().expect("a delay-dependent certificate");
-        if let Some(r) = dd.robust.as_mut() {
-            r.vertices = success.then(|| corners_vertex_check(nominal, corners, ds));
-        }
         dd.corners = Some(CornersPart {
             rel: corners.rel.iter().map(|(n, r)| (n.to_string(), *r)).collect(),
             corners: (0..ds.len())
